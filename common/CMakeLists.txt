@@ -1,0 +1,31 @@
+# p2a_common: geometry, image codecs, data sets, logging. Every component may depend on it; it
+# depends on no other component (only p2a_kernels, the portable numerics beneath it).
+add_library(p2a_common
+  geometry/camera_pose.cc
+  geometry/depth_reprojection.cc
+  geometry/pinhole_camera.cc
+  geometry/pose_conventions.cc
+  geometry/rigid_transform.cc
+  io/dataset.cc
+  io/image_codec.cc
+  io/nerfstudio.cc
+  io/ply.cc
+  util/logging.cc
+  util/text_numbers.cc
+)
+target_include_directories(p2a_common PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(p2a_common
+  PUBLIC p2a_kernels Eigen3::Eigen absl::status absl::statusor absl::strings absl::str_format
+         opencv_core spdlog::spdlog
+  PRIVATE opencv_imgproc opencv_imgcodecs nlohmann_json::nlohmann_json
+)
+
+add_library(p2a_test_support testing/test_data.cc)
+target_link_libraries(p2a_test_support PUBLIC p2a_common)
+target_compile_definitions(p2a_test_support PRIVATE P2A_DEFAULT_DATA_DIR="${P2A_DEFAULT_DATA_DIR}")
+
+p2a_test(common_test
+  SOURCES geometry/rigid_transform_test.cc geometry/pinhole_camera_test.cc
+          geometry/pose_conventions_test.cc io/image_codec_test.cc io/ply_test.cc
+          io/dataset_test.cc
+  LIBS p2a_common p2a_test_support opencv_imgcodecs)

@@ -1,0 +1,17 @@
+// PLY files of point clouds (binary little-endian), readable by MeshLab, CloudCompare and Open3D.
+// Named channels become float vertex properties of the same name.
+#pragma once
+
+#include <filesystem>
+
+#include "absl/status/status.h"
+#include "absl/status/statusor.h"
+#include "common/geometry/point_cloud.h"
+
+namespace p2a {
+
+absl::Status WritePly(const PointCloud& cloud, const std::filesystem::path& path);
+// Reads what WritePly writes (and any binary little-endian PLY with float x y z vertices).
+absl::StatusOr<PointCloud> ReadPly(const std::filesystem::path& path);
+
+}  // namespace p2a
