@@ -10,6 +10,8 @@ add_library(p2a_common
   io/image_codec.cc
   io/nerfstudio.cc
   io/ply.cc
+  util/arg_parser.cc
+  util/compute_device.cc
   util/logging.cc
   util/text_numbers.cc
 )

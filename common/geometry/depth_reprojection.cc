@@ -8,8 +8,7 @@
 
 namespace p2a {
 
-absl::StatusOr<ReprojectionStats> ReprojectDepth(const PosedFrame& source,
-                                                 const PosedFrame& target,
+absl::StatusOr<ReprojectionStats> ReprojectDepth(const PosedFrame& source, const PosedFrame& target,
                                                  const ReprojectionOptions& options) {
   if (source.depth.empty() || target.depth.empty()) {
     return absl::InvalidArgumentError(absl::StrFormat(

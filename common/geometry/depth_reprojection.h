@@ -14,14 +14,13 @@ struct ReprojectionOptions {
 };
 
 struct ReprojectionStats {
-  size_t compared = 0;           // source pixels that landed on valid target depth
-  double median_abs_dz_m = 0;    // median |z_projected - z_target|
-  double fraction_within = 0;    // share of compared pixels with |dz| < near_threshold_m
+  size_t compared = 0;         // source pixels that landed on valid target depth
+  double median_abs_dz_m = 0;  // median |z_projected - z_target|
+  double fraction_within = 0;  // share of compared pixels with |dz| < near_threshold_m
 };
 
 // Both frames need depth. Fails when no pixel of `source` lands on valid depth of `target`.
-absl::StatusOr<ReprojectionStats> ReprojectDepth(const PosedFrame& source,
-                                                 const PosedFrame& target,
+absl::StatusOr<ReprojectionStats> ReprojectDepth(const PosedFrame& source, const PosedFrame& target,
                                                  const ReprojectionOptions& options = {});
 
 }  // namespace p2a

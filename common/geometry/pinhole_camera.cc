@@ -56,9 +56,10 @@ Eigen::Matrix3d PinholeCamera::K() const {
 
 std::optional<Eigen::Vector2d> PinholeCamera::Project(const Eigen::Vector3d& p_C) const {
   float u, v;
-  if (!kernels::ProjectPoint(k_, {static_cast<float>(p_C.x()), static_cast<float>(p_C.y()),
-                                  static_cast<float>(p_C.z())},
-                             &u, &v)) {
+  if (!kernels::ProjectPoint(
+          k_,
+          {static_cast<float>(p_C.x()), static_cast<float>(p_C.y()), static_cast<float>(p_C.z())},
+          &u, &v)) {
     return std::nullopt;
   }
   return Eigen::Vector2d(u, v);

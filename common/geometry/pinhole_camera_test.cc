@@ -8,7 +8,8 @@ namespace p2a {
 namespace {
 
 PinholeCamera D435i() {
-  absl::StatusOr<PinholeCamera> camera = PinholeCamera::Create(640, 360, 460.0, 460.0, 319.3, 181.2);
+  absl::StatusOr<PinholeCamera> camera =
+      PinholeCamera::Create(640, 360, 460.0, 460.0, 319.3, 181.2);
   EXPECT_TRUE(camera.ok());
   return *camera;
 }
@@ -59,7 +60,8 @@ TEST(PinholeCameraTest, NormalisedCoordinatesCoverTheImage) {
 }
 
 TEST(PinholeCameraTest, FieldOfViewConstructor) {
-  absl::StatusOr<PinholeCamera> camera = PinholeCamera::FromHorizontalFov(640, 360, 69.0 * M_PI / 180);
+  absl::StatusOr<PinholeCamera> camera =
+      PinholeCamera::FromHorizontalFov(640, 360, 69.0 * M_PI / 180);
   ASSERT_TRUE(camera.ok());
   EXPECT_NEAR(camera->HorizontalFov(), 69.0 * M_PI / 180, 1e-6);
   EXPECT_FALSE(PinholeCamera::FromHorizontalFov(640, 360, 0).ok());

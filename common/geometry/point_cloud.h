@@ -13,8 +13,8 @@ namespace p2a {
 
 struct PointCloud {
   std::vector<Eigen::Vector3f> points;
-  std::vector<Eigen::Vector3f> normals;           // empty, or one per point
-  std::vector<std::array<uint8_t, 3>> colors_rgb;  // empty, or one per point
+  std::vector<Eigen::Vector3f> normals;                // empty, or one per point
+  std::vector<std::array<uint8_t, 3>> colors_rgb;      // empty, or one per point
   std::map<std::string, std::vector<float>> channels;  // each empty or one value per point
 
   size_t size() const { return points.size(); }

@@ -2,8 +2,8 @@
 
 #include <sstream>
 
-#include "absl/strings/str_format.h"
 #include "absl/strings/str_cat.h"
+#include "absl/strings/str_format.h"
 #include "absl/strings/str_split.h"
 #include "common/util/text_numbers.h"
 
@@ -106,7 +106,9 @@ absl::StatusOr<std::vector<RedwoodLogEntry>> ParseRedwoodLog(std::string_view te
     absl::StatusOr<std::vector<double>> values = ParseNumbers(matrix_text, 16, what + " matrix");
     if (!values.ok()) return values.status();
     absl::StatusOr<RigidTransform> X_WC = RigidTransform::FromMatrix(RowMajor4x4(*values));
-    if (!X_WC.ok()) return absl::InvalidArgumentError(absl::StrCat(std::string(what), ": ", X_WC.status().message()));
+    if (!X_WC.ok())
+      return absl::InvalidArgumentError(
+          absl::StrCat(std::string(what), ": ", X_WC.status().message()));
     RedwoodLogEntry entry;
     for (int k = 0; k < 3; ++k) entry.metadata[k] = static_cast<int>((*header)[k]);
     entry.pose = CameraPose::FromWorldFromCamera(*X_WC);
@@ -129,7 +131,8 @@ absl::StatusOr<CameraPose> ParsePoseTxt(std::string_view text, std::string_view 
   if (!values.ok()) return values.status();
   absl::StatusOr<RigidTransform> X_WC = RigidTransform::FromMatrix(RowMajor4x4(*values));
   if (!X_WC.ok()) {
-    return absl::InvalidArgumentError(absl::StrCat(std::string(what), ": ", X_WC.status().message()));
+    return absl::InvalidArgumentError(
+        absl::StrCat(std::string(what), ": ", X_WC.status().message()));
   }
   return CameraPose::FromWorldFromCamera(*X_WC);
 }

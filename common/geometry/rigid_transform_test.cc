@@ -10,8 +10,9 @@ namespace p2a {
 namespace {
 
 RigidTransform Example() {
-  return RigidTransform(Eigen::Quaterniond(Eigen::AngleAxisd(0.7, Eigen::Vector3d(1, 2, 3).normalized())),
-                        Eigen::Vector3d(0.1, -0.4, 1.2));
+  return RigidTransform(
+      Eigen::Quaterniond(Eigen::AngleAxisd(0.7, Eigen::Vector3d(1, 2, 3).normalized())),
+      Eigen::Vector3d(0.1, -0.4, 1.2));
 }
 
 TEST(RigidTransformTest, ComposeAndInverse) {
@@ -47,8 +48,7 @@ TEST(RigidTransformTest, OrthonormalisesSlightlyOffRotations) {
 TEST(RigidTransformTest, RejectsNonRigidMatrices) {
   Eigen::Matrix4d scaled = Example().matrix();
   scaled.topLeftCorner<3, 3>() *= 2.0;
-  EXPECT_EQ(RigidTransform::FromMatrix(scaled).status().code(),
-            absl::StatusCode::kInvalidArgument);
+  EXPECT_EQ(RigidTransform::FromMatrix(scaled).status().code(), absl::StatusCode::kInvalidArgument);
   Eigen::Matrix4d reflected = Eigen::Matrix4d::Identity();
   reflected(2, 2) = -1;
   EXPECT_FALSE(RigidTransform::FromMatrix(reflected).ok());

@@ -294,8 +294,8 @@ std::string_view DatasetFormatName(DatasetFormat format) {
 }
 
 absl::StatusOr<DatasetFormat> ParseDatasetFormat(std::string_view name) {
-  for (DatasetFormat f : {DatasetFormat::kAuto, DatasetFormat::kTsdfFusion,
-                          DatasetFormat::kRedwood, DatasetFormat::kNerfstudio}) {
+  for (DatasetFormat f : {DatasetFormat::kAuto, DatasetFormat::kTsdfFusion, DatasetFormat::kRedwood,
+                          DatasetFormat::kNerfstudio}) {
     if (name == DatasetFormatName(f)) return f;
   }
   return absl::InvalidArgumentError(absl::StrFormat(
@@ -362,10 +362,10 @@ absl::StatusOr<PosedFrame> Dataset::Load(size_t index) const {
   }
   if (frame.color.cols != record.camera.width() || frame.color.rows != record.camera.height() ||
       (!frame.depth.empty() && frame.depth.size() != frame.color.size())) {
-    return absl::InvalidArgumentError(absl::StrFormat(
-        "frame %s: colour %dx%d, depth %dx%d and camera %dx%d must agree", record.id,
-        frame.color.cols, frame.color.rows, frame.depth.cols, frame.depth.rows,
-        record.camera.width(), record.camera.height()));
+    return absl::InvalidArgumentError(
+        absl::StrFormat("frame %s: colour %dx%d, depth %dx%d and camera %dx%d must agree",
+                        record.id, frame.color.cols, frame.color.rows, frame.depth.cols,
+                        frame.depth.rows, record.camera.width(), record.camera.height()));
   }
   return frame;
 }

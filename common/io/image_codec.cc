@@ -45,9 +45,10 @@ absl::StatusOr<std::string> EncodeColor(const cv::Mat& image, ImageFormat format
         absl::StrFormat("jpeg_quality must lie in [1, 100], got %d", jpeg_quality));
   }
   std::vector<uchar> buffer;
-  const bool ok = format == ImageFormat::kJpeg
-                      ? cv::imencode(".jpg", image, buffer, {cv::IMWRITE_JPEG_QUALITY, jpeg_quality})
-                      : cv::imencode(".png", image, buffer, {cv::IMWRITE_PNG_COMPRESSION, 1});
+  const bool ok =
+      format == ImageFormat::kJpeg
+          ? cv::imencode(".jpg", image, buffer, {cv::IMWRITE_JPEG_QUALITY, jpeg_quality})
+          : cv::imencode(".png", image, buffer, {cv::IMWRITE_PNG_COMPRESSION, 1});
   if (!ok) return absl::InternalError("OpenCV failed to encode the colour image");
   return BufferToString(buffer);
 }
@@ -56,8 +57,8 @@ absl::StatusOr<cv::Mat> DecodeColor(std::string_view bytes) {
   if (bytes.empty()) return absl::InvalidArgumentError("colour image bytes are empty");
   cv::Mat image = cv::imdecode(BytesAsMat(bytes), cv::IMREAD_UNCHANGED);
   if (image.empty()) {
-    return absl::InvalidArgumentError(absl::StrFormat(
-        "colour image: %d bytes are not a decodable JPEG or PNG", bytes.size()));
+    return absl::InvalidArgumentError(
+        absl::StrFormat("colour image: %d bytes are not a decodable JPEG or PNG", bytes.size()));
   }
   if (image.depth() == CV_16U) image.convertTo(image, CV_8U, 1.0 / 257.0);
   if (image.depth() != CV_8U) {
@@ -80,9 +81,9 @@ absl::StatusOr<cv::Mat> DecodeColor(std::string_view bytes) {
 
 absl::StatusOr<std::string> EncodeDepthPng(const cv::Mat& depth_m, double metres_per_unit) {
   if (depth_m.empty() || depth_m.type() != CV_32FC1) {
-    return absl::InvalidArgumentError(absl::StrFormat(
-        "depth image must be CV_32FC1 metres, got %dx%d of type %d", depth_m.cols, depth_m.rows,
-        depth_m.type()));
+    return absl::InvalidArgumentError(
+        absl::StrFormat("depth image must be CV_32FC1 metres, got %dx%d of type %d", depth_m.cols,
+                        depth_m.rows, depth_m.type()));
   }
   if (!(metres_per_unit > 0) || !std::isfinite(metres_per_unit)) {
     return absl::InvalidArgumentError(
@@ -109,8 +110,8 @@ absl::StatusOr<cv::Mat> DecodeDepthPng(std::string_view bytes, double metres_per
   if (bytes.empty()) return absl::InvalidArgumentError("depth image bytes are empty");
   const cv::Mat units = cv::imdecode(BytesAsMat(bytes), cv::IMREAD_ANYDEPTH);
   if (units.empty() || units.type() != CV_16UC1) {
-    return absl::InvalidArgumentError(absl::StrFormat(
-        "depth image: %d bytes are not a 16-bit single-channel PNG", bytes.size()));
+    return absl::InvalidArgumentError(
+        absl::StrFormat("depth image: %d bytes are not a 16-bit single-channel PNG", bytes.size()));
   }
   cv::Mat depth(units.size(), CV_32FC1);
   units.forEach<uint16_t>([&](const uint16_t& u, const int* pos) {

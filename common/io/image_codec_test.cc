@@ -37,10 +37,10 @@ TEST(ImageCodecTest, JpegColourIsClose) {
 
 TEST(ImageCodecTest, DepthRoundTripKeepsMillimetresAndInvalids) {
   cv::Mat depth(4, 5, CV_32FC1, cv::Scalar(0.5f));
-  depth.at<float>(0, 0) = 0.f;              // no measurement
-  depth.at<float>(0, 1) = 1.2344f;          // rounds to 1.234
-  depth.at<float>(0, 2) = 80.f;             // beyond 16 bits of millimetres
-  depth.at<float>(0, 3) = std::nanf("");    // not a number
+  depth.at<float>(0, 0) = 0.f;            // no measurement
+  depth.at<float>(0, 1) = 1.2344f;        // rounds to 1.234
+  depth.at<float>(0, 2) = 80.f;           // beyond 16 bits of millimetres
+  depth.at<float>(0, 3) = std::nanf("");  // not a number
   absl::StatusOr<std::string> bytes = EncodeDepthPng(depth, 1e-3);
   ASSERT_TRUE(bytes.ok());
   absl::StatusOr<cv::Mat> back = DecodeDepthPng(*bytes, 1e-3);

@@ -17,15 +17,15 @@ void Put(std::string* out, T value) {
 absl::Status CheckSizes(const PointCloud& cloud) {
   auto bad = [&](size_t n) { return n != 0 && n != cloud.size(); };
   if (bad(cloud.normals.size()) || bad(cloud.colors_rgb.size())) {
-    return absl::InvalidArgumentError(absl::StrFormat(
-        "point cloud has %d points but %d normals and %d colours", cloud.size(),
-        cloud.normals.size(), cloud.colors_rgb.size()));
+    return absl::InvalidArgumentError(
+        absl::StrFormat("point cloud has %d points but %d normals and %d colours", cloud.size(),
+                        cloud.normals.size(), cloud.colors_rgb.size()));
   }
   for (const auto& [name, values] : cloud.channels) {
     if (bad(values.size())) {
-      return absl::InvalidArgumentError(absl::StrFormat(
-          "point cloud channel '%s' has %d values for %d points", name, values.size(),
-          cloud.size()));
+      return absl::InvalidArgumentError(
+          absl::StrFormat("point cloud channel '%s' has %d values for %d points", name,
+                          values.size(), cloud.size()));
     }
   }
   return absl::OkStatus();
@@ -94,9 +94,8 @@ absl::StatusOr<PointCloud> ReadPly(const std::filesystem::path& path) {
       Property p;
       words >> p.type >> p.name;
       if (p.type != "float" && p.type != "uchar") {
-        return absl::UnimplementedError(
-            absl::StrFormat("%s: vertex property type '%s' is not supported", path.string(),
-                            p.type));
+        return absl::UnimplementedError(absl::StrFormat(
+            "%s: vertex property type '%s' is not supported", path.string(), p.type));
       }
       properties.push_back(p);
     }

@@ -16,7 +16,7 @@ std::optional<std::filesystem::path> DataPath(std::string_view relative);
 }  // namespace p2a::testing
 
 // Skips the current test with a message when a data folder is absent.
-#define P2A_REQUIRE_DATA(var, relative)                                                        \
-  const std::optional<std::filesystem::path> var##_opt = ::p2a::testing::DataPath(relative);   \
+#define P2A_REQUIRE_DATA(var, relative)                                                          \
+  const std::optional<std::filesystem::path> var##_opt = ::p2a::testing::DataPath(relative);     \
   if (!var##_opt) GTEST_SKIP() << "real data " << (relative) << " not found (set P2A_DATA_DIR)"; \
   const std::filesystem::path& var = *var##_opt

@@ -2,9 +2,8 @@
 
 #include <cerrno>
 #include <cstdlib>
-#include <string>
-
 #include <cstring>
+#include <string>
 
 #include "absl/strings/str_format.h"
 
@@ -21,9 +20,10 @@ absl::StatusOr<std::vector<double>> ParseNumbers(std::string_view text, std::str
     errno = 0;
     const double value = std::strtod(p, &end);
     if (end == p || errno == ERANGE) {
-      return absl::InvalidArgumentError(absl::StrFormat(
-          "%s: expected a number at offset %d, found '%s'", what, static_cast<int>(p - buffer.c_str()),
-          std::string(p, std::min<size_t>(12, std::strlen(p)))));
+      return absl::InvalidArgumentError(
+          absl::StrFormat("%s: expected a number at offset %d, found '%s'", what,
+                          static_cast<int>(p - buffer.c_str()),
+                          std::string(p, std::min<size_t>(12, std::strlen(p)))));
     }
     numbers.push_back(value);
     p = end;
@@ -35,8 +35,8 @@ absl::StatusOr<std::vector<double>> ParseNumbers(std::string_view text, size_t c
                                                  std::string_view what) {
   absl::StatusOr<std::vector<double>> numbers = ParseNumbers(text, what);
   if (numbers.ok() && numbers->size() != count) {
-    return absl::InvalidArgumentError(absl::StrFormat("%s: expected %d numbers, found %d", what,
-                                                      count, numbers->size()));
+    return absl::InvalidArgumentError(
+        absl::StrFormat("%s: expected %d numbers, found %d", what, count, numbers->size()));
   }
   return numbers;
 }

@@ -1,0 +1,125 @@
+#include "common/util/arg_parser.h"
+
+#include <cerrno>
+#include <cstdlib>
+
+#include "absl/strings/str_format.h"
+
+namespace p2a {
+
+ArgParser::ArgParser(std::string usage, std::string summary)
+    : usage_(std::move(usage)), summary_(std::move(summary)) {}
+
+void ArgParser::AddPositional(std::string name, std::string help) {
+  positionals_.push_back({std::move(name), std::move(help), false, std::nullopt});
+}
+
+void ArgParser::AddOption(std::string name, std::string help,
+                          std::optional<std::string> default_value) {
+  options_.push_back({std::move(name), std::move(help), false, std::move(default_value)});
+}
+
+void ArgParser::AddFlag(std::string name, std::string help) {
+  options_.push_back({std::move(name), std::move(help), true, std::nullopt});
+}
+
+absl::Status ArgParser::Parse(const std::vector<std::string>& args) {
+  size_t next_positional = 0;
+  for (size_t i = 0; i < args.size(); ++i) {
+    const std::string& arg = args[i];
+    if (arg == "--help" || arg == "-h") {
+      help_requested_ = true;
+      return absl::OkStatus();
+    }
+    if (!arg.starts_with("--")) {
+      if (next_positional >= positionals_.size()) {
+        return absl::InvalidArgumentError(absl::StrFormat("unexpected argument '%s'", arg));
+      }
+      values_[positionals_[next_positional++].name] = arg;
+      continue;
+    }
+    std::string name = arg.substr(2), value;
+    const size_t eq = name.find('=');
+    const bool inline_value = eq != std::string::npos;
+    if (inline_value) {
+      value = name.substr(eq + 1);
+      name = name.substr(0, eq);
+    }
+    const Spec* spec = nullptr;
+    for (const Spec& s : options_) {
+      if (s.name == name) spec = &s;
+    }
+    if (!spec) return absl::InvalidArgumentError(absl::StrFormat("unknown option --%s", name));
+    if (spec->is_flag) {
+      if (inline_value) {
+        return absl::InvalidArgumentError(absl::StrFormat("--%s takes no value", name));
+      }
+      value = "true";
+    } else if (!inline_value) {
+      if (i + 1 >= args.size()) {
+        return absl::InvalidArgumentError(absl::StrFormat("--%s needs a value", name));
+      }
+      value = args[++i];
+    }
+    values_[name] = value;
+  }
+  if (next_positional < positionals_.size()) {
+    return absl::InvalidArgumentError(
+        absl::StrFormat("missing argument %s", positionals_[next_positional].name));
+  }
+  return absl::OkStatus();
+}
+
+std::string ArgParser::Help() const {
+  std::string text = absl::StrFormat("usage: %s\n\n%s\n", usage_, summary_);
+  if (!positionals_.empty()) text += "\narguments:\n";
+  for (const Spec& s : positionals_) text += absl::StrFormat("  %-22s %s\n", s.name, s.help);
+  text += "\noptions:\n";
+  for (const Spec& s : options_) {
+    const std::string name = s.is_flag ? "--" + s.name : "--" + s.name + " V";
+    std::string help = s.help;
+    if (s.default_value) help += absl::StrFormat(" (default: %s)", *s.default_value);
+    text += absl::StrFormat("  %-22s %s\n", name, help);
+  }
+  text += absl::StrFormat("  %-22s %s\n", "--help", "print this help");
+  return text;
+}
+
+const std::string& ArgParser::positional(const std::string& name) const { return values_.at(name); }
+
+std::optional<std::string> ArgParser::option(const std::string& name) const {
+  if (auto it = values_.find(name); it != values_.end()) return it->second;
+  for (const Spec& s : options_) {
+    if (s.name == name) return s.default_value;
+  }
+  return std::nullopt;
+}
+
+bool ArgParser::flag(const std::string& name) const { return values_.count(name) > 0; }
+
+absl::StatusOr<int> ArgParser::IntOption(const std::string& name) const {
+  const std::optional<std::string> text = option(name);
+  if (!text) return absl::InvalidArgumentError(absl::StrFormat("--%s is required", name));
+  char* end = nullptr;
+  errno = 0;
+  const long value = std::strtol(text->c_str(), &end, 10);
+  if (text->empty() || *end != '\0' || errno == ERANGE) {
+    return absl::InvalidArgumentError(
+        absl::StrFormat("--%s must be an integer, got '%s'", name, *text));
+  }
+  return static_cast<int>(value);
+}
+
+absl::StatusOr<double> ArgParser::DoubleOption(const std::string& name) const {
+  const std::optional<std::string> text = option(name);
+  if (!text) return absl::InvalidArgumentError(absl::StrFormat("--%s is required", name));
+  char* end = nullptr;
+  const double value = std::strtod(text->c_str(), &end);
+  if (text->empty() || *end != '\0') {
+    return absl::InvalidArgumentError(
+        absl::StrFormat("--%s must be a number, got '%s'", name, *text));
+  }
+  return value;
+}
+
+}  // namespace p2a

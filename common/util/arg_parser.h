@@ -1,0 +1,46 @@
+// A small command-line parser for the project's tools: positional arguments and --name value /
+// --name=value / --flag options, each documented, with errors that name the option and value.
+#pragma once
+
+#include <map>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "absl/status/statusor.h"
+
+namespace p2a {
+
+class ArgParser {
+ public:
+  ArgParser(std::string usage, std::string summary);
+
+  // Declare before Parse(). A flag takes no value; an option takes one (with a default or none).
+  void AddPositional(std::string name, std::string help);
+  void AddOption(std::string name, std::string help, std::optional<std::string> default_value);
+  void AddFlag(std::string name, std::string help);
+
+  // Parses args (without the program and command names). --help anywhere sets help_requested().
+  absl::Status Parse(const std::vector<std::string>& args);
+  bool help_requested() const { return help_requested_; }
+  std::string Help() const;
+
+  const std::string& positional(const std::string& name) const;
+  std::optional<std::string> option(const std::string& name) const;
+  bool flag(const std::string& name) const;
+  absl::StatusOr<int> IntOption(const std::string& name) const;
+  absl::StatusOr<double> DoubleOption(const std::string& name) const;
+
+ private:
+  struct Spec {
+    std::string name, help;
+    bool is_flag = false;
+    std::optional<std::string> default_value;
+  };
+  std::string usage_, summary_;
+  std::vector<Spec> positionals_, options_;
+  std::map<std::string, std::string> values_;
+  bool help_requested_ = false;
+};
+
+}  // namespace p2a
