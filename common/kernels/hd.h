@@ -34,4 +34,16 @@ P2A_HD Vec3f Apply(const Pose34f& X_AB, Vec3f p_B) {
           X_AB.r[6] * p_B.x + X_AB.r[7] * p_B.y + X_AB.r[8] * p_B.z + X_AB.t[2]};
 }
 
+P2A_HD Pose34f Inverse(const Pose34f& X_AB) {
+  Pose34f X_BA;
+  for (int r = 0; r < 3; ++r) {
+    for (int c = 0; c < 3; ++c) X_BA.r[3 * r + c] = X_AB.r[3 * c + r];
+  }
+  for (int r = 0; r < 3; ++r) {
+    X_BA.t[r] = -(X_BA.r[3 * r] * X_AB.t[0] + X_BA.r[3 * r + 1] * X_AB.t[1] +
+                  X_BA.r[3 * r + 2] * X_AB.t[2]);
+  }
+  return X_BA;
+}
+
 }  // namespace p2a::kernels

@@ -1,0 +1,57 @@
+// TSDF fusion of posed RGB-D frames with one relevancy channel per prompt, one frame at a time, on
+// the CPU or a CUDA device behind one interface. Geometry integrates when a frame arrives; a
+// prompt's relevancy integrates when that view's mask arrives (the MLLM answers later), using the
+// view's depth to find the surface band. Depends on the standard library (and CUDA) only.
+#pragma once
+
+#include <memory>
+#include <vector>
+
+#include "server/field/tsdf/tsdf_kernels.h"
+
+namespace p2a::tsdf {
+
+// The whole volume on the host, block-major (see VoxelIndex). relevancy[c] is channel c.
+struct VolumeData {
+  VolumeSpec spec;
+  std::vector<float> tsdf;          // in [-1, 1], 1 where unobserved
+  std::vector<float> weight;        // 0 where unobserved
+  std::vector<uint8_t> color_bgra;  // BGR and a near-surface observation count
+  std::vector<std::vector<float>> relevancy;
+  std::vector<std::vector<float>> relevancy_weight;
+
+  explicit VolumeData(const VolumeSpec& s = {});
+};
+
+// A view handed to fusion: the pointers must stay valid for the duration of the call only.
+struct FusionFrame {
+  const float* depth_m = nullptr;      // width * height metres, 0 = none
+  const uint8_t* color_bgr = nullptr;  // width * height * 3, or null
+  CameraIntrinsics camera;
+  Pose34f X_CW;
+};
+
+class TsdfFusion {
+ public:
+  virtual ~TsdfFusion() = default;
+  const VolumeSpec& spec() const { return spec_; }
+
+  // Returns false (the reason on stderr) when the backend failed.
+  virtual bool IntegrateGeometry(const FusionFrame& frame) = 0;
+  // mask: width * height values in [0, 1] for prompt channel `channel`.
+  virtual bool IntegrateRelevancy(const FusionFrame& frame, const float* mask, int channel) = 0;
+  // Copies the volume to the host.
+  virtual bool Download(VolumeData* out) = 0;
+  // Blocks the last frame touched (for statistics and benchmarks).
+  virtual int last_active_blocks() const = 0;
+
+ protected:
+  explicit TsdfFusion(const VolumeSpec& spec) : spec_(spec) {}
+  VolumeSpec spec_;
+};
+
+std::unique_ptr<TsdfFusion> MakeCpuTsdfFusion(const VolumeSpec& spec);
+// nullptr without CUDA, without a device, or when the volume does not fit in device memory.
+std::unique_ptr<TsdfFusion> MakeCudaTsdfFusion(const VolumeSpec& spec);
+
+}  // namespace p2a::tsdf

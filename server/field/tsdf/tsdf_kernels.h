@@ -1,0 +1,135 @@
+// Per-voxel numerics of TSDF fusion with colour and relevancy channels, shared verbatim by the
+// CPU and CUDA backends. The volume is a dense grid of 8^3-voxel blocks stored block-major, so that
+// a frame touches only the blocks its truncation band crosses and each block is one CUDA block.
+#pragma once
+
+#include <cstdint>
+
+#include "common/kernels/camera_model.h"
+
+namespace p2a::tsdf {
+
+using kernels::CameraIntrinsics;
+using kernels::Inverse;
+using kernels::Pose34f;
+using kernels::Vec3f;
+
+inline constexpr int kBlockSide = 8;
+inline constexpr int kBlockVoxels = kBlockSide * kBlockSide * kBlockSide;
+
+struct VolumeSpec {
+  Vec3f origin_W;  // min corner of the volume in the world frame
+  float voxel_size_m = 0.002f;
+  int blocks[3] = {0, 0, 0};  // blocks along x, y, z
+  float truncation_m = 0.01f;
+  float max_weight = 64.f;
+  float min_depth_m = 0.1f;
+  float max_depth_m = 3.f;
+  int relevancy_channels = 1;
+
+  P2A_HD int voxels(int axis) const { return blocks[axis] * kBlockSide; }
+  P2A_HD int block_count() const { return blocks[0] * blocks[1] * blocks[2]; }
+  P2A_HD int64_t voxel_count() const { return static_cast<int64_t>(block_count()) * kBlockVoxels; }
+};
+
+// Linear index of voxel (x, y, z) in the block-major layout.
+P2A_HD int64_t VoxelIndex(const VolumeSpec& s, int x, int y, int z) {
+  const int b = (z / kBlockSide * s.blocks[1] + y / kBlockSide) * s.blocks[0] + x / kBlockSide;
+  const int l = ((z % kBlockSide) * kBlockSide + y % kBlockSide) * kBlockSide + x % kBlockSide;
+  return static_cast<int64_t>(b) * kBlockVoxels + l;
+}
+
+// Voxel coordinates of local voxel `l` of block `b`.
+P2A_HD void VoxelCoords(const VolumeSpec& s, int b, int l, int* x, int* y, int* z) {
+  *x = (b % s.blocks[0]) * kBlockSide + l % kBlockSide;
+  *y = (b / s.blocks[0] % s.blocks[1]) * kBlockSide + l / kBlockSide % kBlockSide;
+  *z = (b / (s.blocks[0] * s.blocks[1])) * kBlockSide + l / (kBlockSide * kBlockSide);
+}
+
+P2A_HD Vec3f VoxelCentre(const VolumeSpec& s, int x, int y, int z) {
+  return {s.origin_W.x + (x + 0.5f) * s.voxel_size_m, s.origin_W.y + (y + 0.5f) * s.voxel_size_m,
+          s.origin_W.z + (z + 0.5f) * s.voxel_size_m};
+}
+
+// Block containing world point p, or -1 outside the volume.
+P2A_HD int BlockOf(const VolumeSpec& s, Vec3f p_W) {
+  const float side = s.voxel_size_m * kBlockSide;
+  const int bx = static_cast<int>(floorf((p_W.x - s.origin_W.x) / side));
+  const int by = static_cast<int>(floorf((p_W.y - s.origin_W.y) / side));
+  const int bz = static_cast<int>(floorf((p_W.z - s.origin_W.z) / side));
+  if (bx < 0 || by < 0 || bz < 0 || bx >= s.blocks[0] || by >= s.blocks[1] || bz >= s.blocks[2]) {
+    return -1;
+  }
+  return (bz * s.blocks[1] + by) * s.blocks[0] + bx;
+}
+
+// One view as the kernels see it: depth in metres (0 = none), colour BGR, the camera and X_CW.
+struct FrameView {
+  const float* depth_m = nullptr;
+  const uint8_t* color_bgr = nullptr;  // may be null: geometry without colour
+  CameraIntrinsics camera;
+  Pose34f X_CW;
+};
+
+// Calls mark(block) for the blocks that the truncation band of pixel (u, v) crosses.
+template <typename MarkFn>
+P2A_HD void MarkBandBlocks(const VolumeSpec& s, const FrameView& f, const Pose34f& X_WC, int u,
+                           int v, MarkFn mark) {
+  const float d = f.depth_m[v * f.camera.width + u];
+  if (!(d >= s.min_depth_m && d <= s.max_depth_m)) return;
+  // Five samples across the band: the band (2 * truncation) is shorter than a block side.
+  for (int i = -2; i <= 2; ++i) {
+    const float z = d + 0.5f * i * s.truncation_m;
+    const int b = BlockOf(s, Apply(X_WC, UnprojectPixel(f.camera, u, v, z)));
+    if (b >= 0) mark(b);
+  }
+}
+
+// Signed distance along the view ray from the voxel to the measured surface, or a value below
+// -truncation when the voxel is hidden, outside the image or without depth. Sets the pixel.
+P2A_HD float ProjectiveSdf(const VolumeSpec& s, const FrameView& f, Vec3f p_W, int* pixel) {
+  const Vec3f p_C = Apply(f.X_CW, p_W);
+  float u, v;
+  if (!kernels::ProjectPoint(f.camera, p_C, &u, &v)) return -1e30f;
+  const int ui = static_cast<int>(u + 0.5f), vi = static_cast<int>(v + 0.5f);
+  if (u < -0.5f || v < -0.5f || ui >= f.camera.width || vi >= f.camera.height) return -1e30f;
+  *pixel = vi * f.camera.width + ui;
+  const float d = f.depth_m[*pixel];
+  if (!(d >= s.min_depth_m && d <= s.max_depth_m)) return -1e30f;
+  return d - p_C.z;
+}
+
+// The geometry and colour update of one voxel by one frame: weighted running averages.
+P2A_HD void IntegrateGeometryVoxel(const VolumeSpec& s, const FrameView& f, int64_t index,
+                                   Vec3f p_W, float* tsdf, float* weight, uint8_t* color_bgra) {
+  int pixel = 0;
+  const float sdf = ProjectiveSdf(s, f, p_W, &pixel);
+  if (sdf < -s.truncation_m) return;
+  const float observed = fminf(1.f, sdf / s.truncation_m);
+  const float w = weight[index];
+  const float w_new = fminf(w + 1.f, s.max_weight);
+  tsdf[index] = (tsdf[index] * w + observed) / (w + 1.f);
+  weight[index] = w_new;
+  if (f.color_bgr != nullptr && sdf < s.truncation_m) {
+    uint8_t* c = color_bgra + 4 * index;
+    const float cw = c[3];  // colour has its own count: only near-surface views paint it
+    for (int k = 0; k < 3; ++k) {
+      c[k] = static_cast<uint8_t>((c[k] * cw + f.color_bgr[3 * pixel + k]) / (cw + 1.f) + 0.5f);
+    }
+    c[3] = static_cast<uint8_t>(fminf(cw + 1.f, 255.f));
+  }
+}
+
+// The relevancy update of one voxel by one view's mask (values in [0, 1]), near the surface only.
+P2A_HD void IntegrateRelevancyVoxel(const VolumeSpec& s, const FrameView& f, const float* mask,
+                                    int64_t index, Vec3f p_W, float* relevancy,
+                                    float* relevancy_weight) {
+  int pixel = 0;
+  const float sdf = ProjectiveSdf(s, f, p_W, &pixel);
+  if (sdf < -s.truncation_m || sdf > s.truncation_m) return;
+  const float w = relevancy_weight[index];
+  relevancy[index] = (relevancy[index] * w + mask[pixel]) / (w + 1.f);
+  relevancy_weight[index] = fminf(w + 1.f, s.max_weight);
+}
+
+}  // namespace p2a::tsdf
