@@ -4,12 +4,14 @@ add_library(p2a_common
   geometry/camera_pose.cc
   geometry/depth_reprojection.cc
   geometry/pinhole_camera.cc
+  geometry/point_grid.cc
   geometry/pose_conventions.cc
   geometry/rigid_transform.cc
   io/dataset.cc
   io/image_codec.cc
   io/nerfstudio.cc
   io/ply.cc
+  pointing/relevancy_mask.cc
   util/arg_parser.cc
   util/compute_device.cc
   util/logging.cc
@@ -29,5 +31,5 @@ target_compile_definitions(p2a_test_support PRIVATE P2A_DEFAULT_DATA_DIR="${P2A_
 p2a_test(common_test
   SOURCES geometry/rigid_transform_test.cc geometry/pinhole_camera_test.cc
           geometry/pose_conventions_test.cc io/image_codec_test.cc io/ply_test.cc
-          io/dataset_test.cc
+          io/dataset_test.cc pointing/relevancy_mask_test.cc
   LIBS p2a_common p2a_test_support opencv_imgcodecs)

@@ -1,0 +1,105 @@
+#include "server/field/answer.h"
+
+#include <algorithm>
+#include <cmath>
+#include <numeric>
+
+#include "absl/strings/str_format.h"
+#include "common/geometry/point_grid.h"
+
+namespace p2a {
+
+absl::StatusOr<FieldAnswer> FindAnswer(const PointCloud& cloud, const std::string& channel,
+                                       const AnswerOptions& options) {
+  const auto it = cloud.channels.find(channel);
+  if (it == cloud.channels.end() || it->second.size() != cloud.size()) {
+    return absl::InvalidArgumentError(
+        absl::StrFormat("point cloud has no relevancy channel '%s'", channel));
+  }
+  if (cloud.size() == 0) return absl::FailedPreconditionError("point cloud is empty");
+  const std::vector<float>& relevancy = it->second;
+  const PointGrid grid(cloud.points, options.smoothing_radius_m);
+  std::vector<float> smoothed(cloud.size());
+  std::vector<uint32_t> near;
+  for (size_t i = 0; i < cloud.size(); ++i) {
+    grid.Within(cloud.points[i], options.smoothing_radius_m, &near);
+    float sum = 0;
+    for (uint32_t j : near) sum += relevancy[j];
+    smoothed[i] = sum / near.size();  // near holds i itself
+  }
+  const size_t best = std::max_element(smoothed.begin(), smoothed.end()) - smoothed.begin();
+  FieldAnswer answer;
+  answer.best_W = cloud.points[best];
+  answer.best_relevancy = smoothed[best];
+  if (answer.best_relevancy <= 0) return answer;  // nothing relevant anywhere: no modes
+
+  // Modes: connected components of the points above threshold, by flood fill.
+  const float threshold = options.mode_threshold * answer.best_relevancy;
+  const PointGrid link_grid(cloud.points, options.mode_link_m);
+  std::vector<int> component(cloud.size(), -1);
+  std::vector<RelevancyMode> modes;
+  double total_mass = 0;
+  std::vector<size_t> order(cloud.size());
+  std::iota(order.begin(), order.end(), 0);
+  std::sort(order.begin(), order.end(),
+            [&](size_t a, size_t b) { return smoothed[a] > smoothed[b]; });
+  for (size_t seed : order) {
+    if (smoothed[seed] < threshold) break;
+    if (component[seed] >= 0) continue;
+    RelevancyMode mode;
+    mode.peak_W = cloud.points[seed];  // highest first: the seed is the peak
+    mode.peak_relevancy = smoothed[seed];
+    std::vector<size_t> stack = {seed};
+    component[seed] = static_cast<int>(modes.size());
+    while (!stack.empty()) {
+      const size_t i = stack.back();
+      stack.pop_back();
+      mode.mass += smoothed[i];
+      ++mode.points;
+      link_grid.Within(cloud.points[i], options.mode_link_m, &near);
+      for (uint32_t j : near) {
+        if (component[j] < 0 && smoothed[j] >= threshold) {
+          component[j] = component[seed];
+          stack.push_back(j);
+        }
+      }
+    }
+    total_mass += mode.mass;
+    modes.push_back(mode);
+  }
+  std::sort(modes.begin(), modes.end(),
+            [](const RelevancyMode& a, const RelevancyMode& b) { return a.mass > b.mass; });
+  for (RelevancyMode& m : modes) m.mass = static_cast<float>(m.mass / total_mass);
+  if (static_cast<int>(modes.size()) > options.max_modes) modes.resize(options.max_modes);
+  answer.modes = modes;
+  return answer;
+}
+
+Agreement AgreementScore(const Eigen::Vector3f& p_W, const std::vector<ViewAnswer>& views,
+                         const AgreementOptions& options) {
+  Agreement agreement;
+  for (const ViewAnswer& view : views) {
+    const Eigen::Vector3d p_C = view.pose.WorldToCamera(p_W.cast<double>());
+    const std::optional<Eigen::Vector2d> pixel = view.camera.Project(p_C);
+    if (!pixel || !view.camera.Contains(*pixel)) continue;
+    if (!view.depth.empty()) {
+      const float d = view.depth.at<float>(static_cast<int>(std::lround(pixel->y())),
+                                           static_cast<int>(std::lround(pixel->x())));
+      if (!(d > 0) || std::abs(d - p_C.z()) > options.depth_tolerance_m) continue;
+    }
+    ++agreement.views_seeing;
+    const double tolerance = options.tolerance_px_at_640 * view.camera.width() / 640.0;
+    for (const Eigen::Vector2d& q : view.points_normalized) {
+      if ((view.camera.FromNormalized(q) - *pixel).norm() <= tolerance) {
+        ++agreement.views_agreeing;
+        break;
+      }
+    }
+  }
+  if (agreement.views_seeing > 0) {
+    agreement.score = static_cast<double>(agreement.views_agreeing) / agreement.views_seeing;
+  }
+  return agreement;
+}
+
+}  // namespace p2a

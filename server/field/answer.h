@@ -1,0 +1,64 @@
+// What the server reports for a prompt, from any field's point cloud (RGB-D or RGB): the most
+// relevant 3D point after light smoothing, the separate modes of the relevancy with their mass (a
+// single answer hides ambiguity), and the multi-view agreement of the answer.
+#pragma once
+
+#include <Eigen/Core>
+#include <opencv2/core/mat.hpp>
+#include <string>
+#include <vector>
+
+#include "absl/status/statusor.h"
+#include "common/geometry/camera_pose.h"
+#include "common/geometry/pinhole_camera.h"
+#include "common/geometry/point_cloud.h"
+
+namespace p2a {
+
+struct AnswerOptions {
+  float smoothing_radius_m = 0.01f;  // relevancy averaged over this ball before the argmax
+  int max_modes = 3;
+  float mode_threshold = 0.5f;  // a mode's points have smoothed relevancy >= this * the peak
+  float mode_link_m = 0.012f;   // points closer than this belong to the same mode
+};
+
+struct RelevancyMode {
+  Eigen::Vector3f peak_W = Eigen::Vector3f::Zero();
+  float peak_relevancy = 0;
+  float mass = 0;  // share of the relevancy mass above threshold, in [0, 1]; modes sum to 1
+  size_t points = 0;
+};
+
+struct FieldAnswer {
+  Eigen::Vector3f best_W = Eigen::Vector3f::Zero();
+  float best_relevancy = 0;          // smoothed
+  std::vector<RelevancyMode> modes;  // by decreasing mass; one of them holds best_W
+};
+
+// Fails when the cloud is empty or has no channel named `channel`.
+absl::StatusOr<FieldAnswer> FindAnswer(const PointCloud& cloud, const std::string& channel,
+                                       const AnswerOptions& options = {});
+
+// One view and what the MLLM answered in it.
+struct ViewAnswer {
+  PinholeCamera camera;
+  CameraPose pose;
+  cv::Mat depth;  // CV_32FC1 metres for the visibility test; empty: visibility by frustum only
+  std::vector<Eigen::Vector2d> points_normalized;  // empty: "not in image"
+};
+
+struct AgreementOptions {
+  double tolerance_px_at_640 = 8.0;  // an answer within this of the projection agrees
+  double depth_tolerance_m = 0.015;  // the point is seen when the view's depth is within this
+};
+
+// Share of the views that see p_W whose own answer lies near its projection; 0 if none sees it.
+struct Agreement {
+  double score = 0;
+  int views_seeing = 0;
+  int views_agreeing = 0;
+};
+Agreement AgreementScore(const Eigen::Vector3f& p_W, const std::vector<ViewAnswer>& views,
+                         const AgreementOptions& options = {});
+
+}  // namespace p2a
