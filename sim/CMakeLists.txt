@@ -1,0 +1,39 @@
+# Scan planning: needs only common geometry, because the robot agent plans its scans with it too.
+add_library(p2a_scan_planner scan_planner.cc)
+target_link_libraries(p2a_scan_planner PUBLIC p2a_common)
+
+# The scenario library, compiled in so that binaries work from any directory.
+file(GLOB p2a_scenario_files CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/scenarios/*.json)
+set(p2a_embedded_scenarios ${CMAKE_CURRENT_BINARY_DIR}/embedded_scenarios.cc)
+add_custom_command(
+  OUTPUT ${p2a_embedded_scenarios}
+  COMMAND ${CMAKE_COMMAND} "-DINPUTS=${p2a_scenario_files}" -DOUTPUT=${p2a_embedded_scenarios}
+          -P ${CMAKE_CURRENT_SOURCE_DIR}/embed_files.cmake
+  DEPENDS ${p2a_scenario_files} ${CMAKE_CURRENT_SOURCE_DIR}/embed_files.cmake
+  COMMENT "Embedding the scenario library"
+  VERBATIM)
+
+# p2a_sim: the simulated world (scenes, renderer, ground truth, oracle MLLM, scenarios).
+add_library(p2a_sim
+  ground_truth.cc
+  oracle.cc
+  oracle_eval.cc
+  primitives.cc
+  ray_caster.cc
+  renderer.cc
+  scenario.cc
+  scene_model.cc
+  texture.cc
+  ${p2a_embedded_scenarios}
+)
+target_link_libraries(p2a_sim PUBLIC p2a_common p2a_proto p2a_scan_planner opencv_core)
+
+add_executable(p2a-sim tools/p2a_sim_main.cc tools/contact_sheet.cc tools/render_dataset.cc)
+target_link_libraries(p2a-sim PRIVATE p2a_sim opencv_imgproc opencv_imgcodecs
+                                      nlohmann_json::nlohmann_json)
+
+p2a_test(sim_test
+  SOURCES primitives_test.cc renderer_test.cc scene_test.cc scan_planner_test.cc
+          ground_truth_test.cc
+          oracle_test.cc library_test.cc
+  LIBS p2a_sim GTest::gmock)

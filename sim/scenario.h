@@ -1,0 +1,62 @@
+// Scenarios: a scene plus grounding prompts with their ground truth (target and confuser parts),
+// read from JSON files or from the library of scenarios embedded in the binary at build time.
+#pragma once
+
+#include <filesystem>
+#include <memory>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "absl/status/statusor.h"
+#include "sim/scene_model.h"
+
+namespace point2act::v1 {
+class Scenario;
+}
+
+namespace p2a::sim {
+
+enum class PromptCategory { kPartLevel, kContextLevel };
+
+// "part-level" or "context-level".
+std::string_view CategoryName(PromptCategory category);
+
+struct Prompt {
+  std::string id;
+  std::string text;
+  PromptCategory category = PromptCategory::kPartLevel;
+  std::vector<std::string> targets;  // "object/part"
+  std::vector<std::string> confusers;
+  std::vector<int> target_labels;  // the same parts as label ids of the scene
+  std::vector<int> confuser_labels;
+};
+
+struct Scenario {
+  SceneModel scene;
+  std::vector<Prompt> prompts;
+  std::shared_ptr<const point2act::v1::Scenario> proto;
+
+  const std::string& name() const { return scene.name(); }
+  // The prompt whose id equals `id_or_text`, else whose text does (ignoring case and surrounding
+  // blanks); nullptr when none does.
+  const Prompt* FindPrompt(std::string_view id_or_text) const;
+};
+
+// Validates prompts against the scene; errors name the field ("prompts[3].targets[0] ...").
+absl::StatusOr<Scenario> ScenarioFromProto(const point2act::v1::Scenario& scenario);
+// `source` names the text in errors (a file name, or "builtin:NAME").
+absl::StatusOr<Scenario> ParseScenarioJson(std::string_view json, std::string_view source);
+absl::StatusOr<Scenario> LoadScenarioFile(const std::filesystem::path& path);
+
+// The library embedded at build time from sim/scenarios/*.json, sorted by name.
+std::vector<std::string> BuiltinScenarioNames();
+absl::StatusOr<Scenario> LoadBuiltinScenario(std::string_view name);
+absl::StatusOr<std::vector<Scenario>> LoadBuiltinLibrary();
+// A built-in scenario name, or else a path to a scenario JSON file.
+absl::StatusOr<Scenario> LoadScenario(std::string_view name_or_path);
+
+// The scenario as JSON (proto3 mapping), as it would be read back.
+std::string ScenarioToJson(const Scenario& scenario);
+
+}  // namespace p2a::sim
