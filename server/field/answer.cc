@@ -43,18 +43,25 @@ absl::StatusOr<FieldAnswer> FindAnswer(const PointCloud& cloud, const std::strin
   std::iota(order.begin(), order.end(), 0);
   std::sort(order.begin(), order.end(),
             [&](size_t a, size_t b) { return smoothed[a] > smoothed[b]; });
+  // The answer is the mode holding the peak, reported at its member nearest the mode's relevancy-
+  // weighted centroid: the middle of the relevant part, not a spike at its rim.
+  Eigen::Vector3f answer_centroid = answer.best_W;
+  std::vector<size_t> answer_members;
   for (size_t seed : order) {
     if (smoothed[seed] < threshold) break;
     if (component[seed] >= 0) continue;
     RelevancyMode mode;
     mode.peak_W = cloud.points[seed];  // highest first: the seed is the peak
     mode.peak_relevancy = smoothed[seed];
-    std::vector<size_t> stack = {seed};
+    std::vector<size_t> stack = {seed}, members;
+    Eigen::Vector3d weighted_sum = Eigen::Vector3d::Zero();
     component[seed] = static_cast<int>(modes.size());
     while (!stack.empty()) {
       const size_t i = stack.back();
       stack.pop_back();
+      members.push_back(i);
       mode.mass += smoothed[i];
+      weighted_sum += smoothed[i] * cloud.points[i].cast<double>();
       ++mode.points;
       link_grid.Within(cloud.points[i], options.mode_link_m, &near);
       for (uint32_t j : near) {
@@ -64,9 +71,22 @@ absl::StatusOr<FieldAnswer> FindAnswer(const PointCloud& cloud, const std::strin
         }
       }
     }
+    if (modes.empty()) {
+      answer_centroid = (weighted_sum / mode.mass).cast<float>();
+      answer_members = std::move(members);
+    }
     total_mass += mode.mass;
     modes.push_back(mode);
   }
+  size_t nearest = answer_members.front();
+  for (size_t i : answer_members) {
+    if ((cloud.points[i] - answer_centroid).squaredNorm() <
+        (cloud.points[nearest] - answer_centroid).squaredNorm()) {
+      nearest = i;
+    }
+  }
+  answer.best_W = cloud.points[nearest];
+  answer.best_relevancy = smoothed[nearest];
   std::sort(modes.begin(), modes.end(),
             [](const RelevancyMode& a, const RelevancyMode& b) { return a.mass > b.mass; });
   for (RelevancyMode& m : modes) m.mass = static_cast<float>(m.mass / total_mass);

@@ -16,7 +16,7 @@
 namespace p2a {
 
 struct AnswerOptions {
-  float smoothing_radius_m = 0.01f;  // relevancy averaged over this ball before the argmax
+  float smoothing_radius_m = 0.02f;  // relevancy averaged over this ball before the argmax
   int max_modes = 3;
   float mode_threshold = 0.5f;  // a mode's points have smoothed relevancy >= this * the peak
   float mode_link_m = 0.012f;   // points closer than this belong to the same mode

@@ -131,7 +131,7 @@ TEST(SurfaceExtractionTest, SevenScenesAgreesWithItsDepth) {
 
 TEST(SurfaceExtractionTest, CropKeepsOnlyTheBox) {
   tsdf::VolumeSpec spec;
-  spec.blocks[0] = spec.blocks[1] = spec.blocks[2] = 2;
+  spec.blocks[0] = spec.blocks[1] = spec.blocks[2] = 16 / tsdf::kBlockSide;
   spec.voxel_size_m = 0.01f;
   tsdf::VolumeData volume(spec);
   // A plane z = 0.075 as a signed distance, observed everywhere.

@@ -1,5 +1,5 @@
 // CUDA backend of TsdfFusion: one thread per pixel marks blocks, the marked blocks are compacted
-// into a list, and one CUDA block of 512 threads integrates each active voxel block.
+// into a list, and one CUDA block (a thread per voxel) integrates each active voxel block.
 #include <cuda_runtime.h>
 
 #include <cstdio>

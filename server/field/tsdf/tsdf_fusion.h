@@ -42,6 +42,8 @@ class TsdfFusion {
   virtual bool IntegrateRelevancy(const FusionFrame& frame, const float* mask, int channel) = 0;
   // Copies the volume to the host.
   virtual bool Download(VolumeData* out) = 0;
+  // The volume itself where it lives on the host (no copy), else nullptr.
+  virtual const VolumeData* host_data() const { return nullptr; }
   // Blocks the last frame touched (for statistics and benchmarks).
   virtual int last_active_blocks() const = 0;
 

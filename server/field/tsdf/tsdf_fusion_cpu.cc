@@ -48,6 +48,8 @@ class CpuTsdfFusion final : public TsdfFusion {
     return true;
   }
 
+  const VolumeData* host_data() const override { return &data_; }
+
   int last_active_blocks() const override { return static_cast<int>(active_.size()); }
 
  private:

@@ -103,8 +103,8 @@ VolumeSpec Spec() {
   VolumeSpec spec;
   spec.origin_W = {-0.128f, -0.128f, -0.032f};
   spec.voxel_size_m = 0.004f;
-  spec.blocks[0] = spec.blocks[1] = 8;  // 0.256 m
-  spec.blocks[2] = 5;                   // 0.16 m
+  spec.blocks[0] = spec.blocks[1] = 64 / kBlockSide;  // 0.256 m
+  spec.blocks[2] = 40 / kBlockSide;                   // 0.16 m
   spec.truncation_m = 0.016f;
   spec.relevancy_channels = 2;
   return spec;

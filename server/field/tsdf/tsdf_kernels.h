@@ -1,5 +1,5 @@
 // Per-voxel numerics of TSDF fusion with colour and relevancy channels, shared verbatim by the
-// CPU and CUDA backends. The volume is a dense grid of 8^3-voxel blocks stored block-major, so that
+// CPU and CUDA backends. The volume is a dense grid of 4^3-voxel blocks stored block-major, so that
 // a frame touches only the blocks its truncation band crosses and each block is one CUDA block.
 #pragma once
 
@@ -14,7 +14,7 @@ using kernels::Inverse;
 using kernels::Pose34f;
 using kernels::Vec3f;
 
-inline constexpr int kBlockSide = 8;
+inline constexpr int kBlockSide = 4;
 inline constexpr int kBlockVoxels = kBlockSide * kBlockSide * kBlockSide;
 
 struct VolumeSpec {

@@ -1,0 +1,27 @@
+// Small helpers shared by the benchmarks: argument handling, the machine's description, peak
+// memory and JSON output.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "absl/status/status.h"
+#include "common/util/arg_parser.h"
+
+namespace p2a::bench {
+
+// Parses args; prints help or the error (with help) and returns false with *exit_code set when
+// the benchmark should not run.
+bool ParseArgs(ArgParser* parser, const std::vector<std::string>& args, int* exit_code);
+
+int Fail(const absl::Status& status);
+
+// Peak resident memory of this process so far, in MiB.
+double PeakRssMib();
+
+// "N cores, CPU model" of this machine.
+std::string MachineDescription();
+
+absl::Status WriteText(const std::string& path, const std::string& text);
+
+}  // namespace p2a::bench

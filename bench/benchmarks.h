@@ -1,0 +1,15 @@
+// The subcommands of p2a-bench. Each takes its arguments (after the subcommand name) and returns
+// the process exit code.
+#pragma once
+
+#include <string>
+#include <vector>
+
+namespace p2a::bench {
+
+int RunRenderBench(const std::vector<std::string>& args);
+int RunOracleBench(const std::vector<std::string>& args);
+int RunLocalizationBench(const std::vector<std::string>& args);
+int RunFusionBench(const std::vector<std::string>& args);
+
+}  // namespace p2a::bench

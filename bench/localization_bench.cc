@@ -1,0 +1,397 @@
+// Localization benchmark (the paper's): for every scenario prompt, 10 scan views are fused into the
+// RGB-D relevancy field and 10 held-out views judge its most relevant point: projection accuracy
+// (the point projects onto the target's occlusion-free mask) and distance error (to the target's
+// surface). MLLM*, the single-view baseline, is scored the same way for each scan view in turn.
+#include <unistd.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <map>
+#include <nlohmann/json.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "absl/strings/str_format.h"
+#include "bench/bench_util.h"
+#include "bench/benchmarks.h"
+#include "bench/chart.h"
+#include "common/pointing/relevancy_mask.h"
+#include "server/field/single_view.h"
+#include "server/field/tsdf/rgbd_field.h"
+#include "sim/ground_truth.h"
+#include "sim/oracle.h"
+#include "sim/renderer.h"
+#include "sim/scan_planner.h"
+#include "sim/scenario.h"
+
+namespace p2a::bench {
+namespace {
+
+// A scenario rendered once: scan frames with (noisy) depth, ground truth of scan and held-out
+// views.
+struct PreparedScenario {
+  const sim::Scenario* scenario = nullptr;
+  std::vector<PosedFrame> scan;
+  std::vector<sim::ViewGroundTruth> scan_truth;
+  std::vector<sim::ViewGroundTruth> eval_truth;
+};
+
+struct Config {
+  bool verbose = false;
+  sim::OracleOptions oracle;
+  double sigma_at_640 = kReferenceMaskSigmaPx;
+  AnswerOptions answer;
+  int downsample = 1;
+  RgbdFieldOptions field;
+};
+
+// Per-prompt scores, collected per method and category.
+struct Scores {
+  std::vector<double> accuracy;  // one per trial: share of judging views hit
+  std::vector<double> distance;  // one per trial that produced a point
+  int trials_without_point = 0;
+
+  double MeanAccuracy() const {
+    double sum = 0;
+    for (double a : accuracy) sum += a;
+    return accuracy.empty() ? 0 : sum / accuracy.size();
+  }
+  double MedianDistance() const {
+    if (distance.empty()) return NAN;
+    std::vector<double> d = distance;
+    std::nth_element(d.begin(), d.begin() + d.size() / 2, d.end());
+    return d[d.size() / 2];
+  }
+  void Add(const Scores& o) {
+    accuracy.insert(accuracy.end(), o.accuracy.begin(), o.accuracy.end());
+    distance.insert(distance.end(), o.distance.begin(), o.distance.end());
+    trials_without_point += o.trials_without_point;
+  }
+};
+
+using MethodScores = std::map<std::string, std::map<std::string, Scores>>;  // method, category
+
+absl::StatusOr<PreparedScenario> Prepare(const sim::Scenario& scenario, int views, bool noise,
+                                         uint64_t seed) {
+  PreparedScenario prepared;
+  prepared.scenario = &scenario;
+  const sim::SceneModel& scene = scenario.scene;
+  absl::StatusOr<PinholeCamera> camera = sim::D435iColorCamera();
+  if (!camera.ok()) return camera.status();
+  sim::ScanOptions scan_options =
+      sim::ScanOptionsForWorkspace(scene.workspace_W().min(), scene.workspace_W().max());
+  scan_options.num_views = views;
+  absl::StatusOr<std::vector<CameraPose>> scan = sim::PlanScan(scan_options);
+  absl::StatusOr<std::vector<CameraPose>> eval = sim::PlanEvaluationViews(scan_options);
+  if (!scan.ok()) return scan.status();
+  if (!eval.ok()) return eval.status();
+  for (size_t i = 0; i < scan->size(); ++i) {
+    sim::RenderOptions options;
+    options.depth_noise.enabled = noise;
+    options.depth_noise.seed = seed + i;
+    absl::StatusOr<sim::RenderedView> view = sim::Render(scene, *camera, (*scan)[i], options);
+    if (!view.ok()) return view.status();
+    PosedFrame frame;
+    frame.id = absl::StrFormat("%s_%02d", scenario.name(), i);
+    frame.color = view->color;
+    frame.depth = view->depth;
+    frame.camera = *camera;
+    frame.pose = (*scan)[i];
+    prepared.scan.push_back(std::move(frame));
+    absl::StatusOr<sim::ViewGroundTruth> truth =
+        sim::ViewGroundTruth::Compute(scene, *camera, (*scan)[i]);
+    if (!truth.ok()) return truth.status();
+    prepared.scan_truth.push_back(std::move(*truth));
+  }
+  for (const CameraPose& pose : *eval) {
+    absl::StatusOr<sim::ViewGroundTruth> truth =
+        sim::ViewGroundTruth::Compute(scene, *camera, pose);
+    if (!truth.ok()) return truth.status();
+    prepared.eval_truth.push_back(std::move(*truth));
+  }
+  return prepared;
+}
+
+// Projection accuracy of p_W over the held-out views that could show a target, and its distance.
+void Judge(const PreparedScenario& s, const sim::Prompt& prompt, const Eigen::Vector3d& p_W,
+           Scores* scores) {
+  const sim::SceneModel& scene = s.scenario->scene;
+  int judging = 0, hits = 0;
+  for (const sim::ViewGroundTruth& view : s.eval_truth) {
+    bool could_show = false;
+    for (int label : prompt.target_labels) could_show |= view.unoccluded_pixels(label) > 0;
+    if (!could_show) continue;
+    ++judging;
+    const std::optional<Eigen::Vector2d> pixel =
+        view.camera().Project(view.pose().WorldToCamera(p_W));
+    if (!pixel) continue;
+    for (int label : prompt.target_labels) {
+      if (sim::PixelOnPart(scene, label, view.camera(), view.pose(), *pixel)) {
+        ++hits;
+        break;
+      }
+    }
+  }
+  scores->accuracy.push_back(judging > 0 ? static_cast<double>(hits) / judging : 0.0);
+  double distance = INFINITY;
+  for (int label : prompt.target_labels) {
+    distance = std::min(distance, sim::DistanceToPart(scene, label, p_W));
+  }
+  scores->distance.push_back(distance);
+}
+
+// The part nearest to p_W, for diagnosis.
+std::string NearestPart(const sim::SceneModel& scene, const Eigen::Vector3d& p_W) {
+  int best = 0;
+  double best_d = INFINITY;
+  for (int label = 1; label < scene.num_labels(); ++label) {
+    const double d = sim::DistanceToPart(scene, label, p_W);
+    if (d < best_d) {
+      best_d = d;
+      best = label;
+    }
+  }
+  return absl::StrFormat("%s (%.1f mm)", scene.LabelName(best), best_d * 1e3);
+}
+
+void PrintPromptDetail(const PreparedScenario& s, const sim::Prompt& prompt,
+                       const std::vector<sim::OracleAnswer>& answers, const FieldAnswer& answer,
+                       const Scores& scores) {
+  std::string kinds;
+  for (const sim::OracleAnswer& a : answers) kinds += sim::AnswerKindName(a.kind)[0];
+  std::printf("  %-12s %-45.45s acc %3.0f%%  views %s  best on %s, rel %.2f, %zu modes\n",
+              s.scenario->name().c_str(), prompt.text.c_str(), 100 * scores.accuracy.back(),
+              kinds.c_str(), NearestPart(s.scenario->scene, answer.best_W.cast<double>()).c_str(),
+              answer.best_relevancy, answer.modes.size());
+}
+
+PosedFrame Downsampled(const PosedFrame& frame, int ratio) {
+  if (ratio == 1) return frame;
+  PosedFrame out = frame;
+  const cv::Size size(frame.color.cols / ratio, frame.color.rows / ratio);
+  cv::resize(frame.color, out.color, size, 0, 0, cv::INTER_AREA);
+  cv::resize(frame.depth, out.depth, size, 0, 0, cv::INTER_NEAREST);
+  out.camera = *frame.camera.Rescaled(size.width, size.height);
+  return out;
+}
+
+// Runs both methods on one scenario under one configuration.
+absl::Status Evaluate(const PreparedScenario& s, const Config& config, MethodScores* scores) {
+  const std::vector<sim::Prompt>& prompts = s.scenario->prompts;
+  absl::StatusOr<std::unique_ptr<RgbdField>> field = RgbdField::Create(
+      s.scenario->scene.workspace_W(), static_cast<int>(prompts.size()), config.field);
+  if (!field.ok()) return field.status();
+  const sim::Oracle oracle(s.scenario->scene, config.oracle);
+  std::vector<std::vector<sim::OracleAnswer>> answers(prompts.size());
+  for (size_t v = 0; v < s.scan.size(); ++v) {
+    const PosedFrame frame = Downsampled(s.scan[v], config.downsample);
+    absl::StatusOr<int> index = (*field)->AddFrame(frame);
+    if (!index.ok()) return index.status();
+    const double sigma = MaskSigmaPx(frame.camera.width(), config.sigma_at_640);
+    for (size_t p = 0; p < prompts.size(); ++p) {
+      answers[p].push_back(oracle.Answer(prompts[p], s.scan_truth[v]));
+      const std::vector<float> mask = RelevancyMask(answers[p].back().points, frame.camera.width(),
+                                                    frame.camera.height(), sigma);
+      if (absl::Status st = (*field)->AddMask(*index, static_cast<int>(p), mask); !st.ok()) {
+        return st;
+      }
+    }
+  }
+  absl::StatusOr<PointCloud> cloud = (*field)->ExtractCloud();
+  if (!cloud.ok()) return cloud.status();
+  for (size_t p = 0; p < prompts.size(); ++p) {
+    const std::string category(sim::CategoryName(prompts[p].category));
+    absl::StatusOr<FieldAnswer> answer =
+        FindAnswer(*cloud, RelevancyChannelName(static_cast<int>(p)), config.answer);
+    Scores& fused = (*scores)["point2act_rgbd"][category];
+    if (!answer.ok() || answer->best_relevancy <= 0) {
+      fused.accuracy.push_back(0);
+      ++fused.trials_without_point;
+    } else {
+      Judge(s, prompts[p], answer->best_W.cast<double>(), &fused);
+    }
+    if (config.verbose) PrintPromptDetail(s, prompts[p], answers[p], *answer, fused);
+    Scores& single = (*scores)["mllm_star"][category];
+    for (size_t v = 0; v < s.scan.size(); ++v) {
+      ViewAnswer view{s.scan[v].camera, s.scan[v].pose, s.scan[v].depth, answers[p][v].points};
+      const std::optional<Eigen::Vector3d> point = UnprojectSingleView(view);
+      if (!point) {
+        single.accuracy.push_back(0);
+        ++single.trials_without_point;
+      } else {
+        Judge(s, prompts[p], *point, &single);
+      }
+    }
+  }
+  return absl::OkStatus();
+}
+
+absl::StatusOr<MethodScores> EvaluateAll(const std::vector<PreparedScenario>& prepared,
+                                         const Config& config) {
+  MethodScores scores;
+  for (const PreparedScenario& s : prepared) {
+    if (absl::Status st = Evaluate(s, config, &scores); !st.ok()) return st;
+  }
+  for (auto& [method, categories] : scores) {
+    Scores all;
+    for (const auto& [category, c] : categories) all.Add(c);
+    categories["overall"] = all;
+  }
+  return scores;
+}
+
+nlohmann::json ScoresJson(const Scores& s) {
+  return {{"projection_accuracy", s.MeanAccuracy()},
+          {"median_distance_error_m", s.MedianDistance()},
+          {"trials", s.accuracy.size()},
+          {"trials_without_point", s.trials_without_point}};
+}
+
+}  // namespace
+
+int RunLocalizationBench(const std::vector<std::string>& args) {
+  ArgParser parser(
+      "p2a-bench localization [options]",
+      "Projection accuracy and distance error of the most relevant 3D point, for Point2Act\n"
+      "RGB-D (10 views fused) and the single-view baseline MLLM* (each scan view in turn),\n"
+      "per prompt category, over the built-in scenario library, with the oracle MLLM.");
+  parser.AddOption("preset", "oracle preset: easy, default, hard, or all", "all");
+  parser.AddOption("views", "scan views per scenario", "10");
+  parser.AddOption("voxel", "field voxel size in metres", "0.002");
+  parser.AddOption("seed", "oracle and depth-noise seed", "0");
+  parser.AddOption("sigma", "relevancy mask sigma in pixels at 640x360", "4");
+  parser.AddOption("smoothing", "answer smoothing radius in metres", "0.02");
+  parser.AddOption("device", "fusion backend: cpu or cuda", "cpu");
+  parser.AddFlag("clean-depth", "render depth without the RealSense-like noise and dropout");
+  parser.AddFlag("sweep",
+                 "also sweep the mask sigma and the image downsample ratio (default preset)");
+  parser.AddFlag("verbose", "print each prompt's oracle answers and where its answer landed");
+  parser.AddOption("json", "write the results to this JSON file", std::nullopt);
+  parser.AddOption("chart", "write a bar chart PNG of projection accuracy", std::nullopt);
+  parser.AddOption("sweep-chart", "with --sweep: write the sweep's PNG here",
+                   "localization_sweep.png");
+  int code;
+  if (!ParseArgs(&parser, args, &code)) return code;
+  absl::StatusOr<int> views = parser.IntOption("views");
+  absl::StatusOr<int> seed = parser.IntOption("seed");
+  absl::StatusOr<double> voxel = parser.DoubleOption("voxel");
+  absl::StatusOr<ComputeDevice> device = ParseComputeDevice(*parser.option("device"));
+  for (const absl::Status& st : {views.status(), seed.status(), voxel.status(), device.status()}) {
+    if (!st.ok()) return Fail(st);
+  }
+  if (*views < 1) return Fail(absl::InvalidArgumentError("--views must be >= 1"));
+  std::vector<std::string> presets = sim::OraclePresetNames();
+  if (*parser.option("preset") != "all") presets = {*parser.option("preset")};
+
+  absl::StatusOr<std::vector<sim::Scenario>> library = sim::LoadBuiltinLibrary();
+  if (!library.ok()) return Fail(library.status());
+  const auto start = std::chrono::steady_clock::now();
+  std::vector<PreparedScenario> prepared;
+  for (const sim::Scenario& scenario : *library) {
+    absl::StatusOr<PreparedScenario> p =
+        Prepare(scenario, *views, !parser.flag("clean-depth"), static_cast<uint64_t>(*seed));
+    if (!p.ok()) return Fail(p.status());
+    prepared.push_back(std::move(*p));
+    if (isatty(STDERR_FILENO)) {
+      std::fprintf(stderr, "\rrendered %zu/%zu scenarios", prepared.size(), library->size());
+    }
+  }
+  if (isatty(STDERR_FILENO)) std::fprintf(stderr, "\n");
+
+  Config base;
+  base.field.voxel_size_m = *voxel;
+  base.field.device = *device;
+  base.verbose = parser.flag("verbose");
+  absl::StatusOr<double> sigma = parser.DoubleOption("sigma");
+  absl::StatusOr<double> smoothing = parser.DoubleOption("smoothing");
+  if (!sigma.ok()) return Fail(sigma.status());
+  if (!smoothing.ok()) return Fail(smoothing.status());
+  base.sigma_at_640 = *sigma;
+  base.answer.smoothing_radius_m = static_cast<float>(*smoothing);
+  nlohmann::json doc = {{"benchmark", "localization"},
+                        {"views", *views},
+                        {"voxel_m", *voxel},
+                        {"depth_noise", !parser.flag("clean-depth")},
+                        {"scenarios", library->size()},
+                        {"machine", MachineDescription()}};
+  std::vector<Series> bars = {{"Point2Act RGB-D", {}}, {"MLLM*", {}}};
+  std::printf("%-8s %-15s %-14s %10s %12s %8s\n", "preset", "method", "category", "proj. acc.",
+              "median dist", "trials");
+  for (const std::string& preset : presets) {
+    absl::StatusOr<sim::OracleOptions> oracle = sim::OraclePreset(preset);
+    if (!oracle.ok()) return Fail(oracle.status());
+    Config config = base;
+    config.oracle = *oracle;
+    config.oracle.seed = static_cast<uint64_t>(*seed);
+    absl::StatusOr<MethodScores> scores = EvaluateAll(prepared, config);
+    if (!scores.ok()) return Fail(scores.status());
+    for (const auto& [method, categories] : *scores) {
+      for (const auto& [category, s] : categories) {
+        doc[method][preset][category == "overall" ? "overall" : category] = ScoresJson(s);
+        std::printf("%-8s %-15s %-14s %9.1f%% %10.1f mm %8zu\n", preset.c_str(), method.c_str(),
+                    category.c_str(), 100 * s.MeanAccuracy(), 1e3 * s.MedianDistance(),
+                    s.accuracy.size());
+      }
+      // The headline numbers sit at the top of each method and preset.
+      doc[method][preset]["projection_accuracy"] = categories.at("overall").MeanAccuracy();
+      doc[method][preset]["median_distance_error_m"] = categories.at("overall").MedianDistance();
+    }
+    bars[0].values.push_back(scores->at("point2act_rgbd").at("overall").MeanAccuracy());
+    bars[1].values.push_back(scores->at("mllm_star").at("overall").MeanAccuracy());
+  }
+
+  if (parser.flag("sweep")) {
+    absl::StatusOr<sim::OracleOptions> oracle = sim::OraclePreset("default");
+    if (!oracle.ok()) return Fail(oracle.status());
+    const std::vector<double> sigmas = {1, 2, 4, 8, 16}, ratios = {1, 2, 4, 8};
+    Series by_sigma{"accuracy vs sigma (px at 640)", {}}, by_ratio{"accuracy vs downsample", {}};
+    for (double sigma : sigmas) {
+      Config config = base;
+      config.oracle = *oracle;
+      config.sigma_at_640 = sigma;
+      absl::StatusOr<MethodScores> s = EvaluateAll(prepared, config);
+      if (!s.ok()) return Fail(s.status());
+      by_sigma.values.push_back(s->at("point2act_rgbd").at("overall").MeanAccuracy());
+      doc["sweep"]["sigma"].push_back(
+          {{"sigma_px_at_640", sigma}, {"projection_accuracy", by_sigma.values.back()}});
+      std::printf("sweep sigma %4.0f px: %.1f%%\n", sigma, 100 * by_sigma.values.back());
+    }
+    for (double ratio : ratios) {
+      Config config = base;
+      config.oracle = *oracle;
+      config.downsample = static_cast<int>(ratio);
+      absl::StatusOr<MethodScores> s = EvaluateAll(prepared, config);
+      if (!s.ok()) return Fail(s.status());
+      by_ratio.values.push_back(s->at("point2act_rgbd").at("overall").MeanAccuracy());
+      doc["sweep"]["downsample"].push_back(
+          {{"ratio", ratio}, {"projection_accuracy", by_ratio.values.back()}});
+      std::printf("sweep downsample 1/%.0f: %.1f%%\n", ratio, 100 * by_ratio.values.back());
+    }
+    const std::string path = *parser.option("sweep-chart");
+    absl::Status st = WriteLineChart(path, "Point2Act RGB-D projection accuracy: mask sigma",
+                                     sigmas, "sigma (px at 640x360)", {by_sigma}, 1.0, "accuracy");
+    if (st.ok()) {
+      const std::string ratio_path = path.substr(0, path.rfind('.')) + "_downsample.png";
+      st = WriteLineChart(ratio_path, "Point2Act RGB-D projection accuracy: image downsample",
+                          ratios, "downsample ratio", {by_ratio}, 1.0, "accuracy");
+    }
+    if (!st.ok()) return Fail(st);
+  }
+  const double seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  doc["seconds"] = seconds;
+  doc["peak_rss_mib"] = PeakRssMib();
+  std::printf("%.1f s, peak memory %.0f MiB\n", seconds, PeakRssMib());
+  if (std::optional<std::string> chart = parser.option("chart")) {
+    absl::Status st = WriteBarChart(*chart, "Projection accuracy by oracle preset", presets, bars,
+                                    1.0, "projection accuracy");
+    if (!st.ok()) return Fail(st);
+  }
+  if (std::optional<std::string> json = parser.option("json")) {
+    if (absl::Status st = WriteText(*json, doc.dump(2) + "\n"); !st.ok()) return Fail(st);
+  }
+  return 0;
+}
+
+}  // namespace p2a::bench

@@ -1,0 +1,34 @@
+// p2a-bench: runs one of the project's benchmarks. Results and the commands that produced them
+// are recorded in bench/RESULTS.md.
+#include <cstdio>
+#include <string>
+#include <vector>
+
+#include "bench/benchmarks.h"
+
+namespace {
+
+constexpr char kUsage[] =
+    "usage: p2a-bench BENCHMARK [options]\n\n"
+    "benchmarks:\n"
+    "  render   time the simulator's renderer (p2a-bench render --help)\n"
+    "  oracle   single-view accuracy of the oracle MLLM over the scenario library\n"
+    "  localization  projection accuracy and distance error: Point2Act RGB-D vs MLLM*\n"
+    "  fusion   TSDF + relevancy fusion speed: CPU vs Open3D (and CUDA via p2a-fusion-bench)\n";
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  const std::vector<std::string> args(argv + 1, argv + argc);
+  if (args.empty() || args[0] == "--help" || args[0] == "-h" || args[0] == "help") {
+    std::printf("%s", kUsage);
+    return args.empty() ? 2 : 0;
+  }
+  const std::vector<std::string> rest(args.begin() + 1, args.end());
+  if (args[0] == "render") return p2a::bench::RunRenderBench(rest);
+  if (args[0] == "oracle") return p2a::bench::RunOracleBench(rest);
+  if (args[0] == "localization") return p2a::bench::RunLocalizationBench(rest);
+  if (args[0] == "fusion") return p2a::bench::RunFusionBench(rest);
+  std::fprintf(stderr, "error: unknown benchmark '%s'\n\n%s", args[0].c_str(), kUsage);
+  return 2;
+}

@@ -1,0 +1,70 @@
+#include "server/field/tsdf/frame_pack.h"
+
+#include <cstring>
+#include <fstream>
+
+namespace p2a::tsdf {
+namespace {
+
+constexpr char kMagic[8] = {'P', '2', 'A', 'F', 'R', 'M', 'S', '1'};
+
+template <typename T>
+void Write(std::ofstream& out, const T& value) {
+  out.write(reinterpret_cast<const char*>(&value), sizeof(T));
+}
+template <typename T>
+void WriteVector(std::ofstream& out, const std::vector<T>& v) {
+  out.write(reinterpret_cast<const char*>(v.data()),
+            static_cast<std::streamsize>(v.size() * sizeof(T)));
+}
+template <typename T>
+bool Read(std::ifstream& in, T* value) {
+  return static_cast<bool>(in.read(reinterpret_cast<char*>(value), sizeof(T)));
+}
+template <typename T>
+bool ReadVector(std::ifstream& in, size_t n, std::vector<T>* v) {
+  v->resize(n);
+  return static_cast<bool>(
+      in.read(reinterpret_cast<char*>(v->data()), static_cast<std::streamsize>(n * sizeof(T))));
+}
+
+}  // namespace
+
+std::string WriteFramePack(const FramePack& pack, const std::string& path) {
+  std::ofstream out(path, std::ios::binary | std::ios::trunc);
+  if (!out) return "cannot write " + path;
+  out.write(kMagic, sizeof(kMagic));
+  Write(out, pack.spec);
+  Write(out, static_cast<uint32_t>(pack.frames.size()));
+  for (const PackedFrame& f : pack.frames) {
+    Write(out, f.camera);
+    Write(out, f.X_CW);
+    WriteVector(out, f.depth_m);
+    WriteVector(out, f.color_bgr);
+    WriteVector(out, f.mask);
+  }
+  return out ? "" : "error writing " + path;
+}
+
+std::string ReadFramePack(const std::string& path, FramePack* pack) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) return "cannot open " + path;
+  char magic[sizeof(kMagic)];
+  if (!in.read(magic, sizeof(magic)) || std::memcmp(magic, kMagic, sizeof(kMagic)) != 0) {
+    return path + " is not a frame pack";
+  }
+  uint32_t count = 0;
+  if (!Read(in, &pack->spec) || !Read(in, &count)) return path + ": truncated header";
+  pack->frames.resize(count);
+  for (PackedFrame& f : pack->frames) {
+    if (!Read(in, &f.camera) || !Read(in, &f.X_CW)) return path + ": truncated frame";
+    const size_t n = static_cast<size_t>(f.camera.width) * f.camera.height;
+    if (!ReadVector(in, n, &f.depth_m) || !ReadVector(in, 3 * n, &f.color_bgr) ||
+        !ReadVector(in, n, &f.mask)) {
+      return path + ": truncated frame data";
+    }
+  }
+  return "";
+}
+
+}  // namespace p2a::tsdf

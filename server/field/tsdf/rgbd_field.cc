@@ -1,0 +1,114 @@
+#include "server/field/tsdf/rgbd_field.h"
+
+#include <cmath>
+
+#include "absl/strings/str_format.h"
+
+namespace p2a {
+
+absl::StatusOr<std::unique_ptr<RgbdField>> RgbdField::Create(const Eigen::AlignedBox3d& workspace_W,
+                                                             int prompts,
+                                                             const RgbdFieldOptions& options) {
+  if (workspace_W.isEmpty() || (workspace_W.sizes().array() <= 0).any()) {
+    return absl::InvalidArgumentError("workspace box must have a positive size on every axis");
+  }
+  if (!(options.voxel_size_m >= 0.0005 && options.voxel_size_m <= 0.05)) {
+    return absl::InvalidArgumentError(
+        absl::StrFormat("voxel_size_m must lie in [0.0005, 0.05], got %g", options.voxel_size_m));
+  }
+  if (!(options.truncation_m >= options.voxel_size_m)) {
+    return absl::InvalidArgumentError(
+        absl::StrFormat("truncation_m must be at least voxel_size_m (%g), got %g",
+                        options.voxel_size_m, options.truncation_m));
+  }
+  if (prompts < 1 || prompts > 16) {
+    return absl::InvalidArgumentError(
+        absl::StrFormat("a field holds 1 to 16 prompts, got %d", prompts));
+  }
+  tsdf::VolumeSpec spec;
+  Eigen::Vector3d lo = workspace_W.min();
+  lo.z() -= options.floor_margin_m;
+  spec.origin_W = {static_cast<float>(lo.x()), static_cast<float>(lo.y()),
+                   static_cast<float>(lo.z())};
+  spec.voxel_size_m = static_cast<float>(options.voxel_size_m);
+  spec.truncation_m = static_cast<float>(options.truncation_m);
+  spec.max_depth_m = static_cast<float>(options.max_depth_m);
+  spec.relevancy_channels = prompts;
+  const Eigen::Vector3d size = workspace_W.max() - lo;
+  for (int a = 0; a < 3; ++a) {
+    spec.blocks[a] =
+        static_cast<int>(std::ceil(size[a] / (options.voxel_size_m * tsdf::kBlockSide)));
+  }
+  std::unique_ptr<tsdf::TsdfFusion> fusion = options.device == ComputeDevice::kCuda
+                                                 ? tsdf::MakeCudaTsdfFusion(spec)
+                                                 : tsdf::MakeCpuTsdfFusion(spec);
+  if (!fusion) {
+    return absl::FailedPreconditionError(
+        "device cuda requested, but there is no CUDA device or the volume does not fit");
+  }
+  return std::unique_ptr<RgbdField>(new RgbdField(std::move(fusion), workspace_W));
+}
+
+absl::StatusOr<int> RgbdField::AddFrame(const PosedFrame& frame) {
+  if (frame.depth.empty() || frame.depth.type() != CV_32FC1) {
+    return absl::InvalidArgumentError(
+        absl::StrFormat("frame %s: the RGB-D field needs CV_32FC1 depth", frame.id));
+  }
+  if (frame.depth.cols != frame.camera.width() || frame.depth.rows != frame.camera.height() ||
+      frame.color.size() != frame.depth.size() || frame.color.type() != CV_8UC3) {
+    return absl::InvalidArgumentError(
+        absl::StrFormat("frame %s: colour %dx%d and depth %dx%d must match the camera's %dx%d",
+                        frame.id, frame.color.cols, frame.color.rows, frame.depth.cols,
+                        frame.depth.rows, frame.camera.width(), frame.camera.height()));
+  }
+  KeptFrame kept{frame.depth.isContinuous() ? frame.depth : frame.depth.clone(),
+                 frame.camera.intrinsics(), frame.pose.X_CW().ToKernel()};
+  const cv::Mat color = frame.color.isContinuous() ? frame.color : frame.color.clone();
+  if (!fusion_->IntegrateGeometry(
+          {kept.depth.ptr<float>(), color.ptr<uint8_t>(), kept.camera, kept.X_CW})) {
+    return absl::InternalError("fusion backend failed to integrate the frame");
+  }
+  frames_.push_back(std::move(kept));
+  return static_cast<int>(frames_.size()) - 1;
+}
+
+absl::Status RgbdField::AddMask(int frame_index, int prompt, const std::vector<float>& mask) {
+  if (frame_index < 0 || frame_index >= frames()) {
+    return absl::InvalidArgumentError(
+        absl::StrFormat("frame index %d is not in [0, %d)", frame_index, frames()));
+  }
+  if (prompt < 0 || prompt >= prompts()) {
+    return absl::InvalidArgumentError(
+        absl::StrFormat("prompt index %d is not in [0, %d)", prompt, prompts()));
+  }
+  const KeptFrame& f = frames_[frame_index];
+  if (mask.size() != static_cast<size_t>(f.camera.width) * f.camera.height) {
+    return absl::InvalidArgumentError(
+        absl::StrFormat("mask has %d values, frame %d has %dx%d pixels", mask.size(), frame_index,
+                        f.camera.width, f.camera.height));
+  }
+  if (!fusion_->IntegrateRelevancy({f.depth.ptr<float>(), nullptr, f.camera, f.X_CW}, mask.data(),
+                                   prompt)) {
+    return absl::InternalError("fusion backend failed to integrate the mask");
+  }
+  return absl::OkStatus();
+}
+
+absl::StatusOr<PointCloud> RgbdField::ExtractCloud() const {
+  // The CPU volume is read in place: a copy would double the session's memory.
+  tsdf::VolumeData downloaded;
+  const tsdf::VolumeData* volume = fusion_->host_data();
+  if (volume == nullptr) {
+    if (!fusion_->Download(&downloaded)) {
+      return absl::InternalError("fusion backend download failed");
+    }
+    volume = &downloaded;
+  }
+  SurfaceExtractionOptions options;
+  options.crop_min_W = workspace_W_.min().cast<float>();
+  options.crop_min_W.z() -= static_cast<float>(spec().voxel_size_m * 4);  // keep the table top
+  options.crop_max_W = workspace_W_.max().cast<float>();
+  return ExtractSurface(*volume, options);
+}
+
+}  // namespace p2a

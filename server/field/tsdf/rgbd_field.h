@@ -1,0 +1,62 @@
+// The RGB-D relevancy field of one session: a TSDF with colour and one relevancy channel per
+// prompt over the workspace box. Frames join one at a time as they are captured (geometry at
+// once); each view's relevancy mask joins when the MLLM's answer for it arrives. The frames' depth
+// is kept, so a prompt added later is answered without a rescan.
+#pragma once
+
+#include <Eigen/Geometry>
+#include <memory>
+#include <vector>
+
+#include "absl/status/statusor.h"
+#include "common/geometry/point_cloud.h"
+#include "common/io/posed_frame.h"
+#include "common/util/compute_device.h"
+#include "server/field/answer.h"
+#include "server/field/tsdf/surface_extraction.h"
+#include "server/field/tsdf/tsdf_fusion.h"
+
+namespace p2a {
+
+struct RgbdFieldOptions {
+  double voxel_size_m = 0.002;
+  double truncation_m = 0.008;
+  double max_depth_m = 2.0;
+  // The volume reaches this far below the workspace box, so the table top is in it.
+  double floor_margin_m = 0.02;
+  ComputeDevice device = ComputeDevice::kCpu;
+};
+
+class RgbdField {
+ public:
+  // Errors name the option: a workspace with no volume, a voxel size out of range, no CUDA.
+  static absl::StatusOr<std::unique_ptr<RgbdField>> Create(const Eigen::AlignedBox3d& workspace_W,
+                                                           int prompts,
+                                                           const RgbdFieldOptions& options = {});
+
+  // Integrates a frame's geometry and colour; returns its index for AddMask. Needs depth.
+  absl::StatusOr<int> AddFrame(const PosedFrame& frame);
+  // mask: the frame's width * height relevancy in [0, 1] for prompt `prompt`.
+  absl::Status AddMask(int frame_index, int prompt, const std::vector<float>& mask);
+
+  // The surface inside the workspace (table included) with relevancy_<prompt> channels.
+  absl::StatusOr<PointCloud> ExtractCloud() const;
+
+  int frames() const { return static_cast<int>(frames_.size()); }
+  int prompts() const { return fusion_->spec().relevancy_channels; }
+  const tsdf::VolumeSpec& spec() const { return fusion_->spec(); }
+
+ private:
+  RgbdField(std::unique_ptr<tsdf::TsdfFusion> fusion, const Eigen::AlignedBox3d& workspace_W)
+      : fusion_(std::move(fusion)), workspace_W_(workspace_W) {}
+  struct KeptFrame {
+    cv::Mat depth;
+    kernels::CameraIntrinsics camera;
+    kernels::Pose34f X_CW;
+  };
+  std::unique_ptr<tsdf::TsdfFusion> fusion_;
+  Eigen::AlignedBox3d workspace_W_;
+  std::vector<KeptFrame> frames_;
+};
+
+}  // namespace p2a
