@@ -72,8 +72,7 @@ double CpuFusionMs(const tsdf::FramePack& pack, int repeats) {
     const auto start = std::chrono::steady_clock::now();
     for (const tsdf::PackedFrame& f : pack.frames) {
       const tsdf::FusionFrame frame{f.depth_m.data(), f.color_bgr.data(), f.camera, f.X_CW};
-      fusion->IntegrateGeometry(frame);
-      fusion->IntegrateRelevancy(frame, f.mask.data(), 0);
+      fusion->IntegrateRelevancy(fusion->IntegrateGeometry(frame), f.mask.data(), 0);
     }
     const double ms =
         std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();

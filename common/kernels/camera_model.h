@@ -42,7 +42,8 @@ P2A_HD void Undistort(const CameraIntrinsics& k, float xd, float yd, float* x, f
 // Projects a point in camera coordinates; returns false behind the camera (z <= 0).
 P2A_HD bool ProjectPoint(const CameraIntrinsics& k, Vec3f p_C, float* u, float* v) {
   if (!(p_C.z > 0.f)) return false;
-  float x = p_C.x / p_C.z, y = p_C.y / p_C.z;
+  const float inv_z = 1.f / p_C.z;  // one division instead of two: this runs per voxel
+  float x = p_C.x * inv_z, y = p_C.y * inv_z;
   if (HasDistortion(k)) Distort(k, x, y, &x, &y);
   *u = k.fx * x + k.cx;
   *v = k.fy * y + k.cy;

@@ -24,9 +24,8 @@ double FuseAll(TsdfFusion* fusion, const FramePack& pack, bool synchronize) {
   const auto start = std::chrono::steady_clock::now();
   for (const PackedFrame& f : pack.frames) {
     const FusionFrame frame{f.depth_m.data(), f.color_bgr.data(), f.camera, f.X_CW};
-    if (!fusion->IntegrateGeometry(frame) || !fusion->IntegrateRelevancy(frame, f.mask.data(), 0)) {
-      return -1;
-    }
+    const int index = fusion->IntegrateGeometry(frame);
+    if (index < 0 || !fusion->IntegrateRelevancy(index, f.mask.data(), 0)) return -1;
   }
 #if defined(P2A_WITH_CUDA)
   if (synchronize) cudaDeviceSynchronize();

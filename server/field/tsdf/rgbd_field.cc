@@ -61,15 +61,14 @@ absl::StatusOr<int> RgbdField::AddFrame(const PosedFrame& frame) {
                         frame.id, frame.color.cols, frame.color.rows, frame.depth.cols,
                         frame.depth.rows, frame.camera.width(), frame.camera.height()));
   }
-  KeptFrame kept{frame.depth.isContinuous() ? frame.depth : frame.depth.clone(),
-                 frame.camera.intrinsics(), frame.pose.X_CW().ToKernel()};
+  const cv::Mat depth = frame.depth.isContinuous() ? frame.depth : frame.depth.clone();
   const cv::Mat color = frame.color.isContinuous() ? frame.color : frame.color.clone();
-  if (!fusion_->IntegrateGeometry(
-          {kept.depth.ptr<float>(), color.ptr<uint8_t>(), kept.camera, kept.X_CW})) {
-    return absl::InternalError("fusion backend failed to integrate the frame");
-  }
-  frames_.push_back(std::move(kept));
-  return static_cast<int>(frames_.size()) - 1;
+  const int index =
+      fusion_->IntegrateGeometry({depth.ptr<float>(), color.ptr<uint8_t>(),
+                                  frame.camera.intrinsics(), frame.pose.X_CW().ToKernel()});
+  if (index < 0) return absl::InternalError("fusion backend failed to integrate the frame");
+  frame_pixels_.push_back(depth.total());
+  return index;
 }
 
 absl::Status RgbdField::AddMask(int frame_index, int prompt, const std::vector<float>& mask) {
@@ -81,14 +80,12 @@ absl::Status RgbdField::AddMask(int frame_index, int prompt, const std::vector<f
     return absl::InvalidArgumentError(
         absl::StrFormat("prompt index %d is not in [0, %d)", prompt, prompts()));
   }
-  const KeptFrame& f = frames_[frame_index];
-  if (mask.size() != static_cast<size_t>(f.camera.width) * f.camera.height) {
-    return absl::InvalidArgumentError(
-        absl::StrFormat("mask has %d values, frame %d has %dx%d pixels", mask.size(), frame_index,
-                        f.camera.width, f.camera.height));
+  if (mask.size() != frame_pixels_[frame_index]) {
+    return absl::InvalidArgumentError(absl::StrFormat("mask has %d values, frame %d has %d pixels",
+                                                      mask.size(), frame_index,
+                                                      frame_pixels_[frame_index]));
   }
-  if (!fusion_->IntegrateRelevancy({f.depth.ptr<float>(), nullptr, f.camera, f.X_CW}, mask.data(),
-                                   prompt)) {
+  if (!fusion_->IntegrateRelevancy(frame_index, mask.data(), prompt)) {
     return absl::InternalError("fusion backend failed to integrate the mask");
   }
   return absl::OkStatus();

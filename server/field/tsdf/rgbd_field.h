@@ -1,7 +1,7 @@
 // The RGB-D relevancy field of one session: a TSDF with colour and one relevancy channel per
 // prompt over the workspace box. Frames join one at a time as they are captured (geometry at
-// once); each view's relevancy mask joins when the MLLM's answer for it arrives. The frames' depth
-// is kept, so a prompt added later is answered without a rescan.
+// once); each view's relevancy mask joins when the MLLM's answer for it arrives. The fusion keeps
+// the frames' depth, so a prompt added later is answered without a rescan.
 #pragma once
 
 #include <Eigen/Geometry>
@@ -42,21 +42,16 @@ class RgbdField {
   // The surface inside the workspace (table included) with relevancy_<prompt> channels.
   absl::StatusOr<PointCloud> ExtractCloud() const;
 
-  int frames() const { return static_cast<int>(frames_.size()); }
+  int frames() const { return fusion_->frames(); }
   int prompts() const { return fusion_->spec().relevancy_channels; }
   const tsdf::VolumeSpec& spec() const { return fusion_->spec(); }
 
  private:
   RgbdField(std::unique_ptr<tsdf::TsdfFusion> fusion, const Eigen::AlignedBox3d& workspace_W)
       : fusion_(std::move(fusion)), workspace_W_(workspace_W) {}
-  struct KeptFrame {
-    cv::Mat depth;
-    kernels::CameraIntrinsics camera;
-    kernels::Pose34f X_CW;
-  };
-  std::unique_ptr<tsdf::TsdfFusion> fusion_;
+  std::unique_ptr<tsdf::TsdfFusion> fusion_;  // keeps the frames' depth for later masks
   Eigen::AlignedBox3d workspace_W_;
-  std::vector<KeptFrame> frames_;
+  std::vector<size_t> frame_pixels_;
 };
 
 }  // namespace p2a

@@ -90,7 +90,7 @@ void FuseAndCheck(const Dataset& dataset, const std::vector<size_t>& indices, fl
   std::vector<PosedFrame> frames;
   for (size_t i : indices) {
     frames.push_back(*dataset.Load(i));
-    ASSERT_TRUE(fusion->IntegrateGeometry(AsFusionFrame(frames.back())));
+    ASSERT_GE(fusion->IntegrateGeometry(AsFusionFrame(frames.back())), 0);
   }
   tsdf::VolumeData volume;
   ASSERT_TRUE(fusion->Download(&volume));

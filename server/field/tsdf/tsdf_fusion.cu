@@ -1,5 +1,7 @@
-// CUDA backend of TsdfFusion: one thread per pixel marks blocks, the marked blocks are compacted
-// into a list, and one CUDA block (a thread per voxel) integrates each active voxel block.
+// CUDA backend of TsdfFusion: one thread per sampled pixel marks blocks, the marked blocks are
+// compacted into the frame's active list, and each active voxel block is integrated by one CUDA
+// block (a thread per voxel). Frames stay on the device for their later relevancy masks, and the
+// active count never comes back to the host on the integration path: kernels read it themselves.
 #include <cuda_runtime.h>
 
 #include <cstdio>
@@ -8,6 +10,8 @@
 
 namespace p2a::tsdf {
 namespace {
+
+constexpr int kIntegrationGrid = 2048;  // CUDA blocks striding over the active list
 
 bool Check(cudaError_t e, const char* what) {
   if (e == cudaSuccess) return true;
@@ -29,22 +33,26 @@ __global__ void CompactKernel(int blocks, uint8_t* marked, int* active, int* cou
   active[atomicAdd(count, 1)] = b;
 }
 
-__global__ void GeometryKernel(VolumeSpec s, FrameView f, const int* active, float* tsdf,
-                               float* weight, uint8_t* color) {
-  const int b = active[blockIdx.x], l = threadIdx.x;
-  int x, y, z;
-  VoxelCoords(s, b, l, &x, &y, &z);
-  IntegrateGeometryVoxel(s, f, static_cast<int64_t>(b) * kBlockVoxels + l, VoxelCentre(s, x, y, z),
-                         tsdf, weight, color);
+__global__ void GeometryKernel(VolumeSpec s, FrameView f, const int* active, const int* count,
+                               float* tsdf, float* weight, uint8_t* color) {
+  for (int i = blockIdx.x; i < *count; i += gridDim.x) {
+    const int b = active[i], l = threadIdx.x;
+    int x, y, z;
+    VoxelCoords(s, b, l, &x, &y, &z);
+    IntegrateGeometryVoxel(s, f, static_cast<int64_t>(b) * kBlockVoxels + l,
+                           VoxelCentre(s, x, y, z), tsdf, weight, color);
+  }
 }
 
 __global__ void RelevancyKernel(VolumeSpec s, FrameView f, const float* mask, const int* active,
-                                float* relevancy, float* relevancy_weight) {
-  const int b = active[blockIdx.x], l = threadIdx.x;
-  int x, y, z;
-  VoxelCoords(s, b, l, &x, &y, &z);
-  IntegrateRelevancyVoxel(s, f, mask, static_cast<int64_t>(b) * kBlockVoxels + l,
-                          VoxelCentre(s, x, y, z), relevancy, relevancy_weight);
+                                const int* count, float* relevancy, float* relevancy_weight) {
+  for (int i = blockIdx.x; i < *count; i += gridDim.x) {
+    const int b = active[i], l = threadIdx.x;
+    int x, y, z;
+    VoxelCoords(s, b, l, &x, &y, &z);
+    IntegrateRelevancyVoxel(s, f, mask, static_cast<int64_t>(b) * kBlockVoxels + l,
+                            VoxelCentre(s, x, y, z), relevancy, relevancy_weight);
+  }
 }
 
 template <typename T>
@@ -60,10 +68,11 @@ class CudaTsdfFusion final : public TsdfFusion {
     for (void* p :
          {static_cast<void*>(tsdf_), static_cast<void*>(weight_), static_cast<void*>(color_),
           static_cast<void*>(relevancy_), static_cast<void*>(relevancy_weight_),
-          static_cast<void*>(marked_), static_cast<void*>(active_), static_cast<void*>(count_),
-          static_cast<void*>(depth_), static_cast<void*>(image_), static_cast<void*>(mask_)}) {
+          static_cast<void*>(marked_), static_cast<void*>(counts_), static_cast<void*>(image_),
+          static_cast<void*>(mask_)}) {
       cudaFree(p);
     }
+    for (void* arena : arenas_) cudaFree(arena);
   }
 
   bool Init() {
@@ -72,7 +81,7 @@ class CudaTsdfFusion final : public TsdfFusion {
         !Alloc(&color_, 4 * n, "color") || !Alloc(&relevancy_, channels * n, "relevancy") ||
         !Alloc(&relevancy_weight_, channels * n, "relevancy weight") ||
         !Alloc(&marked_, spec_.block_count(), "marks") ||
-        !Alloc(&active_, spec_.block_count(), "active") || !Alloc(&count_, 1, "count")) {
+        !Alloc(&counts_, kMaxFrames, "active counts")) {
       return false;
     }
     // tsdf starts at 1 (unobserved free space); everything else at 0.
@@ -83,34 +92,51 @@ class CudaTsdfFusion final : public TsdfFusion {
            Check(cudaMemset(color_, 0, 4 * n), "color init") &&
            Check(cudaMemset(relevancy_, 0, channels * n * sizeof(float)), "relevancy init") &&
            Check(cudaMemset(relevancy_weight_, 0, channels * n * sizeof(float)), "weight init") &&
-           Check(cudaMemset(marked_, 0, spec_.block_count()), "marks init");
+           Check(cudaMemset(marked_, 0, spec_.block_count()), "marks init") &&
+           Check(cudaMemset(counts_, 0, kMaxFrames * sizeof(int)), "counts init");
   }
 
-  bool IntegrateGeometry(const FusionFrame& frame) override {
-    FrameView view;
-    if (!Upload(frame, &view) || !FindActiveBlocks(view)) return false;
-    if (active_count_ > 0) {
-      GeometryKernel<<<active_count_, kBlockVoxels>>>(spec_, view, active_, tsdf_, weight_, color_);
+  int IntegrateGeometry(const FusionFrame& frame) override {
+    if (frames() >= kMaxFrames) {
+      std::fprintf(stderr, "CUDA fusion holds at most %d frames\n", kMaxFrames);
+      return -1;
     }
-    return Check(cudaGetLastError(), "geometry kernel");
+    const size_t pixels = static_cast<size_t>(frame.camera.width) * frame.camera.height;
+    KeptFrame kept{nullptr, nullptr, counts_ + frames(), frame.camera, frame.X_CW};
+    if (!AllocateFrame(pixels, &kept) || !EnsureImageBuffers(pixels) ||
+        !Check(
+            cudaMemcpy(kept.depth, frame.depth_m, pixels * sizeof(float), cudaMemcpyHostToDevice),
+            "depth upload") ||
+        (frame.color_bgr != nullptr &&
+         !Check(cudaMemcpy(image_, frame.color_bgr, 3 * pixels, cudaMemcpyHostToDevice),
+                "colour upload"))) {
+      return -1;
+    }
+    frames_.push_back(kept);
+    const FrameView view{kept.depth, frame.color_bgr ? image_ : nullptr, kept.camera, kept.X_CW};
+    const dim3 threads(16, 16);
+    const dim3 grid((frame.camera.width / 2 + 16) / 16, (frame.camera.height / 2 + 16) / 16);
+    MarkKernel<<<grid, threads>>>(spec_, view, Inverse(view.X_CW), marked_);
+    const int blocks = spec_.block_count();
+    CompactKernel<<<(blocks + 255) / 256, 256>>>(blocks, marked_, kept.active, kept.count);
+    GeometryKernel<<<kIntegrationGrid, kBlockVoxels>>>(spec_, view, kept.active, kept.count, tsdf_,
+                                                       weight_, color_);
+    if (!Check(cudaGetLastError(), "geometry kernels")) return -1;
+    return frames() - 1;
   }
 
-  bool IntegrateRelevancy(const FusionFrame& frame, const float* mask, int channel) override {
-    if (channel < 0 || channel >= spec_.relevancy_channels) return false;
-    FusionFrame depth_only = frame;
-    depth_only.color_bgr = nullptr;
-    FrameView view;
-    if (!Upload(depth_only, &view)) return false;
-    const size_t pixels = static_cast<size_t>(frame.camera.width) * frame.camera.height;
-    if (!Check(cudaMemcpy(mask_, mask, pixels * sizeof(float), cudaMemcpyHostToDevice), "mask") ||
-        !FindActiveBlocks(view)) {
+  bool IntegrateRelevancy(int frame_index, const float* mask, int channel) override {
+    if (!ValidRelevancyArgs(frame_index, channel)) return false;
+    const KeptFrame& f = frames_[frame_index];
+    const size_t pixels = static_cast<size_t>(f.camera.width) * f.camera.height;
+    if (!EnsureImageBuffers(pixels) ||
+        !Check(cudaMemcpy(mask_, mask, pixels * sizeof(float), cudaMemcpyHostToDevice), "mask")) {
       return false;
     }
     const size_t offset = static_cast<size_t>(channel) * spec_.voxel_count();
-    if (active_count_ > 0) {
-      RelevancyKernel<<<active_count_, kBlockVoxels>>>(
-          spec_, view, mask_, active_, relevancy_ + offset, relevancy_weight_ + offset);
-    }
+    const FrameView view{f.depth, nullptr, f.camera, f.X_CW};
+    RelevancyKernel<<<kIntegrationGrid, kBlockVoxels>>>(
+        spec_, view, mask_, f.active, f.count, relevancy_ + offset, relevancy_weight_ + offset);
     return Check(cudaGetLastError(), "relevancy kernel");
   }
 
@@ -131,53 +157,77 @@ class CudaTsdfFusion final : public TsdfFusion {
     return ok;
   }
 
-  int last_active_blocks() const override { return active_count_; }
+  int frames() const override { return static_cast<int>(frames_.size()); }
+
+  int active_blocks(int frame_index) const override {
+    int count = -1;
+    Check(cudaMemcpy(&count, frames_[frame_index].count, sizeof(int), cudaMemcpyDeviceToHost),
+          "active count");
+    return count;
+  }
 
  private:
-  bool Upload(const FusionFrame& frame, FrameView* view) {
-    const size_t pixels = static_cast<size_t>(frame.camera.width) * frame.camera.height;
-    if (pixels > pixel_capacity_) {
-      cudaFree(depth_);
-      cudaFree(image_);
-      cudaFree(mask_);
-      pixel_capacity_ = 0;
-      if (!Alloc(&depth_, pixels, "depth") || !Alloc(&image_, 3 * pixels, "image") ||
-          !Alloc(&mask_, pixels, "mask")) {
+  static constexpr int kMaxFrames = 1024;
+  static constexpr int kFramesPerArena = 16;
+
+  struct KeptFrame {
+    float* depth;
+    int* active;
+    int* count;  // in counts_
+    CameraIntrinsics camera;
+    Pose34f X_CW;
+  };
+
+  // A frame's device depth and active list, carved from arenas of kFramesPerArena slots sized for
+  // the session's first frame: cudaMalloc per frame would cost more than integrating it.
+  bool AllocateFrame(size_t pixels, KeptFrame* f) {
+    const size_t blocks = spec_.block_count();
+    if (slot_pixels_ == 0) slot_pixels_ = pixels;
+    if (pixels != slot_pixels_) {  // an odd-sized frame gets a slot of its own
+      void* p = nullptr;
+      if (!Check(cudaMalloc(&p, pixels * sizeof(float) + blocks * sizeof(int)), "frame")) {
         return false;
       }
-      pixel_capacity_ = pixels;
+      arenas_.push_back(p);
+      f->depth = static_cast<float*>(p);
+      f->active = reinterpret_cast<int*>(f->depth + pixels);
+      return true;
     }
-    if (!Check(cudaMemcpy(depth_, frame.depth_m, pixels * sizeof(float), cudaMemcpyHostToDevice),
-               "depth upload")) {
-      return false;
+    const size_t slot_bytes = slot_pixels_ * sizeof(float) + blocks * sizeof(int);
+    if (free_slots_ == 0) {
+      void* p = nullptr;
+      if (!Check(cudaMalloc(&p, kFramesPerArena * slot_bytes), "frame arena")) return false;
+      arenas_.push_back(p);
+      next_slot_ = static_cast<char*>(p);
+      free_slots_ = kFramesPerArena;
     }
-    if (frame.color_bgr != nullptr &&
-        !Check(cudaMemcpy(image_, frame.color_bgr, 3 * pixels, cudaMemcpyHostToDevice),
-               "colour upload")) {
-      return false;
-    }
-    *view = {depth_, frame.color_bgr ? image_ : nullptr, frame.camera, frame.X_CW};
+    f->depth = reinterpret_cast<float*>(next_slot_);
+    f->active = reinterpret_cast<int*>(next_slot_ + slot_pixels_ * sizeof(float));
+    next_slot_ += slot_bytes;
+    --free_slots_;
     return true;
   }
 
-  bool FindActiveBlocks(const FrameView& view) {
-    const dim3 threads(16, 16);
-    const dim3 grid((view.camera.width / 2 + 16) / 16, (view.camera.height / 2 + 16) / 16);
-    MarkKernel<<<grid, threads>>>(spec_, view, Inverse(view.X_CW), marked_);
-    if (!Check(cudaMemset(count_, 0, sizeof(int)), "count reset")) return false;
-    const int blocks = spec_.block_count();
-    CompactKernel<<<(blocks + 255) / 256, 256>>>(blocks, marked_, active_, count_);
-    return Check(cudaGetLastError(), "mark kernels") &&
-           Check(cudaMemcpy(&active_count_, count_, sizeof(int), cudaMemcpyDeviceToHost),
-                 "active count");
+  bool EnsureImageBuffers(size_t pixels) {
+    if (pixels <= pixel_capacity_) return true;
+    cudaFree(image_);
+    cudaFree(mask_);
+    pixel_capacity_ = 0;
+    if (!Alloc(&image_, 3 * pixels, "image") || !Alloc(&mask_, pixels, "mask")) return false;
+    pixel_capacity_ = pixels;
+    return true;
   }
 
   float *tsdf_ = nullptr, *weight_ = nullptr, *relevancy_ = nullptr, *relevancy_weight_ = nullptr;
   uint8_t *color_ = nullptr, *marked_ = nullptr, *image_ = nullptr;
-  int *active_ = nullptr, *count_ = nullptr;
-  float *depth_ = nullptr, *mask_ = nullptr;
+  int* counts_ = nullptr;
+  float* mask_ = nullptr;
   size_t pixel_capacity_ = 0;
-  int active_count_ = 0;
+  std::vector<KeptFrame> frames_;
+  std::vector<void*> arenas_;
+  size_t slot_pixels_ = 0;
+  char* next_slot_ = nullptr;
+  int free_slots_ = 0;
 };
 
 }  // namespace

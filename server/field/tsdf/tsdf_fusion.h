@@ -36,19 +36,27 @@ class TsdfFusion {
   virtual ~TsdfFusion() = default;
   const VolumeSpec& spec() const { return spec_; }
 
-  // Returns false (the reason on stderr) when the backend failed.
-  virtual bool IntegrateGeometry(const FusionFrame& frame) = 0;
-  // mask: width * height values in [0, 1] for prompt channel `channel`.
-  virtual bool IntegrateRelevancy(const FusionFrame& frame, const float* mask, int channel) = 0;
+  // Integrates geometry and colour and keeps the frame's depth, pose and active blocks for its
+  // relevancy masks (which arrive later). Returns the frame's index, or -1 (the reason on stderr)
+  // when the backend failed.
+  virtual int IntegrateGeometry(const FusionFrame& frame) = 0;
+  // mask: the frame's width * height values in [0, 1] for prompt channel `channel`. False for a
+  // bad frame index or channel, or a backend failure.
+  virtual bool IntegrateRelevancy(int frame_index, const float* mask, int channel) = 0;
   // Copies the volume to the host.
   virtual bool Download(VolumeData* out) = 0;
   // The volume itself where it lives on the host (no copy), else nullptr.
   virtual const VolumeData* host_data() const { return nullptr; }
-  // Blocks the last frame touched (for statistics and benchmarks).
-  virtual int last_active_blocks() const = 0;
+  virtual int frames() const = 0;
+  // Blocks that frame's truncation band touched (for statistics and benchmarks).
+  virtual int active_blocks(int frame_index) const = 0;
 
  protected:
   explicit TsdfFusion(const VolumeSpec& spec) : spec_(spec) {}
+  bool ValidRelevancyArgs(int frame_index, int channel) const {
+    return frame_index >= 0 && frame_index < frames() && channel >= 0 &&
+           channel < spec_.relevancy_channels;
+  }
   VolumeSpec spec_;
 };
 

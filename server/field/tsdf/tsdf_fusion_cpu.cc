@@ -23,21 +23,29 @@ class CpuTsdfFusion final : public TsdfFusion {
   explicit CpuTsdfFusion(const VolumeSpec& spec)
       : TsdfFusion(spec), data_(spec), marked_(spec.block_count(), 0) {}
 
-  bool IntegrateGeometry(const FusionFrame& frame) override {
-    const FrameView view = View(frame);
-    ForActiveVoxels(view, [&](int64_t index, Vec3f p_W) {
+  int IntegrateGeometry(const FusionFrame& frame) override {
+    KeptFrame kept;
+    const size_t pixels = static_cast<size_t>(frame.camera.width) * frame.camera.height;
+    kept.depth.assign(frame.depth_m, frame.depth_m + pixels);
+    kept.camera = frame.camera;
+    kept.X_CW = frame.X_CW;
+    const FrameView view{kept.depth.data(), frame.color_bgr, kept.camera, kept.X_CW};
+    kept.blocks = FindActiveBlocks(view);
+    ForVoxels(kept.blocks, [&](int64_t index, Vec3f p_W) {
       IntegrateGeometryVoxel(spec_, view, index, p_W, data_.tsdf.data(), data_.weight.data(),
                              data_.color_bgra.data());
     });
-    return true;
+    frames_.push_back(std::move(kept));
+    return frames() - 1;
   }
 
-  bool IntegrateRelevancy(const FusionFrame& frame, const float* mask, int channel) override {
-    if (channel < 0 || channel >= spec_.relevancy_channels) return false;
-    const FrameView view = View(frame);
+  bool IntegrateRelevancy(int frame_index, const float* mask, int channel) override {
+    if (!ValidRelevancyArgs(frame_index, channel)) return false;
+    const KeptFrame& f = frames_[frame_index];
+    const FrameView view{f.depth.data(), nullptr, f.camera, f.X_CW};
     float* relevancy = data_.relevancy[channel].data();
     float* weight = data_.relevancy_weight[channel].data();
-    ForActiveVoxels(view, [&](int64_t index, Vec3f p_W) {
+    ForVoxels(f.blocks, [&](int64_t index, Vec3f p_W) {
       IntegrateRelevancyVoxel(spec_, view, mask, index, p_W, relevancy, weight);
     });
     return true;
@@ -49,37 +57,55 @@ class CpuTsdfFusion final : public TsdfFusion {
   }
 
   const VolumeData* host_data() const override { return &data_; }
-
-  int last_active_blocks() const override { return static_cast<int>(active_.size()); }
-
- private:
-  static FrameView View(const FusionFrame& frame) {
-    return {frame.depth_m, frame.color_bgr, frame.camera, frame.X_CW};
+  int frames() const override { return static_cast<int>(frames_.size()); }
+  int active_blocks(int frame_index) const override {
+    return static_cast<int>(frames_[frame_index].blocks.size());
   }
 
-  template <typename VoxelFn>
-  void ForActiveVoxels(const FrameView& view, VoxelFn fn) {
+ private:
+  struct KeptFrame {
+    std::vector<float> depth;
+    CameraIntrinsics camera;
+    Pose34f X_CW;
+    std::vector<int> blocks;  // blocks the truncation band touches, reused by relevancy
+  };
+
+  std::vector<int> FindActiveBlocks(const FrameView& view) {
     const Pose34f X_WC = Inverse(view.X_CW);
-    active_.clear();
-    // Every second pixel: blocks are 8 voxels wide, far wider than two pixels' footprint.
+    std::vector<int> active;
+    // Every second pixel: a block is wider than two pixels' footprint at working distances.
     for (int v = 0; v < view.camera.height; v += 2) {
       for (int u = 0; u < view.camera.width; u += 2) {
         MarkBandBlocks(spec_, view, X_WC, u, v, [&](int b) {
           if (!marked_[b]) {
             marked_[b] = 1;
-            active_.push_back(b);
+            active.push_back(b);
           }
         });
       }
     }
+    for (int b : active) marked_[b] = 0;
+    return active;
+  }
+
+  template <typename VoxelFn>
+  void ForVoxels(const std::vector<int>& blocks, VoxelFn fn) {
     std::atomic<size_t> next{0};
+    constexpr size_t kChunk = 16;  // blocks per grab: fewer atomics, still balanced
     auto worker = [&] {
-      for (size_t i; (i = next.fetch_add(1)) < active_.size();) {
-        const int b = active_[i];
-        for (int l = 0; l < kBlockVoxels; ++l) {
-          int x, y, z;
-          VoxelCoords(spec_, b, l, &x, &y, &z);
-          fn(static_cast<int64_t>(b) * kBlockVoxels + l, VoxelCentre(spec_, x, y, z));
+      for (size_t begin; (begin = next.fetch_add(kChunk)) < blocks.size();) {
+        const size_t end = std::min(blocks.size(), begin + kChunk);
+        for (size_t i = begin; i < end; ++i) {
+          // Block coordinates once per block: the divisions dominate a per-voxel VoxelCoords.
+          const int b = blocks[i];
+          int x0, y0, z0;
+          VoxelCoords(spec_, b, 0, &x0, &y0, &z0);
+          int64_t index = static_cast<int64_t>(b) * kBlockVoxels;
+          for (int z = z0; z < z0 + kBlockSide; ++z) {
+            for (int y = y0; y < y0 + kBlockSide; ++y) {
+              for (int x = x0; x < x0 + kBlockSide; ++x) fn(index++, VoxelCentre(spec_, x, y, z));
+            }
+          }
         }
       }
     };
@@ -88,12 +114,11 @@ class CpuTsdfFusion final : public TsdfFusion {
     for (int t = 1; t < threads; ++t) pool.emplace_back(worker);
     worker();
     for (std::thread& t : pool) t.join();
-    for (int b : active_) marked_[b] = 0;
   }
 
   VolumeData data_;
   std::vector<uint8_t> marked_;
-  std::vector<int> active_;
+  std::vector<KeptFrame> frames_;
 };
 
 }  // namespace

@@ -113,9 +113,10 @@ VolumeSpec Spec() {
 VolumeData Fuse(TsdfFusion* fusion, const std::vector<SyntheticView>& views) {
   for (const SyntheticView& v : views) {
     FusionFrame frame{v.depth.data(), v.color.data(), v.camera, Inverse(v.X_WC)};
-    EXPECT_TRUE(fusion->IntegrateGeometry(frame));
-    EXPECT_GT(fusion->last_active_blocks(), 0);
-    EXPECT_TRUE(fusion->IntegrateRelevancy(frame, v.sphere_mask.data(), 1));
+    const int index = fusion->IntegrateGeometry(frame);
+    EXPECT_EQ(index, fusion->frames() - 1);
+    EXPECT_GT(fusion->active_blocks(index), 0);
+    EXPECT_TRUE(fusion->IntegrateRelevancy(index, v.sphere_mask.data(), 1));
   }
   VolumeData data;
   EXPECT_TRUE(fusion->Download(&data));
@@ -206,10 +207,15 @@ TEST(TsdfFusionTest, RelevancyFollowsTheMasks) {
   EXPECT_LT(on_plane / n_plane, 0.05);
 }
 
-TEST(TsdfFusionTest, RejectsABadChannel) {
+TEST(TsdfFusionTest, RejectsABadChannelOrFrame) {
   const SyntheticView v = Render({0.3f, 0.f, 0.3f});
   FusionFrame frame{v.depth.data(), v.color.data(), v.camera, Inverse(v.X_WC)};
-  EXPECT_FALSE(MakeCpuTsdfFusion(Spec())->IntegrateRelevancy(frame, v.sphere_mask.data(), 2));
+  std::unique_ptr<TsdfFusion> fusion = MakeCpuTsdfFusion(Spec());
+  const int index = fusion->IntegrateGeometry(frame);
+  ASSERT_EQ(index, 0);
+  EXPECT_FALSE(fusion->IntegrateRelevancy(index, v.sphere_mask.data(), 2));
+  EXPECT_FALSE(fusion->IntegrateRelevancy(1, v.sphere_mask.data(), 0));
+  EXPECT_TRUE(fusion->IntegrateRelevancy(index, v.sphere_mask.data(), 0));
 }
 
 TEST(TsdfFusionTest, CudaMatchesCpu) {

@@ -11,6 +11,9 @@ namespace p2a::tsdf {
 
 using kernels::CameraIntrinsics;
 using kernels::Inverse;
+
+// fminf without NaN handling: inlined on the CPU at -O2, where libm's fminf is a call.
+P2A_HD float MinF(float a, float b) { return a < b ? a : b; }
 using kernels::Pose34f;
 using kernels::Vec3f;
 
@@ -105,18 +108,18 @@ P2A_HD void IntegrateGeometryVoxel(const VolumeSpec& s, const FrameView& f, int6
   int pixel = 0;
   const float sdf = ProjectiveSdf(s, f, p_W, &pixel);
   if (sdf < -s.truncation_m) return;
-  const float observed = fminf(1.f, sdf / s.truncation_m);
+  const float observed = MinF(1.f, sdf / s.truncation_m);
   const float w = weight[index];
-  const float w_new = fminf(w + 1.f, s.max_weight);
   tsdf[index] = (tsdf[index] * w + observed) / (w + 1.f);
-  weight[index] = w_new;
+  weight[index] = MinF(w + 1.f, s.max_weight);
   if (f.color_bgr != nullptr && sdf < s.truncation_m) {
     uint8_t* c = color_bgra + 4 * index;
     const float cw = c[3];  // colour has its own count: only near-surface views paint it
+    const float inv = 1.f / (cw + 1.f);
     for (int k = 0; k < 3; ++k) {
-      c[k] = static_cast<uint8_t>((c[k] * cw + f.color_bgr[3 * pixel + k]) / (cw + 1.f) + 0.5f);
+      c[k] = static_cast<uint8_t>((c[k] * cw + f.color_bgr[3 * pixel + k]) * inv + 0.5f);
     }
-    c[3] = static_cast<uint8_t>(fminf(cw + 1.f, 255.f));
+    c[3] = static_cast<uint8_t>(MinF(cw + 1.f, 255.f));
   }
 }
 
@@ -129,7 +132,7 @@ P2A_HD void IntegrateRelevancyVoxel(const VolumeSpec& s, const FrameView& f, con
   if (sdf < -s.truncation_m || sdf > s.truncation_m) return;
   const float w = relevancy_weight[index];
   relevancy[index] = (relevancy[index] * w + mask[pixel]) / (w + 1.f);
-  relevancy_weight[index] = fminf(w + 1.f, s.max_weight);
+  relevancy_weight[index] = MinF(w + 1.f, s.max_weight);
 }
 
 }  // namespace p2a::tsdf
