@@ -29,7 +29,7 @@ absl::StatusOr<FieldAnswer> FindAnswer(const PointCloud& cloud, const std::strin
   }
   const size_t best = std::max_element(smoothed.begin(), smoothed.end()) - smoothed.begin();
   FieldAnswer answer;
-  answer.best_W = cloud.points[best];
+  answer.best_W = answer.surface_W = cloud.points[best];
   answer.best_relevancy = smoothed[best];
   if (answer.best_relevancy <= 0) return answer;  // nothing relevant anywhere: no modes
 
@@ -43,8 +43,8 @@ absl::StatusOr<FieldAnswer> FindAnswer(const PointCloud& cloud, const std::strin
   std::iota(order.begin(), order.end(), 0);
   std::sort(order.begin(), order.end(),
             [&](size_t a, size_t b) { return smoothed[a] > smoothed[b]; });
-  // The answer is the mode holding the peak, reported at its member nearest the mode's relevancy-
-  // weighted centroid: the middle of the relevant part, not a spike at its rim.
+  // The answer is the mode holding the peak, reported at its relevancy-weighted centroid: the
+  // middle of the relevant part, not a spike at its rim (inside a thin part, near a large one).
   Eigen::Vector3f answer_centroid = answer.best_W;
   std::vector<size_t> answer_members;
   for (size_t seed : order) {
@@ -85,7 +85,8 @@ absl::StatusOr<FieldAnswer> FindAnswer(const PointCloud& cloud, const std::strin
       nearest = i;
     }
   }
-  answer.best_W = cloud.points[nearest];
+  answer.best_W = answer_centroid;
+  answer.surface_W = cloud.points[nearest];
   answer.best_relevancy = smoothed[nearest];
   std::sort(modes.begin(), modes.end(),
             [](const RelevancyMode& a, const RelevancyMode& b) { return a.mass > b.mass; });

@@ -30,8 +30,11 @@ struct RelevancyMode {
 };
 
 struct FieldAnswer {
+  // The relevancy-weighted centroid of the mode that holds the peak: the middle of the relevant
+  // part (for a thin part it lies inside it), and the cloud point nearest to it.
   Eigen::Vector3f best_W = Eigen::Vector3f::Zero();
-  float best_relevancy = 0;          // smoothed
+  Eigen::Vector3f surface_W = Eigen::Vector3f::Zero();
+  float best_relevancy = 0;          // smoothed, at surface_W
   std::vector<RelevancyMode> modes;  // by decreasing mass; one of them holds best_W
 };
 

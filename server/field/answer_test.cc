@@ -26,8 +26,10 @@ TEST(FindAnswerTest, BestPointAndModes) {
   AddPatch(&cloud, {-0.06f, -0.05f, 0.05f}, 0.02f, 0.6f);  // a larger confuser
   absl::StatusOr<FieldAnswer> answer = FindAnswer(cloud, "relevancy_0");
   ASSERT_TRUE(answer.ok()) << answer.status();
-  // On the target patch (all its points tie after smoothing).
-  EXPECT_LE((answer->best_W - Eigen::Vector3f(0.05f, 0.02f, 0.05f)).cwiseAbs().maxCoeff(), 0.0101f);
+  // The middle of the target patch, and a point on it.
+  EXPECT_LT((answer->best_W - Eigen::Vector3f(0.05f, 0.02f, 0.05f)).norm(), 0.002f);
+  EXPECT_LE((answer->surface_W - Eigen::Vector3f(0.05f, 0.02f, 0.05f)).cwiseAbs().maxCoeff(),
+            0.0101f);
   EXPECT_GT(answer->best_relevancy, 0.8f);
   ASSERT_EQ(answer->modes.size(), 2u);
   // The confuser covers four times the area at two thirds of the relevancy: more mass.

@@ -19,13 +19,15 @@
 namespace p2a::tsdf {
 namespace {
 
-// Fuses every frame (geometry, then relevancy channel 0); returns milliseconds, or -1 on failure.
-double FuseAll(TsdfFusion* fusion, const FramePack& pack, bool synchronize) {
+// Fuses every frame (geometry, then relevancy channel 0 unless geometry_only); returns
+// milliseconds, or -1 on failure.
+double FuseAll(TsdfFusion* fusion, const FramePack& pack, bool synchronize, bool geometry_only) {
   const auto start = std::chrono::steady_clock::now();
   for (const PackedFrame& f : pack.frames) {
     const FusionFrame frame{f.depth_m.data(), f.color_bgr.data(), f.camera, f.X_CW};
     const int index = fusion->IntegrateGeometry(frame);
-    if (index < 0 || !fusion->IntegrateRelevancy(index, f.mask.data(), 0)) return -1;
+    if (index < 0) return -1;
+    if (!geometry_only && !fusion->IntegrateRelevancy(index, f.mask.data(), 0)) return -1;
   }
 #if defined(P2A_WITH_CUDA)
   if (synchronize) cudaDeviceSynchronize();
@@ -41,12 +43,12 @@ double Median(std::vector<double> v) {
 
 // Fresh volume per repeat: each measures a whole scan from an empty field.
 double Measure(std::unique_ptr<TsdfFusion> (*make)(const VolumeSpec&), const FramePack& pack,
-               int repeats, bool synchronize) {
+               int repeats, bool synchronize, bool geometry_only = false) {
   std::vector<double> times;
   for (int r = 0; r < repeats + 1; ++r) {
     std::unique_ptr<TsdfFusion> fusion = make(pack.spec);
     if (!fusion) return -1;
-    const double ms = FuseAll(fusion.get(), pack, synchronize);
+    const double ms = FuseAll(fusion.get(), pack, synchronize, geometry_only);
     if (ms < 0) return -1;
     if (r > 0) times.push_back(ms);  // the first run warms caches and the CUDA context
   }
@@ -88,9 +90,10 @@ int main(int argc, char** argv) {
               pack.frames[0].camera.width, pack.frames[0].camera.height, s.voxels(0), s.voxels(1),
               s.voxels(2), s.voxel_size_m * 1e3);
   const double cpu_ms = Measure(MakeCpuTsdfFusion, pack, repeats, false);
+  const double cpu_geometry_ms = Measure(MakeCpuTsdfFusion, pack, repeats, false, true);
   const double cuda_ms = Measure(MakeCudaTsdfFusion, pack, repeats, true);
-  std::printf("cpu  %.2f ms for the scan (%.2f ms per frame)\n", cpu_ms,
-              cpu_ms / pack.frames.size());
+  std::printf("cpu  %.2f ms for the scan (%.2f ms per frame; geometry alone %.2f ms)\n", cpu_ms,
+              cpu_ms / pack.frames.size(), cpu_geometry_ms);
   if (cuda_ms >= 0) {
     std::printf("cuda %.3f ms for the scan (%.3f ms per frame)\n", cuda_ms,
                 cuda_ms / pack.frames.size());
@@ -103,7 +106,8 @@ int main(int argc, char** argv) {
       std::fprintf(stderr, "error: cannot write %s\n", json.c_str());
       return 1;
     }
-    std::fprintf(f, "{\"frames\": %zu, \"cpu_ms\": %.3f", pack.frames.size(), cpu_ms);
+    std::fprintf(f, "{\"frames\": %zu, \"cpu_ms\": %.3f, \"cpu_geometry_ms\": %.3f",
+                 pack.frames.size(), cpu_ms, cpu_geometry_ms);
     if (cuda_ms >= 0) std::fprintf(f, ", \"cuda_ms\": %.4f", cuda_ms);
     std::fprintf(f, "}\n");
     std::fclose(f);

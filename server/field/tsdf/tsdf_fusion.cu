@@ -19,9 +19,9 @@ bool Check(cudaError_t e, const char* what) {
   return false;
 }
 
-__global__ void MarkKernel(VolumeSpec s, FrameView f, Pose34f X_WC, uint8_t* marked) {
-  const int u = (blockIdx.x * blockDim.x + threadIdx.x) * 2;
-  const int v = (blockIdx.y * blockDim.y + threadIdx.y) * 2;
+__global__ void MarkKernel(VolumeSpec s, FrameView f, Pose34f X_WC, int stride, uint8_t* marked) {
+  const int u = (blockIdx.x * blockDim.x + threadIdx.x) * stride;
+  const int v = (blockIdx.y * blockDim.y + threadIdx.y) * stride;
   if (u >= f.camera.width || v >= f.camera.height) return;
   MarkBandBlocks(s, f, X_WC, u, v, [&](int b) { marked[b] = 1; });
 }
@@ -115,8 +115,10 @@ class CudaTsdfFusion final : public TsdfFusion {
     frames_.push_back(kept);
     const FrameView view{kept.depth, frame.color_bgr ? image_ : nullptr, kept.camera, kept.X_CW};
     const dim3 threads(16, 16);
-    const dim3 grid((frame.camera.width / 2 + 16) / 16, (frame.camera.height / 2 + 16) / 16);
-    MarkKernel<<<grid, threads>>>(spec_, view, Inverse(view.X_CW), marked_);
+    const int stride = MarkStride(spec_, view);
+    const dim3 grid((frame.camera.width / stride + 16) / 16,
+                    (frame.camera.height / stride + 16) / 16);
+    MarkKernel<<<grid, threads>>>(spec_, view, Inverse(view.X_CW), stride, marked_);
     const int blocks = spec_.block_count();
     CompactKernel<<<(blocks + 255) / 256, 256>>>(blocks, marked_, kept.active, kept.count);
     GeometryKernel<<<kIntegrationGrid, kBlockVoxels>>>(spec_, view, kept.active, kept.count, tsdf_,

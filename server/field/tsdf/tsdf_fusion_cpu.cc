@@ -73,9 +73,9 @@ class CpuTsdfFusion final : public TsdfFusion {
   std::vector<int> FindActiveBlocks(const FrameView& view) {
     const Pose34f X_WC = Inverse(view.X_CW);
     std::vector<int> active;
-    // Every second pixel: a block is wider than two pixels' footprint at working distances.
-    for (int v = 0; v < view.camera.height; v += 2) {
-      for (int u = 0; u < view.camera.width; u += 2) {
+    const int stride = MarkStride(spec_, view);
+    for (int v = 0; v < view.camera.height; v += stride) {
+      for (int u = 0; u < view.camera.width; u += stride) {
         MarkBandBlocks(spec_, view, X_WC, u, v, [&](int b) {
           if (!marked_[b]) {
             marked_[b] = 1;

@@ -54,12 +54,18 @@ P2A_HD Vec3f VoxelCentre(const VolumeSpec& s, int x, int y, int z) {
           s.origin_W.z + (z + 0.5f) * s.voxel_size_m};
 }
 
+// floorf without a libm call (baseline x86-64 has no rounding instruction).
+P2A_HD int FloorToInt(float x) {
+  const int i = static_cast<int>(x);
+  return x < i ? i - 1 : i;
+}
+
 // Block containing world point p, or -1 outside the volume.
 P2A_HD int BlockOf(const VolumeSpec& s, Vec3f p_W) {
-  const float side = s.voxel_size_m * kBlockSide;
-  const int bx = static_cast<int>(floorf((p_W.x - s.origin_W.x) / side));
-  const int by = static_cast<int>(floorf((p_W.y - s.origin_W.y) / side));
-  const int bz = static_cast<int>(floorf((p_W.z - s.origin_W.z) / side));
+  const float inv_side = 1.f / (s.voxel_size_m * kBlockSide);
+  const int bx = FloorToInt((p_W.x - s.origin_W.x) * inv_side);
+  const int by = FloorToInt((p_W.y - s.origin_W.y) * inv_side);
+  const int bz = FloorToInt((p_W.z - s.origin_W.z) * inv_side);
   if (bx < 0 || by < 0 || bz < 0 || bx >= s.blocks[0] || by >= s.blocks[1] || bz >= s.blocks[2]) {
     return -1;
   }
@@ -73,6 +79,21 @@ struct FrameView {
   CameraIntrinsics camera;
   Pose34f X_CW;
 };
+
+// Pixels between the samples that find a frame's active blocks: as many as keep the samples
+// within half a block of each other at the volume's far corner (2 for a wrist camera at 2 mm).
+inline int MarkStride(const VolumeSpec& s, const FrameView& f) {
+  float far_z = 0.f;
+  for (int corner = 0; corner < 8; ++corner) {
+    const Vec3f p_W{s.origin_W.x + (corner & 1 ? s.voxels(0) * s.voxel_size_m : 0.f),
+                    s.origin_W.y + (corner & 2 ? s.voxels(1) * s.voxel_size_m : 0.f),
+                    s.origin_W.z + (corner & 4 ? s.voxels(2) * s.voxel_size_m : 0.f)};
+    far_z = fmaxf(far_z, Apply(f.X_CW, p_W).z);
+  }
+  const float footprint_m = far_z / fmaxf(f.camera.fx, f.camera.fy);
+  const int stride = static_cast<int>(0.5f * kBlockSide * s.voxel_size_m / footprint_m);
+  return stride < 1 ? 1 : (stride > 4 ? 4 : stride);
+}
 
 // Calls mark(block) for the blocks that the truncation band of pixel (u, v) crosses.
 template <typename MarkFn>
