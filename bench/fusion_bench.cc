@@ -57,8 +57,8 @@ absl::StatusOr<tsdf::FramePack> RenderPack(const sim::Scenario& scenario, int vi
     frame.depth_m.assign(view->depth.ptr<float>(), view->depth.ptr<float>() + view->depth.total());
     frame.color_bgr.assign(view->color.ptr<uint8_t>(),
                            view->color.ptr<uint8_t>() + 3 * view->color.total());
-    frame.mask = RelevancyMask(answer->points, camera->width(), camera->height(),
-                               MaskSigmaPx(camera->width()));
+    frame.mask = QuantizeMask(RelevancyMask(answer->points, camera->width(), camera->height(),
+                                            MaskSigmaPx(camera->width())));
     pack.frames.push_back(std::move(frame));
   }
   return pack;

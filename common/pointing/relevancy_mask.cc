@@ -32,4 +32,12 @@ std::vector<float> RelevancyMask(const std::vector<Eigen::Vector2d>& points_norm
   return mask;
 }
 
+std::vector<uint8_t> QuantizeMask(const std::vector<float>& mask) {
+  std::vector<uint8_t> quantized(mask.size());
+  for (size_t i = 0; i < mask.size(); ++i) {
+    quantized[i] = static_cast<uint8_t>(std::clamp(mask[i], 0.f, 1.f) * 255.f + 0.5f);
+  }
+  return quantized;
+}
+
 }  // namespace p2a

@@ -4,6 +4,7 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <cstdint>
 #include <vector>
 
 namespace p2a {
@@ -17,5 +18,9 @@ double MaskSigmaPx(int width, double sigma_at_640 = kReferenceMaskSigmaPx);
 // Row-major width * height mask in [0, 1]. points_normalized are wire coordinates in [0, 1].
 std::vector<float> RelevancyMask(const std::vector<Eigen::Vector2d>& points_normalized, int width,
                                  int height, double sigma_px);
+
+// The mask in 1/255 steps (255 = 1), as fusion takes it: finer than any MLLM answer, and a quarter
+// of the bytes to move to a GPU.
+std::vector<uint8_t> QuantizeMask(const std::vector<float>& mask);
 
 }  // namespace p2a

@@ -32,6 +32,11 @@ TEST(RelevancyMaskTest, PointsCombineByMax) {
   EXPECT_NEAR(mask[11], std::max(std::exp(-1.0 / 8), std::exp(-4.0 / 8)), 1e-6);
 }
 
+TEST(RelevancyMaskTest, QuantizesTo255Steps) {
+  EXPECT_EQ(QuantizeMask({0.f, 1.f, 0.5f, 2.f, -1.f, 0.001f}),
+            (std::vector<uint8_t>{0, 255, 128, 255, 0, 0}));
+}
+
 TEST(RelevancyMaskTest, NotInImageIsAllZero) {
   const std::vector<float> mask = RelevancyMask({}, 32, 16, 2.0);
   ASSERT_EQ(mask.size(), 512u);

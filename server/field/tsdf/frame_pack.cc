@@ -6,7 +6,7 @@
 namespace p2a::tsdf {
 namespace {
 
-constexpr char kMagic[8] = {'P', '2', 'A', 'F', 'R', 'M', 'S', '1'};
+constexpr char kMagic[8] = {'P', '2', 'A', 'F', 'R', 'M', 'S', '2'};
 
 template <typename T>
 void Write(std::ofstream& out, const T& value) {

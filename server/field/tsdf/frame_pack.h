@@ -15,7 +15,7 @@ struct PackedFrame {
   Pose34f X_CW;
   std::vector<float> depth_m;      // width * height
   std::vector<uint8_t> color_bgr;  // width * height * 3
-  std::vector<float> mask;         // width * height relevancy mask for channel 0
+  std::vector<uint8_t> mask;       // width * height relevancy mask for channel 0 (255 = 1)
 };
 
 struct FramePack {

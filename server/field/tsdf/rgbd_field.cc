@@ -3,6 +3,7 @@
 #include <cmath>
 
 #include "absl/strings/str_format.h"
+#include "common/pointing/relevancy_mask.h"
 
 namespace p2a {
 
@@ -85,7 +86,7 @@ absl::Status RgbdField::AddMask(int frame_index, int prompt, const std::vector<f
                                                       mask.size(), frame_index,
                                                       frame_pixels_[frame_index]));
   }
-  if (!fusion_->IntegrateRelevancy(frame_index, mask.data(), prompt)) {
+  if (!fusion_->IntegrateRelevancy(frame_index, QuantizeMask(mask).data(), prompt)) {
     return absl::InternalError("fusion backend failed to integrate the mask");
   }
   return absl::OkStatus();

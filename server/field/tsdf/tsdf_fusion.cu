@@ -44,7 +44,7 @@ __global__ void GeometryKernel(VolumeSpec s, FrameView f, const int* active, con
   }
 }
 
-__global__ void RelevancyKernel(VolumeSpec s, FrameView f, const float* mask, const int* active,
+__global__ void RelevancyKernel(VolumeSpec s, FrameView f, const uint8_t* mask, const int* active,
                                 const int* count, float* relevancy, float* relevancy_weight) {
   for (int i = blockIdx.x; i < *count; i += gridDim.x) {
     const int b = active[i], l = threadIdx.x;
@@ -127,12 +127,12 @@ class CudaTsdfFusion final : public TsdfFusion {
     return frames() - 1;
   }
 
-  bool IntegrateRelevancy(int frame_index, const float* mask, int channel) override {
+  bool IntegrateRelevancy(int frame_index, const uint8_t* mask, int channel) override {
     if (!ValidRelevancyArgs(frame_index, channel)) return false;
     const KeptFrame& f = frames_[frame_index];
     const size_t pixels = static_cast<size_t>(f.camera.width) * f.camera.height;
     if (!EnsureImageBuffers(pixels) ||
-        !Check(cudaMemcpy(mask_, mask, pixels * sizeof(float), cudaMemcpyHostToDevice), "mask")) {
+        !Check(cudaMemcpy(mask_, mask, pixels, cudaMemcpyHostToDevice), "mask")) {
       return false;
     }
     const size_t offset = static_cast<size_t>(channel) * spec_.voxel_count();
@@ -223,7 +223,7 @@ class CudaTsdfFusion final : public TsdfFusion {
   float *tsdf_ = nullptr, *weight_ = nullptr, *relevancy_ = nullptr, *relevancy_weight_ = nullptr;
   uint8_t *color_ = nullptr, *marked_ = nullptr, *image_ = nullptr;
   int* counts_ = nullptr;
-  float* mask_ = nullptr;
+  uint8_t* mask_ = nullptr;
   size_t pixel_capacity_ = 0;
   std::vector<KeptFrame> frames_;
   std::vector<void*> arenas_;

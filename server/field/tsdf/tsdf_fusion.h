@@ -40,9 +40,10 @@ class TsdfFusion {
   // relevancy masks (which arrive later). Returns the frame's index, or -1 (the reason on stderr)
   // when the backend failed.
   virtual int IntegrateGeometry(const FusionFrame& frame) = 0;
-  // mask: the frame's width * height values in [0, 1] for prompt channel `channel`. False for a
-  // bad frame index or channel, or a backend failure.
-  virtual bool IntegrateRelevancy(int frame_index, const float* mask, int channel) = 0;
+  // mask: the frame's width * height relevancy in 1/255 steps (255 = 1) for prompt channel
+  // `channel`; 8 bits are finer than any MLLM answer and a quarter of a float mask's upload.
+  // False for a bad frame index or channel, or a backend failure.
+  virtual bool IntegrateRelevancy(int frame_index, const uint8_t* mask, int channel) = 0;
   // Copies the volume to the host.
   virtual bool Download(VolumeData* out) = 0;
   // The volume itself where it lives on the host (no copy), else nullptr.

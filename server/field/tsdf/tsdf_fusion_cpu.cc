@@ -39,7 +39,7 @@ class CpuTsdfFusion final : public TsdfFusion {
     return frames() - 1;
   }
 
-  bool IntegrateRelevancy(int frame_index, const float* mask, int channel) override {
+  bool IntegrateRelevancy(int frame_index, const uint8_t* mask, int channel) override {
     if (!ValidRelevancyArgs(frame_index, channel)) return false;
     const KeptFrame& f = frames_[frame_index];
     const FrameView view{f.depth.data(), nullptr, f.camera, f.X_CW};

@@ -41,7 +41,7 @@ struct SyntheticView {
   Pose34f X_WC;
   std::vector<float> depth;
   std::vector<uint8_t> color;
-  std::vector<float> sphere_mask;  // 1 where the sphere is seen
+  std::vector<uint8_t> sphere_mask;  // 255 where the sphere is seen
 };
 
 // Ray-casts the sphere and the plane: depth is z in the camera frame.
@@ -56,7 +56,7 @@ SyntheticView Render(Vec3f eye) {
   const int n = view.camera.width * view.camera.height;
   view.depth.assign(n, 0.f);
   view.color.assign(3 * n, 0);
-  view.sphere_mask.assign(n, 0.f);
+  view.sphere_mask.assign(n, 0);
   for (int v = 0; v < view.camera.height; ++v) {
     for (int u = 0; u < view.camera.width; ++u) {
       const Vec3f ray_C = kernels::UnprojectPixel(view.camera, u, v, 1.f);
@@ -82,7 +82,7 @@ SyntheticView Render(Vec3f eye) {
       }
       const int i = v * view.camera.width + u;
       if (t < 1e8f) view.depth[i] = t;
-      view.sphere_mask[i] = sphere ? 1.f : 0.f;
+      view.sphere_mask[i] = sphere ? 255 : 0;
       view.color[3 * i + 2] = sphere ? 220 : 40;  // red sphere on a grey plane
       view.color[3 * i + 1] = 40 + (u % 7) * 10;
     }

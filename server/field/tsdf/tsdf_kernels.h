@@ -144,15 +144,15 @@ P2A_HD void IntegrateGeometryVoxel(const VolumeSpec& s, const FrameView& f, int6
   }
 }
 
-// The relevancy update of one voxel by one view's mask (values in [0, 1]), near the surface only.
-P2A_HD void IntegrateRelevancyVoxel(const VolumeSpec& s, const FrameView& f, const float* mask,
+// The relevancy update of one voxel by one view's mask (255 = 1), near the surface only.
+P2A_HD void IntegrateRelevancyVoxel(const VolumeSpec& s, const FrameView& f, const uint8_t* mask,
                                     int64_t index, Vec3f p_W, float* relevancy,
                                     float* relevancy_weight) {
   int pixel = 0;
   const float sdf = ProjectiveSdf(s, f, p_W, &pixel);
   if (sdf < -s.truncation_m || sdf > s.truncation_m) return;
   const float w = relevancy_weight[index];
-  relevancy[index] = (relevancy[index] * w + mask[pixel]) / (w + 1.f);
+  relevancy[index] = (relevancy[index] * w + mask[pixel] * (1.f / 255.f)) / (w + 1.f);
   relevancy_weight[index] = MinF(w + 1.f, s.max_weight);
 }
 
