@@ -10,27 +10,6 @@
 
 namespace p2a::bench {
 
-bool ParseArgs(ArgParser* parser, const std::vector<std::string>& args, int* exit_code) {
-  const absl::Status status = parser->Parse(args);
-  if (!status.ok()) {
-    std::fprintf(stderr, "error: %s\n\n%s", std::string(status.message()).c_str(),
-                 parser->Help().c_str());
-    *exit_code = 2;
-    return false;
-  }
-  if (parser->help_requested()) {
-    std::printf("%s", parser->Help().c_str());
-    *exit_code = 0;
-    return false;
-  }
-  return true;
-}
-
-int Fail(const absl::Status& status) {
-  std::fprintf(stderr, "error: %s\n", std::string(status.message()).c_str());
-  return 1;
-}
-
 double PeakRssMib() {
   rusage usage{};
   getrusage(RUSAGE_SELF, &usage);

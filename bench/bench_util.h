@@ -10,12 +10,6 @@
 
 namespace p2a::bench {
 
-// Parses args; prints help or the error (with help) and returns false with *exit_code set when
-// the benchmark should not run.
-bool ParseArgs(ArgParser* parser, const std::vector<std::string>& args, int* exit_code);
-
-int Fail(const absl::Status& status);
-
 // Peak resident memory of this process so far, in MiB.
 double PeakRssMib();
 

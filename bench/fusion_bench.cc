@@ -160,25 +160,25 @@ int RunFusionBench(const std::vector<std::string>& args) {
   parser.AddOption("cuda-json", "merge cuda_ms from p2a-fusion-bench --json output", std::nullopt);
   parser.AddOption("json", "write the results to this JSON file", std::nullopt);
   int code;
-  if (!ParseArgs(&parser, args, &code)) return code;
+  if (!parser.ParseOrExit(args, &code)) return code;
   absl::StatusOr<int> views = parser.IntOption("views");
   absl::StatusOr<int> repeats = parser.IntOption("repeats");
   absl::StatusOr<double> voxel = parser.DoubleOption("voxel");
   for (const absl::Status& st : {views.status(), repeats.status(), voxel.status()}) {
-    if (!st.ok()) return Fail(st);
+    if (!st.ok()) return FailWith(st);
   }
   if (*views < 1 || *repeats < 1) {
-    return Fail(absl::InvalidArgumentError("--views and --repeats must be >= 1"));
+    return FailWith(absl::InvalidArgumentError("--views and --repeats must be >= 1"));
   }
   absl::StatusOr<sim::Scenario> scenario = sim::LoadScenario(*parser.option("scenario"));
-  if (!scenario.ok()) return Fail(scenario.status());
+  if (!scenario.ok()) return FailWith(scenario.status());
   RgbdFieldOptions field_options;
   field_options.voxel_size_m = *voxel;
   absl::StatusOr<tsdf::FramePack> pack = RenderPack(*scenario, *views, field_options);
-  if (!pack.ok()) return Fail(pack.status());
+  if (!pack.ok()) return FailWith(pack.status());
   if (std::optional<std::string> path = parser.option("pack")) {
     if (std::string error = tsdf::WriteFramePack(*pack, *path); !error.empty()) {
-      return Fail(absl::InternalError(error));
+      return FailWith(absl::InternalError(error));
     }
   }
   const tsdf::VolumeSpec& s = pack->spec;
@@ -200,7 +200,7 @@ int RunFusionBench(const std::vector<std::string>& args) {
               cpu_ms / pack->frames.size());
   if (!parser.flag("no-open3d")) {
     absl::StatusOr<nlohmann::json> open3d = RunOpen3d(*pack, *repeats);
-    if (!open3d.ok()) return Fail(open3d.status());
+    if (!open3d.ok()) return FailWith(open3d.status());
     const double open3d_ms = (*open3d)["open3d_ms"].get<double>();
     doc["open3d_ms"] = open3d_ms;
     doc["open3d_version"] = (*open3d)["open3d_version"];
@@ -210,10 +210,10 @@ int RunFusionBench(const std::vector<std::string>& args) {
   }
   if (std::optional<std::string> path = parser.option("cuda-json")) {
     absl::StatusOr<std::string> text = ReadFileBytes(*path);
-    if (!text.ok()) return Fail(text.status());
+    if (!text.ok()) return FailWith(text.status());
     nlohmann::json cuda = nlohmann::json::parse(*text, nullptr, false);
     if (cuda.is_discarded() || !cuda.contains("cuda_ms")) {
-      return Fail(absl::InvalidArgumentError(*path + " holds no cuda_ms"));
+      return FailWith(absl::InvalidArgumentError(*path + " holds no cuda_ms"));
     }
     doc["cuda_ms"] = cuda["cuda_ms"];
     std::printf("cuda    %8.3f ms (from %s)\n", cuda["cuda_ms"].get<double>(), path->c_str());
@@ -221,7 +221,7 @@ int RunFusionBench(const std::vector<std::string>& args) {
   doc["peak_rss_mib"] = PeakRssMib();
   std::printf("peak memory %.0f MiB\n", PeakRssMib());
   if (std::optional<std::string> json = parser.option("json")) {
-    if (absl::Status st = WriteText(*json, doc.dump(2) + "\n"); !st.ok()) return Fail(st);
+    if (absl::Status st = WriteText(*json, doc.dump(2) + "\n"); !st.ok()) return FailWith(st);
   }
   return 0;
 }

@@ -272,26 +272,26 @@ int RunLocalizationBench(const std::vector<std::string>& args) {
   parser.AddOption("sweep-chart", "with --sweep: write the sweep's PNG here",
                    "localization_sweep.png");
   int code;
-  if (!ParseArgs(&parser, args, &code)) return code;
+  if (!parser.ParseOrExit(args, &code)) return code;
   absl::StatusOr<int> views = parser.IntOption("views");
   absl::StatusOr<int> seed = parser.IntOption("seed");
   absl::StatusOr<double> voxel = parser.DoubleOption("voxel");
   absl::StatusOr<ComputeDevice> device = ParseComputeDevice(*parser.option("device"));
   for (const absl::Status& st : {views.status(), seed.status(), voxel.status(), device.status()}) {
-    if (!st.ok()) return Fail(st);
+    if (!st.ok()) return FailWith(st);
   }
-  if (*views < 1) return Fail(absl::InvalidArgumentError("--views must be >= 1"));
+  if (*views < 1) return FailWith(absl::InvalidArgumentError("--views must be >= 1"));
   std::vector<std::string> presets = sim::OraclePresetNames();
   if (*parser.option("preset") != "all") presets = {*parser.option("preset")};
 
   absl::StatusOr<std::vector<sim::Scenario>> library = sim::LoadBuiltinLibrary();
-  if (!library.ok()) return Fail(library.status());
+  if (!library.ok()) return FailWith(library.status());
   const auto start = std::chrono::steady_clock::now();
   std::vector<PreparedScenario> prepared;
   for (const sim::Scenario& scenario : *library) {
     absl::StatusOr<PreparedScenario> p =
         Prepare(scenario, *views, !parser.flag("clean-depth"), static_cast<uint64_t>(*seed));
-    if (!p.ok()) return Fail(p.status());
+    if (!p.ok()) return FailWith(p.status());
     prepared.push_back(std::move(*p));
     if (isatty(STDERR_FILENO)) {
       std::fprintf(stderr, "\rrendered %zu/%zu scenarios", prepared.size(), library->size());
@@ -305,8 +305,8 @@ int RunLocalizationBench(const std::vector<std::string>& args) {
   base.verbose = parser.flag("verbose");
   absl::StatusOr<double> sigma = parser.DoubleOption("sigma");
   absl::StatusOr<double> smoothing = parser.DoubleOption("smoothing");
-  if (!sigma.ok()) return Fail(sigma.status());
-  if (!smoothing.ok()) return Fail(smoothing.status());
+  if (!sigma.ok()) return FailWith(sigma.status());
+  if (!smoothing.ok()) return FailWith(smoothing.status());
   base.sigma_at_640 = *sigma;
   base.answer.smoothing_radius_m = static_cast<float>(*smoothing);
   nlohmann::json doc = {{"benchmark", "localization"},
@@ -320,12 +320,12 @@ int RunLocalizationBench(const std::vector<std::string>& args) {
               "median dist", "trials");
   for (const std::string& preset : presets) {
     absl::StatusOr<sim::OracleOptions> oracle = sim::OraclePreset(preset);
-    if (!oracle.ok()) return Fail(oracle.status());
+    if (!oracle.ok()) return FailWith(oracle.status());
     Config config = base;
     config.oracle = *oracle;
     config.oracle.seed = static_cast<uint64_t>(*seed);
     absl::StatusOr<MethodScores> scores = EvaluateAll(prepared, config);
-    if (!scores.ok()) return Fail(scores.status());
+    if (!scores.ok()) return FailWith(scores.status());
     for (const auto& [method, categories] : *scores) {
       for (const auto& [category, s] : categories) {
         doc[method][preset][category == "overall" ? "overall" : category] = ScoresJson(s);
@@ -343,7 +343,7 @@ int RunLocalizationBench(const std::vector<std::string>& args) {
 
   if (parser.flag("sweep")) {
     absl::StatusOr<sim::OracleOptions> oracle = sim::OraclePreset("default");
-    if (!oracle.ok()) return Fail(oracle.status());
+    if (!oracle.ok()) return FailWith(oracle.status());
     const std::vector<double> sigmas = {1, 2, 4, 8, 16}, ratios = {1, 2, 4, 8};
     Series by_sigma{"accuracy vs sigma (px at 640)", {}}, by_ratio{"accuracy vs downsample", {}};
     for (double sigma : sigmas) {
@@ -351,7 +351,7 @@ int RunLocalizationBench(const std::vector<std::string>& args) {
       config.oracle = *oracle;
       config.sigma_at_640 = sigma;
       absl::StatusOr<MethodScores> s = EvaluateAll(prepared, config);
-      if (!s.ok()) return Fail(s.status());
+      if (!s.ok()) return FailWith(s.status());
       by_sigma.values.push_back(s->at("point2act_rgbd").at("overall").MeanAccuracy());
       doc["sweep"]["sigma"].push_back(
           {{"sigma_px_at_640", sigma}, {"projection_accuracy", by_sigma.values.back()}});
@@ -362,7 +362,7 @@ int RunLocalizationBench(const std::vector<std::string>& args) {
       config.oracle = *oracle;
       config.downsample = static_cast<int>(ratio);
       absl::StatusOr<MethodScores> s = EvaluateAll(prepared, config);
-      if (!s.ok()) return Fail(s.status());
+      if (!s.ok()) return FailWith(s.status());
       by_ratio.values.push_back(s->at("point2act_rgbd").at("overall").MeanAccuracy());
       doc["sweep"]["downsample"].push_back(
           {{"ratio", ratio}, {"projection_accuracy", by_ratio.values.back()}});
@@ -376,7 +376,7 @@ int RunLocalizationBench(const std::vector<std::string>& args) {
       st = WriteLineChart(ratio_path, "Point2Act RGB-D projection accuracy: image downsample",
                           ratios, "downsample ratio", {by_ratio}, 1.0, "accuracy");
     }
-    if (!st.ok()) return Fail(st);
+    if (!st.ok()) return FailWith(st);
   }
   const double seconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
@@ -386,10 +386,10 @@ int RunLocalizationBench(const std::vector<std::string>& args) {
   if (std::optional<std::string> chart = parser.option("chart")) {
     absl::Status st = WriteBarChart(*chart, "Projection accuracy by oracle preset", presets, bars,
                                     1.0, "projection accuracy");
-    if (!st.ok()) return Fail(st);
+    if (!st.ok()) return FailWith(st);
   }
   if (std::optional<std::string> json = parser.option("json")) {
-    if (absl::Status st = WriteText(*json, doc.dump(2) + "\n"); !st.ok()) return Fail(st);
+    if (absl::Status st = WriteText(*json, doc.dump(2) + "\n"); !st.ok()) return FailWith(st);
   }
   return 0;
 }

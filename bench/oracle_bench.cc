@@ -45,37 +45,37 @@ int RunOracleBench(const std::vector<std::string>& args) {
   parser.AddOption("seed", "oracle seed", "0");
   parser.AddOption("json", "also write the results to this JSON file", std::nullopt);
   int code;
-  if (!ParseArgs(&parser, args, &code)) return code;
+  if (!parser.ParseOrExit(args, &code)) return code;
   sim::OracleEvalOptions options;
   for (auto [name, value] : {std::pair{"views", &options.views}, std::pair{"width", &options.width},
                              std::pair{"height", &options.height}}) {
     absl::StatusOr<int> v = parser.IntOption(name);
-    if (!v.ok()) return Fail(v.status());
+    if (!v.ok()) return FailWith(v.status());
     if (*v < 1) {
-      return Fail(
+      return FailWith(
           absl::InvalidArgumentError(absl::StrFormat("--%s must be >= 1, got %d", name, *v)));
     }
     *value = *v;
   }
   absl::StatusOr<int> seed = parser.IntOption("seed");
-  if (!seed.ok()) return Fail(seed.status());
+  if (!seed.ok()) return FailWith(seed.status());
   std::vector<std::string> presets = sim::OraclePresetNames();
   if (*parser.option("preset") != "all") presets = {*parser.option("preset")};
 
   absl::StatusOr<std::vector<sim::Scenario>> library = sim::LoadBuiltinLibrary();
-  if (!library.ok()) return Fail(library.status());
+  if (!library.ok()) return FailWith(library.status());
   nlohmann::json doc = {
       {"benchmark", "oracle"},          {"views", options.views}, {"width", options.width},
       {"height", options.height},       {"seed", *seed},          {"scenarios", library->size()},
       {"machine", MachineDescription()}};
   for (const std::string& preset : presets) {
     absl::StatusOr<sim::OracleOptions> oracle = sim::OraclePreset(preset);
-    if (!oracle.ok()) return Fail(oracle.status());
+    if (!oracle.ok()) return FailWith(oracle.status());
     options.oracle = *oracle;
     options.oracle.seed = static_cast<uint64_t>(*seed);
     const auto start = std::chrono::steady_clock::now();
     absl::StatusOr<sim::OracleEvalResult> result = sim::EvaluateOracle(*library, options);
-    if (!result.ok()) return Fail(result.status());
+    if (!result.ok()) return FailWith(result.status());
     const double seconds =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     std::printf("oracle preset %s: %zu scenarios x %d views at %dx%d (%.1f s)\n", preset.c_str(),
@@ -95,7 +95,7 @@ int RunOracleBench(const std::vector<std::string>& args) {
                               {"seconds", seconds}};
   }
   if (const std::optional<std::string> path = parser.option("json")) {
-    if (absl::Status s = WriteText(*path, doc.dump(1) + "\n"); !s.ok()) return Fail(s);
+    if (absl::Status s = WriteText(*path, doc.dump(1) + "\n"); !s.ok()) return FailWith(s);
   }
   return 0;
 }

@@ -26,16 +26,16 @@ int RunRenderBench(const std::vector<std::string>& args) {
   parser.AddFlag("noise", "with depth noise");
   parser.AddOption("json", "also write the results to this JSON file", std::nullopt);
   int code;
-  if (!ParseArgs(&parser, args, &code)) return code;
+  if (!parser.ParseOrExit(args, &code)) return code;
   absl::StatusOr<sim::Scenario> scenario = sim::LoadScenario(*parser.option("scenario"));
-  if (!scenario.ok()) return Fail(scenario.status());
+  if (!scenario.ok()) return FailWith(scenario.status());
   int values[5];
   const char* names[5] = {"views", "width", "height", "repeat", "threads"};
   for (int i = 0; i < 5; ++i) {
     absl::StatusOr<int> v = parser.IntOption(names[i]);
-    if (!v.ok()) return Fail(v.status());
+    if (!v.ok()) return FailWith(v.status());
     if (*v < (i == 4 ? 0 : 1)) {
-      return Fail(absl::InvalidArgumentError(
+      return FailWith(absl::InvalidArgumentError(
           absl::StrFormat("--%s must be >= %d, got %d", names[i], i == 4 ? 0 : 1, *v)));
     }
     values[i] = *v;
@@ -43,12 +43,12 @@ int RunRenderBench(const std::vector<std::string>& args) {
   const auto [views, width, height, repeat, threads] =
       std::tuple{values[0], values[1], values[2], values[3], values[4]};
   absl::StatusOr<PinholeCamera> camera = sim::D435iColorCamera(width, height);
-  if (!camera.ok()) return Fail(camera.status());
+  if (!camera.ok()) return FailWith(camera.status());
   sim::ScanOptions scan = sim::ScanOptionsForWorkspace(scenario->scene.workspace_W().min(),
                                                        scenario->scene.workspace_W().max());
   scan.num_views = views;
   absl::StatusOr<std::vector<CameraPose>> poses = sim::PlanScan(scan);
-  if (!poses.ok()) return Fail(poses.status());
+  if (!poses.ok()) return FailWith(poses.status());
   sim::RenderOptions options;
   options.threads = threads;
   options.depth_noise.enabled = parser.flag("noise");
@@ -58,7 +58,7 @@ int RunRenderBench(const std::vector<std::string>& args) {
     const auto start = std::chrono::steady_clock::now();
     for (const CameraPose& pose : *poses) {
       absl::StatusOr<sim::RenderedView> view = sim::Render(scenario->scene, *camera, pose, options);
-      if (!view.ok()) return Fail(view.status());
+      if (!view.ok()) return FailWith(view.status());
     }
     seconds.push_back(
         std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
@@ -82,7 +82,7 @@ int RunRenderBench(const std::vector<std::string>& args) {
                                 {"median_s", median},
                                 {"peak_rss_mib", PeakRssMib()},
                                 {"machine", MachineDescription()}};
-    if (absl::Status s = WriteText(*path, doc.dump(1) + "\n"); !s.ok()) return Fail(s);
+    if (absl::Status s = WriteText(*path, doc.dump(1) + "\n"); !s.ok()) return FailWith(s);
   }
   return 0;
 }

@@ -43,33 +43,13 @@ absl::StatusOr<Dataset> OpenFromArgs(const ArgParser& parser) {
   return Dataset::Open(parser.positional("DIR"), options);
 }
 
-// Parses; prints help or the error. Returns -1 to go on, else the exit code.
-int ParseOrExit(ArgParser* parser, const std::vector<std::string>& args) {
-  const absl::Status status = parser->Parse(args);
-  if (parser->help_requested()) {
-    std::printf("%s", parser->Help().c_str());
-    return 0;
-  }
-  if (!status.ok()) {
-    std::fprintf(stderr, "error: %s\n\n%s", std::string(status.message()).c_str(),
-                 parser->Help().c_str());
-    return 2;
-  }
-  return -1;
-}
-
-int Fail(const absl::Status& status) {
-  std::fprintf(stderr, "error: %s\n", std::string(status.message()).c_str());
-  return 1;
-}
-
 int Info(const std::vector<std::string>& args) {
   ArgParser parser("p2a dataset info DIR [options]", "Print what a capture folder holds.");
   parser.AddPositional("DIR", "the capture folder");
   AddOpenOptions(&parser);
-  if (int code = ParseOrExit(&parser, args); code >= 0) return code;
+  if (int code; !parser.ParseOrExit(args, &code)) return code;
   absl::StatusOr<Dataset> dataset = OpenFromArgs(parser);
-  if (!dataset.ok()) return Fail(dataset.status());
+  if (!dataset.ok()) return FailWith(dataset.status());
   const FrameRecord& first = dataset->frames().front();
   Eigen::Vector3d lo = first.pose.position_W(), hi = lo;
   for (const FrameRecord& f : dataset->frames()) {
@@ -96,25 +76,25 @@ int Check(const std::vector<std::string>& args) {
   parser.AddPositional("DIR", "the capture folder (needs depth)");
   AddOpenOptions(&parser);
   parser.AddOption("pairs", "how many consecutive frame pairs to check", "5");
-  if (int code = ParseOrExit(&parser, args); code >= 0) return code;
+  if (int code; !parser.ParseOrExit(args, &code)) return code;
   absl::StatusOr<int> pairs = parser.IntOption("pairs");
-  if (!pairs.ok()) return Fail(pairs.status());
+  if (!pairs.ok()) return FailWith(pairs.status());
   absl::StatusOr<Dataset> dataset = OpenFromArgs(parser);
-  if (!dataset.ok()) return Fail(dataset.status());
+  if (!dataset.ok()) return FailWith(dataset.status());
   if (!dataset->has_depth()) {
-    return Fail(absl::FailedPreconditionError("check needs depth; this data set is RGB only"));
+    return FailWith(absl::FailedPreconditionError("check needs depth; this data set is RGB only"));
   }
   int worse = 0, checked = 0;
   for (size_t i = 0; i + 1 < dataset->size() && checked < *pairs; ++i, ++checked) {
     absl::StatusOr<PosedFrame> a = dataset->Load(i), b = dataset->Load(i + 1);
-    if (!a.ok()) return Fail(a.status());
-    if (!b.ok()) return Fail(b.status());
+    if (!a.ok()) return FailWith(a.status());
+    if (!b.ok()) return FailWith(b.status());
     absl::StatusOr<ReprojectionStats> right = ReprojectDepth(*a, *b);
     PosedFrame a_inv = *a, b_inv = *b;
     a_inv.pose = CameraPose::FromCameraFromWorld(a->pose.X_WC());
     b_inv.pose = CameraPose::FromCameraFromWorld(b->pose.X_WC());
     absl::StatusOr<ReprojectionStats> inverse = ReprojectDepth(a_inv, b_inv);
-    if (!right.ok()) return Fail(right.status());
+    if (!right.ok()) return FailWith(right.status());
     const double inverse_mm = inverse.ok() ? inverse->median_abs_dz_m * 1e3 : INFINITY;
     const bool ok = right->median_abs_dz_m * 1e3 * 2 < inverse_mm;
     worse += ok ? 0 : 1;
@@ -140,27 +120,27 @@ int Export(const std::vector<std::string>& args) {
   parser.AddOption("stride", "point cloud: keep every stride-th pixel", "4");
   parser.AddOption("max-depth", "point cloud: ignore depth beyond this many metres", "3.0");
   parser.AddOption("device", "point cloud backend: cpu or cuda", "cpu");
-  if (int code = ParseOrExit(&parser, args); code >= 0) return code;
+  if (int code; !parser.ParseOrExit(args, &code)) return code;
   absl::StatusOr<int> stride = parser.IntOption("stride");
-  if (!stride.ok()) return Fail(stride.status());
-  if (*stride < 1) return Fail(absl::InvalidArgumentError("--stride must be >= 1"));
+  if (!stride.ok()) return FailWith(stride.status());
+  if (*stride < 1) return FailWith(absl::InvalidArgumentError("--stride must be >= 1"));
   absl::StatusOr<double> max_depth = parser.DoubleOption("max-depth");
-  if (!max_depth.ok()) return Fail(max_depth.status());
+  if (!max_depth.ok()) return FailWith(max_depth.status());
   absl::StatusOr<ComputeDevice> device = ParseComputeDevice(*parser.option("device"));
-  if (!device.ok()) return Fail(device.status());
+  if (!device.ok()) return FailWith(device.status());
   absl::StatusOr<Dataset> dataset = OpenFromArgs(parser);
-  if (!dataset.ok()) return Fail(dataset.status());
+  if (!dataset.ok()) return FailWith(dataset.status());
 
   const std::string cloud_path = *parser.option("cloud");
   absl::StatusOr<std::unique_ptr<kernels::DepthUnprojector>> unprojector =
       MakeDepthUnprojector(*device);
-  if (!unprojector.ok()) return Fail(unprojector.status());
+  if (!unprojector.ok()) return FailWith(unprojector.status());
   PointCloud cloud;
   std::vector<PosedFrame> frames;
   double unproject_ms = 0;
   for (size_t i = 0; i < dataset->size(); ++i) {
     absl::StatusOr<PosedFrame> frame = dataset->Load(i);
-    if (!frame.ok()) return Fail(frame.status());
+    if (!frame.ok()) return FailWith(frame.status());
     if (isatty(STDERR_FILENO))
       std::fprintf(stderr, "\rloaded %zu/%zu frames", i + 1, dataset->size());
     if (!cloud_path.empty() && !frame->depth.empty()) {
@@ -175,7 +155,7 @@ int Export(const std::vector<std::string>& args) {
                ->Unproject({units.ptr<uint16_t>(), units.cols, units.rows, 1e-3f},
                            frame->camera.intrinsics(), frame->pose.X_WC().ToKernel(), options,
                            &points)) {
-        return Fail(absl::InternalError("depth unprojection failed"));
+        return FailWith(absl::InternalError("depth unprojection failed"));
       }
       unproject_ms +=
           std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start)
@@ -196,12 +176,12 @@ int Export(const std::vector<std::string>& args) {
   NerfstudioWriteOptions options;
   options.color_format = parser.flag("jpeg") ? ImageFormat::kJpeg : ImageFormat::kPng;
   if (absl::Status s = WriteNerfstudioDataset(frames, parser.positional("OUT"), options); !s.ok()) {
-    return Fail(s);
+    return FailWith(s);
   }
   std::printf("wrote %zu frames to %s/transforms.json\n", frames.size(),
               parser.positional("OUT").c_str());
   if (!cloud_path.empty()) {
-    if (absl::Status s = WritePly(cloud, cloud_path); !s.ok()) return Fail(s);
+    if (absl::Status s = WritePly(cloud, cloud_path); !s.ok()) return FailWith(s);
     std::printf("wrote %zu points to %s (unprojection on %s: %.1f ms for %zu frames)\n",
                 cloud.size(), cloud_path.c_str(), std::string(ComputeDeviceName(*device)).c_str(),
                 unproject_ms, frames.size());

@@ -1,6 +1,7 @@
 #include "common/util/arg_parser.h"
 
 #include <cerrno>
+#include <cstdio>
 #include <cstdlib>
 
 #include "absl/strings/str_format.h"
@@ -68,6 +69,26 @@ absl::Status ArgParser::Parse(const std::vector<std::string>& args) {
         absl::StrFormat("missing argument %s", positionals_[next_positional].name));
   }
   return absl::OkStatus();
+}
+
+bool ArgParser::ParseOrExit(const std::vector<std::string>& args, int* exit_code) {
+  const absl::Status status = Parse(args);
+  if (help_requested_) {
+    std::printf("%s", Help().c_str());
+    *exit_code = 0;
+    return false;
+  }
+  if (!status.ok()) {
+    std::fprintf(stderr, "error: %s\n\n%s", std::string(status.message()).c_str(), Help().c_str());
+    *exit_code = 2;
+    return false;
+  }
+  return true;
+}
+
+int FailWith(const absl::Status& status) {
+  std::fprintf(stderr, "error: %s\n", std::string(status.message()).c_str());
+  return 1;
 }
 
 std::string ArgParser::Help() const {

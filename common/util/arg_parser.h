@@ -22,6 +22,9 @@ class ArgParser {
 
   // Parses args (without the program and command names). --help anywhere sets help_requested().
   absl::Status Parse(const std::vector<std::string>& args);
+  // Parse() for a command's main: on --help prints the help and sets *exit_code to 0, on bad
+  // arguments prints the error and the help and sets it to 2. Returns whether to go on.
+  bool ParseOrExit(const std::vector<std::string>& args, int* exit_code);
   bool help_requested() const { return help_requested_; }
   std::string Help() const;
 
@@ -42,5 +45,8 @@ class ArgParser {
   std::map<std::string, std::string> values_;
   bool help_requested_ = false;
 };
+
+// Prints "error: MESSAGE" to stderr and returns 1, the exit code of a command that failed.
+int FailWith(const absl::Status& status);
 
 }  // namespace p2a

@@ -26,35 +26,12 @@ constexpr char kUsage[] =
     "  render   render a scenario's scan to a data set folder (p2a-sim render --help)\n"
     "  ask      ask the oracle MLLM one prompt in each scan view (p2a-sim ask --help)\n";
 
-int Fail(const absl::Status& status) {
-  std::fprintf(stderr, "error: %s\n", std::string(status.message()).c_str());
-  return 1;
-}
-
-// Parses args; on --help prints the help and sets *exit_code to 0, on bad args prints the error
-// and the help and sets it to 2. Returns whether to go on.
-bool ParseOrExit(ArgParser* parser, const std::vector<std::string>& args, int* exit_code) {
-  const absl::Status status = parser->Parse(args);
-  if (!status.ok()) {
-    std::fprintf(stderr, "error: %s\n\n%s", std::string(status.message()).c_str(),
-                 parser->Help().c_str());
-    *exit_code = 2;
-    return false;
-  }
-  if (parser->help_requested()) {
-    std::printf("%s", parser->Help().c_str());
-    *exit_code = 0;
-    return false;
-  }
-  return true;
-}
-
 int List(const std::vector<std::string>& args) {
   ArgParser parser("p2a-sim list", "Lists the built-in scenarios, each with its prompts.");
   int code;
-  if (!ParseOrExit(&parser, args, &code)) return code;
+  if (!parser.ParseOrExit(args, &code)) return code;
   absl::StatusOr<std::vector<Scenario>> library = LoadBuiltinLibrary();
-  if (!library.ok()) return Fail(library.status());
+  if (!library.ok()) return FailWith(library.status());
   int prompts = 0;
   for (const Scenario& s : *library) {
     std::printf("%s  (%zu objects, %zu prompts)\n  %s\n", s.name().c_str(),
@@ -129,24 +106,25 @@ int Render(const std::vector<std::string>& args) {
   parser.AddFlag("noise", "add RealSense-like depth noise and dropout (seeded by --seed)");
   parser.AddOption("contact-sheet", "also write the contact sheet to this PNG file", std::nullopt);
   int code;
-  if (!ParseOrExit(&parser, args, &code)) return code;
+  if (!parser.ParseOrExit(args, &code)) return code;
   absl::StatusOr<ViewArgs> view_args = ReadViewArgs(parser);
-  if (!view_args.ok()) return Fail(view_args.status());
+  if (!view_args.ok()) return FailWith(view_args.status());
   const std::optional<std::string> out = parser.option("out");
-  if (!out) return Fail(absl::InvalidArgumentError("--out is required"));
+  if (!out) return FailWith(absl::InvalidArgumentError("--out is required"));
   view_args->render.depth_noise = parser.flag("noise");
 
   absl::StatusOr<RenderedScan> scan = RenderScan(view_args->scenario, view_args->render);
-  if (!scan.ok()) return Fail(scan.status());
-  if (absl::Status s = WriteScanDataset(view_args->scenario, *scan, *out); !s.ok()) return Fail(s);
+  if (!scan.ok()) return FailWith(scan.status());
+  if (absl::Status s = WriteScanDataset(view_args->scenario, *scan, *out); !s.ok())
+    return FailWith(s);
   std::printf("wrote %zu views of %s to %s\n", scan->frames.size(),
               view_args->scenario.name().c_str(), out->c_str());
   if (const std::optional<std::string> sheet_path = parser.option("contact-sheet")) {
     absl::StatusOr<cv::Mat> sheet =
         MakeContactSheet(view_args->scenario, scan->frames, view_args->oracle);
-    if (!sheet.ok()) return Fail(sheet.status());
+    if (!sheet.ok()) return FailWith(sheet.status());
     if (!cv::imwrite(*sheet_path, *sheet)) {
-      return Fail(absl::InternalError("cannot write contact sheet " + *sheet_path));
+      return FailWith(absl::InternalError("cannot write contact sheet " + *sheet_path));
     }
     std::printf("wrote contact sheet %s\n", sheet_path->c_str());
   }
@@ -160,33 +138,33 @@ int Ask(const std::vector<std::string>& args) {
   AddViewOptions(&parser);
   parser.AddOption("prompt", "prompt id or its exact text (see p2a-sim list)", std::nullopt);
   int code;
-  if (!ParseOrExit(&parser, args, &code)) return code;
+  if (!parser.ParseOrExit(args, &code)) return code;
   absl::StatusOr<ViewArgs> view_args = ReadViewArgs(parser);
-  if (!view_args.ok()) return Fail(view_args.status());
+  if (!view_args.ok()) return FailWith(view_args.status());
   const Scenario& scenario = view_args->scenario;
   const std::optional<std::string> wanted = parser.option("prompt");
-  if (!wanted) return Fail(absl::InvalidArgumentError("--prompt is required"));
+  if (!wanted) return FailWith(absl::InvalidArgumentError("--prompt is required"));
   const Prompt* prompt = scenario.FindPrompt(*wanted);
   if (!prompt) {
-    return Fail(absl::InvalidArgumentError(
+    return FailWith(absl::InvalidArgumentError(
         absl::StrFormat("--prompt \"%s\" is neither an id nor the text of a prompt of %s", *wanted,
                         scenario.name())));
   }
   absl::StatusOr<PinholeCamera> camera =
       D435iColorCamera(view_args->render.width, view_args->render.height);
-  if (!camera.ok()) return Fail(camera.status());
+  if (!camera.ok()) return FailWith(camera.status());
   ScanOptions scan = ScanOptionsForWorkspace(scenario.scene.workspace_W().min(),
                                              scenario.scene.workspace_W().max());
   scan.num_views = view_args->render.views;
   absl::StatusOr<std::vector<CameraPose>> poses =
       view_args->render.held_out ? PlanEvaluationViews(scan) : PlanScan(scan);
-  if (!poses.ok()) return Fail(poses.status());
+  if (!poses.ok()) return FailWith(poses.status());
   const Oracle oracle(scenario.scene, view_args->oracle);
   std::printf("\"%s\" (simulated latency %.1f s per answer, not waited here)\n",
               prompt->text.c_str(), oracle.latency_s());
   for (size_t i = 0; i < poses->size(); ++i) {
     absl::StatusOr<OracleAnswer> answer = oracle.Answer(*prompt, *camera, (*poses)[i]);
-    if (!answer.ok()) return Fail(answer.status());
+    if (!answer.ok()) return FailWith(answer.status());
     std::string aimed;
     for (int label : answer->aimed_labels) {
       aimed += (aimed.empty() ? "" : ", ") + scenario.scene.LabelName(label);
