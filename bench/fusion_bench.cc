@@ -11,14 +11,12 @@
 #include "absl/strings/str_format.h"
 #include "bench/bench_util.h"
 #include "bench/benchmarks.h"
+#include "bench/sim_scan.h"
 #include "common/io/image_codec.h"
 #include "common/pointing/relevancy_mask.h"
 #include "server/field/tsdf/frame_pack.h"
 #include "server/field/tsdf/rgbd_field.h"
-#include "sim/ground_truth.h"
 #include "sim/oracle.h"
-#include "sim/renderer.h"
-#include "sim/scan_planner.h"
 #include "sim/scenario.h"
 
 namespace p2a::bench {
@@ -28,37 +26,27 @@ namespace fs = std::filesystem;
 
 absl::StatusOr<tsdf::FramePack> RenderPack(const sim::Scenario& scenario, int views,
                                            const RgbdFieldOptions& field_options) {
-  const sim::SceneModel& scene = scenario.scene;
-  absl::StatusOr<PinholeCamera> camera = sim::D435iColorCamera();
-  if (!camera.ok()) return camera.status();
-  sim::ScanOptions scan_options =
-      sim::ScanOptionsForWorkspace(scene.workspace_W().min(), scene.workspace_W().max());
-  scan_options.num_views = views;
-  absl::StatusOr<std::vector<CameraPose>> scan = sim::PlanScan(scan_options);
+  absl::StatusOr<std::vector<PosedFrame>> scan = RenderScan(scenario, views, true, 0);
   if (!scan.ok()) return scan.status();
-  absl::StatusOr<std::unique_ptr<RgbdField>> field =
-      RgbdField::Create(scene.workspace_W(), 1, field_options);
-  if (!field.ok()) return field.status();
+  absl::StatusOr<tsdf::VolumeSpec> spec =
+      RgbdVolumeSpec(scenario.scene.workspace_W(), 1, field_options);
+  if (!spec.ok()) return spec.status();
   tsdf::FramePack pack;
-  pack.spec = (*field)->spec();
-  const sim::Oracle oracle(scene, *sim::OraclePreset("default"));
-  for (size_t i = 0; i < scan->size(); ++i) {
-    sim::RenderOptions options;
-    options.depth_noise.enabled = true;
-    options.depth_noise.seed = i;
-    absl::StatusOr<sim::RenderedView> view = sim::Render(scene, *camera, (*scan)[i], options);
-    if (!view.ok()) return view.status();
+  pack.spec = *spec;
+  const sim::Oracle oracle(scenario.scene, *sim::OraclePreset("default"));
+  for (const PosedFrame& view : *scan) {
     absl::StatusOr<sim::OracleAnswer> answer =
-        oracle.Answer(scenario.prompts.front(), *camera, (*scan)[i]);
+        oracle.Answer(scenario.prompts.front(), view.camera, view.pose);
     if (!answer.ok()) return answer.status();
     tsdf::PackedFrame frame;
-    frame.camera = camera->intrinsics();
-    frame.X_CW = (*scan)[i].X_CW().ToKernel();
-    frame.depth_m.assign(view->depth.ptr<float>(), view->depth.ptr<float>() + view->depth.total());
-    frame.color_bgr.assign(view->color.ptr<uint8_t>(),
-                           view->color.ptr<uint8_t>() + 3 * view->color.total());
-    frame.mask = QuantizeMask(RelevancyMask(answer->points, camera->width(), camera->height(),
-                                            MaskSigmaPx(camera->width())));
+    frame.camera = view.camera.intrinsics();
+    frame.X_CW = view.pose.X_CW().ToKernel();
+    frame.depth_m.assign(view.depth.ptr<float>(), view.depth.ptr<float>() + view.depth.total());
+    frame.color_bgr.assign(view.color.ptr<uint8_t>(),
+                           view.color.ptr<uint8_t>() + 3 * view.color.total());
+    frame.mask =
+        QuantizeMask(RelevancyMask(answer->points, view.camera.width(), view.camera.height(),
+                                   MaskSigmaPx(view.camera.width())));
     pack.frames.push_back(std::move(frame));
   }
   return pack;

@@ -16,13 +16,12 @@
 #include "bench/bench_util.h"
 #include "bench/benchmarks.h"
 #include "bench/chart.h"
+#include "bench/sim_scan.h"
 #include "common/pointing/relevancy_mask.h"
 #include "server/field/single_view.h"
 #include "server/field/tsdf/rgbd_field.h"
 #include "sim/ground_truth.h"
 #include "sim/oracle.h"
-#include "sim/renderer.h"
-#include "sim/scan_planner.h"
 #include "sim/scenario.h"
 
 namespace p2a::bench {
@@ -76,39 +75,22 @@ absl::StatusOr<PreparedScenario> Prepare(const sim::Scenario& scenario, int view
                                          uint64_t seed) {
   PreparedScenario prepared;
   prepared.scenario = &scenario;
-  const sim::SceneModel& scene = scenario.scene;
-  absl::StatusOr<PinholeCamera> camera = sim::D435iColorCamera();
-  if (!camera.ok()) return camera.status();
-  sim::ScanOptions scan_options =
-      sim::ScanOptionsForWorkspace(scene.workspace_W().min(), scene.workspace_W().max());
-  scan_options.num_views = views;
-  absl::StatusOr<std::vector<CameraPose>> scan = sim::PlanScan(scan_options);
-  absl::StatusOr<std::vector<CameraPose>> eval = sim::PlanEvaluationViews(scan_options);
+  absl::StatusOr<std::vector<PosedFrame>> scan = RenderScan(scenario, views, noise, seed);
   if (!scan.ok()) return scan.status();
+  prepared.scan = std::move(*scan);
+  absl::StatusOr<std::vector<CameraPose>> eval =
+      sim::PlanEvaluationViews(ScanOptionsFor(scenario, views));
   if (!eval.ok()) return eval.status();
-  for (size_t i = 0; i < scan->size(); ++i) {
-    sim::RenderOptions options;
-    options.depth_noise.enabled = noise;
-    options.depth_noise.seed = seed + i;
-    absl::StatusOr<sim::RenderedView> view = sim::Render(scene, *camera, (*scan)[i], options);
-    if (!view.ok()) return view.status();
-    PosedFrame frame;
-    frame.id = absl::StrFormat("%s_%02d", scenario.name(), i);
-    frame.color = view->color;
-    frame.depth = view->depth;
-    frame.camera = *camera;
-    frame.pose = (*scan)[i];
-    prepared.scan.push_back(std::move(frame));
+  const PinholeCamera& camera = prepared.scan.front().camera;
+  std::vector<CameraPose> truth_poses;
+  for (const PosedFrame& frame : prepared.scan) truth_poses.push_back(frame.pose);
+  truth_poses.insert(truth_poses.end(), eval->begin(), eval->end());
+  for (size_t i = 0; i < truth_poses.size(); ++i) {
     absl::StatusOr<sim::ViewGroundTruth> truth =
-        sim::ViewGroundTruth::Compute(scene, *camera, (*scan)[i]);
+        sim::ViewGroundTruth::Compute(scenario.scene, camera, truth_poses[i]);
     if (!truth.ok()) return truth.status();
-    prepared.scan_truth.push_back(std::move(*truth));
-  }
-  for (const CameraPose& pose : *eval) {
-    absl::StatusOr<sim::ViewGroundTruth> truth =
-        sim::ViewGroundTruth::Compute(scene, *camera, pose);
-    if (!truth.ok()) return truth.status();
-    prepared.eval_truth.push_back(std::move(*truth));
+    (i < prepared.scan.size() ? prepared.scan_truth : prepared.eval_truth)
+        .push_back(std::move(*truth));
   }
   return prepared;
 }

@@ -7,9 +7,8 @@
 
 namespace p2a {
 
-absl::StatusOr<std::unique_ptr<RgbdField>> RgbdField::Create(const Eigen::AlignedBox3d& workspace_W,
-                                                             int prompts,
-                                                             const RgbdFieldOptions& options) {
+absl::StatusOr<tsdf::VolumeSpec> RgbdVolumeSpec(const Eigen::AlignedBox3d& workspace_W, int prompts,
+                                                const RgbdFieldOptions& options) {
   if (workspace_W.isEmpty() || (workspace_W.sizes().array() <= 0).any()) {
     return absl::InvalidArgumentError("workspace box must have a positive size on every axis");
   }
@@ -40,9 +39,17 @@ absl::StatusOr<std::unique_ptr<RgbdField>> RgbdField::Create(const Eigen::Aligne
     spec.blocks[a] =
         static_cast<int>(std::ceil(size[a] / (options.voxel_size_m * tsdf::kBlockSide)));
   }
+  return spec;
+}
+
+absl::StatusOr<std::unique_ptr<RgbdField>> RgbdField::Create(const Eigen::AlignedBox3d& workspace_W,
+                                                             int prompts,
+                                                             const RgbdFieldOptions& options) {
+  absl::StatusOr<tsdf::VolumeSpec> spec = RgbdVolumeSpec(workspace_W, prompts, options);
+  if (!spec.ok()) return spec.status();
   std::unique_ptr<tsdf::TsdfFusion> fusion = options.device == ComputeDevice::kCuda
-                                                 ? tsdf::MakeCudaTsdfFusion(spec)
-                                                 : tsdf::MakeCpuTsdfFusion(spec);
+                                                 ? tsdf::MakeCudaTsdfFusion(*spec)
+                                                 : tsdf::MakeCpuTsdfFusion(*spec);
   if (!fusion) {
     return absl::FailedPreconditionError(
         "device cuda requested, but there is no CUDA device or the volume does not fit");

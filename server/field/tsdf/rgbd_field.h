@@ -27,9 +27,14 @@ struct RgbdFieldOptions {
   ComputeDevice device = ComputeDevice::kCpu;
 };
 
+// The volume a field over workspace_W uses: the box plus floor_margin_m below it, in whole
+// blocks. Errors name the option: a workspace with no volume, a voxel size out of range.
+absl::StatusOr<tsdf::VolumeSpec> RgbdVolumeSpec(const Eigen::AlignedBox3d& workspace_W, int prompts,
+                                                const RgbdFieldOptions& options);
+
 class RgbdField {
  public:
-  // Errors name the option: a workspace with no volume, a voxel size out of range, no CUDA.
+  // Errors as RgbdVolumeSpec's, and FAILED_PRECONDITION for cuda without a device.
   static absl::StatusOr<std::unique_ptr<RgbdField>> Create(const Eigen::AlignedBox3d& workspace_W,
                                                            int prompts,
                                                            const RgbdFieldOptions& options = {});
