@@ -137,15 +137,50 @@ std::string NearestPart(const sim::SceneModel& scene, const Eigen::Vector3d& p_W
   return absl::StrFormat("%s (%.1f mm)", scene.LabelName(best), best_d * 1e3);
 }
 
+// Mean fused relevancy of the cloud points on each part (within 3 mm), the target's and the
+// highest other one: tells a field that misplaced relevancy from an answer that misread it.
+std::string PartRelevancy(const sim::SceneModel& scene, const sim::Prompt& prompt,
+                          const PointCloud& cloud, const std::vector<float>& relevancy) {
+  std::vector<double> sum(scene.num_labels(), 0);
+  std::vector<int> count(scene.num_labels(), 0);
+  for (size_t i = 0; i < cloud.size(); ++i) {
+    for (int label = 1; label < scene.num_labels(); ++label) {
+      if (sim::DistanceToPart(scene, label, cloud.points[i].cast<double>()) < 0.003) {
+        sum[label] += relevancy[i];
+        ++count[label];
+        break;
+      }
+    }
+  }
+  double target = 0, other = 0;
+  int other_label = 0;
+  for (int label = 1; label < scene.num_labels(); ++label) {
+    if (count[label] == 0) continue;
+    const double mean = sum[label] / count[label];
+    const bool is_target = std::find(prompt.target_labels.begin(), prompt.target_labels.end(),
+                                     label) != prompt.target_labels.end();
+    if (is_target) {
+      target = std::max(target, mean);
+    } else if (mean > other) {
+      other = mean;
+      other_label = label;
+    }
+  }
+  return absl::StrFormat("target rel %.2f, other %.2f (%s)", target, other,
+                         scene.LabelName(other_label));
+}
+
 void PrintPromptDetail(const PreparedScenario& s, const sim::Prompt& prompt,
                        const std::vector<sim::OracleAnswer>& answers, const FieldAnswer& answer,
+                       const PointCloud& cloud, const std::vector<float>& relevancy,
                        const Scores& scores) {
   std::string kinds;
   for (const sim::OracleAnswer& a : answers) kinds += sim::AnswerKindName(a.kind)[0];
-  std::printf("  %-12s %-45.45s acc %3.0f%%  views %s  best on %s, rel %.2f, %zu modes\n",
+  std::printf("  %-12s %-45.45s acc %3.0f%%  views %s  best on %s, rel %.2f, %zu modes; %s\n",
               s.scenario->name().c_str(), prompt.text.c_str(), 100 * scores.accuracy.back(),
               kinds.c_str(), NearestPart(s.scenario->scene, answer.best_W.cast<double>()).c_str(),
-              answer.best_relevancy, answer.modes.size());
+              answer.best_relevancy, answer.modes.size(),
+              PartRelevancy(s.scenario->scene, prompt, cloud, relevancy).c_str());
 }
 
 PosedFrame Downsampled(const PosedFrame& frame, int ratio) {
@@ -184,8 +219,12 @@ absl::Status Evaluate(const PreparedScenario& s, const Config& config, MethodSco
   if (!cloud.ok()) return cloud.status();
   for (size_t p = 0; p < prompts.size(); ++p) {
     const std::string category(sim::CategoryName(prompts[p].category));
+    std::vector<ViewAnswer> views;
+    for (size_t v = 0; v < s.scan.size(); ++v) {
+      views.push_back({s.scan[v].camera, s.scan[v].pose, s.scan[v].depth, answers[p][v].points});
+    }
     absl::StatusOr<FieldAnswer> answer =
-        FindAnswer(*cloud, RelevancyChannelName(static_cast<int>(p)), config.answer);
+        FindAnswer(*cloud, RelevancyChannelName(static_cast<int>(p)), config.answer, views);
     Scores& fused = (*scores)["point2act_rgbd"][category];
     if (!answer.ok() || answer->best_relevancy <= 0) {
       fused.accuracy.push_back(0);
@@ -193,10 +232,13 @@ absl::Status Evaluate(const PreparedScenario& s, const Config& config, MethodSco
     } else {
       Judge(s, prompts[p], answer->best_W.cast<double>(), &fused);
     }
-    if (config.verbose) PrintPromptDetail(s, prompts[p], answers[p], *answer, fused);
+    if (config.verbose) {
+      const std::string channel = RelevancyChannelName(static_cast<int>(p));
+      PrintPromptDetail(s, prompts[p], answers[p], *answer, *cloud, cloud->channels.at(channel),
+                        fused);
+    }
     Scores& single = (*scores)["mllm_star"][category];
-    for (size_t v = 0; v < s.scan.size(); ++v) {
-      ViewAnswer view{s.scan[v].camera, s.scan[v].pose, s.scan[v].depth, answers[p][v].points};
+    for (const ViewAnswer& view : views) {
       const std::optional<Eigen::Vector3d> point = UnprojectSingleView(view);
       if (!point) {
         single.accuracy.push_back(0);
@@ -239,6 +281,7 @@ int RunLocalizationBench(const std::vector<std::string>& args) {
       "RGB-D (10 views fused) and the single-view baseline MLLM* (each scan view in turn),\n"
       "per prompt category, over the built-in scenario library, with the oracle MLLM.");
   parser.AddOption("preset", "oracle preset: easy, default, hard, or all", "all");
+  parser.AddOption("scenario", "only this scenario of the library (default: all)", std::nullopt);
   parser.AddOption("views", "scan views per scenario", "10");
   parser.AddOption("voxel", "field voxel size in metres", "0.002");
   parser.AddOption("seed", "oracle and depth-noise seed", "0");
@@ -270,7 +313,9 @@ int RunLocalizationBench(const std::vector<std::string>& args) {
   if (!library.ok()) return FailWith(library.status());
   const auto start = std::chrono::steady_clock::now();
   std::vector<PreparedScenario> prepared;
+  const std::optional<std::string> only = parser.option("scenario");
   for (const sim::Scenario& scenario : *library) {
+    if (only && scenario.name() != *only) continue;
     absl::StatusOr<PreparedScenario> p =
         Prepare(scenario, *views, !parser.flag("clean-depth"), static_cast<uint64_t>(*seed));
     if (!p.ok()) return FailWith(p.status());
@@ -280,6 +325,10 @@ int RunLocalizationBench(const std::vector<std::string>& args) {
     }
   }
   if (isatty(STDERR_FILENO)) std::fprintf(stderr, "\n");
+  if (prepared.empty()) {
+    return FailWith(absl::InvalidArgumentError(
+        absl::StrFormat("--scenario: no scenario named '%s' (p2a-sim list shows them)", *only)));
+  }
 
   Config base;
   base.field.voxel_size_m = *voxel;

@@ -32,6 +32,16 @@ std::vector<float> RelevancyMask(const std::vector<Eigen::Vector2d>& points_norm
   return mask;
 }
 
+double MaskValueAt(const std::vector<Eigen::Vector2d>& points_normalized, int width, int height,
+                   double u, double v, double sigma_px) {
+  double value = 0;
+  for (const Eigen::Vector2d& p : points_normalized) {
+    const double du = u - (p.x() * width - 0.5), dv = v - (p.y() * height - 0.5);
+    value = std::max(value, std::exp(-(du * du + dv * dv) / (2.0 * sigma_px * sigma_px)));
+  }
+  return value;
+}
+
 std::vector<uint8_t> QuantizeMask(const std::vector<float>& mask) {
   std::vector<uint8_t> quantized(mask.size());
   for (size_t i = 0; i < mask.size(); ++i) {

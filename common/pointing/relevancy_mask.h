@@ -19,6 +19,11 @@ double MaskSigmaPx(int width, double sigma_at_640 = kReferenceMaskSigmaPx);
 std::vector<float> RelevancyMask(const std::vector<Eigen::Vector2d>& points_normalized, int width,
                                  int height, double sigma_px);
 
+// The mask's value at pixel (u, v), sub-pixel, without rasterising it: for scoring 3D candidates
+// by their projections.
+double MaskValueAt(const std::vector<Eigen::Vector2d>& points_normalized, int width, int height,
+                   double u, double v, double sigma_px);
+
 // The mask in 1/255 steps (255 = 1), as fusion takes it: finer than any MLLM answer, and a quarter
 // of the bytes to move to a GPU.
 std::vector<uint8_t> QuantizeMask(const std::vector<float>& mask);

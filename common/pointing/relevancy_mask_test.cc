@@ -32,6 +32,18 @@ TEST(RelevancyMaskTest, PointsCombineByMax) {
   EXPECT_NEAR(mask[11], std::max(std::exp(-1.0 / 8), std::exp(-4.0 / 8)), 1e-6);
 }
 
+TEST(RelevancyMaskTest, ValueAtMatchesTheRasterAndInterpolates) {
+  const std::vector<Eigen::Vector2d> points = {{0.3, 0.4}, {0.71, 0.2}};
+  const std::vector<float> mask = RelevancyMask(points, 640, 360, 4.0);
+  for (const auto& [u, v] : std::vector<std::pair<int, int>>{{191, 143}, {455, 71}, {300, 300}}) {
+    EXPECT_NEAR(MaskValueAt(points, 640, 360, u, v, 4.0), mask[v * 640 + u], 1e-6);
+  }
+  // Between pixel centres: the Gaussian itself, half a pixel off the point's centre.
+  const double cu = 0.3 * 640 - 0.5, cv = 0.4 * 360 - 0.5;
+  EXPECT_NEAR(MaskValueAt(points, 640, 360, cu + 0.5, cv, 4.0), std::exp(-0.25 / 32), 1e-12);
+  EXPECT_EQ(MaskValueAt({}, 640, 360, cu, cv, 4.0), 0.0);
+}
+
 TEST(RelevancyMaskTest, QuantizesTo255Steps) {
   EXPECT_EQ(QuantizeMask({0.f, 1.f, 0.5f, 2.f, -1.f, 0.001f}),
             (std::vector<uint8_t>{0, 255, 128, 255, 0, 0}));

@@ -6,11 +6,37 @@
 
 #include "absl/strings/str_format.h"
 #include "common/geometry/point_grid.h"
+#include "common/pointing/relevancy_mask.h"
 
 namespace p2a {
+namespace {
+
+// Mean over the views of their answer's mask value at p_W's projection; a view where something
+// lies well in front of p_W counts as zero.
+double ViewVote(const Eigen::Vector3f& p_W, const std::vector<ViewAnswer>& views,
+                const AnswerOptions& options) {
+  double sum = 0;
+  for (const ViewAnswer& view : views) {
+    const Eigen::Vector3d p_C = view.pose.WorldToCamera(p_W.cast<double>());
+    const std::optional<Eigen::Vector2d> pixel = view.camera.Project(p_C);
+    if (!pixel || !view.camera.Contains(*pixel)) continue;
+    if (!view.depth.empty()) {
+      const float d = view.depth.at<float>(static_cast<int>(std::lround(pixel->y())),
+                                           static_cast<int>(std::lround(pixel->x())));
+      if (d > 0 && d < p_C.z() - options.occlusion_tolerance_m) continue;
+    }
+    sum +=
+        MaskValueAt(view.points_normalized, view.camera.width(), view.camera.height(), pixel->x(),
+                    pixel->y(), MaskSigmaPx(view.camera.width(), options.vote_sigma_px_at_640));
+  }
+  return sum / views.size();
+}
+
+}  // namespace
 
 absl::StatusOr<FieldAnswer> FindAnswer(const PointCloud& cloud, const std::string& channel,
-                                       const AnswerOptions& options) {
+                                       const AnswerOptions& options,
+                                       const std::vector<ViewAnswer>& views) {
   const auto it = cloud.channels.find(channel);
   if (it == cloud.channels.end() || it->second.size() != cloud.size()) {
     return absl::InvalidArgumentError(
@@ -88,6 +114,31 @@ absl::StatusOr<FieldAnswer> FindAnswer(const PointCloud& cloud, const std::strin
   answer.best_W = answer_centroid;
   answer.surface_W = cloud.points[nearest];
   answer.best_relevancy = smoothed[nearest];
+  if (!views.empty()) {
+    // Candidates are the local centroids of the mode points: inside a thin part rather than on
+    // its rim, where a pixel's rounding can fall off it.
+    double best_vote = -1;
+    for (size_t i = 0; i < cloud.size(); ++i) {
+      if (component[i] < 0) continue;
+      grid.Within(cloud.points[i], options.candidate_radius_m, &near);
+      Eigen::Vector3f centroid = Eigen::Vector3f::Zero();
+      int members = 0;
+      for (uint32_t j : near) {
+        if (component[j] != component[i]) continue;
+        centroid += cloud.points[j];
+        ++members;
+      }
+      centroid /= members;
+      const double vote = ViewVote(centroid, views, options);
+      if (vote > best_vote || (vote == best_vote && smoothed[i] > answer.best_relevancy)) {
+        best_vote = vote;
+        answer.best_W = centroid;
+        answer.surface_W = cloud.points[i];
+        answer.best_relevancy = smoothed[i];
+      }
+    }
+    answer.vote = best_vote;
+  }
   std::sort(modes.begin(), modes.end(),
             [](const RelevancyMode& a, const RelevancyMode& b) { return a.mass > b.mass; });
   for (RelevancyMode& m : modes) m.mass = static_cast<float>(m.mass / total_mass);

@@ -15,11 +15,24 @@
 
 namespace p2a {
 
+// One view and what the MLLM answered in it.
+struct ViewAnswer {
+  PinholeCamera camera;
+  CameraPose pose;
+  cv::Mat depth;  // CV_32FC1 metres for the visibility test; empty: visibility by frustum only
+  std::vector<Eigen::Vector2d> points_normalized;  // empty: "not in image"
+};
+
 struct AnswerOptions {
   float smoothing_radius_m = 0.02f;  // relevancy averaged over this ball before the argmax
   int max_modes = 3;
   float mode_threshold = 0.5f;  // a mode's points have smoothed relevancy >= this * the peak
   float mode_link_m = 0.012f;   // points closer than this belong to the same mode
+  // With views: candidates are scored by the views' answers at their projections, with masks of
+  // this sigma, ignoring views where something lies this much in front of the candidate.
+  double vote_sigma_px_at_640 = 4.0;
+  double occlusion_tolerance_m = 0.01;
+  float candidate_radius_m = 0.01f;  // a candidate is the centroid of the mode points this near
 };
 
 struct RelevancyMode {
@@ -30,25 +43,22 @@ struct RelevancyMode {
 };
 
 struct FieldAnswer {
-  // The relevancy-weighted centroid of the mode that holds the peak: the middle of the relevant
-  // part (for a thin part it lies inside it), and the cloud point nearest to it.
+  // Without views: the relevancy-weighted centroid of the mode that holds the peak (for a thin
+  // part it lies inside it), and the cloud point nearest to it. With views: the point of the
+  // modes that the views' answers agree on most, both fields equal.
   Eigen::Vector3f best_W = Eigen::Vector3f::Zero();
   Eigen::Vector3f surface_W = Eigen::Vector3f::Zero();
   float best_relevancy = 0;          // smoothed, at surface_W
+  double vote = 0;                   // with views: the mean mask value of the views at best_W
   std::vector<RelevancyMode> modes;  // by decreasing mass; one of them holds best_W
 };
 
-// Fails when the cloud is empty or has no channel named `channel`.
+// Fails when the cloud is empty or has no channel named `channel`. `views`, when given, are the
+// views that supervised the field and their answers: the answer is then the mode point they agree
+// on most, always on the surface, where a centroid can fall into a handle's loop.
 absl::StatusOr<FieldAnswer> FindAnswer(const PointCloud& cloud, const std::string& channel,
-                                       const AnswerOptions& options = {});
-
-// One view and what the MLLM answered in it.
-struct ViewAnswer {
-  PinholeCamera camera;
-  CameraPose pose;
-  cv::Mat depth;  // CV_32FC1 metres for the visibility test; empty: visibility by frustum only
-  std::vector<Eigen::Vector2d> points_normalized;  // empty: "not in image"
-};
+                                       const AnswerOptions& options = {},
+                                       const std::vector<ViewAnswer>& views = {});
 
 struct AgreementOptions {
   double tolerance_px_at_640 = 8.0;  // an answer within this of the projection agrees

@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <opencv2/core.hpp>
 
 #include "server/field/single_view.h"
@@ -53,6 +54,7 @@ TEST(FindAnswerTest, ErrorsAndNothingRelevant) {
   EXPECT_TRUE(none->modes.empty());
 }
 
+// A view from `eye` looking at the origin whose answer lies offset_px right of answer_W.
 ViewAnswer View(Eigen::Vector3d eye, const Eigen::Vector3f& answer_W, double offset_px) {
   ViewAnswer view;
   view.camera = *PinholeCamera::FromHorizontalFov(640, 360, 1.2);
@@ -61,6 +63,42 @@ ViewAnswer View(Eigen::Vector3d eye, const Eigen::Vector3f& answer_W, double off
       *view.camera.Project(view.pose.WorldToCamera(answer_W.cast<double>()));
   view.points_normalized = {view.camera.ToNormalized(pixel + Eigen::Vector2d(offset_px, 0))};
   return view;
+}
+
+// A handle's loop: a vertical ring of radius 3 cm in the x-z plane around (0, 0, 0.05).
+constexpr float kRingRadius = 0.03f;
+PointCloud RingCloud() {
+  PointCloud cloud;
+  AddPatch(&cloud, {0, 0, 0}, 0.1f, 0.0f);
+  for (int i = 0; i < 120; ++i) {
+    const float a = 2 * static_cast<float>(M_PI) * i / 120;
+    cloud.points.push_back({kRingRadius * std::cos(a), 0, 0.05f + kRingRadius * std::sin(a)});
+    cloud.channels["relevancy_0"].push_back(0.8f);
+  }
+  return cloud;
+}
+
+TEST(FindAnswerTest, ViewsKeepTheAnswerOnARing) {
+  const PointCloud cloud = RingCloud();
+  const Eigen::Vector3f ring_centre(0, 0, 0.05f);
+  auto off_ring = [&](const Eigen::Vector3f& p) {
+    const Eigen::Vector3f r = p - ring_centre;
+    return std::abs(std::hypot(r.x(), r.z()) - kRingRadius) + std::abs(r.y());
+  };
+  // Alone, the field's centroid falls into the loop.
+  absl::StatusOr<FieldAnswer> alone = FindAnswer(cloud, "relevancy_0");
+  ASSERT_TRUE(alone.ok()) << alone.status();
+  EXPECT_GT(off_ring(alone->best_W), 0.02f);
+  // With the views that pointed at the top of the loop, the answer sits on it, there.
+  const Eigen::Vector3f top(0, 0, 0.05f + kRingRadius);
+  std::vector<ViewAnswer> views = {View({0.1, -0.5, 0.4}, top, 1), View({-0.1, -0.5, 0.4}, top, -1),
+                                   View({0, -0.5, 0.6}, top, 0)};
+  absl::StatusOr<FieldAnswer> voted = FindAnswer(cloud, "relevancy_0", {}, views);
+  ASSERT_TRUE(voted.ok()) << voted.status();
+  EXPECT_LT(off_ring(voted->best_W), 0.004f);
+  EXPECT_LT((voted->best_W - top).norm(), 0.01f);
+  EXPECT_LT((voted->surface_W - top).norm(), 0.01f);
+  EXPECT_GT(voted->vote, 0.5);
 }
 
 TEST(AgreementTest, CountsViewsWhoseAnswerIsNear) {
