@@ -33,14 +33,18 @@ __global__ void CompactKernel(int blocks, uint8_t* marked, int* active, int* cou
   active[atomicAdd(count, 1)] = b;
 }
 
+// Local voxel l of block b in camera coordinates, as the CPU backend computes it.
+__device__ Vec3f LocalVoxel_C(const VolumeSpec& s, const FrameView& f, int b, int l) {
+  return VoxelInCamera(BlockToCamera(s, f.X_CW, b), l % kBlockSide, l / kBlockSide % kBlockSide,
+                       l / (kBlockSide * kBlockSide));
+}
+
 __global__ void GeometryKernel(VolumeSpec s, FrameView f, const int* active, const int* count,
                                float* tsdf, float* weight, uint8_t* color) {
   for (int i = blockIdx.x; i < *count; i += gridDim.x) {
     const int b = active[i], l = threadIdx.x;
-    int x, y, z;
-    VoxelCoords(s, b, l, &x, &y, &z);
     IntegrateGeometryVoxel(s, f, static_cast<int64_t>(b) * kBlockVoxels + l,
-                           VoxelCentre(s, x, y, z), tsdf, weight, color);
+                           LocalVoxel_C(s, f, b, l), tsdf, weight, color);
   }
 }
 
@@ -48,10 +52,8 @@ __global__ void RelevancyKernel(VolumeSpec s, FrameView f, const uint8_t* mask, 
                                 const int* count, float* relevancy, float* relevancy_weight) {
   for (int i = blockIdx.x; i < *count; i += gridDim.x) {
     const int b = active[i], l = threadIdx.x;
-    int x, y, z;
-    VoxelCoords(s, b, l, &x, &y, &z);
     IntegrateRelevancyVoxel(s, f, mask, static_cast<int64_t>(b) * kBlockVoxels + l,
-                            VoxelCentre(s, x, y, z), relevancy, relevancy_weight);
+                            LocalVoxel_C(s, f, b, l), relevancy, relevancy_weight);
   }
 }
 

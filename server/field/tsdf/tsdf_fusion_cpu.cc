@@ -31,8 +31,8 @@ class CpuTsdfFusion final : public TsdfFusion {
     kept.X_CW = frame.X_CW;
     const FrameView view{kept.depth.data(), frame.color_bgr, kept.camera, kept.X_CW};
     kept.blocks = FindActiveBlocks(view);
-    ForVoxels(kept.blocks, [&](int64_t index, Vec3f p_W) {
-      IntegrateGeometryVoxel(spec_, view, index, p_W, data_.tsdf.data(), data_.weight.data(),
+    ForVoxels(view, kept.blocks, [&](int64_t index, Vec3f p_C) {
+      IntegrateGeometryVoxel(spec_, view, index, p_C, data_.tsdf.data(), data_.weight.data(),
                              data_.color_bgra.data());
     });
     frames_.push_back(std::move(kept));
@@ -45,8 +45,8 @@ class CpuTsdfFusion final : public TsdfFusion {
     const FrameView view{f.depth.data(), nullptr, f.camera, f.X_CW};
     float* relevancy = data_.relevancy[channel].data();
     float* weight = data_.relevancy_weight[channel].data();
-    ForVoxels(f.blocks, [&](int64_t index, Vec3f p_W) {
-      IntegrateRelevancyVoxel(spec_, view, mask, index, p_W, relevancy, weight);
+    ForVoxels(view, f.blocks, [&](int64_t index, Vec3f p_C) {
+      IntegrateRelevancyVoxel(spec_, view, mask, index, p_C, relevancy, weight);
     });
     return true;
   }
@@ -70,49 +70,63 @@ class CpuTsdfFusion final : public TsdfFusion {
     std::vector<int> blocks;  // blocks the truncation band touches, reused by relevancy
   };
 
+  // Rows of sampled pixels in parallel; each block is claimed once through its mark byte. Sorted,
+  // so that the voxel passes walk memory in order.
   std::vector<int> FindActiveBlocks(const FrameView& view) {
     const Pose34f X_WC = Inverse(view.X_CW);
-    std::vector<int> active;
     const int stride = MarkStride(spec_, view);
-    for (int v = 0; v < view.camera.height; v += stride) {
+    const int rows = (view.camera.height + stride - 1) / stride;
+    std::vector<std::vector<int>> found(Threads());
+    ParallelFor(rows, 4, [&](int thread, size_t row) {
+      const int v = static_cast<int>(row) * stride;
       for (int u = 0; u < view.camera.width; u += stride) {
         MarkBandBlocks(spec_, view, X_WC, u, v, [&](int b) {
-          if (!marked_[b]) {
-            marked_[b] = 1;
-            active.push_back(b);
+          if (std::atomic_ref<uint8_t>(marked_[b]).exchange(1, std::memory_order_relaxed) == 0) {
+            found[thread].push_back(b);
           }
         });
       }
-    }
+    });
+    std::vector<int> active;
+    for (const std::vector<int>& f : found) active.insert(active.end(), f.begin(), f.end());
     for (int b : active) marked_[b] = 0;
+    std::sort(active.begin(), active.end());
     return active;
   }
 
+  // Calls fn(index, p_C) for every voxel of `blocks`, in parallel over blocks.
   template <typename VoxelFn>
-  void ForVoxels(const std::vector<int>& blocks, VoxelFn fn) {
-    std::atomic<size_t> next{0};
-    constexpr size_t kChunk = 16;  // blocks per grab: fewer atomics, still balanced
-    auto worker = [&] {
-      for (size_t begin; (begin = next.fetch_add(kChunk)) < blocks.size();) {
-        const size_t end = std::min(blocks.size(), begin + kChunk);
-        for (size_t i = begin; i < end; ++i) {
-          // Block coordinates once per block: the divisions dominate a per-voxel VoxelCoords.
-          const int b = blocks[i];
-          int x0, y0, z0;
-          VoxelCoords(spec_, b, 0, &x0, &y0, &z0);
-          int64_t index = static_cast<int64_t>(b) * kBlockVoxels;
-          for (int z = z0; z < z0 + kBlockSide; ++z) {
-            for (int y = y0; y < y0 + kBlockSide; ++y) {
-              for (int x = x0; x < x0 + kBlockSide; ++x) fn(index++, VoxelCentre(spec_, x, y, z));
-            }
-          }
+  void ForVoxels(const FrameView& view, const std::vector<int>& blocks, VoxelFn fn) {
+    ParallelFor(blocks.size(), 16, [&](int, size_t i) {
+      const int b = blocks[i];
+      const BlockInCamera block = BlockToCamera(spec_, view.X_CW, b);
+      int64_t index = static_cast<int64_t>(b) * kBlockVoxels;
+      for (int z = 0; z < kBlockSide; ++z) {
+        for (int y = 0; y < kBlockSide; ++y) {
+          for (int x = 0; x < kBlockSide; ++x) fn(index++, VoxelInCamera(block, x, y, z));
         }
       }
+    });
+  }
+
+  static int Threads() {
+    return std::clamp(static_cast<int>(std::thread::hardware_concurrency()), 1, 16);
+  }
+
+  // fn(thread, i) for i in [0, n) on Threads() threads, `chunk` items per grab: few atomics,
+  // still balanced.
+  template <typename Fn>
+  static void ParallelFor(size_t n, size_t chunk, Fn fn) {
+    std::atomic<size_t> next{0};
+    auto worker = [&](int thread) {
+      for (size_t begin; (begin = next.fetch_add(chunk)) < n;) {
+        const size_t end = std::min(n, begin + chunk);
+        for (size_t i = begin; i < end; ++i) fn(thread, i);
+      }
     };
-    const int threads = std::clamp(static_cast<int>(std::thread::hardware_concurrency()), 1, 16);
     std::vector<std::thread> pool;
-    for (int t = 1; t < threads; ++t) pool.emplace_back(worker);
-    worker();
+    for (int t = 1; t < Threads(); ++t) pool.emplace_back(worker, t);
+    worker(0);
     for (std::thread& t : pool) t.join();
   }
 

@@ -54,6 +54,31 @@ P2A_HD Vec3f VoxelCentre(const VolumeSpec& s, int x, int y, int z) {
           s.origin_W.z + (z + 0.5f) * s.voxel_size_m};
 }
 
+// A block's voxel centres in camera coordinates: its first voxel's centre and the steps along the
+// volume's axes. A voxel then costs three multiply-adds instead of a full rigid transform.
+struct BlockInCamera {
+  Vec3f origin_C, step_x, step_y, step_z;
+};
+
+P2A_HD BlockInCamera BlockToCamera(const VolumeSpec& s, const Pose34f& X_CW, int b) {
+  int x, y, z;
+  VoxelCoords(s, b, 0, &x, &y, &z);
+  const float h = s.voxel_size_m;
+  return {Apply(X_CW, VoxelCentre(s, x, y, z)),
+          {X_CW.r[0] * h, X_CW.r[3] * h, X_CW.r[6] * h},
+          {X_CW.r[1] * h, X_CW.r[4] * h, X_CW.r[7] * h},
+          {X_CW.r[2] * h, X_CW.r[5] * h, X_CW.r[8] * h}};
+}
+
+// Local voxel (lx, ly, lz) of the block in camera coordinates, summed in one fixed order so that
+// the CPU (which hoists the row terms) and CUDA (a voxel per thread) agree to the bit.
+P2A_HD Vec3f VoxelInCamera(const BlockInCamera& c, int lx, int ly, int lz) {
+  const float fx = static_cast<float>(lx), fy = static_cast<float>(ly), fz = static_cast<float>(lz);
+  return {c.origin_C.x + fz * c.step_z.x + fy * c.step_y.x + fx * c.step_x.x,
+          c.origin_C.y + fz * c.step_z.y + fy * c.step_y.y + fx * c.step_x.y,
+          c.origin_C.z + fz * c.step_z.z + fy * c.step_y.z + fx * c.step_x.z};
+}
+
 // floorf without a libm call (baseline x86-64 has no rounding instruction).
 P2A_HD int FloorToInt(float x) {
   const int i = static_cast<int>(x);
@@ -101,18 +126,23 @@ P2A_HD void MarkBandBlocks(const VolumeSpec& s, const FrameView& f, const Pose34
                            int v, MarkFn mark) {
   const float d = f.depth_m[v * f.camera.width + u];
   if (!(d >= s.min_depth_m && d <= s.max_depth_m)) return;
-  // Five samples across the band: the band (2 * truncation) is shorter than a block side.
+  // Five samples across the band (2 * truncation is shorter than a block side), along the pixel's
+  // ray in the world: one unprojection and rotation per pixel, not per sample.
+  const Vec3f ray_C = UnprojectPixel(f.camera, static_cast<float>(u), static_cast<float>(v), 1.f);
+  const Vec3f ray_W{X_WC.r[0] * ray_C.x + X_WC.r[1] * ray_C.y + X_WC.r[2] * ray_C.z,
+                    X_WC.r[3] * ray_C.x + X_WC.r[4] * ray_C.y + X_WC.r[5] * ray_C.z,
+                    X_WC.r[6] * ray_C.x + X_WC.r[7] * ray_C.y + X_WC.r[8] * ray_C.z};
   for (int i = -2; i <= 2; ++i) {
     const float z = d + 0.5f * i * s.truncation_m;
-    const int b = BlockOf(s, Apply(X_WC, UnprojectPixel(f.camera, u, v, z)));
+    const int b =
+        BlockOf(s, {X_WC.t[0] + z * ray_W.x, X_WC.t[1] + z * ray_W.y, X_WC.t[2] + z * ray_W.z});
     if (b >= 0) mark(b);
   }
 }
 
-// Signed distance along the view ray from the voxel to the measured surface, or a value below
-// -truncation when the voxel is hidden, outside the image or without depth. Sets the pixel.
-P2A_HD float ProjectiveSdf(const VolumeSpec& s, const FrameView& f, Vec3f p_W, int* pixel) {
-  const Vec3f p_C = Apply(f.X_CW, p_W);
+// Signed distance along the view ray from the voxel at p_C to the measured surface, or a value
+// below -truncation when the voxel is hidden, outside the image or without depth. Sets the pixel.
+P2A_HD float ProjectiveSdf(const VolumeSpec& s, const FrameView& f, Vec3f p_C, int* pixel) {
   float u, v;
   if (!kernels::ProjectPoint(f.camera, p_C, &u, &v)) return -1e30f;
   const int ui = static_cast<int>(u + 0.5f), vi = static_cast<int>(v + 0.5f);
@@ -125,9 +155,9 @@ P2A_HD float ProjectiveSdf(const VolumeSpec& s, const FrameView& f, Vec3f p_W, i
 
 // The geometry and colour update of one voxel by one frame: weighted running averages.
 P2A_HD void IntegrateGeometryVoxel(const VolumeSpec& s, const FrameView& f, int64_t index,
-                                   Vec3f p_W, float* tsdf, float* weight, uint8_t* color_bgra) {
+                                   Vec3f p_C, float* tsdf, float* weight, uint8_t* color_bgra) {
   int pixel = 0;
-  const float sdf = ProjectiveSdf(s, f, p_W, &pixel);
+  const float sdf = ProjectiveSdf(s, f, p_C, &pixel);
   if (sdf < -s.truncation_m) return;
   const float observed = MinF(1.f, sdf / s.truncation_m);
   const float w = weight[index];
@@ -146,10 +176,10 @@ P2A_HD void IntegrateGeometryVoxel(const VolumeSpec& s, const FrameView& f, int6
 
 // The relevancy update of one voxel by one view's mask (255 = 1), near the surface only.
 P2A_HD void IntegrateRelevancyVoxel(const VolumeSpec& s, const FrameView& f, const uint8_t* mask,
-                                    int64_t index, Vec3f p_W, float* relevancy,
+                                    int64_t index, Vec3f p_C, float* relevancy,
                                     float* relevancy_weight) {
   int pixel = 0;
-  const float sdf = ProjectiveSdf(s, f, p_W, &pixel);
+  const float sdf = ProjectiveSdf(s, f, p_C, &pixel);
   if (sdf < -s.truncation_m || sdf > s.truncation_m) return;
   const float w = relevancy_weight[index];
   relevancy[index] = (relevancy[index] * w + mask[pixel] * (1.f / 255.f)) / (w + 1.f);
