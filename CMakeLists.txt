@@ -49,6 +49,7 @@ if(NOT P2A_KERNELS_ONLY)
   find_package(spdlog REQUIRED)
   find_package(nlohmann_json 3 REQUIRED)
   find_package(Protobuf REQUIRED)
+  find_package(gRPC CONFIG REQUIRED)
 endif()
 
 # Components, lowest first. The kernels (CUDA + standard library) build in every configuration.

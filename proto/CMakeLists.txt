@@ -1,7 +1,10 @@
 # p2a_proto: C++ generated from the project's protobuf schemas. Every schema of the API and of the
 # configuration files is listed here, so that one target carries them all.
 set(p2a_proto_files
+  point2act/v1/types.proto
   point2act/v1/scene.proto
+  point2act/v1/grounding.proto
+  point2act/v1/pointing.proto
 )
 
 add_library(p2a_proto ${p2a_proto_files})
@@ -11,3 +14,17 @@ protobuf_generate(TARGET p2a_proto LANGUAGE cpp IMPORT_DIRS ${CMAKE_CURRENT_SOUR
                   PROTOC_OUT_DIR ${CMAKE_CURRENT_BINARY_DIR})
 # Generated code is not ours to warn about.
 target_compile_options(p2a_proto PRIVATE -w)
+
+# p2a_grpc: the gRPC services' stubs (the messages are in p2a_proto), apart so that what needs
+# only the messages (sim, scene files) does not link gRPC.
+set(p2a_service_files
+  point2act/v1/grounding.proto
+  point2act/v1/pointing.proto
+)
+add_library(p2a_grpc ${p2a_service_files})
+target_link_libraries(p2a_grpc PUBLIC p2a_proto gRPC::grpc++)
+protobuf_generate(TARGET p2a_grpc LANGUAGE grpc IMPORT_DIRS ${CMAKE_CURRENT_SOURCE_DIR}
+                  PROTOC_OUT_DIR ${CMAKE_CURRENT_BINARY_DIR}
+                  GENERATE_EXTENSIONS .grpc.pb.h .grpc.pb.cc
+                  PLUGIN "protoc-gen-grpc=$<TARGET_FILE:gRPC::grpc_cpp_plugin>")
+target_compile_options(p2a_grpc PRIVATE -w)
