@@ -5,6 +5,7 @@ set(p2a_proto_files
   point2act/v1/scene.proto
   point2act/v1/grounding.proto
   point2act/v1/pointing.proto
+  point2act/v1/pointing_proxy_config.proto
 )
 
 add_library(p2a_proto ${p2a_proto_files})
@@ -28,3 +29,7 @@ protobuf_generate(TARGET p2a_grpc LANGUAGE grpc IMPORT_DIRS ${CMAKE_CURRENT_SOUR
                   GENERATE_EXTENSIONS .grpc.pb.h .grpc.pb.cc
                   PLUGIN "protoc-gen-grpc=$<TARGET_FILE:gRPC::grpc_cpp_plugin>")
 target_compile_options(p2a_grpc PRIVATE -w)
+
+# API messages <-> common geometry, with the API's checks (for the services and their clients).
+add_library(p2a_api_convert ${CMAKE_CURRENT_SOURCE_DIR}/api_convert.cc)
+target_link_libraries(p2a_api_convert PUBLIC p2a_proto p2a_common)

@@ -1,0 +1,37 @@
+# The pointing proxy (p2a-proxy): point2act.v1.Pointing in front of an MLLM host or the oracle.
+
+# Backend-independent core: cache, per-host limit, retries, parsing; no gRPC, no HTTP.
+add_library(p2a_pointing_core answer_cache.cc host_limiter.cc pointing_core.cc work_queue.cc)
+target_link_libraries(p2a_pointing_core
+  PUBLIC p2a_common absl::synchronization absl::time absl::flat_hash_map
+  PRIVATE OpenSSL::Crypto)
+
+add_library(p2a_oracle_backend oracle_backend.cc)
+target_link_libraries(p2a_oracle_backend PUBLIC p2a_pointing_core p2a_sim)
+
+add_library(p2a_openai_backend openai_backend.cc)
+target_link_libraries(p2a_openai_backend
+  PUBLIC p2a_pointing_core
+  PRIVATE CURL::libcurl nlohmann_json::nlohmann_json opencv_imgproc)
+
+add_library(p2a_proxy_server proxy_server.cc)
+target_link_libraries(p2a_proxy_server
+  PUBLIC p2a_pointing_core
+  PRIVATE p2a_grpc p2a_api_convert gRPC::grpc++_reflection)
+
+add_library(p2a_proxy_config proxy_config.cc)
+target_link_libraries(p2a_proxy_config
+  PUBLIC p2a_proxy_server p2a_proto
+  PRIVATE p2a_oracle_backend p2a_openai_backend)
+
+add_executable(p2a-proxy proxy_main.cc)
+target_link_libraries(p2a-proxy PRIVATE p2a_proxy_config)
+
+p2a_test(pointing_proxy_test
+  SOURCES pointing_core_test.cc
+  LIBS p2a_pointing_core)
+
+# The whole proxy in-process on loopback with the oracle, through the generated client stub.
+p2a_test(proxy_server_test
+  SOURCES proxy_server_test.cc
+  LIBS p2a_proxy_config p2a_oracle_backend p2a_grpc p2a_api_convert p2a_sim)

@@ -1,0 +1,58 @@
+// The pointing proxy's backend for MLLM hosts that speak OpenAI's chat completions protocol (vLLM
+// serving Molmo, SGLang, llama.cpp's server, OpenAI or Gemini's compatible endpoint): one POST to
+// BASE/v1/chat/completions per attempt, the image as a base64 data URL beside the prompt,
+// rendered from the model's template. The answer text is parsed by the proxy in the model's point
+// format.
+#pragma once
+
+#include <memory>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "absl/status/statusor.h"
+#include "pointing_proxy/pointing_backend.h"
+
+namespace p2a::proxy {
+
+struct OpenAiModel {
+  std::string name;      // sent as "model"
+  std::string base_url;  // scheme://host[:port][/prefix], without /v1/chat/completions
+  PointFormat format = PointFormat::kMolmo;
+  std::string prompt_template;  // "{prompt}" is replaced by the request's prompt
+  std::string api_key;          // sent as a bearer token when not empty
+  int max_tokens = 256;
+  int max_image_side = 0;  // > 0: larger images are shrunk to it (as JPEG) before sending
+};
+
+// The point format a model's name suggests ("Molmo2-8B" -> molmo2, "robopoint-v1-vicuna" ->
+// robopoint, "gemini-2.5-flash" -> gemini), else Molmo v1.
+PointFormat GuessPointFormat(std::string_view model_name);
+// The instruction each format's models were trained to answer with points.
+std::string DefaultPromptTemplate(PointFormat format);
+// The template with every "{prompt}" replaced by `prompt`.
+std::string RenderPrompt(std::string_view prompt_template, std::string_view prompt);
+// "scheme://host:port" of a base URL (the port filled in from the scheme), or INVALID_ARGUMENT.
+absl::StatusOr<std::string> HostOfUrl(std::string_view base_url);
+
+class OpenAiBackend : public PointingBackend {
+ public:
+  // Errors name the model and the field (empty name or template, bad URL).
+  static absl::StatusOr<std::unique_ptr<OpenAiBackend>> Create(std::vector<OpenAiModel> models);
+
+  std::string_view name() const override { return "openai"; }
+  const std::vector<ModelInfo>& models() const override { return infos_; }
+  // UNAVAILABLE / RESOURCE_EXHAUSTED (HTTP 429) / DEADLINE_EXCEEDED for what a retry may cure;
+  // FAILED_PRECONDITION for a refusal or a request the host rejects (4xx); INTERNAL for a reply
+  // that is not a chat completion or has no answer text.
+  absl::StatusOr<std::string> Ask(const PointingQuery& query, absl::Time deadline) override;
+
+ private:
+  OpenAiBackend(std::vector<OpenAiModel> models, std::vector<ModelInfo> infos);
+  const OpenAiModel& ModelNamed(const std::string& name) const;
+
+  const std::vector<OpenAiModel> models_;
+  const std::vector<ModelInfo> infos_;
+};
+
+}  // namespace p2a::proxy

@@ -1,0 +1,323 @@
+#include "pointing_proxy/openai_backend.h"
+
+#include <gtest/gtest.h>
+#include <httplib.h>
+
+#include <atomic>
+#include <nlohmann/json.hpp>
+#include <opencv2/core.hpp>
+#include <thread>
+
+#include "absl/strings/escaping.h"
+#include "absl/strings/match.h"
+#include "absl/synchronization/mutex.h"
+#include "common/io/image_codec.h"
+#include "pointing_proxy/pointing_core.h"
+
+namespace p2a::proxy {
+namespace {
+
+using nlohmann::json;
+
+json Completion(const json& content) {
+  return {{"id", "chatcmpl-1"},
+          {"object", "chat.completion"},
+          {"choices", json::array({{{"index", 0},
+                                    {"finish_reason", "stop"},
+                                    {"message", {{"role", "assistant"}, {"content", content}}}}})}};
+}
+
+// A fake OpenAI-compatible host on loopback. The requested model's name picks the behaviour:
+// an answer in one point format, or a failure of one kind.
+class FakeOpenAiHost {
+ public:
+  FakeOpenAiHost() {
+    server_.Post("/v1/chat/completions",
+                 [this](const httplib::Request& req, httplib::Response& res) { Handle(req, res); });
+    port_ = server_.bind_to_any_port("127.0.0.1");
+    thread_ = std::thread([this] { server_.listen_after_bind(); });
+    server_.wait_until_ready();
+  }
+  ~FakeOpenAiHost() {
+    server_.stop();
+    thread_.join();
+  }
+
+  std::string url() const { return "http://127.0.0.1:" + std::to_string(port_); }
+  int requests() const { return requests_; }
+  json last_body() const {
+    absl::MutexLock lock(&mu_);
+    return last_body_;
+  }
+  std::string last_authorization() const {
+    absl::MutexLock lock(&mu_);
+    return last_authorization_;
+  }
+
+ private:
+  void Handle(const httplib::Request& req, httplib::Response& res) {
+    const int n = ++requests_;
+    const json body = json::parse(req.body, nullptr, false);
+    {
+      absl::MutexLock lock(&mu_);
+      last_body_ = body;
+      last_authorization_ = req.get_header_value("Authorization");
+    }
+    const std::string model = body.value("model", "");
+    auto reply = [&res](int status, const std::string& text) {
+      res.status = status;
+      res.set_content(text, "application/json");
+    };
+    if (model == "molmo-7b") {
+      reply(200, Completion(R"( <point x="61.5" y="47.7" alt="mug">mug</point>)").dump());
+    } else if (model == "Molmo2-8B") {
+      reply(200, Completion(R"(<points coords="1 1 900 700 2 950 720">mugs</points>)").dump());
+    } else if (model == "robopoint-v1") {
+      reply(200, Completion("[(0.51, 0.35), (0.6, 0.4)]").dump());
+    } else if (model == "gemini-2.5-flash") {
+      // Some servers send the content as parts.
+      reply(200, Completion(json::array({{{"type", "text"},
+                                          {"text",
+                                           "```json\n[{\"point\": [470, 615], "
+                                           "\"label\": \"mug\"}]\n```"}}}))
+                     .dump());
+    } else if (model == "malformed") {
+      reply(200, "{\"choices\": [");
+    } else if (model == "garbled-points") {
+      reply(200, Completion(R"(<point x="61.5" y=)").dump());
+    } else if (model == "empty") {
+      reply(200, Completion("").dump());
+    } else if (model == "slow") {
+      std::this_thread::sleep_for(std::chrono::milliseconds(700));
+      reply(200, Completion("There are none.").dump());
+    } else if (model == "refusing") {
+      json refusal = Completion(nullptr);
+      refusal["choices"][0]["message"]["refusal"] = "I can't help with that.";
+      reply(200, refusal.dump());
+    } else if (model == "flaky") {  // two 503s, then an answer
+      if (n <= 2) {
+        reply(503, R"({"error": {"message": "warming up"}})");
+      } else {
+        reply(200, Completion(R"(<point x="10" y="20" alt="a">a</point>)").dump());
+      }
+    } else if (model == "broken") {
+      reply(500, R"({"error": {"message": "CUDA out of memory"}})");
+    } else if (model == "rate-limited") {
+      reply(429, R"({"error": {"message": "slow down"}})");
+    } else {
+      reply(404, R"({"error": {"message": "The model does not exist."}})");
+    }
+  }
+
+  httplib::Server server_;
+  int port_ = 0;
+  std::thread thread_;
+  std::atomic<int> requests_ = 0;
+  mutable absl::Mutex mu_;
+  json last_body_;
+  std::string last_authorization_;
+};
+
+std::string TestImage(int width, int height) {
+  cv::Mat image(height, width, CV_8UC3, cv::Scalar(40, 120, 200));
+  return EncodeColor(image, ImageFormat::kPng).value();
+}
+
+PointingQuery Query(const std::string& model, int width = 64, int height = 36) {
+  PointingQuery q;
+  q.image = TestImage(width, height);
+  q.width = width;
+  q.height = height;
+  q.prompt = "the red mug";
+  q.model = model;
+  return q;
+}
+
+class OpenAiBackendTest : public ::testing::Test {
+ protected:
+  // A core over one backend serving `models` of the fake host, formats guessed from the names.
+  std::unique_ptr<PointingCore> MakeCore(const std::vector<std::string>& models,
+                                         CoreOptions options = FastOptions(),
+                                         int max_image_side = 0) {
+    std::vector<OpenAiModel> configs;
+    for (const std::string& name : models) {
+      OpenAiModel m;
+      m.name = name;
+      m.base_url = host_.url() + "/";
+      m.format = GuessPointFormat(name);
+      m.prompt_template = DefaultPromptTemplate(m.format);
+      m.api_key = "secret";
+      m.max_image_side = max_image_side;
+      configs.push_back(m);
+    }
+    return std::make_unique<PointingCore>(OpenAiBackend::Create(configs).value(), options);
+  }
+  static CoreOptions FastOptions() {
+    CoreOptions o;
+    o.timeout = absl::Seconds(5);
+    o.retries = 2;
+    o.backoff = absl::Milliseconds(10);
+    return o;
+  }
+  absl::StatusOr<PointResult> Ask(PointingCore& core, const PointingQuery& q) {
+    return core.Point(q, absl::Now() + absl::Seconds(10), /*skip_cache=*/false);
+  }
+
+  FakeOpenAiHost host_;
+};
+
+TEST_F(OpenAiBackendTest, SendsAChatCompletionWithTheImageAsADataUrl) {
+  auto core = MakeCore({"molmo-7b"});
+  const PointingQuery q = Query("molmo-7b");
+  ASSERT_TRUE(Ask(*core, q).ok());
+  const json body = host_.last_body();
+  EXPECT_EQ(body["model"], "molmo-7b");
+  EXPECT_EQ(body["temperature"], 0);
+  const json& content = body["messages"][0]["content"];
+  EXPECT_EQ(body["messages"][0]["role"], "user");
+  EXPECT_EQ(content[0]["text"], "Point to the red mug.");
+  const std::string url = content[1]["image_url"]["url"];
+  const std::string prefix = "data:image/png;base64,";
+  ASSERT_TRUE(absl::StartsWith(url, prefix)) << url.substr(0, 40);
+  std::string decoded;
+  ASSERT_TRUE(absl::Base64Unescape(url.substr(prefix.size()), &decoded));
+  EXPECT_EQ(decoded, q.image);
+  EXPECT_EQ(host_.last_authorization(), "Bearer secret");
+}
+
+TEST_F(OpenAiBackendTest, ParsesEveryModelsFormat) {
+  auto core = MakeCore({"molmo-7b", "Molmo2-8B", "robopoint-v1", "gemini-2.5-flash"});
+  const std::vector<std::pair<std::string, std::vector<Eigen::Vector2d>>> cases = {
+      {"molmo-7b", {{0.615, 0.477}}},
+      {"Molmo2-8B", {{0.9, 0.7}, {0.95, 0.72}}},
+      {"robopoint-v1", {{0.51, 0.35}, {0.6, 0.4}}},
+      {"gemini-2.5-flash", {{0.615, 0.47}}},
+  };
+  for (const auto& [model, expected] : cases) {
+    absl::StatusOr<PointResult> r = Ask(*core, Query(model));
+    ASSERT_TRUE(r.ok()) << model << ": " << r.status();
+    ASSERT_EQ(r->points.size(), expected.size()) << model;
+    for (size_t i = 0; i < expected.size(); ++i) {
+      EXPECT_NEAR(r->points[i].x(), expected[i].x(), 1e-12) << model;
+      EXPECT_NEAR(r->points[i].y(), expected[i].y(), 1e-12) << model;
+    }
+    EXPECT_EQ(r->attempts, 1);
+  }
+  // The last request, Gemini's, was sent with the Gemini template, which asks for [y, x].
+  EXPECT_TRUE(absl::StrContains(
+      host_.last_body()["messages"][0]["content"][0]["text"].get<std::string>(), "[y, x]"));
+}
+
+TEST_F(OpenAiBackendTest, RepliesThatAreNotAnswersAreInternalErrors) {
+  auto core = MakeCore({"malformed", "empty", "garbled-points"});
+  for (const std::string model : {"malformed", "empty", "garbled-points"}) {
+    absl::StatusOr<PointResult> r = Ask(*core, Query(model));
+    ASSERT_FALSE(r.ok()) << model;
+    EXPECT_EQ(r.status().code(), absl::StatusCode::kInternal) << model << ": " << r.status();
+  }
+  EXPECT_EQ(host_.requests(), 3);  // none retried
+}
+
+TEST_F(OpenAiBackendTest, ARefusalIsFailedPreconditionAndNotRetried) {
+  auto core = MakeCore({"refusing"});
+  absl::StatusOr<PointResult> r = Ask(*core, Query("refusing"));
+  EXPECT_EQ(r.status().code(), absl::StatusCode::kFailedPrecondition);
+  EXPECT_TRUE(absl::StrContains(r.status().message(), "I can't help with that.")) << r.status();
+  EXPECT_EQ(host_.requests(), 1);
+}
+
+TEST_F(OpenAiBackendTest, ServerErrorsAreRetriedAndCounted) {
+  auto core = MakeCore({"flaky"});
+  absl::StatusOr<PointResult> r = Ask(*core, Query("flaky"));
+  ASSERT_TRUE(r.ok()) << r.status();
+  EXPECT_EQ(r->attempts, 3);
+  EXPECT_EQ(host_.requests(), 3);
+  EXPECT_NEAR(r->points.at(0).x(), 0.1, 1e-12);
+}
+
+TEST_F(OpenAiBackendTest, PersistentErrorsEndWithTheHostsMessage) {
+  auto core = MakeCore({"broken", "rate-limited", "missing-model"});
+  absl::StatusOr<PointResult> r = Ask(*core, Query("broken"));
+  EXPECT_EQ(r.status().code(), absl::StatusCode::kUnavailable);
+  EXPECT_TRUE(absl::StrContains(r.status().message(), "HTTP 500")) << r.status();
+  EXPECT_TRUE(absl::StrContains(r.status().message(), "CUDA out of memory")) << r.status();
+  EXPECT_EQ(host_.requests(), 3);
+
+  r = Ask(*core, Query("rate-limited"));
+  EXPECT_EQ(r.status().code(), absl::StatusCode::kResourceExhausted);
+  EXPECT_EQ(host_.requests(), 6);
+
+  r = Ask(*core, Query("missing-model"));  // 404: the host will not change its mind
+  EXPECT_EQ(r.status().code(), absl::StatusCode::kFailedPrecondition);
+  EXPECT_TRUE(absl::StrContains(r.status().message(), "The model does not exist.")) << r.status();
+  EXPECT_EQ(host_.requests(), 7);
+}
+
+TEST_F(OpenAiBackendTest, ASlowHostTimesOut) {
+  CoreOptions o = FastOptions();
+  o.timeout = absl::Milliseconds(200);
+  o.retries = 0;
+  auto core = MakeCore({"slow"}, o);
+  const absl::Time start = absl::Now();
+  absl::StatusOr<PointResult> r = Ask(*core, Query("slow"));
+  EXPECT_EQ(r.status().code(), absl::StatusCode::kDeadlineExceeded) << r.status();
+  EXPECT_LT(absl::Now() - start, absl::Milliseconds(600));
+  EXPECT_GE(absl::Now() - start, absl::Milliseconds(190));
+}
+
+TEST_F(OpenAiBackendTest, AnUnreachableHostIsUnavailable) {
+  OpenAiModel m;
+  m.name = "molmo-7b";
+  {
+    FakeOpenAiHost gone;  // a port that was just free, and is closed again
+    m.base_url = gone.url();
+  }
+  m.prompt_template = "Point to {prompt}.";
+  CoreOptions o = FastOptions();
+  o.retries = 1;
+  PointingCore core(OpenAiBackend::Create({m}).value(), o);
+  absl::StatusOr<PointResult> r = Ask(core, Query("molmo-7b"));
+  EXPECT_EQ(r.status().code(), absl::StatusCode::kUnavailable) << r.status();
+  EXPECT_TRUE(absl::StrContains(r.status().message(), "attempt 2 of 2")) << r.status();
+}
+
+TEST_F(OpenAiBackendTest, ShrinksLargeImagesBeforeSending) {
+  auto core = MakeCore({"molmo-7b"}, FastOptions(), /*max_image_side=*/80);
+  ASSERT_TRUE(Ask(*core, Query("molmo-7b", 320, 180)).ok());
+  const std::string url = host_.last_body()["messages"][0]["content"][1]["image_url"]["url"];
+  const std::string prefix = "data:image/jpeg;base64,";
+  ASSERT_TRUE(absl::StartsWith(url, prefix)) << url.substr(0, 40);
+  std::string decoded;
+  ASSERT_TRUE(absl::Base64Unescape(url.substr(prefix.size()), &decoded));
+  const cv::Mat sent = DecodeColor(decoded).value();
+  EXPECT_EQ(sent.cols, 80);
+  EXPECT_EQ(sent.rows, 45);
+}
+
+TEST(OpenAiConfig, HostsFormatsTemplatesAndBadModels) {
+  EXPECT_EQ(HostOfUrl("http://GPU1:8000/prefix").value(), "http://gpu1:8000");
+  EXPECT_EQ(HostOfUrl("https://api.example.com").value(), "https://api.example.com:443");
+  EXPECT_EQ(HostOfUrl("ftp://x").status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_EQ(HostOfUrl("http://").status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_EQ(GuessPointFormat("allenai/Molmo-7B-D-0924"), PointFormat::kMolmo);
+  EXPECT_EQ(GuessPointFormat("allenai/Molmo2-8B"), PointFormat::kMolmo2);
+  EXPECT_EQ(GuessPointFormat("wentao-yuan/robopoint-v1-vicuna-v1.5-13b"), PointFormat::kRoboPoint);
+  EXPECT_EQ(GuessPointFormat("gemini-2.5-flash"), PointFormat::kGemini);
+  EXPECT_EQ(RenderPrompt("Point to {prompt}. ({prompt})", "the cap"),
+            "Point to the cap. (the cap)");
+
+  OpenAiModel m;
+  m.name = "molmo";
+  m.base_url = "gpu1:8000";
+  m.prompt_template = "{prompt}";
+  absl::Status s = OpenAiBackend::Create({m}).status();
+  EXPECT_EQ(s.code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_TRUE(absl::StrContains(s.message(), "models[0] (molmo).base_url")) << s;
+  m.base_url = "http://gpu1:8000";
+  m.prompt_template = "Point to the mug.";
+  s = OpenAiBackend::Create({m}).status();
+  EXPECT_TRUE(absl::StrContains(s.message(), "prompt_template")) << s;
+}
+
+}  // namespace
+}  // namespace p2a::proxy

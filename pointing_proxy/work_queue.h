@@ -1,0 +1,34 @@
+// A fixed set of worker threads with a bounded queue: the proxy's handlers block on the MLLM
+// (HTTP calls, the oracle's latency), which must not happen on gRPC's own callback threads, and a
+// full queue is answered at once (RESOURCE_EXHAUSTED) rather than left to pile up.
+#pragma once
+
+#include <deque>
+#include <functional>
+#include <thread>
+#include <vector>
+
+#include "absl/synchronization/mutex.h"
+
+namespace p2a::proxy {
+
+class WorkQueue {
+ public:
+  WorkQueue(int workers, int max_queued);
+  // Runs what is queued, then joins the workers.
+  ~WorkQueue();
+
+  // Queues `task`, or returns false when max_queued tasks already wait.
+  bool TrySubmit(std::function<void()> task);
+
+ private:
+  void Work();
+
+  const int max_queued_;
+  absl::Mutex mu_;
+  std::deque<std::function<void()>> tasks_ ABSL_GUARDED_BY(mu_);
+  bool stopping_ ABSL_GUARDED_BY(mu_) = false;
+  std::vector<std::thread> workers_;
+};
+
+}  // namespace p2a::proxy

@@ -1,0 +1,24 @@
+// Conversions between the API's messages (types.proto) and the project's geometry types, with
+// the API's checks: errors name the field path given by the caller and the value.
+#pragma once
+
+#include <string_view>
+
+#include "absl/status/statusor.h"
+#include "common/geometry/pinhole_camera.h"
+#include "common/geometry/rigid_transform.h"
+#include "point2act/v1/types.pb.h"
+
+namespace p2a {
+
+// A pose X_AB from the wire. The quaternion must be finite and within 1e-3 of unit length (it is
+// then normalised); `field` is the message's path in errors, e.g. "X_WC".
+absl::StatusOr<RigidTransform> RigidTransformFromProto(const point2act::v1::RigidTransform& proto,
+                                                       std::string_view field);
+point2act::v1::RigidTransform RigidTransformToProto(const RigidTransform& X_AB);
+
+absl::StatusOr<PinholeCamera> CameraFromProto(const point2act::v1::CameraIntrinsics& proto,
+                                              std::string_view field);
+point2act::v1::CameraIntrinsics CameraToProto(const PinholeCamera& camera);
+
+}  // namespace p2a
