@@ -31,6 +31,13 @@ p2a_test(pointing_proxy_test
   SOURCES pointing_core_test.cc
   LIBS p2a_pointing_core)
 
+# The openai backend against a fake OpenAI-compatible host on loopback.
+add_library(p2a_loopback_http_server testing/loopback_http_server.cc)
+target_link_libraries(p2a_loopback_http_server PUBLIC p2a_common absl::synchronization)
+p2a_test(openai_backend_test
+  SOURCES openai_backend_test.cc
+  LIBS p2a_openai_backend p2a_loopback_http_server nlohmann_json::nlohmann_json opencv_imgcodecs)
+
 # The whole proxy in-process on loopback with the oracle, through the generated client stub.
 p2a_test(proxy_server_test
   SOURCES proxy_server_test.cc

@@ -232,6 +232,8 @@ absl::StatusOr<std::string> OpenAiBackend::Ask(const PointingQuery& query, absl:
   CURL* curl = curl_easy_init();
   if (curl == nullptr) return absl::InternalError("curl_easy_init failed");
   curl_slist* headers = curl_slist_append(nullptr, "Content-Type: application/json");
+  // No "Expect: 100-continue" round trip before the body: the host takes every request.
+  headers = curl_slist_append(headers, "Expect:");
   if (!model.api_key.empty()) {
     headers = curl_slist_append(headers, ("Authorization: Bearer " + model.api_key).c_str());
   }

@@ -1,7 +1,6 @@
 #include "pointing_proxy/openai_backend.h"
 
 #include <gtest/gtest.h>
-#include <httplib.h>
 
 #include <atomic>
 #include <nlohmann/json.hpp>
@@ -13,6 +12,7 @@
 #include "absl/synchronization/mutex.h"
 #include "common/io/image_codec.h"
 #include "pointing_proxy/pointing_core.h"
+#include "pointing_proxy/testing/loopback_http_server.h"
 
 namespace p2a::proxy {
 namespace {
@@ -31,19 +31,9 @@ json Completion(const json& content) {
 // an answer in one point format, or a failure of one kind.
 class FakeOpenAiHost {
  public:
-  FakeOpenAiHost() {
-    server_.Post("/v1/chat/completions",
-                 [this](const httplib::Request& req, httplib::Response& res) { Handle(req, res); });
-    port_ = server_.bind_to_any_port("127.0.0.1");
-    thread_ = std::thread([this] { server_.listen_after_bind(); });
-    server_.wait_until_ready();
-  }
-  ~FakeOpenAiHost() {
-    server_.stop();
-    thread_.join();
-  }
+  FakeOpenAiHost() : server_([this](const testing::HttpRequest& r) { return Handle(r); }) {}
 
-  std::string url() const { return "http://127.0.0.1:" + std::to_string(port_); }
+  std::string url() const { return server_.url(); }
   int requests() const { return requests_; }
   json last_body() const {
     absl::MutexLock lock(&mu_);
@@ -55,67 +45,59 @@ class FakeOpenAiHost {
   }
 
  private:
-  void Handle(const httplib::Request& req, httplib::Response& res) {
+  testing::HttpResponse Handle(const testing::HttpRequest& req) {
+    if (req.method != "POST" || req.path != "/v1/chat/completions") {
+      return {404, R"({"error": {"message": "no such endpoint"}})"};
+    }
     const int n = ++requests_;
     const json body = json::parse(req.body, nullptr, false);
     {
       absl::MutexLock lock(&mu_);
       last_body_ = body;
-      last_authorization_ = req.get_header_value("Authorization");
+      const auto it = req.headers.find("authorization");
+      last_authorization_ = it == req.headers.end() ? "" : it->second;
     }
-    const std::string model = body.value("model", "");
-    auto reply = [&res](int status, const std::string& text) {
-      res.status = status;
-      res.set_content(text, "application/json");
-    };
+    const std::string model = body.is_object() ? body.value("model", "") : "";
     if (model == "molmo-7b") {
-      reply(200, Completion(R"( <point x="61.5" y="47.7" alt="mug">mug</point>)").dump());
-    } else if (model == "Molmo2-8B") {
-      reply(200, Completion(R"(<points coords="1 1 900 700 2 950 720">mugs</points>)").dump());
-    } else if (model == "robopoint-v1") {
-      reply(200, Completion("[(0.51, 0.35), (0.6, 0.4)]").dump());
-    } else if (model == "gemini-2.5-flash") {
-      // Some servers send the content as parts.
-      reply(200, Completion(json::array({{{"type", "text"},
-                                          {"text",
-                                           "```json\n[{\"point\": [470, 615], "
-                                           "\"label\": \"mug\"}]\n```"}}}))
-                     .dump());
-    } else if (model == "malformed") {
-      reply(200, "{\"choices\": [");
-    } else if (model == "garbled-points") {
-      reply(200, Completion(R"(<point x="61.5" y=)").dump());
-    } else if (model == "empty") {
-      reply(200, Completion("").dump());
-    } else if (model == "slow") {
+      return {200, Completion(R"( <point x="61.5" y="47.7" alt="mug">mug</point>)").dump()};
+    }
+    if (model == "Molmo2-8B") {
+      return {200, Completion(R"(<points coords="1 1 900 700 2 950 720">mugs</points>)").dump()};
+    }
+    if (model == "robopoint-v1") return {200, Completion("[(0.51, 0.35), (0.6, 0.4)]").dump()};
+    if (model == "gemini-2.5-flash") {  // some servers send the content as parts
+      return {200, Completion(json::array({{{"type", "text"},
+                                            {"text",
+                                             "```json\n[{\"point\": [470, 615], "
+                                             "\"label\": \"mug\"}]\n```"}}}))
+                       .dump()};
+    }
+    if (model == "malformed") return {200, "{\"choices\": ["};
+    if (model == "garbled-points") return {200, Completion(R"(<point x="61.5" y=)").dump()};
+    if (model == "empty") return {200, Completion("").dump()};
+    if (model == "slow") {
       std::this_thread::sleep_for(std::chrono::milliseconds(700));
-      reply(200, Completion("There are none.").dump());
-    } else if (model == "refusing") {
+      return {200, Completion("There are none.").dump()};
+    }
+    if (model == "refusing") {
       json refusal = Completion(nullptr);
       refusal["choices"][0]["message"]["refusal"] = "I can't help with that.";
-      reply(200, refusal.dump());
-    } else if (model == "flaky") {  // two 503s, then an answer
-      if (n <= 2) {
-        reply(503, R"({"error": {"message": "warming up"}})");
-      } else {
-        reply(200, Completion(R"(<point x="10" y="20" alt="a">a</point>)").dump());
-      }
-    } else if (model == "broken") {
-      reply(500, R"({"error": {"message": "CUDA out of memory"}})");
-    } else if (model == "rate-limited") {
-      reply(429, R"({"error": {"message": "slow down"}})");
-    } else {
-      reply(404, R"({"error": {"message": "The model does not exist."}})");
+      return {200, refusal.dump()};
     }
+    if (model == "flaky") {  // two 503s, then an answer
+      if (n <= 2) return {503, R"({"error": {"message": "warming up"}})"};
+      return {200, Completion(R"(<point x="10" y="20" alt="a">a</point>)").dump()};
+    }
+    if (model == "broken") return {500, R"({"error": {"message": "CUDA out of memory"}})"};
+    if (model == "rate-limited") return {429, R"({"error": {"message": "slow down"}})"};
+    return {404, R"({"error": {"message": "The model does not exist."}})"};
   }
 
-  httplib::Server server_;
-  int port_ = 0;
-  std::thread thread_;
   std::atomic<int> requests_ = 0;
   mutable absl::Mutex mu_;
   json last_body_;
   std::string last_authorization_;
+  testing::LoopbackHttpServer server_;  // last: it stops before the state its handler uses
 };
 
 std::string TestImage(int width, int height) {
