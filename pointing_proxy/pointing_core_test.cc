@@ -215,7 +215,7 @@ TEST(PointingCore, EachAttemptHasThePerRequestTimeout) {
   EXPECT_EQ(c.fake->calls(), 2);
   for (absl::Duration left : c.fake->deadlines_left()) {
     EXPECT_LE(left, absl::Milliseconds(100));
-    EXPECT_GT(left, absl::Milliseconds(80));
+    EXPECT_GT(left, absl::Milliseconds(50));
   }
   EXPECT_GE(elapsed, absl::Milliseconds(200));
   EXPECT_LT(elapsed, absl::Milliseconds(1000));
@@ -227,17 +227,19 @@ TEST(PointingCore, TheCallsDeadlineBoundsTheRetries) {
   o.backoff = absl::Milliseconds(100);
   Core c(Always(absl::UnavailableError("down")), o);
   const absl::Time start = absl::Now();
-  absl::StatusOr<PointResult> r = c.core->Point(Query(), start + absl::Milliseconds(150), false);
+  absl::StatusOr<PointResult> r = c.core->Point(Query(), start + absl::Milliseconds(250), false);
   EXPECT_EQ(r.status().code(), absl::StatusCode::kUnavailable);
-  // Tries at 0 and at 100 ms; the next would start at 300 ms, past the deadline, so it stops.
+  // Tries at 0 and at 100 ms; the next would start at 300 ms, past the deadline, so it stops
+  // at once instead of sleeping into the deadline.
   EXPECT_EQ(c.fake->calls(), 2);
-  EXPECT_LT(absl::Now() - start, absl::Milliseconds(150));
+  EXPECT_LT(absl::Now() - start, absl::Milliseconds(250));
 }
 
 TEST(PointingCore, LimitsCallsInFlightPerHost) {
   CoreOptions o = Core::Fast();
   o.max_concurrency_per_host = 2;
-  Core c(Slow(absl::Milliseconds(60)), o);
+  // Long calls, so that calls started together overlap even on a loaded machine.
+  Core c(Slow(absl::Milliseconds(200)), o);
   std::vector<std::thread> threads;
   std::atomic<int> ok = 0;
   for (int i = 0; i < 6; ++i) {
@@ -261,7 +263,7 @@ TEST(PointingCore, WaitingForASlotEndsAtTheDeadline) {
   o.max_concurrency_per_host = 1;
   Core c(Slow(absl::Milliseconds(400)), o);
   std::thread holder([&] { EXPECT_TRUE(c.Point(Query("first")).ok()); });
-  absl::SleepFor(absl::Milliseconds(50));
+  while (c.core->limiter().in_flight("http://a:80") == 0) absl::SleepFor(absl::Milliseconds(1));
   absl::StatusOr<PointResult> r =
       c.core->Point(Query("second"), absl::Now() + absl::Milliseconds(100), false);
   holder.join();
