@@ -11,23 +11,38 @@
 namespace p2a {
 namespace {
 
+// Where p_W falls in a view: its pixel, its depth along the view and the view's measured depth
+// there (0 where none or the view has no depth); nullopt outside the image.
+struct ViewProjection {
+  Eigen::Vector2d pixel;
+  double z = 0;
+  float measured_depth = 0;
+};
+std::optional<ViewProjection> ProjectIntoView(const Eigen::Vector3f& p_W, const ViewAnswer& view) {
+  const Eigen::Vector3d p_C = view.pose.WorldToCamera(p_W.cast<double>());
+  const std::optional<Eigen::Vector2d> pixel = view.camera.Project(p_C);
+  if (!pixel || !view.camera.Contains(*pixel)) return std::nullopt;
+  ViewProjection projection{*pixel, p_C.z()};
+  if (!view.depth.empty()) {
+    projection.measured_depth = view.depth.at<float>(static_cast<int>(std::lround(pixel->y())),
+                                                     static_cast<int>(std::lround(pixel->x())));
+  }
+  return projection;
+}
+
 // Mean over the views of their answer's mask value at p_W's projection; a view where something
 // lies well in front of p_W counts as zero.
 double ViewVote(const Eigen::Vector3f& p_W, const std::vector<ViewAnswer>& views,
                 const AnswerOptions& options) {
   double sum = 0;
   for (const ViewAnswer& view : views) {
-    const Eigen::Vector3d p_C = view.pose.WorldToCamera(p_W.cast<double>());
-    const std::optional<Eigen::Vector2d> pixel = view.camera.Project(p_C);
-    if (!pixel || !view.camera.Contains(*pixel)) continue;
-    if (!view.depth.empty()) {
-      const float d = view.depth.at<float>(static_cast<int>(std::lround(pixel->y())),
-                                           static_cast<int>(std::lround(pixel->x())));
-      if (d > 0 && d < p_C.z() - options.occlusion_tolerance_m) continue;
-    }
-    sum +=
-        MaskValueAt(view.points_normalized, view.camera.width(), view.camera.height(), pixel->x(),
-                    pixel->y(), MaskSigmaPx(view.camera.width(), options.vote_sigma_px_at_640));
+    const std::optional<ViewProjection> seen = ProjectIntoView(p_W, view);
+    if (!seen) continue;
+    const float d = seen->measured_depth;
+    if (d > 0 && d < seen->z - options.occlusion_tolerance_m) continue;
+    sum += MaskValueAt(view.points_normalized, view.camera.width(), view.camera.height(),
+                       seen->pixel.x(), seen->pixel.y(),
+                       MaskSigmaPx(view.camera.width(), options.vote_sigma_px_at_640));
   }
   return sum / views.size();
 }
@@ -151,18 +166,16 @@ Agreement AgreementScore(const Eigen::Vector3f& p_W, const std::vector<ViewAnswe
                          const AgreementOptions& options) {
   Agreement agreement;
   for (const ViewAnswer& view : views) {
-    const Eigen::Vector3d p_C = view.pose.WorldToCamera(p_W.cast<double>());
-    const std::optional<Eigen::Vector2d> pixel = view.camera.Project(p_C);
-    if (!pixel || !view.camera.Contains(*pixel)) continue;
-    if (!view.depth.empty()) {
-      const float d = view.depth.at<float>(static_cast<int>(std::lround(pixel->y())),
-                                           static_cast<int>(std::lround(pixel->x())));
-      if (!(d > 0) || std::abs(d - p_C.z()) > options.depth_tolerance_m) continue;
+    const std::optional<ViewProjection> seen = ProjectIntoView(p_W, view);
+    if (!seen) continue;
+    const float d = seen->measured_depth;
+    if (!view.depth.empty() && (!(d > 0) || std::abs(d - seen->z) > options.depth_tolerance_m)) {
+      continue;
     }
     ++agreement.views_seeing;
     const double tolerance = options.tolerance_px_at_640 * view.camera.width() / 640.0;
     for (const Eigen::Vector2d& q : view.points_normalized) {
-      if ((view.camera.FromNormalized(q) - *pixel).norm() <= tolerance) {
+      if ((view.camera.FromNormalized(q) - seen->pixel).norm() <= tolerance) {
         ++agreement.views_agreeing;
         break;
       }
