@@ -49,6 +49,9 @@ if(NOT P2A_KERNELS_ONLY)
   find_package(spdlog REQUIRED)
   find_package(nlohmann_json 3 REQUIRED)
   find_package(Protobuf REQUIRED)
+  # PCL's config pulls VTK, which needs MPI's C bindings found first.
+  find_package(MPI COMPONENTS C)
+  find_package(PCL 1.10 REQUIRED COMPONENTS common kdtree search features filters)
 endif()
 
 # Components, lowest first. The kernels (CUDA + standard library) build in every configuration.
@@ -57,6 +60,7 @@ add_subdirectory(server/field/tsdf)
 if(NOT P2A_KERNELS_ONLY)
   add_subdirectory(common)
   add_subdirectory(server/field)
+  add_subdirectory(server/grasp)
   add_subdirectory(proto)
   add_subdirectory(sim)
   add_subdirectory(bench)

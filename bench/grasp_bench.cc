@@ -1,0 +1,164 @@
+// Grasp generation and selection time on the demo scene: a 10-view noisy scan fused into the
+// RGB-D field with the oracle's masks for one prompt, then candidate generation and relevancy
+// selection on its cloud, repeated; the median and best of the whole call and of each stage.
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <nlohmann/json.hpp>
+
+#include "absl/strings/str_format.h"
+#include "bench/bench_util.h"
+#include "bench/benchmarks.h"
+#include "bench/sim_scan.h"
+#include "common/pointing/relevancy_mask.h"
+#include "server/field/tsdf/rgbd_field.h"
+#include "server/grasp/grasp_generator.h"
+#include "sim/ground_truth.h"
+#include "sim/oracle.h"
+#include "sim/scenario.h"
+
+namespace p2a::bench {
+namespace {
+
+double Median(std::vector<double> v) {
+  std::sort(v.begin(), v.end());
+  return v[v.size() / 2];
+}
+
+// The part whose surface is nearest to p_W, with the distance.
+std::string NearestPart(const sim::SceneModel& scene, const Eigen::Vector3d& p_W) {
+  int best = 0;
+  double best_d = INFINITY;
+  for (int label = 1; label < scene.num_labels(); ++label) {
+    const double d = sim::DistanceToPart(scene, label, p_W);
+    if (d < best_d) std::tie(best_d, best) = std::tuple(d, label);
+  }
+  return absl::StrFormat("%s (%.1f mm)", scene.LabelName(best), best_d * 1e3);
+}
+
+}  // namespace
+
+int RunGraspBench(const std::vector<std::string>& args) {
+  ArgParser parser("p2a-bench grasp-gen [options]",
+                   "Times grasp candidate generation and relevancy selection on the fused cloud\n"
+                   "of a scenario's 10-view scan (the oracle's masks for one prompt).");
+  parser.AddOption("scenario", "built-in scenario name or scenario JSON file", "office_supplies");
+  parser.AddOption("prompt", "prompt id or text (default: the scenario's first)", std::nullopt);
+  parser.AddOption("repeat", "timed runs", "7");
+  parser.AddOption("threads", "threads, 0 for all cores", "0");
+  parser.AddOption("seed", "grasp search seed", "0");
+  parser.AddOption("json", "write the results to this JSON file", std::nullopt);
+  int code;
+  if (!parser.ParseOrExit(args, &code)) return code;
+  absl::StatusOr<int> repeat = parser.IntOption("repeat");
+  absl::StatusOr<int> threads = parser.IntOption("threads");
+  absl::StatusOr<int> seed = parser.IntOption("seed");
+  for (const absl::Status& st : {repeat.status(), threads.status(), seed.status()}) {
+    if (!st.ok()) return FailWith(st);
+  }
+  if (*repeat < 1) {
+    return FailWith(
+        absl::InvalidArgumentError(absl::StrFormat("--repeat must be >= 1, got %d", *repeat)));
+  }
+  absl::StatusOr<sim::Scenario> scenario = sim::LoadScenario(*parser.option("scenario"));
+  if (!scenario.ok()) return FailWith(scenario.status());
+  const sim::Prompt* prompt = &scenario->prompts.front();
+  if (std::optional<std::string> p = parser.option("prompt")) {
+    prompt = scenario->FindPrompt(*p);
+    if (!prompt) {
+      return FailWith(absl::InvalidArgumentError(absl::StrFormat("--prompt: no prompt '%s'", *p)));
+    }
+  }
+
+  absl::StatusOr<std::vector<PosedFrame>> scan = RenderScan(*scenario, 10, true, 0);
+  if (!scan.ok()) return FailWith(scan.status());
+  absl::StatusOr<std::unique_ptr<RgbdField>> field =
+      RgbdField::Create(scenario->scene.workspace_W(), 1);
+  if (!field.ok()) return FailWith(field.status());
+  const sim::Oracle oracle(scenario->scene, *sim::OraclePreset("default"));
+  grasp::GraspRequest request;
+  request.relevancy_channel = RelevancyChannelName(0);
+  request.workspace_W = scenario->scene.workspace_W();
+  for (const PosedFrame& frame : *scan) {
+    absl::StatusOr<int> index = (*field)->AddFrame(frame);
+    if (!index.ok()) return FailWith(index.status());
+    absl::StatusOr<sim::OracleAnswer> answer = oracle.Answer(*prompt, frame.camera, frame.pose);
+    if (!answer.ok()) return FailWith(answer.status());
+    const std::vector<float> mask =
+        RelevancyMask(answer->points, frame.camera.width(), frame.camera.height(),
+                      MaskSigmaPx(frame.camera.width()));
+    if (absl::Status st = (*field)->AddMask(*index, 0, mask); !st.ok()) return FailWith(st);
+    request.viewpoints_W.push_back(frame.pose.position_W());
+  }
+  absl::StatusOr<PointCloud> cloud = (*field)->ExtractCloud();
+  if (!cloud.ok()) return FailWith(cloud.status());
+
+  grasp::GraspOptions options;
+  options.threads = *threads;
+  options.seed = static_cast<uint64_t>(*seed);
+  std::vector<double> total, prepare, search, select;
+  absl::StatusOr<grasp::GraspResult> result;
+  for (int r = 0; r < *repeat; ++r) {
+    const auto start = std::chrono::steady_clock::now();
+    result = grasp::GenerateGrasps(*cloud, request, options);
+    total.push_back(
+        std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start)
+            .count());
+    if (!result.ok()) return FailWith(result.status());
+    prepare.push_back(result->stats.prepare_ms);
+    search.push_back(result->stats.search_ms);
+    select.push_back(result->stats.select_ms);
+  }
+  const grasp::GraspStats& stats = result->stats;
+  std::printf("%s, prompt \"%s\": %zu cloud points, %zu after crop and down-sampling\n",
+              scenario->name().c_str(), prompt->text.c_str(), stats.input_points,
+              stats.cloud_points);
+  std::printf("%d seeds, %lld hands, %d candidates, %d after suppression, %zu returned\n",
+              stats.seeds, static_cast<long long>(stats.hands), stats.candidates, stats.after_nms,
+              result->grasps.size());
+  std::printf(
+      "total %.1f ms median, %.1f ms best (prepare %.1f, search %.1f, select %.1f ms "
+      "median) over %d runs\n",
+      Median(total), *std::min_element(total.begin(), total.end()), Median(prepare), Median(search),
+      Median(select), *repeat);
+  nlohmann::json doc = {{"benchmark", "grasp-gen"},
+                        {"scenario", scenario->name()},
+                        {"prompt", prompt->text},
+                        {"machine", MachineDescription()},
+                        {"threads", *threads},
+                        {"repeat", *repeat},
+                        {"input_points", stats.input_points},
+                        {"cloud_points", stats.cloud_points},
+                        {"seeds", stats.seeds},
+                        {"hands", stats.hands},
+                        {"candidates", stats.candidates},
+                        {"after_nms", stats.after_nms},
+                        {"returned", result->grasps.size()},
+                        {"total_ms", Median(total)},
+                        {"best_total_ms", *std::min_element(total.begin(), total.end())},
+                        {"prepare_ms", Median(prepare)},
+                        {"search_ms", Median(search)},
+                        {"select_ms", Median(select)},
+                        {"peak_rss_mib", PeakRssMib()}};
+  if (result->grasps.empty()) {
+    std::printf("no grasp: %s\n", result->empty_reason.c_str());
+    doc["empty_reason"] = result->empty_reason;
+  } else {
+    const grasp::Grasp& g = result->grasps.front();
+    const std::string part = NearestPart(scenario->scene, g.X_WG.translation());
+    std::printf("chosen: relevancy %.2f, quality %.2f, width %.1f mm, centre nearest %s\n",
+                g.relevancy, g.quality, g.width_m * 1e3, part.c_str());
+    doc["chosen"] = {{"relevancy", g.relevancy},
+                     {"quality", g.quality},
+                     {"width_m", g.width_m},
+                     {"nearest_part", part},
+                     {"graspnet", grasp::ToGraspnetArray(g)}};
+  }
+  std::printf("peak memory %.0f MiB\n", PeakRssMib());
+  if (std::optional<std::string> json = parser.option("json")) {
+    if (absl::Status st = WriteText(*json, doc.dump(2) + "\n"); !st.ok()) return FailWith(st);
+  }
+  return 0;
+}
+
+}  // namespace p2a::bench

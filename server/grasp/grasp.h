@@ -1,0 +1,55 @@
+// A 6-DoF parallel-jaw grasp as the server reports it: the gripper frame in graspnet's
+// convention with its width, depth and scores, the robot poses that execute it, graspnet's
+// 17-float row for interchange, and the two pieces of grasp geometry every scorer needs (the
+// friction-cone test and non-maximum suppression).
+#pragma once
+
+#include <Eigen/Core>
+#include <array>
+#include <optional>
+#include <vector>
+
+#include "common/geometry/rigid_transform.h"
+#include "server/grasp/gripper.h"
+
+namespace p2a::grasp {
+
+struct Grasp {
+  // Gripper frame G in the world: x approach, y closing, z finger height, origin at the contact
+  // centre (between the contacts, where the object sits between the fingers).
+  RigidTransform X_WG;
+  double width_m = 0;      // the object's extent between the fingers: where they stop closing
+  double depth_m = 0;      // how far the fingertips reach beyond the origin along x
+  double height_m = 0;     // the fingers' extent along z
+  double quality = 0;      // in [0, 1]: antipodal score times a clearance factor
+  double friction_mu = 0;  // the lowest tested friction coefficient whose cone holds the contacts
+  double clearance_m = 0;  // how far the hand can slide along y before a finger hits the cloud
+  double relevancy = 0;    // highest relevancy among the k cloud points nearest to the origin
+  std::array<Eigen::Vector3d, 2> contacts_W;  // where the -y and the +y finger touch
+  RobotPoses robot;
+};
+
+// graspnet's GraspGroup row: score, width, height, depth, rotation (row-major 3x3),
+// translation, object id (-1: unknown).
+std::array<float, 17> ToGraspnetArray(const Grasp& grasp, int object_id = -1);
+
+// The friction-cone test of a two-finger grasp, at each coefficient in `coefficients`
+// (ascending): the line between the contacts must lie in both friction cones (half-angle
+// atan(mu)) around the inward normals. normal_a and normal_b point out of the object. Returns the
+// lowest coefficient that passes, none if even the highest fails.
+std::optional<double> LowestFrictionInCone(const Eigen::Vector3d& contact_a,
+                                           const Eigen::Vector3d& normal_a,
+                                           const Eigen::Vector3d& contact_b,
+                                           const Eigen::Vector3d& normal_b,
+                                           const std::vector<double>& coefficients);
+
+// The angle between two gripper orientations, counting a half turn about the approach as the
+// same grasp (a parallel gripper is symmetric).
+double GripperAngle(const Eigen::Matrix3d& R_WG1, const Eigen::Matrix3d& R_WG2);
+
+// Keeps, in order, each grasp not within distance_m and angle_rad of a kept one. `grasps` must
+// be sorted best first.
+std::vector<Grasp> SuppressNonMaxima(const std::vector<Grasp>& grasps, double distance_m,
+                                     double angle_rad);
+
+}  // namespace p2a::grasp

@@ -1,0 +1,211 @@
+#include "server/grasp/grasp_generator.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <random>
+#include <thread>
+
+#include "absl/strings/str_format.h"
+#include "server/grasp/grasp_cloud.h"
+#include "server/grasp/hand_search.h"
+
+namespace p2a::grasp {
+namespace {
+
+double MsSince(std::chrono::steady_clock::time_point start) {
+  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start)
+      .count();
+}
+
+// Up to `count` distinct entries of `pool`, drawn with rng; marks them in *taken.
+void DrawSeeds(const std::vector<int>& pool, int count, std::mt19937_64* rng,
+               std::vector<char>* taken, std::vector<int>* seeds) {
+  std::vector<int> left;
+  for (int i : pool) {
+    if (!(*taken)[i]) left.push_back(i);
+  }
+  const size_t n = std::min(left.size(), static_cast<size_t>(std::max(0, count)));
+  for (size_t i = 0; i < n; ++i) {
+    // A partial Fisher-Yates shuffle with the raw engine: the same seeds on every standard
+    // library, unlike std::uniform_int_distribution.
+    std::swap(left[i], left[i + (*rng)() % (left.size() - i)]);
+    (*taken)[left[i]] = 1;
+    seeds->push_back(left[i]);
+  }
+}
+
+std::string RejectSummary(const GraspStats& s) {
+  const RejectCounts& r = s.rejects;
+  return absl::StrFormat(
+      "no hand fits at any of %d seeds (%d hands): finger collision %d, nothing between the "
+      "fingers %d, too wide %d, too narrow %d, below the table clearance %d, palm or approach "
+      "corridor %d, outside the friction cone %d",
+      s.seeds, s.hands, r.finger_collision, r.empty, r.too_wide, r.too_narrow, r.table,
+      r.palm_or_corridor, r.not_antipodal);
+}
+
+}  // namespace
+
+absl::Status GraspOptions::Validate() const {
+  if (absl::Status s = gripper.Validate(); !s.ok()) return s;
+  auto bad = [](const char* field, double value, const char* rule) {
+    return absl::InvalidArgumentError(absl::StrFormat("options.%s %s, got %g", field, rule, value));
+  };
+  if (!(voxel_size_m > 0 && voxel_size_m <= 0.05)) {
+    return bad("voxel_size_m", voxel_size_m, "must be in (0, 0.05]");
+  }
+  if (!(normal_radius_m > voxel_size_m)) {
+    return bad("normal_radius_m", normal_radius_m, "must exceed voxel_size_m");
+  }
+  if (!(frame_radius_m > 0)) return bad("frame_radius_m", frame_radius_m, "must be > 0");
+  if (!(table_band_m >= 0)) return bad("table_band_m", table_band_m, "must be >= 0");
+  if (!(table_clearance_m >= table_band_m)) {
+    return bad("table_clearance_m", table_clearance_m, "must be >= table_band_m");
+  }
+  if (!(collision_margin_m >= 0)) {
+    return bad("collision_margin_m", collision_margin_m, "must be >= 0");
+  }
+  if (num_seeds < 0) return bad("num_seeds", num_seeds, "must be >= 0");
+  if (num_relevant_seeds < 0) return bad("num_relevant_seeds", num_relevant_seeds, "must be >= 0");
+  if (num_seeds + num_relevant_seeds == 0) {
+    return bad("num_seeds", num_seeds, "plus num_relevant_seeds must be > 0");
+  }
+  if (!(relevant_fraction > 0 && relevant_fraction <= 1)) {
+    return bad("relevant_fraction", relevant_fraction, "must be in (0, 1]");
+  }
+  if (num_rotations < 1) return bad("num_rotations", num_rotations, "must be >= 1");
+  if (!(depth_step_m > 0)) return bad("depth_step_m", depth_step_m, "must be > 0");
+  if (!(min_fingertip_depth_m >= 0 && min_fingertip_depth_m <= gripper.finger_length_m)) {
+    return bad("min_fingertip_depth_m", min_fingertip_depth_m,
+               "must be in [0, gripper.finger_length_m]");
+  }
+  if (!(pregrasp_distance_m >= 0)) {
+    return bad("pregrasp_distance_m", pregrasp_distance_m, "must be >= 0");
+  }
+  if (friction_coefficients.empty()) {
+    return absl::InvalidArgumentError("options.friction_coefficients must not be empty");
+  }
+  for (size_t i = 0; i < friction_coefficients.size(); ++i) {
+    if (!(friction_coefficients[i] > 0) ||
+        (i > 0 && friction_coefficients[i] <= friction_coefficients[i - 1])) {
+      return absl::InvalidArgumentError(
+          absl::StrFormat("options.friction_coefficients[%d] must be > 0 and ascending, got %g", i,
+                          friction_coefficients[i]));
+    }
+  }
+  if (!(clearance_scale_m > 0)) return bad("clearance_scale_m", clearance_scale_m, "must be > 0");
+  if (!(nms_distance_m >= 0)) return bad("nms_distance_m", nms_distance_m, "must be >= 0");
+  if (!(nms_angle_rad >= 0)) return bad("nms_angle_rad", nms_angle_rad, "must be >= 0");
+  if (selection_k < 1) return bad("selection_k", selection_k, "must be >= 1");
+  if (!(relevancy_tie > 0)) return bad("relevancy_tie", relevancy_tie, "must be > 0");
+  if (max_grasps < 0) return bad("max_grasps", max_grasps, "must be >= 0");
+  if (threads < 0) return bad("threads", threads, "must be >= 0");
+  return absl::OkStatus();
+}
+
+absl::StatusOr<GraspResult> GenerateGrasps(const PointCloud& cloud_W, const GraspRequest& request,
+                                           const GraspOptions& options) {
+  if (absl::Status s = options.Validate(); !s.ok()) return s;
+  if (request.workspace_W.isEmpty()) {
+    return absl::InvalidArgumentError("request.workspace_W is empty");
+  }
+  GraspResult result;
+  GraspStats& stats = result.stats;
+  stats.input_points = cloud_W.size();
+  auto start = std::chrono::steady_clock::now();
+  absl::StatusOr<GraspCloud> cloud = GraspCloud::Build(cloud_W, request, options);
+  if (!cloud.ok()) return cloud.status();
+  stats.cloud_points = cloud->size();
+  stats.prepare_ms = MsSince(start);
+  if (cloud->size() == 0) {
+    result.empty_reason =
+        absl::StrFormat("no cloud points above the table band (z > %.3f m) inside the workspace",
+                        request.table_height_m + options.table_band_m);
+    return result;
+  }
+
+  // Seeds: uniform over the cloud, then extra ones in the relevant region so that the part the
+  // prompt names is never short of candidates.
+  start = std::chrono::steady_clock::now();
+  std::mt19937_64 rng(options.seed);
+  std::vector<char> taken(cloud->size(), 0);
+  std::vector<int> all(cloud->size()), relevant;
+  for (size_t i = 0; i < all.size(); ++i) {
+    all[i] = static_cast<int>(i);
+    if (cloud->max_relevancy() > 0 &&
+        cloud->relevancy()[i] >= options.relevant_fraction * cloud->max_relevancy()) {
+      relevant.push_back(static_cast<int>(i));
+    }
+  }
+  std::vector<int> seeds;
+  DrawSeeds(all, options.num_seeds, &rng, &taken, &seeds);
+  DrawSeeds(relevant, options.num_relevant_seeds, &rng, &taken, &seeds);
+  stats.seeds = static_cast<int>(seeds.size());
+
+  std::vector<std::vector<Grasp>> per_seed(seeds.size());
+  std::vector<RejectCounts> rejects(seeds.size());
+  std::vector<int64_t> hands(seeds.size(), 0);
+  const int threads = options.threads > 0
+                          ? options.threads
+                          : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+#pragma omp parallel for schedule(dynamic, 4) num_threads(threads)
+  for (size_t i = 0; i < seeds.size(); ++i) {
+    per_seed[i] = SearchSeed(*cloud, seeds[i], request, options, &rejects[i], &hands[i]);
+  }
+  std::vector<Grasp> candidates;
+  for (size_t i = 0; i < seeds.size(); ++i) {
+    candidates.insert(candidates.end(), per_seed[i].begin(), per_seed[i].end());
+    stats.hands += hands[i];
+    RejectCounts& r = stats.rejects;
+    r.finger_collision += rejects[i].finger_collision;
+    r.empty += rejects[i].empty;
+    r.too_wide += rejects[i].too_wide;
+    r.too_narrow += rejects[i].too_narrow;
+    r.table += rejects[i].table;
+    r.palm_or_corridor += rejects[i].palm_or_corridor;
+    r.not_antipodal += rejects[i].not_antipodal;
+  }
+  stats.candidates = static_cast<int>(candidates.size());
+  stats.search_ms = MsSince(start);
+
+  start = std::chrono::steady_clock::now();
+  std::stable_sort(candidates.begin(), candidates.end(),
+                   [](const Grasp& a, const Grasp& b) { return a.quality > b.quality; });
+  std::vector<Grasp> kept =
+      SuppressNonMaxima(candidates, options.nms_distance_m, options.nms_angle_rad);
+  stats.after_nms = static_cast<int>(kept.size());
+  if (kept.empty()) {
+    result.empty_reason = RejectSummary(stats);
+    stats.select_ms = MsSince(start);
+    return result;
+  }
+  // The paper's selection: the highest relevancy among the k cloud points nearest to the
+  // contact centre; grasps within relevancy_tie of each other rank by quality.
+  if (!request.relevancy_channel.empty()) {
+    std::vector<int> near;
+    double top = 0;
+    for (Grasp& g : kept) {
+      cloud->NearestK(g.X_WG.translation().cast<float>(), options.selection_k, &near);
+      float r = 0;
+      for (int i : near) r = std::max(r, cloud->relevancy()[i]);
+      g.relevancy = r;
+      top = std::max(top, g.relevancy);
+    }
+    auto tier = [&](const Grasp& g) {
+      return static_cast<int>(std::floor((top - g.relevancy) / options.relevancy_tie));
+    };
+    std::stable_sort(kept.begin(), kept.end(), [&](const Grasp& a, const Grasp& b) {
+      const int ta = tier(a), tb = tier(b);
+      return ta != tb ? ta < tb : a.quality > b.quality;
+    });
+  }
+  if (options.max_grasps > 0 && kept.size() > static_cast<size_t>(options.max_grasps)) {
+    kept.resize(options.max_grasps);
+  }
+  result.grasps = std::move(kept);
+  stats.select_ms = MsSince(start);
+  return result;
+}
+
+}  // namespace p2a::grasp

@@ -1,0 +1,96 @@
+// Open 6-DoF grasp generation on a reconstructed scene cloud (in the spirit of GPD), and the
+// paper's relevancy-guided selection: candidates are searched geometrically around seed points
+// (extra seeds in the relevant region), filtered for collisions with the cloud, the table and the
+// approach corridor, scored by an antipodal friction-cone test and clearance, thinned by
+// non-maximum suppression and ranked by the relevancy near their contact centre.
+#pragma once
+
+#include <Eigen/Geometry>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "absl/status/statusor.h"
+#include "common/geometry/point_cloud.h"
+#include "server/grasp/grasp.h"
+#include "server/grasp/gripper.h"
+
+namespace p2a::grasp {
+
+struct GraspRequest {
+  // The cloud's relevancy channel that selects the grasp ("relevancy_0"); empty: rank by quality.
+  std::string relevancy_channel;
+  // Camera centres of the scan. Normals are oriented toward the cameras that saw each point: the
+  // cloud's own normals say from which side it was seen (a TSDF's gradient points at its
+  // cameras); a cloud without normals is oriented toward its nearest viewpoint.
+  std::vector<Eigen::Vector3d> viewpoints_W;
+  Eigen::AlignedBox3d workspace_W;  // only points inside are used
+  double table_height_m = 0;        // the table plane z = this; no hand reaches below it
+};
+
+struct GraspOptions {
+  GripperModel gripper = FrankaHand();
+  double voxel_size_m = 0.003;     // down-sampling
+  double normal_radius_m = 0.008;  // PCL normal estimation
+  double frame_radius_m = 0.012;   // local frame from the normals and curvature around a seed
+  // Points up to this far above the table plane count as table: the hand keeps above them.
+  double table_band_m = 0.004;
+  double table_clearance_m = 0.005;    // the hand's lowest point above the table plane
+  double collision_margin_m = 0.0015;  // finger and palm boxes grow by this (down-sampling error)
+  int num_seeds = 250;                 // uniform over the cloud above the table
+  int num_relevant_seeds = 150;        // among points with relevancy >= relevant_fraction * max
+  double relevant_fraction = 0.5;
+  int num_rotations = 7;                // approaches about the local axis, over [-90, 90] degrees
+  double depth_step_m = 0.005;          // fingertip depths tried from the deepest up
+  double min_fingertip_depth_m = 0.01;  // fingertips at least this far past the seed
+  double pregrasp_distance_m = 0.08;    // approach corridor length, and the pre-grasp offset
+  std::vector<double> friction_coefficients = {0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 1.0};
+  double clearance_scale_m = 0.01;  // clearance beyond this no longer raises the quality
+  double nms_distance_m = 0.01;
+  double nms_angle_rad = 30 * M_PI / 180;
+  int selection_k = 30;         // nearest cloud points whose highest relevancy a grasp gets
+  double relevancy_tie = 0.05;  // grasps closer than this in relevancy rank by quality
+  int max_grasps = 50;          // the ranked list is cut here (0: all)
+  uint64_t seed = 0;
+  int threads = 0;  // 0: all cores
+
+  // Errors name the option and its value.
+  absl::Status Validate() const;
+};
+
+// Why hands were rejected, summed over all seeds and orientations.
+struct RejectCounts {
+  int64_t finger_collision = 0;  // no finger placement free of points
+  int64_t empty = 0;             // nothing between the fingers
+  int64_t too_wide = 0;
+  int64_t too_narrow = 0;
+  int64_t table = 0;             // a finger or the palm below the table clearance
+  int64_t palm_or_corridor = 0;  // points in the palm or its approach corridor
+  int64_t not_antipodal = 0;     // outside the friction cone at the highest coefficient
+};
+
+struct GraspStats {
+  size_t input_points = 0;
+  size_t cloud_points = 0;  // above the table in the workspace, down-sampled
+  int seeds = 0;
+  int64_t hands = 0;   // orientations x depths x placements looked at
+  int candidates = 0;  // passed every test, before suppression
+  int after_nms = 0;
+  RejectCounts rejects;
+  double prepare_ms = 0;  // crop, down-sample, normals, search trees
+  double search_ms = 0;
+  double select_ms = 0;  // suppression, relevancy, ranking
+};
+
+struct GraspResult {
+  std::vector<Grasp> grasps;  // ranked: the first is the chosen grasp
+  std::string empty_reason;   // set when grasps is empty: why nothing is graspable
+  GraspStats stats;
+};
+
+// Bad options or a channel the cloud lacks are INVALID_ARGUMENT; a scene with nothing graspable
+// is an empty result with its reason. Deterministic for a given options.seed.
+absl::StatusOr<GraspResult> GenerateGrasps(const PointCloud& cloud_W, const GraspRequest& request,
+                                           const GraspOptions& options = {});
+
+}  // namespace p2a::grasp

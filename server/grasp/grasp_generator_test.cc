@@ -1,0 +1,243 @@
+// Grasp generation on analytic objects (a box and a cylinder on a table), sampled here with
+// their true normals: every grasp is collision-free, within the opening and antipodal by the
+// true normals; the result is deterministic; empty results and bad input say why.
+#include "server/grasp/grasp_generator.h"
+
+#include <gtest/gtest.h>
+
+#include "server/grasp/grasp_test_util.h"
+
+namespace p2a::grasp {
+namespace {
+
+using Eigen::Vector3d;
+using Eigen::Vector3f;
+
+constexpr double kSpacing = 0.002;  // like the fused cloud's 2 mm voxels
+
+void AddPoint(PointCloud* cloud, const Vector3d& p, const Vector3d& n, float relevancy) {
+  cloud->points.push_back(p.cast<float>());
+  cloud->normals.push_back(n.cast<float>());
+  cloud->channels["relevancy_0"].push_back(relevancy);
+}
+
+// The table top around (0.55, 0): a 0.4 m square at z = 0.
+void AddTable(PointCloud* cloud) {
+  for (double x = 0.35; x <= 0.75; x += kSpacing) {
+    for (double y = -0.2; y <= 0.2; y += kSpacing) AddPoint(cloud, {x, y, 0}, {0, 0, 1}, 0);
+  }
+}
+
+// The five faces a camera above the table sees of the box [lo, hi].
+void AddBox(PointCloud* cloud, const Vector3d& lo, const Vector3d& hi, float relevancy) {
+  for (int axis = 0; axis < 3; ++axis) {
+    for (int side = 0; side < 2; ++side) {
+      if (axis == 2 && side == 0) continue;  // the bottom rests on the table
+      const int u = (axis + 1) % 3, v = (axis + 2) % 3;
+      for (double a = lo[u]; a <= hi[u] + 1e-9; a += kSpacing) {
+        for (double b = lo[v]; b <= hi[v] + 1e-9; b += kSpacing) {
+          Vector3d p, n = Vector3d::Zero();
+          p[axis] = side ? hi[axis] : lo[axis];
+          p[u] = a;
+          p[v] = b;
+          n[axis] = side ? 1 : -1;
+          AddPoint(cloud, p, n, relevancy);
+        }
+      }
+    }
+  }
+}
+
+Vector3d BoxNormal(const Vector3d& lo, const Vector3d& hi, const Vector3d& p) {
+  int best_axis = 0, best_side = 0;
+  double best = INFINITY;
+  for (int axis = 0; axis < 3; ++axis) {
+    for (int side = 0; side < 2; ++side) {
+      const double d = std::abs(p[axis] - (side ? hi[axis] : lo[axis]));
+      if (d < best) std::tie(best, best_axis, best_side) = std::tuple(d, axis, side);
+    }
+  }
+  Vector3d n = Vector3d::Zero();
+  n[best_axis] = best_side ? 1 : -1;
+  return n;
+}
+
+// A standing cylinder: side and top.
+void AddCylinder(PointCloud* cloud, const Eigen::Vector2d& c, double r, double h) {
+  const int around = static_cast<int>(2 * M_PI * r / kSpacing);
+  for (int k = 0; k < around; ++k) {
+    const double a = 2 * M_PI * k / around;
+    const Vector3d n(std::cos(a), std::sin(a), 0);
+    for (double z = 0; z <= h; z += kSpacing) {
+      AddPoint(cloud, Vector3d(c.x(), c.y(), z) + r * n, n, 0);
+    }
+  }
+  for (double x = -r; x <= r; x += kSpacing) {
+    for (double y = -r; y <= r; y += kSpacing) {
+      if (x * x + y * y < r * r) AddPoint(cloud, {c.x() + x, c.y() + y, h}, {0, 0, 1}, 0);
+    }
+  }
+}
+
+Vector3d CylinderNormal(const Eigen::Vector2d& c, double r, double h, const Vector3d& p) {
+  const Eigen::Vector2d radial = p.head<2>() - c;
+  if (std::abs(p.z() - h) < std::abs(radial.norm() - r)) return Vector3d::UnitZ();
+  return Vector3d(radial.x(), radial.y(), 0).normalized();
+}
+
+GraspRequest Request(const std::string& channel = "") {
+  GraspRequest request;
+  request.relevancy_channel = channel;
+  request.workspace_W = Eigen::AlignedBox3d(Vector3d(0.3, -0.25, 0), Vector3d(0.8, 0.25, 0.3));
+  request.viewpoints_W = {{0.2, 0, 0.4}, {0.55, -0.4, 0.4}, {0.55, 0.4, 0.4}, {0.55, 0, 0.6}};
+  return request;
+}
+
+GraspOptions AllGrasps() {
+  GraspOptions options;
+  options.max_grasps = 0;
+  return options;
+}
+
+const Vector3d kBoxLo(0.525, -0.015, 0), kBoxHi(0.575, 0.015, 0.06);
+
+TEST(GraspGeneratorTest, BoxGraspsAreCollisionFreeWithinTheOpeningAndAntipodal) {
+  PointCloud cloud;
+  AddTable(&cloud);
+  AddBox(&cloud, kBoxLo, kBoxHi, 0);
+  const GraspOptions options = AllGrasps();
+  absl::StatusOr<GraspResult> result = GenerateGrasps(cloud, Request(), options);
+  ASSERT_TRUE(result.ok()) << result.status();
+  ASSERT_GE(result->grasps.size(), 5u) << result->empty_reason;
+  for (const Grasp& g : result->grasps) {
+    EXPECT_TRUE(testing::IsCollisionFree(g, cloud, options, 0, options.voxel_size_m / 2));
+    EXPECT_TRUE(testing::IsAntipodal(
+        g, [](const Vector3d& p) { return BoxNormal(kBoxLo, kBoxHi, p); }, options));
+    // It closes on the box: at least its thinnest side, at most the opening.
+    EXPECT_GE(g.width_m, 0.03 - 0.004);
+    EXPECT_LE(g.width_m, options.gripper.max_opening_m);
+    EXPECT_TRUE(Eigen::AlignedBox3d(kBoxLo, kBoxHi).contains(g.X_WG.translation()));
+    EXPECT_GT(g.quality, 0);
+    EXPECT_LE(g.quality, 1);
+  }
+  // The list is ranked by quality without a relevancy channel.
+  for (size_t i = 1; i < result->grasps.size(); ++i) {
+    EXPECT_GE(result->grasps[i - 1].quality, result->grasps[i].quality);
+  }
+}
+
+TEST(GraspGeneratorTest, CylinderGraspsAreCollisionFreeWithinTheOpeningAndAntipodal) {
+  const Eigen::Vector2d c(0.55, 0.05);
+  const double r = 0.025, h = 0.1;
+  PointCloud cloud;
+  AddTable(&cloud);
+  AddCylinder(&cloud, c, r, h);
+  const GraspOptions options = AllGrasps();
+  absl::StatusOr<GraspResult> result = GenerateGrasps(cloud, Request(), options);
+  ASSERT_TRUE(result.ok()) << result.status();
+  ASSERT_GE(result->grasps.size(), 5u) << result->empty_reason;
+  for (const Grasp& g : result->grasps) {
+    EXPECT_TRUE(testing::IsCollisionFree(g, cloud, options, 0, options.voxel_size_m / 2));
+    EXPECT_TRUE(testing::IsAntipodal(
+        g, [&](const Vector3d& p) { return CylinderNormal(c, r, h, p); }, options));
+    EXPECT_GE(g.width_m, 2 * r - 0.004);
+    EXPECT_LE(g.width_m, options.gripper.max_opening_m);
+  }
+}
+
+TEST(GraspGeneratorTest, WithoutNormalsTheViewpointsOrientThem) {
+  PointCloud cloud;
+  AddTable(&cloud);
+  AddBox(&cloud, kBoxLo, kBoxHi, 0);
+  cloud.normals.clear();
+  const GraspOptions options = AllGrasps();
+  absl::StatusOr<GraspResult> result = GenerateGrasps(cloud, Request(), options);
+  ASSERT_TRUE(result.ok()) << result.status();
+  // Normals flipped into the box would fail every friction-cone test.
+  ASSERT_GE(result->grasps.size(), 5u) << result->empty_reason;
+  for (const Grasp& g : result->grasps) {
+    EXPECT_TRUE(testing::IsAntipodal(
+        g, [](const Vector3d& p) { return BoxNormal(kBoxLo, kBoxHi, p); }, options));
+  }
+  GraspRequest blind = Request();
+  blind.viewpoints_W.clear();
+  EXPECT_EQ(GenerateGrasps(cloud, blind, options).status().code(),
+            absl::StatusCode::kInvalidArgument);
+}
+
+TEST(GraspGeneratorTest, DeterministicForASeedWhateverTheThreads) {
+  PointCloud cloud;
+  AddTable(&cloud);
+  AddBox(&cloud, kBoxLo, kBoxHi, 0);
+  AddCylinder(&cloud, {0.45, 0.1}, 0.02, 0.08);
+  GraspOptions options = AllGrasps();
+  options.seed = 7;
+  options.threads = 1;
+  absl::StatusOr<GraspResult> a = GenerateGrasps(cloud, Request(), options);
+  options.threads = 2;
+  absl::StatusOr<GraspResult> b = GenerateGrasps(cloud, Request(), options);
+  ASSERT_TRUE(a.ok() && b.ok());
+  ASSERT_GT(a->grasps.size(), 0u);
+  ASSERT_EQ(a->grasps.size(), b->grasps.size());
+  for (size_t i = 0; i < a->grasps.size(); ++i) {
+    EXPECT_EQ(ToGraspnetArray(a->grasps[i]), ToGraspnetArray(b->grasps[i])) << i;
+  }
+}
+
+TEST(GraspGeneratorTest, RelevancySeedsAndSelectsTheRelevantObject) {
+  PointCloud cloud;
+  AddTable(&cloud);
+  AddBox(&cloud, kBoxLo, kBoxHi, 0);
+  const Vector3d lo(0.42, 0.08, 0), hi(0.46, 0.11, 0.05);
+  AddBox(&cloud, lo, hi, 1.f);
+  GraspOptions options = AllGrasps();
+  absl::StatusOr<GraspResult> result = GenerateGrasps(cloud, Request("relevancy_0"), options);
+  ASSERT_TRUE(result.ok()) << result.status();
+  ASSERT_FALSE(result->grasps.empty()) << result->empty_reason;
+  const Eigen::AlignedBox3d relevant(lo, hi);
+  EXPECT_TRUE(relevant.contains(result->grasps.front().X_WG.translation()));
+  EXPECT_FLOAT_EQ(result->grasps.front().relevancy, 1.f);
+  // Seeds only in the relevant region: every grasp is on it.
+  options.num_seeds = 0;
+  result = GenerateGrasps(cloud, Request("relevancy_0"), options);
+  ASSERT_TRUE(result.ok()) << result.status();
+  ASSERT_FALSE(result->grasps.empty()) << result->empty_reason;
+  for (const Grasp& g : result->grasps) EXPECT_TRUE(relevant.contains(g.X_WG.translation()));
+}
+
+TEST(GraspGeneratorTest, NothingGraspableCarriesTheReason) {
+  PointCloud table;
+  AddTable(&table);
+  absl::StatusOr<GraspResult> result = GenerateGrasps(table, Request(), {});
+  ASSERT_TRUE(result.ok()) << result.status();
+  EXPECT_TRUE(result->grasps.empty());
+  EXPECT_NE(result->empty_reason.find("no cloud points above the table"), std::string::npos)
+      << result->empty_reason;
+
+  PointCloud crate = table;  // 0.2 m wide: wider than the hand opens in every direction
+  AddBox(&crate, {0.45, -0.1, 0}, {0.65, 0.1, 0.1}, 0);
+  result = GenerateGrasps(crate, Request(), {});
+  ASSERT_TRUE(result.ok()) << result.status();
+  EXPECT_TRUE(result->grasps.empty());
+  EXPECT_NE(result->empty_reason.find("no hand fits"), std::string::npos) << result->empty_reason;
+  EXPECT_NE(result->empty_reason.find("finger collision"), std::string::npos);
+}
+
+TEST(GraspGeneratorTest, BadInputNamesTheField) {
+  PointCloud cloud;
+  AddTable(&cloud);
+  absl::StatusOr<GraspResult> result = GenerateGrasps(cloud, Request("relevancy_9"), {});
+  EXPECT_EQ(result.status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_NE(result.status().message().find("relevancy_9"), std::string::npos);
+  GraspOptions options;
+  options.voxel_size_m = 0;
+  result = GenerateGrasps(cloud, Request(), options);
+  EXPECT_NE(result.status().message().find("options.voxel_size_m"), std::string::npos);
+  GraspRequest no_workspace = Request();
+  no_workspace.workspace_W = Eigen::AlignedBox3d();
+  EXPECT_NE(GenerateGrasps(cloud, no_workspace, {}).status().message().find("workspace_W"),
+            std::string::npos);
+}
+
+}  // namespace
+}  // namespace p2a::grasp

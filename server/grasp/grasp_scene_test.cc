@@ -1,0 +1,180 @@
+// Grasps on rendered sim scenes fused by the RGB-D field, with relevancy from the ground truth
+// (distance to a part): every grasp is collision-free and antipodal by the scene's true normals;
+// relevancy on a mug's handle picks a grasp that closes on the handle, on a knife's handle one
+// that never closes on the blade, on a marker's cap one on the marker.
+#include <gtest/gtest.h>
+
+#include <map>
+#include <memory>
+
+#include "server/field/tsdf/rgbd_field.h"
+#include "server/grasp/grasp_generator.h"
+#include "server/grasp/grasp_test_util.h"
+#include "sim/ground_truth.h"
+#include "sim/renderer.h"
+#include "sim/scan_planner.h"
+#include "sim/scenario.h"
+
+namespace p2a::grasp {
+namespace {
+
+using Eigen::Vector3d;
+
+// A library scene scanned with 10 noisy views and fused, once per test program.
+struct ScannedScene {
+  sim::Scenario scenario;
+  PointCloud cloud;
+  std::vector<Vector3d> viewpoints_W;
+};
+
+const ScannedScene& Scan(const std::string& name) {
+  static std::map<std::string, std::unique_ptr<ScannedScene>> scans;
+  std::unique_ptr<ScannedScene>& scan = scans[name];
+  if (scan) return *scan;
+  absl::StatusOr<sim::Scenario> scenario = sim::LoadBuiltinScenario(name);
+  EXPECT_TRUE(scenario.ok()) << scenario.status();
+  const sim::SceneModel& scene = scenario->scene;
+  const absl::StatusOr<PinholeCamera> camera = sim::D435iColorCamera();
+  const absl::StatusOr<std::vector<CameraPose>> poses = sim::PlanScan(
+      sim::ScanOptionsForWorkspace(scene.workspace_W().min(), scene.workspace_W().max()));
+  absl::StatusOr<std::unique_ptr<RgbdField>> field = RgbdField::Create(scene.workspace_W(), 1);
+  EXPECT_TRUE(camera.ok() && poses.ok() && field.ok());
+  scan = std::make_unique<ScannedScene>(ScannedScene{*scenario, {}, {}});
+  for (size_t i = 0; i < poses->size(); ++i) {
+    sim::RenderOptions options;
+    options.depth_noise.enabled = true;
+    options.depth_noise.seed = i;
+    absl::StatusOr<sim::RenderedView> view = sim::Render(scene, *camera, (*poses)[i], options);
+    EXPECT_TRUE(view.ok()) << view.status();
+    PosedFrame frame{"view", view->color, view->depth, *camera, (*poses)[i]};
+    EXPECT_TRUE((*field)->AddFrame(frame).ok());
+    scan->viewpoints_W.push_back((*poses)[i].position_W());
+  }
+  absl::StatusOr<PointCloud> cloud = (*field)->ExtractCloud();
+  EXPECT_TRUE(cloud.ok()) << cloud.status();
+  scan->cloud = std::move(*cloud);
+  return *scan;
+}
+
+// Relevancy from the ground truth: 1 on the part, falling off over about a centimetre, as a
+// fused MLLM field spreads a little beyond the part.
+void SetRelevancy(const ScannedScene& scan, const std::string& part, PointCloud* cloud) {
+  const absl::StatusOr<int> label = scan.scenario.scene.LabelOf(part);
+  ASSERT_TRUE(label.ok()) << label.status();
+  std::vector<float>& r = cloud->channels["relevancy_0"];
+  for (size_t i = 0; i < cloud->size(); ++i) {
+    const double d =
+        sim::DistanceToPart(scan.scenario.scene, *label, cloud->points[i].cast<double>());
+    r[i] = static_cast<float>(std::exp(-(d / 0.01) * (d / 0.01)));
+  }
+}
+
+// The scene's outward surface normal near p: the gradient of the union's signed distance.
+Vector3d SceneNormal(const sim::SceneModel& scene, const Vector3d& p) {
+  auto sdf = [&](const Vector3d& q) {
+    double d = INFINITY;
+    for (const sim::PlacedPrimitive& prim : scene.primitives()) {
+      d = std::min(d, sim::SignedDistance(prim.shape, prim.X_PW * q));
+    }
+    return d;
+  };
+  Vector3d g;
+  const double h = 5e-4;
+  for (int a = 0; a < 3; ++a) {
+    const Vector3d e = h * Vector3d::Unit(a);
+    g[a] = sdf(p + e) - sdf(p - e);
+  }
+  return g.normalized();
+}
+
+GraspRequest RequestFor(const ScannedScene& scan, const std::string& channel) {
+  GraspRequest request;
+  request.relevancy_channel = channel;
+  request.viewpoints_W = scan.viewpoints_W;
+  request.workspace_W = scan.scenario.scene.workspace_W();
+  return request;
+}
+
+double DistanceTo(const ScannedScene& scan, const std::string& part, const Vector3d& p) {
+  return sim::DistanceToPart(scan.scenario.scene, *scan.scenario.scene.LabelOf(part), p);
+}
+
+TEST(GraspSceneTest, EveryGraspIsCollisionFreeAndAntipodal) {
+  for (const std::string name : {"sharp_tools", "desk_markers"}) {
+    const ScannedScene& scan = Scan(name);
+    GraspOptions options;
+    options.max_grasps = 0;
+    absl::StatusOr<GraspResult> result = GenerateGrasps(scan.cloud, RequestFor(scan, ""), options);
+    ASSERT_TRUE(result.ok()) << result.status();
+    ASSERT_GE(result->grasps.size(), 20u) << name << ": " << result->empty_reason;
+    for (const Grasp& g : result->grasps) {
+      EXPECT_TRUE(testing::IsCollisionFree(g, scan.cloud, options, 0, options.voxel_size_m / 2))
+          << name;
+      EXPECT_TRUE(testing::IsAntipodal(
+          g, [&](const Vector3d& p) { return SceneNormal(scan.scenario.scene, p); }, options))
+          << name;
+    }
+  }
+}
+
+TEST(GraspSceneTest, RelevancyOnTheMugHandleClosesOnTheHandle) {
+  const ScannedScene& scan = Scan("sharp_tools");
+  PointCloud cloud = scan.cloud;
+  SetRelevancy(scan, "white_mug/handle", &cloud);
+  absl::StatusOr<GraspResult> result = GenerateGrasps(cloud, RequestFor(scan, "relevancy_0"), {});
+  ASSERT_TRUE(result.ok()) << result.status();
+  ASSERT_FALSE(result->grasps.empty()) << result->empty_reason;
+  const Grasp& chosen = result->grasps.front();
+  for (const Vector3d& contact : chosen.contacts_W) {
+    EXPECT_LT(DistanceTo(scan, "white_mug/handle", contact), 0.004);
+    EXPECT_GT(DistanceTo(scan, "white_mug/body", contact), 0.004);
+  }
+}
+
+TEST(GraspSceneTest, RelevancyOnTheKnifeHandleNeverClosesOnTheBlade) {
+  const ScannedScene& scan = Scan("sharp_tools");
+  PointCloud cloud = scan.cloud;
+  SetRelevancy(scan, "knife/handle", &cloud);
+  for (uint64_t seed = 0; seed < 4; ++seed) {
+    GraspOptions options;
+    options.seed = seed;
+    absl::StatusOr<GraspResult> result =
+        GenerateGrasps(cloud, RequestFor(scan, "relevancy_0"), options);
+    ASSERT_TRUE(result.ok()) << result.status();
+    ASSERT_FALSE(result->grasps.empty()) << result->empty_reason;
+    const Grasp& chosen = result->grasps.front();
+    for (const Vector3d& contact : chosen.contacts_W) {
+      EXPECT_LT(DistanceTo(scan, "knife/handle", contact), 0.004) << "seed " << seed;
+      EXPECT_GT(DistanceTo(scan, "knife/blade", contact), 0.004) << "seed " << seed;
+    }
+  }
+}
+
+TEST(GraspSceneTest, RelevancyOnAMarkerCapGraspsThatMarker) {
+  const ScannedScene& scan = Scan("desk_markers");
+  PointCloud cloud = scan.cloud;
+  SetRelevancy(scan, "red_marker/cap", &cloud);
+  absl::StatusOr<GraspResult> result = GenerateGrasps(cloud, RequestFor(scan, "relevancy_0"), {});
+  ASSERT_TRUE(result.ok()) << result.status();
+  ASSERT_FALSE(result->grasps.empty()) << result->empty_reason;
+  const Grasp& chosen = result->grasps.front();
+  for (const Vector3d& contact : chosen.contacts_W) {
+    EXPECT_LT(DistanceTo(scan, "red_marker/cap", contact), 0.004);
+  }
+  // A marker is thin: the hand closes to about its diameter.
+  EXPECT_LT(chosen.width_m, 0.03);
+}
+
+TEST(GraspSceneTest, SameSeedSameGrasps) {
+  const ScannedScene& scan = Scan("sharp_tools");
+  absl::StatusOr<GraspResult> a = GenerateGrasps(scan.cloud, RequestFor(scan, ""), {});
+  absl::StatusOr<GraspResult> b = GenerateGrasps(scan.cloud, RequestFor(scan, ""), {});
+  ASSERT_TRUE(a.ok() && b.ok());
+  ASSERT_EQ(a->grasps.size(), b->grasps.size());
+  for (size_t i = 0; i < a->grasps.size(); ++i) {
+    EXPECT_EQ(ToGraspnetArray(a->grasps[i]), ToGraspnetArray(b->grasps[i]));
+  }
+}
+
+}  // namespace
+}  // namespace p2a::grasp

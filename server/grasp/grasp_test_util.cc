@@ -1,0 +1,69 @@
+#include "server/grasp/grasp_test_util.h"
+
+#include "absl/strings/str_format.h"
+
+namespace p2a::grasp::testing {
+
+std::vector<HandBox> HandBoxes(const Grasp& grasp, const GraspOptions& options) {
+  const GripperModel& g = options.gripper;
+  const double d = grasp.depth_m, L = g.finger_length_m, t = g.finger_thickness_m;
+  const double y = g.max_opening_m / 2 + t / 2;
+  const double back = g.palm_depth_m + options.pregrasp_distance_m;
+  return {{{d - L / 2, -y, 0}, {L / 2, t / 2, g.finger_height_m / 2}},
+          {{d - L / 2, y, 0}, {L / 2, t / 2, g.finger_height_m / 2}},
+          {{d - L - back / 2, 0, 0}, {back / 2, g.palm_width_m / 2, g.palm_height_m / 2}}};
+}
+
+::testing::AssertionResult IsCollisionFree(const Grasp& grasp, const PointCloud& cloud_W,
+                                           const GraspOptions& options, double table_height_m,
+                                           double tolerance_m) {
+  if (!(grasp.width_m > 0 && grasp.width_m <= options.gripper.max_opening_m)) {
+    return ::testing::AssertionFailure() << "width " << grasp.width_m << " outside the opening";
+  }
+  const RigidTransform X_GW = grasp.X_WG.inverse();
+  const std::vector<HandBox> boxes = HandBoxes(grasp, options);
+  for (const HandBox& box : boxes) {
+    // The lowest corner of the box in the world.
+    double lowest = INFINITY;
+    for (int corner = 0; corner < 8; ++corner) {
+      const Eigen::Vector3d s(corner & 1 ? 1 : -1, corner & 2 ? 1 : -1, corner & 4 ? 1 : -1);
+      lowest = std::min(lowest, (grasp.X_WG * (box.center_G + s.cwiseProduct(box.half))).z());
+    }
+    if (lowest < table_height_m) {
+      return ::testing::AssertionFailure()
+             << absl::StrFormat("hand reaches z = %.4f, below the table", lowest);
+    }
+  }
+  for (const Eigen::Vector3f& p : cloud_W.points) {
+    if (p.z() <= table_height_m + options.table_band_m) continue;
+    const Eigen::Vector3d p_G = X_GW * p.cast<double>();
+    for (size_t b = 0; b < boxes.size(); ++b) {
+      if (((p_G - boxes[b].center_G).cwiseAbs() - boxes[b].half).maxCoeff() < -tolerance_m) {
+        return ::testing::AssertionFailure()
+               << absl::StrFormat("cloud point (%.4f, %.4f, %.4f) inside %s", p.x(), p.y(), p.z(),
+                                  b < 2 ? "a finger" : "the palm or its approach corridor");
+      }
+    }
+  }
+  return ::testing::AssertionSuccess();
+}
+
+::testing::AssertionResult IsAntipodal(
+    const Grasp& grasp,
+    const std::function<Eigen::Vector3d(const Eigen::Vector3d&)>& outward_normal,
+    const GraspOptions& options) {
+  const Eigen::Vector3d& a = grasp.contacts_W[0];
+  const Eigen::Vector3d& b = grasp.contacts_W[1];
+  const std::optional<double> mu = LowestFrictionInCone(a, outward_normal(a), b, outward_normal(b),
+                                                        {options.friction_coefficients.back()});
+  if (mu) return ::testing::AssertionSuccess();
+  const Eigen::Vector3d d = (b - a).normalized();
+  return ::testing::AssertionFailure() << absl::StrFormat(
+             "contacts (%.4f %.4f %.4f) and (%.4f %.4f %.4f) outside the friction cone: "
+             "angles %.1f and %.1f deg",
+             a.x(), a.y(), a.z(), b.x(), b.y(), b.z(),
+             std::acos(-outward_normal(a).normalized().dot(d)) * 180 / M_PI,
+             std::acos(outward_normal(b).normalized().dot(d)) * 180 / M_PI);
+}
+
+}  // namespace p2a::grasp::testing

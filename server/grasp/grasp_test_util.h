@@ -1,0 +1,37 @@
+// Checks the grasp tests share: a returned grasp against the cloud it came from, the table and
+// the gripper, computed here from the gripper's geometry and not by the generator's code.
+#pragma once
+
+#include <gtest/gtest.h>
+
+#include <Eigen/Core>
+#include <functional>
+
+#include "common/geometry/point_cloud.h"
+#include "server/grasp/grasp.h"
+#include "server/grasp/grasp_generator.h"
+
+namespace p2a::grasp::testing {
+
+// Where the open hand of `grasp` is: the two fingers, and the palm with its approach corridor
+// (the palm swept back by the pre-grasp distance), as boxes in G.
+struct HandBox {
+  Eigen::Vector3d center_G, half;
+};
+std::vector<HandBox> HandBoxes(const Grasp& grasp, const GraspOptions& options);
+
+// The grasp is collision-free with the cloud's points above the table band (boxes shrunk by
+// tolerance_m, the down-sampling error), its hand stays above the table, and its width is
+// within the opening.
+::testing::AssertionResult IsCollisionFree(const Grasp& grasp, const PointCloud& cloud_W,
+                                           const GraspOptions& options, double table_height_m,
+                                           double tolerance_m);
+
+// The friction-cone test at both contacts with normals from `outward_normal` (the true
+// surface's), at the highest coefficient of options.
+::testing::AssertionResult IsAntipodal(
+    const Grasp& grasp,
+    const std::function<Eigen::Vector3d(const Eigen::Vector3d&)>& outward_normal,
+    const GraspOptions& options);
+
+}  // namespace p2a::grasp::testing

@@ -1,0 +1,254 @@
+#include "server/grasp/hand_search.h"
+
+#include <Eigen/Eigenvalues>
+#include <algorithm>
+#include <cmath>
+
+namespace p2a::grasp {
+namespace {
+
+// Resolution of the occupancy grid in the hand's approach-closing plane.
+constexpr double kCell = 0.0025;
+
+// Point counts on a regular grid with a summed-area table: any box count in O(1).
+class CountGrid {
+ public:
+  CountGrid(double x0, double x1, double y0, double y1)
+      : x0_(x0),
+        y0_(y0),
+        nx_(static_cast<int>(std::ceil((x1 - x0) / kCell))),
+        ny_(static_cast<int>(std::ceil((y1 - y0) / kCell))),
+        sums_(static_cast<size_t>(nx_ + 1) * (ny_ + 1), 0) {}
+
+  void Add(double x, double y) {
+    const int i = static_cast<int>(std::floor((x - x0_) / kCell));
+    const int j = static_cast<int>(std::floor((y - y0_) / kCell));
+    if (i >= 0 && i < nx_ && j >= 0 && j < ny_) ++sums_[(i + 1) * (ny_ + 1) + j + 1];
+  }
+  void Integrate() {
+    for (int i = 1; i <= nx_; ++i) {
+      for (int j = 1; j <= ny_; ++j) {
+        sums_[i * (ny_ + 1) + j] += sums_[(i - 1) * (ny_ + 1) + j] + sums_[i * (ny_ + 1) + j - 1] -
+                                    sums_[(i - 1) * (ny_ + 1) + j - 1];
+      }
+    }
+  }
+  // Points in the cells that overlap [xa, xb] x [ya, yb]: rounded outward, so a box that counts
+  // zero holds no point.
+  int Count(double xa, double xb, double ya, double yb) const {
+    const int i0 = std::max(0, static_cast<int>(std::floor((xa - x0_) / kCell)));
+    const int i1 = std::min(nx_ - 1, static_cast<int>(std::floor((xb - x0_) / kCell)));
+    const int j0 = std::max(0, static_cast<int>(std::floor((ya - y0_) / kCell)));
+    const int j1 = std::min(ny_ - 1, static_cast<int>(std::floor((yb - y0_) / kCell)));
+    if (i0 > i1 || j0 > j1) return 0;
+    auto at = [&](int i, int j) { return sums_[i * (ny_ + 1) + j]; };
+    return at(i1 + 1, j1 + 1) - at(i0, j1 + 1) - at(i1 + 1, j0) + at(i0, j0);
+  }
+
+ private:
+  double x0_, y0_;
+  int nx_, ny_;
+  std::vector<int> sums_;
+};
+
+// GPD's local frame: the normal and the minor curvature axis are the largest and smallest
+// eigenvectors of the normals' scatter around the seed.
+struct LocalFrame {
+  Eigen::Vector3f normal, axis, binormal;
+};
+
+LocalFrame FrameAt(const GraspCloud& cloud, int seed, double radius_m) {
+  std::vector<int> near;
+  cloud.RadiusSearch(cloud.points()[seed], static_cast<float>(radius_m), &near);
+  const Eigen::Vector3f& seed_normal = cloud.normals()[seed];
+  LocalFrame f{seed_normal, seed_normal.unitOrthogonal(), {}};
+  if (near.size() >= 3) {
+    Eigen::Matrix3f scatter = Eigen::Matrix3f::Zero();
+    for (int i : near) scatter += cloud.normals()[i] * cloud.normals()[i].transpose();
+    const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3f> eigen(scatter);
+    f.normal = eigen.eigenvectors().col(2);
+    if (f.normal.dot(seed_normal) < 0) f.normal = -f.normal;
+    f.axis = eigen.eigenvectors().col(0);
+    f.axis = (f.axis - f.axis.dot(f.normal) * f.normal).normalized();
+  }
+  f.binormal = f.normal.cross(f.axis);
+  return f;
+}
+
+// The lowest world z of a box with centre c_W, axes R_WB and half sizes `half`.
+double LowestZ(const Eigen::Matrix3d& R_WB, const Eigen::Vector3d& c_W,
+               const Eigen::Vector3d& half) {
+  return c_W.z() - R_WB.row(2).cwiseAbs().dot(half);
+}
+
+struct BandPoint {
+  float u, v;  // along -normal and along the binormal, from the seed
+  int index;
+};
+
+}  // namespace
+
+std::vector<Grasp> SearchSeed(const GraspCloud& cloud, int seed, const GraspRequest& request,
+                              const GraspOptions& options, RejectCounts* rejects, int64_t* hands) {
+  const GripperModel& g = options.gripper;
+  const double m = options.collision_margin_m;
+  const double w = g.max_opening_m, t = g.finger_thickness_m, L = g.finger_length_m;
+  const double half_h = g.finger_height_m / 2;
+  const LocalFrame frame = FrameAt(cloud, seed, options.frame_radius_m);
+  const Eigen::Vector3f& s = cloud.points()[seed];
+
+  // Every finger placement keeps the seed between the fingers, so the fingers stay within
+  // |x| <= L + m and |y| <= w + t + m of it.
+  const double x_lo = options.min_fingertip_depth_m - L - m, x_hi = L + m;
+  const double y_ext = w + t + m;
+  std::vector<int> near;
+  cloud.RadiusSearch(s, static_cast<float>(std::sqrt(L * L + y_ext * y_ext + half_h * half_h) + m),
+                     &near);
+  std::vector<BandPoint> band;
+  for (int i : near) {
+    const Eigen::Vector3f q = cloud.points()[i] - s;
+    if (std::abs(q.dot(frame.axis)) >= half_h + m) continue;
+    band.push_back({-q.dot(frame.normal), q.dot(frame.binormal), i});
+  }
+
+  std::vector<Grasp> found;
+  const int rotations = options.num_rotations;
+  for (int k = 0; k < rotations; ++k) {
+    const double theta = rotations == 1 ? 0 : -M_PI / 2 + M_PI * k / (rotations - 1);
+    const double c = std::cos(theta), sn = std::sin(theta);
+    // Rotating about the axis: approach from -normal toward the binormal, closing with it.
+    const Eigen::Vector3d n = frame.normal.cast<double>(), b = frame.binormal.cast<double>();
+    Eigen::Matrix3d R_WG;
+    R_WG.col(0) = -c * n + sn * b;
+    R_WG.col(1) = sn * n + c * b;
+    R_WG.col(2) = frame.axis.cast<double>();
+    std::vector<Eigen::Vector2d> xy(band.size());
+    CountGrid grid(x_lo, x_hi, -y_ext, y_ext);
+    for (size_t i = 0; i < band.size(); ++i) {
+      xy[i] = {c * band[i].u + sn * band[i].v, -sn * band[i].u + c * band[i].v};
+      grid.Add(xy[i].x(), xy[i].y());
+    }
+    grid.Integrate();
+
+    const int placements = static_cast<int>(std::floor(w / 2 / kCell));
+    for (double tip = L; tip >= options.min_fingertip_depth_m - 1e-9; tip -= options.depth_step_m) {
+      // Finger placements y_c = j * kCell: free fingers and something between them.
+      int best_lo = 0, best_hi = -1, run_lo = 0;
+      bool any_free = false, in_run = false;
+      for (int j = -placements; j <= placements + 1; ++j) {
+        bool valid = false;
+        if (j <= placements) {
+          ++*hands;
+          const double yc = j * kCell;
+          const double xa = tip - L - m, xb = tip + m;
+          const bool free = grid.Count(xa, xb, yc - w / 2 - t - m, yc - w / 2 + m) == 0 &&
+                            grid.Count(xa, xb, yc + w / 2 - m, yc + w / 2 + t + m) == 0;
+          any_free |= free;
+          valid = free && grid.Count(tip - L, tip, yc - w / 2 + m, yc + w / 2 - m) > 0;
+        }
+        if (valid && !in_run) run_lo = j;
+        if (!valid && in_run) {
+          // The longest run, and of equal runs the one nearest the seed.
+          const int lo = run_lo, hi = j - 1;
+          const bool better =
+              hi - lo > best_hi - best_lo ||
+              (hi - lo == best_hi - best_lo && std::abs(lo + hi) < std::abs(best_lo + best_hi));
+          if (best_hi < best_lo || better) {
+            best_lo = lo;
+            best_hi = hi;
+          }
+        }
+        in_run = valid;
+      }
+      if (best_hi < best_lo) {
+        ++(any_free ? rejects->empty : rejects->finger_collision);
+        continue;
+      }
+      const double y_mid = 0.5 * (best_lo + best_hi) * kCell;
+      // The object between the fingers, exactly.
+      double y_min = INFINITY, y_max = -INFINITY, x_sum = 0;
+      int inner = 0;
+      for (size_t i = 0; i < band.size(); ++i) {
+        const Eigen::Vector2d& p = xy[i];
+        if (p.x() < tip - L || p.x() > tip || std::abs(p.y() - y_mid) >= w / 2) continue;
+        y_min = std::min(y_min, p.y());
+        y_max = std::max(y_max, p.y());
+        x_sum += p.x();
+        ++inner;
+      }
+      if (inner == 0) {
+        ++rejects->empty;
+        continue;
+      }
+      const double width = y_max - y_min;
+      const double y0 = 0.5 * (y_min + y_max);
+      if (width < g.min_width_m) {
+        ++rejects->too_narrow;
+        continue;
+      }
+      // The hand centred on the object must itself be a free placement.
+      if (width > w - 2 * m || y0 < best_lo * kCell || y0 > best_hi * kCell) {
+        ++rejects->too_wide;
+        continue;
+      }
+      const double x0 = x_sum / inner;
+      const Eigen::Vector3d origin_W = s.cast<double>() + x0 * R_WG.col(0) + y0 * R_WG.col(1);
+      // Table: every corner of the fingers, the palm and the corridor above the clearance.
+      const Eigen::Vector3d hand_W = origin_W + (tip - x0) * R_WG.col(0);  // on the fingertips
+      const double palm_back = L + g.palm_depth_m + options.pregrasp_distance_m;
+      const Eigen::Vector3d finger_half(L / 2, (w + 2 * t) / 2, half_h);
+      const Eigen::Vector3d palm_half(palm_back / 2 - L / 2, g.palm_width_m / 2,
+                                      g.palm_height_m / 2);
+      const Eigen::Vector3d finger_c = hand_W - (L / 2) * R_WG.col(0);
+      const Eigen::Vector3d palm_c = hand_W - (L + palm_half.x()) * R_WG.col(0);
+      const double lowest =
+          std::min(LowestZ(R_WG, finger_c, finger_half), LowestZ(R_WG, palm_c, palm_half));
+      if (lowest < request.table_height_m + options.table_clearance_m) {
+        ++rejects->table;
+        continue;
+      }
+      // Contacts: the points each finger meets first, and their mean normals.
+      const double patch = options.voxel_size_m;
+      Eigen::Vector3d contact[2] = {Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero()};
+      Eigen::Vector3d normal[2] = {Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero()};
+      int touching[2] = {0, 0};
+      for (size_t i = 0; i < band.size(); ++i) {
+        const Eigen::Vector2d& p = xy[i];
+        if (p.x() < tip - L || p.x() > tip || std::abs(p.y() - y_mid) >= w / 2) continue;
+        const int side = p.y() <= y_min + patch ? 0 : (p.y() >= y_max - patch ? 1 : -1);
+        if (side < 0) continue;
+        contact[side] += cloud.points()[band[i].index].cast<double>();
+        normal[side] += cloud.normals()[band[i].index].cast<double>();
+        ++touching[side];
+      }
+      for (int side = 0; side < 2; ++side) contact[side] /= std::max(1, touching[side]);
+      const std::optional<double> mu = LowestFrictionInCone(
+          contact[0], normal[0], contact[1], normal[1], options.friction_coefficients);
+      if (!mu) {
+        ++rejects->not_antipodal;
+        continue;
+      }
+      const Eigen::Vector3f palm_half_m = (palm_half + Eigen::Vector3d::Constant(m)).cast<float>();
+      if (cloud.AnyPointInBox(R_WG.cast<float>(), palm_c.cast<float>(), palm_half_m)) {
+        ++rejects->palm_or_corridor;
+        continue;
+      }
+      Grasp grasp;
+      grasp.X_WG = RigidTransform(R_WG, origin_W);
+      grasp.width_m = width;
+      grasp.depth_m = tip - x0;
+      grasp.height_m = g.finger_height_m;
+      grasp.friction_mu = *mu;
+      grasp.clearance_m = std::min(y0 - best_lo * kCell, best_hi * kCell - y0);
+      const double clearance = std::min(1.0, grasp.clearance_m / options.clearance_scale_m);
+      grasp.quality = std::clamp((1.1 - *mu) * (0.5 + 0.5 * clearance), 0.0, 1.0);
+      grasp.contacts_W = {contact[0], contact[1]};
+      grasp.robot = RobotPosesFor(g, grasp.X_WG, grasp.depth_m, options.pregrasp_distance_m);
+      found.push_back(grasp);
+      break;
+    }
+  }
+  return found;
+}
+
+}  // namespace p2a::grasp
