@@ -31,9 +31,13 @@ std::optional<double> LowestFrictionInCone(const Eigen::Vector3d& contact_a,
   // Finger a pushes along +d, so its contact's outward normal must point along -d; b's along +d.
   const double cos_a = std::clamp(-normal_a.normalized().dot(d), -1.0, 1.0);
   const double cos_b = std::clamp(normal_b.normalized().dot(d), -1.0, 1.0);
-  const double angle = std::max(std::acos(cos_a), std::acos(cos_b));
+  return LowestFrictionForAngle(std::max(std::acos(cos_a), std::acos(cos_b)), coefficients);
+}
+
+std::optional<double> LowestFrictionForAngle(double angle_rad,
+                                             const std::vector<double>& coefficients) {
   for (double mu : coefficients) {
-    if (angle <= std::atan(mu)) return mu;
+    if (angle_rad <= std::atan(mu)) return mu;
   }
   return std::nullopt;
 }

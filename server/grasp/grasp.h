@@ -43,6 +43,11 @@ std::optional<double> LowestFrictionInCone(const Eigen::Vector3d& contact_a,
                                            const Eigen::Vector3d& normal_b,
                                            const std::vector<double>& coefficients);
 
+// The lowest coefficient in `coefficients` (ascending) whose cone half-angle atan(mu) holds a
+// contact normal `angle_rad` off the line between the contacts; none if even the highest fails.
+std::optional<double> LowestFrictionForAngle(double angle_rad,
+                                             const std::vector<double>& coefficients);
+
 // The angle between two gripper orientations, counting a half turn about the approach as the
 // same grasp (a parallel gripper is symmetric).
 double GripperAngle(const Eigen::Matrix3d& R_WG1, const Eigen::Matrix3d& R_WG2);

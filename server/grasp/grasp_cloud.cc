@@ -6,7 +6,9 @@
 #include <pcl/search/kdtree.h>
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <numeric>
 #include <thread>
 
@@ -61,13 +63,29 @@ absl::StatusOr<GraspCloud> GraspCloud::Build(const PointCloud& cloud_W, const Gr
     return absl::InvalidArgumentError(absl::StrFormat("cloud has %d normals for %d points",
                                                       cloud_W.normals.size(), cloud_W.size()));
   }
-  if (!has_normals && request.viewpoints_W.empty()) {
-    return absl::InvalidArgumentError(
-        "request.viewpoints_W is empty and the cloud has no normals: cannot orient normals");
+  const std::vector<float>* views = nullptr;
+  if (!has_normals) {
+    auto it = cloud_W.channels.find(std::string(kViewChannel));
+    if (it == cloud_W.channels.end() || it->second.size() != cloud_W.size()) {
+      return absl::InvalidArgumentError(absl::StrFormat(
+          "the cloud has neither normals nor a \"%s\" channel: cannot orient normals toward "
+          "the cameras that saw the points",
+          kViewChannel));
+    }
+    views = &it->second;
+    for (size_t i = 0; i < views->size(); ++i) {
+      const float v = (*views)[i];
+      if (!(v >= 0 && v < request.viewpoints_W.size())) {
+        return absl::InvalidArgumentError(absl::StrFormat(
+            "cloud channel \"%s\"[%d] = %g is not an index into request.viewpoints_W (%d)",
+            kViewChannel, i, v, request.viewpoints_W.size()));
+      }
+    }
   }
 
-  // Crop: inside the workspace and above the table band. The input normal rides along in the
-  // point's normal fields and is averaged per voxel: it says from which side the point was seen.
+  // Crop: inside the workspace and above the table band. The side each point was seen from rides
+  // along in its normal fields and is averaged per voxel: the input normal (a TSDF's gradient
+  // points toward the cameras that integrated it), else the direction to the point's camera.
   PclCloud::Ptr cropped(new PclCloud);
   const float min_z = static_cast<float>(request.table_height_m + options.table_band_m);
   const Eigen::AlignedBox3f box = request.workspace_W.cast<float>();
@@ -79,7 +97,10 @@ absl::StatusOr<GraspCloud> GraspCloud::Build(const PointCloud& cloud_W, const Gr
     q.y = p.y();
     q.z = p.z();
     q.intensity = relevancy ? (*relevancy)[i] : 0.f;
-    const Eigen::Vector3f n = has_normals ? cloud_W.normals[i] : Eigen::Vector3f::Zero();
+    const Eigen::Vector3f n =
+        has_normals ? cloud_W.normals[i]
+                    : (request.viewpoints_W[static_cast<size_t>((*views)[i])].cast<float>() - p)
+                          .normalized();
     q.normal_x = n.x();
     q.normal_y = n.y();
     q.normal_z = n.z();
@@ -88,6 +109,7 @@ absl::StatusOr<GraspCloud> GraspCloud::Build(const PointCloud& cloud_W, const Gr
   }
   GraspCloud out;
   if (cropped->empty()) return out;
+  auto T0 = std::chrono::steady_clock::now();
 
   PclCloud::Ptr voxels(new PclCloud);
   pcl::VoxelGrid<PclPoint> grid;
@@ -95,6 +117,7 @@ absl::StatusOr<GraspCloud> GraspCloud::Build(const PointCloud& cloud_W, const Gr
   const float leaf = static_cast<float>(options.voxel_size_m);
   grid.setLeafSize(leaf, leaf, leaf);
   grid.filter(*voxels);
+  auto T1 = std::chrono::steady_clock::now();
 
   pcl::search::KdTree<PclPoint>::Ptr tree(new pcl::search::KdTree<PclPoint>(false));
   tree->setInputCloud(voxels);
@@ -104,6 +127,7 @@ absl::StatusOr<GraspCloud> GraspCloud::Build(const PointCloud& cloud_W, const Gr
   estimation.setSearchMethod(tree);
   estimation.setRadiusSearch(options.normal_radius_m);
   estimation.compute(estimated);
+  auto T2 = std::chrono::steady_clock::now();
 
   Index& index = *out.index_;
   for (size_t i = 0; i < voxels->size(); ++i) {
@@ -112,16 +136,7 @@ absl::StatusOr<GraspCloud> GraspCloud::Build(const PointCloud& cloud_W, const Gr
     if (!std::isfinite(e.normal_x)) continue;  // too few neighbours for a plane
     const Eigen::Vector3f p(v.x, v.y, v.z);
     Eigen::Vector3f n(e.normal_x, e.normal_y, e.normal_z);
-    Eigen::Vector3f reference(v.normal_x, v.normal_y, v.normal_z);
-    if (!has_normals) {
-      const Eigen::Vector3d* nearest = &request.viewpoints_W.front();
-      for (const Eigen::Vector3d& c : request.viewpoints_W) {
-        if ((c.cast<float>() - p).squaredNorm() < (nearest->cast<float>() - p).squaredNorm()) {
-          nearest = &c;
-        }
-      }
-      reference = nearest->cast<float>() - p;
-    }
+    const Eigen::Vector3f reference(v.normal_x, v.normal_y, v.normal_z);
     if (n.dot(reference) < 0) n = -n;
     PclPoint q = v;
     q.normal_x = n.x();
@@ -136,6 +151,11 @@ absl::StatusOr<GraspCloud> GraspCloud::Build(const PointCloud& cloud_W, const Gr
   }
   if (out.points_.empty()) return out;
   index.tree.setInputCloud(index.cloud);
+  auto T3 = std::chrono::steady_clock::now();
+  fprintf(stderr, "PROF voxel %.1f normals %.1f tree %.1f\n",
+          std::chrono::duration<double, std::milli>(T1 - T0).count(),
+          std::chrono::duration<double, std::milli>(T2 - T1).count(),
+          std::chrono::duration<double, std::milli>(T3 - T2).count());
 
   // Buckets: points sorted by their coarse cell.
   const Eigen::Vector3f origin = box.min();

@@ -40,9 +40,9 @@ std::string RejectSummary(const GraspStats& s) {
   return absl::StrFormat(
       "no hand fits at any of %d seeds (%d hands): finger collision %d, nothing between the "
       "fingers %d, too wide %d, too narrow %d, below the table clearance %d, palm or approach "
-      "corridor %d, outside the friction cone %d",
+      "corridor %d, outside the friction cone %d, twisting %d",
       s.seeds, s.hands, r.finger_collision, r.empty, r.too_wide, r.too_narrow, r.table,
-      r.palm_or_corridor, r.not_antipodal);
+      r.palm_or_corridor, r.not_antipodal, r.unstable);
 }
 
 }  // namespace
@@ -165,6 +165,7 @@ absl::StatusOr<GraspResult> GenerateGrasps(const PointCloud& cloud_W, const Gras
     r.table += rejects[i].table;
     r.palm_or_corridor += rejects[i].palm_or_corridor;
     r.not_antipodal += rejects[i].not_antipodal;
+    r.unstable += rejects[i].unstable;
   }
   stats.candidates = static_cast<int>(candidates.size());
   stats.search_ms = MsSince(start);

@@ -20,13 +20,17 @@ namespace p2a::grasp {
 struct GraspRequest {
   // The cloud's relevancy channel that selects the grasp ("relevancy_0"); empty: rank by quality.
   std::string relevancy_channel;
-  // Camera centres of the scan. Normals are oriented toward the cameras that saw each point: the
-  // cloud's own normals say from which side it was seen (a TSDF's gradient points at its
-  // cameras); a cloud without normals is oriented toward its nearest viewpoint.
+  // Normals are oriented toward the cameras that saw each point: the cloud's own normals say from
+  // which side it was seen (a TSDF's gradient points at its cameras); a cloud without normals
+  // (unprojected views) names each point's camera in its kViewChannel, an index into these.
   std::vector<Eigen::Vector3d> viewpoints_W;
   Eigen::AlignedBox3d workspace_W;  // only points inside are used
   double table_height_m = 0;        // the table plane z = this; no hand reaches below it
 };
+
+// The channel of a cloud without normals that holds each point's camera (index into
+// GraspRequest::viewpoints_W).
+inline constexpr char kViewChannel[] = "view";
 
 struct GraspOptions {
   GripperModel gripper = FrankaHand();
@@ -40,10 +44,10 @@ struct GraspOptions {
   int num_seeds = 250;                 // uniform over the cloud above the table
   int num_relevant_seeds = 150;        // among points with relevancy >= relevant_fraction * max
   double relevant_fraction = 0.5;
-  int num_rotations = 7;                // approaches about the local axis, over [-90, 90] degrees
-  double depth_step_m = 0.005;          // fingertip depths tried from the deepest up
-  double min_fingertip_depth_m = 0.01;  // fingertips at least this far past the seed
-  double pregrasp_distance_m = 0.08;    // approach corridor length, and the pre-grasp offset
+  int num_rotations = 7;                 // approaches about the local axis, over [-90, 90] degrees
+  double depth_step_m = 0.005;           // fingertip depths tried from the deepest up
+  double min_fingertip_depth_m = 0.005;  // fingertips at least this far past the seed
+  double pregrasp_distance_m = 0.08;     // approach corridor length, and the pre-grasp offset
   std::vector<double> friction_coefficients = {0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 1.0};
   double clearance_scale_m = 0.01;  // clearance beyond this no longer raises the quality
   double nms_distance_m = 0.01;
@@ -67,6 +71,7 @@ struct RejectCounts {
   int64_t table = 0;             // a finger or the palm below the table clearance
   int64_t palm_or_corridor = 0;  // points in the palm or its approach corridor
   int64_t not_antipodal = 0;     // outside the friction cone at the highest coefficient
+  int64_t unstable = 0;          // at a width maximum: turning narrows the object
 };
 
 struct GraspStats {

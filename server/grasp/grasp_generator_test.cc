@@ -48,18 +48,21 @@ void AddBox(PointCloud* cloud, const Vector3d& lo, const Vector3d& hi, float rel
   }
 }
 
-Vector3d BoxNormal(const Vector3d& lo, const Vector3d& hi, const Vector3d& p) {
-  int best_axis = 0, best_side = 0;
-  double best = INFINITY;
+// A contact within this of a face touches it.
+constexpr double kTouch = 0.0015;
+
+// The normals of the box's faces that p touches.
+std::vector<Vector3d> BoxNormals(const Vector3d& lo, const Vector3d& hi, const Vector3d& p) {
+  std::vector<Vector3d> normals;
   for (int axis = 0; axis < 3; ++axis) {
     for (int side = 0; side < 2; ++side) {
-      const double d = std::abs(p[axis] - (side ? hi[axis] : lo[axis]));
-      if (d < best) std::tie(best, best_axis, best_side) = std::tuple(d, axis, side);
+      if (std::abs(p[axis] - (side ? hi[axis] : lo[axis])) > kTouch) continue;
+      Vector3d n = Vector3d::Zero();
+      n[axis] = side ? 1 : -1;
+      normals.push_back(n);
     }
   }
-  Vector3d n = Vector3d::Zero();
-  n[best_axis] = best_side ? 1 : -1;
-  return n;
+  return normals;
 }
 
 // A standing cylinder: side and top.
@@ -79,17 +82,27 @@ void AddCylinder(PointCloud* cloud, const Eigen::Vector2d& c, double r, double h
   }
 }
 
-Vector3d CylinderNormal(const Eigen::Vector2d& c, double r, double h, const Vector3d& p) {
+// The normals of the cylinder's side and top where p touches them.
+std::vector<Vector3d> CylinderNormals(const Eigen::Vector2d& c, double r, double h,
+                                      const Vector3d& p) {
   const Eigen::Vector2d radial = p.head<2>() - c;
-  if (std::abs(p.z() - h) < std::abs(radial.norm() - r)) return Vector3d::UnitZ();
-  return Vector3d(radial.x(), radial.y(), 0).normalized();
+  std::vector<Vector3d> normals;
+  if (std::abs(radial.norm() - r) <= kTouch) normals.emplace_back(radial.x(), radial.y(), 0);
+  if (std::abs(p.z() - h) <= kTouch) normals.push_back(Vector3d::UnitZ());
+  for (Vector3d& n : normals) n.normalize();
+  return normals;
 }
 
 GraspRequest Request(const std::string& channel = "") {
   GraspRequest request;
   request.relevancy_channel = channel;
   request.workspace_W = Eigen::AlignedBox3d(Vector3d(0.3, -0.25, 0), Vector3d(0.8, 0.25, 0.3));
-  request.viewpoints_W = {{0.2, 0, 0.4}, {0.55, -0.4, 0.4}, {0.55, 0.4, 0.4}, {0.55, 0, 0.6}};
+  // A ring of cameras around the objects and one above, as a scan's views.
+  for (int k = 0; k < 8; ++k) {
+    const double a = k * M_PI / 4;
+    request.viewpoints_W.emplace_back(0.55 + 0.4 * std::cos(a), 0.4 * std::sin(a), 0.35);
+  }
+  request.viewpoints_W.emplace_back(0.55, 0, 0.6);
   return request;
 }
 
@@ -112,7 +125,7 @@ TEST(GraspGeneratorTest, BoxGraspsAreCollisionFreeWithinTheOpeningAndAntipodal) 
   for (const Grasp& g : result->grasps) {
     EXPECT_TRUE(testing::IsCollisionFree(g, cloud, options, 0, options.voxel_size_m / 2));
     EXPECT_TRUE(testing::IsAntipodal(
-        g, [](const Vector3d& p) { return BoxNormal(kBoxLo, kBoxHi, p); }, options));
+        g, [](const Vector3d& p) { return BoxNormals(kBoxLo, kBoxHi, p); }, options));
     // It closes on the box: at least its thinnest side, at most the opening.
     EXPECT_GE(g.width_m, 0.03 - 0.004);
     EXPECT_LE(g.width_m, options.gripper.max_opening_m);
@@ -139,30 +152,46 @@ TEST(GraspGeneratorTest, CylinderGraspsAreCollisionFreeWithinTheOpeningAndAntipo
   for (const Grasp& g : result->grasps) {
     EXPECT_TRUE(testing::IsCollisionFree(g, cloud, options, 0, options.voxel_size_m / 2));
     EXPECT_TRUE(testing::IsAntipodal(
-        g, [&](const Vector3d& p) { return CylinderNormal(c, r, h, p); }, options));
+        g, [&](const Vector3d& p) { return CylinderNormals(c, r, h, p); }, options));
     EXPECT_GE(g.width_m, 2 * r - 0.004);
     EXPECT_LE(g.width_m, options.gripper.max_opening_m);
   }
 }
 
-TEST(GraspGeneratorTest, WithoutNormalsTheViewpointsOrientThem) {
+TEST(GraspGeneratorTest, WithoutNormalsEachPointsCameraOrientsThem) {
   PointCloud cloud;
   AddTable(&cloud);
   AddBox(&cloud, kBoxLo, kBoxHi, 0);
+  // As unprojected views give it: no normals, each point tagged with the camera that saw it
+  // (one in front of its face).
+  const GraspRequest request = Request();
+  std::vector<float>& views = cloud.channels[kViewChannel];
+  for (size_t i = 0; i < cloud.size(); ++i) {
+    int best = 0;
+    for (size_t v = 0; v < request.viewpoints_W.size(); ++v) {
+      const Vector3d to = request.viewpoints_W[v] - cloud.points[i].cast<double>();
+      const Vector3d to_best = request.viewpoints_W[best] - cloud.points[i].cast<double>();
+      if (to.normalized().dot(cloud.normals[i].cast<double>()) >
+          to_best.normalized().dot(cloud.normals[i].cast<double>())) {
+        best = static_cast<int>(v);
+      }
+    }
+    views.push_back(static_cast<float>(best));
+  }
   cloud.normals.clear();
   const GraspOptions options = AllGrasps();
-  absl::StatusOr<GraspResult> result = GenerateGrasps(cloud, Request(), options);
+  absl::StatusOr<GraspResult> result = GenerateGrasps(cloud, request, options);
   ASSERT_TRUE(result.ok()) << result.status();
   // Normals flipped into the box would fail every friction-cone test.
   ASSERT_GE(result->grasps.size(), 5u) << result->empty_reason;
   for (const Grasp& g : result->grasps) {
     EXPECT_TRUE(testing::IsAntipodal(
-        g, [](const Vector3d& p) { return BoxNormal(kBoxLo, kBoxHi, p); }, options));
+        g, [](const Vector3d& p) { return BoxNormals(kBoxLo, kBoxHi, p); }, options));
   }
-  GraspRequest blind = Request();
-  blind.viewpoints_W.clear();
-  EXPECT_EQ(GenerateGrasps(cloud, blind, options).status().code(),
-            absl::StatusCode::kInvalidArgument);
+  cloud.channels.erase(kViewChannel);
+  const absl::Status blind = GenerateGrasps(cloud, request, options).status();
+  EXPECT_EQ(blind.code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_NE(blind.message().find("\"view\" channel"), std::string::npos) << blind;
 }
 
 TEST(GraspGeneratorTest, DeterministicForASeedWhateverTheThreads) {

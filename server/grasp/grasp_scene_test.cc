@@ -69,8 +69,9 @@ void SetRelevancy(const ScannedScene& scan, const std::string& part, PointCloud*
   }
 }
 
-// The scene's outward surface normal near p: the gradient of the union's signed distance.
-Vector3d SceneNormal(const sim::SceneModel& scene, const Vector3d& p) {
+// The scene's outward normals near p: the gradient of the union's signed distance just outside
+// p in each axis direction, so that at an edge the faces on both sides are found.
+std::vector<Vector3d> SceneNormals(const sim::SceneModel& scene, const Vector3d& p) {
   auto sdf = [&](const Vector3d& q) {
     double d = INFINITY;
     for (const sim::PlacedPrimitive& prim : scene.primitives()) {
@@ -78,13 +79,20 @@ Vector3d SceneNormal(const sim::SceneModel& scene, const Vector3d& p) {
     }
     return d;
   };
-  Vector3d g;
-  const double h = 5e-4;
-  for (int a = 0; a < 3; ++a) {
-    const Vector3d e = h * Vector3d::Unit(a);
-    g[a] = sdf(p + e) - sdf(p - e);
+  auto gradient = [&](const Vector3d& q) {
+    Vector3d g;
+    for (int a = 0; a < 3; ++a) {
+      const Vector3d e = 2e-4 * Vector3d::Unit(a);
+      g[a] = sdf(q + e) - sdf(q - e);
+    }
+    return g.normalized();
+  };
+  std::vector<Vector3d> normals = {gradient(p)};
+  for (int a = 0; a < 6; ++a) {
+    const Vector3d q = p + (a < 3 ? 1.5e-3 : -1.5e-3) * Vector3d::Unit(a % 3);
+    if (sdf(q) > 0) normals.push_back(gradient(q));
   }
-  return g.normalized();
+  return normals;
 }
 
 GraspRequest RequestFor(const ScannedScene& scan, const std::string& channel) {
@@ -111,7 +119,7 @@ TEST(GraspSceneTest, EveryGraspIsCollisionFreeAndAntipodal) {
       EXPECT_TRUE(testing::IsCollisionFree(g, scan.cloud, options, 0, options.voxel_size_m / 2))
           << name;
       EXPECT_TRUE(testing::IsAntipodal(
-          g, [&](const Vector3d& p) { return SceneNormal(scan.scenario.scene, p); }, options))
+          g, [&](const Vector3d& p) { return SceneNormals(scan.scenario.scene, p); }, options))
           << name;
     }
   }

@@ -48,22 +48,37 @@ std::vector<HandBox> HandBoxes(const Grasp& grasp, const GraspOptions& options) 
   return ::testing::AssertionSuccess();
 }
 
-::testing::AssertionResult IsAntipodal(
-    const Grasp& grasp,
-    const std::function<Eigen::Vector3d(const Eigen::Vector3d&)>& outward_normal,
-    const GraspOptions& options) {
+namespace {
+
+// The smallest angle between `direction` and the normals of the cone (pairs joined by arcs).
+double AngleToCone(const std::vector<Eigen::Vector3d>& normals, const Eigen::Vector3d& direction) {
+  double best = M_PI;
+  for (size_t i = 0; i < normals.size(); ++i) {
+    for (size_t j = i; j < normals.size(); ++j) {
+      for (double t = 0; t <= 1.0; t += 0.02) {
+        const Eigen::Vector3d n = ((1 - t) * normals[i] + t * normals[j]).normalized();
+        best = std::min(best, std::acos(std::clamp(n.dot(direction), -1.0, 1.0)));
+      }
+    }
+  }
+  return best;
+}
+
+}  // namespace
+
+::testing::AssertionResult IsAntipodal(const Grasp& grasp, const NormalCone& normals,
+                                       const GraspOptions& options) {
   const Eigen::Vector3d& a = grasp.contacts_W[0];
   const Eigen::Vector3d& b = grasp.contacts_W[1];
-  const std::optional<double> mu = LowestFrictionInCone(a, outward_normal(a), b, outward_normal(b),
-                                                        {options.friction_coefficients.back()});
-  if (mu) return ::testing::AssertionSuccess();
   const Eigen::Vector3d d = (b - a).normalized();
+  // Finger a pushes along +d, so a's outward normal must be near -d; b's near +d.
+  const double angle_a = AngleToCone(normals(a), -d), angle_b = AngleToCone(normals(b), d);
+  const double limit = std::atan(options.friction_coefficients.back());
+  if (angle_a <= limit && angle_b <= limit) return ::testing::AssertionSuccess();
   return ::testing::AssertionFailure() << absl::StrFormat(
              "contacts (%.4f %.4f %.4f) and (%.4f %.4f %.4f) outside the friction cone: "
              "angles %.1f and %.1f deg",
-             a.x(), a.y(), a.z(), b.x(), b.y(), b.z(),
-             std::acos(-outward_normal(a).normalized().dot(d)) * 180 / M_PI,
-             std::acos(outward_normal(b).normalized().dot(d)) * 180 / M_PI);
+             a.x(), a.y(), a.z(), b.x(), b.y(), b.z(), angle_a * 180 / M_PI, angle_b * 180 / M_PI);
 }
 
 }  // namespace p2a::grasp::testing

@@ -27,11 +27,14 @@ std::vector<HandBox> HandBoxes(const Grasp& grasp, const GraspOptions& options);
                                            const GraspOptions& options, double table_height_m,
                                            double tolerance_m);
 
-// The friction-cone test at both contacts with normals from `outward_normal` (the true
-// surface's), at the highest coefficient of options.
-::testing::AssertionResult IsAntipodal(
-    const Grasp& grasp,
-    const std::function<Eigen::Vector3d(const Eigen::Vector3d&)>& outward_normal,
-    const GraspOptions& options);
+// The true surface's outward normals at a point: one on a face; at an edge or a corner those of
+// the faces that meet there, whose normal cone (the directions between them) holds the
+// contact's normal.
+using NormalCone = std::function<std::vector<Eigen::Vector3d>(const Eigen::Vector3d&)>;
+
+// The friction-cone test at both contacts, at the highest coefficient of options: some normal
+// of each contact's normal cone lies within the friction angle of the line between them.
+::testing::AssertionResult IsAntipodal(const Grasp& grasp, const NormalCone& normals,
+                                       const GraspOptions& options);
 
 }  // namespace p2a::grasp::testing

@@ -82,9 +82,31 @@ double LowestZ(const Eigen::Matrix3d& R_WB, const Eigen::Vector3d& c_W,
 }
 
 struct BandPoint {
-  float u, v;  // along -normal and along the binormal, from the seed
+  float u, v, z;  // along -normal, the binormal and the axis, from the seed
   int index;
 };
+
+// Turning the closing direction by this about either other hand axis must not narrow the
+// object by more than kWidthTolerance: a grasp at a width maximum (a box squeezed across its
+// diagonal or on an edge) twists into another one when the fingers close.
+constexpr double kTurn = 20 * M_PI / 180;
+constexpr double kWidthTolerance = 0.001;
+
+// Whether the width of `inner` (hand coordinates) along y is a minimum over small turns.
+bool StableWidth(const std::vector<Eigen::Vector3d>& inner, double width) {
+  for (int axis : {0, 2}) {  // turns about z (in the x-y plane) and about x (in the y-z plane)
+    for (double turn : {-kTurn, kTurn}) {
+      double lo = INFINITY, hi = -INFINITY;
+      for (const Eigen::Vector3d& p : inner) {
+        const double y = std::cos(turn) * p.y() + std::sin(turn) * p[axis];
+        lo = std::min(lo, y);
+        hi = std::max(hi, y);
+      }
+      if (hi - lo < width - kWidthTolerance) return false;
+    }
+  }
+  return true;
+}
 
 }  // namespace
 
@@ -108,7 +130,7 @@ std::vector<Grasp> SearchSeed(const GraspCloud& cloud, int seed, const GraspRequ
   for (int i : near) {
     const Eigen::Vector3f q = cloud.points()[i] - s;
     if (std::abs(q.dot(frame.axis)) >= half_h + m) continue;
-    band.push_back({-q.dot(frame.normal), q.dot(frame.binormal), i});
+    band.push_back({-q.dot(frame.normal), q.dot(frame.binormal), q.dot(frame.axis), i});
   }
 
   std::vector<Grasp> found;
@@ -131,7 +153,11 @@ std::vector<Grasp> SearchSeed(const GraspCloud& cloud, int seed, const GraspRequ
     grid.Integrate();
 
     const int placements = static_cast<int>(std::floor(w / 2 / kCell));
-    for (double tip = L; tip >= options.min_fingertip_depth_m - 1e-9; tip -= options.depth_step_m) {
+    // Fingertip depths from the deepest the fingers allow up to the shallowest.
+    const int depths = static_cast<int>(
+        std::floor((L - options.min_fingertip_depth_m) / options.depth_step_m + 1e-9));
+    for (int depth = depths; depth >= 0; --depth) {
+      const double tip = options.min_fingertip_depth_m + depth * options.depth_step_m;
       // Finger placements y_c = j * kCell: free fingers and something between them.
       int best_lo = 0, best_hi = -1, run_lo = 0;
       bool any_free = false, in_run = false;
@@ -167,16 +193,16 @@ std::vector<Grasp> SearchSeed(const GraspCloud& cloud, int seed, const GraspRequ
       const double y_mid = 0.5 * (best_lo + best_hi) * kCell;
       // The object between the fingers, exactly.
       double y_min = INFINITY, y_max = -INFINITY, x_sum = 0;
-      int inner = 0;
+      std::vector<Eigen::Vector3d> inner;
       for (size_t i = 0; i < band.size(); ++i) {
         const Eigen::Vector2d& p = xy[i];
         if (p.x() < tip - L || p.x() > tip || std::abs(p.y() - y_mid) >= w / 2) continue;
         y_min = std::min(y_min, p.y());
         y_max = std::max(y_max, p.y());
         x_sum += p.x();
-        ++inner;
+        inner.emplace_back(p.x(), p.y(), band[i].z);
       }
-      if (inner == 0) {
+      if (inner.empty()) {
         ++rejects->empty;
         continue;
       }
@@ -191,7 +217,7 @@ std::vector<Grasp> SearchSeed(const GraspCloud& cloud, int seed, const GraspRequ
         ++rejects->too_wide;
         continue;
       }
-      const double x0 = x_sum / inner;
+      const double x0 = x_sum / inner.size();
       const Eigen::Vector3d origin_W = s.cast<double>() + x0 * R_WG.col(0) + y0 * R_WG.col(1);
       // Table: every corner of the fingers, the palm and the corridor above the clearance.
       const Eigen::Vector3d hand_W = origin_W + (tip - x0) * R_WG.col(0);  // on the fingertips
@@ -207,25 +233,41 @@ std::vector<Grasp> SearchSeed(const GraspCloud& cloud, int seed, const GraspRequ
         ++rejects->table;
         continue;
       }
-      // Contacts: the points each finger meets first, and their mean normals.
-      const double patch = options.voxel_size_m;
+      // Contacts: the points each finger meets first. Every one of their normals takes the
+      // friction-cone test, not their mean: at an edge the mean of two faces' normals would look
+      // antipodal while neither face is.
+      const double patch = std::min(options.voxel_size_m, width / 3);
       Eigen::Vector3d contact[2] = {Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero()};
-      Eigen::Vector3d normal[2] = {Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero()};
-      int touching[2] = {0, 0};
+      std::vector<int> touching[2];
       for (size_t i = 0; i < band.size(); ++i) {
         const Eigen::Vector2d& p = xy[i];
         if (p.x() < tip - L || p.x() > tip || std::abs(p.y() - y_mid) >= w / 2) continue;
         const int side = p.y() <= y_min + patch ? 0 : (p.y() >= y_max - patch ? 1 : -1);
         if (side < 0) continue;
         contact[side] += cloud.points()[band[i].index].cast<double>();
-        normal[side] += cloud.normals()[band[i].index].cast<double>();
-        ++touching[side];
+        touching[side].push_back(band[i].index);
       }
-      for (int side = 0; side < 2; ++side) contact[side] /= std::max(1, touching[side]);
-      const std::optional<double> mu = LowestFrictionInCone(
-          contact[0], normal[0], contact[1], normal[1], options.friction_coefficients);
+      double angle = 0;
+      for (int side = 0; side < 2; ++side) contact[side] /= touching[side].size();
+      const Eigen::Vector3d line = (contact[1] - contact[0]).normalized();
+      for (int side = 0; side < 2; ++side) {
+        std::vector<double> angles;
+        for (int i : touching[side]) {
+          const double along = cloud.normals()[i].cast<double>().dot(line);
+          angles.push_back(std::acos(std::clamp(side == 0 ? -along : along, -1.0, 1.0)));
+        }
+        // A few noisy normals may stray: the cone must hold three quarters of them.
+        const size_t q = (3 * angles.size()) / 4;
+        std::nth_element(angles.begin(), angles.begin() + q, angles.end());
+        angle = std::max(angle, angles[std::min(q, angles.size() - 1)]);
+      }
+      const std::optional<double> mu = LowestFrictionForAngle(angle, options.friction_coefficients);
       if (!mu) {
         ++rejects->not_antipodal;
+        continue;
+      }
+      if (!StableWidth(inner, width)) {
+        ++rejects->unstable;
         continue;
       }
       const Eigen::Vector3f palm_half_m = (palm_half + Eigen::Vector3d::Constant(m)).cast<float>();
