@@ -6,9 +6,7 @@
 #include <pcl/search/kdtree.h>
 
 #include <algorithm>
-#include <chrono>
 #include <cmath>
-#include <cstdio>
 #include <numeric>
 #include <thread>
 
@@ -109,7 +107,6 @@ absl::StatusOr<GraspCloud> GraspCloud::Build(const PointCloud& cloud_W, const Gr
   }
   GraspCloud out;
   if (cropped->empty()) return out;
-  auto T0 = std::chrono::steady_clock::now();
 
   PclCloud::Ptr voxels(new PclCloud);
   pcl::VoxelGrid<PclPoint> grid;
@@ -117,7 +114,6 @@ absl::StatusOr<GraspCloud> GraspCloud::Build(const PointCloud& cloud_W, const Gr
   const float leaf = static_cast<float>(options.voxel_size_m);
   grid.setLeafSize(leaf, leaf, leaf);
   grid.filter(*voxels);
-  auto T1 = std::chrono::steady_clock::now();
 
   pcl::search::KdTree<PclPoint>::Ptr tree(new pcl::search::KdTree<PclPoint>(false));
   tree->setInputCloud(voxels);
@@ -127,7 +123,6 @@ absl::StatusOr<GraspCloud> GraspCloud::Build(const PointCloud& cloud_W, const Gr
   estimation.setSearchMethod(tree);
   estimation.setRadiusSearch(options.normal_radius_m);
   estimation.compute(estimated);
-  auto T2 = std::chrono::steady_clock::now();
 
   Index& index = *out.index_;
   for (size_t i = 0; i < voxels->size(); ++i) {
@@ -151,11 +146,6 @@ absl::StatusOr<GraspCloud> GraspCloud::Build(const PointCloud& cloud_W, const Gr
   }
   if (out.points_.empty()) return out;
   index.tree.setInputCloud(index.cloud);
-  auto T3 = std::chrono::steady_clock::now();
-  fprintf(stderr, "PROF voxel %.1f normals %.1f tree %.1f\n",
-          std::chrono::duration<double, std::milli>(T1 - T0).count(),
-          std::chrono::duration<double, std::milli>(T2 - T1).count(),
-          std::chrono::duration<double, std::milli>(T3 - T2).count());
 
   // Buckets: points sorted by their coarse cell.
   const Eigen::Vector3f origin = box.min();

@@ -75,6 +75,7 @@ absl::Status GraspOptions::Validate() const {
     return bad("relevant_fraction", relevant_fraction, "must be in (0, 1]");
   }
   if (num_rotations < 1) return bad("num_rotations", num_rotations, "must be >= 1");
+  if (hand_axes < 1 || hand_axes > 2) return bad("hand_axes", hand_axes, "must be 1 or 2");
   if (!(depth_step_m > 0)) return bad("depth_step_m", depth_step_m, "must be > 0");
   if (!(min_fingertip_depth_m >= 0 && min_fingertip_depth_m <= gripper.finger_length_m)) {
     return bad("min_fingertip_depth_m", min_fingertip_depth_m,

@@ -34,18 +34,19 @@ inline constexpr char kViewChannel[] = "view";
 
 struct GraspOptions {
   GripperModel gripper = FrankaHand();
-  double voxel_size_m = 0.003;     // down-sampling
+  double voxel_size_m = 0.004;     // down-sampling
   double normal_radius_m = 0.008;  // PCL normal estimation
   double frame_radius_m = 0.012;   // local frame from the normals and curvature around a seed
   // Points up to this far above the table plane count as table: the hand keeps above them.
   double table_band_m = 0.004;
   double table_clearance_m = 0.005;    // the hand's lowest point above the table plane
   double collision_margin_m = 0.0015;  // finger and palm boxes grow by this (down-sampling error)
-  int num_seeds = 250;                 // uniform over the cloud above the table
-  int num_relevant_seeds = 150;        // among points with relevancy >= relevant_fraction * max
+  int num_seeds = 300;                 // uniform over the cloud above the table
+  int num_relevant_seeds = 200;        // among points with relevancy >= relevant_fraction * max
   double relevant_fraction = 0.5;
-  int num_rotations = 7;                 // approaches about the local axis, over [-90, 90] degrees
-  double depth_step_m = 0.005;           // fingertip depths tried from the deepest up
+  int num_rotations = 7;        // approaches about the local axis, over [-90, 90] degrees
+  int hand_axes = 2;            // 1: the curvature axis (GPD), 2: also that axis turned 90 degrees
+  double depth_step_m = 0.005;  // fingertip depths tried from the deepest up
   double min_fingertip_depth_m = 0.005;  // fingertips at least this far past the seed
   double pregrasp_distance_m = 0.08;     // approach corridor length, and the pre-grasp offset
   std::vector<double> friction_coefficients = {0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 1.0};

@@ -48,8 +48,8 @@ void AddBox(PointCloud* cloud, const Vector3d& lo, const Vector3d& hi, float rel
   }
 }
 
-// A contact within this of a face touches it.
-constexpr double kTouch = 0.0015;
+// A contact within this of a face touches it: the cloud is down-sampled to 4 mm voxels.
+constexpr double kTouch = 0.002;
 
 // The normals of the box's faces that p touches.
 std::vector<Vector3d> BoxNormals(const Vector3d& lo, const Vector3d& hi, const Vector3d& p) {

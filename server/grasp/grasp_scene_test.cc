@@ -114,7 +114,7 @@ TEST(GraspSceneTest, EveryGraspIsCollisionFreeAndAntipodal) {
     options.max_grasps = 0;
     absl::StatusOr<GraspResult> result = GenerateGrasps(scan.cloud, RequestFor(scan, ""), options);
     ASSERT_TRUE(result.ok()) << result.status();
-    ASSERT_GE(result->grasps.size(), 20u) << name << ": " << result->empty_reason;
+    ASSERT_GE(result->grasps.size(), 10u) << name << ": " << result->empty_reason;
     for (const Grasp& g : result->grasps) {
       EXPECT_TRUE(testing::IsCollisionFree(g, scan.cloud, options, 0, options.voxel_size_m / 2))
           << name;

@@ -116,7 +116,7 @@ std::vector<Grasp> SearchSeed(const GraspCloud& cloud, int seed, const GraspRequ
   const double m = options.collision_margin_m;
   const double w = g.max_opening_m, t = g.finger_thickness_m, L = g.finger_length_m;
   const double half_h = g.finger_height_m / 2;
-  const LocalFrame frame = FrameAt(cloud, seed, options.frame_radius_m);
+  const LocalFrame local = FrameAt(cloud, seed, options.frame_radius_m);
   const Eigen::Vector3f& s = cloud.points()[seed];
 
   // Every finger placement keeps the seed between the fingers, so the fingers stay within
@@ -126,168 +126,208 @@ std::vector<Grasp> SearchSeed(const GraspCloud& cloud, int seed, const GraspRequ
   std::vector<int> near;
   cloud.RadiusSearch(s, static_cast<float>(std::sqrt(L * L + y_ext * y_ext + half_h * half_h) + m),
                      &near);
-  std::vector<BandPoint> band;
-  for (int i : near) {
-    const Eigen::Vector3f q = cloud.points()[i] - s;
-    if (std::abs(q.dot(frame.axis)) >= half_h + m) continue;
-    band.push_back({-q.dot(frame.normal), q.dot(frame.binormal), q.dot(frame.axis), i});
-  }
-
   std::vector<Grasp> found;
-  const int rotations = options.num_rotations;
-  for (int k = 0; k < rotations; ++k) {
-    const double theta = rotations == 1 ? 0 : -M_PI / 2 + M_PI * k / (rotations - 1);
-    const double c = std::cos(theta), sn = std::sin(theta);
-    // Rotating about the axis: approach from -normal toward the binormal, closing with it.
-    const Eigen::Vector3d n = frame.normal.cast<double>(), b = frame.binormal.cast<double>();
-    Eigen::Matrix3d R_WG;
-    R_WG.col(0) = -c * n + sn * b;
-    R_WG.col(1) = sn * n + c * b;
-    R_WG.col(2) = frame.axis.cast<double>();
-    std::vector<Eigen::Vector2d> xy(band.size());
-    CountGrid grid(x_lo, x_hi, -y_ext, y_ext);
-    for (size_t i = 0; i < band.size(); ++i) {
-      xy[i] = {c * band[i].u + sn * band[i].v, -sn * band[i].u + c * band[i].v};
-      grid.Add(xy[i].x(), xy[i].y());
+  for (int hand_axis = 0; hand_axis < options.hand_axes; ++hand_axis) {
+    // The second hand axis turns the frame a quarter about the normal: the fingers then close
+    // along the curvature axis, which on a flat patch is no better a guess than across it.
+    const LocalFrame frame =
+        hand_axis == 0 ? local : LocalFrame{local.normal, local.binormal, -local.axis};
+    std::vector<BandPoint> band;
+    for (int i : near) {
+      const Eigen::Vector3f q = cloud.points()[i] - s;
+      if (std::abs(q.dot(frame.axis)) >= half_h + m) continue;
+      band.push_back({-q.dot(frame.normal), q.dot(frame.binormal), q.dot(frame.axis), i});
     }
-    grid.Integrate();
 
-    const int placements = static_cast<int>(std::floor(w / 2 / kCell));
-    // Fingertip depths from the deepest the fingers allow up to the shallowest.
-    const int depths = static_cast<int>(
-        std::floor((L - options.min_fingertip_depth_m) / options.depth_step_m + 1e-9));
-    for (int depth = depths; depth >= 0; --depth) {
-      const double tip = options.min_fingertip_depth_m + depth * options.depth_step_m;
-      // Finger placements y_c = j * kCell: free fingers and something between them.
-      int best_lo = 0, best_hi = -1, run_lo = 0;
-      bool any_free = false, in_run = false;
-      for (int j = -placements; j <= placements + 1; ++j) {
-        bool valid = false;
-        if (j <= placements) {
-          ++*hands;
-          const double yc = j * kCell;
-          const double xa = tip - L - m, xb = tip + m;
-          const bool free = grid.Count(xa, xb, yc - w / 2 - t - m, yc - w / 2 + m) == 0 &&
-                            grid.Count(xa, xb, yc + w / 2 - m, yc + w / 2 + t + m) == 0;
-          any_free |= free;
-          valid = free && grid.Count(tip - L, tip, yc - w / 2 + m, yc + w / 2 - m) > 0;
-        }
-        if (valid && !in_run) run_lo = j;
-        if (!valid && in_run) {
-          // The longest run, and of equal runs the one nearest the seed.
-          const int lo = run_lo, hi = j - 1;
-          const bool better =
-              hi - lo > best_hi - best_lo ||
-              (hi - lo == best_hi - best_lo && std::abs(lo + hi) < std::abs(best_lo + best_hi));
-          if (best_hi < best_lo || better) {
-            best_lo = lo;
-            best_hi = hi;
-          }
-        }
-        in_run = valid;
-      }
-      if (best_hi < best_lo) {
-        ++(any_free ? rejects->empty : rejects->finger_collision);
-        continue;
-      }
-      const double y_mid = 0.5 * (best_lo + best_hi) * kCell;
-      // The object between the fingers, exactly.
-      double y_min = INFINITY, y_max = -INFINITY, x_sum = 0;
-      std::vector<Eigen::Vector3d> inner;
-      for (size_t i = 0; i < band.size(); ++i) {
-        const Eigen::Vector2d& p = xy[i];
-        if (p.x() < tip - L || p.x() > tip || std::abs(p.y() - y_mid) >= w / 2) continue;
-        y_min = std::min(y_min, p.y());
-        y_max = std::max(y_max, p.y());
-        x_sum += p.x();
-        inner.emplace_back(p.x(), p.y(), band[i].z);
-      }
-      if (inner.empty()) {
-        ++rejects->empty;
-        continue;
-      }
-      const double width = y_max - y_min;
-      const double y0 = 0.5 * (y_min + y_max);
-      if (width < g.min_width_m) {
-        ++rejects->too_narrow;
-        continue;
-      }
-      // The hand centred on the object must itself be a free placement.
-      if (width > w - 2 * m || y0 < best_lo * kCell || y0 > best_hi * kCell) {
-        ++rejects->too_wide;
-        continue;
-      }
-      const double x0 = x_sum / inner.size();
-      const Eigen::Vector3d origin_W = s.cast<double>() + x0 * R_WG.col(0) + y0 * R_WG.col(1);
-      // Table: every corner of the fingers, the palm and the corridor above the clearance.
-      const Eigen::Vector3d hand_W = origin_W + (tip - x0) * R_WG.col(0);  // on the fingertips
+    const int rotations = options.num_rotations;
+    for (int k = 0; k < rotations; ++k) {
+      const double theta = rotations == 1 ? 0 : -M_PI / 2 + M_PI * k / (rotations - 1);
+      const double c = std::cos(theta), sn = std::sin(theta);
+      // Rotating about the axis: approach from -normal toward the binormal, closing with it.
+      const Eigen::Vector3d n = frame.normal.cast<double>(), b = frame.binormal.cast<double>();
+      Eigen::Matrix3d R_WG;
+      R_WG.col(0) = -c * n + sn * b;
+      R_WG.col(1) = sn * n + c * b;
+      R_WG.col(2) = frame.axis.cast<double>();
+      // The lowest world z of the fingers, the palm and the corridor with the fingertips at `tip`
+      // and the hand centred at y, both along the hand's axes from the seed. It is linear in both,
+      // so over a range it is highest at an end.
       const double palm_back = L + g.palm_depth_m + options.pregrasp_distance_m;
       const Eigen::Vector3d finger_half(L / 2, (w + 2 * t) / 2, half_h);
       const Eigen::Vector3d palm_half(palm_back / 2 - L / 2, g.palm_width_m / 2,
                                       g.palm_height_m / 2);
-      const Eigen::Vector3d finger_c = hand_W - (L / 2) * R_WG.col(0);
-      const Eigen::Vector3d palm_c = hand_W - (L + palm_half.x()) * R_WG.col(0);
-      const double lowest =
-          std::min(LowestZ(R_WG, finger_c, finger_half), LowestZ(R_WG, palm_c, palm_half));
-      if (lowest < request.table_height_m + options.table_clearance_m) {
-        ++rejects->table;
+      auto lowest_at = [&](double tip, double y) {
+        const Eigen::Vector3d hand_W = s.cast<double>() + tip * R_WG.col(0) + y * R_WG.col(1);
+        return std::min(LowestZ(R_WG, hand_W - (L / 2) * R_WG.col(0), finger_half),
+                        LowestZ(R_WG, hand_W - (L + palm_half.x()) * R_WG.col(0), palm_half));
+      };
+      const double floor_z = request.table_height_m + options.table_clearance_m;
+      const int depths = static_cast<int>(
+          std::floor((L - options.min_fingertip_depth_m) / options.depth_step_m + 1e-9));
+      const double tip_min = options.min_fingertip_depth_m;
+      const double tip_max = tip_min + depths * options.depth_step_m;
+      if (std::max({lowest_at(tip_min, -w / 2), lowest_at(tip_min, w / 2),
+                    lowest_at(tip_max, -w / 2), lowest_at(tip_max, w / 2)}) < floor_z) {
+        rejects->table += depths + 1;  // no depth or placement keeps this approach off the table
         continue;
       }
-      // Contacts: the points each finger meets first. Every one of their normals takes the
-      // friction-cone test, not their mean: at an edge the mean of two faces' normals would look
-      // antipodal while neither face is.
-      const double patch = std::min(options.voxel_size_m, width / 3);
-      Eigen::Vector3d contact[2] = {Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero()};
-      std::vector<int> touching[2];
+      std::vector<Eigen::Vector2d> xy(band.size());
+      CountGrid grid(x_lo, x_hi, -y_ext, y_ext);
       for (size_t i = 0; i < band.size(); ++i) {
-        const Eigen::Vector2d& p = xy[i];
-        if (p.x() < tip - L || p.x() > tip || std::abs(p.y() - y_mid) >= w / 2) continue;
-        const int side = p.y() <= y_min + patch ? 0 : (p.y() >= y_max - patch ? 1 : -1);
-        if (side < 0) continue;
-        contact[side] += cloud.points()[band[i].index].cast<double>();
-        touching[side].push_back(band[i].index);
+        xy[i] = {c * band[i].u + sn * band[i].v, -sn * band[i].u + c * band[i].v};
+        grid.Add(xy[i].x(), xy[i].y());
       }
-      double angle = 0;
-      for (int side = 0; side < 2; ++side) contact[side] /= touching[side].size();
-      const Eigen::Vector3d line = (contact[1] - contact[0]).normalized();
-      for (int side = 0; side < 2; ++side) {
-        std::vector<double> angles;
-        for (int i : touching[side]) {
-          const double along = cloud.normals()[i].cast<double>().dot(line);
-          angles.push_back(std::acos(std::clamp(side == 0 ? -along : along, -1.0, 1.0)));
+      grid.Integrate();
+
+      const int placements = static_cast<int>(std::floor(w / 2 / kCell));
+      // Fingertip depths from the deepest the fingers allow up to the shallowest.
+      for (int depth = depths; depth >= 0; --depth) {
+        const double tip = tip_min + depth * options.depth_step_m;
+        if (std::max(lowest_at(tip, -w / 2), lowest_at(tip, w / 2)) < floor_z) {
+          ++rejects->table;
+          continue;
         }
-        // A few noisy normals may stray: the cone must hold three quarters of them.
-        const size_t q = (3 * angles.size()) / 4;
-        std::nth_element(angles.begin(), angles.begin() + q, angles.end());
-        angle = std::max(angle, angles[std::min(q, angles.size() - 1)]);
+        // Finger placements y_c = j * kCell: free fingers and something between them.
+        int best_lo = 0, best_hi = -1, run_lo = 0;
+        bool any_free = false, in_run = false;
+        for (int j = -placements; j <= placements + 1; ++j) {
+          bool valid = false;
+          if (j <= placements) {
+            ++*hands;
+            const double yc = j * kCell;
+            const double xa = tip - L - m, xb = tip + m;
+            const bool free = grid.Count(xa, xb, yc - w / 2 - t - m, yc - w / 2 + m) == 0 &&
+                              grid.Count(xa, xb, yc + w / 2 - m, yc + w / 2 + t + m) == 0;
+            any_free |= free;
+            valid = free && grid.Count(tip - L, tip, yc - w / 2 + m, yc + w / 2 - m) > 0;
+          }
+          if (valid && !in_run) run_lo = j;
+          if (!valid && in_run) {
+            // The longest run, and of equal runs the one nearest the seed.
+            const int lo = run_lo, hi = j - 1;
+            const bool better =
+                hi - lo > best_hi - best_lo ||
+                (hi - lo == best_hi - best_lo && std::abs(lo + hi) < std::abs(best_lo + best_hi));
+            if (best_hi < best_lo || better) {
+              best_lo = lo;
+              best_hi = hi;
+            }
+          }
+          in_run = valid;
+        }
+        if (best_hi < best_lo) {
+          ++(any_free ? rejects->empty : rejects->finger_collision);
+          continue;
+        }
+        if (std::max(lowest_at(tip, best_lo * kCell), lowest_at(tip, best_hi * kCell)) < floor_z) {
+          ++rejects->table;
+          continue;
+        }
+        const double y_mid = 0.5 * (best_lo + best_hi) * kCell;
+        // The object between the fingers, exactly.
+        double y_min = INFINITY, y_max = -INFINITY, x_sum = 0;
+        std::vector<Eigen::Vector3d> inner;
+        for (size_t i = 0; i < band.size(); ++i) {
+          const Eigen::Vector2d& p = xy[i];
+          if (p.x() < tip - L || p.x() > tip || std::abs(p.y() - y_mid) >= w / 2) continue;
+          y_min = std::min(y_min, p.y());
+          y_max = std::max(y_max, p.y());
+          x_sum += p.x();
+          inner.emplace_back(p.x(), p.y(), band[i].z);
+        }
+        if (inner.empty()) {
+          ++rejects->empty;
+          continue;
+        }
+        const double width = y_max - y_min;
+        const double y0 = 0.5 * (y_min + y_max);
+        if (width < g.min_width_m) {
+          ++rejects->too_narrow;
+          continue;
+        }
+        // The hand centred on the object must itself be a free placement.
+        if (width > w - 2 * m || y0 < best_lo * kCell || y0 > best_hi * kCell) {
+          ++rejects->too_wide;
+          continue;
+        }
+        const double x0 = x_sum / inner.size();
+        const Eigen::Vector3d origin_W = s.cast<double>() + x0 * R_WG.col(0) + y0 * R_WG.col(1);
+        // Table: every corner of the fingers, the palm and the corridor above the clearance.
+        if (lowest_at(tip, y0) < floor_z) {
+          ++rejects->table;
+          continue;
+        }
+        // Contacts: the points each finger meets first. Every one of their normals takes the
+        // friction-cone test, not their mean: at an edge the mean of two faces' normals would look
+        // antipodal while neither face is.
+        const double patch = std::min(options.voxel_size_m, width / 3);
+        Eigen::Vector3d contact[2] = {Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero()};
+        std::vector<int> touching[2];
+        for (size_t i = 0; i < band.size(); ++i) {
+          const Eigen::Vector2d& p = xy[i];
+          if (p.x() < tip - L || p.x() > tip || std::abs(p.y() - y_mid) >= w / 2) continue;
+          const int side = p.y() <= y_min + patch ? 0 : (p.y() >= y_max - patch ? 1 : -1);
+          if (side < 0) continue;
+          contact[side] += cloud.points()[band[i].index].cast<double>();
+          touching[side].push_back(band[i].index);
+        }
+        double angle = 0;
+        // A contact is the patch's point nearest to the patch's middle: on the surface, where a
+        // mean over a curved patch would lie inside it.
+        for (int side = 0; side < 2; ++side) {
+          const Eigen::Vector3d middle = contact[side] / touching[side].size();
+          double nearest = INFINITY;
+          for (int i : touching[side]) {
+            const double d = (cloud.points()[i].cast<double>() - middle).squaredNorm();
+            if (d < nearest) {
+              nearest = d;
+              contact[side] = cloud.points()[i].cast<double>();
+            }
+          }
+        }
+        const Eigen::Vector3d line = (contact[1] - contact[0]).normalized();
+        for (int side = 0; side < 2; ++side) {
+          std::vector<double> angles;
+          for (int i : touching[side]) {
+            const double along = cloud.normals()[i].cast<double>().dot(line);
+            angles.push_back(std::acos(std::clamp(side == 0 ? -along : along, -1.0, 1.0)));
+          }
+          // A few noisy normals may stray: the cone must hold three quarters of them.
+          const size_t q = (3 * angles.size()) / 4;
+          std::nth_element(angles.begin(), angles.begin() + q, angles.end());
+          angle = std::max(angle, angles[std::min(q, angles.size() - 1)]);
+        }
+        const std::optional<double> mu =
+            LowestFrictionForAngle(angle, options.friction_coefficients);
+        if (!mu) {
+          ++rejects->not_antipodal;
+          continue;
+        }
+        if (!StableWidth(inner, width)) {
+          ++rejects->unstable;
+          continue;
+        }
+        const Eigen::Vector3d palm_c = origin_W + (tip - x0 - L - palm_half.x()) * R_WG.col(0);
+        const Eigen::Vector3f palm_half_m =
+            (palm_half + Eigen::Vector3d::Constant(m)).cast<float>();
+        if (cloud.AnyPointInBox(R_WG.cast<float>(), palm_c.cast<float>(), palm_half_m)) {
+          ++rejects->palm_or_corridor;
+          continue;
+        }
+        Grasp grasp;
+        grasp.X_WG = RigidTransform(R_WG, origin_W);
+        grasp.width_m = width;
+        grasp.depth_m = tip - x0;
+        grasp.height_m = g.finger_height_m;
+        grasp.friction_mu = *mu;
+        grasp.clearance_m = std::min(y0 - best_lo * kCell, best_hi * kCell - y0);
+        const double clearance = std::min(1.0, grasp.clearance_m / options.clearance_scale_m);
+        grasp.quality = std::clamp((1.1 - *mu) * (0.5 + 0.5 * clearance), 0.0, 1.0);
+        grasp.contacts_W = {contact[0], contact[1]};
+        grasp.robot = RobotPosesFor(g, grasp.X_WG, grasp.depth_m, options.pregrasp_distance_m);
+        found.push_back(grasp);
+        break;
       }
-      const std::optional<double> mu = LowestFrictionForAngle(angle, options.friction_coefficients);
-      if (!mu) {
-        ++rejects->not_antipodal;
-        continue;
-      }
-      if (!StableWidth(inner, width)) {
-        ++rejects->unstable;
-        continue;
-      }
-      const Eigen::Vector3f palm_half_m = (palm_half + Eigen::Vector3d::Constant(m)).cast<float>();
-      if (cloud.AnyPointInBox(R_WG.cast<float>(), palm_c.cast<float>(), palm_half_m)) {
-        ++rejects->palm_or_corridor;
-        continue;
-      }
-      Grasp grasp;
-      grasp.X_WG = RigidTransform(R_WG, origin_W);
-      grasp.width_m = width;
-      grasp.depth_m = tip - x0;
-      grasp.height_m = g.finger_height_m;
-      grasp.friction_mu = *mu;
-      grasp.clearance_m = std::min(y0 - best_lo * kCell, best_hi * kCell - y0);
-      const double clearance = std::min(1.0, grasp.clearance_m / options.clearance_scale_m);
-      grasp.quality = std::clamp((1.1 - *mu) * (0.5 + 0.5 * clearance), 0.0, 1.0);
-      grasp.contacts_W = {contact[0], contact[1]};
-      grasp.robot = RobotPosesFor(g, grasp.X_WG, grasp.depth_m, options.pregrasp_distance_m);
-      found.push_back(grasp);
-      break;
     }
   }
   return found;
