@@ -39,7 +39,8 @@ std::string RejectSummary(const GraspStats& s) {
   const RejectCounts& r = s.rejects;
   return absl::StrFormat(
       "no hand fits at any of %d seeds (%d hands): finger collision %d, nothing between the "
-      "fingers %d, too wide %d, too narrow %d, below the table clearance %d, palm or approach "
+      "fingers %d, too wide or off-centre %d, too narrow %d, below the table clearance %d, palm or "
+      "approach "
       "corridor %d, outside the friction cone %d, twisting %d",
       s.seeds, s.hands, r.finger_collision, r.empty, r.too_wide, r.too_narrow, r.table,
       r.palm_or_corridor, r.not_antipodal, r.unstable);

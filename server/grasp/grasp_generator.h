@@ -67,7 +67,7 @@ struct GraspOptions {
 struct RejectCounts {
   int64_t finger_collision = 0;  // no finger placement free of points
   int64_t empty = 0;             // nothing between the fingers
-  int64_t too_wide = 0;
+  int64_t too_wide = 0;  // no free placement centred on the object (or wider than the opening)
   int64_t too_narrow = 0;
   int64_t table = 0;             // a finger or the palm below the table clearance
   int64_t palm_or_corridor = 0;  // points in the palm or its approach corridor
