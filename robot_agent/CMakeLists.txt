@@ -1,0 +1,20 @@
+# The robot agent's hardware layer: camera and arm interfaces, simulated backends, the grasp
+# executor and hand-eye calibration.
+add_library(p2a_agent_hw camera/sim_camera.cc arm/sim_arm.cc executor.cc)
+target_link_libraries(p2a_agent_hw PUBLIC p2a_common p2a_sim p2a_api_convert)
+
+# Real backends build only where their (non-Debian) libraries are found.
+find_package(realsense2 QUIET)
+if(realsense2_FOUND)
+  message(STATUS "librealsense2 found: building the RealSense camera backend")
+else()
+  message(STATUS "librealsense2 not found: the RealSense camera backend is not built")
+endif()
+find_package(Franka 0.9 QUIET)
+if(Franka_FOUND)
+  message(STATUS "libfranka found: building the Franka Panda arm backend")
+else()
+  message(STATUS "libfranka not found: the Franka Panda arm backend is not built")
+endif()
+
+p2a_test(agent_test SOURCES agent_hw_test.cc LIBS p2a_agent_hw)

@@ -1,0 +1,139 @@
+#include <gtest/gtest.h>
+
+#include <Eigen/Geometry>
+#include <cstdio>
+#include <fstream>
+#include <opencv2/core.hpp>
+
+#include "proto/api_convert.h"
+#include "robot_agent/arm/sim_arm.h"
+#include "robot_agent/camera/sim_camera.h"
+#include "robot_agent/executor.h"
+#include "sim/ground_truth.h"
+#include "sim/scan_planner.h"
+#include "sim/scenario.h"
+
+namespace p2a::agent {
+namespace {
+
+RigidTransform Down(const Eigen::Vector3d& p) {
+  return RigidTransform(Eigen::AngleAxisd(M_PI, Eigen::Vector3d::UnitX()).toRotationMatrix(), p);
+}
+
+SimArmOptions Instant() {
+  SimArmOptions options;
+  options.time_scale = 0;
+  return options;
+}
+
+TEST(SimArmTest, MovesTakeTheArmsTimeAndStayInReach) {
+  SimArm arm(Instant());
+  const RigidTransform start = *arm.FlangePose();
+  const RigidTransform target = Down(start.translation() + Eigen::Vector3d(0.25, 0, 0));
+  ASSERT_TRUE(arm.MoveFlangeTo(target).ok());
+  // 0.25 m at 0.25 m/s plus settling.
+  EXPECT_NEAR(arm.elapsed_s(), 1.1, 1e-9);
+  EXPECT_TRUE(arm.FlangePose()->translation().isApprox(target.translation()));
+  // Out of reach and below the table: refused, the arm stays where it was.
+  const absl::Status far = arm.MoveFlangeTo(Down({1.2, 0, 0.3}));
+  EXPECT_EQ(far.code(), absl::StatusCode::kOutOfRange);
+  EXPECT_NE(far.message().find("X_WF"), std::string::npos) << far;
+  EXPECT_EQ(arm.MoveFlangeTo(Down({0.5, 0, -0.01})).code(), absl::StatusCode::kOutOfRange);
+  EXPECT_TRUE(arm.FlangePose()->translation().isApprox(target.translation()));
+  EXPECT_EQ(arm.OpenGripper(0.09).status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_EQ(arm.Grasp(0.02, 0, 40).status().code(), absl::StatusCode::kInvalidArgument);
+}
+
+TEST(SimCameraTest, RendersFromTheArmThroughTheHandEye) {
+  absl::StatusOr<sim::Scenario> scenario = sim::LoadBuiltinScenario("office_supplies");
+  ASSERT_TRUE(scenario.ok()) << scenario.status();
+  SimArm arm(Instant());
+  const RigidTransform X_FC = DefaultHandEye();
+  absl::StatusOr<std::vector<CameraPose>> views = sim::PlanScan(sim::ScanOptionsForWorkspace(
+      scenario->scene.workspace_W().min(), scenario->scene.workspace_W().max()));
+  ASSERT_TRUE(views.ok());
+  SimCamera camera(&scenario->scene, *sim::D435iColorCamera(320, 180),
+                   [&]() -> absl::StatusOr<CameraPose> {
+                     absl::StatusOr<RigidTransform> X_WF = arm.FlangePose();
+                     if (!X_WF.ok()) return X_WF.status();
+                     return CameraPose::FromWorldFromCamera(*X_WF * X_FC);
+                   },
+                   {});
+  const std::vector<RigidTransform> targets = ScanFlangeTargets(*views, X_FC);
+  ASSERT_TRUE(arm.MoveFlangeTo(targets[0]).ok());
+  absl::StatusOr<CameraCapture> capture = camera.Capture();
+  ASSERT_TRUE(capture.ok()) << capture.status();
+  // The capture equals a render from the planned camera pose: the hand-eye chain is right.
+  absl::StatusOr<sim::RenderedView> expected =
+      sim::Render(scenario->scene, capture->camera, (*views)[0]);
+  ASSERT_TRUE(expected.ok());
+  EXPECT_EQ(cv::norm(capture->depth, expected->depth, cv::NORM_INF), 0.0);
+  EXPECT_GT(capture->capture_time_s, 1.7e9);
+}
+
+point2act::v1::Grasp DownGrasp(const Eigen::Vector3d& contact_W, double width) {
+  // A top-down grasp: flange 0.1034 + 0.02 m above the contact; TCP at the fingertips.
+  const RigidTransform X_WT = Down(contact_W);
+  const RigidTransform X_FT = RigidTransform::FromTranslation({0, 0, 0.1034});
+  const RigidTransform X_WF = X_WT * X_FT.inverse();
+  const RigidTransform X_WT_pre = RigidTransform::FromTranslation({0, 0, 0.1}) * X_WT;
+  point2act::v1::Grasp grasp;
+  *grasp.mutable_x_wt() = RigidTransformToProto(X_WT);
+  *grasp.mutable_x_wf() = RigidTransformToProto(X_WF);
+  *grasp.mutable_x_wt_pregrasp() = RigidTransformToProto(X_WT_pre);
+  grasp.set_width_m(width);
+  return grasp;
+}
+
+TEST(ExecutorTest, OpensApproachesClosesAndLifts) {
+  const Eigen::Vector3d contact(0.55, 0.05, 0.03);
+  absl::StatusOr<GraspTargets> targets = GraspTargetsFromProto(DownGrasp(contact, 0.03));
+  ASSERT_TRUE(targets.ok()) << targets.status();
+  // The pre-grasp flange pose is 10 cm above the closing pose.
+  EXPECT_TRUE(targets->X_WF_pregrasp.translation().isApprox(
+      targets->X_WF.translation() + Eigen::Vector3d(0, 0, 0.1), 1e-9));
+  SimArm arm(Instant());
+  double closed_at_z = 0;
+  arm.SetGraspObserver([&](const RigidTransform& X_WF, double width) -> absl::StatusOr<bool> {
+    closed_at_z = X_WF.translation().z();
+    return width == 0.03;
+  });
+  absl::StatusOr<ExecutionReport> report = ExecuteGrasp(arm, *targets);
+  ASSERT_TRUE(report.ok()) << report.status();
+  std::vector<std::string> steps;
+  for (const ExecutionStep& s : report->steps) steps.push_back(s.name);
+  EXPECT_EQ(steps, (std::vector<std::string>{"open", "pregrasp", "approach", "close", "lift"}));
+  EXPECT_NEAR(closed_at_z, contact.z() + 0.1034, 1e-9);
+  EXPECT_NEAR(arm.FlangePose()->translation().z(), contact.z() + 0.1034 + 0.1, 1e-9);
+  const std::vector<RigidTransform> path = arm.trajectory();
+  ASSERT_EQ(path.size(), 4u);  // home, pre-grasp, grasp, lifted
+  // A grasp out of reach fails at the step that cannot be made, and says so.
+  absl::StatusOr<GraspTargets> far = GraspTargetsFromProto(DownGrasp({1.3, 0, 0.03}, 0.03));
+  ASSERT_TRUE(far.ok());
+  absl::StatusOr<ExecutionReport> failed = ExecuteGrasp(arm, *far);
+  EXPECT_EQ(failed.status().code(), absl::StatusCode::kOutOfRange);
+  EXPECT_NE(failed.status().message().find("pregrasp"), std::string::npos) << failed.status();
+}
+
+TEST(ExecutorTest, BadGraspAndHandEyeFilesNameTheField) {
+  point2act::v1::Grasp grasp = DownGrasp({0.5, 0, 0.03}, 0.03);
+  grasp.mutable_x_wf()->mutable_rotation()->set_w(0.2);
+  absl::StatusOr<GraspTargets> bad = GraspTargetsFromProto(grasp);
+  EXPECT_EQ(bad.status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_NE(bad.status().message().find("grasp.X_WF"), std::string::npos) << bad.status();
+
+  const std::string path = ::testing::TempDir() + "/hand_eye.json";
+  std::ofstream(path) << R"({"translation": {"x": 0.06, "y": 0, "z": 0.04},
+                             "rotation": {"w": 1, "x": 0, "y": 0, "z": 0}})";
+  absl::StatusOr<RigidTransform> X_FC = LoadHandEye(path);
+  ASSERT_TRUE(X_FC.ok()) << X_FC.status();
+  EXPECT_TRUE(X_FC->translation().isApprox(Eigen::Vector3d(0.06, 0, 0.04)));
+  std::ofstream(path) << R"({"translation": {"x": 0.06}, "rotation": {"w": 3}})";
+  EXPECT_EQ(LoadHandEye(path).status().code(), absl::StatusCode::kInvalidArgument);
+  std::ofstream(path) << "{not json";
+  EXPECT_EQ(LoadHandEye(path).status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_EQ(LoadHandEye(path + ".missing").status().code(), absl::StatusCode::kNotFound);
+}
+
+}  // namespace
+}  // namespace p2a::agent

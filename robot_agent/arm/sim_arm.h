@@ -1,0 +1,58 @@
+// A simulated Franka Panda: Cartesian moves that take the time a real arm takes (speed and
+// rotation limits plus settling), the Panda's reach, and a gripper whose outcome comes from a
+// grasp observer (the physics lift check) where one is set.
+#pragma once
+
+#include <functional>
+#include <mutex>
+#include <vector>
+
+#include "robot_agent/arm/arm.h"
+
+namespace p2a::agent {
+
+struct SimArmOptions {
+  double linear_speed_mps = 0.25;  // Cartesian speed cap of a careful Panda program
+  double angular_speed_rps = 1.0;  // rotation speed cap
+  double settle_s = 0.1;           // per move, to stand still
+  double gripper_speed_mps = 0.1;  // finger speed (both fingers together)
+  double max_opening_m = 0.08;     // the Franka hand
+  double reach_m = 0.855;          // Panda reach from the shoulder
+  double min_flange_z_m = 0.02;    // the flange stays above the table top (z = 0)
+  // Real seconds slept per simulated second: 1 runs in real time, 0 returns at once (tests).
+  double time_scale = 1.0;
+  RigidTransform X_WF_home;  // set by the constructor when left at identity
+};
+
+class SimArm final : public Arm {
+ public:
+  // Given the flange pose at closing and the commanded width: whether the object is held.
+  using GraspObserver = std::function<absl::StatusOr<bool>(const RigidTransform& X_WF, double)>;
+
+  explicit SimArm(SimArmOptions options = {});
+
+  absl::StatusOr<RigidTransform> FlangePose() override;
+  absl::Status MoveFlangeTo(const RigidTransform& X_WF) override;
+  absl::StatusOr<GripperResult> OpenGripper(double width_m) override;
+  absl::StatusOr<GripperResult> Grasp(double width_m, double speed_mps, double force_n) override;
+  std::string Describe() const override;
+
+  void SetGraspObserver(GraspObserver observer);
+  // Simulated seconds spent moving so far (independent of time_scale).
+  double elapsed_s() const;
+  // Every flange pose reached, in order, for tests and the viewer.
+  std::vector<RigidTransform> trajectory() const;
+
+ private:
+  void Spend(double seconds);
+
+  SimArmOptions options_;
+  mutable std::mutex mutex_;
+  RigidTransform X_WF_;
+  double width_m_;
+  double elapsed_s_ = 0;
+  std::vector<RigidTransform> trajectory_;
+  GraspObserver observer_;
+};
+
+}  // namespace p2a::agent

@@ -1,0 +1,33 @@
+// A simulated wrist camera: renders the scene (with RealSense-like depth noise) from wherever the
+// arm holds it, through a pose source the agent wires to the arm.
+#pragma once
+
+#include <functional>
+#include <memory>
+
+#include "common/geometry/camera_pose.h"
+#include "robot_agent/camera/camera.h"
+#include "sim/renderer.h"
+#include "sim/scene_model.h"
+
+namespace p2a::agent {
+
+class SimCamera final : public Camera {
+ public:
+  using PoseSource = std::function<absl::StatusOr<CameraPose>()>;
+  // `scene` must outlive the camera. Depth noise is reseeded per capture, so views differ.
+  SimCamera(const sim::SceneModel* scene, PinholeCamera camera, PoseSource pose,
+            sim::DepthNoiseOptions noise);
+
+  absl::StatusOr<CameraCapture> Capture() override;
+  std::string Describe() const override;
+
+ private:
+  const sim::SceneModel* scene_;
+  PinholeCamera camera_;
+  PoseSource pose_;
+  sim::DepthNoiseOptions noise_;
+  int captures_ = 0;
+};
+
+}  // namespace p2a::agent

@@ -1,0 +1,61 @@
+// Executes a grasp as a Panda program does: open, pre-grasp, approach, close, lift; and turns
+// scan camera poses into flange targets through the hand-eye transform X_FC.
+#pragma once
+
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "absl/status/statusor.h"
+#include "common/geometry/camera_pose.h"
+#include "point2act/v1/types.pb.h"
+#include "robot_agent/arm/arm.h"
+
+namespace p2a::agent {
+
+// Where the flange goes for one grasp.
+struct GraspTargets {
+  RigidTransform X_WF;           // closing pose
+  RigidTransform X_WF_pregrasp;  // back along the approach, before closing in
+  double width_m = 0;            // object width between the fingers
+};
+
+// From the API's grasp: its X_WF, and the pre-grasp flange pose from X_WT_pregrasp through the
+// grasp's own TCP offset (X_FT = X_WF^-1 X_WT), so no gripper constants are assumed here.
+absl::StatusOr<GraspTargets> GraspTargetsFromProto(const point2act::v1::Grasp& grasp);
+
+struct ExecuteOptions {
+  double lift_m = 0.10;         // the paper's lift test
+  double open_margin_m = 0.01;  // opening beyond the object's width before approaching
+  double grasp_speed_mps = 0.05;
+  double grasp_force_n = 40;
+};
+
+struct ExecutionStep {
+  std::string name;  // "open", "pregrasp", "approach", "close", "lift"
+  double duration_s = 0;
+};
+
+struct ExecutionReport {
+  std::vector<ExecutionStep> steps;
+  std::optional<bool> holding;  // after the lift, where the arm can tell
+};
+
+// Fails at the first step that fails (e.g. a pose out of reach), naming the step.
+absl::StatusOr<ExecutionReport> ExecuteGrasp(Arm& arm, const GraspTargets& targets,
+                                             const ExecuteOptions& options = {});
+
+// Flange targets that put the camera at each scan pose: X_WF = X_WC * X_FC^-1.
+std::vector<RigidTransform> ScanFlangeTargets(const std::vector<CameraPose>& views,
+                                              const RigidTransform& X_FC);
+
+// The hand-eye transform of a wrist camera: X_FC, the camera in the flange frame.
+// A RealSense D435 on the Panda hand's camera mount: 6.5 cm off the flange axis, 3.5 cm down it,
+// looking along the fingers (flange z), image x along flange x.
+RigidTransform DefaultHandEye();
+
+// Reads X_FC from a JSON file holding a point2act.v1.RigidTransform ({"translation": {...},
+// "rotation": {"w": .., "x": .., ...}}); errors name the file and the field.
+absl::StatusOr<RigidTransform> LoadHandEye(const std::string& path);
+
+}  // namespace p2a::agent
