@@ -21,7 +21,8 @@ class Camera {
  public:
   virtual ~Camera() = default;
   virtual absl::StatusOr<CameraCapture> Capture() = 0;
-  virtual std::string Describe() const = 0;  // e.g. "simulated D435i 640x360"
+  virtual PinholeCamera intrinsics() const = 0;  // of the colour stream, which depth is aligned to
+  virtual std::string Describe() const = 0;      // e.g. "simulated D435i 640x360"
 };
 
 }  // namespace p2a::agent

@@ -20,6 +20,7 @@ class SimCamera final : public Camera {
             sim::DepthNoiseOptions noise);
 
   absl::StatusOr<CameraCapture> Capture() override;
+  PinholeCamera intrinsics() const override { return camera_; }
   std::string Describe() const override;
 
  private:

@@ -1,0 +1,55 @@
+// The C++ client of the grounding server: one Ground stream per session, frames sent as they are
+// captured, every server event handed to a callback as it arrives, the result returned at the
+// end. gRPC stays out of this header.
+#pragma once
+
+#include <functional>
+#include <memory>
+#include <opencv2/core/mat.hpp>
+#include <string>
+
+#include "absl/status/statusor.h"
+#include "common/geometry/camera_pose.h"
+#include "common/geometry/pinhole_camera.h"
+#include "point2act/v1/grounding.pb.h"
+
+namespace grpc {
+class Channel;
+}
+
+namespace p2a::client {
+
+// Called on the stream's reader thread, one event at a time, in order.
+using EventCallback = std::function<void(const point2act::v1::GroundEvent&)>;
+
+// An insecure channel to host:port with message limits for 1280x720 colour plus depth.
+std::shared_ptr<grpc::Channel> ConnectToServer(const std::string& address);
+
+class GroundingSession {
+ public:
+  // Opens the stream and sends the config; fails when the server is unreachable within
+  // connect_timeout_s. A config the server refuses ends the stream: SendFrame then fails and
+  // Finish returns the server's error, which names the field.
+  static absl::StatusOr<std::unique_ptr<GroundingSession>> Start(
+      std::shared_ptr<grpc::Channel> channel, const point2act::v1::SessionConfig& config,
+      EventCallback on_event, double connect_timeout_s = 10);
+  ~GroundingSession();  // cancels the call if Finish was not reached
+
+  // Sends one frame; fails once the stream is broken (then Finish tells why).
+  absl::Status SendFrame(const point2act::v1::Frame& frame);
+  // Ends the capture and waits for the result (or the server's error).
+  absl::StatusOr<point2act::v1::GroundingResult> Finish();
+  const std::string& session_id() const;
+
+ private:
+  struct State;
+  explicit GroundingSession(std::unique_ptr<State> state);
+  std::unique_ptr<State> state_;
+};
+
+// A capture as the API wants it: colour as PNG or JPEG, depth (optional) as 16-bit PNG in mm.
+absl::StatusOr<point2act::v1::Frame> MakeFrame(int index, const cv::Mat& color_bgr,
+                                               const cv::Mat& depth_m, const CameraPose& pose,
+                                               double capture_time_s, bool jpeg = false);
+
+}  // namespace p2a::client

@@ -1,0 +1,87 @@
+#include "robot_agent/agent.h"
+
+#include <chrono>
+
+#include "absl/strings/str_format.h"
+#include "client/lib/grounding_client.h"
+#include "proto/api_convert.h"
+#include "sim/scan_planner.h"
+
+namespace p2a::agent {
+namespace {
+
+double SecondsSince(std::chrono::steady_clock::time_point start) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+}
+
+}  // namespace
+
+RobotAgent::RobotAgent(Camera* camera, Arm* arm, RigidTransform X_FC,
+                       std::shared_ptr<grpc::Channel> server)
+    : camera_(camera), arm_(arm), X_FC_(std::move(X_FC)), server_(std::move(server)) {}
+
+absl::StatusOr<TaskReport> RobotAgent::RunTask(const TaskSpec& task,
+                                               const TaskCallbacks& callbacks) {
+  const auto start = std::chrono::steady_clock::now();
+  auto progress = [&](const std::string& line) {
+    if (callbacks.on_progress) callbacks.on_progress(line);
+  };
+  const auto& ws = task.config.workspace();
+  sim::ScanOptions scan_options = sim::ScanOptionsForWorkspace(
+      {ws.min().x(), ws.min().y(), ws.min().z()}, {ws.max().x(), ws.max().y(), ws.max().z()});
+  scan_options.num_views = task.views;
+  absl::StatusOr<std::vector<CameraPose>> views = sim::PlanScan(scan_options);
+  if (!views.ok()) return views.status();
+
+  point2act::v1::SessionConfig config = task.config;
+  if (!config.has_intrinsics()) *config.mutable_intrinsics() = CameraToProto(camera_->intrinsics());
+  absl::StatusOr<std::unique_ptr<client::GroundingSession>> session =
+      client::GroundingSession::Start(server_, config, callbacks.on_event);
+  if (!session.ok()) return session.status();
+
+  TaskReport report;
+  const std::vector<RigidTransform> targets = ScanFlangeTargets(*views, X_FC_);
+  for (size_t i = 0; i < targets.size(); ++i) {
+    progress(absl::StrFormat("scan %d/%d", i + 1, targets.size()));
+    if (absl::Status moved = arm_->MoveFlangeTo(targets[i]); !moved.ok()) {
+      progress(absl::StrFormat("scan view %d skipped: %s", i, moved.message()));
+      ++report.views_skipped;
+      continue;
+    }
+    absl::StatusOr<CameraCapture> capture = camera_->Capture();
+    if (!capture.ok()) return capture.status();
+    absl::StatusOr<RigidTransform> X_WF = arm_->FlangePose();
+    if (!X_WF.ok()) return X_WF.status();
+    // Posed from where the arm is, not where it was asked to go.
+    const CameraPose pose = CameraPose::FromWorldFromCamera(*X_WF * X_FC_);
+    absl::StatusOr<point2act::v1::Frame> frame = client::MakeFrame(
+        report.frames_sent, capture->color, capture->depth, pose, capture->capture_time_s);
+    if (!frame.ok()) return frame.status();
+    if (absl::Status sent = (*session)->SendFrame(*frame); !sent.ok()) break;
+    ++report.frames_sent;
+  }
+  report.scan_s = SecondsSince(start);
+  progress("capture ended, waiting for the result");
+  absl::StatusOr<point2act::v1::GroundingResult> result = (*session)->Finish();
+  if (!result.ok()) return result.status();
+  report.result = std::move(*result);
+
+  if (task.execute) {
+    if (report.result.grasps().empty()) {
+      return absl::NotFoundError(absl::StrFormat("session %s: the server found no grasp for '%s'",
+                                                 report.result.session_id(),
+                                                 task.config.prompts(0)));
+    }
+    absl::StatusOr<GraspTargets> grasp = GraspTargetsFromProto(report.result.grasps(0));
+    if (!grasp.ok()) return grasp.status();
+    progress("grasp: executing the best grasp");
+    absl::StatusOr<ExecutionReport> executed = ExecuteGrasp(*arm_, *grasp, task.execute_options);
+    if (!executed.ok()) return executed.status();
+    report.execution = std::move(*executed);
+    report.executed_grasp = 0;
+  }
+  report.total_s = SecondsSince(start);
+  return report;
+}
+
+}  // namespace p2a::agent

@@ -1,0 +1,63 @@
+// The robot agent's task: scan with the wrist camera, stream each view to the grounding server as
+// it is captured, and execute the best grasp of the result. Hardware behind the Camera and Arm
+// interfaces, the server behind a gRPC channel.
+#pragma once
+
+#include <functional>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "absl/status/statusor.h"
+#include "point2act/v1/grounding.pb.h"
+#include "robot_agent/arm/arm.h"
+#include "robot_agent/camera/camera.h"
+#include "robot_agent/executor.h"
+
+namespace grpc {
+class Channel;
+}
+
+namespace p2a::agent {
+
+struct TaskSpec {
+  point2act::v1::SessionConfig config;  // prompts, mode, workspace, options, simulated scene
+  int views = 10;
+  bool execute = true;  // run the best grasp of config.prompts[0]
+  ExecuteOptions execute_options;
+};
+
+struct TaskReport {
+  point2act::v1::GroundingResult result;
+  int frames_sent = 0;
+  int views_skipped = 0;  // scan poses out of the arm's reach
+  double scan_s = 0;      // first move to last frame sent
+  double total_s = 0;     // task start to the end of execution
+  std::optional<ExecutionReport> execution;
+  int executed_grasp = -1;  // index into result.grasps, -1 when none was executed
+};
+
+// Progress lines ("scan 3/10", "grasp: approach") and every server event, as they happen.
+struct TaskCallbacks {
+  std::function<void(const std::string&)> on_progress;
+  std::function<void(const point2act::v1::GroundEvent&)> on_event;
+};
+
+class RobotAgent {
+ public:
+  // X_FC: the camera in the flange frame (hand-eye calibration).
+  RobotAgent(Camera* camera, Arm* arm, RigidTransform X_FC, std::shared_ptr<grpc::Channel> server);
+
+  // Fails when the server refuses the session or no view could be taken; a grasp that cannot be
+  // executed is reported in the status, with the result kept in the error's message.
+  absl::StatusOr<TaskReport> RunTask(const TaskSpec& task, const TaskCallbacks& callbacks = {});
+
+ private:
+  Camera* camera_;
+  Arm* arm_;
+  RigidTransform X_FC_;
+  std::shared_ptr<grpc::Channel> server_;
+};
+
+}  // namespace p2a::agent
