@@ -22,3 +22,6 @@ add_library(p2a_agent agent.cc)
 target_link_libraries(p2a_agent PUBLIC p2a_agent_hw p2a_client p2a_scan_planner)
 
 p2a_test(agent_test SOURCES agent_hw_test.cc LIBS p2a_agent_hw)
+
+add_executable(p2a-agent agent_main.cc)
+target_link_libraries(p2a-agent PRIVATE p2a_agent)

@@ -1,0 +1,179 @@
+// p2a-agent: the robot agent's one-shot command line. Scans the scene with the wrist camera,
+// streams each view to the grounding server as it is captured, and executes the best grasp.
+#include <google/protobuf/util/json_util.h>
+
+#include <cstdio>
+#include <fstream>
+#include <string>
+#include <vector>
+
+#include "absl/strings/str_format.h"
+#include "client/lib/grounding_client.h"
+#include "common/util/arg_parser.h"
+#include "common/util/logging.h"
+#include "robot_agent/agent.h"
+#include "robot_agent/arm/sim_arm.h"
+#include "robot_agent/camera/sim_camera.h"
+#include "sim/scan_planner.h"
+#include "sim/scenario.h"
+
+namespace p2a::agent {
+namespace {
+
+namespace v1 = point2act::v1;
+
+absl::StatusOr<v1::GroundingMode> ParseMode(const std::string& mode) {
+  if (mode == "rgbd") return v1::GROUNDING_MODE_RGBD;
+  if (mode == "rgb") return v1::GROUNDING_MODE_RGB;
+  if (mode == "single-view") return v1::GROUNDING_MODE_SINGLE_VIEW;
+  return absl::InvalidArgumentError(
+      absl::StrFormat("--mode: '%s' is not one of rgbd, rgb, single-view", mode));
+}
+
+void PrintReport(const TaskReport& report) {
+  const v1::GroundingResult& r = report.result;
+  std::printf("session %s: %d frames sent (%d views out of reach), scan %.2f s\n",
+              r.session_id().c_str(), report.frames_sent, report.views_skipped, report.scan_s);
+  for (const v1::PromptResult& p : r.prompts()) {
+    if (p.modes().empty()) continue;
+    const v1::Vec3& q = p.modes(0).p_w();
+    std::printf("'%s': most relevant point (%.3f, %.3f, %.3f), agreement %.2f\n",
+                p.prompt().c_str(), q.x(), q.y(), q.z(), p.agreement());
+  }
+  for (int i = 0; i < std::min(r.grasps_size(), 5); ++i) {
+    const v1::Grasp& g = r.grasps(i);
+    const v1::Vec3& t = g.x_wg().translation();
+    std::printf(
+        "grasp %d: contact (%.3f, %.3f, %.3f), width %.3f m, relevancy %.2f, quality %.2f\n", i,
+        t.x(), t.y(), t.z(), g.width_m(), g.relevancy(), g.quality());
+  }
+  for (const v1::StageTiming& t : r.timings()) {
+    std::printf("  %-12s %6.3f s (from %.3f s)\n", t.stage().c_str(), t.duration_s(), t.start_s());
+  }
+  if (report.execution) {
+    for (const ExecutionStep& s : report.execution->steps) {
+      std::printf("  executed %-9s %.2f s\n", s.name.c_str(), s.duration_s);
+    }
+    if (report.execution->holding) {
+      std::printf("holding the object after the lift: %s\n",
+                  *report.execution->holding ? "yes" : "no");
+    }
+  }
+  std::printf("task total %.2f s\n", report.total_s);
+}
+
+int Run(const std::vector<std::string>& args) {
+  ArgParser parser(
+      "p2a-agent --server HOST:PORT --prompt TEXT [options]",
+      "Scans the scene with the wrist camera, streams every view to the grounding server as it\n"
+      "is captured, prints the ranked grasps and per-stage timings, and executes the best grasp\n"
+      "(pre-grasp, approach, close, lift 10 cm). Simulated camera and arm by default.");
+  parser.AddOption("server", "grounding server address", "127.0.0.1:50051");
+  parser.AddOption("prompt", "what to grasp, e.g. \"the handle of the red mug\"", std::nullopt);
+  parser.AddOption("also", "a second prompt channel (a place or avoid region)", std::nullopt);
+  parser.AddOption("scenario", "simulated scene (p2a-sim list shows them)", "office_supplies");
+  parser.AddOption("views", "scan views", "10");
+  parser.AddOption("mode", "rgbd, rgb or single-view", "rgbd");
+  parser.AddOption("camera", "camera backend: sim (realsense where librealsense2 is built)", "sim");
+  parser.AddOption("arm", "arm backend: sim (franka where libfranka is built)", "sim");
+  parser.AddOption("hand-eye", "JSON file with X_FC (point2act.v1.RigidTransform)", std::nullopt);
+  parser.AddOption("time-scale", "simulated arm: real seconds per simulated second", "1");
+  parser.AddOption("width", "simulated camera image width (16:9)", "640");
+  parser.AddOption("json", "write the grounding result here (JSON)", std::nullopt);
+  parser.AddFlag("no-execute", "ground only; do not move to the grasp");
+  parser.AddFlag("clean-depth", "simulated camera without RealSense-like depth noise");
+  int code;
+  if (!parser.ParseOrExit(args, &code)) return code;
+  if (!parser.option("prompt")) {
+    return FailWith(absl::InvalidArgumentError("--prompt is required"));
+  }
+  if (*parser.option("camera") != "sim" || *parser.option("arm") != "sim") {
+    return FailWith(absl::UnimplementedError(
+        "--camera/--arm: only 'sim' is built here (librealsense2 and libfranka were not found "
+        "at configure time)"));
+  }
+  absl::StatusOr<int> views = parser.IntOption("views");
+  absl::StatusOr<int> width = parser.IntOption("width");
+  absl::StatusOr<double> time_scale = parser.DoubleOption("time-scale");
+  absl::StatusOr<v1::GroundingMode> mode = ParseMode(*parser.option("mode"));
+  for (const absl::Status& st :
+       {views.status(), width.status(), time_scale.status(), mode.status()}) {
+    if (!st.ok()) return FailWith(st);
+  }
+  absl::StatusOr<sim::Scenario> scenario = sim::LoadBuiltinScenario(*parser.option("scenario"));
+  if (!scenario.ok()) return FailWith(scenario.status());
+  RigidTransform X_FC = DefaultHandEye();
+  if (std::optional<std::string> path = parser.option("hand-eye")) {
+    absl::StatusOr<RigidTransform> loaded = LoadHandEye(*path);
+    if (!loaded.ok()) return FailWith(loaded.status());
+    X_FC = *loaded;
+  }
+  absl::StatusOr<PinholeCamera> intrinsics = sim::D435iColorCamera(*width, *width * 9 / 16);
+  if (!intrinsics.ok()) return FailWith(intrinsics.status());
+
+  SimArmOptions arm_options;
+  arm_options.time_scale = *time_scale;
+  SimArm arm(arm_options);
+  sim::DepthNoiseOptions noise;
+  noise.enabled = !parser.flag("clean-depth");
+  SimCamera camera(
+      &scenario->scene, *intrinsics,
+      [&]() -> absl::StatusOr<CameraPose> {
+        absl::StatusOr<RigidTransform> X_WF = arm.FlangePose();
+        if (!X_WF.ok()) return X_WF.status();
+        return CameraPose::FromWorldFromCamera(*X_WF * X_FC);
+      },
+      noise);
+
+  TaskSpec task;
+  task.views = *views;
+  task.execute = !parser.flag("no-execute");
+  task.config.add_prompts(*parser.option("prompt"));
+  if (std::optional<std::string> also = parser.option("also")) task.config.add_prompts(*also);
+  task.config.set_mode(*mode);
+  task.config.set_simulated_scene(scenario->name());
+  const Eigen::AlignedBox3d& ws = scenario->scene.workspace_W();
+  auto* workspace = task.config.mutable_workspace();
+  workspace->mutable_min()->set_x(ws.min().x());
+  workspace->mutable_min()->set_y(ws.min().y());
+  workspace->mutable_min()->set_z(ws.min().z());
+  workspace->mutable_max()->set_x(ws.max().x());
+  workspace->mutable_max()->set_y(ws.max().y());
+  workspace->mutable_max()->set_z(ws.max().z());
+
+  std::printf("agent: %s, %s, server %s\n", camera.Describe().c_str(), arm.Describe().c_str(),
+              parser.option("server")->c_str());
+  RobotAgent agent(&camera, &arm, X_FC, client::ConnectToServer(*parser.option("server")));
+  TaskCallbacks callbacks;
+  callbacks.on_progress = [](const std::string& line) { std::printf("%s\n", line.c_str()); };
+  callbacks.on_event = [](const v1::GroundEvent& event) {
+    if (event.has_points()) {
+      std::printf("  [%6.2f s] frame %d: MLLM answered %d point(s) in %.2f s\n", event.time_s(),
+                  event.points().frame_index(), event.points().points_size(),
+                  event.points().mllm_latency_s());
+    } else if (event.has_error()) {
+      std::printf("  [%6.2f s] server: %s\n", event.time_s(), event.error().message().c_str());
+    }
+  };
+  absl::StatusOr<TaskReport> report = agent.RunTask(task, callbacks);
+  if (!report.ok()) return FailWith(report.status());
+  PrintReport(*report);
+  if (std::optional<std::string> json = parser.option("json")) {
+    std::string text;
+    google::protobuf::util::JsonPrintOptions options;
+    options.add_whitespace = true;
+    if (!google::protobuf::util::MessageToJsonString(report->result, &text, options).ok() ||
+        !(std::ofstream(*json) << text)) {
+      return FailWith(absl::InternalError(absl::StrFormat("--json: cannot write '%s'", *json)));
+    }
+  }
+  return 0;
+}
+
+}  // namespace
+}  // namespace p2a::agent
+
+int main(int argc, char** argv) {
+  p2a::InitLogging();
+  return p2a::agent::Run(std::vector<std::string>(argv + 1, argv + argc));
+}
