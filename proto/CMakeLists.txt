@@ -6,6 +6,7 @@ set(p2a_proto_files
   point2act/v1/grounding.proto
   point2act/v1/pointing.proto
   point2act/v1/pointing_proxy_config.proto
+  point2act/v1/agent.proto
 )
 
 add_library(p2a_proto ${p2a_proto_files})
@@ -21,6 +22,7 @@ target_compile_options(p2a_proto PRIVATE -w)
 set(p2a_service_files
   point2act/v1/grounding.proto
   point2act/v1/pointing.proto
+  point2act/v1/agent.proto
 )
 add_library(p2a_grpc ${p2a_service_files})
 target_link_libraries(p2a_grpc PUBLIC p2a_proto gRPC::grpc++)

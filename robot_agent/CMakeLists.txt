@@ -18,7 +18,7 @@ else()
 endif()
 
 # The agent: scan, stream to the grounding server, execute.
-add_library(p2a_agent agent.cc)
+add_library(p2a_agent agent.cc agent_service.cc)
 target_link_libraries(p2a_agent PUBLIC p2a_agent_hw p2a_client p2a_scan_planner)
 
 p2a_test(agent_test SOURCES agent_hw_test.cc LIBS p2a_agent_hw)

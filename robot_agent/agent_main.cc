@@ -1,10 +1,13 @@
 // p2a-agent: the robot agent's one-shot command line. Scans the scene with the wrist camera,
 // streams each view to the grounding server as it is captured, and executes the best grasp.
 #include <google/protobuf/util/json_util.h>
+#include <pthread.h>
+#include <signal.h>
 
 #include <cstdio>
 #include <fstream>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "absl/strings/str_format.h"
@@ -12,6 +15,7 @@
 #include "common/util/arg_parser.h"
 #include "common/util/logging.h"
 #include "robot_agent/agent.h"
+#include "robot_agent/agent_service.h"
 #include "robot_agent/arm/sim_arm.h"
 #include "robot_agent/camera/sim_camera.h"
 #include "sim/scan_planner.h"
@@ -62,6 +66,18 @@ void PrintReport(const TaskReport& report) {
   std::printf("task total %.2f s\n", report.total_s);
 }
 
+// SIGINT and SIGTERM, blocked in every thread so that one thread can wait for them.
+sigset_t& StopSignals() {
+  static sigset_t set = [] {
+    sigset_t s;
+    sigemptyset(&s);
+    sigaddset(&s, SIGINT);
+    sigaddset(&s, SIGTERM);
+    return s;
+  }();
+  return set;
+}
+
 int Run(const std::vector<std::string>& args) {
   ArgParser parser(
       "p2a-agent --server HOST:PORT --prompt TEXT [options]",
@@ -80,12 +96,17 @@ int Run(const std::vector<std::string>& args) {
   parser.AddOption("time-scale", "simulated arm: real seconds per simulated second", "1");
   parser.AddOption("width", "simulated camera image width (16:9)", "640");
   parser.AddOption("json", "write the grounding result here (JSON)", std::nullopt);
+  parser.AddOption("serve", "serve the Agent gRPC service on this address instead of one task",
+                   std::nullopt);
   parser.AddFlag("no-execute", "ground only; do not move to the grasp");
   parser.AddFlag("clean-depth", "simulated camera without RealSense-like depth noise");
   int code;
   if (!parser.ParseOrExit(args, &code)) return code;
-  if (!parser.option("prompt")) {
-    return FailWith(absl::InvalidArgumentError("--prompt is required"));
+  const std::optional<std::string> serve = parser.option("serve");
+  // Before any thread starts, so that all inherit the mask and only the stopper sees them.
+  if (serve) pthread_sigmask(SIG_BLOCK, &StopSignals(), nullptr);
+  if (!parser.option("prompt") && !serve) {
+    return FailWith(absl::InvalidArgumentError("--prompt is required (or --serve ADDR)"));
   }
   if (*parser.option("camera") != "sim" || *parser.option("arm") != "sim") {
     return FailWith(absl::UnimplementedError(
@@ -128,7 +149,7 @@ int Run(const std::vector<std::string>& args) {
   TaskSpec task;
   task.views = *views;
   task.execute = !parser.flag("no-execute");
-  task.config.add_prompts(*parser.option("prompt"));
+  if (std::optional<std::string> prompt = parser.option("prompt")) task.config.add_prompts(*prompt);
   if (std::optional<std::string> also = parser.option("also")) task.config.add_prompts(*also);
   task.config.set_mode(*mode);
   task.config.set_simulated_scene(scenario->name());
@@ -144,6 +165,20 @@ int Run(const std::vector<std::string>& args) {
   std::printf("agent: %s, %s, server %s\n", camera.Describe().c_str(), arm.Describe().c_str(),
               parser.option("server")->c_str());
   RobotAgent agent(&camera, &arm, X_FC, client::ConnectToServer(*parser.option("server")));
+  if (serve) {
+    absl::StatusOr<std::unique_ptr<AgentServer>> server = AgentServer::Start(*serve, &agent, task);
+    if (!server.ok()) return FailWith(server.status());
+    std::printf("agent: serving point2act.v1.Agent on port %d (Ctrl-C stops)\n", (*server)->port());
+    std::fflush(stdout);
+    std::thread stopper([&] {
+      int signal = 0;
+      sigwait(&StopSignals(), &signal);
+      (*server)->Shutdown();
+    });
+    (*server)->Wait();
+    stopper.join();
+    return 0;
+  }
   TaskCallbacks callbacks;
   callbacks.on_progress = [](const std::string& line) { std::printf("%s\n", line.c_str()); };
   callbacks.on_event = [](const v1::GroundEvent& event) {
