@@ -31,10 +31,11 @@ class CpuTsdfFusion final : public TsdfFusion {
     kept.X_CW = frame.X_CW;
     const FrameView view{kept.depth.data(), frame.color_bgr, kept.camera, kept.X_CW};
     kept.blocks = FindActiveBlocks(view);
-    ForVoxels(view, kept.blocks, [&](int64_t index, Vec3f p_C) {
-      IntegrateGeometryVoxel(spec_, view, index, p_C, data_.tsdf.data(), data_.weight.data(),
-                             data_.color_bgra.data());
-    });
+    ForVoxels(view, kept.blocks,
+              [spec = spec_, view, tsdf = data_.tsdf.data(), weight = data_.weight.data(),
+               color = data_.color_bgra.data()](int64_t index, Vec3f p_C) {
+                IntegrateGeometryVoxel(spec, view, index, p_C, tsdf, weight, color);
+              });
     frames_.push_back(std::move(kept));
     return frames() - 1;
   }
@@ -45,9 +46,10 @@ class CpuTsdfFusion final : public TsdfFusion {
     const FrameView view{f.depth.data(), nullptr, f.camera, f.X_CW};
     float* relevancy = data_.relevancy[channel].data();
     float* weight = data_.relevancy_weight[channel].data();
-    ForVoxels(view, f.blocks, [&](int64_t index, Vec3f p_C) {
-      IntegrateRelevancyVoxel(spec_, view, mask, index, p_C, relevancy, weight);
-    });
+    ForVoxels(view, f.blocks,
+              [spec = spec_, view, mask, relevancy, weight](int64_t index, Vec3f p_C) {
+                IntegrateRelevancyVoxel(spec, view, mask, index, p_C, relevancy, weight);
+              });
     return true;
   }
 
@@ -77,14 +79,16 @@ class CpuTsdfFusion final : public TsdfFusion {
     const int stride = MarkStride(spec_, view);
     const int rows = (view.camera.height + stride - 1) / stride;
     std::vector<std::vector<int>> found(Threads());
-    ParallelFor(rows, 4, [&](int thread, size_t row) {
-      const int v = static_cast<int>(row) * stride;
-      for (int u = 0; u < view.camera.width; u += stride) {
-        MarkBandBlocks(spec_, view, X_WC, u, v, [&](int b) {
-          if (std::atomic_ref<uint8_t>(marked_[b]).exchange(1, std::memory_order_relaxed) == 0) {
-            found[thread].push_back(b);
-          }
-        });
+    ParallelForChunks(rows, 4, [&](int thread, size_t begin, size_t end) {
+      for (size_t row = begin; row < end; ++row) {
+        const int v = static_cast<int>(row) * stride;
+        for (int u = 0; u < view.camera.width; u += stride) {
+          MarkBandBlocks(spec_, view, X_WC, u, v, [&](int b) {
+            if (std::atomic_ref<uint8_t>(marked_[b]).exchange(1, std::memory_order_relaxed) == 0) {
+              found[thread].push_back(b);
+            }
+          });
+        }
       }
     });
     std::vector<int> active;
@@ -94,16 +98,23 @@ class CpuTsdfFusion final : public TsdfFusion {
     return active;
   }
 
-  // Calls fn(index, p_C) for every voxel of `blocks`, in parallel over blocks.
+  // Calls fn(index, p_C) for every voxel of `blocks`, in parallel over blocks. Each chunk works on
+  // its own copy of fn, whose captured parameters the compiler then knows no voxel store can
+  // change: otherwise every float store forces them to be reloaded.
   template <typename VoxelFn>
-  void ForVoxels(const FrameView& view, const std::vector<int>& blocks, VoxelFn fn) {
-    ParallelFor(blocks.size(), 16, [&](int, size_t i) {
-      const int b = blocks[i];
-      const BlockInCamera block = BlockToCamera(spec_, view.X_CW, b);
-      int64_t index = static_cast<int64_t>(b) * kBlockVoxels;
-      for (int z = 0; z < kBlockSide; ++z) {
-        for (int y = 0; y < kBlockSide; ++y) {
-          for (int x = 0; x < kBlockSide; ++x) fn(index++, VoxelInCamera(block, x, y, z));
+  void ForVoxels(const FrameView& view, const std::vector<int>& blocks, const VoxelFn& fn) {
+    ParallelForChunks(blocks.size(), 16, [&](int, size_t begin, size_t end) {
+      const VoxelFn local = fn;
+      const VolumeSpec spec = spec_;
+      const Pose34f X_CW = view.X_CW;
+      for (size_t i = begin; i < end; ++i) {
+        const int b = blocks[i];
+        const BlockInCamera block = BlockToCamera(spec, X_CW, b);
+        int64_t index = static_cast<int64_t>(b) * kBlockVoxels;
+        for (int z = 0; z < kBlockSide; ++z) {
+          for (int y = 0; y < kBlockSide; ++y) {
+            for (int x = 0; x < kBlockSide; ++x) local(index++, VoxelInCamera(block, x, y, z));
+          }
         }
       }
     });
@@ -113,15 +124,14 @@ class CpuTsdfFusion final : public TsdfFusion {
     return std::clamp(static_cast<int>(std::thread::hardware_concurrency()), 1, 16);
   }
 
-  // fn(thread, i) for i in [0, n) on Threads() threads, `chunk` items per grab: few atomics,
-  // still balanced.
+  // fn(thread, begin, end) over [0, n) in chunks of `chunk` items on Threads() threads: few
+  // atomics, still balanced.
   template <typename Fn>
-  static void ParallelFor(size_t n, size_t chunk, Fn fn) {
+  static void ParallelForChunks(size_t n, size_t chunk, Fn fn) {
     std::atomic<size_t> next{0};
     auto worker = [&](int thread) {
       for (size_t begin; (begin = next.fetch_add(chunk)) < n;) {
-        const size_t end = std::min(n, begin + chunk);
-        for (size_t i = begin; i < end; ++i) fn(thread, i);
+        fn(thread, begin, std::min(n, begin + chunk));
       }
     };
     std::vector<std::thread> pool;
