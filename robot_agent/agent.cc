@@ -72,6 +72,13 @@ absl::StatusOr<TaskReport> RobotAgent::RunTask(const TaskSpec& task,
                                                  report.result.session_id(),
                                                  task.config.prompts(0)));
     }
+    const double relevancy = report.result.grasps(0).relevancy();
+    if (relevancy < task.min_grasp_relevancy) {
+      return absl::NotFoundError(absl::StrFormat(
+          "session %s: the best grasp has relevancy %.2f (< %.2f): nothing graspable on '%s'",
+          report.result.session_id(), relevancy, task.min_grasp_relevancy,
+          task.config.prompts(0)));
+    }
     absl::StatusOr<GraspTargets> grasp = GraspTargetsFromProto(report.result.grasps(0));
     if (!grasp.ok()) return grasp.status();
     progress("grasp: executing the best grasp");
