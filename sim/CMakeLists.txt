@@ -28,9 +28,17 @@ add_library(p2a_sim
 )
 target_link_libraries(p2a_sim PUBLIC p2a_common p2a_proto p2a_scan_planner opencv_core)
 
+# The lift check (MuJoCo); absent when MuJoCo is, and p2a-sim then has no lift command.
+add_subdirectory(physics)
+
 add_executable(p2a-sim tools/p2a_sim_main.cc tools/contact_sheet.cc tools/render_dataset.cc)
 target_link_libraries(p2a-sim PRIVATE p2a_sim opencv_imgproc opencv_imgcodecs
                                       nlohmann_json::nlohmann_json)
+if(TARGET p2a_physics)
+  target_sources(p2a-sim PRIVATE tools/lift_command.cc)
+  target_link_libraries(p2a-sim PRIVATE p2a_physics p2a_api_convert)
+  target_compile_definitions(p2a-sim PRIVATE P2A_WITH_PHYSICS)
+endif()
 
 p2a_test(sim_test
   SOURCES primitives_test.cc renderer_test.cc scene_test.cc scan_planner_test.cc

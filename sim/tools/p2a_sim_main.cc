@@ -1,6 +1,6 @@
 // p2a-sim: the simulated world from the command line: list the scenario library, render a
-// scenario's scan to a data set folder with a contact sheet of the oracle's answers, and ask the
-// oracle one prompt.
+// scenario's scan to a data set folder with a contact sheet of the oracle's answers, ask the
+// oracle one prompt, and check a grasp by lifting in MuJoCo.
 #include <cstdio>
 #include <filesystem>
 #include <opencv2/imgcodecs.hpp>
@@ -15,6 +15,9 @@
 #include "sim/scenario.h"
 #include "sim/tools/contact_sheet.h"
 #include "sim/tools/render_dataset.h"
+#ifdef P2A_WITH_PHYSICS
+#include "sim/tools/lift_command.h"
+#endif
 
 namespace p2a::sim {
 namespace {
@@ -24,7 +27,11 @@ constexpr char kUsage[] =
     "commands:\n"
     "  list     the built-in scenarios and their prompts\n"
     "  render   render a scenario's scan to a data set folder (p2a-sim render --help)\n"
-    "  ask      ask the oracle MLLM one prompt in each scan view (p2a-sim ask --help)\n";
+    "  ask      ask the oracle MLLM one prompt in each scan view (p2a-sim ask --help)\n"
+#ifdef P2A_WITH_PHYSICS
+    "  lift     execute a grasp in MuJoCo and say whether it lifts (p2a-sim lift --help)\n"
+#endif
+    ;
 
 int List(const std::vector<std::string>& args) {
   ArgParser parser("p2a-sim list", "Lists the built-in scenarios, each with its prompts.");
@@ -190,6 +197,9 @@ int main(int argc, char** argv) {
   if (args[0] == "list") return p2a::sim::List(rest);
   if (args[0] == "render") return p2a::sim::Render(rest);
   if (args[0] == "ask") return p2a::sim::Ask(rest);
+#ifdef P2A_WITH_PHYSICS
+  if (args[0] == "lift") return p2a::sim::Lift(rest);
+#endif
   std::fprintf(stderr, "error: unknown command '%s'\n\n%s", args[0].c_str(), p2a::sim::kUsage);
   return 2;
 }

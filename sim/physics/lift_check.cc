@@ -1,0 +1,425 @@
+#include "sim/physics/lift_check.h"
+
+#include <mujoco/mujoco.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstring>
+#include <memory>
+#include <mutex>
+#include <set>
+
+#include "absl/status/status.h"
+#include "absl/strings/numbers.h"
+#include "absl/strings/str_format.h"
+#include "absl/strings/str_join.h"
+#include "common/util/logging.h"
+#include "sim/physics/mjcf_scene.h"
+
+namespace p2a::sim {
+namespace {
+
+using Eigen::Vector3d;
+using Clock = std::chrono::steady_clock;
+
+// The phases' timing (simulated seconds) and speeds. The approach and lift speeds are a careful
+// robot's; the settle lets objects placed by hand come to rest on the table before anything
+// moves, so that their rise is measured from where they lie.
+constexpr double kSettleS = 0.1;
+constexpr double kApproachSpeed = 0.25;  // m/s
+constexpr double kDwellS = 0.08;         // after the approach, for the hand to catch up
+constexpr double kLiftSpeed = 0.25;      // m/s
+constexpr double kHoldS = 0.2;           // after the lift, holding the object up
+constexpr double kSqueezeS = 0.06;       // after the fingers stop, for the grip to settle
+// The fingers have stopped when both move slower than this for kStillSteps steps.
+constexpr double kStillSpeed = 0.002;  // m/s
+constexpr int kStillSteps = 10;
+// A hand this far behind its commanded approach was blocked by something.
+constexpr double kBlockedM = 0.005;
+// At the pre-grasp, an overlap deeper than this is a collision (shallower is rounding).
+constexpr double kStartOverlapM = 0.001;
+// During the lift, the fingers touching no object for this long means it fell out.
+constexpr double kDroppedS = 0.05;
+
+double Seconds(Clock::time_point since) {
+  return std::chrono::duration<double>(Clock::now() - since).count();
+}
+
+absl::Status InvalidField(std::string_view field, const std::string& problem) {
+  return absl::InvalidArgumentError(absl::StrFormat("%s %s", field, problem));
+}
+
+absl::Status Validate(const GraspPose& grasp, const LiftOptions& options) {
+  const Vector3d& t = grasp.X_WG.translation();
+  if (!t.allFinite()) {
+    return InvalidField("grasp.X_WG.translation",
+                        absl::StrFormat("must be finite, got (%g, %g, %g)", t.x(), t.y(), t.z()));
+  }
+  const Eigen::Matrix3d& r = grasp.X_WG.rotation();
+  const double orthogonality = (r.transpose() * r - Eigen::Matrix3d::Identity()).norm();
+  if (!r.allFinite() || !(orthogonality < 1e-6) || !(r.determinant() > 0)) {
+    return InvalidField("grasp.X_WG.rotation",
+                        absl::StrFormat("must be a rotation, got |R^T R - I| = %g, det(R) = %g",
+                                        orthogonality, r.determinant()));
+  }
+  if (!(grasp.width > 0 && grasp.width <= kFrankaMaxOpening)) {
+    return InvalidField("grasp.width", absl::StrFormat("must lie in (0, %g] m, got %g",
+                                                       kFrankaMaxOpening, grasp.width));
+  }
+  for (auto [field, value, low, high] :
+       {std::tuple{"options.pre_grasp_distance_m", options.pre_grasp_distance_m, 0.0, 1.0},
+        std::tuple{"options.lift_height_m", options.lift_height_m, 0.0, 1.0},
+        std::tuple{"options.success_rise_m", options.success_rise_m, 0.0, 1.0},
+        std::tuple{"options.grasp_force_n", options.grasp_force_n, 0.0, 1000.0},
+        std::tuple{"options.timestep_s", options.timestep_s, 0.0, 0.01}}) {
+    if (!(value > low && value <= high)) {
+      return InvalidField(field, absl::StrFormat("must lie in (%g, %g], got %g", low, high, value));
+    }
+  }
+  return absl::OkStatus();
+}
+
+// MuJoCo's default warning handler prints to stdout and appends to MUJOCO_LOG.TXT in the working
+// directory; ours goes to the log. (Its error handler stays: MuJoCo's errors do not return.)
+void RouteMujocoWarnings() {
+  static std::once_flag once;
+  std::call_once(once, [] {
+    mju_user_warning = [](const char* message) { spdlog::warn("MuJoCo: {}", message); };
+  });
+}
+
+struct ModelDeleter {
+  void operator()(mjModel* m) const { mj_deleteModel(m); }
+};
+struct DataDeleter {
+  void operator()(mjData* d) const { mj_deleteData(d); }
+};
+using ModelPtr = std::unique_ptr<mjModel, ModelDeleter>;
+using DataPtr = std::unique_ptr<mjData, DataDeleter>;
+
+// Compiles MJCF text through a virtual file: no file touches the disk.
+absl::StatusOr<ModelPtr> LoadModel(const std::string& xml) {
+  // The XML parser keeps global state ("the last XML model"): one load at a time.
+  static std::mutex parser_mutex;
+  constexpr char kFileName[] = "lift_check.xml";
+  auto vfs = std::make_unique<mjVFS>();  // about 2 MB of file name slots: not for the stack
+  mj_defaultVFS(vfs.get());
+  if (mj_makeEmptyFileVFS(vfs.get(), kFileName, static_cast<int>(xml.size())) != 0) {
+    return absl::InternalError("cannot make MuJoCo's virtual model file");
+  }
+  const int index = mj_findFileVFS(vfs.get(), kFileName);
+  std::memcpy(vfs->filedata[index], xml.data(), xml.size());
+  char error[1000] = "";
+  mjModel* model;
+  {
+    std::lock_guard<std::mutex> lock(parser_mutex);
+    model = mj_loadXML(kFileName, vfs.get(), error, sizeof(error));
+  }
+  mj_deleteVFS(vfs.get());
+  if (model == nullptr) {
+    return absl::InternalError(absl::StrFormat("MuJoCo rejected the lift model: %s", error));
+  }
+  return ModelPtr(model);
+}
+
+// The grasp run on a compiled model: the robot agent's motion, step by step.
+class LiftRun {
+ public:
+  LiftRun(const SceneModel& scene, const GraspPose& grasp, const LiftOptions& options, mjModel* m,
+          mjData* d)
+      : scene_(scene), grasp_(grasp), options_(options), m_(m), d_(d) {
+    geom_label_.assign(m->ngeom, 0);
+    geom_finger_.assign(m->ngeom, -1);
+    for (int g = 0; g < m->ngeom; ++g) {
+      const char* name = mj_id2name(m, mjOBJ_GEOM, g);
+      const std::string_view n = name ? name : "";
+      int label = 0;
+      if (n == mjcf::kTableGeom) {
+        label = 1;
+      } else if (n.starts_with("part_")) {
+        const std::string_view rest = n.substr(5, n.find('_', 5) - 5);
+        absl::SimpleAtoi(absl::string_view(rest.data(), rest.size()), &label);
+      }
+      geom_label_[g] = label;
+    }
+    for (int side = 0; side < 2; ++side) {
+      const int body = mj_name2id(m, mjOBJ_BODY, std::string(mjcf::kFingerBodies[side]).c_str());
+      for (int g = 0; g < m->ngeom; ++g) {
+        if (m->geom_bodyid[g] == body) geom_finger_[g] = side;
+      }
+      const int joint = mj_name2id(m, mjOBJ_JOINT, std::string(mjcf::kFingerJoints[side]).c_str());
+      finger_qpos_[side] = m->jnt_qposadr[joint];
+      finger_dof_[side] = m->jnt_dofadr[joint];
+    }
+    hand_body_ = mj_name2id(m, mjOBJ_BODY, std::string(mjcf::kHandBody).c_str());
+    for (int axis = 0; axis < 3; ++axis) {
+      const int joint = mj_name2id(m, mjOBJ_JOINT, std::string(mjcf::kHandJoints[axis]).c_str());
+      hand_qpos_[axis] = m->jnt_qposadr[joint];
+      if (axis == 2) hand_dof_z_ = m->jnt_dofadr[joint];
+    }
+    object_body_.assign(scene.objects().size(), -1);
+    for (size_t oi = 1; oi < scene.objects().size(); ++oi) {
+      object_body_[oi] =
+          mj_name2id(m, mjOBJ_BODY, mjcf::ObjectBodyName(static_cast<int>(oi)).c_str());
+    }
+  }
+
+  LiftOutcome Run() {
+    const double opening = grasp_.width;
+    for (int side = 0; side < 2; ++side) {
+      d_->qpos[finger_qpos_[side]] = 0.5 * opening;
+      d_->ctrl[3 + side] = 0.5 * opening;
+    }
+    // The arm carries the gripper's weight: the hand's servos need not.
+    d_->qfrc_applied[hand_dof_z_] = m_->body_subtreemass[hand_body_] * -m_->opt.gravity[2];
+    mj_forward(m_, d_);
+    if (std::string what = StartOverlap(); !what.empty()) {
+      return Finish(LiftFailure::kCollision, "at the pre-grasp the gripper overlaps " + what);
+    }
+    Hold(kSettleS);
+    std::vector<double> start_z(object_body_.size(), 0);
+    for (size_t oi = 1; oi < object_body_.size(); ++oi) {
+      start_z[oi] = d_->xipos[3 * object_body_[oi] + 2];
+    }
+
+    // Approach along G's x from the pre-grasp to the grasp.
+    const Vector3d approach_W = grasp_.X_WG.rotation().col(0);
+    const Vector3d grasp_offset = options_.pre_grasp_distance_m * approach_W;
+    recording_ = &approach_touched_;
+    MoveHand(Vector3d::Zero(), grasp_offset, kApproachSpeed);
+    Hold(kDwellS);
+    const double behind = (HandOffset() - grasp_offset).norm();
+    if (behind > kBlockedM) {
+      return Finish(LiftFailure::kCollision,
+                    absl::StrFormat("the gripper was blocked %.1f mm short of the grasp by %s",
+                                    1e3 * behind, LabelList(approach_touched_)));
+    }
+
+    // Close at full force (the servos' targets lie beyond closed, so they saturate) until both
+    // fingers stop.
+    recording_ = &touched_;
+    for (int side = 0; side < 2; ++side) d_->ctrl[3 + side] = -mjcf::kFingerTravel;
+    const int max_close_steps = StepsFor(opening / 2 / mjcf::kFingerCloseSpeed + 0.2);
+    const int min_close_steps = 2 * kStillSteps;
+    for (int step = 0, still = 0;
+         step < max_close_steps && (step < min_close_steps || still < kStillSteps); ++step) {
+      Step();
+      const bool moving = std::abs(d_->qvel[finger_dof_[0]]) > kStillSpeed ||
+                          std::abs(d_->qvel[finger_dof_[1]]) > kStillSpeed;
+      still = moving ? 0 : still + 1;
+    }
+    Hold(kSqueezeS);
+    if (FingerObjects().empty()) {
+      return Finish(LiftFailure::kNoContact,
+                    touched_.empty()
+                        ? "the fingers closed on nothing"
+                        : "the fingers closed on " + LabelList(touched_) + " and no object");
+    }
+
+    // Lift straight up, then hold; stop early once nothing is between the fingers.
+    const Vector3d lifted = grasp_offset + Vector3d(0, 0, options_.lift_height_m);
+    const int lift_steps = StepsFor(options_.lift_height_m / kLiftSpeed);
+    const int hold_steps = StepsFor(kHoldS);
+    int empty_steps = 0;
+    for (int step = 0; step < lift_steps + hold_steps; ++step) {
+      const double s = std::min(1.0, static_cast<double>(step + 1) / lift_steps);
+      SetHandTarget(grasp_offset + s * (lifted - grasp_offset));
+      Step();
+      empty_steps = FingerObjects().empty() ? empty_steps + 1 : 0;
+      if (empty_steps * options_.timestep_s >= kDroppedS) break;
+    }
+
+    // The grasped object: the one the fingers touched that rose most.
+    std::set<int> touched_objects;
+    for (int label : touched_) {
+      const int oi = scene_.PartOfLabel(label).object_index;
+      if (oi > 0) touched_objects.insert(oi);
+    }
+    for (int oi : touched_objects) {
+      const double rise = d_->xipos[3 * object_body_[oi] + 2] - start_z[oi];
+      if (outcome_.object_index < 0 || rise > outcome_.rise_m) {
+        outcome_.object_index = oi;
+        outcome_.rise_m = rise;
+      }
+    }
+    if (outcome_.object_index < 0) {
+      return Finish(LiftFailure::kNoContact, "the fingers touched no object");
+    }
+    outcome_.object_name = scene_.objects()[outcome_.object_index].name;
+    const std::set<int> held = FingerObjects(/*both_fingers=*/true);
+    const bool between = held.contains(outcome_.object_index);
+    if (outcome_.rise_m > options_.success_rise_m && between) {
+      outcome_.success = true;
+      return Finish(
+          LiftFailure::kNone,
+          absl::StrFormat("lifted %s by %.1f cm", outcome_.object_name, 100 * outcome_.rise_m));
+    }
+    return Finish(
+        LiftFailure::kSlipped,
+        absl::StrFormat("%s rose %.1f cm (needs more than %.1f cm) and is %s the "
+                        "fingers",
+                        outcome_.object_name, 100 * outcome_.rise_m, 100 * options_.success_rise_m,
+                        between ? "still between" : "no longer between"));
+  }
+
+ private:
+  int StepsFor(double seconds) const {
+    return std::max(1, static_cast<int>(std::ceil(seconds / options_.timestep_s)));
+  }
+
+  Vector3d HandOffset() const {
+    return Vector3d(d_->qpos[hand_qpos_[0]], d_->qpos[hand_qpos_[1]], d_->qpos[hand_qpos_[2]]);
+  }
+
+  void SetHandTarget(const Vector3d& offset_W) {
+    for (int axis = 0; axis < 3; ++axis) d_->ctrl[axis] = offset_W[axis];
+  }
+
+  void Step() {
+    mj_step(m_, d_);
+    simulated_steps_++;
+    if (recording_ == nullptr) return;
+    // On the approach anything of the gripper counts; after it, what the fingers touch.
+    const bool fingers_only = recording_ == &touched_;
+    for (int i = 0; i < d_->ncon; ++i) {
+      const mjContact& c = d_->contact[i];
+      for (auto [mine, other] : {std::pair{c.geom1, c.geom2}, std::pair{c.geom2, c.geom1}}) {
+        const bool counts = fingers_only ? geom_finger_[mine] >= 0 : IsGripper(mine);
+        if (counts && geom_label_[other] > 0) recording_->insert(geom_label_[other]);
+      }
+    }
+  }
+
+  void Hold(double seconds) {
+    for (int i = StepsFor(seconds); i > 0; --i) Step();
+  }
+
+  void MoveHand(const Vector3d& from, const Vector3d& to, double speed) {
+    const int steps = StepsFor((to - from).norm() / speed);
+    for (int step = 1; step <= steps; ++step) {
+      SetHandTarget(from + (static_cast<double>(step) / steps) * (to - from));
+      Step();
+    }
+  }
+
+  bool IsGripper(int geom) const { return m_->body_rootid[m_->geom_bodyid[geom]] == hand_body_; }
+
+  // Objects (indices) in contact with a finger now, or with both fingers.
+  std::set<int> FingerObjects(bool both_fingers = false) const {
+    std::set<int> touching[2];
+    for (int i = 0; i < d_->ncon; ++i) {
+      const mjContact& c = d_->contact[i];
+      for (auto [mine, other] : {std::pair{c.geom1, c.geom2}, std::pair{c.geom2, c.geom1}}) {
+        if (geom_finger_[mine] < 0 || geom_label_[other] <= 1) continue;
+        touching[geom_finger_[mine]].insert(scene_.PartOfLabel(geom_label_[other]).object_index);
+      }
+    }
+    if (!both_fingers) {
+      touching[0].insert(touching[1].begin(), touching[1].end());
+      return touching[0];
+    }
+    std::set<int> both;
+    for (int oi : touching[0]) {
+      if (touching[1].contains(oi)) both.insert(oi);
+    }
+    return both;
+  }
+
+  // What the gripper overlaps deeper than kStartOverlapM, as part names; "" when nothing.
+  std::string StartOverlap() const {
+    std::set<int> labels;
+    for (int i = 0; i < d_->ncon; ++i) {
+      const mjContact& c = d_->contact[i];
+      if (c.dist > -kStartOverlapM) continue;
+      if (IsGripper(c.geom1)) labels.insert(geom_label_[c.geom2]);
+      if (IsGripper(c.geom2)) labels.insert(geom_label_[c.geom1]);
+    }
+    return labels.empty() ? "" : LabelList(labels);
+  }
+
+  std::string LabelList(const std::set<int>& labels) const {
+    if (labels.empty()) return "nothing";
+    std::vector<std::string> names;
+    for (int label : labels) names.push_back(scene_.LabelName(label));
+    return absl::StrJoin(names, ", ");
+  }
+
+  LiftOutcome Finish(LiftFailure failure, std::string detail) {
+    outcome_.approach_touched_labels.assign(approach_touched_.begin(), approach_touched_.end());
+    outcome_.touched_labels.assign(touched_.begin(), touched_.end());
+    outcome_.failure = failure;
+    outcome_.detail = std::move(detail);
+    outcome_.simulated_s = simulated_steps_ * options_.timestep_s;
+    return outcome_;
+  }
+
+  const SceneModel& scene_;
+  const GraspPose& grasp_;
+  const LiftOptions& options_;
+  mjModel* m_;
+  mjData* d_;
+  std::vector<int> geom_label_;   // part label of each geom; 0 for the gripper's
+  std::vector<int> geom_finger_;  // 0 left, 1 right finger, -1 neither
+  int finger_qpos_[2] = {0, 0};
+  int finger_dof_[2] = {0, 0};
+  int hand_qpos_[3] = {0, 0, 0};
+  int hand_dof_z_ = 0;
+  int hand_body_ = 0;
+  std::vector<int> object_body_;  // body id of each scene object; -1 for the table
+  // Part labels the gripper touched on the approach, and the fingers after it; recording_
+  // points at the set of the phase under way (none while settling).
+  std::set<int> approach_touched_;
+  std::set<int> touched_;
+  std::set<int>* recording_ = nullptr;
+  int simulated_steps_ = 0;
+  LiftOutcome outcome_;
+};
+
+}  // namespace
+
+std::string_view LiftFailureName(LiftFailure failure) {
+  switch (failure) {
+    case LiftFailure::kNone:
+      return "none";
+    case LiftFailure::kCollision:
+      return "collision";
+    case LiftFailure::kNoContact:
+      return "no_contact";
+    case LiftFailure::kSlipped:
+      return "slipped";
+  }
+  return "unknown";
+}
+
+absl::StatusOr<LiftOutcome> CheckLift(const SceneModel& scene, const GraspPose& grasp,
+                                      const LiftOptions& options) {
+  if (absl::Status s = Validate(grasp, options); !s.ok()) return s;
+  RouteMujocoWarnings();
+  const Clock::time_point build_start = Clock::now();
+  const RigidTransform X_WG_pregrasp =
+      RigidTransform::FromTranslation(-options.pre_grasp_distance_m *
+                                      grasp.X_WG.rotation().col(0)) *
+      grasp.X_WG;
+  absl::StatusOr<ModelPtr> model = LoadModel(mjcf::BuildLiftMjcf(scene, X_WG_pregrasp, options));
+  if (!model.ok()) return model.status();
+  DataPtr data(mj_makeData(model->get()));
+  const double build_s = Seconds(build_start);
+
+  const Clock::time_point simulate_start = Clock::now();
+  LiftOutcome outcome = LiftRun(scene, grasp, options, model->get(), data.get()).Run();
+  outcome.build_s = build_s;
+  outcome.simulate_s = Seconds(simulate_start);
+  for (int w :
+       {mjWARN_BADQACC, mjWARN_BADQVEL, mjWARN_BADQPOS, mjWARN_CONTACTFULL, mjWARN_CNSTRFULL}) {
+    if (data->warning[w].number > 0) {
+      return absl::InternalError(absl::StrFormat(
+          "MuJoCo warned (%d, %d times) while lifting in scene \"%s\": the outcome is not "
+          "trustworthy",
+          w, data->warning[w].number, scene.name()));
+    }
+  }
+  return outcome;
+}
+
+}  // namespace p2a::sim
