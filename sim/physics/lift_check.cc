@@ -39,6 +39,9 @@ constexpr int kStillSteps = 10;
 constexpr double kBlockedM = 0.005;
 // At the pre-grasp, an overlap deeper than this is a collision (shallower is rounding).
 constexpr double kStartOverlapM = 0.001;
+// Objects that overlap deeper than this where the scene puts them are nested (not resting on
+// each other, which rounding in scene files leaves at well under a millimetre).
+constexpr double kNestedOverlapM = 0.002;
 // During the lift, the fingers touching no object for this long means it fell out.
 constexpr double kDroppedS = 0.05;
 
@@ -50,7 +53,7 @@ absl::Status InvalidField(std::string_view field, const std::string& problem) {
   return absl::InvalidArgumentError(absl::StrFormat("%s %s", field, problem));
 }
 
-absl::Status Validate(const GraspPose& grasp, const LiftOptions& options) {
+absl::Status ValidateGrasp(const GraspPose& grasp) {
   const Vector3d& t = grasp.X_WG.translation();
   if (!t.allFinite()) {
     return InvalidField("grasp.X_WG.translation",
@@ -67,6 +70,10 @@ absl::Status Validate(const GraspPose& grasp, const LiftOptions& options) {
     return InvalidField("grasp.width", absl::StrFormat("must lie in (0, %g] m, got %g",
                                                        kFrankaMaxOpening, grasp.width));
   }
+  return absl::OkStatus();
+}
+
+absl::Status ValidateOptions(const LiftOptions& options) {
   for (auto [field, value, low, high] :
        {std::tuple{"options.pre_grasp_distance_m", options.pre_grasp_distance_m, 0.0, 1.0},
         std::tuple{"options.lift_height_m", options.lift_height_m, 0.0, 1.0},
@@ -123,64 +130,104 @@ absl::StatusOr<ModelPtr> LoadModel(const std::string& xml) {
   return ModelPtr(model);
 }
 
+// Where the run finds things in the compiled model.
+struct ModelIndex {
+  std::vector<int> geom_label;   // part label of each geom; 0 for the gripper's
+  std::vector<int> geom_finger;  // 0 left, 1 right finger, -1 neither
+  std::vector<int> object_body;  // body id of each scene object; -1 for the table
+  int finger_qpos[2] = {0, 0};
+  int finger_dof[2] = {0, 0};
+  int hand_qpos[3] = {0, 0, 0};
+  int hand_dof_z = 0;
+  int carriage_body = 0;  // the root of the gripper's bodies
+  int hand_body = 0;
+};
+
+int Id(const mjModel* m, mjtObj type, std::string_view name) {
+  return mj_name2id(m, type, std::string(name).c_str());
+}
+
+ModelIndex IndexModel(const SceneModel& scene, const mjModel* m) {
+  ModelIndex ix;
+  ix.geom_label.assign(m->ngeom, 0);
+  ix.geom_finger.assign(m->ngeom, -1);
+  for (int g = 0; g < m->ngeom; ++g) {
+    const char* name = mj_id2name(m, mjOBJ_GEOM, g);
+    const std::string_view n = name ? name : "";
+    if (n == mjcf::kTableGeom) {
+      ix.geom_label[g] = 1;
+    } else if (n.starts_with("part_")) {
+      const std::string_view label = n.substr(5, n.find('_', 5) - 5);
+      absl::SimpleAtoi(absl::string_view(label.data(), label.size()), &ix.geom_label[g]);
+    }
+  }
+  for (int side = 0; side < 2; ++side) {
+    const int body = Id(m, mjOBJ_BODY, mjcf::kFingerBodies[side]);
+    for (int g = 0; g < m->ngeom; ++g) {
+      if (m->geom_bodyid[g] == body) ix.geom_finger[g] = side;
+    }
+    const int joint = Id(m, mjOBJ_JOINT, mjcf::kFingerJoints[side]);
+    ix.finger_qpos[side] = m->jnt_qposadr[joint];
+    ix.finger_dof[side] = m->jnt_dofadr[joint];
+  }
+  ix.carriage_body = Id(m, mjOBJ_BODY, mjcf::kCarriageBody);
+  ix.hand_body = Id(m, mjOBJ_BODY, mjcf::kHandBody);
+  for (int axis = 0; axis < 3; ++axis) {
+    const int joint = Id(m, mjOBJ_JOINT, mjcf::kHandJoints[axis]);
+    ix.hand_qpos[axis] = m->jnt_qposadr[joint];
+    if (axis == 2) ix.hand_dof_z = m->jnt_dofadr[joint];
+  }
+  ix.object_body.assign(scene.objects().size(), -1);
+  for (size_t oi = 1; oi < scene.objects().size(); ++oi) {
+    ix.object_body[oi] = Id(m, mjOBJ_BODY, mjcf::ObjectBodyName(static_cast<int>(oi)));
+  }
+  return ix;
+}
+
+// Pairs of objects (indices, first < second) that overlap by more than kNestedOverlapM where the
+// scene places them.
+std::vector<std::pair<int, int>> OverlappingObjects(const mjModel* m, mjData* d,
+                                                    const ModelIndex& ix) {
+  mj_resetData(m, d);
+  mj_forward(m, d);
+  std::vector<int> object_of_body(m->nbody, -1);
+  for (size_t oi = 1; oi < ix.object_body.size(); ++oi) {
+    object_of_body[ix.object_body[oi]] = static_cast<int>(oi);
+  }
+  std::set<std::pair<int, int>> pairs;
+  for (int i = 0; i < d->ncon; ++i) {
+    const mjContact& c = d->contact[i];
+    const int a = object_of_body[m->geom_bodyid[c.geom1]];
+    const int b = object_of_body[m->geom_bodyid[c.geom2]];
+    if (a > 0 && b > 0 && c.dist < -kNestedOverlapM) pairs.insert(std::minmax(a, b));
+  }
+  return {pairs.begin(), pairs.end()};
+}
+
 // The grasp run on a compiled model: the robot agent's motion, step by step.
 class LiftRun {
  public:
-  LiftRun(const SceneModel& scene, const GraspPose& grasp, const LiftOptions& options, mjModel* m,
-          mjData* d)
-      : scene_(scene), grasp_(grasp), options_(options), m_(m), d_(d) {
-    geom_label_.assign(m->ngeom, 0);
-    geom_finger_.assign(m->ngeom, -1);
-    for (int g = 0; g < m->ngeom; ++g) {
-      const char* name = mj_id2name(m, mjOBJ_GEOM, g);
-      const std::string_view n = name ? name : "";
-      int label = 0;
-      if (n == mjcf::kTableGeom) {
-        label = 1;
-      } else if (n.starts_with("part_")) {
-        const std::string_view rest = n.substr(5, n.find('_', 5) - 5);
-        absl::SimpleAtoi(absl::string_view(rest.data(), rest.size()), &label);
-      }
-      geom_label_[g] = label;
-    }
-    for (int side = 0; side < 2; ++side) {
-      const int body = mj_name2id(m, mjOBJ_BODY, std::string(mjcf::kFingerBodies[side]).c_str());
-      for (int g = 0; g < m->ngeom; ++g) {
-        if (m->geom_bodyid[g] == body) geom_finger_[g] = side;
-      }
-      const int joint = mj_name2id(m, mjOBJ_JOINT, std::string(mjcf::kFingerJoints[side]).c_str());
-      finger_qpos_[side] = m->jnt_qposadr[joint];
-      finger_dof_[side] = m->jnt_dofadr[joint];
-    }
-    hand_body_ = mj_name2id(m, mjOBJ_BODY, std::string(mjcf::kHandBody).c_str());
-    for (int axis = 0; axis < 3; ++axis) {
-      const int joint = mj_name2id(m, mjOBJ_JOINT, std::string(mjcf::kHandJoints[axis]).c_str());
-      hand_qpos_[axis] = m->jnt_qposadr[joint];
-      if (axis == 2) hand_dof_z_ = m->jnt_dofadr[joint];
-    }
-    object_body_.assign(scene.objects().size(), -1);
-    for (size_t oi = 1; oi < scene.objects().size(); ++oi) {
-      object_body_[oi] =
-          mj_name2id(m, mjOBJ_BODY, mjcf::ObjectBodyName(static_cast<int>(oi)).c_str());
-    }
-  }
+  LiftRun(const SceneModel& scene, const GraspPose& grasp, const LiftOptions& options,
+          const ModelIndex& index, const mjModel* m, mjData* d)
+      : scene_(scene), grasp_(grasp), options_(options), ix_(index), m_(m), d_(d) {}
 
   LiftOutcome Run() {
     const double opening = grasp_.width;
     for (int side = 0; side < 2; ++side) {
-      d_->qpos[finger_qpos_[side]] = 0.5 * opening;
+      d_->qpos[ix_.finger_qpos[side]] = 0.5 * opening;
       d_->ctrl[3 + side] = 0.5 * opening;
     }
     // The arm carries the gripper's weight: the hand's servos need not.
-    d_->qfrc_applied[hand_dof_z_] = m_->body_subtreemass[hand_body_] * -m_->opt.gravity[2];
+    d_->qfrc_applied[ix_.hand_dof_z] =
+        m_->body_subtreemass[ix_.carriage_body] * -m_->opt.gravity[2];
     mj_forward(m_, d_);
     if (std::string what = StartOverlap(); !what.empty()) {
       return Finish(LiftFailure::kCollision, "at the pre-grasp the gripper overlaps " + what);
     }
     Hold(kSettleS);
-    std::vector<double> start_z(object_body_.size(), 0);
-    for (size_t oi = 1; oi < object_body_.size(); ++oi) {
-      start_z[oi] = d_->xipos[3 * object_body_[oi] + 2];
+    std::vector<double> start_z(ix_.object_body.size(), 0);
+    for (size_t oi = 1; oi < ix_.object_body.size(); ++oi) {
+      start_z[oi] = d_->xipos[3 * ix_.object_body[oi] + 2];
     }
 
     // Approach along G's x from the pre-grasp to the grasp.
@@ -205,8 +252,8 @@ class LiftRun {
     for (int step = 0, still = 0;
          step < max_close_steps && (step < min_close_steps || still < kStillSteps); ++step) {
       Step();
-      const bool moving = std::abs(d_->qvel[finger_dof_[0]]) > kStillSpeed ||
-                          std::abs(d_->qvel[finger_dof_[1]]) > kStillSpeed;
+      const bool moving = std::abs(d_->qvel[ix_.finger_dof[0]]) > kStillSpeed ||
+                          std::abs(d_->qvel[ix_.finger_dof[1]]) > kStillSpeed;
       still = moving ? 0 : still + 1;
     }
     Hold(kSqueezeS);
@@ -237,7 +284,7 @@ class LiftRun {
       if (oi > 0) touched_objects.insert(oi);
     }
     for (int oi : touched_objects) {
-      const double rise = d_->xipos[3 * object_body_[oi] + 2] - start_z[oi];
+      const double rise = d_->xipos[3 * ix_.object_body[oi] + 2] - start_z[oi];
       if (outcome_.object_index < 0 || rise > outcome_.rise_m) {
         outcome_.object_index = oi;
         outcome_.rise_m = rise;
@@ -269,7 +316,8 @@ class LiftRun {
   }
 
   Vector3d HandOffset() const {
-    return Vector3d(d_->qpos[hand_qpos_[0]], d_->qpos[hand_qpos_[1]], d_->qpos[hand_qpos_[2]]);
+    return Vector3d(d_->qpos[ix_.hand_qpos[0]], d_->qpos[ix_.hand_qpos[1]],
+                    d_->qpos[ix_.hand_qpos[2]]);
   }
 
   void SetHandTarget(const Vector3d& offset_W) {
@@ -285,8 +333,8 @@ class LiftRun {
     for (int i = 0; i < d_->ncon; ++i) {
       const mjContact& c = d_->contact[i];
       for (auto [mine, other] : {std::pair{c.geom1, c.geom2}, std::pair{c.geom2, c.geom1}}) {
-        const bool counts = fingers_only ? geom_finger_[mine] >= 0 : IsGripper(mine);
-        if (counts && geom_label_[other] > 0) recording_->insert(geom_label_[other]);
+        const bool counts = fingers_only ? ix_.geom_finger[mine] >= 0 : IsGripper(mine);
+        if (counts && ix_.geom_label[other] > 0) recording_->insert(ix_.geom_label[other]);
       }
     }
   }
@@ -303,7 +351,9 @@ class LiftRun {
     }
   }
 
-  bool IsGripper(int geom) const { return m_->body_rootid[m_->geom_bodyid[geom]] == hand_body_; }
+  bool IsGripper(int geom) const {
+    return m_->body_rootid[m_->geom_bodyid[geom]] == ix_.carriage_body;
+  }
 
   // Objects (indices) in contact with a finger now, or with both fingers.
   std::set<int> FingerObjects(bool both_fingers = false) const {
@@ -311,8 +361,9 @@ class LiftRun {
     for (int i = 0; i < d_->ncon; ++i) {
       const mjContact& c = d_->contact[i];
       for (auto [mine, other] : {std::pair{c.geom1, c.geom2}, std::pair{c.geom2, c.geom1}}) {
-        if (geom_finger_[mine] < 0 || geom_label_[other] <= 1) continue;
-        touching[geom_finger_[mine]].insert(scene_.PartOfLabel(geom_label_[other]).object_index);
+        if (ix_.geom_finger[mine] < 0 || ix_.geom_label[other] <= 1) continue;
+        touching[ix_.geom_finger[mine]].insert(
+            scene_.PartOfLabel(ix_.geom_label[other]).object_index);
       }
     }
     if (!both_fingers) {
@@ -332,8 +383,8 @@ class LiftRun {
     for (int i = 0; i < d_->ncon; ++i) {
       const mjContact& c = d_->contact[i];
       if (c.dist > -kStartOverlapM) continue;
-      if (IsGripper(c.geom1)) labels.insert(geom_label_[c.geom2]);
-      if (IsGripper(c.geom2)) labels.insert(geom_label_[c.geom1]);
+      if (IsGripper(c.geom1)) labels.insert(ix_.geom_label[c.geom2]);
+      if (IsGripper(c.geom2)) labels.insert(ix_.geom_label[c.geom1]);
     }
     return labels.empty() ? "" : LabelList(labels);
   }
@@ -357,16 +408,9 @@ class LiftRun {
   const SceneModel& scene_;
   const GraspPose& grasp_;
   const LiftOptions& options_;
-  mjModel* m_;
+  const ModelIndex& ix_;
+  const mjModel* m_;
   mjData* d_;
-  std::vector<int> geom_label_;   // part label of each geom; 0 for the gripper's
-  std::vector<int> geom_finger_;  // 0 left, 1 right finger, -1 neither
-  int finger_qpos_[2] = {0, 0};
-  int finger_dof_[2] = {0, 0};
-  int hand_qpos_[3] = {0, 0, 0};
-  int hand_dof_z_ = 0;
-  int hand_body_ = 0;
-  std::vector<int> object_body_;  // body id of each scene object; -1 for the table
   // Part labels the gripper touched on the approach, and the fingers after it; recording_
   // points at the set of the phase under way (none while settling).
   std::set<int> approach_touched_;
@@ -392,34 +436,90 @@ std::string_view LiftFailureName(LiftFailure failure) {
   return "unknown";
 }
 
-absl::StatusOr<LiftOutcome> CheckLift(const SceneModel& scene, const GraspPose& grasp,
-                                      const LiftOptions& options) {
-  if (absl::Status s = Validate(grasp, options); !s.ok()) return s;
+struct LiftChecker::Mujoco {
+  ModelPtr model;
+  DataPtr data;
+  ModelIndex index;
+};
+
+LiftChecker::LiftChecker(SceneModel scene, LiftOptions options, std::unique_ptr<Mujoco> mujoco,
+                         double compile_s)
+    : scene_(std::move(scene)),
+      options_(options),
+      mujoco_(std::move(mujoco)),
+      compile_s_(compile_s) {}
+LiftChecker::LiftChecker(LiftChecker&&) noexcept = default;
+LiftChecker& LiftChecker::operator=(LiftChecker&&) noexcept = default;
+LiftChecker::~LiftChecker() = default;
+
+absl::StatusOr<LiftChecker> LiftChecker::Create(const SceneModel& scene,
+                                                const LiftOptions& options) {
+  if (absl::Status s = ValidateOptions(options); !s.ok()) return s;
   RouteMujocoWarnings();
-  const Clock::time_point build_start = Clock::now();
+  const Clock::time_point start = Clock::now();
+  absl::StatusOr<ModelPtr> model = LoadModel(mjcf::BuildLiftMjcf(scene, options));
+  if (!model.ok()) return model.status();
+  auto mujoco = std::make_unique<Mujoco>();
+  mujoco->model = *std::move(model);
+  mujoco->data = DataPtr(mj_makeData(mujoco->model.get()));
+  mujoco->index = IndexModel(scene, mujoco->model.get());
+  // Scene files may nest objects that are solid here (a marker standing in a mug, which is a
+  // solid cylinder): MuJoCo would shoot them apart. Objects that overlap where they lie do not
+  // collide with each other, at the cost of a second compilation.
+  const std::vector<std::pair<int, int>> overlapping =
+      OverlappingObjects(mujoco->model.get(), mujoco->data.get(), mujoco->index);
+  if (!overlapping.empty()) {
+    model = LoadModel(mjcf::BuildLiftMjcf(scene, options, overlapping));
+    if (!model.ok()) return model.status();
+    mujoco->data = DataPtr(mj_makeData(model->get()));
+    mujoco->index = IndexModel(scene, model->get());
+    mujoco->model = *std::move(model);
+  }
+  return LiftChecker(scene, options, std::move(mujoco), Seconds(start));
+}
+
+absl::StatusOr<LiftOutcome> LiftChecker::Check(const GraspPose& grasp) {
+  if (absl::Status s = ValidateGrasp(grasp); !s.ok()) return s;
+  mjModel* m = mujoco_->model.get();
+  mjData* d = mujoco_->data.get();
+  const Clock::time_point setup_start = Clock::now();
+  // The hand at the pre-grasp on the carriage; the constants that depend on the model's pose
+  // (inverse inertias at qpos0, which scale the constraints) recomputed as a compilation would.
   const RigidTransform X_WG_pregrasp =
-      RigidTransform::FromTranslation(-options.pre_grasp_distance_m *
+      RigidTransform::FromTranslation(-options_.pre_grasp_distance_m *
                                       grasp.X_WG.rotation().col(0)) *
       grasp.X_WG;
-  absl::StatusOr<ModelPtr> model = LoadModel(mjcf::BuildLiftMjcf(scene, X_WG_pregrasp, options));
-  if (!model.ok()) return model.status();
-  DataPtr data(mj_makeData(model->get()));
-  const double build_s = Seconds(build_start);
+  const int hand = mujoco_->index.hand_body;
+  const Eigen::Quaterniond q = X_WG_pregrasp.quaternion();
+  for (int i = 0; i < 3; ++i) m->body_pos[3 * hand + i] = X_WG_pregrasp.translation()[i];
+  const double quat[4] = {q.w(), q.x(), q.y(), q.z()};
+  std::copy(quat, quat + 4, m->body_quat + 4 * hand);
+  mj_setConst(m, d);
+  mj_resetData(m, d);
+  const double setup_s = Seconds(setup_start);
 
   const Clock::time_point simulate_start = Clock::now();
-  LiftOutcome outcome = LiftRun(scene, grasp, options, model->get(), data.get()).Run();
-  outcome.build_s = build_s;
+  LiftOutcome outcome = LiftRun(scene_, grasp, options_, mujoco_->index, m, d).Run();
+  outcome.setup_s = setup_s;
   outcome.simulate_s = Seconds(simulate_start);
   for (int w :
        {mjWARN_BADQACC, mjWARN_BADQVEL, mjWARN_BADQPOS, mjWARN_CONTACTFULL, mjWARN_CNSTRFULL}) {
-    if (data->warning[w].number > 0) {
-      return absl::InternalError(absl::StrFormat(
-          "MuJoCo warned (%d, %d times) while lifting in scene \"%s\": the outcome is not "
-          "trustworthy",
-          w, data->warning[w].number, scene.name()));
+    if (d->warning[w].number > 0) {
+      return absl::InternalError(
+          absl::StrFormat("MuJoCo warned (warning %d, %d times) while lifting in scene \"%s\": "
+                          "the outcome is not trustworthy",
+                          w, d->warning[w].number, scene_.name()));
     }
   }
   return outcome;
+}
+
+absl::StatusOr<LiftOutcome> CheckLift(const SceneModel& scene, const GraspPose& grasp,
+                                      const LiftOptions& options) {
+  if (absl::Status s = ValidateGrasp(grasp); !s.ok()) return s;
+  absl::StatusOr<LiftChecker> checker = LiftChecker::Create(scene, options);
+  if (!checker.ok()) return checker.status();
+  return checker->Check(grasp);
 }
 
 }  // namespace p2a::sim

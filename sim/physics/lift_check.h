@@ -3,6 +3,7 @@
 // and reports whether the object came up, which parts the fingers touched, and why it failed.
 #pragma once
 
+#include <memory>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -57,17 +58,44 @@ struct LiftOutcome {
   // the gripper touched on its way in; sorted, each once.
   std::vector<int> touched_labels;
   std::vector<int> approach_touched_labels;
-  // Costs: building the MuJoCo model, and simulating (wall-clock seconds), simulated seconds.
-  double build_s = 0;
+  // Costs (wall-clock seconds): posing the gripper in the compiled model and resetting it (the
+  // model's compilation is LiftChecker::Create's), simulating; and the simulated seconds.
+  double setup_s = 0;
   double simulate_s = 0;
   double simulated_s = 0;
 };
 
-// Loads the scene into MuJoCo (objects as free bodies of their parts' primitives, the table top
-// as a static plane) with the gripper at the pre-grasp, and executes the grasp. Deterministic:
-// the same scene, grasp and options give the same outcome. Errors: INVALID_ARGUMENT naming the
-// field for a grasp that is not rigid, finite, or within the gripper's opening, or bad options.
-// Thread-safe.
+// The scene compiled into MuJoCo once (objects as free bodies of their parts' primitives, the
+// table top as a static plane, the gripper), to check many grasps in it. Check() poses the
+// gripper at the grasp's pre-grasp and executes the grasp from a reset state, so an outcome does
+// not depend on the checks before it. Not thread-safe: one checker per thread.
+class LiftChecker {
+ public:
+  // INVALID_ARGUMENT naming the field for bad options.
+  static absl::StatusOr<LiftChecker> Create(const SceneModel& scene,
+                                            const LiftOptions& options = {});
+  LiftChecker(LiftChecker&&) noexcept;
+  LiftChecker& operator=(LiftChecker&&) noexcept;
+  ~LiftChecker();
+
+  // Deterministic: the same grasp gives the same outcome, bit for bit. INVALID_ARGUMENT naming
+  // the field for a grasp that is not rigid, finite, or within the gripper's opening.
+  absl::StatusOr<LiftOutcome> Check(const GraspPose& grasp);
+
+  double compile_s() const { return compile_s_; }  // what Create spent compiling, seconds
+
+ private:
+  struct Mujoco;  // keeps MuJoCo's types out of this header
+  LiftChecker(SceneModel scene, LiftOptions options, std::unique_ptr<Mujoco> mujoco,
+              double compile_s);
+
+  SceneModel scene_;
+  LiftOptions options_;
+  std::unique_ptr<Mujoco> mujoco_;
+  double compile_s_ = 0;
+};
+
+// One grasp in a scene: LiftChecker::Create(scene, options) and Check(grasp). Thread-safe.
 absl::StatusOr<LiftOutcome> CheckLift(const SceneModel& scene, const GraspPose& grasp,
                                       const LiftOptions& options = {});
 

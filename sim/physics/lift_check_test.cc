@@ -6,6 +6,7 @@
 #include <cmath>
 #include <limits>
 
+#include "point2act/v1/scene.pb.h"
 #include "sim/scenario.h"
 #include "sim/test_scenes.h"
 
@@ -50,6 +51,23 @@ TEST(LiftCheckTest, TopDownGraspLiftsTheBox) {
   EXPECT_THAT(outcome->touched_labels, ::testing::ElementsAre(*s.scene.LabelOf("crate/lid")));
   EXPECT_TRUE(outcome->approach_touched_labels.empty());
   EXPECT_GT(outcome->simulated_s, 1.0);
+}
+
+TEST(LiftCheckTest, AHeavySlipperyBoxSlipsOut) {
+  // 3 kg at friction 0.1: two pads at 70 N hold 14 N, the box weighs 29 N. The same grasp lifts
+  // the light box above, so what fails is the scene's mass and friction.
+  point2act::v1::Scene proto = BoxScenario().scene.proto();
+  point2act::v1::Part* lid = proto.mutable_objects(0)->mutable_parts(0);
+  lid->set_mass(3);
+  lid->set_friction(0.1);
+  absl::StatusOr<SceneModel> scene = SceneModel::Create(proto);
+  ASSERT_TRUE(scene.ok()) << scene.status();
+  absl::StatusOr<LiftOutcome> outcome = CheckLift(*scene, TopDownBoxGrasp());
+  ASSERT_TRUE(outcome.ok()) << outcome.status();
+  EXPECT_FALSE(outcome->success);
+  EXPECT_EQ(outcome->failure, LiftFailure::kSlipped) << outcome->detail;
+  EXPECT_EQ(outcome->object_name, "crate");
+  EXPECT_LT(outcome->rise_m, 0.05);
 }
 
 TEST(LiftCheckTest, GraspBesideTheBoxTouchesNothing) {
@@ -130,6 +148,29 @@ TEST(LiftCheckTest, RepeatsExactly) {
   EXPECT_EQ(a->rise_m, b->rise_m);  // bit for bit
   EXPECT_EQ(a->touched_labels, b->touched_labels);
   EXPECT_EQ(a->detail, b->detail);
+}
+
+TEST(LiftCheckTest, AReusedCheckerForgetsEarlierGrasps) {
+  absl::StatusOr<Scenario> s = LoadBuiltinScenario("breakfast_table");
+  ASSERT_TRUE(s.ok()) << s.status();
+  const GraspPose mug = MugHandleGrasp(s->scene, "red_mug");
+  // Another orientation and a collision in between: the hand on another pose, objects pushed.
+  const GraspPose other = {
+      GraspFrame(Vector3d(1, 0, -1), Vector3d::UnitY(), mug.X_WG.translation()), 0.08};
+  absl::StatusOr<LiftOutcome> fresh = CheckLift(s->scene, mug);
+  absl::StatusOr<LiftChecker> checker = LiftChecker::Create(s->scene);
+  ASSERT_TRUE(fresh.ok() && checker.ok());
+  absl::StatusOr<LiftOutcome> first = checker->Check(mug);
+  absl::StatusOr<LiftOutcome> between = checker->Check(other);
+  absl::StatusOr<LiftOutcome> again = checker->Check(mug);
+  ASSERT_TRUE(first.ok() && between.ok() && again.ok());
+  EXPECT_NE(between->detail, first->detail);
+  for (const LiftOutcome* o : {&*first, &*again}) {
+    EXPECT_TRUE(o->success) << o->detail;
+    EXPECT_EQ(o->rise_m, fresh->rise_m);
+    EXPECT_EQ(o->touched_labels, fresh->touched_labels);
+    EXPECT_EQ(o->simulated_s, fresh->simulated_s);
+  }
 }
 
 TEST(LiftCheckTest, RejectsBadGraspsNamingTheField) {

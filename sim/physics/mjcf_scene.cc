@@ -107,9 +107,14 @@ std::string Finger(int side, const LiftOptions& options) {
   xml += BoxGeom(name + "_link", Vector3d(0.5 * (base_x + tip_x), s * 0.008, 0),
                  Vector3d(0.5 * kFingerLength, 0.006, 0.5 * kPadWidth), kFingerMass - pad_mass,
                  kDefaultPartFriction);
-  xml +=
-      BoxGeom(name + "_pad", Vector3d(0, s * 0.002, 0),
-              Vector3d(0.5 * kPadLength, 0.002, 0.5 * kPadWidth), pad_mass, kDefaultPartFriction);
+  // The pad in two halves across the finger: MuJoCo collides a cylinder with a box at a single
+  // point, so a cylinder held across the pads (a lying marker, a standing bottle) would pivot on
+  // it; with two halves it meets each finger at two points along its axis.
+  for (double z : {-0.25 * kPadWidth, 0.25 * kPadWidth}) {
+    xml += BoxGeom(absl::StrFormat("%s_pad_%d", name, z < 0 ? 0 : 1), Vector3d(0, s * 0.002, z),
+                   Vector3d(0.5 * kPadLength, 0.002, 0.25 * kPadWidth), 0.5 * pad_mass,
+                   kDefaultPartFriction);
+  }
   xml += "</body>";
   return xml;
 }
@@ -122,8 +127,8 @@ std::string PartGeomName(int label, int primitive) {
   return absl::StrFormat("part_%d_%d", label, primitive);
 }
 
-std::string BuildLiftMjcf(const SceneModel& scene, const RigidTransform& X_WG_start,
-                          const LiftOptions& options) {
+std::string BuildLiftMjcf(const SceneModel& scene, const LiftOptions& options,
+                          const std::vector<std::pair<int, int>>& excluded_pairs) {
   std::string xml = R"(<mujoco model="lift_check">)";
   xml += R"(<compiler angle="radian" inertiafromgeom="true" boundmass="1e-5" )"
          R"(boundinertia="1e-10"/>)";
@@ -133,7 +138,16 @@ std::string BuildLiftMjcf(const SceneModel& scene, const RigidTransform& X_WG_st
                         R"(<option timestep="%s" integrator="Euler" cone="elliptic" )"
                         R"(impratio="10" solver="Newton" iterations="50" tolerance="1e-8"/>)",
                         Num(options.timestep_s));
-  xml += R"(<size nconmax="500" njmax="3000"/>)";
+  xml += R"(<size nconmax="200" njmax="500" nstack="300000"/>)";
+  // Stiff contacts and finger limits: MuJoCo's default (a 20 ms time constant, impedance up to
+  // 0.95) lets a soft constraint give way in proportion to the acceleration pushing into it, and
+  // a finger squeezing at 70 N sank 1 cm into a light marker and through its joint limit. A time
+  // constant of two steps (the least MuJoCo advises) and impedance up to 0.99 leave a tenth of a
+  // millimetre.
+  absl::StrAppendFormat(&xml,
+                        R"(<default><geom solref="%s 1" solimp="0.95 0.99 0.001"/>)"
+                        R"(<joint solreflimit="%s 1" solimplimit="0.95 0.99 0.001"/></default>)",
+                        Num(2 * options.timestep_s), Num(2 * options.timestep_s));
   xml += "<worldbody>";
 
   // The table top as a static plane at its top face. Why a plane and not a box: MuJoCo collides
@@ -183,22 +197,31 @@ std::string BuildLiftMjcf(const SceneModel& scene, const RigidTransform& X_WG_st
     xml += "</body>";
   }
 
-  // The gripper: the hand body at the start pose, translated by three slide joints along W's
-  // axes (given in the hand's frame, where MuJoCo wants joint axes); it does not turn, as the
-  // arm holds the hand's orientation through the grasp.
-  absl::StrAppendFormat(&xml, R"(<body name="%s" %s>)", kHandBody, PoseAttributes(X_WG_start));
-  const Eigen::Matrix3d R_GW = X_WG_start.rotation().transpose();
+  // The gripper: a carriage translated by three slide joints along W's axes carries the hand,
+  // which does not turn, as the arm holds the hand's orientation through the grasp. The hand's
+  // pose on the carriage is set per grasp in the compiled model (body_pos, body_quat), so that
+  // one model serves every grasp in the scene.
+  absl::StrAppendFormat(&xml,
+                        R"(<body name="%s"><inertial pos="0 0 0" mass="0.001" )"
+                        R"(diaginertia="1e-6 1e-6 1e-6"/>)",
+                        kCarriageBody);
   for (int axis = 0; axis < 3; ++axis) {
     absl::StrAppendFormat(&xml, R"(<joint name="%s" type="slide" axis="%s" damping="%s"/>)",
-                          kHandJoints[axis], Vec(R_GW.col(axis)), Num(kHandDamping));
+                          kHandJoints[axis], Vec(Vector3d::Unit(axis)), Num(kHandDamping));
   }
+  absl::StrAppendFormat(&xml, R"(<body name="%s">)", kHandBody);
   // The palm: the hand's housing between the flange and the fingers' base, 0.204 m wide along
   // the closing direction and 0.063 m deep.
   const double palm_x = -kFlangeToTcp + 0.5 * kFlangeToFingerBase;
   xml += BoxGeom("palm", Vector3d(palm_x, 0, 0), Vector3d(0.5 * kFlangeToFingerBase, 0.102, 0.0315),
                  kHandMass, kDefaultPartFriction);
   for (int side = 0; side < 2; ++side) xml += Finger(side, options);
-  xml += "</body></worldbody><actuator>";
+  xml += "</body></body></worldbody><contact>";
+  for (auto [a, b] : excluded_pairs) {
+    absl::StrAppendFormat(&xml, R"(<exclude body1="%s" body2="%s"/>)", ObjectBodyName(a),
+                          ObjectBodyName(b));
+  }
+  xml += "</contact><actuator>";
   for (int axis = 0; axis < 3; ++axis) {
     absl::StrAppendFormat(&xml, R"(<position name="%s" joint="%s" kp="%s"/>)", kHandJoints[axis],
                           kHandJoints[axis], Num(kHandStiffness));

@@ -4,6 +4,8 @@
 
 #include <string>
 #include <string_view>
+#include <utility>
+#include <vector>
 
 #include "common/geometry/rigid_transform.h"
 #include "sim/physics/lift_check.h"
@@ -29,6 +31,7 @@ inline constexpr double kFingerCloseSpeed = 0.1;
 
 // Names in the model. Object i of the scene is body "object_<i>"; primitive k of the part with
 // label L is geom "part_<L>_<k>"; the table top is geom "table".
+inline constexpr std::string_view kCarriageBody = "carriage";
 inline constexpr std::string_view kHandBody = "hand";
 inline constexpr std::string_view kHandJoints[3] = {"hand_x", "hand_y", "hand_z"};  // along W
 inline constexpr std::string_view kFingerJoints[2] = {"finger_left", "finger_right"};
@@ -37,11 +40,12 @@ inline constexpr std::string_view kTableGeom = "table";
 std::string ObjectBodyName(int object_index);
 std::string PartGeomName(int label, int primitive);
 
-// The scene with the hand at X_WG_start (its slide joints then measure the hand's displacement
-// from there, along W's axes) and actuators: three stiff position servos for the hand, then one
-// force-limited position servo per finger (left, right). Masses and friction come from the parts
-// where set; see the .cc for the defaults and how contacts mix them.
-std::string BuildLiftMjcf(const SceneModel& scene, const RigidTransform& X_WG_start,
-                          const LiftOptions& options);
+// The scene and the gripper, with actuators: three stiff position servos moving the carriage
+// along W's x, y, z (from the origin), then one force-limited position servo per finger (left,
+// right). The hand sits on the carriage at the identity; the caller poses it. Masses and
+// friction come from the parts where set; see the .cc for the defaults and how contacts mix
+// them. Objects of `excluded_pairs` (indices into scene.objects()) do not collide with each other.
+std::string BuildLiftMjcf(const SceneModel& scene, const LiftOptions& options,
+                          const std::vector<std::pair<int, int>>& excluded_pairs = {});
 
 }  // namespace p2a::sim::mjcf

@@ -117,7 +117,9 @@ int Lift(const std::vector<std::string>& args) {
   absl::StatusOr<Scenario> scenario = LoadScenario(*name);
   if (!scenario.ok()) return FailWith(scenario.status());
 
-  absl::StatusOr<LiftOutcome> outcome = CheckLift(scenario->scene, *grasp, options);
+  absl::StatusOr<LiftChecker> checker = LiftChecker::Create(scenario->scene, options);
+  if (!checker.ok()) return FailWith(checker.status());
+  absl::StatusOr<LiftOutcome> outcome = checker->Check(*grasp);
   if (!outcome.ok()) return FailWith(outcome.status());
   const SceneModel& scene = scenario->scene;
   std::printf("%s: %s\n", outcome->success ? "success" : "failure", outcome->detail.c_str());
@@ -127,8 +129,11 @@ int Lift(const std::vector<std::string>& args) {
               100 * outcome->rise_m);
   std::printf("fingers touched:  %s\n", Labels(scene, outcome->touched_labels).c_str());
   std::printf("approach touched: %s\n", Labels(scene, outcome->approach_touched_labels).c_str());
-  std::printf("time:             build %.0f ms, simulate %.0f ms (%.2f s simulated)\n",
-              1e3 * outcome->build_s, 1e3 * outcome->simulate_s, outcome->simulated_s);
+  std::printf(
+      "time:             compile %.0f ms, set up %.1f ms, simulate %.0f ms (%.2f s "
+      "simulated)\n",
+      1e3 * checker->compile_s(), 1e3 * outcome->setup_s, 1e3 * outcome->simulate_s,
+      outcome->simulated_s);
   return 0;
 }
 
