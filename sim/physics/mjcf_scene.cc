@@ -80,12 +80,12 @@ std::string ShapeAttributes(const Shape& s) {
   return "";
 }
 
-std::string BoxGeom(std::string_view name, const Vector3d& center, const Vector3d& half,
-                    double mass, double friction) {
-  return absl::StrFormat(
-      R"(<geom name="%s" type="box" pos="%s" size="%s" mass="%s" friction="%s %s %s" %s/>)", name,
-      Vec(center), Vec(half), Num(mass), Num(friction), Num(kTorsionalFriction),
-      Num(kRollingFriction), kGripperCollision);
+// A box of the gripper. No friction of its own: every contact it makes takes the other geom's
+// (see the priorities below).
+std::string GripperBox(std::string_view name, const Vector3d& center, const Vector3d& half,
+                       double mass) {
+  return absl::StrFormat(R"(<geom name="%s" type="box" pos="%s" size="%s" mass="%s" %s/>)", name,
+                         Vec(center), Vec(half), Num(mass), kGripperCollision);
 }
 
 // One finger in G: its pad, 4 mm thick, flush with the finger's inner face at y = 0 of the
@@ -104,16 +104,14 @@ std::string Finger(int side, const LiftOptions& options) {
                         R"(range="0 %s" damping="%s" armature="%s"/>)",
                         kFingerJoints[side], Num(s), Num(kFingerTravel),
                         Num(options.grasp_force_n / kFingerCloseSpeed), Num(kFingerArmature));
-  xml += BoxGeom(name + "_link", Vector3d(0.5 * (base_x + tip_x), s * 0.008, 0),
-                 Vector3d(0.5 * kFingerLength, 0.006, 0.5 * kPadWidth), kFingerMass - pad_mass,
-                 kDefaultPartFriction);
+  xml += GripperBox(name + "_link", Vector3d(0.5 * (base_x + tip_x), s * 0.008, 0),
+                    Vector3d(0.5 * kFingerLength, 0.006, 0.5 * kPadWidth), kFingerMass - pad_mass);
   // The pad in two halves across the finger: MuJoCo collides a cylinder with a box at a single
   // point, so a cylinder held across the pads (a lying marker, a standing bottle) would pivot on
   // it; with two halves it meets each finger at two points along its axis.
   for (double z : {-0.25 * kPadWidth, 0.25 * kPadWidth}) {
-    xml += BoxGeom(absl::StrFormat("%s_pad_%d", name, z < 0 ? 0 : 1), Vector3d(0, s * 0.002, z),
-                   Vector3d(0.5 * kPadLength, 0.002, 0.25 * kPadWidth), 0.5 * pad_mass,
-                   kDefaultPartFriction);
+    xml += GripperBox(absl::StrFormat("%s_pad_%d", name, z < 0 ? 0 : 1), Vector3d(0, s * 0.002, z),
+                      Vector3d(0.5 * kPadLength, 0.002, 0.25 * kPadWidth), 0.5 * pad_mass);
   }
   xml += "</body>";
   return xml;
@@ -213,8 +211,8 @@ std::string BuildLiftMjcf(const SceneModel& scene, const LiftOptions& options,
   // The palm: the hand's housing between the flange and the fingers' base, 0.204 m wide along
   // the closing direction and 0.063 m deep.
   const double palm_x = -kFlangeToTcp + 0.5 * kFlangeToFingerBase;
-  xml += BoxGeom("palm", Vector3d(palm_x, 0, 0), Vector3d(0.5 * kFlangeToFingerBase, 0.102, 0.0315),
-                 kHandMass, kDefaultPartFriction);
+  xml += GripperBox("palm", Vector3d(palm_x, 0, 0),
+                    Vector3d(0.5 * kFlangeToFingerBase, 0.102, 0.0315), kHandMass);
   for (int side = 0; side < 2; ++side) xml += Finger(side, options);
   xml += "</body></body></worldbody><contact>";
   for (auto [a, b] : excluded_pairs) {
