@@ -25,3 +25,8 @@ p2a_test(agent_test SOURCES agent_hw_test.cc LIBS p2a_agent_hw)
 
 add_executable(p2a-agent agent_main.cc)
 target_link_libraries(p2a-agent PRIVATE p2a_agent)
+# In simulation the gripper's outcome comes from the MuJoCo lift check, where MuJoCo is found.
+if(TARGET p2a_physics)
+  target_link_libraries(p2a-agent PRIVATE p2a_physics)
+  target_compile_definitions(p2a-agent PRIVATE P2A_WITH_PHYSICS)
+endif()

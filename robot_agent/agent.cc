@@ -76,12 +76,12 @@ absl::StatusOr<TaskReport> RobotAgent::RunTask(const TaskSpec& task,
     if (relevancy < task.min_grasp_relevancy) {
       return absl::NotFoundError(absl::StrFormat(
           "session %s: the best grasp has relevancy %.2f (< %.2f): nothing graspable on '%s'",
-          report.result.session_id(), relevancy, task.min_grasp_relevancy,
-          task.config.prompts(0)));
+          report.result.session_id(), relevancy, task.min_grasp_relevancy, task.config.prompts(0)));
     }
     absl::StatusOr<GraspTargets> grasp = GraspTargetsFromProto(report.result.grasps(0));
     if (!grasp.ok()) return grasp.status();
     progress("grasp: executing the best grasp");
+    if (callbacks.on_execute) callbacks.on_execute(report.result.grasps(0));
     absl::StatusOr<ExecutionReport> executed = ExecuteGrasp(*arm_, *grasp, task.execute_options);
     if (!executed.ok()) return executed.status();
     report.execution = std::move(*executed);

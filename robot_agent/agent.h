@@ -45,6 +45,8 @@ struct TaskReport {
 struct TaskCallbacks {
   std::function<void(const std::string&)> on_progress;
   std::function<void(const point2act::v1::GroundEvent&)> on_event;
+  // The grasp about to be executed (a simulated arm's physics check needs its gripper frame).
+  std::function<void(const point2act::v1::Grasp&)> on_execute;
 };
 
 class RobotAgent {

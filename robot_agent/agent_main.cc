@@ -14,8 +14,12 @@
 #include "client/lib/grounding_client.h"
 #include "common/util/arg_parser.h"
 #include "common/util/logging.h"
+#include "proto/api_convert.h"
 #include "robot_agent/agent.h"
 #include "robot_agent/agent_service.h"
+#if defined(P2A_WITH_PHYSICS)
+#include "sim/physics/lift_check.h"
+#endif
 #include "robot_agent/arm/sim_arm.h"
 #include "robot_agent/camera/sim_camera.h"
 #include "sim/scan_planner.h"
@@ -146,6 +150,19 @@ int Run(const std::vector<std::string>& args) {
       },
       noise);
 
+#if defined(P2A_WITH_PHYSICS)
+  // The simulated gripper's outcome comes from the physics lift check of the executed grasp,
+  // posed from where the arm actually closed (X_WG = X_WF * X_FG, X_FG from the grasp itself).
+  RigidTransform X_FG;
+  arm.SetGraspObserver([&](const RigidTransform& X_WF, double width) -> absl::StatusOr<bool> {
+    absl::StatusOr<sim::LiftOutcome> outcome =
+        sim::CheckLift(scenario->scene, {X_WF * X_FG, std::min(width + 0.01, 0.08)});
+    if (!outcome.ok()) return outcome.status();
+    std::printf("physics lift check: %s (%s), rise %.3f m\n",
+                outcome->success ? "lifted" : "failed", outcome->detail.c_str(), outcome->rise_m);
+    return outcome->success;
+  });
+#endif
   TaskSpec task;
   task.views = *views;
   task.execute = !parser.flag("no-execute");
@@ -190,6 +207,13 @@ int Run(const std::vector<std::string>& args) {
       std::printf("  [%6.2f s] server: %s\n", event.time_s(), event.error().message().c_str());
     }
   };
+#if defined(P2A_WITH_PHYSICS)
+  callbacks.on_execute = [&](const v1::Grasp& grasp) {
+    absl::StatusOr<RigidTransform> X_WF = RigidTransformFromProto(grasp.x_wf(), "grasp.X_WF");
+    absl::StatusOr<RigidTransform> X_WG = RigidTransformFromProto(grasp.x_wg(), "grasp.X_WG");
+    if (X_WF.ok() && X_WG.ok()) X_FG = X_WF->inverse() * *X_WG;
+  };
+#endif
   absl::StatusOr<TaskReport> report = agent.RunTask(task, callbacks);
   if (!report.ok()) return FailWith(report.status());
   PrintReport(*report);
