@@ -11,5 +11,6 @@ int RunRenderBench(const std::vector<std::string>& args);
 int RunOracleBench(const std::vector<std::string>& args);
 int RunLocalizationBench(const std::vector<std::string>& args);
 int RunFusionBench(const std::vector<std::string>& args);
+int RunPipelineBench(const std::vector<std::string>& args);
 
 }  // namespace p2a::bench

@@ -14,7 +14,8 @@ constexpr char kUsage[] =
     "  render   time the simulator's renderer (p2a-bench render --help)\n"
     "  oracle   single-view accuracy of the oracle MLLM over the scenario library\n"
     "  localization  projection accuracy and distance error: Point2Act RGB-D vs MLLM*\n"
-    "  fusion   TSDF + relevancy fusion speed: CPU vs Open3D (and CUDA via p2a-fusion-bench)\n";
+    "  fusion   TSDF + relevancy fusion speed: CPU vs Open3D (and CUDA via p2a-fusion-bench)\n"
+    "  pipeline  grounding server on loopback: time from end of capture to result vs sequential\n";
 
 }  // namespace
 
@@ -29,6 +30,7 @@ int main(int argc, char** argv) {
   if (args[0] == "oracle") return p2a::bench::RunOracleBench(rest);
   if (args[0] == "localization") return p2a::bench::RunLocalizationBench(rest);
   if (args[0] == "fusion") return p2a::bench::RunFusionBench(rest);
+  if (args[0] == "pipeline") return p2a::bench::RunPipelineBench(rest);
   std::fprintf(stderr, "error: unknown benchmark '%s'\n\n%s", args[0].c_str(), kUsage);
   return 2;
 }

@@ -17,11 +17,12 @@ add_library(p2a_common
   util/compute_device.cc
   util/logging.cc
   util/text_numbers.cc
+  util/work_queue.cc
 )
 target_include_directories(p2a_common PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(p2a_common
   PUBLIC p2a_kernels Eigen3::Eigen absl::status absl::statusor absl::strings absl::str_format
-         opencv_core spdlog::spdlog
+         absl::synchronization opencv_core spdlog::spdlog
   PRIVATE opencv_imgproc opencv_imgcodecs nlohmann_json::nlohmann_json
 )
 

@@ -1,7 +1,7 @@
 # The pointing proxy (p2a-proxy): point2act.v1.Pointing in front of an MLLM host or the oracle.
 
 # Backend-independent core: cache, per-host limit, retries, parsing; no gRPC, no HTTP.
-add_library(p2a_pointing_core answer_cache.cc host_limiter.cc pointing_core.cc work_queue.cc)
+add_library(p2a_pointing_core answer_cache.cc host_limiter.cc pointing_core.cc)
 target_link_libraries(p2a_pointing_core
   PUBLIC p2a_common absl::synchronization absl::time absl::flat_hash_map
   PRIVATE OpenSSL::Crypto)

@@ -11,8 +11,8 @@
 #include "absl/strings/str_format.h"
 #include "common/io/image_codec.h"
 #include "common/util/logging.h"
+#include "common/util/work_queue.h"
 #include "point2act/v1/pointing.grpc.pb.h"
-#include "pointing_proxy/work_queue.h"
 #include "proto/api_convert.h"
 
 namespace p2a::proxy {

@@ -6,6 +6,7 @@ set(p2a_proto_files
   point2act/v1/grounding.proto
   point2act/v1/pointing.proto
   point2act/v1/pointing_proxy_config.proto
+  point2act/v1/grounding_server_config.proto
 )
 
 add_library(p2a_proto ${p2a_proto_files})

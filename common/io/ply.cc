@@ -33,7 +33,7 @@ absl::Status CheckSizes(const PointCloud& cloud) {
 
 }  // namespace
 
-absl::Status WritePly(const PointCloud& cloud, const std::filesystem::path& path) {
+absl::StatusOr<std::string> EncodePly(const PointCloud& cloud) {
   if (absl::Status s = CheckSizes(cloud); !s.ok()) return s;
   const bool normals = !cloud.normals.empty() && !cloud.points.empty();
   const bool colors = !cloud.colors_rgb.empty() && !cloud.points.empty();
@@ -60,8 +60,14 @@ absl::Status WritePly(const PointCloud& cloud, const std::filesystem::path& path
     }
     for (const std::vector<float>* values : channels) Put(&out, (*values)[i]);
   }
+  return out;
+}
+
+absl::Status WritePly(const PointCloud& cloud, const std::filesystem::path& path) {
+  absl::StatusOr<std::string> out = EncodePly(cloud);
+  if (!out.ok()) return out.status();
   std::ofstream file(path, std::ios::binary | std::ios::trunc);
-  file.write(out.data(), static_cast<std::streamsize>(out.size()));
+  file.write(out->data(), static_cast<std::streamsize>(out->size()));
   file.close();
   if (!file) return absl::InternalError(absl::StrFormat("cannot write %s", path.string()));
   return absl::OkStatus();

@@ -3,6 +3,7 @@
 #pragma once
 
 #include <filesystem>
+#include <string>
 
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"
@@ -10,6 +11,8 @@
 
 namespace p2a {
 
+// The file's bytes, for sending a cloud without writing it (the server's PointCloudReady).
+absl::StatusOr<std::string> EncodePly(const PointCloud& cloud);
 absl::Status WritePly(const PointCloud& cloud, const std::filesystem::path& path);
 // Reads what WritePly writes (and any binary little-endian PLY with float x y z vertices).
 absl::StatusOr<PointCloud> ReadPly(const std::filesystem::path& path);

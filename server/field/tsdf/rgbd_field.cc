@@ -21,9 +21,9 @@ absl::StatusOr<tsdf::VolumeSpec> RgbdVolumeSpec(const Eigen::AlignedBox3d& works
         absl::StrFormat("truncation_m must be at least voxel_size_m (%g), got %g",
                         options.voxel_size_m, options.truncation_m));
   }
-  if (prompts < 1 || prompts > 16) {
+  if (prompts < 1 || prompts > RgbdField::kMaxPrompts) {
     return absl::InvalidArgumentError(
-        absl::StrFormat("a field holds 1 to 16 prompts, got %d", prompts));
+        absl::StrFormat("a field holds 1 to %d prompts, got %d", RgbdField::kMaxPrompts, prompts));
   }
   tsdf::VolumeSpec spec;
   Eigen::Vector3d lo = workspace_W.min();
@@ -77,6 +77,16 @@ absl::StatusOr<int> RgbdField::AddFrame(const PosedFrame& frame) {
   if (index < 0) return absl::InternalError("fusion backend failed to integrate the frame");
   frame_pixels_.push_back(depth.total());
   return index;
+}
+
+absl::StatusOr<int> RgbdField::AddPrompt() {
+  if (prompts() >= kMaxPrompts) {
+    return absl::ResourceExhaustedError(
+        absl::StrFormat("a field holds 1 to %d prompts; it has %d", kMaxPrompts, prompts()));
+  }
+  const int channel = fusion_->AddRelevancyChannel();
+  if (channel < 0) return absl::ResourceExhaustedError("no memory for another relevancy channel");
+  return channel;
 }
 
 absl::Status RgbdField::AddMask(int frame_index, int prompt, const std::vector<float>& mask) {

@@ -34,6 +34,8 @@ absl::StatusOr<tsdf::VolumeSpec> RgbdVolumeSpec(const Eigen::AlignedBox3d& works
 
 class RgbdField {
  public:
+  static constexpr int kMaxPrompts = 16;
+
   // Errors as RgbdVolumeSpec's, and FAILED_PRECONDITION for cuda without a device.
   static absl::StatusOr<std::unique_ptr<RgbdField>> Create(const Eigen::AlignedBox3d& workspace_W,
                                                            int prompts,
@@ -41,6 +43,9 @@ class RgbdField {
 
   // Integrates a frame's geometry and colour; returns its index for AddMask. Needs depth.
   absl::StatusOr<int> AddFrame(const PosedFrame& frame);
+  // A prompt added after the scan, with no masks yet: returns its index for AddMask. The geometry
+  // and the other prompts' relevancy stay as they are. RESOURCE_EXHAUSTED past 16 prompts.
+  absl::StatusOr<int> AddPrompt();
   // mask: the frame's width * height relevancy in [0, 1] for prompt `prompt`.
   absl::Status AddMask(int frame_index, int prompt, const std::vector<float>& mask);
 

@@ -144,6 +144,32 @@ class CudaTsdfFusion final : public TsdfFusion {
     return Check(cudaGetLastError(), "relevancy kernel");
   }
 
+  // The channels are one device array: a new one means a larger array and a copy of the old.
+  int AddRelevancyChannel() override {
+    const size_t n = spec_.voxel_count(), old = spec_.relevancy_channels;
+    float *relevancy = nullptr, *weight = nullptr;
+    const bool ok =
+        Alloc(&relevancy, (old + 1) * n, "relevancy") &&
+        Alloc(&weight, (old + 1) * n, "relevancy weight") &&
+        Check(cudaMemcpy(relevancy, relevancy_, old * n * sizeof(float), cudaMemcpyDeviceToDevice),
+              "relevancy copy") &&
+        Check(cudaMemcpy(weight, relevancy_weight_, old * n * sizeof(float),
+                         cudaMemcpyDeviceToDevice),
+              "relevancy weight copy") &&
+        Check(cudaMemset(relevancy + old * n, 0, n * sizeof(float)), "relevancy init") &&
+        Check(cudaMemset(weight + old * n, 0, n * sizeof(float)), "weight init");
+    if (!ok) {
+      cudaFree(relevancy);
+      cudaFree(weight);
+      return -1;
+    }
+    cudaFree(relevancy_);
+    cudaFree(relevancy_weight_);
+    relevancy_ = relevancy;
+    relevancy_weight_ = weight;
+    return ++spec_.relevancy_channels - 1;
+  }
+
   bool Download(VolumeData* out) override {
     const size_t n = spec_.voxel_count();
     *out = VolumeData(spec_);

@@ -44,6 +44,9 @@ class TsdfFusion {
   // `channel`; 8 bits are finer than any MLLM answer and a quarter of a float mask's upload.
   // False for a bad frame index or channel, or a backend failure.
   virtual bool IntegrateRelevancy(int frame_index, const uint8_t* mask, int channel) = 0;
+  // A new, empty relevancy channel for a prompt added after the scan (the kept frames' masks
+  // integrate into it like the others'). Returns its index, or -1 when it cannot be allocated.
+  virtual int AddRelevancyChannel() = 0;
   // Copies the volume to the host.
   virtual bool Download(VolumeData* out) = 0;
   // The volume itself where it lives on the host (no copy), else nullptr.

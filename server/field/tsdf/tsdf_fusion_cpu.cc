@@ -51,6 +51,13 @@ class CpuTsdfFusion final : public TsdfFusion {
     return true;
   }
 
+  int AddRelevancyChannel() override {
+    data_.relevancy.emplace_back(spec_.voxel_count(), 0.f);
+    data_.relevancy_weight.emplace_back(spec_.voxel_count(), 0.f);
+    data_.spec.relevancy_channels = ++spec_.relevancy_channels;
+    return spec_.relevancy_channels - 1;
+  }
+
   bool Download(VolumeData* out) override {
     *out = data_;
     return true;

@@ -218,6 +218,37 @@ TEST(TsdfFusionTest, RejectsABadChannelOrFrame) {
   EXPECT_TRUE(fusion->IntegrateRelevancy(index, v.sphere_mask.data(), 0));
 }
 
+// A prompt added after the scan: its masks, integrated into a channel made then, give what a
+// channel present from the start gets, and the earlier channels keep their values.
+void ExpectAddedChannelEqualsAFirstOne(std::unique_ptr<TsdfFusion> later,
+                                       std::unique_ptr<TsdfFusion> from_start) {
+  const std::vector<SyntheticView> views = Views();
+  const VolumeData before = Fuse(later.get(), views);
+  ASSERT_EQ(later->AddRelevancyChannel(), 2);
+  EXPECT_EQ(later->spec().relevancy_channels, 3);
+  for (int i = 0; i < later->frames(); ++i) {
+    ASSERT_TRUE(later->IntegrateRelevancy(i, views[i].sphere_mask.data(), 2));
+  }
+  VolumeData after;
+  ASSERT_TRUE(later->Download(&after));
+  const VolumeData reference = Fuse(from_start.get(), views);
+  ASSERT_EQ(after.relevancy.size(), 3u);
+  EXPECT_EQ(after.relevancy[1], before.relevancy[1]);
+  EXPECT_EQ(after.relevancy[2], reference.relevancy[1]);
+  EXPECT_EQ(after.relevancy_weight[2], reference.relevancy_weight[1]);
+  EXPECT_EQ(after.tsdf, before.tsdf);
+}
+
+TEST(TsdfFusionTest, CpuChannelAddedAfterTheScanEqualsOneFromTheStart) {
+  ExpectAddedChannelEqualsAFirstOne(MakeCpuTsdfFusion(Spec()), MakeCpuTsdfFusion(Spec()));
+}
+
+TEST(TsdfFusionTest, CudaChannelAddedAfterTheScanEqualsOneFromTheStart) {
+  std::unique_ptr<TsdfFusion> cuda = MakeCudaTsdfFusion(Spec());
+  if (!cuda) GTEST_SKIP() << "no CUDA device (or a CPU-only build): CUDA fusion not tested here";
+  ExpectAddedChannelEqualsAFirstOne(std::move(cuda), MakeCudaTsdfFusion(Spec()));
+}
+
 TEST(TsdfFusionTest, CudaMatchesCpu) {
   std::unique_ptr<TsdfFusion> cuda = MakeCudaTsdfFusion(Spec());
   if (!cuda) GTEST_SKIP() << "no CUDA device (or a CPU-only build): CUDA fusion not tested here";

@@ -1,9 +1,9 @@
-#include "pointing_proxy/work_queue.h"
+#include "common/util/work_queue.h"
 
 #include <algorithm>
 #include <utility>
 
-namespace p2a::proxy {
+namespace p2a {
 
 WorkQueue::WorkQueue(int workers, int max_queued) : max_queued_(std::max(1, max_queued)) {
   for (int i = 0; i < std::max(1, workers); ++i) workers_.emplace_back([this] { Work(); });
@@ -41,4 +41,4 @@ void WorkQueue::Work() {
   }
 }
 
-}  // namespace p2a::proxy
+}  // namespace p2a

@@ -1,6 +1,7 @@
-// A fixed set of worker threads with a bounded queue: the proxy's handlers block on the MLLM
-// (HTTP calls, the oracle's latency), which must not happen on gRPC's own callback threads, and a
-// full queue is answered at once (RESOURCE_EXHAUSTED) rather than left to pile up.
+// A fixed set of worker threads with a bounded queue. Work that blocks (the proxy's MLLM calls,
+// the server's fusion) must not run on gRPC's own callback threads, and a full queue is answered
+// at once (RESOURCE_EXHAUSTED) rather than left to pile up. With one worker it is a serial
+// executor: tasks run one at a time, in the order they were queued.
 #pragma once
 
 #include <deque>
@@ -10,7 +11,7 @@
 
 #include "absl/synchronization/mutex.h"
 
-namespace p2a::proxy {
+namespace p2a {
 
 class WorkQueue {
  public:
@@ -31,4 +32,4 @@ class WorkQueue {
   std::vector<std::thread> workers_;
 };
 
-}  // namespace p2a::proxy
+}  // namespace p2a

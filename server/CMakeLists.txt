@@ -1,0 +1,42 @@
+# The grounding server (p2a-server): per-session pipelines, the session store and the gRPC edge.
+
+# Per-session pipeline: checks, pointing client interface, fusion, answers. Protobuf messages,
+# no gRPC, so that tests drive it in-process.
+add_library(p2a_pipeline
+  pipeline/frame_check.cc pipeline/pointing_client.cc pipeline/session_pipeline.cc
+  pipeline/session_settings.cc)
+target_link_libraries(p2a_pipeline
+  PUBLIC p2a_field_rgbd p2a_field p2a_proto p2a_common absl::synchronization absl::time
+  PRIVATE p2a_api_convert opencv_imgproc)
+
+# The pointing client that talks to p2a-proxy.
+add_library(p2a_grpc_pointing_client pipeline/grpc_pointing_client.cc)
+target_link_libraries(p2a_grpc_pointing_client PUBLIC p2a_pipeline PRIVATE p2a_grpc p2a_api_convert)
+
+add_library(p2a_session_store session/session_store.cc)
+target_link_libraries(p2a_session_store PUBLIC p2a_pipeline)
+
+# The gRPC edge and the configuration.
+add_library(p2a_grounding_server service/grounding_server.cc service/server_config.cc)
+target_link_libraries(p2a_grounding_server
+  PUBLIC p2a_session_store p2a_pipeline p2a_proto
+  PRIVATE p2a_grpc gRPC::grpc++_reflection)
+
+add_executable(p2a-server server_main.cc)
+target_link_libraries(p2a-server PRIVATE p2a_grounding_server p2a_grpc_pointing_client)
+
+# The stack on loopback (proxy with the oracle, server, a pacing client) for tests and benchmarks.
+add_library(p2a_server_testing testing/loopback_stack.cc)
+target_link_libraries(p2a_server_testing
+  PUBLIC p2a_grounding_server p2a_proxy_server p2a_grpc p2a_sim
+  PRIVATE p2a_grpc_pointing_client p2a_oracle_backend p2a_api_convert)
+
+# The server end to end, with the proxy's oracle, through the generated client stub.
+p2a_test(grounding_server_test
+  SOURCES service/grounding_server_test.cc
+  LIBS p2a_server_testing p2a_field_rgbd p2a_api_convert p2a_sim opencv_imgcodecs)
+
+p2a_test(session_pipeline_test
+  SOURCES pipeline/session_pipeline_test.cc
+  LIBS p2a_pipeline p2a_server_testing p2a_sim)
+p2a_test(session_store_test SOURCES session/session_store_test.cc LIBS p2a_session_store)

@@ -1,0 +1,16 @@
+// The pointing client of the server: point2act.v1.Pointing calls to p2a-proxy over gRPC (the
+// generated stub's callback API, so no thread waits on an answer). gRPC stays in the .cc.
+#pragma once
+
+#include <memory>
+#include <string>
+
+#include "server/pipeline/pointing_client.h"
+
+namespace p2a::server {
+
+// A client of the proxy at `target` ("host:port"); the channel connects lazily, so an absent
+// proxy shows as UNAVAILABLE answers.
+std::unique_ptr<PointingClient> MakeGrpcPointingClient(const std::string& target);
+
+}  // namespace p2a::server

@@ -1,0 +1,729 @@
+#include "server/pipeline/session_pipeline.h"
+
+#include <algorithm>
+#include <filesystem>
+#include <random>
+#include <utility>
+
+#include "absl/strings/str_format.h"
+#include "common/io/image_codec.h"
+#include "common/io/nerfstudio.h"
+#include "common/io/ply.h"
+#include "common/pointing/relevancy_mask.h"
+#include "common/util/logging.h"
+#include "proto/api_convert.h"
+#include "server/field/single_view.h"
+
+namespace p2a::server {
+namespace {
+
+namespace v1 = point2act::v1;
+namespace fs = std::filesystem;
+
+bool IsFinal(v1::SessionState s) {
+  return s == v1::SESSION_STATE_DONE || s == v1::SESSION_STATE_FAILED ||
+         s == v1::SESSION_STATE_CANCELLED;
+}
+
+v1::Vec3 ToVec3(const Eigen::Vector3f& p) {
+  v1::Vec3 v;
+  v.set_x(p.x());
+  v.set_y(p.y());
+  v.set_z(p.z());
+  return v;
+}
+
+void AddTiming(const std::string& stage, double start_s, double duration_s,
+               v1::GroundingResult* result) {
+  v1::StageTiming* t = result->add_timings();
+  t->set_stage(stage);
+  t->set_start_s(std::max(0.0, start_s));
+  t->set_duration_s(std::max(0.0, duration_s));
+}
+
+// The modes of a field answer as the API reports them: the answer first (the point the views
+// agree on), then the other modes by mass.
+void SetModes(const FieldAnswer& answer, v1::PromptResult* out) {
+  if (answer.best_relevancy <= 0 || answer.modes.empty()) return;
+  size_t own = 0;  // the mode holding the answer: the one whose peak is nearest to it
+  for (size_t m = 1; m < answer.modes.size(); ++m) {
+    if ((answer.modes[m].peak_W - answer.surface_W).norm() <
+        (answer.modes[own].peak_W - answer.surface_W).norm()) {
+      own = m;
+    }
+  }
+  v1::RelevantPoint* best = out->add_modes();
+  *best->mutable_p_w() = ToVec3(answer.best_W);
+  *best->mutable_surface_p_w() = ToVec3(answer.surface_W);
+  best->set_relevancy(answer.best_relevancy);
+  best->set_mass(answer.modes[own].mass);
+  for (size_t m = 0; m < answer.modes.size(); ++m) {
+    if (m == own) continue;
+    v1::RelevantPoint* mode = out->add_modes();
+    *mode->mutable_p_w() = ToVec3(answer.modes[m].peak_W);
+    *mode->mutable_surface_p_w() = ToVec3(answer.modes[m].peak_W);
+    mode->set_relevancy(answer.modes[m].peak_relevancy);
+    mode->set_mass(answer.modes[m].mass);
+  }
+}
+
+}  // namespace
+
+void SessionPipeline::StageClock::Add(double start, double duration) {
+  if (start_s < 0) start_s = start;
+  busy_s += duration;
+}
+
+std::shared_ptr<SessionPipeline> SessionPipeline::Create(std::string id, SessionSettings settings,
+                                                         const ServerLimits& limits,
+                                                         PointingClient* pointing,
+                                                         GraspPlanner* grasps) {
+  return std::shared_ptr<SessionPipeline>(
+      new SessionPipeline(std::move(id), std::move(settings), limits, pointing, grasps));
+}
+
+SessionPipeline::SessionPipeline(std::string id, SessionSettings settings,
+                                 const ServerLimits& limits, PointingClient* pointing,
+                                 GraspPlanner* grasps)
+    : id_(std::move(id)),
+      settings_(std::move(settings)),
+      limits_(limits),
+      pointing_(pointing),
+      grasps_(grasps),
+      prompts_(settings_.prompts),
+      // Every frame's fusion and answers, and a few unary calls, may wait on the main thread.
+      main_(std::make_unique<WorkQueue>(1, (limits.max_frames + 2) * (RgbdField::kMaxPrompts + 2))),
+      intake_(std::make_unique<WorkQueue>(1, limits.max_frames + 16)) {
+  answers_.resize(settings_.prompts.size());
+  masks_done_.assign(settings_.prompts.size(), 0);
+}
+
+SessionPipeline::~SessionPipeline() {
+  abandoned_->store(true);
+  // The queues finish their tasks, which return early once abandoned; intake's may still post to
+  // main. A pending AddPrompt is answered here, since its answers will not come.
+  intake_.reset();
+  main_.reset();
+  if (pending_add_) pending_add_->done(absl::CancelledError("the session was dropped"));
+}
+
+double SessionPipeline::Now() const {
+  const int64_t first = first_frame_ns_.load();
+  return first == 0 ? 0.0 : absl::ToDoubleSeconds(absl::Now() - absl::FromUnixNanos(first));
+}
+
+void SessionPipeline::Emit(v1::GroundEvent event) {
+  event.set_session_id(id_);
+  event.set_time_s(Now());
+  absl::MutexLock lock(&sink_mu_);
+  if (sink_) sink_(event);
+}
+
+void SessionPipeline::EmitError(const absl::Status& status, int frame_index, bool fatal) {
+  v1::GroundEvent event;
+  v1::GroundingError* error = event.mutable_error();
+  error->set_code(static_cast<int>(status.code()));
+  error->set_message(std::string(status.message()));
+  error->set_field(FieldOf(status));
+  error->set_frame_index(frame_index);
+  error->set_fatal(fatal);
+  Emit(std::move(event));
+}
+
+bool SessionPipeline::Post(std::function<void()> task) {
+  if (main_->TrySubmit(std::move(task))) return true;
+  spdlog::error("session {}: main queue full, a task was dropped", id_);
+  return false;
+}
+
+void SessionPipeline::Start(EventSink sink, absl::Time deadline) {
+  {
+    absl::MutexLock lock(&sink_mu_);
+    sink_ = std::move(sink);
+  }
+  {
+    absl::MutexLock lock(&mu_);
+    deadline_ = deadline;
+  }
+  if (settings_.mode == v1::GROUNDING_MODE_RGBD) {
+    // Made on the main thread: allocating the volume takes a while.
+    Post([this] {
+      RgbdFieldOptions options;
+      options.voxel_size_m = settings_.options.voxel_size_m();
+      options.device = limits_.device;
+      absl::StatusOr<std::unique_ptr<RgbdField>> field = RgbdField::Create(
+          settings_.workspace_W, static_cast<int>(settings_.prompts.size()), options);
+      if (!field.ok()) return Fail(field.status());
+      field_ = *std::move(field);
+    });
+  }
+  v1::GroundEvent event;
+  event.mutable_started()->set_session_id(id_);
+  *event.mutable_started()->mutable_options() = settings_.options;
+  Emit(std::move(event));
+}
+
+void SessionPipeline::AddFrame(v1::Frame frame) {
+  int64_t unset = 0;
+  first_frame_ns_.compare_exchange_strong(unset, absl::ToUnixNanos(absl::Now()));
+  const int index = frame.index();
+  if (!intake_->TrySubmit([this, frame = std::move(frame)] { Intake(frame); })) {
+    EmitError(absl::ResourceExhaustedError(absl::StrFormat(
+                  "frame: %d frames wait to be decoded, the server's limit", limits_.max_frames)),
+              index, false);
+  }
+}
+
+void SessionPipeline::EndCapture() {
+  intake_->TrySubmit([this] {
+    if (abandoned()) return;
+    const int frames = positions_;
+    const double end = Now();
+    {
+      absl::MutexLock lock(&mu_);
+      if (state_ == v1::SESSION_STATE_CAPTURING) state_ = v1::SESSION_STATE_PROCESSING;
+    }
+    Post([this, frames, end] {
+      expected_frames_ = frames;
+      end_s_ = end;
+      MaybeFinish();
+    });
+  });
+}
+
+void SessionPipeline::Intake(const v1::Frame& proto) {
+  if (abandoned()) return;
+  const double start = Now();
+  absl::StatusOr<CheckedFrame> frame = CheckFrame(proto, settings_, limits_);
+  if (frame.ok() && frame->index <= last_index_) {
+    frame = absl::InvalidArgumentError(absl::StrFormat(
+        "frame.index: %d after %d; indices must increase", frame->index, last_index_));
+  }
+  if (frame.ok() && positions_ >= limits_.max_frames) {
+    frame = absl::ResourceExhaustedError(absl::StrFormat(
+        "frame: the session already has %d frames, the server's limit", limits_.max_frames));
+  }
+  {
+    absl::MutexLock lock(&mu_);
+    decode_.Add(start, Now() - start);
+  }
+  if (!frame.ok()) return EmitError(frame.status(), proto.index(), false);
+  last_index_ = frame->index;
+  const int position = positions_++;
+  absl::Time deadline;
+  {
+    absl::MutexLock lock(&mu_);
+    deadline = std::min(deadline_, absl::Now() + limits_.pointing_timeout);
+    ++frames_accepted_;
+  }
+  // The questions leave before the frame is fused: the MLLM's latency is the longest stage.
+  for (int p = 0; p < static_cast<int>(settings_.prompts.size()); ++p) {
+    Ask(p, position, *frame, deadline);
+  }
+  v1::GroundEvent event;
+  event.mutable_frame_accepted()->set_frame_index(frame->index);
+  Emit(std::move(event));
+  Post([this, frame = *std::move(frame)]() mutable { Fuse(std::move(frame)); });
+}
+
+void SessionPipeline::Ask(int prompt, int position, const CheckedFrame& frame,
+                          absl::Time deadline) {
+  PointingQuestion question;
+  question.image = frame.color_bytes;
+  {
+    absl::MutexLock lock(&mu_);
+    question.prompt = prompts_[prompt];
+  }
+  question.model = settings_.options.pointing_model();
+  question.camera = frame.frame.camera;
+  question.pose = frame.frame.pose;
+  question.simulated_scene = settings_.simulated_scene;
+  question.deadline = deadline;
+  question.abandoned = abandoned_;
+  const double sent = Now();
+  const int index = frame.index;
+  std::weak_ptr<SessionPipeline> weak = weak_from_this();
+  pointing_->Ask(std::move(question),
+                 [weak, prompt, position, index, sent](absl::StatusOr<PointingAnswer> answer) {
+                   if (std::shared_ptr<SessionPipeline> self = weak.lock()) {
+                     self->Post([self = self.get(), prompt, position, index, sent,
+                                 answer = std::move(answer)]() mutable {
+                       self->OnAnswer(prompt, position, index, std::move(answer), sent);
+                     });
+                   }
+                 });
+}
+
+void SessionPipeline::Fuse(CheckedFrame frame) {
+  if (abandoned()) return;
+  StoredFrame stored{std::move(frame), -1};
+  if (field_ != nullptr) {
+    const double start = Now();
+    absl::StatusOr<int> index = field_->AddFrame(stored.checked.frame);
+    fusion_.Add(start, Now() - start);
+    if (!index.ok()) return Fail(index.status());
+    stored.field_index = *index;
+  }
+  frames_.push_back(std::move(stored));
+  if (field_ != nullptr) {
+    v1::GroundEvent event;
+    event.mutable_progress()->set_stage("fusion");
+    event.mutable_progress()->set_frames_integrated(static_cast<int>(frames_.size()));
+    Emit(std::move(event));
+  }
+  for (int p = 0; p < static_cast<int>(answers_.size()); ++p) IntegrateMasks(p);
+  MaybeFinish();
+}
+
+void SessionPipeline::OnAnswer(int prompt, int position, int frame_index,
+                               absl::StatusOr<PointingAnswer> answer, double sent_s) {
+  if (abandoned()) return;
+  const double now = Now();
+  mllm_.start_s = mllm_.start_s < 0 ? sent_s : std::min(mllm_.start_s, sent_s);
+  last_answer_s_ = std::max(last_answer_s_, now);
+  std::vector<std::optional<absl::StatusOr<PointingAnswer>>>& answers = answers_[prompt];
+  if (answers.size() <= static_cast<size_t>(position)) answers.resize(position + 1);
+  if (answer.ok()) {
+    v1::FramePoints points;
+    points.set_frame_index(frame_index);
+    points.set_prompt_index(prompt);
+    for (const Eigen::Vector2d& p : answer->points) {
+      v1::ImagePoint* point = points.add_points();
+      point->set_x(p.x());
+      point->set_y(p.y());
+    }
+    points.set_raw_text(answer->raw_text);
+    points.set_mllm_latency_s(answer->latency_s);
+    points.set_cached(answer->cached);
+    points_.push_back(points);
+    v1::GroundEvent event;
+    *event.mutable_points() = std::move(points);
+    Emit(std::move(event));
+  } else {
+    EmitError(absl::Status(answer.status().code(), absl::StrFormat("pointing prompt %d: %s", prompt,
+                                                                   answer.status().message())),
+              frame_index, false);
+  }
+  answers[position] = std::move(answer);
+  IntegrateMasks(prompt);
+  if (pending_add_) {
+    MaybeFinishAddPrompt();
+  } else {
+    MaybeFinish();
+  }
+}
+
+void SessionPipeline::IntegrateMasks(int prompt) {
+  std::vector<std::optional<absl::StatusOr<PointingAnswer>>>& answers = answers_[prompt];
+  size_t& done = masks_done_[prompt];
+  while (done < frames_.size() && done < answers.size() && answers[done].has_value()) {
+    const StoredFrame& frame = frames_[done];
+    const absl::StatusOr<PointingAnswer>& answer = *answers[done];
+    if (answer.ok() && field_ != nullptr) {
+      const double start = Now();
+      const PinholeCamera& camera = frame.checked.frame.camera;
+      const std::vector<float> mask =
+          RelevancyMask(answer->points, camera.width(), camera.height(),
+                        MaskSigmaPx(camera.width(), settings_.options.mask_sigma_px()));
+      const absl::Status status = field_->AddMask(frame.field_index, prompt, mask);
+      fusion_.Add(start, Now() - start);
+      if (!status.ok()) return Fail(status);
+    }
+    ++done;
+  }
+}
+
+bool SessionPipeline::AllMasksIn(int prompt) const { return masks_done_[prompt] == frames_.size(); }
+
+void SessionPipeline::MaybeFinish() {
+  if (abandoned() || expected_frames_ < 0 || static_cast<int>(frames_.size()) < expected_frames_) {
+    return;
+  }
+  for (int p = 0; p < static_cast<int>(answers_.size()); ++p) {
+    if (!AllMasksIn(p)) return;
+  }
+  {
+    absl::MutexLock lock(&mu_);
+    if (state_ != v1::SESSION_STATE_PROCESSING) return;
+  }
+  Finish();
+}
+
+void SessionPipeline::Fail(const absl::Status& status) {
+  {
+    absl::MutexLock lock(&mu_);
+    if (IsFinal(state_)) return;
+    state_ = v1::SESSION_STATE_FAILED;
+    failure_ = status;
+    finished_ = absl::Now();
+  }
+  abandoned_->store(true);
+  spdlog::warn("session {} failed: {}", id_, status.ToString());
+  EmitError(status, -1, true);
+}
+
+void SessionPipeline::Stop(const absl::Status& reason) {
+  {
+    absl::MutexLock lock(&mu_);
+    if (IsFinal(state_)) return;
+    state_ = reason.code() == absl::StatusCode::kCancelled ? v1::SESSION_STATE_CANCELLED
+                                                           : v1::SESSION_STATE_FAILED;
+    failure_ = reason;
+    finished_ = absl::Now();
+  }
+  abandoned_->store(true);
+  EmitError(reason, -1, true);
+}
+
+void SessionPipeline::DetachSink() {
+  absl::MutexLock lock(&sink_mu_);
+  sink_ = nullptr;
+}
+
+std::vector<ViewAnswer> SessionPipeline::Views(int prompt) const {
+  std::vector<ViewAnswer> views;
+  for (size_t i = 0; i < frames_.size(); ++i) {
+    const absl::StatusOr<PointingAnswer>& answer = *answers_[prompt][i];
+    if (!answer.ok()) continue;  // a failed question says nothing about the view
+    const PosedFrame& f = frames_[i].checked.frame;
+    views.push_back({f.camera, f.pose, f.depth, answer->points});
+  }
+  return views;
+}
+
+absl::Status SessionPipeline::ExtractCloud() {
+  absl::StatusOr<PointCloud> cloud = field_->ExtractCloud();
+  if (!cloud.ok()) return cloud.status();
+  cloud_ = *std::move(cloud);
+  return absl::OkStatus();
+}
+
+absl::StatusOr<v1::PromptResult> SessionPipeline::AnswerPrompt(int prompt) {
+  v1::PromptResult out;
+  out.set_prompt_index(prompt);
+  {
+    absl::MutexLock lock(&mu_);
+    out.set_prompt(prompts_[prompt]);
+  }
+  const std::vector<ViewAnswer> views = Views(prompt);
+  if (views.empty()) {
+    return absl::UnavailableError(absl::StrFormat(
+        "prompts[%d]: no view got an MLLM answer (see the frames' pointing errors)", prompt));
+  }
+  if (settings_.mode == v1::GROUNDING_MODE_SINGLE_VIEW) {
+    const int wanted = settings_.options.single_view_frame();
+    const auto it = std::find_if(frames_.begin(), frames_.end(),
+                                 [&](const StoredFrame& f) { return f.checked.index == wanted; });
+    if (it == frames_.end()) {
+      return absl::InvalidArgumentError(absl::StrFormat(
+          "config.options.single_view_frame: %d, but no frame of that index was accepted", wanted));
+    }
+    const absl::StatusOr<PointingAnswer>& answer = *answers_[prompt][it - frames_.begin()];
+    if (!answer.ok()) return answer.status();
+    const PosedFrame& f = it->checked.frame;
+    const std::optional<Eigen::Vector3d> p_W =
+        UnprojectSingleView({f.camera, f.pose, f.depth, answer->points});
+    if (p_W) {
+      v1::RelevantPoint* mode = out.add_modes();
+      *mode->mutable_p_w() = ToVec3(p_W->cast<float>());
+      *mode->mutable_surface_p_w() = ToVec3(p_W->cast<float>());
+      mode->set_relevancy(1);
+      mode->set_mass(1);
+      out.set_agreement(AgreementScore(p_W->cast<float>(), views).score);
+    }
+    return out;
+  }
+  AnswerOptions options;
+  options.max_modes = settings_.options.max_modes();
+  absl::StatusOr<FieldAnswer> answer =
+      FindAnswer(*cloud_, RelevancyChannelName(prompt), options, views);
+  if (!answer.ok()) return answer.status();
+  SetModes(*answer, &out);
+  if (out.modes_size() > 0) out.set_agreement(AgreementScore(answer->best_W, views).score);
+  return out;
+}
+
+absl::Status SessionPipeline::PlanGrasps(int prompt, v1::GroundingResult* result) {
+  if (grasps_ == nullptr || !cloud_) return absl::OkStatus();
+  GraspQuery query;
+  query.cloud_W = &*cloud_;
+  query.relevancy_channel = RelevancyChannelName(prompt);
+  query.workspace_W = settings_.workspace_W;
+  for (const StoredFrame& f : frames_) {
+    query.viewpoints_W.push_back(f.checked.frame.pose.X_WC().translation());
+  }
+  query.max_grasps = settings_.options.max_grasps();
+  absl::StatusOr<std::vector<v1::Grasp>> grasps = grasps_->Plan(query);
+  if (!grasps.ok()) return grasps.status();
+  v1::PromptResult* prompt_result = result->mutable_prompts(prompt);
+  for (v1::Grasp& g : *grasps) {
+    prompt_result->add_grasp_indices(result->grasps_size());
+    *result->add_grasps() = std::move(g);
+  }
+  return absl::OkStatus();
+}
+
+void SessionPipeline::Finish() {
+  if (frames_.empty()) {
+    return Fail(absl::FailedPreconditionError(
+        "frames: no frame was accepted; the session needs at least one usable frame"));
+  }
+  v1::GroundingResult result;
+  result.set_session_id(id_);
+  result.set_mode(settings_.mode);
+  result.set_frames_used(static_cast<int>(frames_.size()));
+  double extraction_start = Now(), extraction_s = 0;
+  if (field_ != nullptr) {
+    if (absl::Status st = ExtractCloud(); !st.ok()) return Fail(st);
+    extraction_s = Now() - extraction_start;
+    v1::GroundEvent event;
+    event.mutable_cloud_ready()->set_num_points(static_cast<int64_t>(cloud_->size()));
+    if (settings_.options.stream_point_cloud()) {
+      absl::StatusOr<std::string> ply = EncodePly(*cloud_);
+      if (!ply.ok()) return Fail(ply.status());
+      event.mutable_cloud_ready()->set_ply(*std::move(ply));
+    }
+    Emit(std::move(event));
+  }
+  const double answer_start = Now();
+  for (int p = 0; p < static_cast<int>(answers_.size()); ++p) {
+    absl::StatusOr<v1::PromptResult> prompt = AnswerPrompt(p);
+    if (!prompt.ok()) return Fail(prompt.status());
+    *result.add_prompts() = *std::move(prompt);
+  }
+  const double grasp_start = Now();
+  for (int p = 0; p < static_cast<int>(answers_.size()); ++p) {
+    if (absl::Status st = PlanGrasps(p, &result); !st.ok()) return Fail(st);
+  }
+  const double end = Now();
+  {
+    absl::MutexLock lock(&mu_);
+    AddTiming("decode", decode_.start_s, decode_.busy_s, &result);
+  }
+  AddTiming("mllm", mllm_.start_s, last_answer_s_ - mllm_.start_s, &result);
+  AddTiming("pointing_wait", end_s_, last_answer_s_ - end_s_, &result);
+  AddTiming("fusion", fusion_.start_s, fusion_.busy_s, &result);
+  AddTiming("extraction", extraction_start, extraction_s, &result);
+  AddTiming("answer", answer_start, grasp_start - answer_start, &result);
+  AddTiming("grasp", grasp_start, end - grasp_start, &result);
+  AddTiming("after_capture", end_s_, end - end_s_, &result);
+  result.set_total_s(end);
+  result.set_state(v1::SESSION_STATE_DONE);
+  {
+    absl::MutexLock lock(&mu_);
+    if (IsFinal(state_)) return;  // stopped meanwhile
+    state_ = v1::SESSION_STATE_DONE;
+    finished_ = absl::Now();
+    result_ = result;
+  }
+  v1::GroundEvent event;
+  *event.mutable_result() = std::move(result);
+  Emit(std::move(event));
+}
+
+v1::SessionState SessionPipeline::state() const {
+  absl::MutexLock lock(&mu_);
+  return state_;
+}
+
+bool SessionPipeline::finished() const { return IsFinal(state()); }
+
+absl::Time SessionPipeline::finished_time() const {
+  absl::MutexLock lock(&mu_);
+  return finished_;
+}
+
+v1::SessionSummary SessionPipeline::Summary() const {
+  absl::MutexLock lock(&mu_);
+  v1::SessionSummary s;
+  s.set_session_id(id_);
+  s.set_state(state_);
+  s.set_mode(settings_.mode);
+  for (const std::string& p : prompts_) s.add_prompts(p);
+  s.set_num_frames(frames_accepted_);
+  s.set_created_time_s(absl::ToDoubleSeconds(created_ - absl::UnixEpoch()));
+  return s;
+}
+
+absl::StatusOr<v1::GroundingResult> SessionPipeline::Result() const {
+  absl::MutexLock lock(&mu_);
+  if (result_) return *result_;
+  if (!failure_.ok()) {
+    return absl::FailedPreconditionError(absl::StrFormat(
+        "session %s is %s: %s", id_, v1::SessionState_Name(state_), failure_.ToString()));
+  }
+  return absl::FailedPreconditionError(
+      absl::StrFormat("session %s is still %s", id_, v1::SessionState_Name(state_)));
+}
+
+void SessionPipeline::AddPrompt(std::string prompt, absl::Time deadline, AddPromptDone done) {
+  {
+    absl::MutexLock lock(&mu_);
+    if (state_ != v1::SESSION_STATE_DONE) {
+      return done(absl::FailedPreconditionError(
+          absl::StrFormat("session_id: session %s is %s; prompts are added to done sessions", id_,
+                          v1::SessionState_Name(state_))));
+    }
+    if (adding_prompt_) {
+      return done(absl::FailedPreconditionError(
+          absl::StrFormat("session_id: session %s is already adding a prompt", id_)));
+    }
+    if (prompts_.size() >= RgbdField::kMaxPrompts) {
+      return done(absl::ResourceExhaustedError(absl::StrFormat(
+          "prompt: session %s has %d prompts, the most it holds", id_, prompts_.size())));
+    }
+    adding_prompt_ = true;
+    deadline_ = deadline;
+  }
+  const bool posted = Post([this, prompt = std::move(prompt), done = std::move(done)]() mutable {
+    pending_add_ =
+        PendingAddPrompt{static_cast<int>(answers_.size()), absl::Now(), std::move(done)};
+    StartAddPrompt(std::move(prompt));
+  });
+  if (!posted) {
+    absl::MutexLock lock(&mu_);
+    adding_prompt_ = false;
+  }
+}
+
+void SessionPipeline::StartAddPrompt(std::string prompt) {
+  if (field_ != nullptr) {
+    absl::StatusOr<int> channel = field_->AddPrompt();
+    if (!channel.ok()) {
+      std::exchange(pending_add_, std::nullopt)->done(channel.status());
+      absl::MutexLock lock(&mu_);
+      adding_prompt_ = false;
+      return;
+    }
+  }
+  const int index = static_cast<int>(answers_.size());
+  absl::Time deadline;
+  {
+    absl::MutexLock lock(&mu_);
+    prompts_.push_back(std::move(prompt));
+    deadline = std::min(deadline_, absl::Now() + limits_.pointing_timeout);
+  }
+  answers_.emplace_back();
+  masks_done_.push_back(0);
+  for (size_t i = 0; i < frames_.size(); ++i) {
+    Ask(index, static_cast<int>(i), frames_[i].checked, deadline);
+  }
+}
+
+void SessionPipeline::MaybeFinishAddPrompt() {
+  const int prompt = pending_add_->prompt;
+  if (!AllMasksIn(prompt)) return;
+  PendingAddPrompt pending = *std::exchange(pending_add_, std::nullopt);
+  auto finish = [&](absl::StatusOr<v1::AddPromptResponse> response) {
+    {
+      absl::MutexLock lock(&mu_);
+      adding_prompt_ = false;
+    }
+    pending.done(std::move(response));
+  };
+  const double refit_s = absl::ToDoubleSeconds(absl::Now() - pending.started);
+  const absl::Time extraction_start = absl::Now();
+  if (field_ != nullptr) {
+    if (absl::Status st = ExtractCloud(); !st.ok()) return finish(st);
+  }
+  const absl::Time answer_start = absl::Now();
+  absl::StatusOr<v1::PromptResult> prompt_result = AnswerPrompt(prompt);
+  if (!prompt_result.ok()) return finish(prompt_result.status());
+  v1::GroundingResult result;
+  {
+    absl::MutexLock lock(&mu_);
+    result = *result_;
+  }
+  *result.add_prompts() = *std::move(prompt_result);
+  if (absl::Status st = PlanGrasps(prompt, &result); !st.ok()) return finish(st);
+  const double since_first = Now();
+  const std::string stage = absl::StrFormat("add_prompt_%d_", prompt);
+  AddTiming(stage + "mllm_and_fusion", since_first - refit_s, refit_s, &result);
+  AddTiming(stage + "extraction", since_first,
+            absl::ToDoubleSeconds(answer_start - extraction_start), &result);
+  AddTiming(stage + "answer", since_first, absl::ToDoubleSeconds(absl::Now() - answer_start),
+            &result);
+  v1::AddPromptResponse response;
+  response.set_prompt_index(prompt);
+  *response.mutable_result() = result;
+  for (const v1::FramePoints& p : points_) {
+    if (p.prompt_index() == prompt) *response.add_points() = p;
+  }
+  std::sort(response.mutable_points()->begin(), response.mutable_points()->end(),
+            [](const v1::FramePoints& a, const v1::FramePoints& b) {
+              return a.frame_index() < b.frame_index();
+            });
+  {
+    absl::MutexLock lock(&mu_);
+    result_ = result;
+  }
+  finish(std::move(response));
+}
+
+void SessionPipeline::Export(const v1::ExportSessionRequest& request, ExportDone done) {
+  if (state() != v1::SESSION_STATE_DONE) {
+    return done(absl::FailedPreconditionError(
+        absl::StrFormat("session_id: session %s is %s; only done sessions export", id_,
+                        v1::SessionState_Name(state()))));
+  }
+  Post([this, request, done = std::move(done)] { done(BuildExport(request)); });
+}
+
+absl::StatusOr<std::vector<ExportedFile>> SessionPipeline::BuildExport(
+    const v1::ExportSessionRequest& request) const {
+  // transforms.json, images and depth come from the project's nerfstudio writer, through a
+  // scratch folder.
+  std::random_device random;
+  const fs::path dir = fs::temp_directory_path() /
+                       absl::StrFormat("p2a-export-%s-%08x", id_, static_cast<uint32_t>(random()));
+  std::vector<PosedFrame> frames;
+  for (const StoredFrame& f : frames_) frames.push_back(f.checked.frame);
+  const absl::Status written = WriteNerfstudioDataset(frames, dir);
+  std::vector<ExportedFile> files;
+  absl::Status status = written;
+  if (status.ok()) {
+    for (const fs::directory_entry& entry : fs::recursive_directory_iterator(dir)) {
+      if (!entry.is_regular_file()) continue;
+      const std::string path = fs::relative(entry.path(), dir).generic_string();
+      const bool image = path.starts_with("images/") || path.starts_with("depth/");
+      if (image && request.skip_images()) continue;
+      absl::StatusOr<std::string> bytes = ReadFileBytes(entry.path());
+      if (!bytes.ok()) {
+        status = bytes.status();
+        break;
+      }
+      files.push_back({path, *std::move(bytes)});
+    }
+  }
+  std::error_code ignored;
+  fs::remove_all(dir, ignored);
+  if (!status.ok()) return status;
+  std::sort(files.begin(), files.end(),
+            [](const ExportedFile& a, const ExportedFile& b) { return a.path < b.path; });
+  if (!request.skip_masks()) {
+    for (size_t p = 0; p < answers_.size(); ++p) {
+      // A prompt still being added has answers for some frames only.
+      for (size_t i = 0; i < frames_.size() && i < answers_[p].size(); ++i) {
+        if (!answers_[p][i].has_value() || !answers_[p][i]->ok()) continue;
+        const PointingAnswer& answer = **answers_[p][i];
+        const PinholeCamera& camera = frames_[i].checked.frame.camera;
+        std::vector<uint8_t> mask = QuantizeMask(
+            RelevancyMask(answer.points, camera.width(), camera.height(),
+                          MaskSigmaPx(camera.width(), settings_.options.mask_sigma_px())));
+        absl::StatusOr<std::string> png = EncodeColor(
+            cv::Mat(camera.height(), camera.width(), CV_8UC1, mask.data()), ImageFormat::kPng);
+        if (!png.ok()) return png.status();
+        files.push_back({absl::StrFormat("masks/%s_prompt%d.png", frames_[i].checked.frame.id, p),
+                         *std::move(png)});
+      }
+    }
+  }
+  if (!request.skip_point_cloud() && cloud_) {
+    absl::StatusOr<std::string> ply = EncodePly(*cloud_);
+    if (!ply.ok()) return ply.status();
+    files.push_back({"point_cloud.ply", *std::move(ply)});
+  }
+  return files;
+}
+
+}  // namespace p2a::server

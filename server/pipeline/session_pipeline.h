@@ -1,0 +1,179 @@
+// One grounding session's pipeline, as the paper's: each frame is decoded, checked and sent to the
+// pointing MLLM as soon as it arrives; its geometry is fused at once; each view's relevancy mask
+// is made and fused when its answer returns; the last steps (surface, answers, grasps) run when
+// the capture has ended and the answers are in. After that the session answers new prompts on
+// its stored views and kept geometry, and exports itself as a data set.
+//
+// Threads: frames are decoded and asked about on the session's intake thread, everything that
+// touches the field runs on its main thread, so that neither waits on the other and gRPC's
+// threads never wait on either. Masks of a prompt are fused in frame order whatever order the
+// answers come in, so a session's result does not depend on the MLLM's timing: it equals the
+// library's on the same frames and answers. No gRPC here: the service (server/service) feeds it
+// and forwards its events; tests drive it directly.
+#pragma once
+
+#include <atomic>
+#include <functional>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "absl/status/statusor.h"
+#include "absl/synchronization/mutex.h"
+#include "absl/time/time.h"
+#include "common/util/work_queue.h"
+#include "point2act/v1/grounding.pb.h"
+#include "server/field/answer.h"
+#include "server/field/tsdf/rgbd_field.h"
+#include "server/pipeline/frame_check.h"
+#include "server/pipeline/grasp_planner.h"
+#include "server/pipeline/pointing_client.h"
+#include "server/pipeline/session_settings.h"
+
+namespace p2a::server {
+
+// A file of an exported session: its path in the data set folder and its bytes.
+struct ExportedFile {
+  std::string path;
+  std::string bytes;
+};
+
+class SessionPipeline : public std::enable_shared_from_this<SessionPipeline> {
+ public:
+  using EventSink = std::function<void(const point2act::v1::GroundEvent&)>;
+  using AddPromptDone = std::function<void(absl::StatusOr<point2act::v1::AddPromptResponse>)>;
+  using ExportDone = std::function<void(absl::StatusOr<std::vector<ExportedFile>>)>;
+
+  // `pointing` (and `grasps`, which may be null: no grasp stage) outlive the pipeline.
+  static std::shared_ptr<SessionPipeline> Create(std::string id, SessionSettings settings,
+                                                 const ServerLimits& limits,
+                                                 PointingClient* pointing, GraspPlanner* grasps);
+  // Abandons what still runs (waiting questions are not sent, late answers dropped) and fails a
+  // pending AddPrompt with CANCELLED.
+  ~SessionPipeline();
+
+  // The Ground stream. Events go to `sink` one at a time, in order, from the pipeline's threads;
+  // Start sends SessionStarted. Pointing calls end by `deadline` (the stream's) at the latest.
+  void Start(EventSink sink, absl::Time deadline);
+  // Returns at once; the frame is checked and processed on the pipeline's threads. A bad frame
+  // is a non-fatal error event, and the session goes on without it.
+  void AddFrame(point2act::v1::Frame frame);
+  void EndCapture();
+  // Ends a running session with a fatal error event of `reason`'s code: CANCELLED for a
+  // cancelled session, FAILED for other codes. Nothing for a finished one.
+  void Stop(const absl::Status& reason);
+  // The stream has ended: no more events.
+  void DetachSink();
+
+  const std::string& id() const { return id_; }
+  point2act::v1::SessionState state() const;
+  bool finished() const;
+  absl::Time finished_time() const;  // InfiniteFuture while running
+  point2act::v1::SessionSummary Summary() const;
+  // FAILED_PRECONDITION while running, or with the failure for a failed session.
+  absl::StatusOr<point2act::v1::GroundingResult> Result() const;
+
+  // `prompt` is checked (CheckPrompt). New MLLM calls on the stored views by `deadline`, then a
+  // relevancy-only refit on the kept geometry. FAILED_PRECONDITION unless the session is done and
+  // no other AddPrompt runs; RESOURCE_EXHAUSTED past the field's prompts.
+  void AddPrompt(std::string prompt, absl::Time deadline, AddPromptDone done);
+  // transforms.json, images/, depth/, masks/ and point_cloud.ply of a done session (see
+  // grounding.proto's ExportSession), built on the main thread.
+  void Export(const point2act::v1::ExportSessionRequest& request, ExportDone done);
+
+ private:
+  struct StoredFrame {
+    CheckedFrame checked;
+    int field_index = -1;  // in the RGB-D field
+  };
+  // Busy time of a stage over the session, from its first start.
+  struct StageClock {
+    double start_s = -1;
+    double busy_s = 0;
+    void Add(double start, double duration);
+  };
+  struct PendingAddPrompt {
+    int prompt = 0;
+    absl::Time started;
+    AddPromptDone done;
+  };
+
+  SessionPipeline(std::string id, SessionSettings settings, const ServerLimits& limits,
+                  PointingClient* pointing, GraspPlanner* grasps);
+
+  double Now() const;  // seconds since the first frame arrived (0 before)
+  void Emit(point2act::v1::GroundEvent event);
+  void EmitError(const absl::Status& status, int frame_index, bool fatal);
+  void Fail(const absl::Status& status);  // from the main thread
+  bool abandoned() const { return abandoned_->load(); }
+  bool Post(std::function<void()> task);  // to the main thread
+
+  // Intake thread.
+  void Intake(const point2act::v1::Frame& frame);
+  // Any thread: one question about the frame at `position` for `prompt`, answered on main.
+  void Ask(int prompt, int position, const CheckedFrame& frame, absl::Time deadline);
+  // Main thread.
+  void Fuse(CheckedFrame frame);
+  void OnAnswer(int prompt, int position, int frame_index, absl::StatusOr<PointingAnswer> answer,
+                double sent_s);
+  void IntegrateMasks(int prompt);
+  bool AllMasksIn(int prompt) const;
+  void MaybeFinish();
+  void Finish();
+  std::vector<ViewAnswer> Views(int prompt) const;
+  absl::StatusOr<point2act::v1::PromptResult> AnswerPrompt(int prompt);
+  absl::Status PlanGrasps(int prompt, point2act::v1::GroundingResult* result);
+  absl::Status ExtractCloud();
+  void StartAddPrompt(std::string prompt);
+  void MaybeFinishAddPrompt();
+  absl::StatusOr<std::vector<ExportedFile>> BuildExport(
+      const point2act::v1::ExportSessionRequest& request) const;
+
+  const std::string id_;
+  const SessionSettings settings_;
+  const ServerLimits limits_;
+  PointingClient* const pointing_;
+  GraspPlanner* const grasps_;
+  const absl::Time created_ = absl::Now();
+  std::shared_ptr<std::atomic<bool>> abandoned_ = std::make_shared<std::atomic<bool>>(false);
+  std::atomic<int64_t> first_frame_ns_{0};  // absl::ToUnixNanos; 0 before the first frame
+
+  absl::Mutex sink_mu_;
+  EventSink sink_ ABSL_GUARDED_BY(sink_mu_);
+
+  mutable absl::Mutex mu_;
+  point2act::v1::SessionState state_ ABSL_GUARDED_BY(mu_) = point2act::v1::SESSION_STATE_CAPTURING;
+  absl::Status failure_ ABSL_GUARDED_BY(mu_);
+  absl::Time finished_ ABSL_GUARDED_BY(mu_) = absl::InfiniteFuture();
+  std::optional<point2act::v1::GroundingResult> result_ ABSL_GUARDED_BY(mu_);
+  std::vector<std::string> prompts_ ABSL_GUARDED_BY(mu_);
+  int frames_accepted_ ABSL_GUARDED_BY(mu_) = 0;
+  bool adding_prompt_ ABSL_GUARDED_BY(mu_) = false;
+  absl::Time deadline_ ABSL_GUARDED_BY(mu_) = absl::InfiniteFuture();
+  StageClock decode_ ABSL_GUARDED_BY(mu_);
+
+  // Intake thread only.
+  int last_index_ = -1;
+  int positions_ = 0;  // frames accepted so far: the next one's position
+
+  // Main thread only.
+  std::unique_ptr<RgbdField> field_;
+  std::optional<PointCloud> cloud_;
+  std::vector<StoredFrame> frames_;
+  // [prompt][position]: unset until the answer (or the failure) arrives.
+  std::vector<std::vector<std::optional<absl::StatusOr<PointingAnswer>>>> answers_;
+  std::vector<size_t> masks_done_;  // per prompt: positions whose mask is fused (or skipped)
+  std::vector<point2act::v1::FramePoints> points_;  // the events, kept for AddPrompt's reply
+  int expected_frames_ = -1;                        // set at the end of capture
+  double end_s_ = 0, last_answer_s_ = 0;
+  StageClock mllm_, fusion_;
+  std::optional<PendingAddPrompt> pending_add_;
+
+  // Reset first in the destructor, intake before main, each finishing its tasks while the
+  // members above still exist.
+  std::unique_ptr<WorkQueue> main_;
+  std::unique_ptr<WorkQueue> intake_;
+};
+
+}  // namespace p2a::server

@@ -1,0 +1,239 @@
+// The session pipeline in-process, with a scripted pointing client that answers when and in the
+// order the test says: the result does not depend on the order of the MLLM's answers, failed
+// questions are non-fatal, and the grasp stage's grasps reach the result.
+#include "server/pipeline/session_pipeline.h"
+
+#include <gtest/gtest.h>
+
+#include <deque>
+
+#include "absl/synchronization/mutex.h"
+#include "server/testing/loopback_stack.h"
+#include "sim/renderer.h"
+#include "sim/scan_planner.h"
+
+namespace p2a::server {
+namespace {
+
+namespace v1 = point2act::v1;
+
+// Holds the questions until the test answers them: at the centre of the image, or with an error.
+class ScriptedPointing final : public PointingClient {
+ public:
+  void Ask(PointingQuestion question, PointingCallback done) override {
+    absl::MutexLock lock(&mu_);
+    waiting_.push_back(std::move(done));
+  }
+  // Waits until `n` questions wait.
+  void AwaitQuestions(size_t n) {
+    absl::MutexLock lock(&mu_);
+    wanted_ = n;
+    mu_.Await(absl::Condition(this, &ScriptedPointing::Enough));
+  }
+  void Answer(size_t i, absl::StatusOr<PointingAnswer> answer) {
+    PointingCallback done;
+    {
+      absl::MutexLock lock(&mu_);
+      done = std::move(waiting_[i]);
+    }
+    done(std::move(answer));
+  }
+  static PointingAnswer Centre(double shift) {
+    PointingAnswer answer;
+    answer.points = {{0.5 + shift, 0.55}};
+    answer.raw_text = "scripted";
+    return answer;
+  }
+
+ private:
+  bool Enough() const ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_) { return waiting_.size() >= wanted_; }
+
+  absl::Mutex mu_;
+  std::deque<PointingCallback> waiting_ ABSL_GUARDED_BY(mu_);  // answered ones stay, emptied
+  size_t wanted_ ABSL_GUARDED_BY(mu_) = 0;
+};
+
+class FixedGrasps final : public GraspPlanner {
+ public:
+  absl::StatusOr<std::vector<v1::Grasp>> Plan(const GraspQuery& query) override {
+    EXPECT_NE(query.cloud_W, nullptr);
+    EXPECT_TRUE(query.cloud_W->channels.contains(query.relevancy_channel));
+    EXPECT_EQ(query.viewpoints_W.size(), 3u);
+    std::vector<v1::Grasp> grasps(2);
+    grasps[0].set_quality(0.9);
+    grasps[1].set_quality(0.5);
+    grasps[0].set_relevancy(query.relevancy_channel == "relevancy_0" ? 1 : 0.5);
+    return grasps;
+  }
+};
+
+// Collects the events until the result or a fatal error.
+class Events {
+ public:
+  SessionPipeline::EventSink Sink() {
+    return [this](const v1::GroundEvent& e) {
+      absl::MutexLock lock(&mu_);
+      events_.push_back(e);
+    };
+  }
+  std::vector<v1::GroundEvent> AwaitEnd() {
+    absl::MutexLock lock(&mu_);
+    mu_.Await(absl::Condition(
+        +[](std::vector<v1::GroundEvent>* events) {
+          return !events->empty() &&
+                 (events->back().has_result() ||
+                  (events->back().has_error() && events->back().error().fatal()));
+        },
+        &events_));
+    return events_;
+  }
+
+ private:
+  absl::Mutex mu_;
+  std::vector<v1::GroundEvent> events_ ABSL_GUARDED_BY(mu_);
+};
+
+class SessionPipelineTest : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    scenario_ = new sim::Scenario(sim::LoadBuiltinScenario("office_supplies").value());
+    camera_ = new PinholeCamera(sim::D435iColorCamera(160, 90).value());
+    sim::ScanOptions scan = sim::ScanOptionsForWorkspace(scenario_->scene.workspace_W().min(),
+                                                         scenario_->scene.workspace_W().max());
+    scan.num_views = 3;
+    frames_ = new std::vector<v1::Frame>;
+    const absl::StatusOr<std::vector<CameraPose>> poses = sim::PlanScan(scan);
+    for (const CameraPose& pose : poses.value()) {
+      const sim::RenderedView view = sim::Render(scenario_->scene, *camera_, pose).value();
+      frames_->push_back(testing::FrameToProto({"", view.color, view.depth, *camera_, pose, 0},
+                                               static_cast<int>(frames_->size())));
+    }
+  }
+  static void TearDownTestSuite() {
+    delete frames_;
+    delete camera_;
+    delete scenario_;
+  }
+
+  std::shared_ptr<SessionPipeline> Make(int prompts, GraspPlanner* grasps = nullptr) {
+    std::vector<std::string> texts;
+    for (int p = 0; p < prompts; ++p) texts.push_back(scenario_->prompts[p].text);
+    v1::SessionConfig config = testing::SimConfig(*scenario_, texts, *camera_);
+    config.mutable_options()->set_voxel_size_m(0.006);
+    SessionSettings settings = SettingsFromConfig(config, limits_).value();
+    return SessionPipeline::Create("test", std::move(settings), limits_, &pointing_, grasps);
+  }
+  void Stream(SessionPipeline* pipeline, Events* events) {
+    pipeline->Start(events->Sink(), absl::InfiniteFuture());
+    for (const v1::Frame& f : *frames_) pipeline->AddFrame(f);
+    pipeline->EndCapture();
+  }
+
+  static sim::Scenario* scenario_;
+  static PinholeCamera* camera_;
+  static std::vector<v1::Frame>* frames_;
+  ServerLimits limits_;
+  ScriptedPointing pointing_;
+};
+
+sim::Scenario* SessionPipelineTest::scenario_ = nullptr;
+PinholeCamera* SessionPipelineTest::camera_ = nullptr;
+std::vector<v1::Frame>* SessionPipelineTest::frames_ = nullptr;
+
+TEST_F(SessionPipelineTest, AnswersInAnyOrderGiveTheSameResult) {
+  std::vector<v1::GroundingResult> results;
+  for (bool reverse : {false, true}) {
+    Events events;
+    std::shared_ptr<SessionPipeline> pipeline = Make(1);
+    Stream(pipeline.get(), &events);
+    const size_t base = reverse ? 3 : 0;  // the second session's questions follow the first's
+    pointing_.AwaitQuestions(base + 3);
+    for (int k = 0; k < 3; ++k) {
+      const int i = reverse ? 2 - k : k;
+      pointing_.Answer(base + i, ScriptedPointing::Centre(0.02 * i));
+    }
+    const std::vector<v1::GroundEvent> got = events.AwaitEnd();
+    ASSERT_TRUE(got.back().has_result()) << got.back().error().message();
+    results.push_back(got.back().result());
+    results.back().clear_timings();
+    results.back().clear_total_s();
+  }
+  ASSERT_GT(results[0].prompts(0).modes_size(), 0);
+  EXPECT_EQ(results[0].SerializeAsString(), results[1].SerializeAsString());
+}
+
+TEST_F(SessionPipelineTest, AFailedQuestionIsANonFatalErrorAndAllFailedIsFatal) {
+  {
+    Events events;
+    std::shared_ptr<SessionPipeline> pipeline = Make(1);
+    Stream(pipeline.get(), &events);
+    pointing_.AwaitQuestions(3);
+    pointing_.Answer(0, ScriptedPointing::Centre(0));
+    pointing_.Answer(1, absl::UnavailableError("pointing proxy: down"));
+    pointing_.Answer(2, ScriptedPointing::Centre(0));
+    const std::vector<v1::GroundEvent> got = events.AwaitEnd();
+    ASSERT_TRUE(got.back().has_result());
+    int errors = 0;
+    for (const v1::GroundEvent& e : got) {
+      if (!e.has_error()) continue;
+      ++errors;
+      EXPECT_FALSE(e.error().fatal());
+      EXPECT_EQ(e.error().frame_index(), 1);
+      EXPECT_EQ(e.error().code(), static_cast<int>(absl::StatusCode::kUnavailable));
+    }
+    EXPECT_EQ(errors, 1);
+    EXPECT_EQ(got.back().result().frames_used(), 3);
+  }
+  {
+    Events events;
+    std::shared_ptr<SessionPipeline> pipeline = Make(1);
+    Stream(pipeline.get(), &events);
+    pointing_.AwaitQuestions(6);
+    for (int i = 3; i < 6; ++i) pointing_.Answer(i, absl::UnavailableError("pointing proxy: down"));
+    const std::vector<v1::GroundEvent> got = events.AwaitEnd();
+    ASSERT_TRUE(got.back().has_error());
+    EXPECT_TRUE(got.back().error().fatal());
+    EXPECT_EQ(got.back().error().code(), static_cast<int>(absl::StatusCode::kUnavailable));
+    EXPECT_EQ(got.back().error().field(), "prompts[0]");
+    EXPECT_EQ(pipeline->state(), v1::SESSION_STATE_FAILED);
+  }
+}
+
+TEST_F(SessionPipelineTest, TheGraspStagesGraspsReachTheResultPerPrompt) {
+  FixedGrasps planner;
+  Events events;
+  std::shared_ptr<SessionPipeline> pipeline = Make(2, &planner);
+  Stream(pipeline.get(), &events);
+  pointing_.AwaitQuestions(6);
+  for (int i = 0; i < 6; ++i) pointing_.Answer(i, ScriptedPointing::Centre(0));
+  const std::vector<v1::GroundEvent> got = events.AwaitEnd();
+  ASSERT_TRUE(got.back().has_result());
+  const v1::GroundingResult& result = got.back().result();
+  ASSERT_EQ(result.grasps_size(), 4);
+  EXPECT_EQ(result.grasps(0).relevancy(), 1);  // prompts[0]'s come first
+  EXPECT_EQ(std::vector<int>(result.prompts(0).grasp_indices().begin(),
+                             result.prompts(0).grasp_indices().end()),
+            (std::vector<int>{0, 1}));
+  EXPECT_EQ(std::vector<int>(result.prompts(1).grasp_indices().begin(),
+                             result.prompts(1).grasp_indices().end()),
+            (std::vector<int>{2, 3}));
+}
+
+TEST_F(SessionPipelineTest, ADroppedSessionAnswersItsPendingAddPromptWithCancelled) {
+  Events events;
+  std::shared_ptr<SessionPipeline> pipeline = Make(1);
+  Stream(pipeline.get(), &events);
+  pointing_.AwaitQuestions(3);
+  for (int i = 0; i < 3; ++i) pointing_.Answer(i, ScriptedPointing::Centre(0));
+  ASSERT_TRUE(events.AwaitEnd().back().has_result());
+  std::optional<absl::Status> added;
+  pipeline->AddPrompt(scenario_->prompts[1].text, absl::InfiniteFuture(),
+                      [&](absl::StatusOr<v1::AddPromptResponse> r) { added = r.status(); });
+  pointing_.AwaitQuestions(6);  // asked about the three stored views, not answered
+  pipeline.reset();
+  ASSERT_TRUE(added.has_value());
+  EXPECT_EQ(added->code(), absl::StatusCode::kCancelled);
+}
+
+}  // namespace
+}  // namespace p2a::server

@@ -1,0 +1,179 @@
+#include "server/pipeline/session_settings.h"
+
+#include <cmath>
+
+#include "absl/strings/ascii.h"
+#include "absl/strings/str_format.h"
+#include "proto/api_convert.h"
+
+namespace p2a::server {
+namespace {
+
+namespace v1 = point2act::v1;
+
+// Characters of UTF-8 text (bytes that do not continue a character).
+int64_t Utf8Length(std::string_view text) {
+  int64_t n = 0;
+  for (unsigned char c : text) n += (c & 0xC0) != 0x80;
+  return n;
+}
+
+absl::StatusOr<Eigen::AlignedBox3d> WorkspaceFromProto(const v1::SessionConfig& config) {
+  if (!config.has_workspace()) {
+    return absl::InvalidArgumentError("config.workspace: unset; the box to reconstruct, in W");
+  }
+  const v1::Vec3 &lo = config.workspace().min(), &hi = config.workspace().max();
+  const Eigen::Vector3d min(lo.x(), lo.y(), lo.z()), max(hi.x(), hi.y(), hi.z());
+  if (!min.allFinite() || !max.allFinite() || (max.array() <= min.array()).any() ||
+      ((max - min).array() > 10).any()) {
+    return absl::InvalidArgumentError(absl::StrFormat(
+        "config.workspace: min (%g, %g, %g) to max (%g, %g, %g) must be finite, with max above "
+        "min on every axis by at most 10 m",
+        min.x(), min.y(), min.z(), max.x(), max.y(), max.z()));
+  }
+  return Eigen::AlignedBox3d(min, max);
+}
+
+// Options with defaults for unset (zero) fields, each checked.
+absl::StatusOr<v1::GroundingOptions> OptionsWithDefaults(const v1::GroundingOptions& given,
+                                                         const ServerLimits& limits) {
+  v1::GroundingOptions o = given;
+  if (o.max_grasps() == 0) o.set_max_grasps(10);
+  if (o.voxel_size_m() == 0) o.set_voxel_size_m(0.002);
+  if (o.nerf_iterations() == 0) o.set_nerf_iterations(300);
+  if (o.mask_sigma_px() == 0) o.set_mask_sigma_px(4);
+  if (o.max_modes() == 0) o.set_max_modes(3);
+  if (o.max_grasps() < 0 || o.max_grasps() > 100) {
+    return absl::InvalidArgumentError(
+        absl::StrFormat("config.options.max_grasps: %d is outside [1, 100]", o.max_grasps()));
+  }
+  if (!(o.voxel_size_m() >= 0.0005 && o.voxel_size_m() <= 0.05)) {
+    return absl::InvalidArgumentError(absl::StrFormat(
+        "config.options.voxel_size_m: %g m is outside [0.0005, 0.05]", o.voxel_size_m()));
+  }
+  if (!(o.mask_sigma_px() > 0 && o.mask_sigma_px() <= 100)) {
+    return absl::InvalidArgumentError(
+        absl::StrFormat("config.options.mask_sigma_px: %g is outside (0, 100]", o.mask_sigma_px()));
+  }
+  if (o.single_view_frame() < 0 || o.single_view_frame() >= limits.max_frames) {
+    return absl::InvalidArgumentError(
+        absl::StrFormat("config.options.single_view_frame: %d is outside [0, %d)",
+                        o.single_view_frame(), limits.max_frames));
+  }
+  if (o.max_modes() < 1 || o.max_modes() > 16) {
+    return absl::InvalidArgumentError(
+        absl::StrFormat("config.options.max_modes: %d is outside [1, 16]", o.max_modes()));
+  }
+  if (o.nerf_iterations() < 0) {
+    return absl::InvalidArgumentError(
+        absl::StrFormat("config.options.nerf_iterations: %d is negative", o.nerf_iterations()));
+  }
+  return o;
+}
+
+}  // namespace
+
+absl::StatusOr<std::string> CheckPrompt(std::string_view prompt, std::string_view field,
+                                        const ServerLimits& limits) {
+  const std::string trimmed(
+      absl::StripAsciiWhitespace(absl::string_view(prompt.data(), prompt.size())));
+  if (trimmed.empty()) return absl::InvalidArgumentError(absl::StrFormat("%s: empty", field));
+  if (const int64_t n = Utf8Length(trimmed); n > limits.max_prompt_chars) {
+    return absl::InvalidArgumentError(
+        absl::StrFormat("%s: %d characters, at most %d", field, n, limits.max_prompt_chars));
+  }
+  return trimmed;
+}
+
+absl::Status CheckSessionId(std::string_view id, std::string_view field) {
+  bool ok = !id.empty() && id.size() <= 64;
+  for (char c : id) ok &= absl::ascii_isalnum(c) || c == '-' || c == '_';
+  if (!ok) {
+    return absl::InvalidArgumentError(
+        absl::StrFormat("%s: \"%s\" must be 1 to 64 letters, digits, '-' or '_'", field,
+                        id.substr(0, std::min<size_t>(id.size(), 80))));
+  }
+  return absl::OkStatus();
+}
+
+std::string FieldOf(const absl::Status& status) {
+  const std::string message(status.message());
+  const size_t colon = message.find(": ");
+  if (colon == std::string::npos) return "";
+  const std::string head = message.substr(0, colon);
+  for (char c : head) {
+    if (!absl::ascii_isalnum(c) && c != '_' && c != '.' && c != '[' && c != ']') return "";
+  }
+  return std::string(head);
+}
+
+absl::StatusOr<SessionSettings> SettingsFromConfig(const v1::SessionConfig& config,
+                                                   const ServerLimits& limits) {
+  SessionSettings s;
+  switch (config.mode()) {
+    case v1::GROUNDING_MODE_RGBD:
+    case v1::GROUNDING_MODE_SINGLE_VIEW:
+      s.mode = config.mode();
+      break;
+    case v1::GROUNDING_MODE_RGB:
+      return absl::UnimplementedError(
+          "config.mode: GROUNDING_MODE_RGB (the NeRF field) is not implemented yet; use "
+          "GROUNDING_MODE_RGBD or GROUNDING_MODE_SINGLE_VIEW with depth");
+    default:
+      return absl::InvalidArgumentError(absl::StrFormat(
+          "config.mode: %d; choose GROUNDING_MODE_RGBD or GROUNDING_MODE_SINGLE_VIEW",
+          static_cast<int>(config.mode())));
+  }
+  if (config.prompts().empty() || config.prompts_size() > limits.max_prompts) {
+    return absl::InvalidArgumentError(absl::StrFormat("config.prompts: %d prompts, give 1 to %d",
+                                                      config.prompts_size(), limits.max_prompts));
+  }
+  for (int i = 0; i < config.prompts_size(); ++i) {
+    absl::StatusOr<std::string> prompt =
+        CheckPrompt(config.prompts(i), absl::StrFormat("config.prompts[%d]", i), limits);
+    if (!prompt.ok()) return prompt.status();
+    s.prompts.push_back(*std::move(prompt));
+  }
+  if (config.has_intrinsics()) {
+    absl::StatusOr<PinholeCamera> camera =
+        CameraFromProto(config.intrinsics(), "config.intrinsics");
+    if (!camera.ok()) return camera.status();
+    if (camera->width() > limits.max_image_width || camera->height() > limits.max_image_height) {
+      return absl::InvalidArgumentError(absl::StrFormat(
+          "config.intrinsics: %dx%d is larger than the server's limit of %dx%d", camera->width(),
+          camera->height(), limits.max_image_width, limits.max_image_height));
+    }
+    s.camera = *camera;
+  }
+  absl::StatusOr<Eigen::AlignedBox3d> workspace = WorkspaceFromProto(config);
+  if (!workspace.ok()) return workspace.status();
+  s.workspace_W = *workspace;
+  absl::StatusOr<v1::GroundingOptions> options = OptionsWithDefaults(config.options(), limits);
+  if (!options.ok()) return options.status();
+  s.options = *std::move(options);
+  if (s.mode == v1::GROUNDING_MODE_RGBD) {
+    const Eigen::Vector3d cells = (s.workspace_W.sizes() / s.options.voxel_size_m()).array().ceil();
+    const double voxels = cells.prod();
+    if (voxels > static_cast<double>(limits.max_voxels)) {
+      return absl::InvalidArgumentError(absl::StrFormat(
+          "config.options.voxel_size_m: %g m over a %.2f x %.2f x %.2f m workspace is %.0f "
+          "voxels, at most %d",
+          s.options.voxel_size_m(), s.workspace_W.sizes().x(), s.workspace_W.sizes().y(),
+          s.workspace_W.sizes().z(), voxels, limits.max_voxels));
+    }
+  }
+  if (!config.session_id().empty()) {
+    if (absl::Status st = CheckSessionId(config.session_id(), "config.session_id"); !st.ok()) {
+      return st;
+    }
+    s.requested_id = config.session_id();
+  }
+  if (config.simulated_scene().size() > 256) {
+    return absl::InvalidArgumentError(absl::StrFormat(
+        "config.simulated_scene: %d characters, at most 256", config.simulated_scene().size()));
+  }
+  s.simulated_scene = config.simulated_scene();
+  return s;
+}
+
+}  // namespace p2a::server

@@ -1,0 +1,58 @@
+// What a session runs with: the client's SessionConfig checked against the server's limits, with
+// the options' defaults filled in. Errors are INVALID_ARGUMENT (UNIMPLEMENTED for the RGB mode,
+// which needs the NeRF field of issue #8) with a message that starts with the field's path,
+// e.g. "config.prompts[1]: empty".
+#pragma once
+
+#include <Eigen/Geometry>
+#include <optional>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "absl/status/statusor.h"
+#include "absl/time/time.h"
+#include "common/geometry/pinhole_camera.h"
+#include "common/util/compute_device.h"
+#include "point2act/v1/grounding.pb.h"
+
+namespace p2a::server {
+
+// The server's limits on what a session may ask for; the same for every session.
+struct ServerLimits {
+  int max_frames = 64;
+  int max_image_width = 1280;
+  int max_image_height = 720;
+  int max_prompts = 8;  // in the config; AddPrompt may add more, up to the field's 16
+  int max_prompt_chars = 1000;
+  int64_t max_voxels = 25'000'000;
+  absl::Duration pointing_timeout = absl::Seconds(30);
+  ComputeDevice device = ComputeDevice::kCpu;
+};
+
+struct SessionSettings {
+  std::string requested_id;  // empty: the server makes one up
+  std::vector<std::string> prompts;
+  point2act::v1::GroundingMode mode = point2act::v1::GROUNDING_MODE_RGBD;
+  std::optional<PinholeCamera> camera;  // frames without intrinsics need it
+  Eigen::AlignedBox3d workspace_W;
+  point2act::v1::GroundingOptions options;  // defaults filled in
+  std::string simulated_scene;
+};
+
+absl::StatusOr<SessionSettings> SettingsFromConfig(const point2act::v1::SessionConfig& config,
+                                                   const ServerLimits& limits);
+
+// A prompt trimmed of blanks: 1 to max_prompt_chars characters of UTF-8. `field` names it in
+// errors ("config.prompts[0]", "prompt").
+absl::StatusOr<std::string> CheckPrompt(std::string_view prompt, std::string_view field,
+                                        const ServerLimits& limits);
+
+// A session id: letters, digits, '-' and '_', 1 to 64 characters.
+absl::Status CheckSessionId(std::string_view id, std::string_view field);
+
+// The field path an error message starts with ("frame.X_WC.rotation" of
+// "frame.X_WC.rotation: ..."); empty when it starts with prose.
+std::string FieldOf(const absl::Status& status);
+
+}  // namespace p2a::server

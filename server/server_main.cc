@@ -1,0 +1,121 @@
+// p2a-server: the grounding server's process (see README.md for every flag).
+#include <csignal>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "common/util/arg_parser.h"
+#include "common/util/logging.h"
+#include "server/pipeline/grpc_pointing_client.h"
+#include "server/service/grounding_server.h"
+#include "server/service/server_config.h"
+
+namespace p2a::server {
+namespace {
+
+namespace v1 = point2act::v1;
+
+void AddFlags(ArgParser* p) {
+  p->AddOption("config", "GroundingServerConfig JSON file; the flags below override it",
+               std::nullopt);
+  p->AddOption("listen", "address to serve on (default 0.0.0.0:50051)", std::nullopt);
+  p->AddOption("pointing-proxy", "p2a-proxy's address (default 127.0.0.1:50061)", std::nullopt);
+  p->AddOption("pointing-timeout", "seconds one pointing call may take (default 30)", std::nullopt);
+  p->AddOption("max-pointing-in-flight", "pointing calls in flight over all sessions (default 16)",
+               std::nullopt);
+  p->AddOption("max-sessions", "sessions kept, running and finished (default 16)", std::nullopt);
+  p->AddOption("session-ttl", "seconds a finished session is kept (default 600)", std::nullopt);
+  p->AddOption("max-frames", "frames per session (default 64)", std::nullopt);
+  p->AddOption("max-image-width", "widest frame accepted (default 1280)", std::nullopt);
+  p->AddOption("max-image-height", "tallest frame accepted (default 720)", std::nullopt);
+  p->AddOption("max-message-bytes", "largest request message (default 8388608)", std::nullopt);
+  p->AddOption("max-prompt-chars", "longest prompt (default 1000)", std::nullopt);
+  p->AddOption("max-voxels", "largest RGB-D field in voxels (default 25000000)", std::nullopt);
+  p->AddOption("device", "fusion backend: cpu (default) or cuda", std::nullopt);
+}
+
+// The config file (if any) with the flags given applied over it.
+absl::StatusOr<v1::GroundingServerConfig> ConfigFromFlags(const ArgParser& p) {
+  v1::GroundingServerConfig config;
+  if (std::optional<std::string> path = p.option("config")) {
+    absl::StatusOr<v1::GroundingServerConfig> read = ReadServerConfigFile(*path);
+    if (!read.ok()) return read.status();
+    config = *std::move(read);
+  }
+  absl::Status status;
+  auto text = [&p](const char* flag, auto setter) {
+    if (std::optional<std::string> v = p.option(flag)) setter(*v);
+  };
+  auto integer = [&](const char* flag, auto setter) {
+    if (!status.ok() || !p.option(flag)) return;
+    absl::StatusOr<int> v = p.IntOption(flag);
+    if (v.ok()) setter(*v);
+    status.Update(v.status());
+  };
+  auto real = [&](const char* flag, auto setter) {
+    if (!status.ok() || !p.option(flag)) return;
+    absl::StatusOr<double> v = p.DoubleOption(flag);
+    if (v.ok()) setter(*v);
+    status.Update(v.status());
+  };
+  text("listen", [&](const std::string& v) { config.set_listen(v); });
+  text("pointing-proxy", [&](const std::string& v) { config.set_pointing_proxy(v); });
+  real("pointing-timeout", [&](double v) { config.set_pointing_timeout_s(v); });
+  integer("max-pointing-in-flight", [&](int v) { config.set_max_pointing_in_flight(v); });
+  integer("max-sessions", [&](int v) { config.set_max_sessions(v); });
+  real("session-ttl", [&](double v) { config.set_session_ttl_s(v); });
+  integer("max-frames", [&](int v) { config.set_max_frames(v); });
+  integer("max-image-width", [&](int v) { config.set_max_image_width(v); });
+  integer("max-image-height", [&](int v) { config.set_max_image_height(v); });
+  integer("max-message-bytes", [&](int v) { config.set_max_message_bytes(v); });
+  integer("max-prompt-chars", [&](int v) { config.set_max_prompt_chars(v); });
+  real("max-voxels", [&](double v) { config.set_max_voxels(static_cast<int64_t>(v)); });
+  text("device", [&](const std::string& v) { config.set_device(v); });
+  if (!status.ok()) return status;
+  return config;
+}
+
+int Main(int argc, char** argv) {
+  ArgParser parser("p2a-server [options]",
+                   "Serves point2act.v1.Grounding: streams of posed views with prompts in, 3D "
+                   "relevant points (and grasps) out, asking p2a-proxy's MLLM about each view.");
+  AddFlags(&parser);
+  int code;
+  if (!parser.ParseOrExit(std::vector<std::string>(argv + 1, argv + argc), &code)) return code;
+  InitLogging();
+  // SIGINT and SIGTERM end the server from a thread of their own (blocked before any other thread
+  // starts, so that only this one receives them).
+  sigset_t signals;
+  sigemptyset(&signals);
+  sigaddset(&signals, SIGINT);
+  sigaddset(&signals, SIGTERM);
+  pthread_sigmask(SIG_BLOCK, &signals, nullptr);
+
+  absl::StatusOr<v1::GroundingServerConfig> config = ConfigFromFlags(parser);
+  if (!config.ok()) return FailWith(config.status());
+  absl::StatusOr<ServerSetup> setup = MakeServerSetup(*config);
+  if (!setup.ok()) return FailWith(setup.status());
+  absl::StatusOr<std::unique_ptr<GroundingServer>> server =
+      GroundingServer::Start(setup->server,
+                             LimitConcurrency(MakeGrpcPointingClient(setup->pointing_proxy),
+                                              setup->max_pointing_in_flight),
+                             nullptr);
+  if (!server.ok()) return FailWith(server.status());
+  spdlog::info("p2a-server serving point2act.v1.Grounding on port {} (pointing proxy {})",
+               (*server)->port(), setup->pointing_proxy);
+
+  std::thread stopper([&signals, &server] {
+    int signal = 0;
+    sigwait(&signals, &signal);
+    spdlog::info("signal {}: shutting down", signal);
+    (*server)->Shutdown();
+  });
+  (*server)->Wait();
+  stopper.join();
+  return 0;
+}
+
+}  // namespace
+}  // namespace p2a::server
+
+int main(int argc, char** argv) { return p2a::server::Main(argc, argv); }

@@ -1,0 +1,453 @@
+#include "server/service/grounding_server.h"
+
+#include <grpcpp/ext/proto_server_reflection_plugin.h>
+#include <grpcpp/grpcpp.h>
+#include <grpcpp/health_check_service_interface.h>
+
+#include <chrono>
+#include <deque>
+#include <utility>
+
+#include "absl/strings/str_format.h"
+#include "common/util/logging.h"
+#include "point2act/v1/grounding.grpc.pb.h"
+
+namespace p2a::server {
+namespace {
+
+namespace v1 = point2act::v1;
+
+// absl and gRPC number their status codes alike.
+grpc::Status ToGrpc(const absl::Status& status) {
+  return grpc::Status(static_cast<grpc::StatusCode>(status.code()), std::string(status.message()));
+}
+
+absl::Time DeadlineOf(const grpc::CallbackServerContext& context) {
+  const auto deadline = context.deadline();
+  // No deadline is the clock's far end, beyond what absl::Time holds.
+  if (deadline - std::chrono::system_clock::now() > std::chrono::hours(24 * 365)) {
+    return absl::InfiniteFuture();
+  }
+  return absl::FromChrono(deadline);
+}
+
+struct Shared {
+  GroundingServerOptions options;
+  std::unique_ptr<PointingClient> pointing;
+  std::unique_ptr<GraspPlanner> grasps;
+  SessionStore store;
+};
+
+// One Ground call: reads requests one at a time and writes the session's events one at a time,
+// finishing the call after the result or a fatal error has been written.
+class GroundReactor final : public grpc::ServerBidiReactor<v1::GroundRequest, v1::GroundEvent> {
+ public:
+  GroundReactor(Shared* shared, grpc::CallbackServerContext* context)
+      : shared_(shared), context_(context) {
+    StartRead(&request_);
+  }
+
+  void OnReadDone(bool ok) override {
+    if (!ok) {
+      // The client closed its side (or the call broke): without EndOfCapture that ends the scan.
+      if (session_ == nullptr) {
+        return FailCall(absl::InvalidArgumentError(
+            "config: the stream ended before a SessionConfig; send it first"));
+      }
+      if (!ended_) {
+        ended_ = true;
+        session_->EndCapture();
+      }
+      return;
+    }
+    Handle(request_);
+    bool finishing;
+    {
+      absl::MutexLock lock(&mu_);
+      finishing = final_queued_;
+    }
+    if (!finishing) StartRead(&request_);
+  }
+
+  void OnWriteDone(bool ok) override {
+    std::optional<grpc::Status> finish;
+    bool next = false;
+    {
+      absl::MutexLock lock(&mu_);
+      if (!ok) {
+        // The client is gone: the events left are dropped, and the call must still finish.
+        writing_ = false;
+        events_.clear();
+        finish = FinishOnceLocked(grpc::Status(grpc::StatusCode::CANCELLED, "the client went away"));
+      } else if (!events_.empty()) {
+        current_ = std::move(events_.front());
+        events_.pop_front();
+        next = true;
+      } else {
+        writing_ = false;
+        if (final_queued_) finish = FinishOnceLocked(final_status_);
+      }
+    }
+    if (next) StartWrite(&current_);
+    if (finish) Finish(*finish);
+  }
+
+  void OnCancel() override {
+    // The client disconnected or its deadline passed: a running session is freed.
+    const bool deadline = std::chrono::system_clock::now() >= context_->deadline();
+    Abandon(deadline ? absl::DeadlineExceededError("the Ground call's deadline passed")
+                     : absl::CancelledError("the client cancelled the Ground call"));
+    std::optional<grpc::Status> finish;
+    {
+      absl::MutexLock lock(&mu_);
+      // A write in progress fails and finishes the call in OnWriteDone.
+      if (!writing_) {
+        finish = FinishOnceLocked(grpc::Status(grpc::StatusCode::CANCELLED, "cancelled"));
+      }
+    }
+    if (finish) Finish(*finish);
+  }
+
+  void OnDone() override {
+    Abandon(absl::CancelledError("the Ground call ended before the result"));
+    std::shared_ptr<SessionPipeline> session;
+    {
+      absl::MutexLock lock(&mu_);
+      session = session_;
+    }
+    // Waits for an event being handed over; none comes after it.
+    if (session != nullptr) session->DetachSink();
+    delete this;
+  }
+
+ private:
+  void Abandon(const absl::Status& why) {
+    std::shared_ptr<SessionPipeline> session;
+    {
+      absl::MutexLock lock(&mu_);
+      session = session_;
+    }
+    if (session == nullptr || session->finished()) return;
+    session->Stop(why);
+    shared_->store.Remove(session->id());
+    spdlog::info("session {}: {}; freed", session->id(), std::string(why.message()));
+  }
+
+  void Handle(const v1::GroundRequest& request) {
+    switch (request.message_case()) {
+      case v1::GroundRequest::kConfig:
+        if (session_ != nullptr) {
+          return FailCall(absl::InvalidArgumentError("config: sent twice; send it once, first"));
+        }
+        return StartSession(request.config());
+      case v1::GroundRequest::kFrame:
+        if (session_ == nullptr) {
+          return FailCall(absl::InvalidArgumentError(
+              "config: a frame came before the SessionConfig; send the config first"));
+        }
+        if (ended_) {
+          return NonFatal(
+              absl::InvalidArgumentError(absl::StrFormat(
+                  "frame: frame %d came after the end of capture", request.frame().index())),
+              request.frame().index());
+        }
+        return session_->AddFrame(request.frame());
+      case v1::GroundRequest::kEnd:
+        if (session_ == nullptr) {
+          return FailCall(absl::InvalidArgumentError(
+              "config: the end of capture came before the SessionConfig"));
+        }
+        if (ended_) return NonFatal(absl::InvalidArgumentError("end: sent twice"), -1);
+        ended_ = true;
+        return session_->EndCapture();
+      default:
+        return NonFatal(absl::InvalidArgumentError("message: an empty GroundRequest"), -1);
+    }
+  }
+
+  void StartSession(const v1::SessionConfig& config) {
+    absl::StatusOr<SessionSettings> settings = SettingsFromConfig(config, shared_->options.limits);
+    if (!settings.ok()) return FailCall(settings.status());
+    const std::string requested = settings->requested_id;
+    absl::StatusOr<std::shared_ptr<SessionPipeline>> session =
+        shared_->store.Create(requested, [&](const std::string& id) {
+          return SessionPipeline::Create(id, *std::move(settings), shared_->options.limits,
+                                         shared_->pointing.get(), shared_->grasps.get());
+        });
+    if (!session.ok()) return FailCall(session.status());
+    {
+      absl::MutexLock lock(&mu_);
+      session_ = *session;
+    }
+    spdlog::info("session {} started", session_->id());
+    session_->Start([this](const v1::GroundEvent& event) { Send(event); }, DeadlineOf(*context_));
+  }
+
+  // Queues an event; the result and fatal errors are the last, after which the call finishes.
+  void Send(const v1::GroundEvent& event) {
+    bool start = false;
+    {
+      absl::MutexLock lock(&mu_);
+      if (final_queued_) return;
+      if (event.has_result()) {
+        final_queued_ = true;
+        final_status_ = grpc::Status::OK;
+      } else if (event.has_error() && event.error().fatal()) {
+        final_queued_ = true;
+        final_status_ = grpc::Status(static_cast<grpc::StatusCode>(event.error().code()),
+                                     event.error().message());
+      }
+      if (writing_) {
+        events_.push_back(event);
+      } else {
+        writing_ = true;
+        current_ = event;
+        start = true;
+      }
+    }
+    if (start) StartWrite(&current_);
+  }
+
+  void NonFatal(const absl::Status& status, int frame_index) {
+    v1::GroundEvent event;
+    event.set_session_id(session_ != nullptr ? session_->id() : "");
+    v1::GroundingError* error = event.mutable_error();
+    error->set_code(static_cast<int>(status.code()));
+    error->set_message(std::string(status.message()));
+    error->set_field(FieldOf(status));
+    error->set_frame_index(frame_index);
+    error->set_fatal(false);
+    Send(event);
+  }
+
+  // A problem with the call itself: a fatal error event, then the call ends with its code.
+  void FailCall(const absl::Status& status) {
+    spdlog::warn("Ground call rejected: {}", status.ToString());
+    if (session_ != nullptr) {
+      session_->Stop(status);  // its fatal event finishes the call
+      shared_->store.Remove(session_->id());
+      return;
+    }
+    v1::GroundEvent event;
+    v1::GroundingError* error = event.mutable_error();
+    error->set_code(static_cast<int>(status.code()));
+    error->set_message(std::string(status.message()));
+    error->set_field(FieldOf(status));
+    error->set_frame_index(-1);
+    error->set_fatal(true);
+    Send(event);
+  }
+
+  // The status to finish with, the first time only; Finish itself is called outside the lock.
+  std::optional<grpc::Status> FinishOnceLocked(grpc::Status status)
+      ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_) {
+    if (finished_) return std::nullopt;
+    finished_ = true;
+    final_queued_ = true;
+    return status;
+  }
+
+  Shared* const shared_;
+  grpc::CallbackServerContext* const context_;
+  v1::GroundRequest request_;
+  bool ended_ = false;
+
+  absl::Mutex mu_;
+  // Set on the read path (which reads it without the lock), read under it by OnCancel and OnDone.
+  std::shared_ptr<SessionPipeline> session_;
+  std::deque<v1::GroundEvent> events_ ABSL_GUARDED_BY(mu_);
+  v1::GroundEvent current_;  // being written
+  bool writing_ ABSL_GUARDED_BY(mu_) = false;
+  bool final_queued_ ABSL_GUARDED_BY(mu_) = false;
+  bool finished_ ABSL_GUARDED_BY(mu_) = false;
+  grpc::Status final_status_ ABSL_GUARDED_BY(mu_);
+};
+
+// ExportSession: the data set's files in chunks of at most 1 MB, one write at a time.
+class ExportReactor final : public grpc::ServerWriteReactor<v1::DatasetFileChunk> {
+ public:
+  static constexpr size_t kChunkBytes = 1 << 20;
+
+  void Begin(absl::StatusOr<std::vector<ExportedFile>> files) {
+    if (!files.ok()) return Finish(ToGrpc(files.status()));
+    files_ = *std::move(files);
+    Next();
+  }
+
+  void OnWriteDone(bool ok) override {
+    if (!ok) return Finish(grpc::Status(grpc::StatusCode::CANCELLED, "the client went away"));
+    Next();
+  }
+
+  void OnDone() override { delete this; }
+
+ private:
+  // Writes the next chunk (an empty file gets one empty chunk), or finishes after the last.
+  void Next() {
+    if (file_ >= files_.size()) return Finish(grpc::Status::OK);
+    const ExportedFile& f = files_[file_];
+    const size_t n = std::min(kChunkBytes, f.bytes.size() - offset_);
+    chunk_.set_path(f.path);
+    chunk_.set_offset(static_cast<int64_t>(offset_));
+    chunk_.set_data(f.bytes.substr(offset_, n));
+    chunk_.set_file_size(static_cast<int64_t>(f.bytes.size()));
+    offset_ += n;
+    chunk_.set_last(offset_ >= f.bytes.size());
+    if (chunk_.last()) {
+      ++file_;
+      offset_ = 0;
+    }
+    StartWrite(&chunk_);
+  }
+
+  std::vector<ExportedFile> files_;
+  size_t file_ = 0, offset_ = 0;
+  v1::DatasetFileChunk chunk_;
+};
+
+class GroundingService final : public v1::Grounding::CallbackService {
+ public:
+  explicit GroundingService(Shared* shared) : shared_(shared) {}
+
+  grpc::ServerBidiReactor<v1::GroundRequest, v1::GroundEvent>* Ground(
+      grpc::CallbackServerContext* context) override {
+    return new GroundReactor(shared_, context);
+  }
+
+  grpc::ServerUnaryReactor* GetResult(grpc::CallbackServerContext* context,
+                                      const v1::GetResultRequest* request,
+                                      v1::GroundingResult* response) override {
+    grpc::ServerUnaryReactor* reactor = context->DefaultReactor();
+    absl::StatusOr<std::shared_ptr<SessionPipeline>> session =
+        shared_->store.Get(request->session_id());
+    if (!session.ok()) {
+      reactor->Finish(ToGrpc(session.status()));
+      return reactor;
+    }
+    absl::StatusOr<v1::GroundingResult> result = (*session)->Result();
+    if (result.ok()) *response = *std::move(result);
+    reactor->Finish(ToGrpc(result.status()));
+    return reactor;
+  }
+
+  grpc::ServerUnaryReactor* ListSessions(grpc::CallbackServerContext* context,
+                                         const v1::ListSessionsRequest* request,
+                                         v1::ListSessionsResponse* response) override {
+    for (const std::shared_ptr<SessionPipeline>& s : shared_->store.List()) {
+      *response->add_sessions() = s->Summary();
+    }
+    grpc::ServerUnaryReactor* reactor = context->DefaultReactor();
+    reactor->Finish(grpc::Status::OK);
+    return reactor;
+  }
+
+  grpc::ServerUnaryReactor* CancelSession(grpc::CallbackServerContext* context,
+                                          const v1::CancelSessionRequest* request,
+                                          v1::CancelSessionResponse* response) override {
+    grpc::ServerUnaryReactor* reactor = context->DefaultReactor();
+    absl::StatusOr<std::shared_ptr<SessionPipeline>> session =
+        shared_->store.Get(request->session_id());
+    if (!session.ok()) {
+      reactor->Finish(ToGrpc(session.status()));
+      return reactor;
+    }
+    response->set_state((*session)->state());
+    (*session)->Stop(absl::CancelledError("cancelled by CancelSession"));
+    shared_->store.Remove(request->session_id());
+    reactor->Finish(grpc::Status::OK);
+    return reactor;
+  }
+
+  grpc::ServerUnaryReactor* AddPrompt(grpc::CallbackServerContext* context,
+                                      const v1::AddPromptRequest* request,
+                                      v1::AddPromptResponse* response) override {
+    grpc::ServerUnaryReactor* reactor = context->DefaultReactor();
+    absl::StatusOr<std::shared_ptr<SessionPipeline>> session =
+        shared_->store.Get(request->session_id());
+    if (!session.ok()) {
+      reactor->Finish(ToGrpc(session.status()));
+      return reactor;
+    }
+    absl::StatusOr<std::string> prompt =
+        CheckPrompt(request->prompt(), "prompt", shared_->options.limits);
+    if (!prompt.ok()) {
+      reactor->Finish(ToGrpc(prompt.status()));
+      return reactor;
+    }
+    (*session)->AddPrompt(*std::move(prompt), DeadlineOf(*context),
+                          [reactor, response](absl::StatusOr<v1::AddPromptResponse> result) {
+                            if (result.ok()) *response = *std::move(result);
+                            reactor->Finish(ToGrpc(result.status()));
+                          });
+    return reactor;
+  }
+
+  grpc::ServerWriteReactor<v1::DatasetFileChunk>* ExportSession(
+      grpc::CallbackServerContext* context, const v1::ExportSessionRequest* request) override {
+    auto* reactor = new ExportReactor;
+    absl::StatusOr<std::shared_ptr<SessionPipeline>> session =
+        shared_->store.Get(request->session_id());
+    if (!session.ok()) {
+      reactor->Begin(session.status());
+    } else {
+      (*session)->Export(*request, [reactor](absl::StatusOr<std::vector<ExportedFile>> files) {
+        reactor->Begin(std::move(files));
+      });
+    }
+    return reactor;
+  }
+
+ private:
+  Shared* const shared_;
+};
+
+}  // namespace
+
+// Members in the order they must be built; destroyed in reverse, the server first, while the
+// sessions and the pointing client its calls use still exist.
+struct GroundingServer::Impl {
+  Impl(const GroundingServerOptions& options, std::unique_ptr<PointingClient> pointing,
+       std::unique_ptr<GraspPlanner> grasps)
+      : shared{options, std::move(pointing), std::move(grasps), SessionStore(options.store)},
+        service(&shared) {}
+  ~Impl() {
+    if (server != nullptr) {
+      server->Shutdown(std::chrono::system_clock::now() + std::chrono::seconds(1));
+    }
+  }
+
+  Shared shared;
+  GroundingService service;
+  std::unique_ptr<grpc::Server> server;
+  int port = 0;
+};
+
+absl::StatusOr<std::unique_ptr<GroundingServer>> GroundingServer::Start(
+    const GroundingServerOptions& options, std::unique_ptr<PointingClient> pointing,
+    std::unique_ptr<GraspPlanner> grasps) {
+  auto impl = std::make_unique<Impl>(options, std::move(pointing), std::move(grasps));
+  grpc::EnableDefaultHealthCheckService(true);
+  grpc::reflection::InitProtoReflectionServerBuilderPlugin();
+  grpc::ServerBuilder builder;
+  builder.AddListeningPort(options.listen, grpc::InsecureServerCredentials(), &impl->port);
+  builder.RegisterService(&impl->service);
+  builder.SetMaxReceiveMessageSize(static_cast<int>(options.max_message_bytes));
+  impl->server = builder.BuildAndStart();
+  if (impl->server == nullptr || impl->port == 0) {
+    return absl::UnavailableError(
+        absl::StrFormat("listen: cannot serve on \"%s\"", options.listen));
+  }
+  return std::unique_ptr<GroundingServer>(new GroundingServer(std::move(impl)));
+}
+
+GroundingServer::GroundingServer(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
+GroundingServer::~GroundingServer() = default;
+
+int GroundingServer::port() const { return impl_->port; }
+SessionStore& GroundingServer::sessions() { return impl_->shared.store; }
+void GroundingServer::Wait() { impl_->server->Wait(); }
+void GroundingServer::Shutdown() {
+  impl_->server->Shutdown(std::chrono::system_clock::now() + std::chrono::seconds(1));
+}
+
+}  // namespace p2a::server

@@ -1,0 +1,97 @@
+#include "server/service/server_config.h"
+
+#include <google/protobuf/util/json_util.h>
+
+#include "absl/strings/str_format.h"
+#include "common/io/image_codec.h"
+
+namespace p2a::server {
+namespace {
+
+namespace v1 = point2act::v1;
+
+absl::StatusOr<int64_t> Count(int64_t value, int64_t fallback, int64_t min, int64_t max,
+                              std::string_view field) {
+  if (value == 0) value = fallback;
+  if (value < min || value > max) {
+    return absl::InvalidArgumentError(
+        absl::StrFormat("%s: %d is outside [%d, %d]", field, value, min, max));
+  }
+  return value;
+}
+
+absl::StatusOr<absl::Duration> Seconds(double value, double fallback, std::string_view field) {
+  if (value == 0) value = fallback;
+  if (!(value > 0) || value > 7 * 86400) {
+    return absl::InvalidArgumentError(
+        absl::StrFormat("%s: %g s must be positive and at most a week", field, value));
+  }
+  return absl::Seconds(value);
+}
+
+}  // namespace
+
+absl::StatusOr<v1::GroundingServerConfig> ReadServerConfigFile(const std::filesystem::path& path) {
+  absl::StatusOr<std::string> text = ReadFileBytes(path);
+  if (!text.ok()) return text.status();
+  v1::GroundingServerConfig config;
+  const auto status = google::protobuf::util::JsonStringToMessage(*text, &config);
+  if (!status.ok()) {
+    return absl::InvalidArgumentError(
+        absl::StrFormat("%s: not a GroundingServerConfig: %s", path.string(), status.ToString()));
+  }
+  return config;
+}
+
+absl::StatusOr<ServerSetup> MakeServerSetup(const v1::GroundingServerConfig& config) {
+  ServerSetup setup;
+  setup.server.listen = config.listen().empty() ? "0.0.0.0:50051" : config.listen();
+  setup.pointing_proxy =
+      config.pointing_proxy().empty() ? "127.0.0.1:50061" : config.pointing_proxy();
+  ServerLimits& limits = setup.server.limits;
+  // Each value checked in turn; the first error is returned.
+  absl::Status status;
+  auto count = [&](int64_t value, int64_t fallback, int64_t min, int64_t max, const char* field,
+                   auto set) {
+    if (!status.ok()) return;
+    absl::StatusOr<int64_t> v = Count(value, fallback, min, max, field);
+    if (v.ok()) set(*v);
+    status.Update(v.status());
+  };
+  auto seconds = [&](double value, double fallback, const char* field, auto set) {
+    if (!status.ok()) return;
+    absl::StatusOr<absl::Duration> v = Seconds(value, fallback, field);
+    if (v.ok()) set(*v);
+    status.Update(v.status());
+  };
+  seconds(config.pointing_timeout_s(), 30, "pointing_timeout_s",
+          [&](absl::Duration d) { limits.pointing_timeout = d; });
+  count(config.max_pointing_in_flight(), 16, 1, 4096, "max_pointing_in_flight",
+        [&](int64_t v) { setup.max_pointing_in_flight = static_cast<int>(v); });
+  count(config.max_sessions(), 16, 1, 4096, "max_sessions",
+        [&](int64_t v) { setup.server.store.max_sessions = static_cast<int>(v); });
+  seconds(config.session_ttl_s(), 600, "session_ttl_s",
+          [&](absl::Duration d) { setup.server.store.session_ttl = d; });
+  count(config.max_frames(), 64, 1, 1000, "max_frames",
+        [&](int64_t v) { limits.max_frames = static_cast<int>(v); });
+  count(config.max_image_width(), 1280, 16, 8192, "max_image_width",
+        [&](int64_t v) { limits.max_image_width = static_cast<int>(v); });
+  count(config.max_image_height(), 720, 16, 8192, "max_image_height",
+        [&](int64_t v) { limits.max_image_height = static_cast<int>(v); });
+  count(config.max_message_bytes(), 8 << 20, 1 << 16, 1 << 30, "max_message_bytes",
+        [&](int64_t v) { setup.server.max_message_bytes = v; });
+  count(config.max_prompt_chars(), 1000, 1, 100000, "max_prompt_chars",
+        [&](int64_t v) { limits.max_prompt_chars = static_cast<int>(v); });
+  count(config.max_voxels(), 25'000'000, 1000, 2'000'000'000, "max_voxels",
+        [&](int64_t v) { limits.max_voxels = v; });
+  if (!status.ok()) return status;
+  absl::StatusOr<ComputeDevice> device =
+      ParseComputeDevice(config.device().empty() ? "cpu" : config.device());
+  if (!device.ok()) {
+    return absl::InvalidArgumentError(absl::StrFormat("device: %s", device.status().message()));
+  }
+  limits.device = *device;
+  return setup;
+}
+
+}  // namespace p2a::server

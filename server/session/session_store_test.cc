@@ -1,0 +1,93 @@
+// The session store: made-up and given ids, the limit on kept sessions (the oldest finished one
+// makes room, running ones never do), and the expiry of finished sessions.
+#include "server/session/session_store.h"
+
+#include <gtest/gtest.h>
+
+#include <regex>
+#include <thread>
+
+#include "absl/strings/match.h"
+
+namespace p2a::server {
+namespace {
+
+namespace v1 = point2act::v1;
+
+class NoPointing final : public PointingClient {
+ public:
+  void Ask(PointingQuestion, PointingCallback done) override {
+    done(absl::UnavailableError("no MLLM in this test"));
+  }
+};
+
+class SessionStoreTest : public ::testing::Test {
+ protected:
+  SessionStore::Factory Factory() {
+    return [this](const std::string& id) {
+      SessionSettings settings;
+      settings.prompts = {"the mug"};
+      settings.mode = v1::GROUNDING_MODE_SINGLE_VIEW;  // no field to allocate
+      return SessionPipeline::Create(id, settings, limits_, &pointing_, nullptr);
+    };
+  }
+  // Ends a session: a capture without frames fails, which finishes it.
+  static void Finish(SessionPipeline* session) {
+    session->Start(nullptr, absl::InfiniteFuture());
+    session->EndCapture();
+    for (int i = 0; i < 200 && !session->finished(); ++i) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(5));
+    }
+    ASSERT_TRUE(session->finished());
+  }
+
+  ServerLimits limits_;
+  NoPointing pointing_;
+};
+
+TEST_F(SessionStoreTest, MakesUpDistinctIdsAndKeepsGivenOnes) {
+  SessionStore store({.max_sessions = 8});
+  const std::string a = store.Create("", Factory()).value()->id();
+  const std::string b = store.Create("", Factory()).value()->id();
+  EXPECT_NE(a, b);
+  EXPECT_TRUE(std::regex_match(a, std::regex("s-[0-9a-f]{12}"))) << a;
+  EXPECT_EQ(store.Create("robot-7", Factory()).value()->id(), "robot-7");
+  const absl::StatusOr<std::shared_ptr<SessionPipeline>> again = store.Create("robot-7", Factory());
+  EXPECT_EQ(again.status().code(), absl::StatusCode::kAlreadyExists);
+  EXPECT_TRUE(absl::StartsWith(again.status().message(), "config.session_id:"));
+  EXPECT_EQ(store.Get("robot-7").value()->id(), "robot-7");
+  EXPECT_EQ(store.Get("nobody").status().code(), absl::StatusCode::kNotFound);
+  const std::vector<std::shared_ptr<SessionPipeline>> listed = store.List();
+  ASSERT_EQ(listed.size(), 3u);
+  EXPECT_EQ(listed[0]->id(), "robot-7");  // newest first
+  EXPECT_TRUE(store.Remove(a));
+  EXPECT_FALSE(store.Remove(a));
+  EXPECT_EQ(store.size(), 2u);
+}
+
+TEST_F(SessionStoreTest, AFullStoreDropsTheOldestFinishedSessionButNoRunningOne) {
+  SessionStore store({.max_sessions = 2});
+  std::shared_ptr<SessionPipeline> first = store.Create("first", Factory()).value();
+  std::shared_ptr<SessionPipeline> second = store.Create("second", Factory()).value();
+  const absl::StatusOr<std::shared_ptr<SessionPipeline>> refused = store.Create("", Factory());
+  EXPECT_EQ(refused.status().code(), absl::StatusCode::kResourceExhausted);
+  Finish(second.get());
+  Finish(first.get());
+  ASSERT_TRUE(store.Create("third", Factory()).ok());
+  EXPECT_EQ(store.Get("first").status().code(), absl::StatusCode::kNotFound);
+  EXPECT_TRUE(store.Get("second").ok());
+}
+
+TEST_F(SessionStoreTest, FinishedSessionsExpire) {
+  SessionStore store({.max_sessions = 4, .session_ttl = absl::Milliseconds(100)});
+  std::shared_ptr<SessionPipeline> running = store.Create("running", Factory()).value();
+  std::shared_ptr<SessionPipeline> done = store.Create("done", Factory()).value();
+  Finish(done.get());
+  EXPECT_TRUE(store.Get("done").ok());
+  std::this_thread::sleep_for(std::chrono::milliseconds(150));
+  EXPECT_EQ(store.Get("done").status().code(), absl::StatusCode::kNotFound);
+  EXPECT_TRUE(store.Get("running").ok());
+}
+
+}  // namespace
+}  // namespace p2a::server

@@ -1,0 +1,138 @@
+#include "server/testing/loopback_stack.h"
+
+#include <chrono>
+#include <thread>
+
+#include "common/io/image_codec.h"
+#include "pointing_proxy/oracle_backend.h"
+#include "proto/api_convert.h"
+#include "server/pipeline/grpc_pointing_client.h"
+
+namespace p2a::server::testing {
+
+namespace v1 = point2act::v1;
+
+absl::StatusOr<std::unique_ptr<LoopbackStack>> LoopbackStack::Start(LoopbackOptions options) {
+  auto stack = std::make_unique<LoopbackStack>();
+  absl::StatusOr<std::unique_ptr<proxy::OracleBackend>> oracle =
+      proxy::OracleBackend::Create(options.oracle);
+  if (!oracle.ok()) return oracle.status();
+  proxy::CoreOptions core;
+  core.retries = 0;
+  core.max_concurrency_per_host = options.proxy_concurrency;
+  if (!options.proxy_cache) core.cache_entries = 0;
+  proxy::ServerOptions proxy_options;
+  proxy_options.listen = "127.0.0.1:0";
+  proxy_options.workers = std::max(8, options.proxy_concurrency);
+  absl::StatusOr<std::unique_ptr<proxy::ProxyServer>> proxy = proxy::ProxyServer::Start(
+      proxy_options, std::make_unique<proxy::PointingCore>(*std::move(oracle), core));
+  if (!proxy.ok()) return proxy.status();
+  stack->proxy_ = *std::move(proxy);
+
+  options.server.listen = "127.0.0.1:0";
+  absl::StatusOr<std::unique_ptr<GroundingServer>> server = GroundingServer::Start(
+      options.server,
+      LimitConcurrency(MakeGrpcPointingClient("127.0.0.1:" + std::to_string(stack->proxy_->port())),
+                       options.max_pointing_in_flight),
+      std::move(options.grasps));
+  if (!server.ok()) return server.status();
+  stack->server_ = *std::move(server);
+  grpc::ChannelArguments args;
+  args.SetMaxReceiveMessageSize(64 << 20);  // streamed point clouds are larger than 4 MB
+  stack->channel_ = grpc::CreateCustomChannel("127.0.0.1:" + std::to_string(stack->server_->port()),
+                                              grpc::InsecureChannelCredentials(), args);
+  stack->stub_ = v1::Grounding::NewStub(stack->channel_);
+  return stack;
+}
+
+v1::Frame FrameToProto(const PosedFrame& frame, int index) {
+  v1::Frame proto;
+  proto.set_index(index);
+  proto.set_color(EncodeColor(frame.color, ImageFormat::kPng).value());
+  proto.mutable_depth()->set_png(EncodeDepthPng(frame.depth, 1e-3).value());
+  proto.mutable_depth()->set_metres_per_unit(1e-3);
+  *proto.mutable_x_wc() = RigidTransformToProto(frame.pose.X_WC());
+  *proto.mutable_intrinsics() = CameraToProto(frame.camera);
+  proto.set_capture_time_s(frame.timestamp_s);
+  return proto;
+}
+
+v1::SessionConfig SimConfig(const sim::Scenario& scenario, const std::vector<std::string>& prompts,
+                            const PinholeCamera& camera, v1::GroundingMode mode) {
+  v1::SessionConfig config;
+  for (const std::string& p : prompts) config.add_prompts(p);
+  config.set_mode(mode);
+  *config.mutable_intrinsics() = CameraToProto(camera);
+  const Eigen::AlignedBox3d& box = scenario.scene.workspace_W();
+  v1::Workspace* w = config.mutable_workspace();
+  w->mutable_min()->set_x(box.min().x());
+  w->mutable_min()->set_y(box.min().y());
+  w->mutable_min()->set_z(box.min().z());
+  w->mutable_max()->set_x(box.max().x());
+  w->mutable_max()->set_y(box.max().y());
+  w->mutable_max()->set_z(box.max().z());
+  config.set_simulated_scene(scenario.name());
+  return config;
+}
+
+std::optional<v1::GroundingResult> GroundRun::result() const {
+  for (const v1::GroundEvent& e : events) {
+    if (e.has_result()) return e.result();
+  }
+  return std::nullopt;
+}
+
+std::string GroundRun::session_id() const {
+  for (const v1::GroundEvent& e : events) {
+    if (e.has_started()) return e.started().session_id();
+  }
+  return "";
+}
+
+GroundRun RunGround(v1::Grounding::Stub& stub, const v1::SessionConfig& config,
+                    const std::vector<v1::Frame>& frames, const RunOptions& options) {
+  GroundRun run;
+  grpc::ClientContext context;
+  if (options.deadline_s) {
+    context.set_deadline(
+        std::chrono::system_clock::now() +
+        std::chrono::milliseconds(static_cast<int64_t>(*options.deadline_s * 1e3)));
+  }
+  std::unique_ptr<grpc::ClientReaderWriter<v1::GroundRequest, v1::GroundEvent>> stream =
+      stub.Ground(&context);
+  v1::GroundRequest first;
+  *first.mutable_config() = config;
+  stream->Write(first);
+  const auto start = std::chrono::steady_clock::now();
+  auto since_start = [&start] {
+    return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  };
+  // The writer paces the frames while this thread reads.
+  std::thread writer([&] {
+    for (size_t i = 0; i < frames.size(); ++i) {
+      if (i > 0 && options.frame_interval_s > 0) {
+        std::this_thread::sleep_until(start +
+                                      std::chrono::duration<double>(i * options.frame_interval_s));
+      }
+      v1::GroundRequest request;
+      *request.mutable_frame() = frames[i];
+      run.frame_sent_s.push_back(since_start());
+      if (!stream->Write(request)) return;
+    }
+    if (!options.send_end) return;  // the stream stays open until the server ends it
+    v1::GroundRequest end;
+    end.mutable_end();
+    run.end_sent_s = since_start();
+    if (stream->Write(end)) stream->WritesDone();
+  });
+  v1::GroundEvent event;
+  while (stream->Read(&event)) {
+    run.received_s.push_back(since_start());
+    run.events.push_back(event);
+  }
+  writer.join();
+  run.status = stream->Finish();
+  return run;
+}
+
+}  // namespace p2a::server::testing

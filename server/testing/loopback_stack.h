@@ -1,0 +1,83 @@
+// The grounding stack in one process on loopback, for the server's tests and the pipeline
+// benchmark: p2a-proxy with the oracle MLLM, p2a-server asking it over gRPC, and a client that
+// streams frames to a Ground call at a set pace and records the events as they come back.
+#pragma once
+
+#include <grpcpp/grpcpp.h>
+
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "absl/status/statusor.h"
+#include "common/io/posed_frame.h"
+#include "point2act/v1/grounding.grpc.pb.h"
+#include "pointing_proxy/proxy_server.h"
+#include "server/service/grounding_server.h"
+#include "sim/oracle.h"
+#include "sim/scenario.h"
+
+namespace p2a::server::testing {
+
+struct LoopbackOptions {
+  sim::OracleOptions oracle;
+  int proxy_concurrency = 16;  // MLLM calls in flight at once, per host
+  bool proxy_cache = true;     // off: every question reaches the oracle (and its latency)
+  GroundingServerOptions server;
+  int max_pointing_in_flight = 16;
+  std::unique_ptr<GraspPlanner> grasps;  // may stay null
+};
+
+class LoopbackStack {
+ public:
+  static absl::StatusOr<std::unique_ptr<LoopbackStack>> Start(LoopbackOptions options);
+
+  GroundingServer& server() { return *server_; }
+  proxy::ProxyServer& proxy() { return *proxy_; }
+  std::shared_ptr<grpc::Channel> channel() { return channel_; }
+  point2act::v1::Grounding::Stub& stub() { return *stub_; }
+
+ private:
+  std::unique_ptr<proxy::ProxyServer> proxy_;
+  std::unique_ptr<GroundingServer> server_;
+  std::shared_ptr<grpc::Channel> channel_;
+  std::unique_ptr<point2act::v1::Grounding::Stub> stub_;
+};
+
+// A frame as a robot sends it: PNG colour, 16-bit PNG depth in millimetres, pose, intrinsics.
+point2act::v1::Frame FrameToProto(const PosedFrame& frame, int index);
+
+// A config over the scenario's workspace and scene, with intrinsics of `camera`.
+point2act::v1::SessionConfig SimConfig(
+    const sim::Scenario& scenario, const std::vector<std::string>& prompts,
+    const PinholeCamera& camera,
+    point2act::v1::GroundingMode mode = point2act::v1::GROUNDING_MODE_RGBD);
+
+struct GroundRun {
+  std::vector<point2act::v1::GroundEvent> events;
+  std::vector<double> received_s;  // client clock, seconds since the first frame was sent
+  std::vector<double> frame_sent_s;
+  double end_sent_s = 0;
+  grpc::Status status;
+
+  // The result event's result; none when the call ended without one.
+  std::optional<point2act::v1::GroundingResult> result() const;
+  std::string session_id() const;  // from SessionStarted
+};
+
+struct RunOptions {
+  double frame_interval_s = 0;  // pause between frames
+  // EndOfCapture, then close the sending side; false: keep it open until the server ends the
+  // call (its deadline, a cancellation).
+  bool send_end = true;
+  std::optional<double> deadline_s;
+};
+
+// Streams the config, the frames and the end, and reads events until the server ends the call.
+GroundRun RunGround(point2act::v1::Grounding::Stub& stub,
+                    const point2act::v1::SessionConfig& config,
+                    const std::vector<point2act::v1::Frame>& frames,
+                    const RunOptions& options = {});
+
+}  // namespace p2a::server::testing
