@@ -11,6 +11,7 @@
 #include <chrono>
 #include <filesystem>
 #include <fstream>
+#include <future>
 #include <map>
 #include <opencv2/core.hpp>
 #include <thread>
@@ -23,6 +24,7 @@
 #include "proto/api_convert.h"
 #include "server/field/single_view.h"
 #include "server/field/tsdf/rgbd_field.h"
+#include "server/service/server_config.h"
 #include "server/testing/loopback_stack.h"
 #include "sim/ground_truth.h"
 #include "sim/renderer.h"
@@ -225,8 +227,10 @@ TEST_F(GroundingServerTest, GroundsAScenarioAsTheLibraryDoesInProcess) {
     const FieldAnswer& want = library.answers[p];
     EXPECT_EQ(got.prompt(), Prompt(p));
     ASSERT_EQ(got.modes_size(), static_cast<int>(want.modes.size())) << "prompt " << p;
-    EXPECT_EQ(ToEigen(got.modes(0).p_w()), want.best_W.cast<double>()) << "prompt " << p;
-    EXPECT_EQ(ToEigen(got.modes(0).surface_p_w()), want.surface_W.cast<double>());
+    const Eigen::Vector3d best = want.best_W.cast<double>(),
+                          surface = want.surface_W.cast<double>();
+    EXPECT_EQ(ToEigen(got.modes(0).p_w()), best) << "prompt " << p;
+    EXPECT_EQ(ToEigen(got.modes(0).surface_p_w()), surface);
     EXPECT_FLOAT_EQ(got.modes(0).relevancy(), want.best_relevancy);
     EXPECT_DOUBLE_EQ(got.agreement(), library.agreement[p]);
     EXPECT_TRUE(OnTarget(*scenario_, p, got.modes(0).p_w())) << Prompt(p);
@@ -263,14 +267,16 @@ TEST_F(GroundingServerTest, SingleViewModeUnprojectsTheChosenViewsAnswer) {
       UnprojectSingleView({frame.camera, frame.pose, frame.depth, PointsOf(run).at({2, 0})});
   ASSERT_TRUE(want.has_value());
   ASSERT_EQ(result.prompts(0).modes_size(), 1);
-  EXPECT_EQ(ToEigen(result.prompts(0).modes(0).p_w()), want->cast<float>().cast<double>());
+  // Reported in single precision, as the field's points are.
+  const Eigen::Vector3d want_reported = want->cast<float>().cast<double>();
+  EXPECT_EQ(ToEigen(result.prompts(0).modes(0).p_w()), want_reported);
 }
 
 TEST_F(GroundingServerTest, EachPointingRequestLeavesBeforeTheNextFrameArrives) {
   constexpr double kLatency = 0.4, kInterval = 0.3;
   StartStack(kLatency);
-  const GroundRun run =
-      RunGround(stub(), Config({Prompt(0)}), *frames_, {.frame_interval_s = kInterval});
+  const GroundRun run = RunGround(stub(), Config({Prompt(0)}), *frames_,
+                                  {.frame_interval_s = kInterval, .deadline_s = std::nullopt});
   ASSERT_TRUE(run.status.ok()) << run.status.error_message();
   // Server clock: frame k arrives about k * kInterval after frame 0. A frame is accepted after its
   // pointing request has left, so the request left before the next frame came.
@@ -282,7 +288,9 @@ TEST_F(GroundingServerTest, EachPointingRequestLeavesBeforeTheNextFrameArrives) 
   ASSERT_EQ(accepted_s.size(), 4u);
   ASSERT_EQ(answered_s.size(), 4u);
   for (int k = 0; k < 4; ++k) {
-    if (k < 3) EXPECT_LT(accepted_s[k], (k + 1) * kInterval) << "frame " << k;
+    if (k < 3) {
+      EXPECT_LT(accepted_s[k], (k + 1) * kInterval) << "frame " << k;
+    }
     EXPECT_GE(answered_s[k], accepted_s[k] + 0.9 * kLatency) << "frame " << k;
   }
   // The first answers came during the capture, before the last frame was even sent.
@@ -290,7 +298,9 @@ TEST_F(GroundingServerTest, EachPointingRequestLeavesBeforeTheNextFrameArrives) 
   // After the capture only the last answer's wait remains, not four MLLM calls.
   const v1::GroundingResult result = run.result().value();
   for (const v1::StageTiming& t : result.timings()) {
-    if (t.stage() == "after_capture") EXPECT_LT(t.duration_s(), 2 * kLatency + 1.0);
+    if (t.stage() == "after_capture") {
+      EXPECT_LT(t.duration_s(), 2 * kLatency + 1.0);
+    }
   }
   EXPECT_LT(result.total_s(), 3 * kInterval + 2 * kLatency + 1.0);
 }
@@ -319,7 +329,8 @@ TEST_F(GroundingServerTest, AddPromptEqualsAFreshSessionWithBothPrompts) {
   EXPECT_EQ(response.points_size(), 4);
   ASSERT_EQ(response.result().prompts_size(), 2);
   const v1::PromptResult& added = response.result().prompts(1);
-  const v1::PromptResult& want = fresh.result().value().prompts(1);
+  const v1::GroundingResult fresh_result = fresh.result().value();
+  const v1::PromptResult& want = fresh_result.prompts(1);
   EXPECT_EQ(added.prompt(), Prompt(2));
   EXPECT_EQ(added.SerializeAsString(), want.SerializeAsString());
   EXPECT_TRUE(OnTarget(*scenario_, 2, added.modes(0).p_w()));
@@ -452,8 +463,10 @@ TEST_F(GroundingServerTest, TooManyFramesAreRefusedAndTheSessionGoesOn) {
 // field, while another session on the server is unaffected.
 TEST_F(GroundingServerTest, BadSessionsFailNamingTheFieldAndOthersGoOn) {
   std::optional<GroundRun> good;
-  std::thread other(
-      [&] { good = RunGround(stub(), Config({Prompt(0)}), *frames_, {.frame_interval_s = 0.1}); });
+  std::thread other([&] {
+    good = RunGround(stub(), Config({Prompt(0)}), *frames_,
+                     {.frame_interval_s = 0.1, .deadline_s = std::nullopt});
+  });
   struct Case {
     std::string field;
     std::function<void(v1::SessionConfig*)> spoil;
@@ -632,24 +645,46 @@ TEST_F(GroundingServerTest, AStreamPastItsDeadlineEndsAndFreesItsSession) {
 }
 
 TEST_F(GroundingServerTest, ServesTheHealthService) {
+  // grpc.health.v1.Health/Check with an empty request (Debian ships no generated health stubs):
+  // the reply 08 01 is status SERVING.
   grpc::GenericStub generic(stack_->channel());
   grpc::ClientContext context;
-  grpc::ByteBuffer response;
-  const grpc::ByteBuffer empty;
-  std::mutex mu;
-  std::condition_variable done_cv;
-  bool done = false;
-  grpc::Status status;
-  generic.UnaryCall(&context, "/grpc.health.v1.Health/Check", grpc::StubOptions(), &empty,
-                    &response, [&](grpc::Status s) {
-                      std::lock_guard<std::mutex> lock(mu);
-                      status = s;
-                      done = true;
-                      done_cv.notify_all();
-                    });
-  std::unique_lock<std::mutex> lock(mu);
-  done_cv.wait(lock, [&] { return done; });
-  EXPECT_TRUE(status.ok()) << status.error_message();
+  grpc::Slice empty("");  // a ByteBuffer without a slice is not a message
+  grpc::ByteBuffer request(&empty, 1), reply;
+  std::promise<grpc::Status> done;
+  generic.UnaryCall(&context, "/grpc.health.v1.Health/Check", grpc::StubOptions(), &request, &reply,
+                    [&done](grpc::Status s) { done.set_value(s); });
+  const grpc::Status status = done.get_future().get();
+  ASSERT_TRUE(status.ok()) << status.error_message();
+  std::vector<grpc::Slice> slices;
+  ASSERT_TRUE(reply.Dump(&slices).ok());
+  ASSERT_EQ(slices.size(), 1u);
+  EXPECT_EQ(std::string(reinterpret_cast<const char*>(slices[0].begin()), slices[0].size()),
+            std::string("\x08\x01", 2));
+}
+
+TEST(ServerConfigTest, DefaultsAndErrorsThatNameTheField) {
+  v1::GroundingServerConfig config;
+  absl::StatusOr<ServerSetup> setup = MakeServerSetup(config);
+  ASSERT_TRUE(setup.ok()) << setup.status();
+  EXPECT_EQ(setup->server.listen, "0.0.0.0:50051");
+  EXPECT_EQ(setup->pointing_proxy, "127.0.0.1:50061");
+  EXPECT_EQ(setup->server.max_message_bytes, 8 << 20);
+  EXPECT_EQ(setup->server.limits.max_image_width, 1280);
+  EXPECT_EQ(setup->server.store.session_ttl, absl::Seconds(600));
+  config.set_max_frames(-2);
+  EXPECT_TRUE(absl::StartsWith(MakeServerSetup(config).status().message(), "max_frames:"));
+  config.clear_max_frames();
+  config.set_device("tpu");
+  EXPECT_TRUE(absl::StartsWith(MakeServerSetup(config).status().message(), "device:"));
+  const std::filesystem::path path = std::filesystem::temp_directory_path() / "p2a_server.json";
+  std::ofstream(path) << R"({"pointingProxy": "gpu1:50061", "maxSessions": 3})";
+  const v1::GroundingServerConfig read = ReadServerConfigFile(path).value();
+  EXPECT_EQ(read.pointing_proxy(), "gpu1:50061");
+  EXPECT_EQ(read.max_sessions(), 3);
+  std::ofstream(path) << R"({"maxSession": 3})";
+  EXPECT_EQ(ReadServerConfigFile(path).status().code(), absl::StatusCode::kInvalidArgument);
+  std::filesystem::remove(path);
 }
 
 }  // namespace
