@@ -5,6 +5,7 @@
 // how long adding a prompt to the finished session takes.
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <map>
 #include <nlohmann/json.hpp>
@@ -107,6 +108,7 @@ int RunPipelineBench(const std::vector<std::string>& args) {
   parser.AddOption("latency", "seconds each MLLM answer takes", "1.5");
   parser.AddOption("voxel", "field voxel size in metres", "0.002");
   parser.AddOption("repeats", "pipelined sessions (the median is reported)", "3");
+  parser.AddFlag("no-sequential", "skip the sequential run");
   parser.AddOption("json", "write the results to this JSON file", std::nullopt);
   int code;
   if (!parser.ParseOrExit(args, &code)) return code;
@@ -147,8 +149,9 @@ int RunPipelineBench(const std::vector<std::string>& args) {
   std::string session;
   std::printf("%-4s %16s %18s %10s\n", "run", "after_capture_s", "server (stage) s", "total_s");
   for (int r = 0; r < *repeats; ++r) {
-    const server::testing::GroundRun run = server::testing::RunGround(
-        (*stack)->stub(), config, frames, {.frame_interval_s = *interval});
+    const server::testing::GroundRun run =
+        server::testing::RunGround((*stack)->stub(), config, frames,
+                                   {.frame_interval_s = *interval, .deadline_s = std::nullopt});
     if (!run.status.ok()) return FailWith(absl::InternalError(run.status.error_message()));
     const std::optional<v1::GroundingResult> result = run.result();
     if (!result) return FailWith(absl::InternalError("the session ended without a result"));
@@ -181,9 +184,15 @@ int RunPipelineBench(const std::vector<std::string>& args) {
   for (const v1::FramePoints& p : added.points()) {
     slowest_mllm = std::max(slowest_mllm, p.mllm_latency_s());
   }
+  nlohmann::json add_stages;
+  for (const v1::StageTiming& t : added.result().timings()) {
+    if (t.stage().starts_with("add_prompt_")) add_stages[t.stage()] = t.duration_s();
+  }
 
   absl::StatusOr<double> sequential =
-      Sequential(*scenario, config, frames, (*stack)->proxy().port());
+      parser.flag("no-sequential")
+          ? absl::StatusOr<double>(NAN)
+          : Sequential(*scenario, config, frames, (*stack)->proxy().port());
   if (!sequential.ok()) return FailWith(sequential.status());
 
   std::printf(
@@ -191,8 +200,8 @@ int RunPipelineBench(const std::vector<std::string>& args) {
       Median(after_capture), *repeats, Median(server_after_capture), *sequential);
   std::printf("each frame's MLLM request left before the next frame arrived: %s\n",
               before_next_frame ? "yes" : "NO");
-  std::printf("AddPrompt: %.3f s (slowest MLLM answer %.3f s, so %.3f s beside it)\n", add_prompt_s,
-              slowest_mllm, add_prompt_s - slowest_mllm);
+  std::printf("AddPrompt: %.3f s (slowest MLLM answer %.3f s, so %.3f s beside it); server %s\n",
+              add_prompt_s, slowest_mllm, add_prompt_s - slowest_mllm, add_stages.dump().c_str());
   std::printf("median stage times:");
   nlohmann::json stage_json;
   for (const auto& [stage, times] : stages) {
@@ -216,6 +225,7 @@ int RunPipelineBench(const std::vector<std::string>& args) {
                         {"requests_before_next_frame", before_next_frame},
                         {"add_prompt_s", add_prompt_s},
                         {"add_prompt_beside_mllm_s", add_prompt_s - slowest_mllm},
+                        {"add_prompt_stages_s", add_stages},
                         {"stages_s", stage_json},
                         {"peak_rss_mib", PeakRssMib()}};
   if (std::optional<std::string> json = parser.option("json")) {

@@ -45,9 +45,19 @@ absl::StatusOr<FieldAnswer> FindAnswer(const PointCloud& cloud, const std::strin
   if (cloud.size() == 0) return absl::FailedPreconditionError("point cloud is empty");
   const std::vector<float>& relevancy = it->second;
   const PointGrid grid(cloud.points, options.smoothing_radius_m);
-  std::vector<float> smoothed(cloud.size());
+  // Relevancy is zero over most of the scene (masks are quantised, so a Gaussian ends a few sigma
+  // from its point): a point with no relevant point within the radius smooths to exactly 0, and
+  // a query over the sparse grid of relevant points tells which points need the full one.
+  std::vector<Eigen::Vector3f> relevant_points;
+  for (size_t i = 0; i < cloud.size(); ++i) {
+    if (relevancy[i] != 0) relevant_points.push_back(cloud.points[i]);
+  }
+  const PointGrid relevant_grid(relevant_points, options.smoothing_radius_m);
+  std::vector<float> smoothed(cloud.size(), 0.f);
   std::vector<uint32_t> near;
   for (size_t i = 0; i < cloud.size(); ++i) {
+    relevant_grid.Within(cloud.points[i], options.smoothing_radius_m, &near);
+    if (near.empty()) continue;
     grid.Within(cloud.points[i], options.smoothing_radius_m, &near);
     float sum = 0;
     for (uint32_t j : near) sum += relevancy[j];

@@ -576,8 +576,7 @@ void SessionPipeline::AddPrompt(std::string prompt, absl::Time deadline, AddProm
     deadline_ = deadline;
   }
   const bool posted = Post([this, prompt = std::move(prompt), done = std::move(done)]() mutable {
-    pending_add_ =
-        PendingAddPrompt{static_cast<int>(answers_.size()), absl::Now(), std::move(done)};
+    pending_add_ = PendingAddPrompt{static_cast<int>(answers_.size()), Now(), std::move(done)};
     StartAddPrompt(std::move(prompt));
   });
   if (!posted) {
@@ -621,12 +620,11 @@ void SessionPipeline::MaybeFinishAddPrompt() {
     }
     pending.done(std::move(response));
   };
-  const double refit_s = absl::ToDoubleSeconds(absl::Now() - pending.started);
-  const absl::Time extraction_start = absl::Now();
+  const double extraction_start = Now();
   if (field_ != nullptr) {
     if (absl::Status st = ExtractCloud(); !st.ok()) return finish(st);
   }
-  const absl::Time answer_start = absl::Now();
+  const double answer_start = Now();
   absl::StatusOr<v1::PromptResult> prompt_result = AnswerPrompt(prompt);
   if (!prompt_result.ok()) return finish(prompt_result.status());
   v1::GroundingResult result;
@@ -636,13 +634,14 @@ void SessionPipeline::MaybeFinishAddPrompt() {
   }
   *result.add_prompts() = *std::move(prompt_result);
   if (absl::Status st = PlanGrasps(prompt, &result); !st.ok()) return finish(st);
-  const double since_first = Now();
+  const double end = Now();
+  // The MLLM's part (the views asked at once), then the server's own work after its last answer:
+  // the last masks, the extraction and the answer.
   const std::string stage = absl::StrFormat("add_prompt_%d_", prompt);
-  AddTiming(stage + "mllm_and_fusion", since_first - refit_s, refit_s, &result);
-  AddTiming(stage + "extraction", since_first,
-            absl::ToDoubleSeconds(answer_start - extraction_start), &result);
-  AddTiming(stage + "answer", since_first, absl::ToDoubleSeconds(absl::Now() - answer_start),
-            &result);
+  AddTiming(stage + "mllm", pending.started_s, last_answer_s_ - pending.started_s, &result);
+  AddTiming(stage + "extraction", extraction_start, answer_start - extraction_start, &result);
+  AddTiming(stage + "answer", answer_start, end - answer_start, &result);
+  AddTiming(stage + "after_last_answer", last_answer_s_, end - last_answer_s_, &result);
   v1::AddPromptResponse response;
   response.set_prompt_index(prompt);
   *response.mutable_result() = result;

@@ -95,7 +95,7 @@ class SessionPipeline : public std::enable_shared_from_this<SessionPipeline> {
   };
   struct PendingAddPrompt {
     int prompt = 0;
-    absl::Time started;
+    double started_s = 0;  // Now() when the main thread took it up
     AddPromptDone done;
   };
 

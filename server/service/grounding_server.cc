@@ -78,7 +78,8 @@ class GroundReactor final : public grpc::ServerBidiReactor<v1::GroundRequest, v1
         // The client is gone: the events left are dropped, and the call must still finish.
         writing_ = false;
         events_.clear();
-        finish = FinishOnceLocked(grpc::Status(grpc::StatusCode::CANCELLED, "the client went away"));
+        finish =
+            FinishOnceLocked(grpc::Status(grpc::StatusCode::CANCELLED, "the client went away"));
       } else if (!events_.empty()) {
         current_ = std::move(events_.front());
         events_.pop_front();
