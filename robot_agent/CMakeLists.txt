@@ -30,3 +30,8 @@ if(TARGET p2a_physics)
   target_link_libraries(p2a-agent PRIVATE p2a_physics)
   target_compile_definitions(p2a-agent PRIVATE P2A_WITH_PHYSICS)
 endif()
+
+# Agent, server and proxy on loopback: the executed grasp closes on the prompt's part.
+p2a_test(agent_e2e_test
+  SOURCES agent_e2e_test.cc
+  LIBS p2a_agent p2a_server_testing p2a_generator_grasp_planner p2a_api_convert p2a_sim)

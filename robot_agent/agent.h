@@ -27,7 +27,7 @@ struct TaskSpec {
   bool execute = true;  // run the best grasp of config.prompts[0]
   // A best grasp with less relevancy than this is not on what was asked for (e.g. the part is
   // too flat to grasp): the task fails instead of grasping something else.
-  double min_grasp_relevancy = 0.1;
+  double min_grasp_relevancy = 0.05;
   ExecuteOptions execute_options;
 };
 

@@ -9,6 +9,11 @@ target_link_libraries(p2a_pipeline
   PUBLIC p2a_field_rgbd p2a_field p2a_proto p2a_common absl::synchronization absl::time
   PRIVATE p2a_api_convert opencv_imgproc)
 
+# The grasp stage: server/grasp's generator behind the pipeline's GraspPlanner.
+add_library(p2a_generator_grasp_planner pipeline/generator_grasp_planner.cc)
+target_link_libraries(p2a_generator_grasp_planner
+  PUBLIC p2a_pipeline PRIVATE p2a_grasp p2a_api_convert spdlog::spdlog)
+
 # The pointing client that talks to p2a-proxy.
 add_library(p2a_grpc_pointing_client pipeline/grpc_pointing_client.cc)
 target_link_libraries(p2a_grpc_pointing_client PUBLIC p2a_pipeline PRIVATE p2a_grpc p2a_api_convert)
@@ -23,7 +28,8 @@ target_link_libraries(p2a_grounding_server
   PRIVATE p2a_grpc gRPC::grpc++_reflection)
 
 add_executable(p2a-server server_main.cc)
-target_link_libraries(p2a-server PRIVATE p2a_grounding_server p2a_grpc_pointing_client)
+target_link_libraries(p2a-server
+  PRIVATE p2a_grounding_server p2a_grpc_pointing_client p2a_generator_grasp_planner)
 
 # The stack on loopback (proxy with the oracle, server, a pacing client) for tests and benchmarks.
 add_library(p2a_server_testing testing/loopback_stack.cc)

@@ -6,6 +6,7 @@
 
 #include "common/util/arg_parser.h"
 #include "common/util/logging.h"
+#include "server/pipeline/generator_grasp_planner.h"
 #include "server/pipeline/grpc_pointing_client.h"
 #include "server/service/grounding_server.h"
 #include "server/service/server_config.h"
@@ -99,7 +100,7 @@ int Main(int argc, char** argv) {
       GroundingServer::Start(setup->server,
                              LimitConcurrency(MakeGrpcPointingClient(setup->pointing_proxy),
                                               setup->max_pointing_in_flight),
-                             nullptr);
+                             MakeGeneratorGraspPlanner());
   if (!server.ok()) return FailWith(server.status());
   spdlog::info("p2a-server serving point2act.v1.Grounding on port {} (pointing proxy {})",
                (*server)->port(), setup->pointing_proxy);

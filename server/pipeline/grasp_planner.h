@@ -1,6 +1,6 @@
 // The pipeline's grasp stage, behind an interface: grasps on the reconstructed cloud ranked by a
-// prompt's relevancy. The generator itself is server/grasp/ (issue #5); until it is wired in the
-// server runs without a planner and GroundingResult.grasps stays empty.
+// prompt's relevancy. p2a-server runs server/grasp's generator (generator_grasp_planner.h); a
+// pipeline without a planner leaves GroundingResult.grasps empty.
 #pragma once
 
 #include <Eigen/Geometry>

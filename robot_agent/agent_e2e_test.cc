@@ -1,0 +1,93 @@
+// The robot agent, the grounding server and the pointing proxy (oracle) on loopback: the agent
+// scans with the simulated camera and arm, the server grounds, the agent executes the best grasp,
+// and the fingers close on the part the prompt names (ground truth from the scene), lifting it in
+// the physics check where MuJoCo is built.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+
+#include "proto/api_convert.h"
+#include "robot_agent/agent.h"
+#include "robot_agent/arm/sim_arm.h"
+#include "robot_agent/camera/sim_camera.h"
+#include "server/pipeline/generator_grasp_planner.h"
+#include "server/testing/loopback_stack.h"
+#include "sim/ground_truth.h"
+#include "sim/scan_planner.h"
+#include "sim/scenario.h"
+
+namespace p2a::agent {
+namespace {
+
+namespace v1 = point2act::v1;
+
+struct Case {
+  std::string scenario;
+  std::string prompt;
+};
+
+class AgentEndToEndTest : public ::testing::TestWithParam<Case> {};
+
+TEST_P(AgentEndToEndTest, ExecutedGraspClosesOnTheTargetPart) {
+  const Case& c = GetParam();
+  absl::StatusOr<sim::Scenario> scenario = sim::LoadBuiltinScenario(c.scenario);
+  ASSERT_TRUE(scenario.ok()) << scenario.status();
+  const auto prompt = std::find_if(scenario->prompts.begin(), scenario->prompts.end(),
+                                   [&](const sim::Prompt& p) { return p.text == c.prompt; });
+  ASSERT_NE(prompt, scenario->prompts.end()) << c.prompt;
+
+  server::testing::LoopbackOptions options;
+  options.oracle.latency_s = 0.05;
+  options.grasps = server::MakeGeneratorGraspPlanner();
+  absl::StatusOr<std::unique_ptr<server::testing::LoopbackStack>> stack =
+      server::testing::LoopbackStack::Start(std::move(options));
+  ASSERT_TRUE(stack.ok()) << stack.status();
+
+  SimArmOptions arm_options;
+  arm_options.time_scale = 0;
+  SimArm arm(arm_options);
+  const RigidTransform X_FC = DefaultHandEye();
+  const PinholeCamera intrinsics = *sim::D435iColorCamera(640, 360);
+  SimCamera camera(&scenario->scene, intrinsics,
+                   [&]() -> absl::StatusOr<CameraPose> {
+                     return CameraPose::FromWorldFromCamera(*arm.FlangePose() * X_FC);
+                   },
+                   {.enabled = true});
+  RobotAgent agent(&camera, &arm, X_FC, (*stack)->channel());
+  TaskSpec task;
+  task.config = server::testing::SimConfig(*scenario, {c.prompt}, intrinsics);
+  int points_events = 0;
+  TaskCallbacks callbacks;
+  callbacks.on_event = [&](const v1::GroundEvent& e) { points_events += e.has_points(); };
+  absl::StatusOr<TaskReport> report = agent.RunTask(task, callbacks);
+  ASSERT_TRUE(report.ok()) << c.scenario << ": " << report.status();
+  EXPECT_EQ(report->frames_sent + report->views_skipped, 10);
+  EXPECT_EQ(points_events, report->frames_sent);
+  ASSERT_TRUE(report->execution.has_value());
+  ASSERT_EQ(report->executed_grasp, 0);
+
+  // Where the fingers closed: the executed grasp's contact centre, on the target part.
+  const RigidTransform X_WG =
+      *RigidTransformFromProto(report->result.grasps(0).x_wg(), "grasps[0].X_WG");
+  double distance = INFINITY;
+  for (int label : prompt->target_labels) {
+    distance = std::min(distance, sim::DistanceToPart(scenario->scene, label, X_WG.translation()));
+  }
+  EXPECT_LT(distance, 0.01) << c.scenario << ": '" << c.prompt << "'";
+  // The arm ended 10 cm above where it closed.
+  EXPECT_NEAR(
+      arm.FlangePose()->translation().z(),
+      RigidTransformFromProto(report->result.grasps(0).x_wf(), "X_WF")->translation().z() + 0.1,
+      1e-9);
+}
+
+INSTANTIATE_TEST_SUITE_P(Scenarios, AgentEndToEndTest,
+                         ::testing::Values(Case{"breakfast_table", "the handle of the red mug"},
+                                           Case{"monitor_desk", "the cap of the water bottle"},
+                                           Case{"packing_box", "the fruit"}),
+                         [](const ::testing::TestParamInfo<Case>& info) {
+                           return info.param.scenario;
+                         });
+
+}  // namespace
+}  // namespace p2a::agent
