@@ -439,6 +439,47 @@ TEST_F(GroundingServerTest, BadFramesAreNonFatalErrorsNamingTheField) {
   }
 }
 
+// The message limit holds a 1280x720 frame whose PNGs do not compress (over gRPC's default 4 MB);
+// a larger image is refused by its header, a larger message by gRPC, and the server goes on.
+TEST_F(GroundingServerTest, A1280x720FrameFitsAndLargerOnesAreRefused) {
+  const PinholeCamera camera = sim::D435iColorCamera(1280, 720).value();
+  const CameraPose pose = Decode((*frames_)[0]).pose;
+  cv::Mat color(720, 1280, CV_8UC3), depth(720, 1280, CV_32FC1);
+  cv::randu(color, 0, 256);
+  cv::randu(depth, 0.01, 0.65);  // every 10 um step: the 16-bit PNG cannot shrink either
+  v1::Frame big = testing::FrameToProto({"", color, depth, camera, pose, 0}, 0);
+  big.mutable_depth()->set_png(EncodeDepthPng(depth, 1e-5).value());
+  big.mutable_depth()->set_metres_per_unit(1e-5);
+  ASSERT_GT(big.ByteSizeLong(), 4u << 20);
+  v1::SessionConfig config = Config({Prompt(0)});
+  config.clear_intrinsics();
+  // The frame is taken (what noise makes of the field does not matter here).
+  const GroundRun run = RunGround(stub(), config, {big});
+  bool accepted = false;
+  for (const v1::GroundEvent& e : run.events) {
+    accepted |= e.has_frame_accepted();
+    EXPECT_FALSE(e.has_error() && e.error().frame_index() == 0) << e.error().message();
+  }
+  EXPECT_TRUE(accepted);
+
+  cv::Mat wide(720, 1281, CV_8UC3, cv::Scalar(90, 90, 90));
+  v1::Frame too_wide = big;
+  too_wide.set_color(EncodeColor(wide, ImageFormat::kPng).value());
+  const GroundRun refused = RunGround(stub(), config, {too_wide});
+  bool named = false;
+  for (const v1::GroundEvent& e : refused.events) {
+    named |= e.has_error() && e.error().field() == "frame.color" &&
+             absl::StrContains(e.error().message(), "1281x720");
+  }
+  EXPECT_TRUE(named);
+
+  v1::Frame huge = big;
+  huge.set_color(std::string(9 << 20, 'x'));
+  const GroundRun dropped = RunGround(stub(), config, {huge});
+  EXPECT_EQ(dropped.status.error_code(), grpc::StatusCode::RESOURCE_EXHAUSTED);
+  EXPECT_TRUE(RunGround(stub(), Config({Prompt(0)}), {(*frames_)[0]}).status.ok());
+}
+
 TEST_F(GroundingServerTest, TooManyFramesAreRefusedAndTheSessionGoesOn) {
   std::vector<v1::Frame> frames;
   for (int i = 0; i < 8; ++i) {  // the stack's limit is 6
