@@ -13,6 +13,10 @@ target_link_libraries(p2a_pipeline
 add_library(p2a_grpc_pointing_client pipeline/grpc_pointing_client.cc)
 target_link_libraries(p2a_grpc_pointing_client PUBLIC p2a_pipeline PRIVATE p2a_grpc p2a_api_convert)
 
+# The grasp stage: server/grasp's generator behind the pipeline's GraspPlanner.
+add_library(p2a_grasp_planner pipeline/generator_grasp_planner.cc)
+target_link_libraries(p2a_grasp_planner PUBLIC p2a_pipeline p2a_grasp PRIVATE p2a_api_convert)
+
 add_library(p2a_session_store session/session_store.cc)
 target_link_libraries(p2a_session_store PUBLIC p2a_pipeline)
 
@@ -23,13 +27,14 @@ target_link_libraries(p2a_grounding_server
   PRIVATE p2a_grpc gRPC::grpc++_reflection)
 
 add_executable(p2a-server server_main.cc)
-target_link_libraries(p2a-server PRIVATE p2a_grounding_server p2a_grpc_pointing_client)
+target_link_libraries(p2a-server
+  PRIVATE p2a_grounding_server p2a_grpc_pointing_client p2a_grasp_planner)
 
 # The stack on loopback (proxy with the oracle, server, a pacing client) for tests and benchmarks.
 add_library(p2a_server_testing testing/loopback_stack.cc)
 target_link_libraries(p2a_server_testing
   PUBLIC p2a_grounding_server p2a_proxy_server p2a_grpc p2a_sim
-  PRIVATE p2a_grpc_pointing_client p2a_oracle_backend p2a_api_convert)
+  PRIVATE p2a_grpc_pointing_client p2a_grasp_planner p2a_oracle_backend p2a_api_convert)
 
 # The server end to end, with the proxy's oracle, through the generated client stub.
 p2a_test(grounding_server_test

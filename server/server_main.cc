@@ -6,6 +6,7 @@
 
 #include "common/util/arg_parser.h"
 #include "common/util/logging.h"
+#include "server/pipeline/generator_grasp_planner.h"
 #include "server/pipeline/grpc_pointing_client.h"
 #include "server/service/grounding_server.h"
 #include "server/service/server_config.h"

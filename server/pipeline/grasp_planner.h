@@ -1,6 +1,6 @@
 // The pipeline's grasp stage, behind an interface: grasps on the reconstructed cloud ranked by a
-// prompt's relevancy. The generator itself is server/grasp/ (issue #5); until it is wired in the
-// server runs without a planner and GroundingResult.grasps stays empty.
+// prompt's relevancy. The server's is server/grasp's generator (generator_grasp_planner.h); the
+// pipeline's test uses a fixed one, and a pipeline without one returns no grasps.
 #pragma once
 
 #include <Eigen/Geometry>
@@ -14,9 +14,9 @@
 namespace p2a::server {
 
 struct GraspQuery {
-  const PointCloud* cloud_W = nullptr;  // with normals and relevancy channels
-  std::string relevancy_channel;        // the prompt's, e.g. "relevancy_0"
-  Eigen::AlignedBox3d workspace_W;
+  const PointCloud* cloud_W = nullptr;        // with normals and relevancy channels
+  std::string relevancy_channel;              // the prompt's, e.g. "relevancy_0"
+  Eigen::AlignedBox3d workspace_W;            // its floor is the table plane
   std::vector<Eigen::Vector3d> viewpoints_W;  // the cameras' positions
   int max_grasps = 10;
 };

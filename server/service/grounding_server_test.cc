@@ -235,7 +235,7 @@ TEST_F(GroundingServerTest, GroundsAScenarioAsTheLibraryDoesInProcess) {
     EXPECT_DOUBLE_EQ(got.agreement(), library.agreement[p]);
     EXPECT_TRUE(OnTarget(*scenario_, p, got.modes(0).p_w())) << Prompt(p);
   }
-  // Every stage is timed; no grasp planner yet, so no grasps.
+  // Every stage is timed.
   std::vector<std::string> stages;
   for (const v1::StageTiming& t : result->timings()) stages.push_back(t.stage());
   for (const char* stage : {"decode", "mllm", "pointing_wait", "fusion", "extraction", "answer",
@@ -243,7 +243,23 @@ TEST_F(GroundingServerTest, GroundsAScenarioAsTheLibraryDoesInProcess) {
     EXPECT_NE(std::find(stages.begin(), stages.end(), stage), stages.end()) << stage;
   }
   EXPECT_GT(result->total_s(), 0);
-  EXPECT_TRUE(result->grasps().empty());
+  // Grasps from server/grasp's generator, ranked per prompt: indices into the result's list, the
+  // API's fields filled from the same grasp.
+  ASSERT_GT(result->prompts(0).grasp_indices_size(), 0);
+  for (int p = 0; p < 2; ++p) {
+    double last = 2;
+    for (int i : result->prompts(p).grasp_indices()) {
+      ASSERT_LT(i, result->grasps_size());
+      EXPECT_LE(result->grasps(i).relevancy(), last + 0.05) << "ranked by relevancy first";
+      last = result->grasps(i).relevancy();
+    }
+  }
+  const v1::Grasp& best = result->grasps(result->prompts(0).grasp_indices(0));
+  EXPECT_TRUE(RigidTransformFromProto(best.x_wg(), "X_WG").ok());
+  ASSERT_EQ(best.graspnet_array_size(), 17);
+  EXPECT_FLOAT_EQ(best.graspnet_array(1), best.width_m());
+  EXPECT_FLOAT_EQ(best.graspnet_array(13), best.x_wg().translation().x());
+  EXPECT_GT(best.pre_grasp_distance_m(), 0);
 
   // The unary calls see the finished session.
   grpc::ClientContext context;

@@ -6,6 +6,7 @@
 #include "common/io/image_codec.h"
 #include "pointing_proxy/oracle_backend.h"
 #include "proto/api_convert.h"
+#include "server/pipeline/generator_grasp_planner.h"
 #include "server/pipeline/grpc_pointing_client.h"
 
 namespace p2a::server::testing {
@@ -34,7 +35,7 @@ absl::StatusOr<std::unique_ptr<LoopbackStack>> LoopbackStack::Start(LoopbackOpti
       options.server,
       LimitConcurrency(MakeGrpcPointingClient("127.0.0.1:" + std::to_string(stack->proxy_->port())),
                        options.max_pointing_in_flight),
-      std::move(options.grasps));
+      options.plan_grasps ? MakeGeneratorGraspPlanner() : nullptr);
   if (!server.ok()) return server.status();
   stack->server_ = *std::move(server);
   grpc::ChannelArguments args;

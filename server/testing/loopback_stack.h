@@ -26,7 +26,7 @@ struct LoopbackOptions {
   bool proxy_cache = true;     // off: every question reaches the oracle (and its latency)
   GroundingServerOptions server;
   int max_pointing_in_flight = 16;
-  std::unique_ptr<GraspPlanner> grasps;  // may stay null
+  bool plan_grasps = true;  // the server's grasp stage (server/grasp's generator); off: none
 };
 
 class LoopbackStack {
