@@ -19,6 +19,7 @@
 #include "point2act/v1/pointing.grpc.pb.h"
 #include "proto/api_convert.h"
 #include "server/field/tsdf/rgbd_field.h"
+#include "server/pipeline/generator_grasp_planner.h"
 #include "server/testing/loopback_stack.h"
 
 namespace p2a::bench {
@@ -37,8 +38,8 @@ double Median(std::vector<double> v) {
 }
 
 // The same work with nothing overlapped: after the capture, each view's MLLM call in turn (past
-// the proxy's cache), then decoding, fusion, extraction and the answer. Seconds from the end of
-// capture to the answer.
+// the proxy's cache), then decoding, fusion, extraction, the answer and the grasps. Seconds from
+// the end of capture to the grasps.
 absl::StatusOr<double> Sequential(const sim::Scenario& scenario, const v1::SessionConfig& config,
                                   const std::vector<v1::Frame>& frames, int proxy_port) {
   auto stub = v1::Pointing::NewStub(grpc::CreateChannel(absl::StrFormat("127.0.0.1:%d", proxy_port),
@@ -91,6 +92,13 @@ absl::StatusOr<double> Sequential(const sim::Scenario& scenario, const v1::Sessi
   if (!cloud.ok()) return cloud.status();
   absl::StatusOr<FieldAnswer> answer = FindAnswer(*cloud, RelevancyChannelName(0), {}, views);
   if (!answer.ok()) return answer.status();
+  server::GraspQuery query;
+  query.cloud_W = &*cloud;
+  query.relevancy_channel = RelevancyChannelName(0);
+  query.workspace_W = scenario.scene.workspace_W();
+  for (const ViewAnswer& view : views) query.viewpoints_W.push_back(view.pose.position_W());
+  absl::StatusOr<std::vector<v1::Grasp>> grasps = server::MakeGeneratorGraspPlanner()->Plan(query);
+  if (!grasps.ok()) return grasps.status();
   return SecondsSince(start);
 }
 
