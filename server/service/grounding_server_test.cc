@@ -235,7 +235,7 @@ TEST_F(GroundingServerTest, GroundsAScenarioAsTheLibraryDoesInProcess) {
     EXPECT_DOUBLE_EQ(got.agreement(), library.agreement[p]);
     EXPECT_TRUE(OnTarget(*scenario_, p, got.modes(0).p_w())) << Prompt(p);
   }
-  // Every stage is timed; no grasp planner yet, so no grasps.
+  // Every stage is timed.
   std::vector<std::string> stages;
   for (const v1::StageTiming& t : result->timings()) stages.push_back(t.stage());
   for (const char* stage : {"decode", "mllm", "pointing_wait", "fusion", "extraction", "answer",
@@ -243,7 +243,23 @@ TEST_F(GroundingServerTest, GroundsAScenarioAsTheLibraryDoesInProcess) {
     EXPECT_NE(std::find(stages.begin(), stages.end(), stage), stages.end()) << stage;
   }
   EXPECT_GT(result->total_s(), 0);
-  EXPECT_TRUE(result->grasps().empty());
+  // Grasps from server/grasp's generator, ranked per prompt: indices into the result's list, the
+  // API's fields filled from the same grasp.
+  ASSERT_GT(result->prompts(0).grasp_indices_size(), 0);
+  for (int p = 0; p < 2; ++p) {
+    double last = 2;
+    for (int i : result->prompts(p).grasp_indices()) {
+      ASSERT_LT(i, result->grasps_size());
+      EXPECT_LE(result->grasps(i).relevancy(), last + 0.05) << "ranked by relevancy first";
+      last = result->grasps(i).relevancy();
+    }
+  }
+  const v1::Grasp& best = result->grasps(result->prompts(0).grasp_indices(0));
+  EXPECT_TRUE(RigidTransformFromProto(best.x_wg(), "X_WG").ok());
+  ASSERT_EQ(best.graspnet_array_size(), 17);
+  EXPECT_FLOAT_EQ(best.graspnet_array(1), best.width_m());
+  EXPECT_FLOAT_EQ(best.graspnet_array(13), best.x_wg().translation().x());
+  EXPECT_GT(best.pre_grasp_distance_m(), 0);
 
   // The unary calls see the finished session.
   grpc::ClientContext context;
@@ -437,6 +453,47 @@ TEST_F(GroundingServerTest, BadFramesAreNonFatalErrorsNamingTheField) {
     ASSERT_TRUE(run.result().has_value());
     EXPECT_EQ(run.result()->frames_used(), 2);
   }
+}
+
+// The message limit holds a 1280x720 frame whose PNGs do not compress (over gRPC's default 4 MB);
+// a larger image is refused by its header, a larger message by gRPC, and the server goes on.
+TEST_F(GroundingServerTest, A1280x720FrameFitsAndLargerOnesAreRefused) {
+  const PinholeCamera camera = sim::D435iColorCamera(1280, 720).value();
+  const CameraPose pose = Decode((*frames_)[0]).pose;
+  cv::Mat color(720, 1280, CV_8UC3), depth(720, 1280, CV_32FC1);
+  cv::randu(color, 0, 256);
+  cv::randu(depth, 0.01, 0.65);  // every 10 um step: the 16-bit PNG cannot shrink either
+  v1::Frame big = testing::FrameToProto({"", color, depth, camera, pose, 0}, 0);
+  big.mutable_depth()->set_png(EncodeDepthPng(depth, 1e-5).value());
+  big.mutable_depth()->set_metres_per_unit(1e-5);
+  ASSERT_GT(big.ByteSizeLong(), 4u << 20);
+  v1::SessionConfig config = Config({Prompt(0)});
+  config.clear_intrinsics();
+  // The frame is taken (what noise makes of the field does not matter here).
+  const GroundRun run = RunGround(stub(), config, {big});
+  bool accepted = false;
+  for (const v1::GroundEvent& e : run.events) {
+    accepted |= e.has_frame_accepted();
+    EXPECT_FALSE(e.has_error() && e.error().frame_index() == 0) << e.error().message();
+  }
+  EXPECT_TRUE(accepted);
+
+  cv::Mat wide(720, 1281, CV_8UC3, cv::Scalar(90, 90, 90));
+  v1::Frame too_wide = big;
+  too_wide.set_color(EncodeColor(wide, ImageFormat::kPng).value());
+  const GroundRun refused = RunGround(stub(), config, {too_wide});
+  bool named = false;
+  for (const v1::GroundEvent& e : refused.events) {
+    named |= e.has_error() && e.error().field() == "frame.color" &&
+             absl::StrContains(e.error().message(), "1281x720");
+  }
+  EXPECT_TRUE(named);
+
+  v1::Frame huge = big;
+  huge.set_color(std::string(9 << 20, 'x'));
+  const GroundRun dropped = RunGround(stub(), config, {huge});
+  EXPECT_EQ(dropped.status.error_code(), grpc::StatusCode::RESOURCE_EXHAUSTED);
+  EXPECT_TRUE(RunGround(stub(), Config({Prompt(0)}), {(*frames_)[0]}).status.ok());
 }
 
 TEST_F(GroundingServerTest, TooManyFramesAreRefusedAndTheSessionGoesOn) {
