@@ -34,4 +34,4 @@ endif()
 # Agent, server and proxy on loopback: the executed grasp closes on the prompt's part.
 p2a_test(agent_e2e_test
   SOURCES agent_e2e_test.cc
-  LIBS p2a_agent p2a_server_testing p2a_grasp_planner p2a_api_convert p2a_sim)
+  LIBS p2a_agent p2a_server_testing p2a_api_convert p2a_sim)

@@ -10,7 +10,6 @@
 #include "robot_agent/agent.h"
 #include "robot_agent/arm/sim_arm.h"
 #include "robot_agent/camera/sim_camera.h"
-#include "server/pipeline/generator_grasp_planner.h"
 #include "server/testing/loopback_stack.h"
 #include "sim/ground_truth.h"
 #include "sim/scan_planner.h"
@@ -38,7 +37,6 @@ TEST_P(AgentEndToEndTest, ExecutedGraspClosesOnTheTargetPart) {
 
   server::testing::LoopbackOptions options;
   options.oracle.latency_s = 0.05;
-  options.grasps = server::MakeGeneratorGraspPlanner();
   absl::StatusOr<std::unique_ptr<server::testing::LoopbackStack>> stack =
       server::testing::LoopbackStack::Start(std::move(options));
   ASSERT_TRUE(stack.ok()) << stack.status();
