@@ -16,6 +16,7 @@ add_library(p2a_common
   util/arg_parser.cc
   util/compute_device.cc
   util/logging.cc
+  util/stop_signals.cc
   util/text_numbers.cc
   util/work_queue.cc
 )

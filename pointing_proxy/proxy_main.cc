@@ -1,5 +1,4 @@
 // p2a-proxy: the pointing proxy's server process (see README.md for every flag).
-#include <csignal>
 #include <cstdio>
 #include <string>
 #include <thread>
@@ -8,6 +7,7 @@
 #include "absl/strings/str_format.h"
 #include "common/util/arg_parser.h"
 #include "common/util/logging.h"
+#include "common/util/stop_signals.h"
 #include "pointing_proxy/proxy_config.h"
 #include "pointing_proxy/proxy_server.h"
 
@@ -115,13 +115,7 @@ int Main(int argc, char** argv) {
   int code;
   if (!parser.ParseOrExit(std::vector<std::string>(argv + 1, argv + argc), &code)) return code;
   InitLogging();
-  // SIGINT and SIGTERM end the server from a thread of their own (blocked before any other thread
-  // starts, so that only this one receives them).
-  sigset_t signals;
-  sigemptyset(&signals);
-  sigaddset(&signals, SIGINT);
-  sigaddset(&signals, SIGTERM);
-  pthread_sigmask(SIG_BLOCK, &signals, nullptr);
+  BlockStopSignals();
 
   absl::StatusOr<v1::PointingProxyConfig> config = ConfigFromFlags(parser);
   if (!config.ok()) return FailWith(config.status());
@@ -136,12 +130,7 @@ int Main(int argc, char** argv) {
   spdlog::info("p2a-proxy serving point2act.v1.Pointing on port {} ({} backend, model {})",
                (*server)->port(), backend, default_model);
 
-  std::thread stopper([&signals, &server] {
-    int signal = 0;
-    sigwait(&signals, &signal);
-    spdlog::info("signal {}: shutting down", signal);
-    (*server)->Shutdown();
-  });
+  std::thread stopper = OnStopSignal([&server] { (*server)->Shutdown(); });
   (*server)->Wait();
   stopper.join();
   return 0;

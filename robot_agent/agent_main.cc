@@ -1,8 +1,6 @@
 // p2a-agent: the robot agent's one-shot command line. Scans the scene with the wrist camera,
 // streams each view to the grounding server as it is captured, and executes the best grasp.
 #include <google/protobuf/util/json_util.h>
-#include <pthread.h>
-#include <signal.h>
 
 #include <cstdio>
 #include <fstream>
@@ -14,6 +12,7 @@
 #include "client/lib/grounding_client.h"
 #include "common/util/arg_parser.h"
 #include "common/util/logging.h"
+#include "common/util/stop_signals.h"
 #include "proto/api_convert.h"
 #include "robot_agent/agent.h"
 #include "robot_agent/agent_service.h"
@@ -70,18 +69,6 @@ void PrintReport(const TaskReport& report) {
   std::printf("task total %.2f s\n", report.total_s);
 }
 
-// SIGINT and SIGTERM, blocked in every thread so that one thread can wait for them.
-sigset_t& StopSignals() {
-  static sigset_t set = [] {
-    sigset_t s;
-    sigemptyset(&s);
-    sigaddset(&s, SIGINT);
-    sigaddset(&s, SIGTERM);
-    return s;
-  }();
-  return set;
-}
-
 int Run(const std::vector<std::string>& args) {
   ArgParser parser(
       "p2a-agent --server HOST:PORT --prompt TEXT [options]",
@@ -107,8 +94,7 @@ int Run(const std::vector<std::string>& args) {
   int code;
   if (!parser.ParseOrExit(args, &code)) return code;
   const std::optional<std::string> serve = parser.option("serve");
-  // Before any thread starts, so that all inherit the mask and only the stopper sees them.
-  if (serve) pthread_sigmask(SIG_BLOCK, &StopSignals(), nullptr);
+  if (serve) BlockStopSignals();  // before any thread starts; one-shot runs keep Ctrl-C
   if (!parser.option("prompt") && !serve) {
     return FailWith(absl::InvalidArgumentError("--prompt is required (or --serve ADDR)"));
   }
@@ -187,11 +173,7 @@ int Run(const std::vector<std::string>& args) {
     if (!server.ok()) return FailWith(server.status());
     std::printf("agent: serving point2act.v1.Agent on port %d (Ctrl-C stops)\n", (*server)->port());
     std::fflush(stdout);
-    std::thread stopper([&] {
-      int signal = 0;
-      sigwait(&StopSignals(), &signal);
-      (*server)->Shutdown();
-    });
+    std::thread stopper = OnStopSignal([&] { (*server)->Shutdown(); });
     (*server)->Wait();
     stopper.join();
     return 0;

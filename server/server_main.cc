@@ -1,11 +1,11 @@
 // p2a-server: the grounding server's process (see README.md for every flag).
-#include <csignal>
 #include <string>
 #include <thread>
 #include <vector>
 
 #include "common/util/arg_parser.h"
 #include "common/util/logging.h"
+#include "common/util/stop_signals.h"
 #include "server/pipeline/generator_grasp_planner.h"
 #include "server/pipeline/grpc_pointing_client.h"
 #include "server/service/grounding_server.h"
@@ -84,13 +84,7 @@ int Main(int argc, char** argv) {
   int code;
   if (!parser.ParseOrExit(std::vector<std::string>(argv + 1, argv + argc), &code)) return code;
   InitLogging();
-  // SIGINT and SIGTERM end the server from a thread of their own (blocked before any other thread
-  // starts, so that only this one receives them).
-  sigset_t signals;
-  sigemptyset(&signals);
-  sigaddset(&signals, SIGINT);
-  sigaddset(&signals, SIGTERM);
-  pthread_sigmask(SIG_BLOCK, &signals, nullptr);
+  BlockStopSignals();
 
   absl::StatusOr<v1::GroundingServerConfig> config = ConfigFromFlags(parser);
   if (!config.ok()) return FailWith(config.status());
@@ -105,12 +99,7 @@ int Main(int argc, char** argv) {
   spdlog::info("p2a-server serving point2act.v1.Grounding on port {} (pointing proxy {})",
                (*server)->port(), setup->pointing_proxy);
 
-  std::thread stopper([&signals, &server] {
-    int signal = 0;
-    sigwait(&signals, &signal);
-    spdlog::info("signal {}: shutting down", signal);
-    (*server)->Shutdown();
-  });
+  std::thread stopper = OnStopSignal([&server] { (*server)->Shutdown(); });
   (*server)->Wait();
   stopper.join();
   return 0;
