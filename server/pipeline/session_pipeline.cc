@@ -242,12 +242,15 @@ void SessionPipeline::Ask(int prompt, int position, const CheckedFrame& frame,
   question.abandoned = abandoned_;
   const double sent = Now();
   const int index = frame.index;
+  std::string text = question.prompt;
   std::weak_ptr<SessionPipeline> weak = weak_from_this();
   pointing_->Ask(std::move(question),
-                 [weak, prompt, position, index, sent](absl::StatusOr<PointingAnswer> answer) {
+                 [weak, prompt, text = std::move(text), position, index,
+                  sent](absl::StatusOr<PointingAnswer> answer) mutable {
                    if (std::shared_ptr<SessionPipeline> self = weak.lock()) {
-                     self->Post([self = self.get(), prompt, position, index, sent,
-                                 answer = std::move(answer)]() mutable {
+                     self->Post([self = self.get(), prompt, text = std::move(text), position, index,
+                                 sent, answer = std::move(answer)]() mutable {
+                       if (!self->Asked(prompt, text)) return;
                        self->OnAnswer(prompt, position, index, std::move(answer), sent);
                      });
                    }
@@ -273,6 +276,11 @@ void SessionPipeline::Fuse(CheckedFrame frame) {
   }
   for (int p = 0; p < static_cast<int>(answers_.size()); ++p) IntegrateMasks(p);
   MaybeFinish();
+}
+
+bool SessionPipeline::Asked(int prompt, const std::string& text) const {
+  absl::MutexLock lock(&mu_);
+  return prompt < static_cast<int>(prompts_.size()) && prompts_[prompt] == text;
 }
 
 void SessionPipeline::OnAnswer(int prompt, int position, int frame_index,
@@ -586,15 +594,6 @@ void SessionPipeline::AddPrompt(std::string prompt, absl::Time deadline, AddProm
 }
 
 void SessionPipeline::StartAddPrompt(std::string prompt) {
-  if (field_ != nullptr) {
-    absl::StatusOr<int> channel = field_->AddPrompt();
-    if (!channel.ok()) {
-      std::exchange(pending_add_, std::nullopt)->done(channel.status());
-      absl::MutexLock lock(&mu_);
-      adding_prompt_ = false;
-      return;
-    }
-  }
   const int index = static_cast<int>(answers_.size());
   absl::Time deadline;
   {
@@ -606,6 +605,20 @@ void SessionPipeline::StartAddPrompt(std::string prompt) {
   masks_done_.push_back(0);
   for (size_t i = 0; i < frames_.size(); ++i) {
     Ask(index, static_cast<int>(i), frames_[i].checked, deadline);
+  }
+  // The field zeroes a volume-sized channel while the MLLM looks at the views; its answers come
+  // through this queue, so after it.
+  if (field_ == nullptr) return;
+  if (absl::StatusOr<int> channel = field_->AddPrompt(); !channel.ok()) {
+    // The asked answers find no prompt to land on (OnAnswer) and are dropped.
+    answers_.pop_back();
+    masks_done_.pop_back();
+    {
+      absl::MutexLock lock(&mu_);
+      prompts_.pop_back();
+      adding_prompt_ = false;
+    }
+    std::exchange(pending_add_, std::nullopt)->done(channel.status());
   }
 }
 

@@ -115,6 +115,9 @@ class SessionPipeline : public std::enable_shared_from_this<SessionPipeline> {
   void Ask(int prompt, int position, const CheckedFrame& frame, absl::Time deadline);
   // Main thread.
   void Fuse(CheckedFrame frame);
+  // Whether prompt index `prompt` still holds `text`: an added prompt whose field channel failed
+  // is taken back, and its answers, still on their way, are dropped.
+  bool Asked(int prompt, const std::string& text) const;
   void OnAnswer(int prompt, int position, int frame_index, absl::StatusOr<PointingAnswer> answer,
                 double sent_s);
   void IntegrateMasks(int prompt);
