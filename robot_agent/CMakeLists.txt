@@ -1,18 +1,26 @@
 # The robot agent's hardware layer: camera and arm interfaces, simulated backends, the grasp
 # executor and hand-eye calibration.
-add_library(p2a_agent_hw camera/sim_camera.cc arm/sim_arm.cc executor.cc)
+add_library(p2a_agent_hw camera/sim_camera.cc arm/cartesian_motion.cc arm/sim_arm.cc executor.cc)
 target_link_libraries(p2a_agent_hw PUBLIC p2a_common p2a_sim p2a_api_convert)
 
-# Real backends build only where their (non-Debian) libraries are found.
+# Real backends build only where their (non-Debian) libraries are found: give CMake their
+# install prefix, e.g. -DCMAKE_PREFIX_PATH=/opt/librealsense;/opt/libfranka.
 find_package(realsense2 QUIET)
 if(realsense2_FOUND)
-  message(STATUS "librealsense2 found: building the RealSense camera backend")
+  message(STATUS "librealsense2 ${realsense2_VERSION} found: building the RealSense camera backend")
+  add_library(p2a_agent_realsense camera/realsense_camera.cc)
+  target_link_libraries(p2a_agent_realsense PUBLIC p2a_agent_hw realsense2::realsense2)
+  target_compile_definitions(p2a_agent_realsense PUBLIC P2A_WITH_REALSENSE)
+  p2a_test(realsense_camera_test SOURCES camera/realsense_camera_test.cc LIBS p2a_agent_realsense)
 else()
   message(STATUS "librealsense2 not found: the RealSense camera backend is not built")
 endif()
 find_package(Franka 0.9 QUIET)
 if(Franka_FOUND)
-  message(STATUS "libfranka found: building the Franka Panda arm backend")
+  message(STATUS "libfranka ${Franka_VERSION} found: building the Franka Panda arm backend")
+  add_library(p2a_agent_franka arm/franka_arm.cc)
+  target_link_libraries(p2a_agent_franka PUBLIC p2a_agent_hw Franka::Franka)
+  target_compile_definitions(p2a_agent_franka PUBLIC P2A_WITH_FRANKA)
 else()
   message(STATUS "libfranka not found: the Franka Panda arm backend is not built")
 endif()
@@ -25,6 +33,11 @@ p2a_test(agent_test SOURCES agent_hw_test.cc LIBS p2a_agent_hw)
 
 add_executable(p2a-agent agent_main.cc)
 target_link_libraries(p2a-agent PRIVATE p2a_agent)
+foreach(backend p2a_agent_realsense p2a_agent_franka)
+  if(TARGET ${backend})
+    target_link_libraries(p2a-agent PRIVATE ${backend})
+  endif()
+endforeach()
 # In simulation the gripper's outcome comes from the MuJoCo lift check, where MuJoCo is found.
 if(TARGET p2a_physics)
   target_link_libraries(p2a-agent PRIVATE p2a_physics)

@@ -6,6 +6,7 @@
 #include <opencv2/core.hpp>
 
 #include "proto/api_convert.h"
+#include "robot_agent/arm/cartesian_motion.h"
 #include "robot_agent/arm/sim_arm.h"
 #include "robot_agent/camera/sim_camera.h"
 #include "robot_agent/executor.h"
@@ -31,8 +32,8 @@ TEST(SimArmTest, MovesTakeTheArmsTimeAndStayInReach) {
   const RigidTransform start = *arm.FlangePose();
   const RigidTransform target = Down(start.translation() + Eigen::Vector3d(0.25, 0, 0));
   ASSERT_TRUE(arm.MoveFlangeTo(target).ok());
-  // 0.25 m at 0.25 m/s plus settling.
-  EXPECT_NEAR(arm.elapsed_s(), 1.1, 1e-9);
+  // 0.25 m with a minimum-jerk profile peaking at 0.25 m/s (1.875 s), plus settling.
+  EXPECT_NEAR(arm.elapsed_s(), 1.975, 1e-9);
   EXPECT_TRUE(arm.FlangePose()->translation().isApprox(target.translation()));
   // Out of reach and below the table: refused, the arm stays where it was.
   const absl::Status far = arm.MoveFlangeTo(Down({1.2, 0, 0.3}));
@@ -42,6 +43,61 @@ TEST(SimArmTest, MovesTakeTheArmsTimeAndStayInReach) {
   EXPECT_TRUE(arm.FlangePose()->translation().isApprox(target.translation()));
   EXPECT_EQ(arm.OpenGripper(0.09).status().code(), absl::StatusCode::kInvalidArgument);
   EXPECT_EQ(arm.Grasp(0.02, 0, 40).status().code(), absl::StatusCode::kInvalidArgument);
+}
+
+TEST(CartesianMotionTest, StartsAndEndsAtRestWithinItsLimits) {
+  const RigidTransform start = Down({0.4, -0.1, 0.3});
+  const RigidTransform goal(
+      Eigen::AngleAxisd(0.8, Eigen::Vector3d::UnitZ()).toRotationMatrix() * start.rotation(),
+      {0.55, 0.1, 0.2});
+  MotionLimits limits;
+  limits.linear_speed_mps = 0.1;
+  limits.angular_speed_rps = 0.5;
+  limits.linear_accel_mps2 = 0.5;
+  limits.angular_accel_rps2 = 1.0;
+  const CartesianMotion motion(start, goal, limits);
+  const double distance = start.DistanceTo(goal);
+  // Speed-bound here: 1.875 * 0.2693 m / 0.1 m/s.
+  ASSERT_NEAR(motion.duration_s(), CartesianMotion::kPeakSpeed * distance / 0.1, 1e-12);
+  EXPECT_TRUE(motion.PoseAt(0).IsApprox(start, 1e-12));
+  EXPECT_TRUE(motion.PoseAt(motion.duration_s()).IsApprox(goal, 1e-12));
+  EXPECT_TRUE(motion.PoseAt(motion.duration_s() + 1).IsApprox(goal, 1e-12));
+  // Sampled at the Panda's 1 kHz: speeds and accelerations within the limits, at rest at the ends.
+  const double dt = 1e-3;
+  double peak_v = 0, peak_w = 0, peak_a = 0;
+  std::vector<double> v;
+  for (double t = 0; t < motion.duration_s(); t += dt) {
+    const RigidTransform a = motion.PoseAt(t), b = motion.PoseAt(t + dt);
+    v.push_back(a.DistanceTo(b) / dt);
+    peak_v = std::max(peak_v, v.back());
+    peak_w = std::max(peak_w, a.AngleTo(b) / dt);
+    // Straight line: every pose lies on the segment.
+    const Eigen::Vector3d d = (goal.translation() - start.translation()).normalized();
+    const Eigen::Vector3d off = a.translation() - start.translation();
+    EXPECT_LT((off - off.dot(d) * d).norm(), 1e-9);
+  }
+  for (size_t i = 1; i < v.size(); ++i) peak_a = std::max(peak_a, std::abs(v[i] - v[i - 1]) / dt);
+  EXPECT_LE(peak_v, 0.1 + 1e-6);
+  EXPECT_GT(peak_v, 0.099);  // the limit is used, not undershot
+  EXPECT_LE(peak_w, 0.5 + 1e-6);
+  EXPECT_LE(peak_a, 0.5 + 1e-3);
+  EXPECT_LT(v.front(), 1e-4);
+  EXPECT_LT(v.back(), 1e-3);
+  // A short move is acceleration-bound.
+  const CartesianMotion hop(
+      start, RigidTransform(start.rotation(), start.translation() + Eigen::Vector3d(0, 0, 0.001)),
+      limits);
+  EXPECT_NEAR(hop.duration_s(), std::sqrt(CartesianMotion::kPeakAccel * 0.001 / 0.5), 1e-12);
+  EXPECT_EQ(CartesianMotion(start, start, limits).duration_s(), 0);
+}
+
+TEST(CartesianMotionTest, FlangeTargetsOutsideThePandasReachAreRefused) {
+  EXPECT_TRUE(CheckFlangeTarget(Down({0.5, 0, 0.3}), {}).ok());
+  const absl::Status far = CheckFlangeTarget(Down({1.2, 0, 0.3}), {});
+  EXPECT_EQ(far.code(), absl::StatusCode::kOutOfRange);
+  EXPECT_NE(far.message().find("beyond the reach"), std::string::npos) << far;
+  EXPECT_EQ(CheckFlangeTarget(Down({0.5, 0, 0.01}), {}).code(), absl::StatusCode::kOutOfRange);
+  EXPECT_EQ(CheckFlangeTarget(Down({NAN, 0, 0.3}), {}).code(), absl::StatusCode::kInvalidArgument);
 }
 
 TEST(SimCameraTest, RendersFromTheArmThroughTheHandEye) {

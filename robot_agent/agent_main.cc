@@ -2,13 +2,16 @@
 // streams each view to the grounding server as it is captured, and executes the best grasp.
 #include <google/protobuf/util/json_util.h>
 
+#include <cmath>
 #include <cstdio>
 #include <fstream>
 #include <string>
 #include <thread>
 #include <vector>
 
+#include "absl/strings/numbers.h"
 #include "absl/strings/str_format.h"
+#include "absl/strings/str_split.h"
 #include "client/lib/grounding_client.h"
 #include "common/util/arg_parser.h"
 #include "common/util/logging.h"
@@ -21,6 +24,12 @@
 #endif
 #include "robot_agent/arm/sim_arm.h"
 #include "robot_agent/camera/sim_camera.h"
+#if defined(P2A_WITH_FRANKA)
+#include "robot_agent/arm/franka_arm.h"
+#endif
+#if defined(P2A_WITH_REALSENSE)
+#include "robot_agent/camera/realsense_camera.h"
+#endif
 #include "sim/scan_planner.h"
 #include "sim/scenario.h"
 
@@ -35,6 +44,101 @@ absl::StatusOr<v1::GroundingMode> ParseMode(const std::string& mode) {
   if (mode == "single-view") return v1::GROUNDING_MODE_SINGLE_VIEW;
   return absl::InvalidArgumentError(
       absl::StrFormat("--mode: '%s' is not one of rgbd, rgb, single-view", mode));
+}
+
+// "x0,y0,z0,x1,y1,z1" in metres, the robot base frame.
+absl::StatusOr<Eigen::AlignedBox3d> ParseWorkspace(const std::string& text) {
+  const std::vector<std::string> parts = absl::StrSplit(text, ',');
+  double v[6] = {};
+  bool ok = parts.size() == 6;
+  for (size_t i = 0; ok && i < 6; ++i)
+    ok = absl::SimpleAtod(parts[i], &v[i]) && std::isfinite(v[i]);
+  const Eigen::AlignedBox3d box(Eigen::Vector3d(v[0], v[1], v[2]),
+                                Eigen::Vector3d(v[3], v[4], v[5]));
+  if (!ok || !(box.sizes().array() > 0).all()) {
+    return absl::InvalidArgumentError(absl::StrFormat(
+        "--workspace: '%s' is not x0,y0,z0,x1,y1,z1 in metres with x0 < x1, y0 < y1, z0 < z1",
+        text));
+  }
+  return box;
+}
+
+// The arm the options ask for; *sim is set where it is the simulated one.
+absl::StatusOr<std::unique_ptr<Arm>> MakeArm(const ArgParser& parser, SimArm** sim) {
+  const std::string kind = *parser.option("arm");
+  if (kind == "sim") {
+    absl::StatusOr<double> time_scale = parser.DoubleOption("time-scale");
+    if (!time_scale.ok()) return time_scale.status();
+    SimArmOptions options;
+    options.time_scale = *time_scale;
+    auto arm = std::make_unique<SimArm>(options);
+    *sim = arm.get();
+    return arm;
+  }
+  if (kind == "franka") {
+#if defined(P2A_WITH_FRANKA)
+    FrankaArmOptions options;
+    options.robot_ip = parser.option("franka-ip").value_or("");
+    absl::StatusOr<double> speed = parser.DoubleOption("franka-speed");
+    if (!speed.ok()) return speed.status();
+    if (!(*speed > 0 && *speed <= 0.5)) {
+      return absl::InvalidArgumentError(
+          absl::StrFormat("--franka-speed: %g m/s is not in (0, 0.5]", *speed));
+    }
+    options.motion.linear_speed_mps = *speed;
+    options.realtime = !parser.flag("franka-no-realtime");
+    absl::StatusOr<std::unique_ptr<FrankaArm>> arm = FrankaArm::Connect(options);
+    if (!arm.ok()) return arm.status();
+    return std::unique_ptr<Arm>(*std::move(arm));
+#else
+    return absl::UnimplementedError(
+        "--arm: 'franka' is not built here (libfranka was not found at configure time)");
+#endif
+  }
+  return absl::InvalidArgumentError(absl::StrFormat("--arm: '%s' is not one of sim, franka", kind));
+}
+
+// The camera the options ask for; the simulated one renders `scene` from the arm's flange
+// through the hand-eye transform.
+absl::StatusOr<std::unique_ptr<Camera>> MakeCamera(const ArgParser& parser, Arm* arm,
+                                                   const RigidTransform& X_FC,
+                                                   const sim::SceneModel* scene) {
+  const std::string kind = *parser.option("camera");
+  absl::StatusOr<int> width = parser.IntOption("width");
+  if (!width.ok()) return width.status();
+  if (kind == "sim") {
+    absl::StatusOr<PinholeCamera> intrinsics = sim::D435iColorCamera(*width, *width * 9 / 16);
+    if (!intrinsics.ok()) return intrinsics.status();
+    sim::DepthNoiseOptions noise;
+    noise.enabled = !parser.flag("clean-depth");
+    return std::make_unique<SimCamera>(
+        scene, *intrinsics,
+        [arm, X_FC]() -> absl::StatusOr<CameraPose> {
+          absl::StatusOr<RigidTransform> X_WF = arm->FlangePose();
+          if (!X_WF.ok()) return X_WF.status();
+          return CameraPose::FromWorldFromCamera(*X_WF * X_FC);
+        },
+        noise);
+  }
+  if (kind == "realsense") {
+#if defined(P2A_WITH_REALSENSE)
+    RealSenseOptions options;
+    options.serial = parser.option("realsense-serial").value_or("");
+    options.width = *width;
+    options.height = *width * 9 / 16;
+    absl::StatusOr<int> fps = parser.IntOption("realsense-fps");
+    if (!fps.ok()) return fps.status();
+    options.fps = *fps;
+    absl::StatusOr<std::unique_ptr<RealSenseCamera>> camera = RealSenseCamera::Open(options);
+    if (!camera.ok()) return camera.status();
+    return std::unique_ptr<Camera>(*std::move(camera));
+#else
+    return absl::UnimplementedError(
+        "--camera: 'realsense' is not built here (librealsense2 was not found at configure time)");
+#endif
+  }
+  return absl::InvalidArgumentError(
+      absl::StrFormat("--camera: '%s' is not one of sim, realsense", kind));
 }
 
 void PrintReport(const TaskReport& report) {
@@ -81,11 +185,22 @@ int Run(const std::vector<std::string>& args) {
   parser.AddOption("scenario", "simulated scene (p2a-sim list shows them)", "office_supplies");
   parser.AddOption("views", "scan views", "10");
   parser.AddOption("mode", "rgbd, rgb or single-view", "rgbd");
-  parser.AddOption("camera", "camera backend: sim (realsense where librealsense2 is built)", "sim");
-  parser.AddOption("arm", "arm backend: sim (franka where libfranka is built)", "sim");
+  parser.AddOption("camera", "camera backend: sim or realsense (where librealsense2 is built)",
+                   "sim");
+  parser.AddOption("arm", "arm backend: sim or franka (where libfranka is built)", "sim");
+  parser.AddOption("workspace",
+                   "x0,y0,z0,x1,y1,z1: the box to scan and ground in, metres in the robot base "
+                   "frame (default: the simulated scene's; required with a real camera)",
+                   std::nullopt);
+  parser.AddOption("realsense-serial", "realsense: the device's serial (default: the only one)",
+                   std::nullopt);
+  parser.AddOption("realsense-fps", "realsense: frame rate of colour and depth", "30");
+  parser.AddOption("franka-ip", "franka: the Control unit's address (FCI enabled)", std::nullopt);
+  parser.AddOption("franka-speed", "franka: peak Cartesian speed in m/s, at most 0.5", "0.1");
+  parser.AddFlag("franka-no-realtime", "franka: run the control loop without real-time priority");
   parser.AddOption("hand-eye", "JSON file with X_FC (point2act.v1.RigidTransform)", std::nullopt);
-  parser.AddOption("time-scale", "simulated arm: real seconds per simulated second", "1");
-  parser.AddOption("width", "simulated camera image width (16:9)", "640");
+  parser.AddOption("time-scale", "sim arm: real seconds per simulated second", "1");
+  parser.AddOption("width", "camera image width, 16:9 (640 gives 640x360)", "640");
   parser.AddOption("json", "write the grounding result here (JSON)", std::nullopt);
   parser.AddOption("serve", "serve the Agent gRPC service on this address instead of one task",
                    std::nullopt);
@@ -98,17 +213,9 @@ int Run(const std::vector<std::string>& args) {
   if (!parser.option("prompt") && !serve) {
     return FailWith(absl::InvalidArgumentError("--prompt is required (or --serve ADDR)"));
   }
-  if (*parser.option("camera") != "sim" || *parser.option("arm") != "sim") {
-    return FailWith(absl::UnimplementedError(
-        "--camera/--arm: only 'sim' is built here (librealsense2 and libfranka were not found "
-        "at configure time)"));
-  }
   absl::StatusOr<int> views = parser.IntOption("views");
-  absl::StatusOr<int> width = parser.IntOption("width");
-  absl::StatusOr<double> time_scale = parser.DoubleOption("time-scale");
   absl::StatusOr<v1::GroundingMode> mode = ParseMode(*parser.option("mode"));
-  for (const absl::Status& st :
-       {views.status(), width.status(), time_scale.status(), mode.status()}) {
+  for (const absl::Status& st : {views.status(), mode.status()}) {
     if (!st.ok()) return FailWith(st);
   }
   absl::StatusOr<sim::Scenario> scenario = sim::LoadBuiltinScenario(*parser.option("scenario"));
@@ -119,35 +226,41 @@ int Run(const std::vector<std::string>& args) {
     if (!loaded.ok()) return FailWith(loaded.status());
     X_FC = *loaded;
   }
-  absl::StatusOr<PinholeCamera> intrinsics = sim::D435iColorCamera(*width, *width * 9 / 16);
-  if (!intrinsics.ok()) return FailWith(intrinsics.status());
-
-  SimArmOptions arm_options;
-  arm_options.time_scale = *time_scale;
-  SimArm arm(arm_options);
-  sim::DepthNoiseOptions noise;
-  noise.enabled = !parser.flag("clean-depth");
-  SimCamera camera(
-      &scenario->scene, *intrinsics,
-      [&]() -> absl::StatusOr<CameraPose> {
-        absl::StatusOr<RigidTransform> X_WF = arm.FlangePose();
-        if (!X_WF.ok()) return X_WF.status();
-        return CameraPose::FromWorldFromCamera(*X_WF * X_FC);
-      },
-      noise);
+  const bool simulated = *parser.option("camera") == "sim";
+  Eigen::AlignedBox3d ws = scenario->scene.workspace_W();
+  if (std::optional<std::string> text = parser.option("workspace")) {
+    absl::StatusOr<Eigen::AlignedBox3d> parsed = ParseWorkspace(*text);
+    if (!parsed.ok()) return FailWith(parsed.status());
+    ws = *parsed;
+  } else if (!simulated) {
+    return FailWith(absl::InvalidArgumentError(
+        "--workspace: required with a real camera (x0,y0,z0,x1,y1,z1 in the robot base frame)"));
+  }
+  SimArm* sim_arm = nullptr;
+  absl::StatusOr<std::unique_ptr<Arm>> made_arm = MakeArm(parser, &sim_arm);
+  if (!made_arm.ok()) return FailWith(made_arm.status());
+  Arm& arm = **made_arm;
+  absl::StatusOr<std::unique_ptr<Camera>> made_camera =
+      MakeCamera(parser, &arm, X_FC, &scenario->scene);
+  if (!made_camera.ok()) return FailWith(made_camera.status());
+  Camera& camera = **made_camera;
 
 #if defined(P2A_WITH_PHYSICS)
   // The simulated gripper's outcome comes from the physics lift check of the executed grasp,
   // posed from where the arm actually closed (X_WG = X_WF * X_FG, X_FG from the grasp itself).
+  // Only where arm and camera are both simulated: then the scene is the one the camera saw.
   RigidTransform X_FG;
-  arm.SetGraspObserver([&](const RigidTransform& X_WF, double width) -> absl::StatusOr<bool> {
-    absl::StatusOr<sim::LiftOutcome> outcome =
-        sim::CheckLift(scenario->scene, {X_WF * X_FG, std::min(width + 0.01, 0.08)});
-    if (!outcome.ok()) return outcome.status();
-    std::printf("physics lift check: %s (%s), rise %.3f m\n",
-                outcome->success ? "lifted" : "failed", outcome->detail.c_str(), outcome->rise_m);
-    return outcome->success;
-  });
+  if (sim_arm != nullptr && simulated) {
+    sim_arm->SetGraspObserver([&](const RigidTransform& X_WF,
+                                  double width) -> absl::StatusOr<bool> {
+      absl::StatusOr<sim::LiftOutcome> outcome =
+          sim::CheckLift(scenario->scene, {X_WF * X_FG, std::min(width + 0.01, 0.08)});
+      if (!outcome.ok()) return outcome.status();
+      std::printf("physics lift check: %s (%s), rise %.3f m\n",
+                  outcome->success ? "lifted" : "failed", outcome->detail.c_str(), outcome->rise_m);
+      return outcome->success;
+    });
+  }
 #endif
   TaskSpec task;
   task.views = *views;
@@ -155,8 +268,7 @@ int Run(const std::vector<std::string>& args) {
   if (std::optional<std::string> prompt = parser.option("prompt")) task.config.add_prompts(*prompt);
   if (std::optional<std::string> also = parser.option("also")) task.config.add_prompts(*also);
   task.config.set_mode(*mode);
-  task.config.set_simulated_scene(scenario->name());
-  const Eigen::AlignedBox3d& ws = scenario->scene.workspace_W();
+  if (simulated) task.config.set_simulated_scene(scenario->name());
   auto* workspace = task.config.mutable_workspace();
   workspace->mutable_min()->set_x(ws.min().x());
   workspace->mutable_min()->set_y(ws.min().y());

@@ -9,17 +9,6 @@
 #include "absl/strings/str_format.h"
 
 namespace p2a::agent {
-namespace {
-
-// The Panda's shoulder (joint 2) in the base frame: the centre of its reach sphere.
-const Eigen::Vector3d kShoulder_W(0, 0, 0.333);
-
-std::string PositionText(const RigidTransform& X) {
-  const Eigen::Vector3d t = X.translation();
-  return absl::StrFormat("(%.3f, %.3f, %.3f)", t.x(), t.y(), t.z());
-}
-
-}  // namespace
 
 SimArm::SimArm(SimArmOptions options) : options_(options), width_m_(options.max_opening_m) {
   if (options_.X_WF_home.matrix().isIdentity()) {
@@ -37,27 +26,11 @@ absl::StatusOr<RigidTransform> SimArm::FlangePose() {
 }
 
 absl::Status SimArm::MoveFlangeTo(const RigidTransform& X_WF) {
-  const Eigen::Vector3d p = X_WF.translation();
-  if (!p.allFinite() || !X_WF.rotation().allFinite()) {
-    return absl::InvalidArgumentError("X_WF: the target pose is not finite");
-  }
-  if ((p - kShoulder_W).norm() > options_.reach_m) {
-    return absl::OutOfRangeError(
-        absl::StrFormat("X_WF: target %s is %.3f m from the shoulder, beyond the reach of %.3f m",
-                        PositionText(X_WF), (p - kShoulder_W).norm(), options_.reach_m));
-  }
-  if (p.z() < options_.min_flange_z_m) {
-    return absl::OutOfRangeError(
-        absl::StrFormat("X_WF: target %s is below the lowest flange height %.3f m",
-                        PositionText(X_WF), options_.min_flange_z_m));
-  }
+  if (absl::Status st = CheckFlangeTarget(X_WF, options_.reach); !st.ok()) return st;
   double seconds;
   {
     std::lock_guard<std::mutex> lock(mutex_);
-    const double distance = (p - X_WF_.translation()).norm();
-    const double angle = Eigen::AngleAxisd(X_WF_.rotation().transpose() * X_WF.rotation()).angle();
-    seconds = std::max(distance / options_.linear_speed_mps, angle / options_.angular_speed_rps) +
-              options_.settle_s;
+    seconds = CartesianMotion(X_WF_, X_WF, options_.motion).duration_s() + options_.settle_s;
     X_WF_ = X_WF;
     trajectory_.push_back(X_WF);
   }
@@ -110,8 +83,8 @@ absl::StatusOr<GripperResult> SimArm::Grasp(double width_m, double speed_mps, do
 }
 
 std::string SimArm::Describe() const {
-  return absl::StrFormat("simulated Panda (%.2f m/s, time scale %g)", options_.linear_speed_mps,
-                         options_.time_scale);
+  return absl::StrFormat("simulated Panda (%.2f m/s, time scale %g)",
+                         options_.motion.linear_speed_mps, options_.time_scale);
 }
 
 void SimArm::SetGraspObserver(GraspObserver observer) {

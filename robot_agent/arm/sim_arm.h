@@ -1,6 +1,6 @@
-// A simulated Franka Panda: Cartesian moves that take the time a real arm takes (speed and
-// rotation limits plus settling), the Panda's reach, and a gripper whose outcome comes from a
-// grasp observer (the physics lift check) where one is set.
+// A simulated Franka Panda: Cartesian moves that take the time the Franka backend's moves take
+// (the same minimum-jerk profile and limits, plus settling), the Panda's reach, and a gripper
+// whose outcome comes from a grasp observer (the physics lift check) where one is set.
 #pragma once
 
 #include <functional>
@@ -8,17 +8,16 @@
 #include <vector>
 
 #include "robot_agent/arm/arm.h"
+#include "robot_agent/arm/cartesian_motion.h"
 
 namespace p2a::agent {
 
 struct SimArmOptions {
-  double linear_speed_mps = 0.25;  // Cartesian speed cap of a careful Panda program
-  double angular_speed_rps = 1.0;  // rotation speed cap
+  MotionLimits motion;             // those of a careful Panda program
   double settle_s = 0.1;           // per move, to stand still
   double gripper_speed_mps = 0.1;  // finger speed (both fingers together)
   double max_opening_m = 0.08;     // the Franka hand
-  double reach_m = 0.855;          // Panda reach from the shoulder
-  double min_flange_z_m = 0.02;    // the flange stays above the table top (z = 0)
+  ReachLimits reach;
   // Real seconds slept per simulated second: 1 runs in real time, 0 returns at once (tests).
   double time_scale = 1.0;
   RigidTransform X_WF_home;  // set by the constructor when left at identity
