@@ -27,6 +27,15 @@ target_link_libraries(p2a_common
   PRIVATE opencv_imgproc opencv_imgcodecs nlohmann_json::nlohmann_json
 )
 
+# Access control over gRPC: robot tokens and TLS credentials, for servers and clients alike.
+add_library(p2a_net net/access.cc)
+target_link_libraries(p2a_net PUBLIC gRPC::grpc++ absl::statusor absl::flat_hash_map absl::strings
+                              PRIVATE OpenSSL::Crypto)
+target_include_directories(p2a_net PUBLIC ${PROJECT_SOURCE_DIR})
+add_library(p2a_net_test_support net/self_signed.cc)
+target_link_libraries(p2a_net_test_support PUBLIC absl::statusor PRIVATE OpenSSL::Crypto)
+target_include_directories(p2a_net_test_support PUBLIC ${PROJECT_SOURCE_DIR})
+
 add_library(p2a_test_support testing/test_data.cc)
 target_link_libraries(p2a_test_support PUBLIC p2a_common)
 target_compile_definitions(p2a_test_support PRIVATE P2A_DEFAULT_DATA_DIR="${P2A_DEFAULT_DATA_DIR}")

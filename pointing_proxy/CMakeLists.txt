@@ -16,7 +16,7 @@ target_link_libraries(p2a_openai_backend
 
 add_library(p2a_proxy_server proxy_server.cc)
 target_link_libraries(p2a_proxy_server
-  PUBLIC p2a_pointing_core
+  PUBLIC p2a_pointing_core p2a_net
   PRIVATE p2a_grpc p2a_api_convert gRPC::grpc++_reflection)
 
 add_library(p2a_proxy_config proxy_config.cc)

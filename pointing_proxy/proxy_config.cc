@@ -6,6 +6,7 @@
 
 #include "absl/strings/str_format.h"
 #include "common/io/image_codec.h"
+#include "common/net/access.h"
 #include "pointing_proxy/openai_backend.h"
 #include "pointing_proxy/oracle_backend.h"
 #include "sim/oracle.h"
@@ -160,6 +161,15 @@ absl::StatusOr<ProxySetup> MakeProxySetup(const v1::PointingProxyConfig& config)
         absl::StrFormat("max_image_bytes: %d is outside [1, %d]", image_bytes, 1 << 30));
   }
   setup.server.max_image_bytes = image_bytes;
+  if (!config.tokens_file().empty()) {
+    absl::StatusOr<net::TokenTable> tokens = net::TokenTable::Load(config.tokens_file());
+    if (!tokens.ok()) {
+      return absl::Status(tokens.status().code(),
+                          absl::StrFormat("tokens_file: %s", tokens.status().message()));
+    }
+    setup.server.tokens = std::make_shared<const net::TokenTable>(*std::move(tokens));
+  }
+  setup.server.tls = {config.tls_cert_file(), config.tls_key_file()};
 
   const std::string backend = config.backend().empty() ? "oracle" : config.backend();
   absl::StatusOr<std::unique_ptr<PointingBackend>> made =

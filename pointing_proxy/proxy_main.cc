@@ -50,6 +50,12 @@ void AddFlags(ArgParser* p) {
   p->AddOption("workers", "requests served at once (default 32)", std::nullopt);
   p->AddOption("max-queue", "requests waiting for a worker before RESOURCE_EXHAUSTED (default 256)",
                std::nullopt);
+  p->AddOption("tokens",
+               "client tokens file, \"<client_id> <token>\" per line: every call must "
+               "carry one",
+               std::nullopt);
+  p->AddOption("tls-cert", "PEM certificate chain: serve TLS (with --tls-key)", std::nullopt);
+  p->AddOption("tls-key", "PEM private key of --tls-cert", std::nullopt);
 }
 
 // The config file (if any) with the flags given applied over it.
@@ -103,6 +109,9 @@ absl::StatusOr<v1::PointingProxyConfig> ConfigFromFlags(const ArgParser& p) {
   integer("max-image-bytes", [&](int v) { config.set_max_image_bytes(v); });
   integer("workers", [&](int v) { config.set_workers(v); });
   integer("max-queue", [&](int v) { config.set_max_queue(v); });
+  text("tokens", [&](const std::string& v) { config.set_tokens_file(v); });
+  text("tls-cert", [&](const std::string& v) { config.set_tls_cert_file(v); });
+  text("tls-key", [&](const std::string& v) { config.set_tls_key_file(v); });
   if (!status.ok()) return status;
   return config;
 }

@@ -10,6 +10,7 @@
 #include "absl/strings/ascii.h"
 #include "absl/strings/str_format.h"
 #include "common/io/image_codec.h"
+#include "common/net/access.h"
 #include "common/util/logging.h"
 #include "common/util/work_queue.h"
 #include "point2act/v1/pointing.grpc.pb.h"
@@ -99,6 +100,10 @@ class PointingService final : public v1::Pointing::CallbackService {
                                   const v1::PointRequest* request,
                                   v1::PointResponse* response) override {
     grpc::ServerUnaryReactor* reactor = context->DefaultReactor();
+    if (absl::Status st = Authenticate(*context); !st.ok()) {
+      reactor->Finish(ToGrpc(st));
+      return reactor;
+    }
     const bool queued = queue_->TrySubmit([this, context, request, response, reactor] {
       reactor->Finish(ToGrpc(Answer(*context, *request, response)));
     });
@@ -113,6 +118,11 @@ class PointingService final : public v1::Pointing::CallbackService {
   grpc::ServerUnaryReactor* GetInfo(grpc::CallbackServerContext* context,
                                     const v1::GetInfoRequest* request,
                                     v1::GetInfoResponse* response) override {
+    if (absl::Status st = Authenticate(*context); !st.ok()) {
+      grpc::ServerUnaryReactor* reactor = context->DefaultReactor();
+      reactor->Finish(ToGrpc(st));
+      return reactor;
+    }
     const PointingBackend& backend = core_->backend();
     response->set_backend(std::string(backend.name()));
     response->set_default_model(backend.models().front().name);
@@ -126,6 +136,11 @@ class PointingService final : public v1::Pointing::CallbackService {
   }
 
  private:
+  absl::Status Authenticate(const grpc::CallbackServerContext& context) const {
+    if (options_.tokens == nullptr) return absl::OkStatus();
+    return options_.tokens->Authenticate(context.client_metadata()).status();
+  }
+
   absl::Status Answer(const grpc::CallbackServerContext& context, const v1::PointRequest& request,
                       v1::PointResponse* response) {
     if (context.IsCancelled()) return absl::CancelledError("the client cancelled the call");
@@ -187,7 +202,10 @@ absl::StatusOr<std::unique_ptr<ProxyServer>> ProxyServer::Start(
   grpc::EnableDefaultHealthCheckService(true);
   grpc::reflection::InitProtoReflectionServerBuilderPlugin();
   grpc::ServerBuilder builder;
-  builder.AddListeningPort(options.listen, grpc::InsecureServerCredentials(), &impl->port);
+  absl::StatusOr<std::shared_ptr<grpc::ServerCredentials>> credentials =
+      net::MakeServerCredentials(options.tls);
+  if (!credentials.ok()) return credentials.status();
+  builder.AddListeningPort(options.listen, *credentials, &impl->port);
   builder.RegisterService(&impl->service);
   // Room for the largest image accepted and the rest of the request.
   builder.SetMaxReceiveMessageSize(static_cast<int>(options.max_image_bytes + (1 << 20)));

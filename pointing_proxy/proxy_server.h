@@ -9,6 +9,7 @@
 #include <string>
 
 #include "absl/status/statusor.h"
+#include "common/net/access_options.h"
 #include "pointing_proxy/pointing_core.h"
 
 namespace p2a::proxy {
@@ -19,6 +20,9 @@ struct ServerOptions {
   int max_queue = 256;                   // requests waiting for a worker
   int max_prompt_chars = 1000;
   int64_t max_image_bytes = 20 << 20;
+  // With a token table every call must carry a client's token; null: none asked for.
+  std::shared_ptr<const net::TokenTable> tokens;
+  net::ServerTls tls;
 };
 
 class ProxyServer {

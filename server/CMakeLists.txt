@@ -11,7 +11,7 @@ target_link_libraries(p2a_pipeline
 
 # The pointing client that talks to p2a-proxy.
 add_library(p2a_grpc_pointing_client pipeline/grpc_pointing_client.cc)
-target_link_libraries(p2a_grpc_pointing_client PUBLIC p2a_pipeline PRIVATE p2a_grpc p2a_api_convert)
+target_link_libraries(p2a_grpc_pointing_client PUBLIC p2a_pipeline PRIVATE p2a_grpc p2a_api_convert p2a_net)
 
 # The grasp stage: server/grasp's generator behind the pipeline's GraspPlanner.
 add_library(p2a_grasp_planner pipeline/generator_grasp_planner.cc)
@@ -23,7 +23,7 @@ target_link_libraries(p2a_session_store PUBLIC p2a_pipeline)
 # The gRPC edge and the configuration.
 add_library(p2a_grounding_server service/grounding_server.cc service/server_config.cc)
 target_link_libraries(p2a_grounding_server
-  PUBLIC p2a_session_store p2a_pipeline p2a_proto
+  PUBLIC p2a_session_store p2a_pipeline p2a_proto p2a_net
   PRIVATE p2a_grpc gRPC::grpc++_reflection)
 
 add_executable(p2a-server server_main.cc)
@@ -34,12 +34,17 @@ target_link_libraries(p2a-server
 add_library(p2a_server_testing testing/loopback_stack.cc)
 target_link_libraries(p2a_server_testing
   PUBLIC p2a_grounding_server p2a_proxy_server p2a_grpc p2a_sim
-  PRIVATE p2a_grpc_pointing_client p2a_grasp_planner p2a_oracle_backend p2a_api_convert)
+  PRIVATE p2a_grpc_pointing_client p2a_grasp_planner p2a_oracle_backend p2a_api_convert p2a_net)
 
 # The server end to end, with the proxy's oracle, through the generated client stub.
 p2a_test(grounding_server_test
   SOURCES service/grounding_server_test.cc
   LIBS p2a_server_testing p2a_field_rgbd p2a_api_convert p2a_sim opencv_imgcodecs)
+
+# Tokens, TLS and session ownership on the server and the proxy.
+p2a_test(access_control_test
+  SOURCES service/access_control_test.cc
+  LIBS p2a_server_testing p2a_net p2a_net_test_support p2a_grpc p2a_sim)
 
 p2a_test(session_pipeline_test
   SOURCES pipeline/session_pipeline_test.cc

@@ -33,6 +33,18 @@ void AddFlags(ArgParser* p) {
   p->AddOption("max-prompt-chars", "longest prompt (default 1000)", std::nullopt);
   p->AddOption("max-voxels", "largest RGB-D field in voxels (default 25000000)", std::nullopt);
   p->AddOption("device", "fusion backend: cpu (default) or cuda", std::nullopt);
+  p->AddOption("tokens",
+               "robot tokens file, \"<robot_id> <token>\" per line: every call must "
+               "carry one, and robots see only their own sessions",
+               std::nullopt);
+  p->AddOption("tls-cert", "PEM certificate chain: serve TLS (with --tls-key)", std::nullopt);
+  p->AddOption("tls-key", "PEM private key of --tls-cert", std::nullopt);
+  p->AddOption("max-sessions-per-robot", "sessions kept per robot (default --max-sessions)",
+               std::nullopt);
+  p->AddOption("pointing-proxy-root-cert", "PEM roots to check p2a-proxy's TLS certificate",
+               std::nullopt);
+  p->AddOption("pointing-proxy-token-file", "file holding the token sent to p2a-proxy",
+               std::nullopt);
 }
 
 // The config file (if any) with the flags given applied over it.
@@ -72,6 +84,14 @@ absl::StatusOr<v1::GroundingServerConfig> ConfigFromFlags(const ArgParser& p) {
   integer("max-prompt-chars", [&](int v) { config.set_max_prompt_chars(v); });
   real("max-voxels", [&](double v) { config.set_max_voxels(static_cast<int64_t>(v)); });
   text("device", [&](const std::string& v) { config.set_device(v); });
+  text("tokens", [&](const std::string& v) { config.set_tokens_file(v); });
+  text("tls-cert", [&](const std::string& v) { config.set_tls_cert_file(v); });
+  text("tls-key", [&](const std::string& v) { config.set_tls_key_file(v); });
+  integer("max-sessions-per-robot", [&](int v) { config.set_max_sessions_per_robot(v); });
+  text("pointing-proxy-root-cert",
+       [&](const std::string& v) { config.set_pointing_proxy_root_cert_file(v); });
+  text("pointing-proxy-token-file",
+       [&](const std::string& v) { config.set_pointing_proxy_token_file(v); });
   if (!status.ok()) return status;
   return config;
 }
@@ -90,11 +110,12 @@ int Main(int argc, char** argv) {
   if (!config.ok()) return FailWith(config.status());
   absl::StatusOr<ServerSetup> setup = MakeServerSetup(*config);
   if (!setup.ok()) return FailWith(setup.status());
-  absl::StatusOr<std::unique_ptr<GroundingServer>> server =
-      GroundingServer::Start(setup->server,
-                             LimitConcurrency(MakeGrpcPointingClient(setup->pointing_proxy),
-                                              setup->max_pointing_in_flight),
-                             MakeGeneratorGraspPlanner());
+  absl::StatusOr<std::unique_ptr<PointingClient>> pointing =
+      MakeGrpcPointingClient(setup->pointing_proxy, setup->pointing_proxy_access);
+  if (!pointing.ok()) return FailWith(pointing.status());
+  absl::StatusOr<std::unique_ptr<GroundingServer>> server = GroundingServer::Start(
+      setup->server, LimitConcurrency(*std::move(pointing), setup->max_pointing_in_flight),
+      MakeGeneratorGraspPlanner());
   if (!server.ok()) return FailWith(server.status());
   spdlog::info("p2a-server serving point2act.v1.Grounding on port {} (pointing proxy {})",
                (*server)->port(), setup->pointing_proxy);

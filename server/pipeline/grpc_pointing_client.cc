@@ -4,6 +4,7 @@
 
 #include <chrono>
 
+#include "common/net/access.h"
 #include "point2act/v1/pointing.grpc.pb.h"
 #include "proto/api_convert.h"
 
@@ -14,9 +15,8 @@ namespace v1 = point2act::v1;
 
 class GrpcPointingClient final : public PointingClient {
  public:
-  explicit GrpcPointingClient(const std::string& target)
-      : stub_(v1::Pointing::NewStub(
-            grpc::CreateChannel(target, grpc::InsecureChannelCredentials()))) {}
+  explicit GrpcPointingClient(std::shared_ptr<grpc::Channel> channel)
+      : stub_(v1::Pointing::NewStub(std::move(channel))) {}
 
   void Ask(PointingQuestion question, PointingCallback done) override {
     // The call's state lives until its callback, which frees it.
@@ -65,8 +65,11 @@ class GrpcPointingClient final : public PointingClient {
 
 }  // namespace
 
-std::unique_ptr<PointingClient> MakeGrpcPointingClient(const std::string& target) {
-  return std::make_unique<GrpcPointingClient>(target);
+absl::StatusOr<std::unique_ptr<PointingClient>> MakeGrpcPointingClient(
+    const std::string& target, const net::ClientAccess& access) {
+  absl::StatusOr<std::shared_ptr<grpc::Channel>> channel = net::MakeChannel(target, access);
+  if (!channel.ok()) return channel.status();
+  return std::make_unique<GrpcPointingClient>(*std::move(channel));
 }
 
 }  // namespace p2a::server

@@ -5,12 +5,16 @@
 #include <memory>
 #include <string>
 
+#include "absl/status/statusor.h"
+#include "common/net/access_options.h"
 #include "server/pipeline/pointing_client.h"
 
 namespace p2a::server {
 
-// A client of the proxy at `target` ("host:port"); the channel connects lazily, so an absent
-// proxy shows as UNAVAILABLE answers.
-std::unique_ptr<PointingClient> MakeGrpcPointingClient(const std::string& target);
+// A client of the proxy at `target` ("host:port") with TLS and a token as `access` says; the
+// channel connects lazily, so an absent proxy shows as UNAVAILABLE answers. Errors: unreadable
+// TLS roots.
+absl::StatusOr<std::unique_ptr<PointingClient>> MakeGrpcPointingClient(
+    const std::string& target, const net::ClientAccess& access = {});
 
 }  // namespace p2a::server

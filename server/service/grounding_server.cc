@@ -9,6 +9,7 @@
 #include <utility>
 
 #include "absl/strings/str_format.h"
+#include "common/net/access.h"
 #include "common/util/logging.h"
 #include "point2act/v1/grounding.grpc.pb.h"
 
@@ -36,6 +37,19 @@ struct Shared {
   std::unique_ptr<PointingClient> pointing;
   std::unique_ptr<GraspPlanner> grasps;
   SessionStore store;
+
+  // The calling robot: empty without access control, UNAUTHENTICATED for a bad token.
+  absl::StatusOr<std::string> Caller(const grpc::CallbackServerContext& context) const {
+    if (options.tokens == nullptr) return std::string();
+    return options.tokens->Authenticate(context.client_metadata());
+  }
+  // The caller's session by id: UNAUTHENTICATED, NOT_FOUND or PERMISSION_DENIED otherwise.
+  absl::StatusOr<std::shared_ptr<SessionPipeline>> Session(
+      const grpc::CallbackServerContext& context, const std::string& id) {
+    absl::StatusOr<std::string> caller = Caller(context);
+    if (!caller.ok()) return caller.status();
+    return store.Get(id, *caller);
+  }
 };
 
 // One Ground call: reads requests one at a time and writes the session's events one at a time,
@@ -44,6 +58,12 @@ class GroundReactor final : public grpc::ServerBidiReactor<v1::GroundRequest, v1
  public:
   GroundReactor(Shared* shared, grpc::CallbackServerContext* context)
       : shared_(shared), context_(context) {
+    absl::StatusOr<std::string> caller = shared_->Caller(*context);
+    if (!caller.ok()) {
+      Finish(ToGrpc(caller.status()));
+      return;
+    }
+    robot_ = *std::move(caller);
     StartRead(&request_);
   }
 
@@ -170,17 +190,23 @@ class GroundReactor final : public grpc::ServerBidiReactor<v1::GroundRequest, v1
     absl::StatusOr<SessionSettings> settings = SettingsFromConfig(config, shared_->options.limits);
     if (!settings.ok()) return FailCall(settings.status());
     const std::string requested = settings->requested_id;
-    absl::StatusOr<std::shared_ptr<SessionPipeline>> session =
-        shared_->store.Create(requested, [&](const std::string& id) {
+    absl::StatusOr<std::shared_ptr<SessionPipeline>> session = shared_->store.Create(
+        requested,
+        [&](const std::string& id) {
           return SessionPipeline::Create(id, *std::move(settings), shared_->options.limits,
                                          shared_->pointing.get(), shared_->grasps.get());
-        });
+        },
+        robot_);
     if (!session.ok()) return FailCall(session.status());
     {
       absl::MutexLock lock(&mu_);
       session_ = *session;
     }
-    spdlog::info("session {} started", session_->id());
+    if (robot_.empty()) {
+      spdlog::info("session {} started", session_->id());
+    } else {
+      spdlog::info("session {} started by robot {}", session_->id(), robot_);
+    }
     session_->Start([this](const v1::GroundEvent& event) { Send(event); }, DeadlineOf(*context_));
   }
 
@@ -250,6 +276,7 @@ class GroundReactor final : public grpc::ServerBidiReactor<v1::GroundRequest, v1
 
   Shared* const shared_;
   grpc::CallbackServerContext* const context_;
+  std::string robot_;  // the caller, empty without access control
   v1::GroundRequest request_;
   bool ended_ = false;
 
@@ -320,7 +347,7 @@ class GroundingService final : public v1::Grounding::CallbackService {
                                       v1::GroundingResult* response) override {
     grpc::ServerUnaryReactor* reactor = context->DefaultReactor();
     absl::StatusOr<std::shared_ptr<SessionPipeline>> session =
-        shared_->store.Get(request->session_id());
+        shared_->Session(*context, request->session_id());
     if (!session.ok()) {
       reactor->Finish(ToGrpc(session.status()));
       return reactor;
@@ -334,10 +361,15 @@ class GroundingService final : public v1::Grounding::CallbackService {
   grpc::ServerUnaryReactor* ListSessions(grpc::CallbackServerContext* context,
                                          const v1::ListSessionsRequest* request,
                                          v1::ListSessionsResponse* response) override {
-    for (const std::shared_ptr<SessionPipeline>& s : shared_->store.List()) {
+    grpc::ServerUnaryReactor* reactor = context->DefaultReactor();
+    absl::StatusOr<std::string> caller = shared_->Caller(*context);
+    if (!caller.ok()) {
+      reactor->Finish(ToGrpc(caller.status()));
+      return reactor;
+    }
+    for (const std::shared_ptr<SessionPipeline>& s : shared_->store.List(*caller)) {
       *response->add_sessions() = s->Summary();
     }
-    grpc::ServerUnaryReactor* reactor = context->DefaultReactor();
     reactor->Finish(grpc::Status::OK);
     return reactor;
   }
@@ -347,7 +379,7 @@ class GroundingService final : public v1::Grounding::CallbackService {
                                           v1::CancelSessionResponse* response) override {
     grpc::ServerUnaryReactor* reactor = context->DefaultReactor();
     absl::StatusOr<std::shared_ptr<SessionPipeline>> session =
-        shared_->store.Get(request->session_id());
+        shared_->Session(*context, request->session_id());
     if (!session.ok()) {
       reactor->Finish(ToGrpc(session.status()));
       return reactor;
@@ -364,7 +396,7 @@ class GroundingService final : public v1::Grounding::CallbackService {
                                       v1::AddPromptResponse* response) override {
     grpc::ServerUnaryReactor* reactor = context->DefaultReactor();
     absl::StatusOr<std::shared_ptr<SessionPipeline>> session =
-        shared_->store.Get(request->session_id());
+        shared_->Session(*context, request->session_id());
     if (!session.ok()) {
       reactor->Finish(ToGrpc(session.status()));
       return reactor;
@@ -387,7 +419,7 @@ class GroundingService final : public v1::Grounding::CallbackService {
       grpc::CallbackServerContext* context, const v1::ExportSessionRequest* request) override {
     auto* reactor = new ExportReactor;
     absl::StatusOr<std::shared_ptr<SessionPipeline>> session =
-        shared_->store.Get(request->session_id());
+        shared_->Session(*context, request->session_id());
     if (!session.ok()) {
       reactor->Begin(session.status());
     } else {
@@ -430,7 +462,10 @@ absl::StatusOr<std::unique_ptr<GroundingServer>> GroundingServer::Start(
   grpc::EnableDefaultHealthCheckService(true);
   grpc::reflection::InitProtoReflectionServerBuilderPlugin();
   grpc::ServerBuilder builder;
-  builder.AddListeningPort(options.listen, grpc::InsecureServerCredentials(), &impl->port);
+  absl::StatusOr<std::shared_ptr<grpc::ServerCredentials>> credentials =
+      net::MakeServerCredentials(options.tls);
+  if (!credentials.ok()) return credentials.status();
+  builder.AddListeningPort(options.listen, *credentials, &impl->port);
   builder.RegisterService(&impl->service);
   builder.SetMaxReceiveMessageSize(static_cast<int>(options.max_message_bytes));
   impl->server = builder.BuildAndStart();

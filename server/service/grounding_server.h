@@ -10,6 +10,7 @@
 #include <string>
 
 #include "absl/status/statusor.h"
+#include "common/net/access_options.h"
 #include "server/pipeline/grasp_planner.h"
 #include "server/pipeline/pointing_client.h"
 #include "server/pipeline/session_settings.h"
@@ -19,6 +20,10 @@ namespace p2a::server {
 
 struct GroundingServerOptions {
   std::string listen = "0.0.0.0:50051";  // "127.0.0.1:0" picks a free port
+  // With a token table every call must carry a robot's token, and a robot sees only its own
+  // sessions (PERMISSION_DENIED otherwise); null: no tokens asked for.
+  std::shared_ptr<const net::TokenTable> tokens;
+  net::ServerTls tls;
   // Largest request: a 1280x720 PNG colour image (at most 2.8 MB), its 16-bit depth (1.8 MB)
   // and the rest of the frame.
   int64_t max_message_bytes = 8 << 20;

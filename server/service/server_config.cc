@@ -2,8 +2,10 @@
 
 #include <google/protobuf/util/json_util.h>
 
+#include "absl/strings/ascii.h"
 #include "absl/strings/str_format.h"
 #include "common/io/image_codec.h"
+#include "common/net/access.h"
 
 namespace p2a::server {
 namespace {
@@ -70,6 +72,9 @@ absl::StatusOr<ServerSetup> MakeServerSetup(const v1::GroundingServerConfig& con
         [&](int64_t v) { setup.max_pointing_in_flight = static_cast<int>(v); });
   count(config.max_sessions(), 16, 1, 4096, "max_sessions",
         [&](int64_t v) { setup.server.store.max_sessions = static_cast<int>(v); });
+  count(config.max_sessions_per_robot(), setup.server.store.max_sessions, 1, 4096,
+        "max_sessions_per_robot",
+        [&](int64_t v) { setup.server.store.max_sessions_per_robot = static_cast<int>(v); });
   seconds(config.session_ttl_s(), 600, "session_ttl_s",
           [&](absl::Duration d) { setup.server.store.session_ttl = d; });
   count(config.max_frames(), 64, 1, 1000, "max_frames",
@@ -91,6 +96,25 @@ absl::StatusOr<ServerSetup> MakeServerSetup(const v1::GroundingServerConfig& con
     return absl::InvalidArgumentError(absl::StrFormat("device: %s", device.status().message()));
   }
   limits.device = *device;
+  if (!config.tokens_file().empty()) {
+    absl::StatusOr<net::TokenTable> tokens = net::TokenTable::Load(config.tokens_file());
+    if (!tokens.ok()) {
+      return absl::Status(tokens.status().code(),
+                          absl::StrFormat("tokens_file: %s", tokens.status().message()));
+    }
+    setup.server.tokens = std::make_shared<const net::TokenTable>(*std::move(tokens));
+  }
+  setup.server.tls = {config.tls_cert_file(), config.tls_key_file()};
+  setup.pointing_proxy_access.root_cert_file = config.pointing_proxy_root_cert_file();
+  if (!config.pointing_proxy_token_file().empty()) {
+    // A file, so that the token stays off the command line and out of the config.
+    absl::StatusOr<std::string> token = ReadFileBytes(config.pointing_proxy_token_file());
+    if (!token.ok()) {
+      return absl::Status(token.status().code(), absl::StrFormat("pointing_proxy_token_file: %s",
+                                                                 token.status().message()));
+    }
+    setup.pointing_proxy_access.token = std::string(absl::StripAsciiWhitespace(*token));
+  }
   return setup;
 }
 

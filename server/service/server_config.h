@@ -14,7 +14,8 @@ namespace p2a::server {
 
 struct ServerSetup {
   GroundingServerOptions server;
-  std::string pointing_proxy;  // host:port of p2a-proxy
+  std::string pointing_proxy;               // host:port of p2a-proxy
+  net::ClientAccess pointing_proxy_access;  // TLS roots and token for it
   int max_pointing_in_flight = 16;
 };
 

@@ -34,7 +34,7 @@ std::string SessionStore::MakeIdLocked() {
 }
 
 absl::StatusOr<std::shared_ptr<SessionPipeline>> SessionStore::Create(
-    const std::string& requested_id, const Factory& make) {
+    const std::string& requested_id, const Factory& make, const std::string& owner) {
   std::vector<std::shared_ptr<SessionPipeline>> dropped;
   absl::StatusOr<std::shared_ptr<SessionPipeline>> created;
   {
@@ -44,30 +44,45 @@ absl::StatusOr<std::shared_ptr<SessionPipeline>> SessionStore::Create(
       return absl::AlreadyExistsError(
           absl::StrFormat("config.session_id: \"%s\" is in use on this server", requested_id));
     }
-    if (static_cast<int>(sessions_.size()) >= options_.max_sessions) {
+    // Room is made by dropping the oldest finished session: the robot's own when the robot is at
+    // its share, anyone's when the server is full.
+    auto make_room = [&](bool own) -> bool {
       auto oldest = sessions_.end();
       for (auto it = sessions_.begin(); it != sessions_.end(); ++it) {
-        if (it->second.session->finished() &&
+        if ((!own || it->second.owner == owner) && it->second.session->finished() &&
             (oldest == sessions_.end() || it->second.order < oldest->second.order)) {
           oldest = it;
         }
       }
-      if (oldest == sessions_.end()) {
-        return absl::ResourceExhaustedError(absl::StrFormat(
-            "the server runs %d sessions, its limit; try again later", options_.max_sessions));
-      }
+      if (oldest == sessions_.end()) return false;
       dropped.push_back(std::move(oldest->second.session));
       sessions_.erase(oldest);
+      return true;
+    };
+    if (!owner.empty()) {
+      const int owned =
+          static_cast<int>(std::count_if(sessions_.begin(), sessions_.end(),
+                                         [&](const auto& e) { return e.second.owner == owner; }));
+      if (owned >= options_.max_sessions_per_robot && !make_room(true)) {
+        return absl::ResourceExhaustedError(absl::StrFormat(
+            "robot '%s' runs %d sessions, its limit; retry when one has finished", owner, owned));
+      }
+    }
+    if (static_cast<int>(sessions_.size()) >= options_.max_sessions && !make_room(false)) {
+      return absl::ResourceExhaustedError(
+          absl::StrFormat("the server runs %d sessions, its limit; retry when one has finished",
+                          options_.max_sessions));
     }
     const std::string id = requested_id.empty() ? MakeIdLocked() : requested_id;
     std::shared_ptr<SessionPipeline> session = make(id);
-    sessions_[id] = {session, created_++};
+    sessions_[id] = {session, created_++, owner};
     created = std::move(session);
   }
   return created;
 }
 
-absl::StatusOr<std::shared_ptr<SessionPipeline>> SessionStore::Get(const std::string& id) {
+absl::StatusOr<std::shared_ptr<SessionPipeline>> SessionStore::Get(const std::string& id,
+                                                                   const std::string& caller) {
   std::vector<std::shared_ptr<SessionPipeline>> dropped;
   absl::MutexLock lock(&mu_);
   ExpireLocked(&dropped);
@@ -77,16 +92,22 @@ absl::StatusOr<std::shared_ptr<SessionPipeline>> SessionStore::Get(const std::st
         absl::StrFormat("session_id: no session \"%s\" on this server (unknown or expired)",
                         id.substr(0, std::min<size_t>(id.size(), 80))));
   }
+  if (!caller.empty() && it->second.owner != caller) {
+    return absl::PermissionDeniedError(
+        absl::StrFormat("session_id: session \"%s\" belongs to another robot", id));
+  }
   return it->second.session;
 }
 
-std::vector<std::shared_ptr<SessionPipeline>> SessionStore::List() {
+std::vector<std::shared_ptr<SessionPipeline>> SessionStore::List(const std::string& caller) {
   std::vector<Entry> entries;
   std::vector<std::shared_ptr<SessionPipeline>> dropped;
   {
     absl::MutexLock lock(&mu_);
     ExpireLocked(&dropped);
-    for (const auto& [id, entry] : sessions_) entries.push_back(entry);
+    for (const auto& [id, entry] : sessions_) {
+      if (caller.empty() || entry.owner == caller) entries.push_back(entry);
+    }
   }
   std::sort(entries.begin(), entries.end(),
             [](const Entry& a, const Entry& b) { return a.order > b.order; });

@@ -17,6 +17,7 @@ namespace p2a::server {
 
 struct SessionStoreOptions {
   int max_sessions = 16;
+  int max_sessions_per_robot = 16;  // running and finished, of one owner
   absl::Duration session_ttl = absl::Minutes(10);
 };
 
@@ -26,15 +27,19 @@ class SessionStore {
 
   explicit SessionStore(const SessionStoreOptions& options) : options_(options) {}
 
-  // A new session under `requested_id` (empty: a made-up one), built by `make`. ALREADY_EXISTS
-  // for an id in use; when the store is full the oldest finished session is dropped, and
-  // RESOURCE_EXHAUSTED when every kept session is still running.
+  // A new session of robot `owner` under `requested_id` (empty: a made-up one), built by `make`.
+  // ALREADY_EXISTS for an id in use; when the store (or the owner's share of it) is full the
+  // oldest finished session (of the owner) is dropped, and RESOURCE_EXHAUSTED when every one is
+  // still running.
   absl::StatusOr<std::shared_ptr<SessionPipeline>> Create(const std::string& requested_id,
-                                                          const Factory& make);
-  // NOT_FOUND (naming the field session_id) for an unknown or expired id.
-  absl::StatusOr<std::shared_ptr<SessionPipeline>> Get(const std::string& id);
-  // Newest first.
-  std::vector<std::shared_ptr<SessionPipeline>> List();
+                                                          const Factory& make,
+                                                          const std::string& owner = {});
+  // NOT_FOUND (naming the field session_id) for an unknown or expired id; PERMISSION_DENIED
+  // where `caller` is set and is not the session's owner (an empty caller is the server itself).
+  absl::StatusOr<std::shared_ptr<SessionPipeline>> Get(const std::string& id,
+                                                       const std::string& caller = {});
+  // Newest first; only the caller's own where a caller is set.
+  std::vector<std::shared_ptr<SessionPipeline>> List(const std::string& caller = {});
   // Drops the session; false if it was not there. The pipeline lives on while others hold it.
   bool Remove(const std::string& id);
   size_t size();
@@ -43,6 +48,7 @@ class SessionStore {
   struct Entry {
     std::shared_ptr<SessionPipeline> session;
     int64_t order = 0;  // creation order
+    std::string owner;  // the robot that opened it; empty without access control
   };
   // Moves expired sessions to `dropped`, to be released outside the lock: a pipeline's
   // destructor waits for its threads.

@@ -89,5 +89,31 @@ TEST_F(SessionStoreTest, FinishedSessionsExpire) {
   EXPECT_TRUE(store.Get("running").ok());
 }
 
+TEST_F(SessionStoreTest, EachRobotHasItsShareAndSeesOnlyItsOwnSessions) {
+  SessionStore store({.max_sessions = 4, .max_sessions_per_robot = 2});
+  const std::string a1 = store.Create("", Factory(), "robot-a").value()->id();
+  const std::string a2 = store.Create("", Factory(), "robot-a").value()->id();
+  // A's share is full of running sessions: refused with a retry hint, while B still gets room.
+  const absl::Status full = store.Create("", Factory(), "robot-a").status();
+  EXPECT_EQ(full.code(), absl::StatusCode::kResourceExhausted);
+  EXPECT_TRUE(absl::StrContains(full.message(), "robot 'robot-a' runs 2 sessions")) << full;
+  EXPECT_TRUE(absl::StrContains(full.message(), "retry")) << full;
+  const std::string b1 = store.Create("", Factory(), "robot-b").value()->id();
+  // A finished session of A's makes room for A's next one, never B's running one.
+  Finish(store.Get(a1, "robot-a").value().get());
+  const std::string a3 = store.Create("", Factory(), "robot-a").value()->id();
+  EXPECT_EQ(store.Get(a1).status().code(), absl::StatusCode::kNotFound);
+  EXPECT_TRUE(store.Get(b1, "robot-b").ok());
+
+  EXPECT_EQ(store.Get(a2, "robot-b").status().code(), absl::StatusCode::kPermissionDenied);
+  EXPECT_TRUE(store.Get(a2, "robot-a").ok());
+  EXPECT_TRUE(store.Get(a2).ok());  // the server itself
+  std::vector<std::string> listed;
+  for (const auto& s : store.List("robot-a")) listed.push_back(s->id());
+  EXPECT_EQ(listed, (std::vector<std::string>{a3, a2}));
+  EXPECT_EQ(store.List("robot-b").size(), 1u);
+  EXPECT_EQ(store.List().size(), 3u);
+}
+
 }  // namespace
 }  // namespace p2a::server

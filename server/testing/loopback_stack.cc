@@ -4,6 +4,7 @@
 #include <thread>
 
 #include "common/io/image_codec.h"
+#include "common/net/access.h"
 #include "pointing_proxy/oracle_backend.h"
 #include "proto/api_convert.h"
 #include "server/pipeline/generator_grasp_planner.h"
@@ -25,23 +26,28 @@ absl::StatusOr<std::unique_ptr<LoopbackStack>> LoopbackStack::Start(LoopbackOpti
   proxy::ServerOptions proxy_options;
   proxy_options.listen = "127.0.0.1:0";
   proxy_options.workers = std::max(8, options.proxy_concurrency);
+  proxy_options.tokens = options.proxy_tokens;
+  proxy_options.tls = options.proxy_tls;
   absl::StatusOr<std::unique_ptr<proxy::ProxyServer>> proxy = proxy::ProxyServer::Start(
       proxy_options, std::make_unique<proxy::PointingCore>(*std::move(oracle), core));
   if (!proxy.ok()) return proxy.status();
   stack->proxy_ = *std::move(proxy);
 
   options.server.listen = "127.0.0.1:0";
+  absl::StatusOr<std::unique_ptr<PointingClient>> pointing = MakeGrpcPointingClient(
+      "127.0.0.1:" + std::to_string(stack->proxy_->port()), options.server_to_proxy);
+  if (!pointing.ok()) return pointing.status();
   absl::StatusOr<std::unique_ptr<GroundingServer>> server = GroundingServer::Start(
-      options.server,
-      LimitConcurrency(MakeGrpcPointingClient("127.0.0.1:" + std::to_string(stack->proxy_->port())),
-                       options.max_pointing_in_flight),
+      options.server, LimitConcurrency(*std::move(pointing), options.max_pointing_in_flight),
       options.plan_grasps ? MakeGeneratorGraspPlanner() : nullptr);
   if (!server.ok()) return server.status();
   stack->server_ = *std::move(server);
   grpc::ChannelArguments args;
   args.SetMaxReceiveMessageSize(64 << 20);  // streamed point clouds are larger than 4 MB
-  stack->channel_ = grpc::CreateCustomChannel("127.0.0.1:" + std::to_string(stack->server_->port()),
-                                              grpc::InsecureChannelCredentials(), args);
+  absl::StatusOr<std::shared_ptr<grpc::Channel>> channel = net::MakeChannel(
+      "127.0.0.1:" + std::to_string(stack->server_->port()), options.client_access, args);
+  if (!channel.ok()) return channel.status();
+  stack->channel_ = *std::move(channel);
   stack->stub_ = v1::Grounding::NewStub(stack->channel_);
   return stack;
 }

@@ -12,6 +12,7 @@
 
 #include "absl/status/statusor.h"
 #include "common/io/posed_frame.h"
+#include "common/net/access_options.h"
 #include "point2act/v1/grounding.grpc.pb.h"
 #include "pointing_proxy/proxy_server.h"
 #include "server/service/grounding_server.h"
@@ -27,6 +28,13 @@ struct LoopbackOptions {
   GroundingServerOptions server;
   int max_pointing_in_flight = 16;
   bool plan_grasps = true;  // the server's grasp stage (server/grasp's generator); off: none
+  // How the stack's own stub reaches the server (TLS roots, name, token), and how the server
+  // reaches the proxy; plaintext without tokens by default.
+  net::ClientAccess client_access;
+  net::ClientAccess server_to_proxy;
+  // The proxy's own access control (the server's is in `server`).
+  std::shared_ptr<const net::TokenTable> proxy_tokens;
+  net::ServerTls proxy_tls;
 };
 
 class LoopbackStack {
