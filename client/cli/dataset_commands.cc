@@ -27,26 +27,14 @@ constexpr char kDatasetUsage[] =
     "                fused point cloud PLY\n\n"
     "Run `p2a dataset VERB --help` for the options of each.";
 
-void AddOpenOptions(ArgParser* parser) {
-  parser->AddOption("format", "auto, tsdf-fusion, redwood or nerfstudio", "auto");
-  parser->AddOption("split", "Blender-style data: which transforms_<split>.json", "train");
-  parser->AddFlag("skip-missing", "skip frames whose images are absent (data set subsets)");
-}
-
 absl::StatusOr<Dataset> OpenFromArgs(const ArgParser& parser) {
-  absl::StatusOr<DatasetFormat> format = ParseDatasetFormat(*parser.option("format"));
-  if (!format.ok()) return format.status();
-  DatasetOpenOptions options;
-  options.format = *format;
-  options.split = *parser.option("split");
-  options.skip_missing_frames = parser.flag("skip-missing");
-  return Dataset::Open(parser.positional("DIR"), options);
+  return OpenDatasetFromArgs(parser, parser.positional("DIR"));
 }
 
 int Info(const std::vector<std::string>& args) {
   ArgParser parser("p2a dataset info DIR [options]", "Print what a capture folder holds.");
   parser.AddPositional("DIR", "the capture folder");
-  AddOpenOptions(&parser);
+  AddDatasetOpenOptions(&parser);
   if (int code; !parser.ParseOrExit(args, &code)) return code;
   absl::StatusOr<Dataset> dataset = OpenFromArgs(parser);
   if (!dataset.ok()) return FailWith(dataset.status());
@@ -74,7 +62,7 @@ int Check(const std::vector<std::string>& args) {
                    "with the inverse convention; a correct loader gives millimetres, the inverse\n"
                    "centimetres or more.");
   parser.AddPositional("DIR", "the capture folder (needs depth)");
-  AddOpenOptions(&parser);
+  AddDatasetOpenOptions(&parser);
   parser.AddOption("pairs", "how many consecutive frame pairs to check", "5");
   if (int code; !parser.ParseOrExit(args, &code)) return code;
   absl::StatusOr<int> pairs = parser.IntOption("pairs");
@@ -114,7 +102,7 @@ int Export(const std::vector<std::string>& args) {
                    "that nerfstudio, instant-ngp and this project open.");
   parser.AddPositional("DIR", "the capture folder");
   parser.AddPositional("OUT", "the folder to write (created)");
-  AddOpenOptions(&parser);
+  AddDatasetOpenOptions(&parser);
   parser.AddFlag("jpeg", "write colour as JPEG instead of PNG");
   parser.AddOption("cloud", "also write the depth of all frames as one world-frame PLY", "");
   parser.AddOption("stride", "point cloud: keep every stride-th pixel", "4");
@@ -190,6 +178,22 @@ int Export(const std::vector<std::string>& args) {
 }
 
 }  // namespace
+
+void AddDatasetOpenOptions(ArgParser* parser) {
+  parser->AddOption("format", "auto, tsdf-fusion, redwood or nerfstudio", "auto");
+  parser->AddOption("split", "Blender-style data: which transforms_<split>.json", "train");
+  parser->AddFlag("skip-missing", "skip frames whose images are absent (data set subsets)");
+}
+
+absl::StatusOr<Dataset> OpenDatasetFromArgs(const ArgParser& parser, const std::string& dir) {
+  absl::StatusOr<DatasetFormat> format = ParseDatasetFormat(*parser.option("format"));
+  if (!format.ok()) return format.status();
+  DatasetOpenOptions options;
+  options.format = *format;
+  options.split = *parser.option("split");
+  options.skip_missing_frames = parser.flag("skip-missing");
+  return Dataset::Open(dir, options);
+}
 
 int RunDatasetCommand(const std::vector<std::string>& args) {
   if (args.empty() || args[0] == "--help" || args[0] == "-h") {

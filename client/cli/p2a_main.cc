@@ -4,6 +4,7 @@
 #include <vector>
 
 #include "client/cli/dataset_commands.h"
+#include "client/cli/ground_command.h"
 #include "common/util/logging.h"
 
 namespace {
@@ -11,6 +12,9 @@ namespace {
 constexpr char kUsage[] =
     "usage: p2a COMMAND ...\n\n"
     "commands:\n"
+    "  ground    ground prompts in a capture folder on a grounding server, or run a task on a\n"
+    "            robot agent, with progress; writes the result, cloud and contact sheet\n"
+    "            (p2a ground --help)\n"
     "  dataset   inspect, check and convert posed capture folders (p2a dataset --help)\n\n"
     "Environment: P2A_LOG_LEVEL=trace|debug|info|warn|error (default info).\n";
 
@@ -24,6 +28,7 @@ int main(int argc, char** argv) {
     return args.empty() ? 2 : 0;
   }
   const std::vector<std::string> rest(args.begin() + 1, args.end());
+  if (args[0] == "ground") return p2a::cli::RunGroundCommand(rest);
   if (args[0] == "dataset") return p2a::cli::RunDatasetCommand(rest);
   std::fprintf(stderr, "error: unknown command '%s'\n\n%s", args[0].c_str(), kUsage);
   return 2;

@@ -17,7 +17,10 @@ namespace v1 = point2act::v1;
 
 namespace {
 // 1280x720 colour as PNG (at most ~2.8 MB) plus 16-bit depth (~1.8 MB), with room to spare.
-constexpr int kMaxMessageBytes = 16 << 20;
+constexpr int kMaxSendBytes = 16 << 20;
+// A streamed point cloud (PointCloudReady.ply, 19 bytes a point with one prompt) of a 2 mm field
+// over a cluttered table exceeds gRPC's 4 MB default.
+constexpr int kMaxReceiveBytes = 64 << 20;
 
 absl::Status FromGrpc(const grpc::Status& s) {
   return absl::Status(static_cast<absl::StatusCode>(s.error_code()), s.error_message());
@@ -26,8 +29,8 @@ absl::Status FromGrpc(const grpc::Status& s) {
 
 std::shared_ptr<grpc::Channel> ConnectToServer(const std::string& address) {
   grpc::ChannelArguments args;
-  args.SetMaxReceiveMessageSize(kMaxMessageBytes);
-  args.SetMaxSendMessageSize(kMaxMessageBytes);
+  args.SetMaxReceiveMessageSize(kMaxReceiveBytes);
+  args.SetMaxSendMessageSize(kMaxSendBytes);
   return grpc::CreateCustomChannel(address, grpc::InsecureChannelCredentials(), args);
 }
 

@@ -22,7 +22,8 @@ namespace p2a::client {
 // Called on the stream's reader thread, one event at a time, in order.
 using EventCallback = std::function<void(const point2act::v1::GroundEvent&)>;
 
-// An insecure channel to host:port with message limits for 1280x720 colour plus depth.
+// An insecure channel to host:port (a grounding server or an agent) with message limits for
+// 1280x720 colour plus depth out and a streamed point cloud in.
 std::shared_ptr<grpc::Channel> ConnectToServer(const std::string& address);
 
 class GroundingSession {

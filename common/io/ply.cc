@@ -73,12 +73,13 @@ absl::Status WritePly(const PointCloud& cloud, const std::filesystem::path& path
   return absl::OkStatus();
 }
 
-absl::StatusOr<PointCloud> ReadPly(const std::filesystem::path& path) {
-  std::ifstream file(path, std::ios::binary);
-  if (!file) return absl::NotFoundError(absl::StrFormat("cannot open %s", path.string()));
+namespace {
+
+// `name` says where the bytes came from, in errors.
+absl::StatusOr<PointCloud> ReadPlyStream(std::istream& file, const std::string& name) {
   std::string line;
   std::getline(file, line);
-  if (line != "ply") return absl::InvalidArgumentError(path.string() + " is not a PLY file");
+  if (line != "ply") return absl::InvalidArgumentError(name + " is not a PLY file");
   struct Property {
     std::string type, name;
   };
@@ -90,18 +91,18 @@ absl::StatusOr<PointCloud> ReadPly(const std::filesystem::path& path) {
     std::string keyword;
     words >> keyword;
     if (keyword == "format" && line.find("binary_little_endian") == std::string::npos) {
-      return absl::UnimplementedError(path.string() + ": only binary_little_endian PLY is read");
+      return absl::UnimplementedError(name + ": only binary_little_endian PLY is read");
     } else if (keyword == "element") {
-      std::string name;
-      words >> name;
-      in_vertex = name == "vertex";
+      std::string element;
+      words >> element;
+      in_vertex = element == "vertex";
       if (in_vertex) words >> count;
     } else if (keyword == "property" && in_vertex) {
       Property p;
       words >> p.type >> p.name;
       if (p.type != "float" && p.type != "uchar") {
-        return absl::UnimplementedError(absl::StrFormat(
-            "%s: vertex property type '%s' is not supported", path.string(), p.type));
+        return absl::UnimplementedError(
+            absl::StrFormat("%s: vertex property type '%s' is not supported", name, p.type));
       }
       properties.push_back(p);
     }
@@ -136,9 +137,22 @@ absl::StatusOr<PointCloud> ReadPly(const std::filesystem::path& path) {
     }
   }
   if (!file) {
-    return absl::DataLossError(absl::StrFormat("%s: truncated vertex data", path.string()));
+    return absl::DataLossError(absl::StrFormat("%s: truncated vertex data", name));
   }
   return cloud;
+}
+
+}  // namespace
+
+absl::StatusOr<PointCloud> ReadPly(const std::filesystem::path& path) {
+  std::ifstream file(path, std::ios::binary);
+  if (!file) return absl::NotFoundError(absl::StrFormat("cannot open %s", path.string()));
+  return ReadPlyStream(file, path.string());
+}
+
+absl::StatusOr<PointCloud> DecodePly(std::string_view bytes, const std::string& name) {
+  std::istringstream stream(std::string(bytes), std::ios::binary);
+  return ReadPlyStream(stream, name);
 }
 
 }  // namespace p2a

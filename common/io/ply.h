@@ -4,6 +4,7 @@
 
 #include <filesystem>
 #include <string>
+#include <string_view>
 
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"
@@ -16,5 +17,8 @@ absl::StatusOr<std::string> EncodePly(const PointCloud& cloud);
 absl::Status WritePly(const PointCloud& cloud, const std::filesystem::path& path);
 // Reads what WritePly writes (and any binary little-endian PLY with float x y z vertices).
 absl::StatusOr<PointCloud> ReadPly(const std::filesystem::path& path);
+// ReadPly from bytes in memory (a PointCloudReady's ply); `name` says where they came from in
+// errors.
+absl::StatusOr<PointCloud> DecodePly(std::string_view bytes, const std::string& name = "PLY bytes");
 
 }  // namespace p2a

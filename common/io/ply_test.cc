@@ -27,6 +27,22 @@ TEST(PlyTest, RoundTripWithNormalsColoursAndChannels) {
   std::filesystem::remove(path);
 }
 
+TEST(PlyTest, DecodesBytesAndNamesTheSourceInErrors) {
+  PointCloud cloud;
+  cloud.points = {{1.f, 2.f, 3.f}, {4.f, 5.f, 6.f}};
+  cloud.channels["relevancy_0"] = {0.25f, 0.75f};
+  absl::StatusOr<std::string> bytes = EncodePly(cloud);
+  ASSERT_TRUE(bytes.ok()) << bytes.status();
+  absl::StatusOr<PointCloud> back = DecodePly(*bytes);
+  ASSERT_TRUE(back.ok()) << back.status();
+  EXPECT_EQ(back->points, cloud.points);
+  EXPECT_EQ(back->channels.at("relevancy_0"), cloud.channels.at("relevancy_0"));
+  const absl::StatusOr<PointCloud> cut =
+      DecodePly(bytes->substr(0, bytes->size() - 3), "cloud_ready.ply");
+  EXPECT_EQ(cut.status().code(), absl::StatusCode::kDataLoss);
+  EXPECT_NE(cut.status().message().find("cloud_ready.ply"), std::string::npos);
+}
+
 TEST(PlyTest, MismatchedChannelIsAnError) {
   PointCloud cloud;
   cloud.points.resize(3);

@@ -24,6 +24,10 @@ void ArgParser::AddFlag(std::string name, std::string help) {
   options_.push_back({std::move(name), std::move(help), true, std::nullopt});
 }
 
+void ArgParser::AddRepeatedOption(std::string name, std::string help) {
+  options_.push_back({std::move(name), std::move(help), false, std::nullopt, true});
+}
+
 absl::Status ArgParser::Parse(const std::vector<std::string>& args) {
   size_t next_positional = 0;
   for (size_t i = 0; i < args.size(); ++i) {
@@ -62,6 +66,7 @@ absl::Status ArgParser::Parse(const std::vector<std::string>& args) {
       }
       value = args[++i];
     }
+    if (spec->repeated) repeated_values_[name].push_back(value);
     values_[name] = value;
   }
   if (next_positional < positionals_.size()) {
@@ -99,6 +104,7 @@ std::string ArgParser::Help() const {
   for (const Spec& s : options_) {
     const std::string name = s.is_flag ? "--" + s.name : "--" + s.name + " V";
     std::string help = s.help;
+    if (s.repeated) help += " (repeatable)";
     if (s.default_value) help += absl::StrFormat(" (default: %s)", *s.default_value);
     text += absl::StrFormat("  %-22s %s\n", name, help);
   }
@@ -117,6 +123,11 @@ std::optional<std::string> ArgParser::option(const std::string& name) const {
 }
 
 bool ArgParser::flag(const std::string& name) const { return values_.count(name) > 0; }
+
+std::vector<std::string> ArgParser::options(const std::string& name) const {
+  if (auto it = repeated_values_.find(name); it != repeated_values_.end()) return it->second;
+  return {};
+}
 
 absl::StatusOr<int> ArgParser::IntOption(const std::string& name) const {
   const std::optional<std::string> text = option(name);

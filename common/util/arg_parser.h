@@ -19,6 +19,8 @@ class ArgParser {
   void AddPositional(std::string name, std::string help);
   void AddOption(std::string name, std::string help, std::optional<std::string> default_value);
   void AddFlag(std::string name, std::string help);
+  // An option that may be given several times (--prompt A --prompt B); read with options().
+  void AddRepeatedOption(std::string name, std::string help);
 
   // Parses args (without the program and command names). --help anywhere sets help_requested().
   absl::Status Parse(const std::vector<std::string>& args);
@@ -31,6 +33,8 @@ class ArgParser {
   const std::string& positional(const std::string& name) const;
   std::optional<std::string> option(const std::string& name) const;
   bool flag(const std::string& name) const;
+  // Every value of a repeated option, in the order given (empty when it was not given).
+  std::vector<std::string> options(const std::string& name) const;
   absl::StatusOr<int> IntOption(const std::string& name) const;
   absl::StatusOr<double> DoubleOption(const std::string& name) const;
 
@@ -39,10 +43,12 @@ class ArgParser {
     std::string name, help;
     bool is_flag = false;
     std::optional<std::string> default_value;
+    bool repeated = false;
   };
   std::string usage_, summary_;
   std::vector<Spec> positionals_, options_;
   std::map<std::string, std::string> values_;
+  std::map<std::string, std::vector<std::string>> repeated_values_;
   bool help_requested_ = false;
 };
 

@@ -23,6 +23,15 @@ TEST(ArgParserTest, PositionalsOptionsAndFlags) {
   EXPECT_TRUE(parser.flag("noise"));
 }
 
+TEST(ArgParserTest, RepeatedOptionKeepsEveryValueInOrder) {
+  ArgParser parser = Example();
+  parser.AddRepeatedOption("prompt", "what to find");
+  ASSERT_TRUE(parser.Parse({"a", "--prompt", "the mug", "--prompt=the cap"}).ok());
+  EXPECT_EQ(parser.options("prompt"), (std::vector<std::string>{"the mug", "the cap"}));
+  EXPECT_TRUE(parser.options("views").empty());
+  EXPECT_NE(parser.Help().find("(repeatable)"), std::string::npos);
+}
+
 TEST(ArgParserTest, DefaultsApply) {
   ArgParser parser = Example();
   ASSERT_TRUE(parser.Parse({"a"}).ok());

@@ -1,0 +1,350 @@
+// The client library and `p2a ground` against the pointing proxy (oracle MLLM) and the grounding
+// server on loopback, on a simulated scan rendered to a nerfstudio data set folder: the answer
+// lands on the prompt's part, the files written read back, errors name what is wrong, and an
+// agent served in-process is driven by `p2a ground --agent`.
+#include <google/protobuf/util/json_util.h>
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <filesystem>
+#include <fstream>
+#include <opencv2/imgcodecs.hpp>
+#include <sstream>
+
+#include "absl/strings/str_format.h"
+#include "client/cli/ground_command.h"
+#include "client/cli/ground_outputs.h"
+#include "client/lib/ground_capture.h"
+#include "common/io/nerfstudio.h"
+#include "common/io/ply.h"
+#include "robot_agent/agent.h"
+#include "robot_agent/agent_service.h"
+#include "robot_agent/arm/sim_arm.h"
+#include "robot_agent/camera/sim_camera.h"
+#include "server/testing/loopback_stack.h"
+#include "sim/ground_truth.h"
+#include "sim/renderer.h"
+#include "sim/scan_planner.h"
+#include "sim/scenario.h"
+
+namespace p2a::client {
+namespace {
+
+namespace v1 = point2act::v1;
+namespace fs = std::filesystem;
+
+constexpr char kScenario[] = "breakfast_table";
+constexpr char kPrompt[] = "the handle of the red mug";
+
+struct Run {
+  int code = 0;
+  std::string out, err;
+};
+
+// `p2a ground ARGS` in this process, with what it printed.
+Run P2aGround(const std::vector<std::string>& args) {
+  Run run;
+  ::testing::internal::CaptureStdout();
+  ::testing::internal::CaptureStderr();
+  run.code = cli::RunGroundCommand(args);
+  run.out = ::testing::internal::GetCapturedStdout();
+  run.err = ::testing::internal::GetCapturedStderr();
+  return run;
+}
+
+std::string ReadFile(const fs::path& path) {
+  std::ifstream file(path, std::ios::binary);
+  std::stringstream text;
+  text << file.rdbuf();
+  return text.str();
+}
+
+class ClientTest : public ::testing::Test {
+ protected:
+  // One stack and one rendered scan for all tests: rendering and starting take seconds.
+  static void SetUpTestSuite() {
+    absl::StatusOr<sim::Scenario> scenario = sim::LoadBuiltinScenario(kScenario);
+    ASSERT_TRUE(scenario.ok()) << scenario.status();
+    scenario_ = new sim::Scenario(*std::move(scenario));
+    server::testing::LoopbackOptions options;
+    options.oracle.latency_s = 0.05;
+    absl::StatusOr<std::unique_ptr<server::testing::LoopbackStack>> stack =
+        server::testing::LoopbackStack::Start(std::move(options));
+    ASSERT_TRUE(stack.ok()) << stack.status();
+    stack_ = stack->release();
+
+    const PinholeCamera camera = *sim::D435iColorCamera(640, 360);
+    sim::ScanOptions scan = sim::ScanOptionsForWorkspace(scenario_->scene.workspace_W().min(),
+                                                         scenario_->scene.workspace_W().max());
+    absl::StatusOr<std::vector<CameraPose>> poses = sim::PlanScan(scan);
+    ASSERT_TRUE(poses.ok()) << poses.status();
+    frames_ = new std::vector<PosedFrame>;
+    labels_ = new std::vector<cv::Mat>;
+    for (size_t i = 0; i < poses->size(); ++i) {
+      absl::StatusOr<sim::RenderedView> view = sim::Render(scenario_->scene, camera, (*poses)[i]);
+      ASSERT_TRUE(view.ok()) << view.status();
+      frames_->push_back({absl::StrFormat("frame_%04d", i), view->color, view->depth, camera,
+                          (*poses)[i], 0.5 * i});
+      labels_->push_back(view->labels);
+    }
+    // The folder as `p2a-sim render` writes it, with the scenario beside the frames.
+    dir_ = new fs::path(fs::temp_directory_path() /
+                        absl::StrFormat("p2a_client_test_%d", static_cast<int>(getpid())));
+    fs::remove_all(*dir_);
+    ASSERT_TRUE(WriteNerfstudioDataset(*frames_, *dir_ / "scan").ok());
+    std::ofstream(*dir_ / "scan" / "scenario.json") << sim::ScenarioToJson(*scenario_);
+  }
+
+  static void TearDownTestSuite() {
+    if (dir_) fs::remove_all(*dir_);
+    delete stack_;
+    delete scenario_;
+    delete frames_;
+    delete labels_;
+    delete dir_;
+  }
+
+  static std::string ServerAddress() {
+    return absl::StrFormat("127.0.0.1:%d", stack_->server().port());
+  }
+
+  static double DistanceToTarget(const v1::Vec3& p) {
+    const auto prompt = std::find_if(scenario_->prompts.begin(), scenario_->prompts.end(),
+                                     [](const sim::Prompt& q) { return q.text == kPrompt; });
+    double distance = INFINITY;
+    for (int label : prompt->target_labels) {
+      distance =
+          std::min(distance, sim::DistanceToPart(scenario_->scene, label, {p.x(), p.y(), p.z()}));
+    }
+    return distance;
+  }
+
+  static std::vector<int> TargetLabels() {
+    for (const sim::Prompt& q : scenario_->prompts) {
+      if (q.text == kPrompt) return q.target_labels;
+    }
+    return {};
+  }
+
+  static inline sim::Scenario* scenario_ = nullptr;
+  static inline server::testing::LoopbackStack* stack_ = nullptr;
+  static inline std::vector<PosedFrame>* frames_ = nullptr;
+  static inline std::vector<cv::Mat>* labels_ = nullptr;
+  static inline fs::path* dir_ = nullptr;
+};
+
+v1::SessionConfig Config(const sim::Scenario& scenario) {
+  v1::SessionConfig config;
+  config.add_prompts(kPrompt);
+  config.set_mode(v1::GROUNDING_MODE_RGBD);
+  const Eigen::AlignedBox3d& box = scenario.scene.workspace_W();
+  v1::Workspace* w = config.mutable_workspace();
+  w->mutable_min()->set_x(box.min().x());
+  w->mutable_min()->set_y(box.min().y());
+  w->mutable_min()->set_z(box.min().z());
+  w->mutable_max()->set_x(box.max().x());
+  w->mutable_max()->set_y(box.max().y());
+  w->mutable_max()->set_z(box.max().z());
+  config.set_simulated_scene(scenario.name());
+  config.mutable_options()->set_stream_point_cloud(true);
+  return config;
+}
+
+TEST_F(ClientTest, LibraryGroundsADataSetFolderWithOneCallbackPerEvent) {
+  absl::StatusOr<Dataset> dataset = Dataset::Open(*dir_ / "scan");
+  ASSERT_TRUE(dataset.ok()) << dataset.status();
+  std::vector<v1::GroundEvent> events;
+  std::vector<int> sent;
+  CaptureOptions options;
+  options.on_frame_sent = [&](int i) { sent.push_back(i); };
+  absl::StatusOr<GroundedCapture> grounded = GroundDataset(
+      stack_->channel(), Config(*scenario_), *dataset,
+      [&](const v1::GroundEvent& e) { events.push_back(e); }, options);
+  ASSERT_TRUE(grounded.ok()) << grounded.status();
+
+  EXPECT_EQ(grounded->frames_sent, 10);
+  EXPECT_EQ(sent.size(), 10u);
+  ASSERT_FALSE(events.empty());
+  EXPECT_TRUE(events.front().has_started());
+  EXPECT_TRUE(events.back().has_result());
+  int accepted = 0;
+  for (const v1::GroundEvent& e : events) accepted += e.has_frame_accepted();
+  EXPECT_EQ(accepted, 10);
+  EXPECT_EQ(grounded->points.size(), 10u);  // one answer per frame and prompt
+  EXPECT_TRUE(grounded->frame_errors.empty());
+  ASSERT_TRUE(grounded->cloud.has_value());
+  EXPECT_GT(grounded->cloud_points, 1000);
+  EXPECT_EQ(static_cast<int64_t>(grounded->cloud->size()), grounded->cloud_points);
+  EXPECT_TRUE(grounded->cloud->channels.contains("relevancy_0"));
+
+  const v1::GroundingResult& result = grounded->result;
+  EXPECT_EQ(result.frames_used(), 10);
+  ASSERT_EQ(result.prompts_size(), 1);
+  ASSERT_FALSE(result.prompts(0).modes().empty());
+  EXPECT_LT(DistanceToTarget(result.prompts(0).modes(0).p_w()), 0.01);
+  ASSERT_GT(result.grasps_size(), 0);
+  EXPECT_LT(DistanceToTarget(result.grasps(0).x_wg().translation()), 0.01);
+}
+
+TEST_F(ClientTest, ProjectedAnswerFallsOnTheTargetPartInTheViews) {
+  absl::StatusOr<GroundedCapture> grounded =
+      GroundFrames(stack_->channel(), Config(*scenario_), *frames_, nullptr);
+  ASSERT_TRUE(grounded.ok()) << grounded.status();
+  ASSERT_FALSE(grounded->result.prompts(0).modes().empty());
+  const v1::Vec3& a = grounded->result.prompts(0).modes(0).p_w();
+  const std::vector<int> targets = TargetLabels();
+  int visible = 0, on_target = 0;
+  for (size_t i = 0; i < frames_->size(); ++i) {
+    std::optional<cli::Projection> p = cli::ProjectIntoView((*frames_)[i], {a.x(), a.y(), a.z()});
+    if (!p || p->hidden) continue;
+    ++visible;
+    // Within 3 px of a target pixel: the answer sits inside a thin part, near its silhouette.
+    bool hit = false;
+    for (int dv = -3; dv <= 3 && !hit; ++dv) {
+      for (int du = -3; du <= 3 && !hit; ++du) {
+        const int u = std::clamp(static_cast<int>(p->pixel.x()) + du, 0, 639);
+        const int v = std::clamp(static_cast<int>(p->pixel.y()) + dv, 0, 359);
+        const int label = (*labels_)[i].at<uint16_t>(v, u);
+        hit = std::find(targets.begin(), targets.end(), label) != targets.end();
+      }
+    }
+    on_target += hit;
+  }
+  EXPECT_GE(visible, 5);
+  EXPECT_GE(on_target, visible * 8 / 10) << on_target << " of " << visible << " views";
+}
+
+TEST_F(ClientTest, LibraryRefusesFramesWithoutDepthInRgbdModeBeforeConnecting) {
+  std::vector<PosedFrame> frames = {(*frames_)[0], (*frames_)[1]};
+  frames[1].depth = cv::Mat();
+  absl::StatusOr<GroundedCapture> grounded =
+      GroundFrames(stack_->channel(), Config(*scenario_), frames, nullptr);
+  EXPECT_EQ(grounded.status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_NE(grounded.status().message().find("frames[1]"), std::string::npos) << grounded.status();
+}
+
+TEST_F(ClientTest, CliGroundsADataSetAndWritesResultCloudAndContactSheet) {
+  const fs::path out = *dir_ / "out";
+  const Run run = P2aGround({"--server", ServerAddress(), "--dataset", (*dir_ / "scan").string(),
+                             "--prompt", kPrompt, "--out", out.string(), "--progress", "lines"});
+  ASSERT_EQ(run.code, 0) << run.err;
+  // Progress in plain lines (stderr is not a terminal here), the ranked grasps on stdout.
+  EXPECT_NE(run.err.find("simulated scene 'breakfast_table'"), std::string::npos) << run.err;
+  EXPECT_NE(run.err.find("accepted (10/10)"), std::string::npos) << run.err;
+  EXPECT_NE(run.err.find("MLLM frame 9, prompt 0"), std::string::npos) << run.err;
+  EXPECT_NE(run.err.find("field: fusion 10/10 frames"), std::string::npos) << run.err;
+  EXPECT_NE(run.out.find("rank  quality  relevancy"), std::string::npos) << run.out;
+  EXPECT_NE(run.out.find(absl::StrFormat("prompt 0 \"%s\"", kPrompt)), std::string::npos);
+
+  v1::GroundingResult result;
+  ASSERT_TRUE(
+      google::protobuf::util::JsonStringToMessage(ReadFile(out / "result.json"), &result).ok());
+  ASSERT_GT(result.grasps_size(), 0);
+  ASSERT_FALSE(result.prompts(0).modes().empty());
+  EXPECT_LT(DistanceToTarget(result.prompts(0).modes(0).p_w()), 0.01);
+  EXPECT_NE(ReadFile(out / "result.json").find("\"X_WG\""), std::string::npos);
+
+  absl::StatusOr<PointCloud> cloud = ReadPly(out / "cloud.ply");
+  ASSERT_TRUE(cloud.ok()) << cloud.status();
+  // As many points as the server's PointCloudReady said.
+  EXPECT_NE(run.err.find(absl::StrFormat("point cloud of %d points", cloud->size())),
+            std::string::npos)
+      << run.err;
+  EXPECT_EQ(cloud->colors_rgb.size(), cloud->size());
+  EXPECT_EQ(cloud->channels.at("relevancy_0").size(), cloud->size());
+
+  const cv::Mat sheet = cv::imread((out / "contact_sheet.png").string(), cv::IMREAD_COLOR);
+  ASSERT_FALSE(sheet.empty());
+  EXPECT_EQ(sheet.cols, 260 + 10 * 240);  // the prompt's text, then ten views
+  EXPECT_EQ(sheet.rows, 24 + 135);
+}
+
+TEST_F(ClientTest, CliErrorsNameWhatIsWrongAndExitNonZero) {
+  const std::string scan = (*dir_ / "scan").string();
+  const std::string out = (*dir_ / "out_errors").string();
+
+  Run run = P2aGround({"--server", ServerAddress(), "--dataset", "/no/such/folder", "--prompt",
+                       kPrompt, "--out", out});
+  EXPECT_EQ(run.code, 1);
+  EXPECT_NE(run.err.find("/no/such/folder"), std::string::npos) << run.err;
+
+  run = P2aGround({"--server", "127.0.0.1:1", "--dataset", scan, "--prompt", kPrompt, "--out", out,
+                   "--connect-timeout", "0.5"});
+  EXPECT_EQ(run.code, 1);
+  EXPECT_NE(run.err.find("server 127.0.0.1:1: grounding server not reachable within 0.5 s"),
+            std::string::npos)
+      << run.err;
+
+  run = P2aGround({"--server", ServerAddress(), "--dataset", scan, "--out", out});
+  EXPECT_EQ(run.code, 1);
+  EXPECT_NE(run.err.find("--prompt is required"), std::string::npos) << run.err;
+
+  run = P2aGround({"--dataset", scan, "--prompt", kPrompt});
+  EXPECT_EQ(run.code, 2);
+  EXPECT_NE(run.err.find("--server"), std::string::npos) << run.err;
+
+  run = P2aGround({"--server", ServerAddress(), "--dataset", scan, "--prompt", kPrompt,
+                   "--workspace", "0,0,0,1,1", "--out", out});
+  EXPECT_EQ(run.code, 1);
+  EXPECT_NE(run.err.find("--workspace: '0,0,0,1,1'"), std::string::npos) << run.err;
+
+  // The server's own refusal comes back with the field it names.
+  run = P2aGround({"--server", ServerAddress(), "--dataset", scan, "--prompt", kPrompt,
+                   "--voxel-size", "0.0001", "--out", out, "--progress", "off"});
+  EXPECT_EQ(run.code, 1);
+  EXPECT_NE(run.err.find("config.options.voxel_size_m"), std::string::npos) << run.err;
+
+  // A folder without scenario.json needs the workspace.
+  const fs::path bare = *dir_ / "bare";
+  ASSERT_TRUE(WriteNerfstudioDataset({(*frames_)[0]}, bare).ok());
+  run = P2aGround(
+      {"--server", ServerAddress(), "--dataset", bare.string(), "--prompt", kPrompt, "--out", out});
+  EXPECT_EQ(run.code, 1);
+  EXPECT_NE(run.err.find("--workspace is required for " + bare.string()), std::string::npos)
+      << run.err;
+}
+
+TEST_F(ClientTest, CliDrivesAnAgentsTask) {
+  agent::SimArmOptions arm_options;
+  arm_options.time_scale = 0;
+  agent::SimArm arm(arm_options);
+  const RigidTransform X_FC = agent::DefaultHandEye();
+  const PinholeCamera camera = *sim::D435iColorCamera(640, 360);
+  agent::SimCamera sim_camera(&scenario_->scene, camera,
+                              [&]() -> absl::StatusOr<CameraPose> {
+                                return CameraPose::FromWorldFromCamera(*arm.FlangePose() * X_FC);
+                              },
+                              {});
+  agent::RobotAgent robot(&sim_camera, &arm, X_FC, stack_->channel());
+  agent::TaskSpec defaults;
+  defaults.config = Config(*scenario_);
+  absl::StatusOr<std::unique_ptr<agent::AgentServer>> served =
+      agent::AgentServer::Start("127.0.0.1:0", &robot, defaults);
+  ASSERT_TRUE(served.ok()) << served.status();
+
+  const fs::path out = *dir_ / "out_agent";
+  const Run run =
+      P2aGround({"--agent", absl::StrFormat("127.0.0.1:%d", (*served)->port()), "--prompt", kPrompt,
+                 "--ground-only", "--out", out.string(), "--progress", "lines"});
+  ASSERT_EQ(run.code, 0) << run.err;
+  EXPECT_NE(run.err.find("agent: scan"), std::string::npos) << run.err;
+  EXPECT_NE(run.out.find("agent: 10 frames sent"), std::string::npos) << run.out;
+  EXPECT_NE(run.out.find("nothing executed (--ground-only)"), std::string::npos) << run.out;
+  v1::GroundingResult result;
+  ASSERT_TRUE(
+      google::protobuf::util::JsonStringToMessage(ReadFile(out / "result.json"), &result).ok());
+  ASSERT_FALSE(result.prompts(0).modes().empty());
+  EXPECT_LT(DistanceToTarget(result.prompts(0).modes(0).p_w()), 0.01);
+  absl::StatusOr<PointCloud> cloud = ReadPly(out / "cloud.ply");
+  ASSERT_TRUE(cloud.ok()) << cloud.status();
+  EXPECT_GT(cloud->size(), 1000u);
+
+  // Unreachable agent: the address and the reason.
+  const Run down = P2aGround({"--agent", "127.0.0.1:1", "--prompt", kPrompt, "--out", out.string(),
+                              "--connect-timeout", "0.5"});
+  EXPECT_EQ(down.code, 1);
+  EXPECT_NE(down.err.find("agent 127.0.0.1:1: agent not reachable"), std::string::npos) << down.err;
+}
+
+}  // namespace
+}  // namespace p2a::client
