@@ -36,14 +36,14 @@ namespace fs = std::filesystem;
 constexpr char kScenario[] = "breakfast_table";
 constexpr char kPrompt[] = "the handle of the red mug";
 
-struct Run {
+struct CliRun {
   int code = 0;
   std::string out, err;
 };
 
 // `p2a ground ARGS` in this process, with what it printed.
-Run P2aGround(const std::vector<std::string>& args) {
-  Run run;
+CliRun P2aGround(const std::vector<std::string>& args) {
+  CliRun run;
   ::testing::internal::CaptureStdout();
   ::testing::internal::CaptureStderr();
   run.code = cli::RunGroundCommand(args);
@@ -225,8 +225,8 @@ TEST_F(ClientTest, LibraryRefusesFramesWithoutDepthInRgbdModeBeforeConnecting) {
 
 TEST_F(ClientTest, CliGroundsADataSetAndWritesResultCloudAndContactSheet) {
   const fs::path out = *dir_ / "out";
-  const Run run = P2aGround({"--server", ServerAddress(), "--dataset", (*dir_ / "scan").string(),
-                             "--prompt", kPrompt, "--out", out.string(), "--progress", "lines"});
+  const CliRun run = P2aGround({"--server", ServerAddress(), "--dataset", (*dir_ / "scan").string(),
+                                "--prompt", kPrompt, "--out", out.string(), "--progress", "lines"});
   ASSERT_EQ(run.code, 0) << run.err;
   // Progress in plain lines (stderr is not a terminal here), the ranked grasps on stdout.
   EXPECT_NE(run.err.find("simulated scene 'breakfast_table'"), std::string::npos) << run.err;
@@ -263,8 +263,8 @@ TEST_F(ClientTest, CliErrorsNameWhatIsWrongAndExitNonZero) {
   const std::string scan = (*dir_ / "scan").string();
   const std::string out = (*dir_ / "out_errors").string();
 
-  Run run = P2aGround({"--server", ServerAddress(), "--dataset", "/no/such/folder", "--prompt",
-                       kPrompt, "--out", out});
+  CliRun run = P2aGround({"--server", ServerAddress(), "--dataset", "/no/such/folder", "--prompt",
+                          kPrompt, "--out", out});
   EXPECT_EQ(run.code, 1);
   EXPECT_NE(run.err.find("/no/such/folder"), std::string::npos) << run.err;
 
@@ -323,7 +323,7 @@ TEST_F(ClientTest, CliDrivesAnAgentsTask) {
   ASSERT_TRUE(served.ok()) << served.status();
 
   const fs::path out = *dir_ / "out_agent";
-  const Run run =
+  const CliRun run =
       P2aGround({"--agent", absl::StrFormat("127.0.0.1:%d", (*served)->port()), "--prompt", kPrompt,
                  "--ground-only", "--out", out.string(), "--progress", "lines"});
   ASSERT_EQ(run.code, 0) << run.err;
@@ -340,8 +340,8 @@ TEST_F(ClientTest, CliDrivesAnAgentsTask) {
   EXPECT_GT(cloud->size(), 1000u);
 
   // Unreachable agent: the address and the reason.
-  const Run down = P2aGround({"--agent", "127.0.0.1:1", "--prompt", kPrompt, "--out", out.string(),
-                              "--connect-timeout", "0.5"});
+  const CliRun down = P2aGround({"--agent", "127.0.0.1:1", "--prompt", kPrompt, "--out",
+                                 out.string(), "--connect-timeout", "0.5"});
   EXPECT_EQ(down.code, 1);
   EXPECT_NE(down.err.find("agent 127.0.0.1:1: agent not reachable"), std::string::npos) << down.err;
 }
