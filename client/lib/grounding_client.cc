@@ -18,8 +18,9 @@ namespace v1 = point2act::v1;
 namespace {
 // 1280x720 colour as PNG (at most ~2.8 MB) plus 16-bit depth (~1.8 MB), with room to spare.
 constexpr int kMaxSendBytes = 16 << 20;
-// A streamed point cloud (PointCloudReady.ply, 19 bytes a point with one prompt) of a 2 mm field
-// over a cluttered table exceeds gRPC's 4 MB default.
+// A streamed point cloud (PointCloudReady.ply: position, normal, colour and one float per prompt,
+// 31 bytes a point with one) of a 2 mm field is 3 MB for breakfast_table's 97k points, and a
+// fuller table or more prompts pass gRPC's 4 MB default.
 constexpr int kMaxReceiveBytes = 64 << 20;
 
 absl::Status FromGrpc(const grpc::Status& s) {
