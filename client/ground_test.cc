@@ -14,6 +14,7 @@
 #include "absl/strings/str_format.h"
 #include "client/cli/ground_command.h"
 #include "client/cli/ground_outputs.h"
+#include "client/cli/progress.h"
 #include "client/lib/ground_capture.h"
 #include "common/io/nerfstudio.h"
 #include "common/io/ply.h"
@@ -259,6 +260,21 @@ TEST_F(ClientTest, CliGroundsADataSetAndWritesResultCloudAndContactSheet) {
   EXPECT_EQ(sheet.rows, 24 + 135);
 }
 
+TEST_F(ClientTest, CliSingleViewModeWritesNoCloud) {
+  const fs::path out = *dir_ / "out_single";
+  const CliRun run =
+      P2aGround({"--server", ServerAddress(), "--dataset", (*dir_ / "scan").string(), "--prompt",
+                 kPrompt, "--mode", "single-view", "--out", out.string(), "--progress", "bars"});
+  ASSERT_EQ(run.code, 0) << run.err;
+  EXPECT_NE(run.err.find("single-view mode: no field"), std::string::npos) << run.err;
+  v1::GroundingResult result;
+  ASSERT_TRUE(
+      google::protobuf::util::JsonStringToMessage(ReadFile(out / "result.json"), &result).ok());
+  EXPECT_EQ(result.mode(), v1::GROUNDING_MODE_SINGLE_VIEW);
+  EXPECT_FALSE(fs::exists(out / "cloud.ply"));
+  EXPECT_TRUE(fs::exists(out / "contact_sheet.png"));
+}
+
 TEST_F(ClientTest, CliErrorsNameWhatIsWrongAndExitNonZero) {
   const std::string scan = (*dir_ / "scan").string();
   const std::string out = (*dir_ / "out_errors").string();
@@ -344,6 +360,53 @@ TEST_F(ClientTest, CliDrivesAnAgentsTask) {
                                  out.string(), "--connect-timeout", "0.5"});
   EXPECT_EQ(down.code, 1);
   EXPECT_NE(down.err.find("agent 127.0.0.1:1: agent not reachable"), std::string::npos) << down.err;
+}
+
+// Bars on a terminal: a refused frame and a failed MLLM call are told apart, and the bars end
+// full.
+TEST(GroundProgressTest, BarsCountRefusedFramesAndFailedAnswers) {
+  std::FILE* file = std::tmpfile();
+  ASSERT_NE(file, nullptr);
+  cli::GroundProgress progress(cli::ProgressStyle::kBars, file, 3, 1, true);
+  auto event = [](auto fill) {
+    v1::GroundEvent e;
+    fill(&e);
+    return e;
+  };
+  for (int i = 0; i < 3; ++i) progress.FrameSent(i);
+  progress.Event(
+      event([](v1::GroundEvent* e) { e->mutable_frame_accepted()->set_frame_index(0); }));
+  progress.Event(
+      event([](v1::GroundEvent* e) { e->mutable_frame_accepted()->set_frame_index(2); }));
+  progress.Event(event([](v1::GroundEvent* e) {  // frame 1 was never accepted: refused
+    e->mutable_error()->set_frame_index(1);
+    e->mutable_error()->set_message("frame.color: not an image");
+  }));
+  progress.Event(event([](v1::GroundEvent* e) {  // frame 2 was accepted: its MLLM call failed
+    e->mutable_error()->set_frame_index(2);
+    e->mutable_error()->set_message("pointing prompt 0: UNAVAILABLE");
+  }));
+  progress.Event(event([](v1::GroundEvent* e) {
+    e->mutable_points()->set_frame_index(0);
+    e->mutable_points()->add_points();
+  }));
+  progress.Event(event([](v1::GroundEvent* e) {
+    e->mutable_progress()->set_stage("fusion");
+    e->mutable_progress()->set_frames_integrated(2);
+  }));
+  progress.Finish();
+  std::fflush(file);
+  std::rewind(file);
+  std::string text(1 << 16, '\0');
+  text.resize(std::fread(text.data(), 1, text.size(), file));
+  std::fclose(file);
+  // The last drawing of the bars, after the last cursor move up over them.
+  const std::string last = text.substr(text.rfind("\033[3A"));
+  EXPECT_NE(last.find("3/3 sent, 2 accepted, 1 refused"), std::string::npos) << last;
+  EXPECT_NE(last.find("[########################]   1/2 answers, 1 failed"), std::string::npos)
+      << last;
+  EXPECT_NE(last.find("fusion 2/2 frames"), std::string::npos) << last;
+  EXPECT_NE(text.find("server warning: frame.color: not an image"), std::string::npos);
 }
 
 }  // namespace

@@ -319,7 +319,7 @@ int GroundDatasetCommand(const ArgParser& parser, const std::string& server) {
   }
   std::printf("%s", FormatResult(grounded->result, common->top).c_str());
   if (!grounded->frame_errors.empty()) {
-    std::printf("%zu frame(s) refused by the server (see the warnings above)\n",
+    std::printf("%zu warning(s) from the server: frames refused or MLLM calls failed (above)\n",
                 grounded->frame_errors.size());
   }
   if (absl::Status s = WriteResultAndCloud(common->out, grounded->result, grounded->cloud);

@@ -47,14 +47,17 @@ GroundProgress::GroundProgress(ProgressStyle style, std::FILE* out, int total_fr
 
 std::vector<std::string> GroundProgress::BarLines() const {
   std::vector<std::string> lines;
+  const int accepted = static_cast<int>(accepted_frames_.size());
   std::string frames =
-      absl::StrFormat("frames %s %3d/%d sent, %d accepted", Bar(Fraction(accepted_, total_frames_)),
-                      sent_, total_frames_, accepted_);
+      absl::StrFormat("frames %s %3d/%d sent, %d accepted", Bar(Fraction(accepted, total_frames_)),
+                      sent_, total_frames_, accepted);
   if (refused_ > 0) frames += absl::StrFormat(", %d refused", refused_);
   lines.push_back(frames);
   const int expected = (total_frames_ - refused_) * prompts_;
-  std::string mllm = absl::StrFormat("MLLM   %s %3d/%d answers", Bar(Fraction(answers_, expected)),
-                                     answers_, expected);
+  std::string mllm =
+      absl::StrFormat("MLLM   %s %3d/%d answers",
+                      Bar(Fraction(answers_ + failed_answers_, expected)), answers_, expected);
+  if (failed_answers_ > 0) mllm += absl::StrFormat(", %d failed", failed_answers_);
   if (answers_ > 0) mllm += absl::StrFormat(", last took %.2f s", last_latency_s_);
   lines.push_back(mllm);
   lines.push_back(absl::StrFormat("field  %s %s", Bar(field_fraction_), field_));
@@ -96,10 +99,10 @@ void GroundProgress::Event(const v1::GroundEvent& event) {
   if (event.has_started()) {
     if (lines) Say(absl::StrFormat("session %s started", event.started().session_id()));
   } else if (event.has_frame_accepted()) {
-    ++accepted_;
+    accepted_frames_.insert(event.frame_accepted().frame_index());
     if (lines) {
       Say(absl::StrFormat("%s frame %d accepted (%d/%d)", at, event.frame_accepted().frame_index(),
-                          accepted_, total_frames_));
+                          accepted_frames_.size(), total_frames_));
     }
   } else if (event.has_points()) {
     const v1::FramePoints& p = event.points();
@@ -134,7 +137,9 @@ void GroundProgress::Event(const v1::GroundEvent& event) {
     if (lines) Say(absl::StrFormat("%s result", at));
   } else if (event.has_error()) {
     const v1::GroundingError& e = event.error();
-    if (!e.fatal() && e.frame_index() >= 0) ++refused_;
+    if (!e.fatal() && e.frame_index() >= 0) {
+      ++(accepted_frames_.contains(e.frame_index()) ? failed_answers_ : refused_);
+    }
     // Errors are shown in every style but off: they say why a frame or the session was lost.
     Say(absl::StrFormat("%s server %s: %s", at, e.fatal() ? "error" : "warning", e.message()));
   }

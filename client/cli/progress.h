@@ -6,6 +6,7 @@
 
 #include <cstdio>
 #include <mutex>
+#include <set>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -43,7 +44,10 @@ class GroundProgress {
   std::FILE* out_;
   int total_frames_, prompts_;
   bool has_field_;
-  int sent_ = 0, accepted_ = 0, refused_ = 0, answers_ = 0;
+  // A non-fatal error about an accepted frame is a failed MLLM call; about any other frame, the
+  // frame's refusal.
+  std::set<int> accepted_frames_;
+  int sent_ = 0, refused_ = 0, answers_ = 0, failed_answers_ = 0;
   double last_latency_s_ = 0;
   std::string field_;  // what the field line says after the bar
   double field_fraction_ = 0;

@@ -36,7 +36,8 @@ struct GroundedCapture {
   int frames_sent = 0;
   // Every MLLM answer (FramePoints), in the order they arrived.
   std::vector<point2act::v1::FramePoints> points;
-  // Frames the server refused (non-fatal errors); the session went on without them.
+  // The server's non-fatal errors: frames it refused, MLLM calls that failed; the session went
+  // on without them.
   std::vector<point2act::v1::GroundingError> frame_errors;
   int64_t cloud_points = -1;        // PointCloudReady's count; -1: no cloud (single-view mode)
   std::optional<PointCloud> cloud;  // decoded when config.options.stream_point_cloud was set
