@@ -81,6 +81,7 @@ absl::StatusOr<TaskReport> RobotAgent::RunTask(const TaskSpec& task,
     absl::StatusOr<GraspTargets> grasp = GraspTargetsFromProto(report.result.grasps(0));
     if (!grasp.ok()) return grasp.status();
     progress("grasp: executing the best grasp");
+    if (execute_observer_) execute_observer_(report.result.grasps(0));
     if (callbacks.on_execute) callbacks.on_execute(report.result.grasps(0));
     absl::StatusOr<ExecutionReport> executed = ExecuteGrasp(*arm_, *grasp, task.execute_options);
     if (!executed.ok()) return executed.status();

@@ -45,7 +45,7 @@ struct TaskReport {
 struct TaskCallbacks {
   std::function<void(const std::string&)> on_progress;
   std::function<void(const point2act::v1::GroundEvent&)> on_event;
-  // The grasp about to be executed (a simulated arm's physics check needs its gripper frame).
+  // The grasp about to be executed.
   std::function<void(const point2act::v1::Grasp&)> on_execute;
 };
 
@@ -58,9 +58,16 @@ class RobotAgent {
   // executed is reported in the status, with the result kept in the error's message.
   absl::StatusOr<TaskReport> RunTask(const TaskSpec& task, const TaskCallbacks& callbacks = {});
 
+  // Told of every grasp before it is executed, whoever asked for the task (the command line or
+  // the Agent service): a simulated arm's physics check needs the grasp's gripper frame.
+  void SetExecuteObserver(std::function<void(const point2act::v1::Grasp&)> observer) {
+    execute_observer_ = std::move(observer);
+  }
+
  private:
   Camera* camera_;
   Arm* arm_;
+  std::function<void(const point2act::v1::Grasp&)> execute_observer_;
   RigidTransform X_FC_;
   std::shared_ptr<grpc::Channel> server_;
 };

@@ -163,6 +163,13 @@ TEST(ExecutorTest, OpensApproachesClosesAndLifts) {
   EXPECT_NEAR(arm.FlangePose()->translation().z(), contact.z() + 0.1034 + 0.1, 1e-9);
   const std::vector<RigidTransform> path = arm.trajectory();
   ASSERT_EQ(path.size(), 4u);  // home, pre-grasp, grasp, lifted
+  // The report says what the arm's gripper tells: held here, not held for another width.
+  EXPECT_EQ(report->holding, std::optional<bool>(true));
+  absl::StatusOr<GraspTargets> wider = GraspTargetsFromProto(DownGrasp(contact, 0.05));
+  ASSERT_TRUE(wider.ok());
+  EXPECT_EQ(ExecuteGrasp(arm, *wider)->holding, std::optional<bool>(false));
+  SimArm blind(Instant());  // no observer: the arm cannot tell
+  EXPECT_EQ(ExecuteGrasp(blind, *targets)->holding, std::nullopt);
   // A grasp out of reach fails at the step that cannot be made, and says so.
   absl::StatusOr<GraspTargets> far = GraspTargetsFromProto(DownGrasp({1.3, 0, 0.03}, 0.03));
   ASSERT_TRUE(far.ok());

@@ -30,6 +30,7 @@
 #if defined(P2A_WITH_REALSENSE)
 #include "robot_agent/camera/realsense_camera.h"
 #endif
+#include "client/lib/access_flags.h"
 #include "sim/scan_planner.h"
 #include "sim/scenario.h"
 
@@ -205,6 +206,7 @@ int Run(const std::vector<std::string>& args) {
   parser.AddOption("serve", "serve the Agent gRPC service on this address instead of one task",
                    std::nullopt);
   parser.AddFlag("no-execute", "ground only; do not move to the grasp");
+  client::AddAccessOptions(&parser);
   parser.AddFlag("clean-depth", "simulated camera without RealSense-like depth noise");
   int code;
   if (!parser.ParseOrExit(args, &code)) return code;
@@ -279,7 +281,19 @@ int Run(const std::vector<std::string>& args) {
 
   std::printf("agent: %s, %s, server %s\n", camera.Describe().c_str(), arm.Describe().c_str(),
               parser.option("server")->c_str());
-  RobotAgent agent(&camera, &arm, X_FC, client::ConnectToServer(*parser.option("server")));
+  absl::StatusOr<net::ClientAccess> access = client::AccessFromOptions(parser);
+  if (!access.ok()) return FailWith(access.status());
+  absl::StatusOr<std::shared_ptr<grpc::Channel>> channel =
+      client::ConnectToServer(*parser.option("server"), *access);
+  if (!channel.ok()) return FailWith(channel.status());
+  RobotAgent agent(&camera, &arm, X_FC, *channel);
+#if defined(P2A_WITH_PHYSICS)
+  agent.SetExecuteObserver([&](const v1::Grasp& grasp) {
+    absl::StatusOr<RigidTransform> X_WF = RigidTransformFromProto(grasp.x_wf(), "grasp.X_WF");
+    absl::StatusOr<RigidTransform> X_WG = RigidTransformFromProto(grasp.x_wg(), "grasp.X_WG");
+    if (X_WF.ok() && X_WG.ok()) X_FG = X_WF->inverse() * *X_WG;
+  });
+#endif
   if (serve) {
     absl::StatusOr<std::unique_ptr<AgentServer>> server = AgentServer::Start(*serve, &agent, task);
     if (!server.ok()) return FailWith(server.status());
@@ -301,13 +315,6 @@ int Run(const std::vector<std::string>& args) {
       std::printf("  [%6.2f s] server: %s\n", event.time_s(), event.error().message().c_str());
     }
   };
-#if defined(P2A_WITH_PHYSICS)
-  callbacks.on_execute = [&](const v1::Grasp& grasp) {
-    absl::StatusOr<RigidTransform> X_WF = RigidTransformFromProto(grasp.x_wf(), "grasp.X_WF");
-    absl::StatusOr<RigidTransform> X_WG = RigidTransformFromProto(grasp.x_wg(), "grasp.X_WG");
-    if (X_WF.ok() && X_WG.ok()) X_FG = X_WF->inverse() * *X_WG;
-  };
-#endif
   absl::StatusOr<TaskReport> report = agent.RunTask(task, callbacks);
   if (!report.ok()) return FailWith(report.status());
   PrintReport(*report);

@@ -54,7 +54,10 @@ absl::StatusOr<ExecutionReport> ExecuteGrasp(Arm& arm, const GraspTargets& targe
   if (st.ok()) st = timed("approach", [&] { return arm.MoveFlangeTo(targets.X_WF); });
   if (st.ok()) {
     st = timed("close", [&] {
-      return arm.Grasp(targets.width_m, options.grasp_speed_mps, options.grasp_force_n).status();
+      absl::StatusOr<GripperResult> closed =
+          arm.Grasp(targets.width_m, options.grasp_speed_mps, options.grasp_force_n);
+      if (closed.ok()) report.holding = closed->holding;
+      return closed.status();
     });
   }
   if (st.ok()) {

@@ -38,7 +38,9 @@ struct ExecutionStep {
 
 struct ExecutionReport {
   std::vector<ExecutionStep> steps;
-  std::optional<bool> holding;  // after the lift, where the arm can tell
+  // Whether the fingers hold the object, as the arm tells when it closes them (the simulated
+  // arm asks the physics check, which lifts); nullopt where the arm cannot tell.
+  std::optional<bool> holding;
 };
 
 // Fails at the first step that fails (e.g. a pose out of reach), naming the step.

@@ -15,6 +15,7 @@
 #include "client/cli/dataset_commands.h"
 #include "client/cli/ground_outputs.h"
 #include "client/cli/progress.h"
+#include "client/lib/access_flags.h"
 #include "client/lib/agent_client.h"
 #include "client/lib/ground_capture.h"
 #include "client/lib/grounding_client.h"
@@ -84,6 +85,7 @@ void AddOptions(ArgParser* parser) {
   parser->AddOption("cell-width", "contact sheet: thumbnail width in pixels", "240");
   parser->AddOption("sheet-columns", "contact sheet: views per row", "10");
   parser->AddOption("connect-timeout", "seconds to wait for the server or agent", "10");
+  client::AddAccessOptions(parser);
 }
 
 absl::StatusOr<v1::GroundingMode> ParseMode(const std::string& mode) {
@@ -308,8 +310,12 @@ int GroundDatasetCommand(const ArgParser& parser, const std::string& server) {
   GroundProgress progress(common->progress, stderr, static_cast<int>(capture.frame_indices.size()),
                           config.prompts_size(), *mode != v1::GROUNDING_MODE_SINGLE_VIEW);
   capture.on_frame_sent = [&](int index) { progress.FrameSent(index); };
+  absl::StatusOr<net::ClientAccess> access = client::AccessFromOptions(parser);
+  if (!access.ok()) return FailWith(access.status());
+  absl::StatusOr<std::shared_ptr<grpc::Channel>> channel = client::ConnectToServer(server, *access);
+  if (!channel.ok()) return FailWith(channel.status());
   absl::StatusOr<client::GroundedCapture> grounded = client::GroundDataset(
-      client::ConnectToServer(server), config, *dataset,
+      *channel, config, *dataset,
       [&](const v1::GroundEvent& e) { progress.Event(e); }, capture);
   progress.Finish();
   if (!grounded.ok()) {
@@ -375,8 +381,12 @@ int RunAgentCommand(const ArgParser& parser, const std::string& agent) {
   GroundProgress progress(common->progress, stderr, views, request.prompts_size(),
                           request.mode() != v1::GROUNDING_MODE_SINGLE_VIEW);
   std::string ply;
+  absl::StatusOr<net::ClientAccess> access = client::AccessFromOptions(parser);
+  if (!access.ok()) return FailWith(access.status());
+  absl::StatusOr<std::shared_ptr<grpc::Channel>> channel = client::ConnectToServer(agent, *access);
+  if (!channel.ok()) return FailWith(channel.status());
   absl::StatusOr<v1::TaskOutcome> outcome = client::RunAgentTask(
-      client::ConnectToServer(agent), request,
+      *channel, request,
       [&](const v1::TaskEvent& e) {
         if (e.has_progress()) progress.AgentLine(e.progress());
         if (!e.has_grounding()) return;

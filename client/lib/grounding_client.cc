@@ -8,6 +8,7 @@
 
 #include "absl/strings/str_format.h"
 #include "common/io/image_codec.h"
+#include "common/net/access.h"
 #include "point2act/v1/grounding.grpc.pb.h"
 #include "proto/api_convert.h"
 
@@ -29,10 +30,15 @@ absl::Status FromGrpc(const grpc::Status& s) {
 }  // namespace
 
 std::shared_ptr<grpc::Channel> ConnectToServer(const std::string& address) {
+  return *ConnectToServer(address, net::ClientAccess());  // plaintext reads no files
+}
+
+absl::StatusOr<std::shared_ptr<grpc::Channel>> ConnectToServer(const std::string& address,
+                                                               const net::ClientAccess& access) {
   grpc::ChannelArguments args;
   args.SetMaxReceiveMessageSize(kMaxReceiveBytes);
   args.SetMaxSendMessageSize(kMaxSendBytes);
-  return grpc::CreateCustomChannel(address, grpc::InsecureChannelCredentials(), args);
+  return net::MakeChannel(address, access, args);
 }
 
 struct GroundingSession::State {

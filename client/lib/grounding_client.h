@@ -9,6 +9,7 @@
 #include <string>
 
 #include "absl/status/statusor.h"
+#include "common/net/access_options.h"
 #include "common/geometry/camera_pose.h"
 #include "common/geometry/pinhole_camera.h"
 #include "point2act/v1/grounding.pb.h"
@@ -25,6 +26,9 @@ using EventCallback = std::function<void(const point2act::v1::GroundEvent&)>;
 // An insecure channel to host:port (a grounding server or an agent) with message limits for
 // 1280x720 colour plus depth out and a streamed point cloud in.
 std::shared_ptr<grpc::Channel> ConnectToServer(const std::string& address);
+// The same with TLS and a token as `access` says. NOT_FOUND for unreadable TLS roots.
+absl::StatusOr<std::shared_ptr<grpc::Channel>> ConnectToServer(const std::string& address,
+                                                               const net::ClientAccess& access);
 
 class GroundingSession {
  public:

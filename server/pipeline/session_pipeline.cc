@@ -244,17 +244,16 @@ void SessionPipeline::Ask(int prompt, int position, const CheckedFrame& frame,
   const int index = frame.index;
   std::string text = question.prompt;
   std::weak_ptr<SessionPipeline> weak = weak_from_this();
-  pointing_->Ask(std::move(question),
-                 [weak, prompt, text = std::move(text), position, index,
-                  sent](absl::StatusOr<PointingAnswer> answer) mutable {
-                   if (std::shared_ptr<SessionPipeline> self = weak.lock()) {
-                     self->Post([self = self.get(), prompt, text = std::move(text), position, index,
-                                 sent, answer = std::move(answer)]() mutable {
-                       if (!self->Asked(prompt, text)) return;
-                       self->OnAnswer(prompt, position, index, std::move(answer), sent);
-                     });
-                   }
-                 });
+  pointing_->Ask(std::move(question), [weak, prompt, text = std::move(text), position, index,
+                                       sent](absl::StatusOr<PointingAnswer> answer) mutable {
+    if (std::shared_ptr<SessionPipeline> self = weak.lock()) {
+      self->Post([self = self.get(), prompt, text = std::move(text), position, index, sent,
+                  answer = std::move(answer)]() mutable {
+        if (!self->Asked(prompt, text)) return;
+        self->OnAnswer(prompt, position, index, std::move(answer), sent);
+      });
+    }
+  });
 }
 
 void SessionPipeline::Fuse(CheckedFrame frame) {
