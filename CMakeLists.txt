@@ -52,6 +52,8 @@ if(NOT P2A_KERNELS_ONLY)
   find_package(gRPC CONFIG REQUIRED)
   find_package(OpenSSL REQUIRED)
   find_package(CURL REQUIRED)
+  find_package(PkgConfig REQUIRED)
+  pkg_check_modules(httplib REQUIRED IMPORTED_TARGET cpp-httplib)
   # PCL's config pulls VTK, which needs MPI's C bindings found first.
   find_package(MPI COMPONENTS C)
   find_package(PCL 1.10 REQUIRED COMPONENTS common kdtree search features filters)

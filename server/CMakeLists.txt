@@ -21,10 +21,11 @@ add_library(p2a_session_store session/session_store.cc)
 target_link_libraries(p2a_session_store PUBLIC p2a_pipeline)
 
 # The gRPC edge and the configuration.
-add_library(p2a_grounding_server service/grounding_server.cc service/server_config.cc)
+add_library(p2a_grounding_server
+  service/grounding_server.cc service/metrics.cc service/server_config.cc)
 target_link_libraries(p2a_grounding_server
   PUBLIC p2a_session_store p2a_pipeline p2a_proto p2a_net
-  PRIVATE p2a_grpc gRPC::grpc++_reflection)
+  PRIVATE p2a_grpc gRPC::grpc++_reflection PkgConfig::httplib)
 
 add_executable(p2a-server server_main.cc)
 target_link_libraries(p2a-server
@@ -45,6 +46,11 @@ p2a_test(grounding_server_test
 p2a_test(access_control_test
   SOURCES service/access_control_test.cc
   LIBS p2a_server_testing p2a_net p2a_net_test_support p2a_grpc p2a_sim)
+
+# The Prometheus metrics, counted and served.
+p2a_test(metrics_test
+  SOURCES service/metrics_test.cc
+  LIBS p2a_server_testing p2a_sim PkgConfig::httplib)
 
 p2a_test(session_pipeline_test
   SOURCES pipeline/session_pipeline_test.cc

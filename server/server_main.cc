@@ -45,6 +45,8 @@ void AddFlags(ArgParser* p) {
                std::nullopt);
   p->AddOption("pointing-proxy-token-file", "file holding the token sent to p2a-proxy",
                std::nullopt);
+  p->AddOption("metrics-listen", "HOST:PORT of a Prometheus metrics endpoint (GET /metrics)",
+               std::nullopt);
 }
 
 // The config file (if any) with the flags given applied over it.
@@ -85,6 +87,7 @@ absl::StatusOr<v1::GroundingServerConfig> ConfigFromFlags(const ArgParser& p) {
   real("max-voxels", [&](double v) { config.set_max_voxels(static_cast<int64_t>(v)); });
   text("device", [&](const std::string& v) { config.set_device(v); });
   text("tokens", [&](const std::string& v) { config.set_tokens_file(v); });
+  text("metrics-listen", [&](const std::string& v) { config.set_metrics_listen(v); });
   text("tls-cert", [&](const std::string& v) { config.set_tls_cert_file(v); });
   text("tls-key", [&](const std::string& v) { config.set_tls_key_file(v); });
   integer("max-sessions-per-robot", [&](int v) { config.set_max_sessions_per_robot(v); });
@@ -119,6 +122,10 @@ int Main(int argc, char** argv) {
   if (!server.ok()) return FailWith(server.status());
   spdlog::info("p2a-server serving point2act.v1.Grounding on port {} (pointing proxy {})",
                (*server)->port(), setup->pointing_proxy);
+  if ((*server)->metrics_port() != 0) {
+    spdlog::info("p2a-server metrics on http://{}/metrics (port {})", setup->server.metrics_listen,
+                 (*server)->metrics_port());
+  }
 
   std::thread stopper = OnStopSignal([&server] { (*server)->Shutdown(); });
   (*server)->Wait();

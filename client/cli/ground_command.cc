@@ -315,8 +315,7 @@ int GroundDatasetCommand(const ArgParser& parser, const std::string& server) {
   absl::StatusOr<std::shared_ptr<grpc::Channel>> channel = client::ConnectToServer(server, *access);
   if (!channel.ok()) return FailWith(channel.status());
   absl::StatusOr<client::GroundedCapture> grounded = client::GroundDataset(
-      *channel, config, *dataset,
-      [&](const v1::GroundEvent& e) { progress.Event(e); }, capture);
+      *channel, config, *dataset, [&](const v1::GroundEvent& e) { progress.Event(e); }, capture);
   progress.Finish();
   if (!grounded.ok()) {
     return FailWith(

@@ -9,9 +9,9 @@
 #include <string>
 
 #include "absl/status/statusor.h"
-#include "common/net/access_options.h"
 #include "common/geometry/camera_pose.h"
 #include "common/geometry/pinhole_camera.h"
+#include "common/net/access_options.h"
 #include "point2act/v1/grounding.pb.h"
 
 namespace grpc {

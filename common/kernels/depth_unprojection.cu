@@ -86,6 +86,17 @@ int CudaDeviceCount() {
   return cudaGetDeviceCount(&count) == cudaSuccess ? count : 0;
 }
 
+bool CudaMemoryInfo(int device, size_t* free_bytes, size_t* total_bytes) {
+  int previous = 0;
+  if (device < 0 || device >= CudaDeviceCount() || cudaGetDevice(&previous) != cudaSuccess ||
+      cudaSetDevice(device) != cudaSuccess) {
+    return false;
+  }
+  const bool ok = cudaMemGetInfo(free_bytes, total_bytes) == cudaSuccess;
+  cudaSetDevice(previous);
+  return ok;
+}
+
 std::unique_ptr<DepthUnprojector> MakeCudaDepthUnprojector() {
   if (CudaDeviceCount() == 0) return nullptr;
   return std::make_unique<CudaDepthUnprojector>();

@@ -58,5 +58,7 @@ std::unique_ptr<DepthUnprojector> MakeCudaDepthUnprojector();
 
 // Number of usable CUDA devices; 0 in a CPU-only build.
 int CudaDeviceCount();
+// Free and total memory of CUDA device `device` in bytes; false where there is none.
+bool CudaMemoryInfo(int device, size_t* free_bytes, size_t* total_bytes);
 
 }  // namespace p2a::kernels

@@ -45,6 +45,7 @@ std::unique_ptr<DepthUnprojector> MakeCpuDepthUnprojector() {
 #if !defined(P2A_WITH_CUDA)
 std::unique_ptr<DepthUnprojector> MakeCudaDepthUnprojector() { return nullptr; }
 int CudaDeviceCount() { return 0; }
+bool CudaMemoryInfo(int, size_t*, size_t*) { return false; }
 #endif
 
 }  // namespace p2a::kernels

@@ -25,6 +25,11 @@ class ConcurrencyLimiter final : public PointingClient {
     Send({std::move(question), std::move(done)});
   }
 
+  PointingLoad load() const override {
+    absl::MutexLock lock(&mu_);
+    return {in_flight_, static_cast<int>(waiting_.size())};
+  }
+
  private:
   struct Pending {
     PointingQuestion question;
@@ -64,7 +69,7 @@ class ConcurrencyLimiter final : public PointingClient {
 
   const std::unique_ptr<PointingClient> inner_;
   const int max_in_flight_;
-  absl::Mutex mu_;
+  mutable absl::Mutex mu_;
   int in_flight_ ABSL_GUARDED_BY(mu_) = 0;
   std::deque<Pending> waiting_ ABSL_GUARDED_BY(mu_);
 };

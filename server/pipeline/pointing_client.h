@@ -37,11 +37,19 @@ struct PointingAnswer {
 
 using PointingCallback = std::function<void(absl::StatusOr<PointingAnswer>)>;
 
+// Questions in flight to the MLLM and waiting for a slot, for the metrics.
+struct PointingLoad {
+  int in_flight = 0;
+  int waiting = 0;
+};
+
 class PointingClient {
  public:
   virtual ~PointingClient() = default;
   // Calls `done` exactly once, on any thread, possibly before Ask returns.
   virtual void Ask(PointingQuestion question, PointingCallback done) = 0;
+  // What the client holds now; a client that does not count says nothing.
+  virtual PointingLoad load() const { return {}; }
 };
 
 // At most max_in_flight questions to `inner` at once; the others wait in order. A question whose

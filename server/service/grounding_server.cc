@@ -6,12 +6,20 @@
 
 #include <chrono>
 #include <deque>
+#include <thread>
 #include <utility>
 
+#include "absl/strings/ascii.h"
+#include "absl/strings/numbers.h"
 #include "absl/strings/str_format.h"
+#include "absl/strings/strip.h"
+#include "common/kernels/depth_unprojection.h"
 #include "common/net/access.h"
 #include "common/util/logging.h"
 #include "point2act/v1/grounding.grpc.pb.h"
+#include "server/service/metrics.h"
+// Last: it pulls <resolv.h>, whose _res macro breaks Eigen headers included after it.
+#include <httplib.h>
 
 namespace p2a::server {
 namespace {
@@ -37,6 +45,7 @@ struct Shared {
   std::unique_ptr<PointingClient> pointing;
   std::unique_ptr<GraspPlanner> grasps;
   SessionStore store;
+  ServerMetrics metrics;
 
   // The calling robot: empty without access control, UNAUTHENTICATED for a bad token.
   absl::StatusOr<std::string> Caller(const grpc::CallbackServerContext& context) const {
@@ -198,6 +207,7 @@ class GroundReactor final : public grpc::ServerBidiReactor<v1::GroundRequest, v1
         },
         robot_);
     if (!session.ok()) return FailCall(session.status());
+    shared_->metrics.SessionStarted();
     {
       absl::MutexLock lock(&mu_);
       session_ = *session;
@@ -212,6 +222,7 @@ class GroundReactor final : public grpc::ServerBidiReactor<v1::GroundRequest, v1
 
   // Queues an event; the result and fatal errors are the last, after which the call finishes.
   void Send(const v1::GroundEvent& event) {
+    shared_->metrics.Observe(event);
     bool start = false;
     {
       absl::MutexLock lock(&mu_);
@@ -444,15 +455,66 @@ struct GroundingServer::Impl {
       : shared{options, std::move(pointing), std::move(grasps), SessionStore(options.store)},
         service(&shared) {}
   ~Impl() {
+    StopMetrics();
     if (server != nullptr) {
       server->Shutdown(std::chrono::system_clock::now() + std::chrono::seconds(1));
     }
+  }
+
+  // The gauges read at scrape time, beside the counted metrics.
+  std::string RenderMetrics() {
+    ServerMetrics::Gauges gauges;
+    for (const std::shared_ptr<SessionPipeline>& s : shared.store.List()) {
+      std::string state = v1::SessionState_Name(s->state());
+      state = absl::AsciiStrToLower(absl::StripPrefix(state, "SESSION_STATE_"));
+      ++gauges.sessions_by_state[state];
+    }
+    const PointingLoad load = shared.pointing->load();
+    gauges.pointing_in_flight = load.in_flight;
+    gauges.pointing_waiting = load.waiting;
+    for (int d = 0; d < kernels::CudaDeviceCount(); ++d) {
+      size_t free = 0, total = 0;
+      if (kernels::CudaMemoryInfo(d, &free, &total))
+        gauges.gpu_memory.push_back({total - free, total});
+    }
+    return shared.metrics.Render(gauges);
+  }
+
+  absl::Status StartMetrics(const std::string& listen) {
+    const size_t colon = listen.rfind(':');
+    int port = -1;
+    if (colon == std::string::npos || !absl::SimpleAtoi(listen.substr(colon + 1), &port) ||
+        port < 0 || port > 65535) {
+      return absl::InvalidArgumentError(
+          absl::StrFormat("metrics_listen: \"%s\" is not host:port", listen));
+    }
+    const std::string host = listen.substr(0, colon);
+    metrics_http.Get("/metrics", [this](const httplib::Request&, httplib::Response& response) {
+      response.set_content(RenderMetrics(), "text/plain; version=0.0.4");
+    });
+    metrics_port = port == 0 ? metrics_http.bind_to_any_port(host) : port;
+    if (metrics_port <= 0 || (port != 0 && !metrics_http.bind_to_port(host, port))) {
+      metrics_port = 0;
+      return absl::UnavailableError(
+          absl::StrFormat("metrics_listen: cannot serve on \"%s\"", listen));
+    }
+    metrics_thread = std::thread([this] { metrics_http.listen_after_bind(); });
+    return absl::OkStatus();
+  }
+
+  void StopMetrics() {
+    if (!metrics_thread.joinable()) return;
+    metrics_http.stop();
+    metrics_thread.join();
   }
 
   Shared shared;
   GroundingService service;
   std::unique_ptr<grpc::Server> server;
   int port = 0;
+  httplib::Server metrics_http;
+  std::thread metrics_thread;
+  int metrics_port = 0;
 };
 
 absl::StatusOr<std::unique_ptr<GroundingServer>> GroundingServer::Start(
@@ -473,6 +535,9 @@ absl::StatusOr<std::unique_ptr<GroundingServer>> GroundingServer::Start(
     return absl::UnavailableError(
         absl::StrFormat("listen: cannot serve on \"%s\"", options.listen));
   }
+  if (!options.metrics_listen.empty()) {
+    if (absl::Status st = impl->StartMetrics(options.metrics_listen); !st.ok()) return st;
+  }
   return std::unique_ptr<GroundingServer>(new GroundingServer(std::move(impl)));
 }
 
@@ -480,6 +545,7 @@ GroundingServer::GroundingServer(std::unique_ptr<Impl> impl) : impl_(std::move(i
 GroundingServer::~GroundingServer() = default;
 
 int GroundingServer::port() const { return impl_->port; }
+int GroundingServer::metrics_port() const { return impl_->metrics_port; }
 SessionStore& GroundingServer::sessions() { return impl_->shared.store; }
 void GroundingServer::Wait() { impl_->server->Wait(); }
 void GroundingServer::Shutdown() {

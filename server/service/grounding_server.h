@@ -24,6 +24,8 @@ struct GroundingServerOptions {
   // sessions (PERMISSION_DENIED otherwise); null: no tokens asked for.
   std::shared_ptr<const net::TokenTable> tokens;
   net::ServerTls tls;
+  // "host:port" of the Prometheus metrics endpoint (HTTP GET /metrics); empty: none.
+  std::string metrics_listen;
   // Largest request: a 1280x720 PNG colour image (at most 2.8 MB), its 16-bit depth (1.8 MB)
   // and the rest of the frame.
   int64_t max_message_bytes = 8 << 20;
@@ -40,7 +42,8 @@ class GroundingServer {
       std::unique_ptr<GraspPlanner> grasps);
   ~GroundingServer();
 
-  int port() const;  // the port listened on (the one picked, for port 0)
+  int port() const;          // the port listened on (the one picked, for port 0)
+  int metrics_port() const;  // 0 without a metrics endpoint
   SessionStore& sessions();
   void Wait();      // blocks until Shutdown()
   void Shutdown();  // stops taking calls; waits up to a second for running ones

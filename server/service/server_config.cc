@@ -105,6 +105,7 @@ absl::StatusOr<ServerSetup> MakeServerSetup(const v1::GroundingServerConfig& con
     setup.server.tokens = std::make_shared<const net::TokenTable>(*std::move(tokens));
   }
   setup.server.tls = {config.tls_cert_file(), config.tls_key_file()};
+  setup.server.metrics_listen = config.metrics_listen();
   setup.pointing_proxy_access.root_cert_file = config.pointing_proxy_root_cert_file();
   if (!config.pointing_proxy_token_file().empty()) {
     // A file, so that the token stays off the command line and out of the config.
