@@ -417,6 +417,12 @@ absl::StatusOr<v1::PromptResult> SessionPipeline::AnswerPrompt(int prompt) {
     return absl::UnavailableError(absl::StrFormat(
         "prompts[%d]: no view got an MLLM answer (see the frames' pointing errors)", prompt));
   }
+  if (static_cast<int>(views.size()) < limits_.min_answered_views) {
+    return absl::UnavailableError(
+        absl::StrFormat("prompts[%d]: %d of %d views got an MLLM answer, fewer than the server's "
+                        "min_answered_views of %d (see the frames' pointing errors)",
+                        prompt, views.size(), frames_.size(), limits_.min_answered_views));
+  }
   if (settings_.mode == v1::GROUNDING_MODE_SINGLE_VIEW) {
     const int wanted = settings_.options.single_view_frame();
     const auto it = std::find_if(frames_.begin(), frames_.end(),

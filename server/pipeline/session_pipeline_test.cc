@@ -7,6 +7,7 @@
 
 #include <deque>
 
+#include "absl/strings/match.h"
 #include "absl/synchronization/mutex.h"
 #include "server/testing/loopback_stack.h"
 #include "sim/renderer.h"
@@ -197,6 +198,35 @@ TEST_F(SessionPipelineTest, AFailedQuestionIsANonFatalErrorAndAllFailedIsFatal) 
     EXPECT_EQ(got.back().error().field(), "prompts[0]");
     EXPECT_EQ(pipeline->state(), v1::SESSION_STATE_FAILED);
   }
+}
+
+TEST_F(SessionPipelineTest, TooFewAnsweredViewsFailNamingTheMinimum) {
+  limits_.min_answered_views = 3;
+  Events events;
+  std::shared_ptr<SessionPipeline> pipeline = Make(1);
+  Stream(pipeline.get(), &events);
+  pointing_.AwaitQuestions(3);
+  pointing_.Answer(0, ScriptedPointing::Centre(0));
+  pointing_.Answer(1, absl::DeadlineExceededError("pointing proxy: the MLLM timed out"));
+  pointing_.Answer(2, ScriptedPointing::Centre(0));
+  const std::vector<v1::GroundEvent> got = events.AwaitEnd();
+  ASSERT_TRUE(got.back().has_error());
+  EXPECT_TRUE(got.back().error().fatal());
+  EXPECT_EQ(got.back().error().code(), static_cast<int>(absl::StatusCode::kUnavailable));
+  EXPECT_TRUE(absl::StrContains(got.back().error().message(),
+                                "2 of 3 views got an MLLM answer, fewer than the server's "
+                                "min_answered_views of 3"))
+      << got.back().error().message();
+  // With two required, the same answers give a result from the two views that answered.
+  limits_.min_answered_views = 2;
+  Events again;
+  std::shared_ptr<SessionPipeline> second = Make(1);
+  Stream(second.get(), &again);
+  pointing_.AwaitQuestions(6);
+  pointing_.Answer(3, ScriptedPointing::Centre(0));
+  pointing_.Answer(4, absl::DeadlineExceededError("pointing proxy: the MLLM timed out"));
+  pointing_.Answer(5, ScriptedPointing::Centre(0));
+  EXPECT_TRUE(again.AwaitEnd().back().has_result());
 }
 
 TEST_F(SessionPipelineTest, TheGraspStagesGraspsReachTheResultPerPrompt) {

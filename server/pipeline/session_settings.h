@@ -27,6 +27,9 @@ struct ServerLimits {
   int max_prompt_chars = 1000;
   int64_t max_voxels = 25'000'000;
   absl::Duration pointing_timeout = absl::Seconds(30);
+  // A prompt is answered from the views whose MLLM call succeeded when at least this many did;
+  // fewer fail the session (UNAVAILABLE) rather than give an answer from too little.
+  int min_answered_views = 1;
   ComputeDevice device = ComputeDevice::kCpu;
 };
 

@@ -79,6 +79,8 @@ absl::StatusOr<ServerSetup> MakeServerSetup(const v1::GroundingServerConfig& con
           [&](absl::Duration d) { setup.server.store.session_ttl = d; });
   count(config.max_frames(), 64, 1, 1000, "max_frames",
         [&](int64_t v) { limits.max_frames = static_cast<int>(v); });
+  count(config.min_answered_views(), 1, 1, 1000, "min_answered_views",
+        [&](int64_t v) { limits.min_answered_views = static_cast<int>(v); });
   count(config.max_image_width(), 1280, 16, 8192, "max_image_width",
         [&](int64_t v) { limits.max_image_width = static_cast<int>(v); });
   count(config.max_image_height(), 720, 16, 8192, "max_image_height",
