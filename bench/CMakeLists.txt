@@ -6,3 +6,15 @@ target_link_libraries(p2a-bench PRIVATE p2a_sim p2a_field_rgbd p2a_grasp p2a_ser
                                         p2a_api_convert nlohmann_json::nlohmann_json
                                         opencv_imgproc opencv_imgcodecs)
 target_compile_definitions(p2a-bench PRIVATE P2A_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+
+# How the grasp benchmark judges a trial (Object / Part / Lift, the failure's kind).
+add_library(p2a_grasp_outcome grasp_outcome.cc)
+target_link_libraries(p2a_grasp_outcome PUBLIC p2a_sim)
+p2a_test(grasp_outcome_test SOURCES grasp_outcome_test.cc LIBS p2a_grasp_outcome)
+
+# The grasp benchmark executes grasps in the MuJoCo lift check, which is optional.
+if(TARGET p2a_physics)
+  target_sources(p2a-bench PRIVATE grasp_success_bench.cc)
+  target_link_libraries(p2a-bench PRIVATE p2a_grasp_outcome p2a_physics p2a_pipeline)
+  target_compile_definitions(p2a-bench PRIVATE P2A_WITH_PHYSICS)
+endif()

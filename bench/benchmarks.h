@@ -13,5 +13,7 @@ int RunLocalizationBench(const std::vector<std::string>& args);
 int RunFusionBench(const std::vector<std::string>& args);
 int RunGraspBench(const std::vector<std::string>& args);
 int RunPipelineBench(const std::vector<std::string>& args);
+// Only in builds with the MuJoCo lift check (P2A_WITH_PHYSICS).
+int RunGraspSuccessBench(const std::vector<std::string>& args);
 
 }  // namespace p2a::bench

@@ -16,7 +16,9 @@ constexpr char kUsage[] =
     "  localization  projection accuracy and distance error: Point2Act RGB-D vs MLLM*\n"
     "  fusion   TSDF + relevancy fusion speed: CPU vs Open3D (and CUDA via p2a-fusion-bench)\n"
     "  grasp-gen  grasp generation and selection time on the demo scene's fused cloud\n"
-    "  pipeline  grounding server on loopback: time from end of capture to result vs sequential\n";
+    "  pipeline  grounding server on loopback: time from end of capture to result vs sequential\n"
+    "  grasp    Object / Part / Lift success of the chosen grasp in the physics lift check:\n"
+    "           Point2Act RGB-D vs MLLM* (needs MuJoCo)\n";
 
 }  // namespace
 
@@ -33,6 +35,16 @@ int main(int argc, char** argv) {
   if (args[0] == "fusion") return p2a::bench::RunFusionBench(rest);
   if (args[0] == "grasp-gen") return p2a::bench::RunGraspBench(rest);
   if (args[0] == "pipeline") return p2a::bench::RunPipelineBench(rest);
+  if (args[0] == "grasp") {
+#if defined(P2A_WITH_PHYSICS)
+    return p2a::bench::RunGraspSuccessBench(rest);
+#else
+    std::fprintf(stderr,
+                 "error: this build has no MuJoCo lift check (apt-get install "
+                 "libmujoco-dev and reconfigure)\n");
+    return 2;
+#endif
+  }
   std::fprintf(stderr, "error: unknown benchmark '%s'\n\n%s", args[0].c_str(), kUsage);
   return 2;
 }

@@ -1,0 +1,92 @@
+#include "bench/grasp_outcome.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include "sim/ground_truth.h"
+
+namespace p2a::bench {
+namespace {
+
+bool Contains(const std::vector<int>& v, int x) {
+  return std::find(v.begin(), v.end(), x) != v.end();
+}
+
+}  // namespace
+
+std::string_view GraspFailureName(GraspFailure failure) {
+  switch (failure) {
+    case GraspFailure::kNone:
+      return "none";
+    case GraspFailure::kLocalization:
+      return "localization";
+    case GraspFailure::kGeometry:
+      return "geometry";
+    case GraspFailure::kNoGrasp:
+      return "no_grasp";
+    case GraspFailure::kSlip:
+      return "slip";
+  }
+  return "unknown";
+}
+
+TrialScore ScoreTrial(const sim::SceneModel& scene, const std::vector<int>& target_labels,
+                      const TrialFacts& facts) {
+  TrialScore score;
+  if (!facts.grasp_found) {
+    score.failure = GraspFailure::kNoGrasp;
+    return score;
+  }
+  std::vector<int> target_objects;
+  for (int label : target_labels) target_objects.push_back(scene.PartOfLabel(label).object_index);
+  for (int label : facts.touched_labels) {
+    if (label <= 1 || label >= scene.num_labels()) continue;  // background, table top
+    score.object |= Contains(target_objects, scene.PartOfLabel(label).object_index);
+    score.part |= Contains(target_labels, label);
+  }
+  score.lift = score.part && facts.lift_success && Contains(target_objects, facts.lifted_object);
+  if (score.lift) {
+    score.failure = GraspFailure::kNone;
+  } else if (score.part) {
+    score.failure = GraspFailure::kSlip;
+  } else {
+    score.failure = facts.answer_on_target ? GraspFailure::kGeometry : GraspFailure::kLocalization;
+  }
+  return score;
+}
+
+bool PointOnTarget(const sim::SceneModel& scene, const std::vector<int>& target_labels,
+                   const Eigen::Vector3d& p_W, double max_distance_m) {
+  int nearest = 0;
+  double nearest_d = INFINITY;
+  for (int label = 1; label < scene.num_labels(); ++label) {
+    const double d = sim::DistanceToPart(scene, label, p_W);
+    if (d < nearest_d) {
+      nearest_d = d;
+      nearest = label;
+    }
+  }
+  return nearest_d <= max_distance_m && Contains(target_labels, nearest);
+}
+
+bool LiftableByConstruction(const sim::SceneModel& scene, int object_index) {
+  if (object_index <= 0 || object_index >= static_cast<int>(scene.objects().size())) return false;
+  const double table_top = scene.objects()[0].bounds_W.max().z();
+  return scene.objects()[object_index].bounds_W.max().z() - table_top > kMaxFlatObjectHeightM;
+}
+
+std::optional<size_t> NearestIndex(const std::vector<Eigen::Vector3d>& centres_W,
+                                   const Eigen::Vector3d& p_W) {
+  std::optional<size_t> best;
+  double best_d = INFINITY;
+  for (size_t i = 0; i < centres_W.size(); ++i) {
+    const double d = (centres_W[i] - p_W).squaredNorm();
+    if (d < best_d) {
+      best_d = d;
+      best = i;
+    }
+  }
+  return best;
+}
+
+}  // namespace p2a::bench

@@ -1,0 +1,539 @@
+// Grasp benchmark (the paper's real-robot table, in simulation): for every scenario prompt, a
+// 10-view scan goes through the server's own session pipeline in-process (decode, fusion, the
+// oracle MLLM's masks, surface, answer, the grasp stage), and its best grasp is executed by the
+// MuJoCo lift check. MLLM* (the single-view baseline) takes each scan view's answer in turn,
+// unprojects it with that view's depth and executes the grasp candidate nearest to the point.
+// Each trial scores the paper's Object, Part and Lift success and, when it fails, why.
+#include <unistd.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <map>
+#include <memory>
+#include <nlohmann/json.hpp>
+
+#include "absl/strings/str_format.h"
+#include "absl/strings/str_join.h"
+#include "absl/synchronization/mutex.h"
+#include "bench/bench_util.h"
+#include "bench/benchmarks.h"
+#include "bench/chart.h"
+#include "bench/grasp_outcome.h"
+#include "bench/sim_scan.h"
+#include "proto/api_convert.h"
+#include "server/field/single_view.h"
+#include "server/field/tsdf/rgbd_field.h"
+#include "server/grasp/grasp_generator.h"
+#include "server/pipeline/generator_grasp_planner.h"
+#include "server/pipeline/session_pipeline.h"
+#include "server/testing/loopback_stack.h"
+#include "sim/ground_truth.h"
+#include "sim/oracle.h"
+#include "sim/physics/lift_check.h"
+#include "sim/scenario.h"
+
+namespace p2a::bench {
+namespace {
+
+namespace v1 = point2act::v1;
+using Clock = std::chrono::steady_clock;
+
+double SecondsSince(Clock::time_point start) {
+  return std::chrono::duration<double>(Clock::now() - start).count();
+}
+
+// p2a-agent's simulated gripper opens this much wider than the grasp before closing (and never
+// past the hand's 8 cm), and refuses a best grasp with less relevancy than this: the benchmark
+// executes grasps as the agent does.
+constexpr double kOpenMarginM = 0.01;
+constexpr double kMinGraspRelevancy = 0.05;
+// MLLM*'s seeds: the generator's relevant seeds go near the unprojected point (a Gaussian
+// "relevancy" of this sigma around it), so that the baseline is never short of candidates there.
+constexpr double kSingleViewSigmaM = 0.01;
+constexpr char kSingleViewChannel[] = "single_view";
+
+// A scenario rendered once: scan frames (noisy depth), their ground truth, the frames as a robot
+// sends them, and the scene's geometry fused for MLLM*'s grasps.
+struct PreparedScenario {
+  const sim::Scenario* scenario = nullptr;
+  std::vector<PosedFrame> scan;
+  std::vector<sim::ViewGroundTruth> truth;
+  std::vector<v1::Frame> frames;
+  PointCloud geometry;
+  double geometry_s = 0;  // fusing the scan and extracting its cloud
+};
+
+// The oracle MLLM answering the pipeline's questions in-process and at once (its latency is not
+// simulated), from the ground truth of the scan view the question's pose belongs to: the same
+// answers the oracle gives for those views anywhere else in the benchmark.
+class OraclePointing final : public server::PointingClient {
+ public:
+  void Use(const PreparedScenario* scenario, const sim::Oracle* oracle) {
+    scenario_ = scenario;
+    oracle_ = oracle;
+  }
+
+  void Ask(server::PointingQuestion question, server::PointingCallback done) override {
+    const sim::Prompt* prompt = scenario_->scenario->FindPrompt(question.prompt);
+    if (prompt == nullptr) {
+      return done(absl::NotFoundError(absl::StrFormat("no prompt '%s'", question.prompt)));
+    }
+    size_t view = 0;
+    double nearest = INFINITY;
+    for (size_t i = 0; i < scenario_->scan.size(); ++i) {
+      const double d = (scenario_->scan[i].pose.position_W() - question.pose.position_W()).norm();
+      if (d < nearest) std::tie(nearest, view) = std::tuple(d, i);
+    }
+    if (nearest > 1e-6) return done(absl::NotFoundError("a question about no scan view"));
+    server::PointingAnswer answer;
+    answer.points = oracle_->Answer(*prompt, scenario_->truth[view]).points;
+    answer.raw_text = "oracle";
+    done(std::move(answer));
+  }
+
+ private:
+  const PreparedScenario* scenario_ = nullptr;
+  const sim::Oracle* oracle_ = nullptr;
+};
+
+// Events of one session until its result or a fatal error.
+class ResultWaiter {
+ public:
+  server::SessionPipeline::EventSink Sink() {
+    return [this](const v1::GroundEvent& e) {
+      absl::MutexLock lock(&mu_);
+      if (e.has_result()) result_ = e.result();
+      if (e.has_error() && e.error().fatal()) {
+        error_ = absl::InternalError(absl::StrFormat("session failed: %s", e.error().message()));
+      }
+    };
+  }
+  absl::StatusOr<v1::GroundingResult> Await() {
+    absl::MutexLock lock(&mu_);
+    mu_.Await(absl::Condition(
+        +[](ResultWaiter* w) { return w->result_.has_value() || !w->error_.ok(); }, this));
+    if (!error_.ok()) return error_;
+    return *result_;
+  }
+
+ private:
+  absl::Mutex mu_;
+  std::optional<v1::GroundingResult> result_ ABSL_GUARDED_BY(mu_);
+  absl::Status error_ ABSL_GUARDED_BY(mu_);
+};
+
+// One executed (or not) grasp and its judgement.
+struct Trial {
+  TrialScore score;
+  bool liftable = true;
+  double runtime_s = 0;
+  std::string detail;  // the lift check's words, or why there was no grasp
+  std::vector<int> touched;
+};
+
+// Scores of one method over many trials; Lift is also kept over the liftable prompts only.
+struct Tally {
+  int trials = 0, object = 0, part = 0, lift = 0;
+  int liftable_trials = 0, liftable_lift = 0;
+  std::map<std::string, int> failures;
+  std::vector<double> runtime_s;
+
+  void Add(const Trial& t) {
+    ++trials;
+    object += t.score.object;
+    part += t.score.part;
+    lift += t.score.lift;
+    if (t.liftable) {
+      ++liftable_trials;
+      liftable_lift += t.score.lift;
+    }
+    if (t.score.failure != GraspFailure::kNone)
+      ++failures[std::string(GraspFailureName(t.score.failure))];
+    runtime_s.push_back(t.runtime_s);
+  }
+  static double Share(int n, int of) { return of > 0 ? static_cast<double>(n) / of : 0.0; }
+  double MedianRuntime() const {
+    if (runtime_s.empty()) return NAN;
+    std::vector<double> r = runtime_s;
+    std::nth_element(r.begin(), r.begin() + r.size() / 2, r.end());
+    return r[r.size() / 2];
+  }
+  nlohmann::json Json() const {
+    nlohmann::json f = nlohmann::json::object();
+    for (const auto& [name, n] : failures) f[name] = n;
+    return {{"object", Share(object, trials)},
+            {"part", Share(part, trials)},
+            {"lift", Share(lift, trials)},
+            {"lift_liftable", Share(liftable_lift, liftable_trials)},
+            {"trials", trials},
+            {"liftable_trials", liftable_trials},
+            {"failures", f},
+            {"median_runtime_s", MedianRuntime()}};
+  }
+};
+
+struct Config {
+  sim::OracleOptions oracle;
+  grasp::GraspOptions grasp;
+  bool verbose = false;
+};
+
+absl::StatusOr<PreparedScenario> Prepare(const sim::Scenario& scenario, int views, uint64_t seed) {
+  PreparedScenario p;
+  p.scenario = &scenario;
+  absl::StatusOr<std::vector<PosedFrame>> scan = RenderScan(scenario, views, true, seed);
+  if (!scan.ok()) return scan.status();
+  p.scan = *std::move(scan);
+  for (size_t i = 0; i < p.scan.size(); ++i) {
+    const PosedFrame& f = p.scan[i];
+    absl::StatusOr<sim::ViewGroundTruth> truth =
+        sim::ViewGroundTruth::Compute(scenario.scene, f.camera, f.pose);
+    if (!truth.ok()) return truth.status();
+    p.truth.push_back(*std::move(truth));
+    p.frames.push_back(server::testing::FrameToProto(f, static_cast<int>(i)));
+  }
+  // MLLM*'s geometry: the same field library on the same frames, without relevancy.
+  const Clock::time_point start = Clock::now();
+  absl::StatusOr<std::unique_ptr<RgbdField>> field =
+      RgbdField::Create(scenario.scene.workspace_W(), 1);
+  if (!field.ok()) return field.status();
+  for (const PosedFrame& f : p.scan) {
+    if (absl::StatusOr<int> index = (*field)->AddFrame(f); !index.ok()) return index.status();
+  }
+  absl::StatusOr<PointCloud> cloud = (*field)->ExtractCloud();
+  if (!cloud.ok()) return cloud.status();
+  p.geometry = *std::move(cloud);
+  p.geometry_s = SecondsSince(start);
+  return p;
+}
+
+// Executes a grasp in the lift check and scores it.
+absl::Status Execute(sim::LiftChecker& checker, const sim::SceneModel& scene,
+                     const sim::Prompt& prompt, const RigidTransform& X_WG, double width_m,
+                     bool answer_on_target, Trial* trial) {
+  absl::StatusOr<sim::LiftOutcome> outcome =
+      checker.Check({X_WG, std::min(width_m + kOpenMarginM, sim::kFrankaMaxOpening)});
+  if (!outcome.ok()) return outcome.status();
+  TrialFacts facts;
+  facts.grasp_found = true;
+  facts.answer_on_target = answer_on_target;
+  facts.touched_labels = outcome->touched_labels;
+  facts.lifted_object = outcome->object_index;
+  facts.lift_success = outcome->success;
+  trial->score = ScoreTrial(scene, prompt.target_labels, facts);
+  trial->detail = outcome->detail;
+  trial->touched = outcome->touched_labels;
+  return absl::OkStatus();
+}
+
+// Point2Act RGB-D: one server session for the prompt, its best grasp executed.
+absl::StatusOr<Trial> RunPoint2Act(const PreparedScenario& s, const sim::Prompt& prompt,
+                                   OraclePointing* pointing, server::GraspPlanner* planner,
+                                   sim::LiftChecker& checker) {
+  const server::ServerLimits limits;
+  absl::StatusOr<server::SessionSettings> settings = server::SettingsFromConfig(
+      server::testing::SimConfig(*s.scenario, {prompt.text}, s.scan.front().camera), limits);
+  if (!settings.ok()) return settings.status();
+  ResultWaiter waiter;
+  std::shared_ptr<server::SessionPipeline> session =
+      server::SessionPipeline::Create(absl::StrFormat("%s_%s", s.scenario->name(), prompt.id),
+                                      *std::move(settings), limits, pointing, planner);
+  session->Start(waiter.Sink(), absl::InfiniteFuture());
+  for (const v1::Frame& f : s.frames) session->AddFrame(f);
+  session->EndCapture();
+  absl::StatusOr<v1::GroundingResult> result = waiter.Await();
+  session->DetachSink();
+  session.reset();
+  if (!result.ok()) return result.status();
+
+  Trial trial;
+  trial.runtime_s = result->total_s();
+  const v1::PromptResult& answer = result->prompts(0);
+  bool answer_on_target = false;
+  if (answer.modes_size() > 0) {
+    const v1::Vec3& p = answer.modes(0).p_w();
+    answer_on_target = PointOnTarget(s.scenario->scene, prompt.target_labels,
+                                     Eigen::Vector3d(p.x(), p.y(), p.z()));
+  }
+  if (answer.grasp_indices_size() == 0) {
+    trial.score = ScoreTrial(s.scenario->scene, prompt.target_labels, {});
+    trial.detail = "the grasp stage found no grasp";
+    return trial;
+  }
+  const v1::Grasp& best = result->grasps(answer.grasp_indices(0));
+  if (best.relevancy() < kMinGraspRelevancy) {
+    trial.score = ScoreTrial(s.scenario->scene, prompt.target_labels, {});
+    trial.detail = absl::StrFormat("the best grasp's relevancy %.2f is below the agent's %.2f",
+                                   best.relevancy(), kMinGraspRelevancy);
+    return trial;
+  }
+  absl::StatusOr<RigidTransform> X_WG = RigidTransformFromProto(best.x_wg(), "grasp.X_WG");
+  if (!X_WG.ok()) return X_WG.status();
+  if (absl::Status st = Execute(checker, s.scenario->scene, prompt, *X_WG, best.width_m(),
+                                answer_on_target, &trial);
+      !st.ok()) {
+    return st;
+  }
+  trial.detail += absl::StrFormat(" (relevancy %.2f)", best.relevancy());
+  return trial;
+}
+
+// MLLM*: one trial per scan view, its answer unprojected and the nearest candidate executed.
+absl::StatusOr<std::vector<Trial>> RunSingleView(const PreparedScenario& s,
+                                                 const sim::Prompt& prompt,
+                                                 const sim::Oracle& oracle, const Config& config,
+                                                 sim::LiftChecker& checker) {
+  std::vector<Trial> trials;
+  PointCloud cloud = s.geometry;
+  grasp::GraspRequest request;
+  request.relevancy_channel = kSingleViewChannel;
+  request.workspace_W = s.scenario->scene.workspace_W();
+  request.table_height_m = request.workspace_W.min().z();
+  for (const PosedFrame& f : s.scan) request.viewpoints_W.push_back(f.pose.position_W());
+  grasp::GraspOptions options = config.grasp;
+  options.max_grasps = 0;  // every candidate: the nearest one is chosen below
+  for (size_t v = 0; v < s.scan.size(); ++v) {
+    Trial trial;
+    const Clock::time_point start = Clock::now();
+    const sim::OracleAnswer answer = oracle.Answer(prompt, s.truth[v]);
+    const std::optional<Eigen::Vector3d> p_W =
+        UnprojectSingleView({s.scan[v].camera, s.scan[v].pose, s.scan[v].depth, answer.points});
+    if (!p_W) {
+      // "Not in image", or no depth under the point: the answer gave the baseline nothing to
+      // grasp, a localization failure.
+      trial.score.failure = GraspFailure::kLocalization;
+      trial.detail = answer.points.empty() ? "the view's answer: not in image"
+                                           : "no depth under the view's answer";
+      trial.runtime_s = s.geometry_s + SecondsSince(start);
+      trials.push_back(trial);
+      continue;
+    }
+    std::vector<float>& rel = cloud.channels[kSingleViewChannel];
+    rel.resize(cloud.size());
+    for (size_t i = 0; i < cloud.size(); ++i) {
+      const double d2 = (cloud.points[i].cast<double>() - *p_W).squaredNorm();
+      rel[i] = static_cast<float>(std::exp(-d2 / (2 * kSingleViewSigmaM * kSingleViewSigmaM)));
+    }
+    absl::StatusOr<grasp::GraspResult> result = grasp::GenerateGrasps(cloud, request, options);
+    if (!result.ok()) return result.status();
+    std::vector<Eigen::Vector3d> centres;
+    for (const grasp::Grasp& g : result->grasps) centres.push_back(g.X_WG.translation());
+    const std::optional<size_t> nearest = NearestIndex(centres, *p_W);
+    trial.runtime_s = s.geometry_s + SecondsSince(start);
+    const bool on_target = PointOnTarget(s.scenario->scene, prompt.target_labels, *p_W);
+    if (!nearest) {
+      trial.score = ScoreTrial(s.scenario->scene, prompt.target_labels, {});
+      trial.detail = "no grasp: " + result->empty_reason;
+    } else {
+      const grasp::Grasp& g = result->grasps[*nearest];
+      if (absl::Status st =
+              Execute(checker, s.scenario->scene, prompt, g.X_WG, g.width_m, on_target, &trial);
+          !st.ok()) {
+        return st;
+      }
+    }
+    trials.push_back(trial);
+  }
+  return trials;
+}
+
+std::string Labels(const sim::SceneModel& scene, const std::vector<int>& labels) {
+  std::vector<std::string> names;
+  for (int label : labels) names.push_back(scene.LabelName(label));
+  return names.empty() ? "-" : absl::StrJoin(names, ",");
+}
+
+std::string Flags(const TrialScore& s) {
+  return absl::StrFormat("%c%c%c", s.object ? 'O' : '-', s.part ? 'P' : '-', s.lift ? 'L' : '-');
+}
+
+// Whether a prompt's targets can be lifted by a parallel gripper at all, by construction: see
+// LiftableByConstruction.
+bool PromptLiftable(const sim::SceneModel& scene, const sim::Prompt& prompt) {
+  for (int label : prompt.target_labels) {
+    if (LiftableByConstruction(scene, scene.PartOfLabel(label).object_index)) return true;
+  }
+  return false;
+}
+
+struct PresetResult {
+  Tally point2act, single_view;
+  nlohmann::json prompts = nlohmann::json::array();
+};
+
+absl::StatusOr<PresetResult> RunPreset(const std::vector<PreparedScenario>& prepared,
+                                       const Config& config) {
+  PresetResult out;
+  OraclePointing pointing;
+  std::unique_ptr<server::GraspPlanner> planner = server::MakeGeneratorGraspPlanner(config.grasp);
+  for (const PreparedScenario& s : prepared) {
+    const sim::SceneModel& scene = s.scenario->scene;
+    const sim::Oracle oracle(scene, config.oracle);
+    pointing.Use(&s, &oracle);
+    absl::StatusOr<sim::LiftChecker> checker = sim::LiftChecker::Create(scene);
+    if (!checker.ok()) return checker.status();
+    for (const sim::Prompt& prompt : s.scenario->prompts) {
+      const bool liftable = PromptLiftable(scene, prompt);
+      absl::StatusOr<Trial> fused = RunPoint2Act(s, prompt, &pointing, planner.get(), *checker);
+      if (!fused.ok()) return fused.status();
+      fused->liftable = liftable;
+      out.point2act.Add(*fused);
+      absl::StatusOr<std::vector<Trial>> single =
+          RunSingleView(s, prompt, oracle, config, *checker);
+      if (!single.ok()) return single.status();
+      Tally prompt_single;
+      for (Trial& t : *single) {
+        t.liftable = liftable;
+        out.single_view.Add(t);
+        prompt_single.Add(t);
+      }
+      nlohmann::json row = {{"scenario", s.scenario->name()},
+                            {"prompt", prompt.text},
+                            {"liftable", liftable},
+                            {"point2act_rgbd",
+                             {{"object", fused->score.object},
+                              {"part", fused->score.part},
+                              {"lift", fused->score.lift},
+                              {"failure", GraspFailureName(fused->score.failure)},
+                              {"touched", Labels(scene, fused->touched)},
+                              {"detail", fused->detail},
+                              {"runtime_s", fused->runtime_s}}},
+                            {"mllm_star", prompt_single.Json()}};
+      out.prompts.push_back(row);
+      if (config.verbose) {
+        std::string single_failures;
+        for (const auto& [name, n] : prompt_single.failures) {
+          single_failures += absl::StrFormat(" %s %d", name, n);
+        }
+        std::printf(
+            "  %-15s %-44.44s %s%s %-12s touched %-28.28s %s | MLLM* O%2d P%2d L%2d/%d%s\n",
+            s.scenario->name().c_str(), prompt.text.c_str(), Flags(fused->score).c_str(),
+            liftable ? " " : "*", std::string(GraspFailureName(fused->score.failure)).c_str(),
+            Labels(scene, fused->touched).c_str(), fused->detail.c_str(), prompt_single.object,
+            prompt_single.part, prompt_single.lift, prompt_single.trials, single_failures.c_str());
+      }
+    }
+  }
+  return out;
+}
+
+std::string FailureList(const Tally& t) {
+  std::vector<std::string> parts;
+  for (const auto& [name, n] : t.failures) parts.push_back(absl::StrFormat("%s %d", name, n));
+  return parts.empty() ? "-" : absl::StrJoin(parts, ", ");
+}
+
+}  // namespace
+
+int RunGraspSuccessBench(const std::vector<std::string>& args) {
+  ArgParser parser(
+      "p2a-bench grasp [options]",
+      "Object, Part and Lift success of the chosen grasp for every scenario prompt (10 views,\n"
+      "oracle MLLM), executed by the MuJoCo lift check, for Point2Act RGB-D (the server's\n"
+      "session pipeline in-process) and MLLM* (each view's answer unprojected, the nearest\n"
+      "grasp candidate). Point2Act RGB is not measured: its field (issue #8) has not landed.");
+  parser.AddOption("preset", "oracle preset: easy, default, hard, or all", "default");
+  parser.AddOption("scenario", "only this scenario of the library (default: all)", std::nullopt);
+  parser.AddOption("views", "scan views per scenario", "10");
+  parser.AddOption("seed", "oracle, depth-noise and grasp search seed", "0");
+  parser.AddFlag("verbose", "one line per prompt: its outcome, what the fingers touched, why");
+  parser.AddOption("json", "write the results to this JSON file", std::nullopt);
+  parser.AddOption("chart", "write a bar chart PNG of Object / Part / Lift", std::nullopt);
+  int code;
+  if (!parser.ParseOrExit(args, &code)) return code;
+  absl::StatusOr<int> views = parser.IntOption("views");
+  absl::StatusOr<int> seed = parser.IntOption("seed");
+  for (const absl::Status& st : {views.status(), seed.status()}) {
+    if (!st.ok()) return FailWith(st);
+  }
+  if (*views < 1) return FailWith(absl::InvalidArgumentError("--views must be >= 1"));
+  std::vector<std::string> presets = sim::OraclePresetNames();
+  if (*parser.option("preset") != "all") presets = {*parser.option("preset")};
+
+  absl::StatusOr<std::vector<sim::Scenario>> library = sim::LoadBuiltinLibrary();
+  if (!library.ok()) return FailWith(library.status());
+  const Clock::time_point start = Clock::now();
+  std::vector<PreparedScenario> prepared;
+  const std::optional<std::string> only = parser.option("scenario");
+  for (const sim::Scenario& scenario : *library) {
+    if (only && scenario.name() != *only) continue;
+    absl::StatusOr<PreparedScenario> p = Prepare(scenario, *views, static_cast<uint64_t>(*seed));
+    if (!p.ok()) return FailWith(p.status());
+    prepared.push_back(*std::move(p));
+  }
+  if (prepared.empty()) {
+    return FailWith(absl::InvalidArgumentError(
+        absl::StrFormat("--scenario: no scenario named '%s' (p2a-sim list shows them)", *only)));
+  }
+
+  Config base;
+  base.verbose = parser.flag("verbose");
+  base.grasp.seed = static_cast<uint64_t>(*seed);
+  nlohmann::json doc = {
+      {"benchmark", "grasp"},
+      {"views", *views},
+      {"seed", *seed},
+      {"machine", MachineDescription()},
+      {"point2act_rgb", nullptr},
+      {"note",
+       "Point2Act RGB is absent: its field (issue #8) has not landed. Runtime is the in-process "
+       "run from the first frame to the grasp with the oracle answering at once (no MLLM "
+       "latency); MLLM*'s includes fusing the scan's geometry."}};
+  std::vector<Series> bars = {{"Point2Act RGB-D (sim)", {}}, {"MLLM* (sim)", {}}};
+  std::printf("%-8s %-16s %7s %7s %7s %13s %8s %10s  failures\n", "preset", "method", "object",
+              "part", "lift", "lift liftable", "trials", "runtime");
+  for (const std::string& preset : presets) {
+    absl::StatusOr<sim::OracleOptions> oracle = sim::OraclePreset(preset);
+    if (!oracle.ok()) return FailWith(oracle.status());
+    Config config = base;
+    config.oracle = *oracle;
+    config.oracle.seed = static_cast<uint64_t>(*seed);
+    if (config.verbose)
+      std::printf("preset %s (* after the flags: not liftable by construction)\n", preset.c_str());
+    absl::StatusOr<PresetResult> result = RunPreset(prepared, config);
+    if (!result.ok()) return FailWith(result.status());
+    for (auto [key, name, tally] :
+         {std::tuple{"point2act_rgbd", "Point2Act RGB-D", &result->point2act},
+          std::tuple{"mllm_star", "MLLM*", &result->single_view}}) {
+      doc[key][preset] = tally->Json();
+      std::printf("%-8s %-16s %6.1f%% %6.1f%% %6.1f%% %12.1f%% %8d %8.3f s  %s\n", preset.c_str(),
+                  name, 100 * Tally::Share(tally->object, tally->trials),
+                  100 * Tally::Share(tally->part, tally->trials),
+                  100 * Tally::Share(tally->lift, tally->trials),
+                  100 * Tally::Share(tally->liftable_lift, tally->liftable_trials), tally->trials,
+                  tally->MedianRuntime(), FailureList(*tally).c_str());
+    }
+    std::printf("%-8s %-16s %s\n", preset.c_str(), "Point2Act RGB",
+                "not measured: the RGB field (issue #8) has not landed");
+    doc["prompts"][preset] = result->prompts;
+    if (preset == presets.front()) {
+      for (const Tally* t : {&result->point2act, &result->single_view}) {
+        bars[t == &result->point2act ? 0 : 1].values = {Tally::Share(t->object, t->trials),
+                                                        Tally::Share(t->part, t->trials),
+                                                        Tally::Share(t->lift, t->trials)};
+      }
+    }
+  }
+  const double seconds = SecondsSince(start);
+  doc["seconds"] = seconds;
+  doc["peak_rss_mib"] = PeakRssMib();
+  std::printf("%.1f s, peak memory %.0f MiB\n", seconds, PeakRssMib());
+  if (std::optional<std::string> chart = parser.option("chart")) {
+    // The paper's real-robot numbers beside ours, as its figure shows them.
+    bars.push_back({"Point2Act RGB-D (paper)", {0.96, 0.92, 0.69}});
+    bars.push_back({"MLLM* (paper)", {0.89, 0.68, 0.41}});
+    absl::Status st = WriteBarChart(
+        *chart,
+        absl::StrFormat("Grasp success, %s preset (sim) vs the paper's robot", presets.front()),
+        {"Object", "Part", "Lift"}, bars, 1.0, "success rate");
+    if (!st.ok()) return FailWith(st);
+  }
+  if (std::optional<std::string> json = parser.option("json")) {
+    if (absl::Status st = WriteText(*json, doc.dump(2) + "\n"); !st.ok()) return FailWith(st);
+  }
+  return 0;
+}
+
+}  // namespace p2a::bench
