@@ -42,11 +42,16 @@ struct GraspOptions {
   double table_clearance_m = 0.005;    // the hand's lowest point above the table plane
   double collision_margin_m = 0.0015;  // finger and palm boxes grow by this (down-sampling error)
   int num_seeds = 300;                 // uniform over the cloud above the table
-  int num_relevant_seeds = 200;        // among points with relevancy >= relevant_fraction * max
+  // Extra seeds among the points whose relevancy, averaged over relevancy_smoothing_m, is at
+  // least relevant_fraction of the highest such average.
+  int num_relevant_seeds = 200;
   double relevant_fraction = 0.5;
-  int num_rotations = 7;        // approaches about the local axis, over [-90, 90] degrees
-  int hand_axes = 2;            // 1: the curvature axis (GPD), 2: also that axis turned 90 degrees
-  double depth_step_m = 0.005;  // fingertip depths tried from the deepest up
+  double relevancy_smoothing_m = 0.01;
+  int num_rotations = 7;  // approaches about the local axis, over [-90, 90] degrees
+  int hand_axes = 2;      // 1: the curvature axis (GPD), 2: also that axis turned 90 degrees
+  // Also hands from straight above, closing horizontally along each hand axis's direction.
+  bool top_down_grasps = true;
+  double depth_step_m = 0.005;           // fingertip depths tried from the deepest up
   double min_fingertip_depth_m = 0.005;  // fingertips at least this far past the seed
   double pregrasp_distance_m = 0.08;     // approach corridor length, and the pre-grasp offset
   std::vector<double> friction_coefficients = {0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 1.0};
