@@ -122,6 +122,11 @@ absl::Status GraspOptions::Validate() const {
                           friction_coefficients[i]));
     }
   }
+  if (!(normal_uncertainty_rad >= 0 &&
+        normal_uncertainty_rad < std::atan(friction_coefficients.back()))) {
+    return bad("normal_uncertainty_rad", normal_uncertainty_rad,
+               "must be in [0, atan(friction_coefficients.back()))");
+  }
   if (!(clearance_scale_m > 0)) return bad("clearance_scale_m", clearance_scale_m, "must be > 0");
   if (!(nms_distance_m >= 0)) return bad("nms_distance_m", nms_distance_m, "must be >= 0");
   if (!(nms_angle_rad >= 0)) return bad("nms_angle_rad", nms_angle_rad, "must be >= 0");

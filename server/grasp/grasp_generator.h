@@ -55,6 +55,15 @@ struct GraspOptions {
   double min_fingertip_depth_m = 0.005;  // fingertips at least this far past the seed
   double pregrasp_distance_m = 0.08;     // approach corridor length, and the pre-grasp offset
   std::vector<double> friction_coefficients = {0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 1.0};
+  // The friction-cone test judges contacts by the cloud's estimated normals (PCL's plane fits
+  // over normal_radius_m on a noisy, down-sampled surface), which are off the true surface
+  // normals by a few degrees, most near edges and on thin parts. A contact passes a coefficient
+  // only if it lies this much inside that coefficient's cone: the half-angle atan(mu) is reduced
+  // by this, so that a grasp the generator accepts still holds, at the coefficient it records in
+  // friction_mu, by true normals up to this far from the estimates (without it, a grasp that its
+  // estimates put inside the 45-degree cone was 45.3 degrees off a true normal). 0 trusts the
+  // estimates exactly; below atan(friction_coefficients.back()), else no contact could pass.
+  double normal_uncertainty_rad = 5 * M_PI / 180;
   double clearance_scale_m = 0.01;  // clearance beyond this no longer raises the quality
   double nms_distance_m = 0.01;
   double nms_angle_rad = 30 * M_PI / 180;
@@ -76,7 +85,8 @@ struct RejectCounts {
   int64_t too_narrow = 0;
   int64_t table = 0;             // a finger or the palm below the table clearance
   int64_t palm_or_corridor = 0;  // points in the palm or its approach corridor
-  int64_t not_antipodal = 0;     // outside the friction cone at the highest coefficient
+  // Outside the friction cone at the highest coefficient, reduced by normal_uncertainty_rad.
+  int64_t not_antipodal = 0;
   int64_t unstable = 0;          // at a width maximum: turning narrows the object
 };
 

@@ -322,8 +322,10 @@ std::vector<Grasp> SearchSeed(const GraspCloud& cloud, int seed, const GraspRequ
           std::nth_element(angles.begin(), angles.begin() + q, angles.end());
           angle = std::max(angle, angles[std::min(q, angles.size() - 1)]);
         }
-        const std::optional<double> mu =
-            LowestFrictionForAngle(angle, options.friction_coefficients);
+        // The estimated normals may be off by normal_uncertainty_rad: the contacts must hold
+        // that much inside the cone, so that the recorded coefficient holds by the true normals.
+        const std::optional<double> mu = LowestFrictionForAngle(
+            angle + options.normal_uncertainty_rad, options.friction_coefficients);
         if (!mu) {
           ++rejects->not_antipodal;
           continue;
