@@ -35,29 +35,6 @@ void DrawSeeds(const std::vector<int>& pool, int count, std::mt19937_64* rng,
   }
 }
 
-// Each point's relevancy averaged over the points within options.relevancy_smoothing_m (all
-// zero without relevancy).
-std::vector<float> SmoothedRelevancy(const GraspCloud& cloud, const GraspOptions& options) {
-  std::vector<float> out(cloud.size(), 0.f);
-  if (cloud.max_relevancy() <= 0) return out;
-  const int threads = options.threads > 0
-                          ? options.threads
-                          : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
-#pragma omp parallel num_threads(threads)
-  {
-    std::vector<int> near;
-#pragma omp for schedule(static)
-    for (size_t i = 0; i < cloud.size(); ++i) {
-      cloud.RadiusSearch(cloud.points()[i], static_cast<float>(options.relevancy_smoothing_m),
-                         &near);
-      double sum = 0;
-      for (int j : near) sum += cloud.relevancy()[j];
-      out[i] = near.empty() ? cloud.relevancy()[i] : static_cast<float>(sum / near.size());
-    }
-  }
-  return out;
-}
-
 std::string RejectSummary(const GraspStats& s) {
   const RejectCounts& r = s.rejects;
   return absl::StrFormat(
@@ -95,9 +72,6 @@ absl::Status GraspOptions::Validate() const {
   if (num_seeds + num_relevant_seeds == 0) {
     return bad("num_seeds", num_seeds, "plus num_relevant_seeds must be > 0");
   }
-  if (!(relevancy_smoothing_m >= 0)) {
-    return bad("relevancy_smoothing_m", relevancy_smoothing_m, "must be >= 0");
-  }
   if (!(relevant_fraction > 0 && relevant_fraction <= 1)) {
     return bad("relevant_fraction", relevant_fraction, "must be in (0, 1]");
   }
@@ -121,11 +95,6 @@ absl::Status GraspOptions::Validate() const {
           absl::StrFormat("options.friction_coefficients[%d] must be > 0 and ascending, got %g", i,
                           friction_coefficients[i]));
     }
-  }
-  if (!(normal_uncertainty_rad >= 0 &&
-        normal_uncertainty_rad < std::atan(friction_coefficients.back()))) {
-    return bad("normal_uncertainty_rad", normal_uncertainty_rad,
-               "must be in [0, atan(friction_coefficients.back()))");
   }
   if (!(clearance_scale_m > 0)) return bad("clearance_scale_m", clearance_scale_m, "must be > 0");
   if (!(nms_distance_m >= 0)) return bad("nms_distance_m", nms_distance_m, "must be >= 0");
@@ -159,18 +128,15 @@ absl::StatusOr<GraspResult> GenerateGrasps(const PointCloud& cloud_W, const Gras
   }
 
   // Seeds: uniform over the cloud, then extra ones in the relevant region so that the part the
-  // prompt names is never short of candidates. The region is judged on relevancy averaged over a
-  // small ball: a fused field's relevancy is spiky on thin parts (a voxel seen by one view at its
-  // mask's peak), and a region relative to one spike is that one point.
+  // prompt names is never short of candidates.
   start = std::chrono::steady_clock::now();
   std::mt19937_64 rng(options.seed);
   std::vector<char> taken(cloud->size(), 0);
   std::vector<int> all(cloud->size()), relevant;
-  const std::vector<float> region = SmoothedRelevancy(*cloud, options);
-  const float region_max = region.empty() ? 0.f : *std::max_element(region.begin(), region.end());
   for (size_t i = 0; i < all.size(); ++i) {
     all[i] = static_cast<int>(i);
-    if (region_max > 0 && region[i] >= options.relevant_fraction * region_max) {
+    if (cloud->max_relevancy() > 0 &&
+        cloud->relevancy()[i] >= options.relevant_fraction * cloud->max_relevancy()) {
       relevant.push_back(static_cast<int>(i));
     }
   }

@@ -126,37 +126,12 @@ std::vector<Grasp> SearchSeed(const GraspCloud& cloud, int seed, const GraspRequ
   std::vector<int> near;
   cloud.RadiusSearch(s, static_cast<float>(std::sqrt(L * L + y_ext * y_ext + half_h * half_h) + m),
                      &near);
-  // The hand frames to search: GPD's local frame (and, with two hand axes, the same turned a
-  // quarter about the normal: the fingers then close along the curvature axis, which on a flat
-  // patch is no better a guess than across it), each turned about its axis over [-90, 90]
-  // degrees. Then, with top_down_grasps, the same closing directions made horizontal under a
-  // vertical approach: a noisy normal tilts the local frame's closing direction, and with the
-  // fingers open 10 cm apart a tilt of 10 degrees lowers the outer one by almost a centimetre,
-  // so no tilted hand reaches an object that lies low on the table, which one from straight
-  // above does.
-  struct HandFrame {
-    LocalFrame frame;
-    bool rotate = true;  // false: only the frame itself (theta = 0)
-  };
-  std::vector<HandFrame> frames;
-  for (int hand_axis = 0; hand_axis < options.hand_axes; ++hand_axis) {
-    frames.push_back(
-        {hand_axis == 0 ? local : LocalFrame{local.normal, local.binormal, -local.axis}, true});
-  }
-  if (options.top_down_grasps) {
-    const Eigen::Vector3f up = Eigen::Vector3f::UnitZ();
-    for (int hand_axis = 0; hand_axis < options.hand_axes; ++hand_axis) {
-      Eigen::Vector3f axis = hand_axis == 0 ? local.axis : local.binormal;
-      axis.z() = 0;
-      // A nearly vertical axis has no horizontal direction to keep.
-      if (axis.norm() < 0.3f) continue;
-      axis.normalize();
-      frames.push_back({LocalFrame{up, axis, up.cross(axis)}, false});
-    }
-  }
   std::vector<Grasp> found;
-  for (const HandFrame& hand_frame : frames) {
-    const LocalFrame& frame = hand_frame.frame;
+  for (int hand_axis = 0; hand_axis < options.hand_axes; ++hand_axis) {
+    // The second hand axis turns the frame a quarter about the normal: the fingers then close
+    // along the curvature axis, which on a flat patch is no better a guess than across it.
+    const LocalFrame frame =
+        hand_axis == 0 ? local : LocalFrame{local.normal, local.binormal, -local.axis};
     std::vector<BandPoint> band;
     for (int i : near) {
       const Eigen::Vector3f q = cloud.points()[i] - s;
@@ -164,7 +139,7 @@ std::vector<Grasp> SearchSeed(const GraspCloud& cloud, int seed, const GraspRequ
       band.push_back({-q.dot(frame.normal), q.dot(frame.binormal), q.dot(frame.axis), i});
     }
 
-    const int rotations = hand_frame.rotate ? options.num_rotations : 1;
+    const int rotations = options.num_rotations;
     for (int k = 0; k < rotations; ++k) {
       const double theta = rotations == 1 ? 0 : -M_PI / 2 + M_PI * k / (rotations - 1);
       const double c = std::cos(theta), sn = std::sin(theta);
@@ -322,10 +297,8 @@ std::vector<Grasp> SearchSeed(const GraspCloud& cloud, int seed, const GraspRequ
           std::nth_element(angles.begin(), angles.begin() + q, angles.end());
           angle = std::max(angle, angles[std::min(q, angles.size() - 1)]);
         }
-        // The estimated normals may be off by normal_uncertainty_rad: the contacts must hold
-        // that much inside the cone, so that the recorded coefficient holds by the true normals.
-        const std::optional<double> mu = LowestFrictionForAngle(
-            angle + options.normal_uncertainty_rad, options.friction_coefficients);
+        const std::optional<double> mu =
+            LowestFrictionForAngle(angle, options.friction_coefficients);
         if (!mu) {
           ++rejects->not_antipodal;
           continue;
