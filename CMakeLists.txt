@@ -60,6 +60,7 @@ endif()
 # Components, lowest first. The kernels (CUDA + standard library) build in every configuration.
 add_subdirectory(common/kernels)
 add_subdirectory(server/field/tsdf)
+add_subdirectory(server/field/nerf)
 if(NOT P2A_KERNELS_ONLY)
   add_subdirectory(common)
   add_subdirectory(server/field)

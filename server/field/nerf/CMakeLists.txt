@@ -1,0 +1,6 @@
+add_library(p2a_nerf nerf_setup.cc nerf_cpu.cc)
+target_link_libraries(p2a_nerf PUBLIC p2a_kernels)
+p2a_test(nerf_kernels_test SOURCES nerf_gradient_test.cc LIBS p2a_nerf)
+if(NOT P2A_KERNELS_ONLY)
+  p2a_test(nerf_lego_test SOURCES nerf_lego_test.cc LIBS p2a_nerf p2a_common p2a_test_support opencv_imgproc)
+endif()

@@ -1,0 +1,422 @@
+// CPU backend of NerfTrainer, the reference: the stages of nerf_kernels.h looped over rays and
+// samples by a few threads. Weight gradients are summed in per-thread buffers; the hash tables'
+// gradients by atomic adds (threads rarely meet on an entry).
+#include <algorithm>
+#include <atomic>
+#include <cstring>
+#include <thread>
+
+#include "server/field/nerf/nerf_trainer.h"
+
+namespace p2a::nerf {
+namespace {
+
+// fn(thread, begin, end) over [0, n) in contiguous chunks, one per thread.
+template <class Fn>
+void ParallelFor(int threads, int64_t n, Fn fn) {
+  threads = static_cast<int>(std::max<int64_t>(1, std::min<int64_t>(threads, n / 64 + 1)));
+  if (threads == 1) {
+    fn(0, int64_t{0}, n);
+    return;
+  }
+  std::vector<std::thread> pool;
+  for (int t = 0; t < threads; ++t) {
+    pool.emplace_back([&, t] { fn(t, n * t / threads, n * (t + 1) / threads); });
+  }
+  for (std::thread& t : pool) t.join();
+}
+
+struct HostView {
+  CameraIntrinsics camera;
+  Pose34f X_WC;
+  std::vector<uint8_t> rgb, masks;
+  std::vector<int32_t> positives;
+  uint32_t mask_valid = 0;
+};
+
+template <class D>
+class CpuNerf final : public NerfTrainer {
+  using L = Layout<D>;
+
+ public:
+  CpuNerf(const NerfConfig& config, NerfSetup setup) : NerfTrainer(config), s_(std::move(setup)) {
+    sizes_ = s_.sizes;
+    params_ = s_.initial_params;
+    m_.assign(params_.size(), 0.f);
+    v_.assign(params_.size(), 0.f);
+    const int cells = s_.march.occ_res * s_.march.occ_res * s_.march.occ_res;
+    occupancy_.assign(cells, 1);
+    ema_.assign(cells, 0.f);
+    threads_ = config.threads > 0
+                   ? config.threads
+                   : std::clamp(static_cast<int>(std::thread::hardware_concurrency()), 1, 64);
+  }
+
+  int AddView(const CameraIntrinsics& camera, const Pose34f& X_WC, const uint8_t* rgb) override {
+    if (camera.width <= 0 || camera.height <= 0 || rgb == nullptr) return -1;
+    auto view = std::make_unique<HostView>();
+    view->camera = camera;
+    view->X_WC = X_WC;
+    view->rgb.assign(rgb, rgb + 3 * static_cast<size_t>(camera.width) * camera.height);
+    views_.push_back(std::move(view));
+    RebuildDescs();
+    return views() - 1;
+  }
+
+  bool SetMask(int view, int channel, const uint8_t* mask) override {
+    if (view < 0 || view >= views() || channel < 0 || channel >= kRelChannels || !mask) {
+      return false;
+    }
+    HostView& v = *views_[view];
+    const size_t pixels = static_cast<size_t>(v.camera.width) * v.camera.height;
+    if (v.masks.empty()) v.masks.assign(kRelChannels * pixels, 0);
+    std::memcpy(v.masks.data() + channel * pixels, mask, pixels);
+    v.mask_valid |= 1u << channel;
+    v.positives.clear();
+    for (size_t i = 0; i < pixels; ++i) {
+      for (int c = 0; c < kRelChannels; ++c) {
+        if ((v.mask_valid >> c & 1u) && v.masks[c * pixels + i] >= kPositiveMask) {
+          v.positives.push_back(static_cast<int32_t>(i));
+          break;
+        }
+      }
+    }
+    RebuildDescs();
+    return true;
+  }
+
+  bool Gradients(const StepOptions& options, uint32_t iteration, std::vector<float>* grads,
+                 StepStats* stats) override {
+    if (views_.empty() || options.rays < 1) return false;
+    grads->assign(params_.size(), 0.f);
+    ComputeGradients(options, iteration, grads->data(), stats);
+    return true;
+  }
+
+  bool Step(const StepOptions& options, StepStats* stats) override {
+    if (views_.empty() || options.rays < 1) return false;
+    grads_.resize(params_.size());
+    std::fill(grads_.begin(), grads_.end(), 0.f);
+    ComputeGradients(options, static_cast<uint32_t>(iteration_), grads_.data(), stats);
+    if (options.geometry) Adam(0, sizes_.geometry(), config_.lr, ++geometry_steps_);
+    if (options.relevancy) {
+      Adam(sizes_.geometry(), sizes_.total(), config_.rel_lr, ++relevancy_steps_);
+    }
+    ++iteration_;
+    if (options.geometry && iteration_ >= config_.occ_warmup &&
+        iteration_ % config_.occ_interval == 0) {
+      UpdateOccupancy();
+    }
+    return true;
+  }
+
+  bool Render(const RenderRequest& request, RenderResult* out) override {
+    const int stride = std::max(1, request.stride);
+    out->width = (request.camera.width + stride - 1) / stride;
+    out->height = (request.camera.height + stride - 1) / stride;
+    const int n = out->width * out->height;
+    out->rgb.assign(3 * n, 0.f);
+    out->depth_z.assign(n, 0.f);
+    out->opacity.assign(n, 0.f);
+    out->relevancy.assign(kRelChannels * n, 0.f);
+    std::vector<RayDesc> rays(n);
+    for (int i = 0; i < n; ++i) {
+      PixelRay(request.camera, request.X_WC, static_cast<float>(i % out->width * stride),
+               static_cast<float>(i / out->width * stride), &rays[i]);
+      rays[i].count = MarchRay(s_.march, occupancy_.data(), rays[i].o, rays[i].d, 0.5f,
+                               [](int, float) {});
+    }
+    // Chunks of rays whose samples fit the batch budget.
+    for (int begin = 0; begin < n;) {
+      int64_t total = 0;
+      int end = begin;
+      while (end < n && (end == begin || total + rays[end].count <= config_.max_samples_per_batch)) {
+        rays[end].first = static_cast<int>(total);
+        total += rays[end++].count;
+      }
+      RunForward(rays.data() + begin, end - begin, total, 0.5f, 0, true);
+      const Records r = records();
+      for (int i = begin; i < end; ++i) {
+        RayResult res;
+        CompositeRay<D>(r, rays[i], s_.march.dt, config_.background, 0.f, 0.f, &res);
+        for (int k = 0; k < 3; ++k) out->rgb[3 * i + k] = res.rgb[k];
+        out->opacity[i] = res.opacity;
+        out->depth_z[i] = res.opacity > 0.f ? res.t * rays[i].z_per_t : 0.f;
+        for (int c = 0; c < kRelChannels; ++c) out->relevancy[kRelChannels * i + c] = res.rel[c];
+      }
+      begin = end;
+    }
+    return true;
+  }
+
+  bool QueryRelevancy(const std::vector<Vec3f>& points, std::vector<float>* out) override {
+    out->assign(points.size() * kRelChannels, 0.f);
+    const float* table = params_.data() + sizes_.geometry();
+    const float* w = table + sizes_.rel_grid;
+    ParallelFor(threads_, static_cast<int64_t>(points.size()), [&](int, int64_t b, int64_t e) {
+      float enc[D::kRelEnc], h[D::kRelHidden];
+      for (int64_t i = b; i < e; ++i) {
+        RelevancyAt<D>(s_.rel_grid, table, w, points[i], enc, h, out->data() + i * kRelChannels);
+      }
+    });
+    return true;
+  }
+
+  bool QueryDensity(const std::vector<Vec3f>& points, std::vector<float>* out) override {
+    out->assign(points.size(), 0.f);
+    ParallelFor(threads_, static_cast<int64_t>(points.size()), [&](int, int64_t b, int64_t e) {
+      for (int64_t i = b; i < e; ++i) {
+        (*out)[i] = DensityAt<D>(s_.grid, params_.data(), params_.data() + sizes_.grid, points[i]);
+      }
+    });
+    return true;
+  }
+
+  bool GetParams(std::vector<float>* params) override {
+    *params = params_;
+    return true;
+  }
+  bool SetParams(const std::vector<float>& params) override {
+    if (params.size() != params_.size()) return false;
+    params_ = params;
+    return true;
+  }
+  bool FillOccupancy() override {
+    std::fill(occupancy_.begin(), occupancy_.end(), 1);
+    return true;
+  }
+  bool UpdateOccupancy() override {
+    const uint32_t round = static_cast<uint32_t>(occ_rounds_++);
+    const MarchSpec& m = s_.march;
+    ParallelFor(threads_, static_cast<int64_t>(occupancy_.size()), [&](int, int64_t b, int64_t e) {
+      for (int64_t c = b; c < e; ++c) {
+        const Vec3f p = OccupancyCellPoint(m, static_cast<int>(c), config_.seed, round);
+        const float sigma =
+            DensityAt<D>(s_.grid, params_.data(), params_.data() + sizes_.grid, p);
+        UpdateOccupancyCell(sigma, config_.occ_decay, config_.occ_threshold, m.dt, &ema_[c],
+                            &occupancy_[c]);
+      }
+    });
+    return true;
+  }
+  double OccupiedFraction() override {
+    int64_t n = 0;
+    for (uint8_t o : occupancy_) n += o;
+    return static_cast<double>(n) / occupancy_.size();
+  }
+  int views() const override { return static_cast<int>(views_.size()); }
+
+ private:
+  Records records() { return {records_.data(), L::kSize, 1}; }
+
+  void RebuildDescs() {
+    descs_.clear();
+    for (const auto& v : views_) {
+      ViewDesc d;
+      d.camera = v->camera;
+      d.X_WC = v->X_WC;
+      d.rgb = v->rgb.data();
+      d.masks = v->masks.empty() ? nullptr : v->masks.data();
+      d.mask_valid = v->mask_valid;
+      d.positives = v->positives.data();
+      d.positive_count = static_cast<int>(v->positives.size());
+      descs_.push_back(d);
+    }
+  }
+
+  // Samples of rays[0, n) (their first and count set, total samples) through the networks.
+  void RunForward(RayDesc* rays, int n, int64_t total, float jitter_or_negative,
+                  uint32_t iteration, bool relevancy) {
+    records_.resize(static_cast<size_t>(total) * L::kSize);
+    sample_ray_.resize(total);
+    const Records r = records();
+    const bool fixed_jitter = jitter_or_negative >= 0.f;
+    ParallelFor(threads_, n, [&](int, int64_t b, int64_t e) {
+      for (int64_t i = b; i < e; ++i) {
+        RayDesc& ray = rays[i];
+        if (ray.count == 0) continue;
+        const float jitter =
+            fixed_jitter ? jitter_or_negative
+                         : UnitFloat(Hash3(config_.seed ^ 0x2545f491u, iteration,
+                                           static_cast<uint32_t>(i)));
+        MarchRay(s_.march, occupancy_.data(), ray.o, ray.d, jitter, [&](int k, float t) {
+          if (k < ray.count) {
+            r.at(ray.first + k, L::kT) = t;
+            sample_ray_[ray.first + k] = static_cast<int32_t>(i);
+          }
+        });
+      }
+    });
+    const float* table = params_.data();
+    const float* w = table + sizes_.grid;
+    const float* rel_table = params_.data() + sizes_.geometry();
+    const float* rel_w = rel_table + sizes_.rel_grid;
+    ParallelFor(threads_, total, [&](int, int64_t b, int64_t e) {
+      for (int64_t s = b; s < e; ++s) {
+        const RayDesc& ray = rays[sample_ray_[s]];
+        const Vec3f p = ray.o + r.at(s, L::kT) * ray.d;
+        GeometryForward<D>(s_.grid, table, w, p, ray.d, r, s);
+        if (relevancy) {
+          RelevancyForward<D>(s_.rel_grid, rel_table, rel_w, p, r, s);
+        } else {
+          for (int c = 0; c < kRelChannels; ++c) r.at(s, L::kRel + c) = 0.f;
+        }
+      }
+    });
+  }
+
+  void ComputeGradients(const StepOptions& options, uint32_t iteration, float* grads,
+                        StepStats* stats) {
+    const int n = options.rays;
+    rays_.assign(n, RayDesc{});
+    const bool masks = options.relevancy;
+    ParallelFor(threads_, n, [&](int, int64_t b, int64_t e) {
+      for (int64_t i = b; i < e; ++i) {
+        RayDesc& ray = rays_[i];
+        MakeTrainingRay(descs_.data(), views(), config_.seed, iteration, static_cast<uint32_t>(i),
+                        masks, config_.rel_positive_fraction, &ray);
+        const float jitter =
+            UnitFloat(Hash3(config_.seed ^ 0x2545f491u, iteration, static_cast<uint32_t>(i)));
+        ray.count = MarchRay(s_.march, occupancy_.data(), ray.o, ray.d, jitter, [](int, float) {});
+      }
+    });
+    // Offsets; rays past the batch budget are dropped whole (a cut ray would see through).
+    int64_t total = 0;
+    int kept = 0;
+    std::vector<uint8_t> dropped(n, 0);
+    for (int i = 0; i < n; ++i) {
+      if (total + rays_[i].count > config_.max_samples_per_batch) {
+        rays_[i].count = 0;
+        dropped[i] = 1;
+        continue;
+      }
+      rays_[i].first = static_cast<int>(total);
+      total += rays_[i].count;
+      ++kept;
+    }
+    RunForward(rays_.data(), n, total, -1.f, iteration, options.relevancy);
+    const Records r = records();
+    const float scale = kept > 0 ? 1.f / kept : 0.f;
+    const float rgb_scale = options.geometry ? scale : 0.f;
+    const float rel_scale = options.relevancy ? scale * config_.rel_loss_weight : 0.f;
+    std::vector<double> loss_rgb(threads_, 0.0), loss_rel(threads_, 0.0);
+    std::vector<int> with_samples(threads_, 0);
+    ParallelFor(threads_, n, [&](int t, int64_t b, int64_t e) {
+      for (int64_t i = b; i < e; ++i) {
+        if (dropped[i]) continue;
+        RayResult res;
+        RayDesc& ray = rays_[i];
+        CompositeRay<D>(r, ray, s_.march.dt, config_.background, rgb_scale, rel_scale, &res);
+        with_samples[t] += ray.count > 0;
+        for (int k = 0; k < 3; ++k) {
+          loss_rgb[t] += (res.rgb[k] - ray.target[k]) * (res.rgb[k] - ray.target[k]);
+        }
+        for (int c = 0; c < kRelChannels; ++c) {
+          if (ray.mask_valid >> c & 1u) {
+            loss_rel[t] += (res.rel[c] - ray.mask[c]) * (res.rel[c] - ray.mask[c]);
+          }
+        }
+      }
+    });
+    // Backward, with each thread's MLP weight gradients in its own buffer.
+    const int64_t mlp = sizes_.geometry_mlp, rel_mlp = sizes_.rel_mlp;
+    std::vector<std::vector<float>> dw(threads_, std::vector<float>(mlp + rel_mlp, 0.f));
+    const float* w = params_.data() + sizes_.grid;
+    const float* rel_w = params_.data() + sizes_.geometry() + sizes_.rel_grid;
+    float* grid_grad = grads;
+    float* rel_grid_grad = grads + sizes_.geometry();
+    const bool atomic = threads_ > 1;
+    auto adder = [atomic](float* base) {
+      return [base, atomic](int64_t offset, float value) {
+        if (atomic) {
+          std::atomic_ref<float>(base[offset]).fetch_add(value, std::memory_order_relaxed);
+        } else {
+          base[offset] += value;
+        }
+      };
+    };
+    ParallelFor(threads_, total, [&](int t, int64_t b, int64_t e) {
+      float* tw = dw[t].data();
+      for (int64_t s = b; s < e; ++s) {
+        const RayDesc& ray = rays_[sample_ray_[s]];
+        const Vec3f p = ray.o + r.at(s, L::kT) * ray.d;
+        if (options.geometry) {
+          GeometryBackward<D>(s_.grid, w, p, r, s, adder(grid_grad));
+          for (int l = 0; l < 5; ++l) AccumulateLayerGrad(Layers<D>::kLayers[l], r, s, tw);
+        }
+        if (options.relevancy) {
+          RelevancyBackward<D>(s_.rel_grid, rel_w, p, r, s, adder(rel_grid_grad));
+          for (int l = 5; l < 7; ++l) AccumulateLayerGrad(Layers<D>::kLayers[l], r, s, tw + mlp);
+        }
+      }
+    });
+    float* mlp_grad = grads + sizes_.grid;
+    float* rel_mlp_grad = grads + sizes_.geometry() + sizes_.rel_grid;
+    for (const std::vector<float>& part : dw) {
+      for (int64_t i = 0; i < mlp; ++i) mlp_grad[i] += part[i];
+      for (int64_t i = 0; i < rel_mlp; ++i) rel_mlp_grad[i] += part[mlp + i];
+    }
+    if (stats != nullptr) {
+      double lr = 0, ll = 0;
+      int ws = 0;
+      for (int t = 0; t < threads_; ++t) {
+        lr += loss_rgb[t];
+        ll += loss_rel[t];
+        ws += with_samples[t];
+      }
+      stats->loss_rgb = lr * scale;
+      stats->loss_rel = ll * scale;
+      stats->samples = total;
+      stats->rays_with_samples = ws;
+    }
+  }
+
+  void Adam(int64_t begin, int64_t end, float lr, int step) {
+    AdamSpec a;
+    a.lr = lr;
+    a.beta1 = config_.beta1;
+    a.beta2 = config_.beta2;
+    a.eps = config_.eps;
+    a.bias1 = 1.f - std::pow(a.beta1, static_cast<float>(step));
+    a.bias2 = 1.f - std::pow(a.beta2, static_cast<float>(step));
+    ParallelFor(threads_, end - begin, [&](int, int64_t b, int64_t e) {
+      for (int64_t i = begin + b; i < begin + e; ++i) {
+        AdamUpdate(a, grads_[i], &params_[i], &m_[i], &v_[i]);
+      }
+    });
+  }
+
+  NerfSetup s_;
+  int threads_ = 1;
+  std::vector<float> params_, grads_, m_, v_;
+  std::vector<std::unique_ptr<HostView>> views_;
+  std::vector<ViewDesc> descs_;
+  std::vector<uint8_t> occupancy_;
+  std::vector<float> ema_;
+  std::vector<RayDesc> rays_;
+  std::vector<float> records_;
+  std::vector<int32_t> sample_ray_;
+  int geometry_steps_ = 0, relevancy_steps_ = 0, occ_rounds_ = 0;
+};
+
+}  // namespace
+
+std::unique_ptr<NerfTrainer> MakeCpuNerfTrainer(const NerfConfig& config) {
+  NerfSetup setup;
+  if (!BuildNerfSetup(config, &setup)) return nullptr;
+  switch (config.model) {
+    case ModelSize::kFull:
+      return std::make_unique<CpuNerf<FullDims>>(config, std::move(setup));
+    case ModelSize::kSmall:
+      return std::make_unique<CpuNerf<SmallDims>>(config, std::move(setup));
+    case ModelSize::kTiny:
+      return std::make_unique<CpuNerf<TinyDims>>(config, std::move(setup));
+  }
+  return nullptr;
+}
+
+#if !defined(P2A_WITH_CUDA)
+std::unique_ptr<NerfTrainer> MakeCudaNerfTrainer(const NerfConfig&) { return nullptr; }
+#endif
+
+}  // namespace p2a::nerf

@@ -1,0 +1,96 @@
+// The RGB field on data nobody here made: the NeRF Blender lego's 10 training views, downscaled to
+// 100x100. Training-view PSNR over 25 dB shows that rendering and gradients are right.
+#include <gtest/gtest.h>
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <opencv2/imgproc.hpp>
+
+#include "common/io/dataset.h"
+#include "common/testing/test_data.h"
+#include "server/field/nerf/nerf_trainer.h"
+
+namespace p2a::nerf {
+namespace {
+
+struct SmallView {
+  CameraIntrinsics camera;
+  Pose34f X_WC;
+  std::vector<uint8_t> rgb;
+};
+
+std::vector<SmallView> LoadLego(const std::filesystem::path& dir, int size) {
+  DatasetOpenOptions open;
+  open.skip_missing_frames = true;  // the subset holds 10 of the 100 training frames
+  absl::StatusOr<Dataset> data = Dataset::Open(dir, open);
+  EXPECT_TRUE(data.ok()) << data.status();
+  std::vector<SmallView> views;
+  if (!data.ok()) return views;
+  for (size_t i = 0; i < data->size(); ++i) {
+    absl::StatusOr<PosedFrame> frame = data->Load(i);
+    EXPECT_TRUE(frame.ok()) << frame.status();
+    if (!frame.ok()) continue;
+    cv::Mat small, rgb;
+    cv::resize(frame->color, small, cv::Size(size, size), 0, 0, cv::INTER_AREA);
+    cv::cvtColor(small, rgb, cv::COLOR_BGR2RGB);
+    SmallView v;
+    v.camera = frame->camera.Rescaled(size, size)->intrinsics();
+    v.X_WC = frame->pose.X_WC().ToKernel();
+    v.rgb.assign(rgb.data, rgb.data + rgb.total() * 3);
+    views.push_back(std::move(v));
+  }
+  return views;
+}
+
+double Psnr(const RenderResult& r, const std::vector<uint8_t>& truth) {
+  double se = 0;
+  for (size_t i = 0; i < r.rgb.size(); ++i) {
+    const double e = std::clamp(r.rgb[i], 0.f, 1.f) - truth[i] / 255.0;
+    se += e * e;
+  }
+  return -10 * std::log10(se / r.rgb.size());
+}
+
+TEST(NerfLegoTest, TrainingViewPsnrPasses25Db) {
+  P2A_REQUIRE_DATA(dir, "nerf_synthetic_lego_subset");
+  const std::vector<SmallView> views = LoadLego(dir, 100);
+  ASSERT_EQ(views.size(), 10u);
+  NerfConfig c;
+  c.model = ModelSize::kSmall;
+  c.box = {{-1.5f, -1.5f, -1.5f}, {1.5f, 1.5f, 1.5f}};
+  c.log2_table = 16;
+  c.finest_cell_m = 3.f / 256;
+  c.rel_log2_table = 10;
+  c.rel_finest_cell_m = 0.5f;
+  c.steps_per_diagonal = 256;
+  c.near_m = 2.f;
+  for (float& b : c.background) b = 1.f;
+  c.occ_res = 32;
+  c.occ_interval = 8;
+  std::unique_ptr<NerfTrainer> t = MakeCpuNerfTrainer(c);
+  ASSERT_NE(t, nullptr);
+  for (const SmallView& v : views) ASSERT_GE(t->AddView(v.camera, v.X_WC, v.rgb.data()), 0);
+  const auto start = std::chrono::steady_clock::now();
+  StepOptions options;
+  options.rays = 512;
+  StepStats stats;
+  const int iterations = 200;
+  for (int i = 0; i < iterations; ++i) ASSERT_TRUE(t->Step(options, &stats));
+  const double train_s =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  double psnr = 0;
+  for (const SmallView& v : views) {
+    RenderResult r;
+    ASSERT_TRUE(t->Render({v.camera, v.X_WC, 1}, &r));
+    psnr += Psnr(r, v.rgb) / views.size();
+  }
+  std::printf("lego 100x100: %d iterations in %.1f s (last batch %lld samples, occupied %.1f%%), "
+              "training-view PSNR %.2f dB\n",
+              iterations, train_s, static_cast<long long>(stats.samples),
+              100 * t->OccupiedFraction(), psnr);
+  EXPECT_GT(psnr, 25.0);
+}
+
+}  // namespace
+}  // namespace p2a::nerf

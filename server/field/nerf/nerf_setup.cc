@@ -1,0 +1,105 @@
+// What the CPU and CUDA backends share on the host: grids, marching and the initial parameters.
+#include <algorithm>
+#include <cmath>
+
+#include "server/field/nerf/nerf_trainer.h"
+
+namespace p2a::nerf {
+namespace {
+
+template <class D>
+void Sizes(const NerfSetup& s, ParamSizes* sizes) {
+  sizes->grid = s.grid.params();
+  sizes->geometry_mlp = Weights<D>::kGeometrySize;
+  sizes->rel_grid = s.rel_grid.params();
+  sizes->rel_mlp = Weights<D>::kRelevancySize;
+}
+
+// Levels from base_res to the finest resolution with a constant growth factor, over a cube of the
+// box's longest side (cells stay cubic whatever the box's shape).
+bool MakeGrid(const Box& box, int levels, int log2_table, float base_res, float finest_cell_m,
+              GridSpec* g) {
+  const float side = std::max({box.hi.x - box.lo.x, box.hi.y - box.lo.y, box.hi.z - box.lo.z});
+  if (!(finest_cell_m > 0.f) || log2_table < 4 || log2_table > 24 || !(base_res >= 1.f)) {
+    return false;
+  }
+  const float finest = std::max(base_res, side / finest_cell_m);
+  const float growth = levels > 1 ? std::pow(finest / base_res, 1.f / (levels - 1)) : 1.f;
+  g->levels = levels;
+  g->log2_table = log2_table;
+  for (int l = 0; l < levels; ++l) {
+    g->res[l] = std::max(1, static_cast<int>(std::floor(base_res * std::pow(growth, l))));
+  }
+  g->lo = box.lo;
+  g->inv_size = {1.f / side, 1.f / side, 1.f / side};
+  return true;
+}
+
+// Uniform in [-a, a], a function of (seed, block, index) only.
+float Uniform(uint32_t seed, uint32_t block, uint32_t index, float a) {
+  return a * (2.f * UnitFloat(Hash3(seed, block, index)) - 1.f);
+}
+
+template <class D>
+void InitMlp(uint32_t seed, uint32_t block, const LayerDesc* layers, int first, int last,
+             float* w) {
+  for (int l = first; l < last; ++l) {
+    const LayerDesc& layer = layers[l];
+    const float a = std::sqrt(6.f / (layer.in + layer.out));  // Glorot
+    for (int i = 0; i < layer.out * layer.in; ++i) {
+      w[layer.weight_offset + i] = Uniform(seed, block + l, i, a);
+    }
+  }
+}
+
+template <class D>
+bool Build(const NerfConfig& c, NerfSetup* s) {
+  if (!MakeGrid(c.box, D::kLevels, c.log2_table, c.base_res, c.finest_cell_m, &s->grid)) {
+    return false;
+  }
+  if (!MakeGrid(c.box, D::kRelLevels, c.rel_log2_table, c.base_res, c.rel_finest_cell_m,
+                &s->rel_grid)) {
+    return false;
+  }
+  const Vec3f size = c.box.hi - c.box.lo;
+  if (c.occ_res < 1 || c.occ_res > 512 || c.steps_per_diagonal < 1 ||
+      c.max_samples_per_ray < 1 || c.max_samples_per_batch < 1) {
+    return false;
+  }
+  s->march.box = c.box;
+  s->march.dt = kernels::Norm(size) / c.steps_per_diagonal;
+  s->march.near_m = c.near_m;
+  s->march.max_samples = c.max_samples_per_ray;
+  s->march.occ_res = c.occ_res;
+  s->march.occ_scale = {c.occ_res / size.x, c.occ_res / size.y, c.occ_res / size.z};
+  Sizes<D>(*s, &s->sizes);
+  std::vector<float>& p = s->initial_params;
+  p.assign(s->sizes.total(), 0.f);
+  // Small grid features (instant-ngp's 1e-4), Glorot MLP weights.
+  for (int64_t i = 0; i < s->sizes.grid; ++i) p[i] = Uniform(c.seed, 1, static_cast<uint32_t>(i), 1e-4f);
+  const int64_t rel_grid = s->sizes.geometry();
+  for (int64_t i = 0; i < s->sizes.rel_grid; ++i) {
+    p[rel_grid + i] = Uniform(c.seed, 2, static_cast<uint32_t>(i), 1e-4f);
+  }
+  InitMlp<D>(c.seed, 10, Layers<D>::kLayers, 0, 5, p.data() + s->sizes.grid);
+  InitMlp<D>(c.seed, 20, Layers<D>::kLayers, 5, 7, p.data() + rel_grid + s->sizes.rel_grid);
+  return true;
+}
+
+}  // namespace
+
+bool BuildNerfSetup(const NerfConfig& config, NerfSetup* setup) {
+  const Box& b = config.box;
+  if (!(b.hi.x > b.lo.x && b.hi.y > b.lo.y && b.hi.z > b.lo.z)) return false;
+  switch (config.model) {
+    case ModelSize::kFull:
+      return Build<FullDims>(config, setup);
+    case ModelSize::kSmall:
+      return Build<SmallDims>(config, setup);
+    case ModelSize::kTiny:
+      return Build<TinyDims>(config, setup);
+  }
+  return false;
+}
+
+}  // namespace p2a::nerf
