@@ -1,6 +1,19 @@
+# The RGB relevancy field: hash-grid NeRF + relevancy head, CPU and CUDA backends over shared
+# per-sample and per-ray numerics (nerf_kernels.h). Standard library and CUDA only, so that it
+# builds with -DP2A_KERNELS_ONLY=ON for the GPU machine.
 add_library(p2a_nerf nerf_setup.cc nerf_cpu.cc)
 target_link_libraries(p2a_nerf PUBLIC p2a_kernels)
+
+# Finite differences on a tiny model, compositing, and (with a device) CUDA against the CPU.
 p2a_test(nerf_kernels_test SOURCES nerf_gradient_test.cc LIBS p2a_nerf)
+target_link_options(nerf_kernels_test PRIVATE -static-libstdc++ -static-libgcc)
+
 if(NOT P2A_KERNELS_ONLY)
-  p2a_test(nerf_lego_test SOURCES nerf_lego_test.cc LIBS p2a_nerf p2a_common p2a_test_support opencv_imgproc)
+  p2a_test(nerf_lego_test SOURCES nerf_lego_test.cc
+           LIBS p2a_nerf p2a_common p2a_test_support opencv_imgproc)
+  # The session's RGB field above the kernels: frames and masks in, point cloud and relevancy out.
+  add_library(p2a_field_rgb rgb_field.cc)
+  target_link_libraries(p2a_field_rgb PUBLIC p2a_nerf p2a_common opencv_imgproc)
+  # The simulator renders the test scene (a test-only dependency; the library uses common only).
+  p2a_test(field_rgb_test SOURCES rgb_field_test.cc LIBS p2a_field_rgb p2a_sim)
 endif()

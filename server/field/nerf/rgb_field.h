@@ -1,0 +1,95 @@
+// The RGB relevancy field of one session (the paper's RGB mode): a hash-grid NeRF for geometry and
+// colour plus a light relevancy head, trained on colour frames alone. Frames join as they are
+// captured and training can run between them (geometry needs no MLLM answer); a view's masks join
+// when the MLLM answers. The schedule: geometry_iterations on L_rgb only, then joint_iterations
+// with L_rel too. The cloud for grasping is rendered from the training views at any iteration
+// (the paper: at 200) and its relevancy queried again at the end.
+#pragma once
+
+#include <Eigen/Geometry>
+#include <memory>
+#include <vector>
+
+#include "absl/status/statusor.h"
+#include "common/geometry/point_cloud.h"
+#include "common/io/posed_frame.h"
+#include "common/util/compute_device.h"
+#include "server/field/nerf/nerf_trainer.h"
+
+namespace p2a {
+
+struct RgbFieldOptions {
+  int geometry_iterations = 200;
+  int joint_iterations = 100;
+  int rays_per_batch = 4096;
+  // The field's box: the workspace grown by xy_margin_m sideways (what the cameras see of the
+  // table around it) and floor_margin_m below (the table top inside).
+  double xy_margin_m = 0.15;
+  double floor_margin_m = 0.03;
+  // Cloud: every cloud_stride-th pixel of each training view where the rendered opacity reaches
+  // min_opacity, cropped to the workspace (the table top kept).
+  int cloud_stride = 2;
+  float min_opacity = 0.9f;
+  nerf::NerfConfig model;  // its box is set from the workspace
+  ComputeDevice device = ComputeDevice::kCpu;
+};
+
+class RgbField {
+ public:
+  static constexpr int kMaxPrompts = nerf::kRelChannels;
+
+  // INVALID_ARGUMENT for an empty workspace or prompts out of [1, 8]; FAILED_PRECONDITION for
+  // cuda without a device.
+  static absl::StatusOr<std::unique_ptr<RgbField>> Create(const Eigen::AlignedBox3d& workspace_W,
+                                                          int prompts,
+                                                          const RgbFieldOptions& options = {});
+
+  // A colour frame (depth, if any, is ignored); returns its index for AddMask.
+  absl::StatusOr<int> AddFrame(const PosedFrame& frame);
+  // mask: the frame's width * height relevancy in [0, 1] for prompt `prompt`.
+  absl::Status AddMask(int frame_index, int prompt, const std::vector<float>& mask);
+  // A prompt added after the scan; RESOURCE_EXHAUSTED past kMaxPrompts.
+  absl::StatusOr<int> AddPrompt();
+
+  // Runs up to `iterations` more iterations of the schedule (fewer where it ends); relevancy
+  // trains in the joint phase only on views whose masks have arrived.
+  absl::Status Train(int iterations);
+  // A relevancy-only refit (a prompt added after the scan): the geometry stays as it is.
+  absl::Status TrainRelevancy(int iterations);
+  bool done() const { return iteration() >= total_iterations(); }
+  int iteration() const { return trainer_->iteration(); }
+  int total_iterations() const {
+    return options_.geometry_iterations + options_.joint_iterations;
+  }
+
+  // The surface seen by the training views, with colours, a "view" channel (which view each
+  // point came from) and relevancy_<prompt> channels as the field holds them now.
+  absl::StatusOr<PointCloud> ExtractCloud();
+  // Queries the cloud's relevancy_<prompt> channels again (after more relevancy training).
+  absl::Status UpdateRelevancy(PointCloud* cloud);
+  // Renders a view: depth (camera z, 0 where empty) and opacity, at full resolution.
+  absl::StatusOr<nerf::RenderResult> Render(const PinholeCamera& camera, const CameraPose& pose,
+                                            int stride = 1);
+
+  int frames() const { return static_cast<int>(frames_.size()); }
+  int prompts() const { return prompts_; }
+  const std::vector<CameraPose>& poses() const { return frames_; }
+  nerf::NerfTrainer& trainer() { return *trainer_; }
+  const nerf::StepStats& last_stats() const { return last_stats_; }
+
+ private:
+  RgbField(std::unique_ptr<nerf::NerfTrainer> trainer, const Eigen::AlignedBox3d& workspace_W,
+           int prompts, const RgbFieldOptions& options)
+      : trainer_(std::move(trainer)), workspace_W_(workspace_W), prompts_(prompts),
+        options_(options) {}
+  std::unique_ptr<nerf::NerfTrainer> trainer_;
+  Eigen::AlignedBox3d workspace_W_;
+  int prompts_;
+  RgbFieldOptions options_;
+  std::vector<CameraPose> frames_;
+  std::vector<PinholeCamera> cameras_;
+  bool any_mask_ = false;
+  nerf::StepStats last_stats_;
+};
+
+}  // namespace p2a

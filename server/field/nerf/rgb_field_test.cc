@@ -1,0 +1,118 @@
+// The RGB field on a rendered simulated scene: frames join one by one with training in between,
+// and the depth it renders for held-out views matches the scene's. Also the field's checks.
+#include "server/field/nerf/rgb_field.h"
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+
+#include "sim/renderer.h"
+#include "sim/scan_planner.h"
+#include "sim/scenario.h"
+
+namespace p2a {
+namespace {
+
+TEST(RgbFieldTest, RejectsBadArguments) {
+  const Eigen::AlignedBox3d ws(Eigen::Vector3d(0, 0, 0), Eigen::Vector3d(0.5, 0.5, 0.3));
+  EXPECT_FALSE(RgbField::Create(ws, 0).ok());
+  EXPECT_FALSE(RgbField::Create(ws, RgbField::kMaxPrompts + 1).ok());
+  EXPECT_FALSE(RgbField::Create(Eigen::AlignedBox3d(), 1).ok());
+  RgbFieldOptions bad;
+  bad.rays_per_batch = 0;
+  EXPECT_FALSE(RgbField::Create(ws, 1, bad).ok());
+  RgbFieldOptions small;
+  small.model.model = nerf::ModelSize::kTiny;
+  small.model.log2_table = 10;
+  small.model.rel_log2_table = 10;
+  small.model.finest_cell_m = 0.05f;
+  absl::StatusOr<std::unique_ptr<RgbField>> field = RgbField::Create(ws, 1, small);
+  ASSERT_TRUE(field.ok()) << field.status();
+  EXPECT_FALSE((*field)->Train(1).ok());  // no frames yet
+  EXPECT_FALSE((*field)->AddMask(0, 0, {}).ok());
+  PosedFrame frame;
+  frame.camera = *PinholeCamera::Create(8, 8, 8, 8, 3.5, 3.5);
+  EXPECT_FALSE((*field)->AddFrame(frame).ok());  // no colour
+  frame.color = cv::Mat(8, 8, CV_8UC3, cv::Scalar(10, 20, 30));
+  ASSERT_TRUE((*field)->AddFrame(frame).ok());
+  EXPECT_FALSE((*field)->AddMask(0, 1, std::vector<float>(64, 0.f)).ok());  // no prompt 1
+  EXPECT_FALSE((*field)->AddMask(0, 0, std::vector<float>(63, 0.f)).ok());  // wrong size
+  EXPECT_TRUE((*field)->AddMask(0, 0, std::vector<float>(64, 0.f)).ok());
+}
+
+TEST(RgbFieldTest, HeldOutDepthOfASimulatedScene) {
+  absl::StatusOr<sim::Scenario> scenario = sim::LoadBuiltinScenario("office_supplies");
+  ASSERT_TRUE(scenario.ok()) << scenario.status();
+  const Eigen::AlignedBox3d ws = scenario->scene.workspace_W();
+  sim::ScanOptions scan = sim::ScanOptionsForWorkspace(ws.min(), ws.max());
+  absl::StatusOr<std::vector<CameraPose>> poses = sim::PlanScan(scan);
+  absl::StatusOr<std::vector<CameraPose>> held_out = sim::PlanEvaluationViews(scan);
+  ASSERT_TRUE(poses.ok() && held_out.ok());
+  const PinholeCamera camera = *sim::D435iColorCamera(160, 90);
+  RgbFieldOptions options;
+  options.model.model = nerf::ModelSize::kSmall;
+  options.model.log2_table = 17;
+  options.model.finest_cell_m = 0.002f;
+  options.model.rel_log2_table = 12;
+  options.model.steps_per_diagonal = 384;
+  options.model.occ_res = 48;
+  options.model.occ_interval = 8;
+  options.geometry_iterations = 200;
+  options.joint_iterations = 0;
+  options.rays_per_batch = 512;
+  absl::StatusOr<std::unique_ptr<RgbField>> field = RgbField::Create(ws, 1, options);
+  ASSERT_TRUE(field.ok()) << field.status();
+  const auto start = std::chrono::steady_clock::now();
+  // Frames arrive one at a time; training runs between arrivals, as during a scan.
+  for (const CameraPose& pose : *poses) {
+    absl::StatusOr<sim::RenderedView> view = sim::Render(scenario->scene, camera, pose);
+    ASSERT_TRUE(view.ok());
+    PosedFrame frame;
+    frame.color = view->color;
+    frame.camera = camera;
+    frame.pose = pose;
+    ASSERT_TRUE((*field)->AddFrame(frame).ok());
+    ASSERT_TRUE((*field)->Train(5).ok());
+  }
+  ASSERT_TRUE((*field)->Train(1000).ok());
+  EXPECT_TRUE((*field)->done());
+  const double train_s =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  std::vector<double> errors;
+  for (const CameraPose& pose : *held_out) {
+    sim::RenderOptions depth_only;
+    depth_only.color = false;
+    absl::StatusOr<sim::RenderedView> truth = sim::Render(scenario->scene, camera, pose, depth_only);
+    ASSERT_TRUE(truth.ok());
+    absl::StatusOr<nerf::RenderResult> r = (*field)->Render(camera, pose);
+    ASSERT_TRUE(r.ok());
+    for (int y = 0; y < camera.height(); ++y) {
+      for (int x = 0; x < camera.width(); ++x) {
+        const float z = truth->depth.at<float>(y, x);
+        if (z <= 0.f) continue;
+        // Only what lies in the workspace: the table beyond it is outside the field's box.
+        const Eigen::Vector3d p_W = pose.CameraToWorld(camera.Unproject(Eigen::Vector2d(x, y), z));
+        if (!ws.contains(p_W)) continue;
+        const int i = y * camera.width() + x;
+        errors.push_back(r->opacity[i] > 0.5f ? std::fabs(r->depth_z[i] - z) : 1.0);
+      }
+    }
+  }
+  ASSERT_GT(errors.size(), 1000u);
+  std::nth_element(errors.begin(), errors.begin() + errors.size() / 2, errors.end());
+  const double median = errors[errors.size() / 2];
+  std::printf("office_supplies 160x90: 200 iterations x 512 rays in %.1f s, held-out median depth "
+              "error %.2f mm over %zu pixels\n",
+              train_s, 1e3 * median, errors.size());
+  EXPECT_LT(median, 0.005);
+  absl::StatusOr<PointCloud> cloud = (*field)->ExtractCloud();
+  ASSERT_TRUE(cloud.ok());
+  EXPECT_GT(cloud->size(), 1000u);
+  EXPECT_EQ(cloud->channels.at("relevancy_0").size(), cloud->size());
+  EXPECT_EQ(cloud->channels.at("view").size(), cloud->size());
+}
+
+}  // namespace
+}  // namespace p2a
