@@ -1,8 +1,8 @@
 // CPU backend of NerfTrainer, the reference: the stages of nerf_kernels.h looped over rays and
 // samples by a few threads. Weight gradients are summed in per-thread buffers; the hash tables'
-// gradients by atomic adds (threads rarely meet on an entry).
+// gradients in per-thread copies too (atomic adds cost a third of a step), so results do not
+// depend on thread timing.
 #include <algorithm>
-#include <atomic>
 #include <cstring>
 #include <thread>
 
@@ -323,17 +323,14 @@ class CpuNerf final : public NerfTrainer {
     std::vector<std::vector<float>> dw(threads_, std::vector<float>(mlp + rel_mlp, 0.f));
     const float* w = params_.data() + sizes_.grid;
     const float* rel_w = params_.data() + sizes_.geometry() + sizes_.rel_grid;
-    float* grid_grad = grads;
-    float* rel_grid_grad = grads + sizes_.geometry();
-    const bool atomic = threads_ > 1;
-    auto adder = [atomic](float* base) {
-      return [base, atomic](int64_t offset, float value) {
-        if (atomic) {
-          std::atomic_ref<float>(base[offset]).fetch_add(value, std::memory_order_relaxed);
-        } else {
-          base[offset] += value;
-        }
-      };
+    // The hash tables' gradients: thread 0 adds into grads, the others into their own copies,
+    // summed afterwards (atomic adds cost a third of the whole step here).
+    const int64_t grid = sizes_.grid, rel_grid = sizes_.rel_grid;
+    grid_parts_.resize(threads_ - 1);
+    for (std::vector<float>& part : grid_parts_) part.assign(grid + rel_grid, 0.f);
+    auto grid_of = [&](int t) { return t == 0 ? grads : grid_parts_[t - 1].data(); };
+    auto rel_grid_of = [&](int t) {
+      return t == 0 ? grads + sizes_.geometry() : grid_parts_[t - 1].data() + grid;
     };
     ParallelFor(threads_, total, [&](int t, int64_t b, int64_t e) {
       float* tw = dw[t].data();
@@ -341,15 +338,24 @@ class CpuNerf final : public NerfTrainer {
         const RayDesc& ray = rays_[sample_ray_[s]];
         const Vec3f p = ray.o + r.at(s, L::kT) * ray.d;
         if (options.geometry) {
-          GeometryBackward<D>(s_.grid, w, p, r, s, adder(grid_grad));
+          GeometryBackward<D>(s_.grid, w, p, r, s,
+                              [g = grid_of(t)](int64_t o, float v) { g[o] += v; });
           for (int l = 0; l < 5; ++l) AccumulateLayerGrad(Layers<D>::kLayers[l], r, s, tw);
         }
         if (options.relevancy) {
-          RelevancyBackward<D>(s_.rel_grid, rel_w, p, r, s, adder(rel_grid_grad));
+          RelevancyBackward<D>(s_.rel_grid, rel_w, p, r, s,
+                               [g = rel_grid_of(t)](int64_t o, float v) { g[o] += v; });
           for (int l = 5; l < 7; ++l) AccumulateLayerGrad(Layers<D>::kLayers[l], r, s, tw + mlp);
         }
       }
     });
+    for (const std::vector<float>& part : grid_parts_) {
+      ParallelFor(threads_, grid, [&](int, int64_t b, int64_t e) {
+        for (int64_t i = b; i < e; ++i) grads[i] += part[i];
+      });
+      float* rel = grads + sizes_.geometry();
+      for (int64_t i = 0; i < rel_grid; ++i) rel[i] += part[grid + i];
+    }
     float* mlp_grad = grads + sizes_.grid;
     float* rel_mlp_grad = grads + sizes_.geometry() + sizes_.rel_grid;
     for (const std::vector<float>& part : dw) {
@@ -396,6 +402,7 @@ class CpuNerf final : public NerfTrainer {
   std::vector<RayDesc> rays_;
   std::vector<float> records_;
   std::vector<int32_t> sample_ray_;
+  std::vector<std::vector<float>> grid_parts_;  // per-thread table gradients (threads 1..)
   int geometry_steps_ = 0, relevancy_steps_ = 0, occ_rounds_ = 0;
 };
 

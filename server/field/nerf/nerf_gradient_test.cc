@@ -213,6 +213,40 @@ TEST(NerfGradientTest, CompositingMatchesFiniteDifferences) {
   }
 }
 
+// Several threads (per-thread gradient buffers, summed) give the one thread's gradient.
+TEST(NerfGradientTest, ThreadsGiveTheSameGradient) {
+  std::unique_ptr<NerfTrainer> one = TinyTrainer(&MakeCpuNerfTrainer);
+  NerfConfig c = TinyConfig();
+  c.threads = 3;
+  std::unique_ptr<NerfTrainer> three = MakeCpuNerfTrainer(c);
+  ASSERT_TRUE(one && three);
+  const CameraIntrinsics k = SmallCamera(6);
+  for (int v = 0; v < 2; ++v) {
+    const std::vector<uint8_t> rgb = Pattern(36, 3, 11 + v);
+    three->AddView(k, CameraAt(0.45f + 0.1f * v, 0.5f), rgb.data());
+    for (int ch = 0; ch < 2; ++ch) {
+      three->SetMask(v, ch, Pattern(36, 1, 100 + 10 * v + ch).data());
+    }
+  }
+  std::vector<float> params;
+  one->GetParams(&params);
+  ASSERT_TRUE(three->SetParams(params));
+  StepOptions options;
+  options.rays = 300;
+  options.relevancy = true;
+  std::vector<float> g1, g3;
+  StepStats s1, s3;
+  ASSERT_TRUE(one->Gradients(options, 1, &g1, &s1));
+  ASSERT_TRUE(three->Gradients(options, 1, &g3, &s3));
+  EXPECT_EQ(s1.samples, s3.samples);
+  float max_grad = 0.f, worst = 0.f;
+  for (size_t i = 0; i < g1.size(); ++i) {
+    max_grad = std::max(max_grad, std::fabs(g1[i]));
+    worst = std::max(worst, std::fabs(g1[i] - g3[i]));
+  }
+  EXPECT_LT(worst, 1e-5f * max_grad);
+}
+
 // Training reduces the loss of a fixed batch: the update's sign and the optimiser are right.
 TEST(NerfGradientTest, StepsReduceTheLoss) {
   std::unique_ptr<NerfTrainer> t = TinyTrainer(&MakeCpuNerfTrainer);
