@@ -193,8 +193,15 @@ class CpuNerf final : public NerfTrainer {
         const Vec3f p = OccupancyCellPoint(m, static_cast<int>(c), config_.seed, round);
         const float sigma =
             DensityAt<D>(s_.grid, params_.data(), params_.data() + sizes_.grid, p);
-        UpdateOccupancyCell(sigma, config_.occ_decay, config_.occ_threshold, m.dt, &ema_[c],
-                            &occupancy_[c]);
+        UpdateCellDensity(sigma, config_.occ_decay, &ema_[c]);
+      }
+    });
+    double sum = 0;
+    for (float e : ema_) sum += e;
+    const float mean = static_cast<float>(sum / ema_.size());
+    ParallelFor(threads_, static_cast<int64_t>(occupancy_.size()), [&](int, int64_t b, int64_t e) {
+      for (int64_t c = b; c < e; ++c) {
+        occupancy_[c] = CellOccupied(ema_[c], m.dt, config_.occ_threshold, mean);
       }
     });
     return true;

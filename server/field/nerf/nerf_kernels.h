@@ -624,13 +624,18 @@ P2A_HD void AdamUpdate(const AdamSpec& a, float g, float* p, float* m, float* v)
   *p -= a.lr * (*m / a.bias1) / (sqrtf(*v / a.bias2) + a.eps);
 }
 
-// Exponentially decayed maximum of the density seen in an occupancy cell; the cell stays marked
-// while sigma * dt exceeds the threshold.
-P2A_HD void UpdateOccupancyCell(float sigma, float decay, float threshold, float dt, float* ema,
-                                uint8_t* occupied) {
+// Exponentially decayed maximum of the density seen in an occupancy cell.
+P2A_HD void UpdateCellDensity(float sigma, float decay, float* ema) {
   const float decayed = *ema * decay;
   *ema = sigma > decayed ? sigma : decayed;
-  *occupied = *ema * dt > threshold ? 1 : 0;
+}
+
+// A cell stays marked while sigma * dt exceeds the threshold; the threshold is at most the mean
+// over the cells (instant-ngp's rule), so that an untrained field, whose density is uniform and
+// may sit below the absolute threshold when dt is small, is not emptied at the first update.
+P2A_HD uint8_t CellOccupied(float ema, float dt, float threshold, float mean_sigma) {
+  const float t = mean_sigma * dt < threshold ? mean_sigma * dt : threshold;
+  return ema * dt > t ? 1 : 0;
 }
 
 // A random point in occupancy cell `cell`.
