@@ -123,14 +123,15 @@ class CpuNerf final : public NerfTrainer {
     for (int i = 0; i < n; ++i) {
       PixelRay(request.camera, request.X_WC, static_cast<float>(i % out->width * stride),
                static_cast<float>(i / out->width * stride), &rays[i]);
-      rays[i].count = MarchRay(s_.march, occupancy_.data(), rays[i].o, rays[i].d, 0.5f,
-                               [](int, float) {});
+      rays[i].count =
+          MarchRay(s_.march, occupancy_.data(), rays[i].o, rays[i].d, 0.5f, [](int, float) {});
     }
     // Chunks of rays whose samples fit the batch budget.
     for (int begin = 0; begin < n;) {
       int64_t total = 0;
       int end = begin;
-      while (end < n && (end == begin || total + rays[end].count <= config_.max_samples_per_batch)) {
+      while (end < n &&
+             (end == begin || total + rays[end].count <= config_.max_samples_per_batch)) {
         rays[end].first = static_cast<int>(total);
         total += rays[end++].count;
       }
@@ -191,8 +192,7 @@ class CpuNerf final : public NerfTrainer {
     ParallelFor(threads_, static_cast<int64_t>(occupancy_.size()), [&](int, int64_t b, int64_t e) {
       for (int64_t c = b; c < e; ++c) {
         const Vec3f p = OccupancyCellPoint(m, static_cast<int>(c), config_.seed, round);
-        const float sigma =
-            DensityAt<D>(s_.grid, params_.data(), params_.data() + sizes_.grid, p);
+        const float sigma = DensityAt<D>(s_.grid, params_.data(), params_.data() + sizes_.grid, p);
         UpdateCellDensity(sigma, config_.occ_decay, &ema_[c]);
       }
     });
@@ -232,8 +232,8 @@ class CpuNerf final : public NerfTrainer {
   }
 
   // Samples of rays[0, n) (their first and count set, total samples) through the networks.
-  void RunForward(RayDesc* rays, int n, int64_t total, float jitter_or_negative,
-                  uint32_t iteration, bool relevancy) {
+  void RunForward(RayDesc* rays, int n, int64_t total, float jitter_or_negative, uint32_t iteration,
+                  bool relevancy) {
     records_.resize(static_cast<size_t>(total) * L::kSize);
     sample_ray_.resize(total);
     const Records r = records();
@@ -243,9 +243,9 @@ class CpuNerf final : public NerfTrainer {
         RayDesc& ray = rays[i];
         if (ray.count == 0) continue;
         const float jitter =
-            fixed_jitter ? jitter_or_negative
-                         : UnitFloat(Hash3(config_.seed ^ 0x2545f491u, iteration,
-                                           static_cast<uint32_t>(i)));
+            fixed_jitter
+                ? jitter_or_negative
+                : UnitFloat(Hash3(config_.seed ^ 0x2545f491u, iteration, static_cast<uint32_t>(i)));
         MarchRay(s_.march, occupancy_.data(), ray.o, ray.d, jitter, [&](int k, float t) {
           if (k < ray.count) {
             r.at(ray.first + k, L::kT) = t;

@@ -32,7 +32,8 @@ CameraIntrinsics SmallCamera(int size) {
 
 std::vector<uint8_t> Pattern(int pixels, int channels, uint32_t seed) {
   std::vector<uint8_t> v(pixels * channels);
-  for (size_t i = 0; i < v.size(); ++i) v[i] = static_cast<uint8_t>(HashU32(seed * 7919u + i) % 256);
+  for (size_t i = 0; i < v.size(); ++i)
+    v[i] = static_cast<uint8_t>(HashU32(seed * 7919u + i) % 256);
   return v;
 }
 
@@ -149,8 +150,8 @@ TEST(NerfGradientTest, EveryParameterMatchesFiniteDifferences) {
     // A ReLU kink crossed by a perturbation may spoil the odd difference; nothing else may.
     EXPECT_LE(failed, checked / 100) << b.name << ": worst error " << worst << " of max grad";
     EXPECT_GT(nonzero, checked / 4) << b.name;
-    std::printf("%s: %d parameters, %d with a gradient, %d off, worst |error| / max %.2g\n",
-                b.name, checked, nonzero, failed, worst);
+    std::printf("%s: %d parameters, %d with a gradient, %d off, worst |error| / max %.2g\n", b.name,
+                checked, nonzero, failed, worst);
   }
   t->SetParams(params);
 }
@@ -166,7 +167,8 @@ TEST(NerfGradientTest, CompositingMatchesFiniteDifferences) {
     for (int s = 0; s < n; ++s) {
       r.at(s, L::kT) = 0.1f * s;
       // The dense variant's transmittance falls below kMinTransmittance within the ray.
-      r.at(s, L::kSigma) = terminates ? 3.f + 20.f * UnitFloat(HashU32(s)) : 3.f * UnitFloat(HashU32(s));
+      r.at(s, L::kSigma) =
+          terminates ? 3.f + 20.f * UnitFloat(HashU32(s)) : 3.f * UnitFloat(HashU32(s));
       for (int k = 0; k < 3; ++k) r.at(s, L::kRgb + k) = UnitFloat(HashU32(100 + 3 * s + k));
     }
     RayDesc ray;
@@ -315,7 +317,8 @@ void CompareBackends(ModelSize model) {
                              sizes.total()};
   for (int b = 0; b < 4; ++b) {
     float max_grad = 0.f;
-    for (int64_t i = bounds[b]; i < bounds[b + 1]; ++i) max_grad = std::max(max_grad, std::fabs(gc[i]));
+    for (int64_t i = bounds[b]; i < bounds[b + 1]; ++i)
+      max_grad = std::max(max_grad, std::fabs(gc[i]));
     ASSERT_GT(max_grad, 0.f) << "block " << b;
     double worst = 0;
     for (int64_t i = bounds[b]; i < bounds[b + 1]; ++i) {

@@ -147,8 +147,8 @@ P2A_HD void ForEachGridCorner(const GridSpec& g, int levels, Vec3f p, Fn fn) {
     const int64_t level_base = static_cast<int64_t>(l) * g.table_size();
     for (int c = 0; c < 8; ++c) {
       const int bx = c & 1, by = (c >> 1) & 1, bz = (c >> 2) & 1;
-      const float w = (bx ? f[0] : 1.f - f[0]) * (by ? f[1] : 1.f - f[1]) *
-                      (bz ? f[2] : 1.f - f[2]);
+      const float w =
+          (bx ? f[0] : 1.f - f[0]) * (by ? f[1] : 1.f - f[1]) * (bz ? f[2] : 1.f - f[2]);
       fn(l, level_base + GridIndex(g, l, i0[0] + bx, i0[1] + by, i0[2] + bz), w);
     }
   }
@@ -219,14 +219,14 @@ P2A_HD void MatTVec(const float* W, const float* dy, float* dx) {
 // Offsets of the MLP weights inside the geometry and relevancy weight blocks.
 template <class D>
 struct Weights {
-  static constexpr int kD1 = 0;                             // [H][Enc]
-  static constexpr int kD2 = kD1 + D::kHidden * D::kEnc;    // [Geo][H]
-  static constexpr int kC1 = kD2 + kGeo * D::kHidden;       // [H][ColorIn]
+  static constexpr int kD1 = 0;                               // [H][Enc]
+  static constexpr int kD2 = kD1 + D::kHidden * D::kEnc;      // [Geo][H]
+  static constexpr int kC1 = kD2 + kGeo * D::kHidden;         // [H][ColorIn]
   static constexpr int kC2 = kC1 + D::kHidden * D::kColorIn;  // [H][H]
   static constexpr int kC3 = kC2 + D::kHidden * D::kHidden;   // [3][H]
   static constexpr int kGeometrySize = kC3 + 3 * D::kHidden;
-  static constexpr int kR1 = 0;                                   // [RelH][RelEnc]
-  static constexpr int kR2 = kR1 + D::kRelHidden * D::kRelEnc;    // [Rel][RelH]
+  static constexpr int kR1 = 0;                                 // [RelH][RelEnc]
+  static constexpr int kR2 = kR1 + D::kRelHidden * D::kRelEnc;  // [Rel][RelH]
   static constexpr int kRelevancySize = kR2 + kRelChannels * D::kRelHidden;
 };
 
@@ -280,8 +280,8 @@ P2A_HD float DensityAt(const GridSpec& g, const float* table, const float* w, Ve
 
 // Geometry and colour at sample s (position p, unit direction d); writes its activations.
 template <class D>
-P2A_HD void GeometryForward(const GridSpec& g, const float* table, const float* w, Vec3f p,
-                            Vec3f d, const Records& r, int64_t s) {
+P2A_HD void GeometryForward(const GridSpec& g, const float* table, const float* w, Vec3f p, Vec3f d,
+                            const Records& r, int64_t s) {
   using L = Layout<D>;
   using W = Weights<D>;
   float enc[D::kEnc], h1[D::kHidden], geo[kGeo];
@@ -307,8 +307,8 @@ P2A_HD void GeometryForward(const GridSpec& g, const float* table, const float* 
 
 // Relevancy of every channel at p, into out[kRelChannels]; optionally its activations.
 template <class D>
-P2A_HD void RelevancyAt(const GridSpec& g, const float* table, const float* w, Vec3f p,
-                        float* enc, float* h, float* out) {
+P2A_HD void RelevancyAt(const GridSpec& g, const float* table, const float* w, Vec3f p, float* enc,
+                        float* h, float* out) {
   using W = Weights<D>;
   EncodeForward<D::kRelLevels>(g, table, p, enc);
   MatVec<D::kRelHidden, D::kRelEnc, true>(w + W::kR1, enc, h);
@@ -403,10 +403,10 @@ P2A_HD void AccumulateLayerGrad(const LayerDesc& layer, const Records& r, int64_
 struct ViewDesc {
   CameraIntrinsics camera;
   Pose34f X_WC;
-  const uint8_t* rgb = nullptr;         // width * height * 3, RGB
-  const uint8_t* masks = nullptr;       // kRelChannels planes of width * height (255 = 1)
-  uint32_t mask_valid = 0;              // bit c: channel c's mask has arrived
-  const int32_t* positives = nullptr;   // pixels where some mask is at least kPositiveMask
+  const uint8_t* rgb = nullptr;        // width * height * 3, RGB
+  const uint8_t* masks = nullptr;      // kRelChannels planes of width * height (255 = 1)
+  uint32_t mask_valid = 0;             // bit c: channel c's mask has arrived
+  const int32_t* positives = nullptr;  // pixels where some mask is at least kPositiveMask
   int positive_count = 0;
 };
 
@@ -438,8 +438,8 @@ P2A_HD void PixelRay(const CameraIntrinsics& k, const Pose34f& X_WC, float u, fl
 // has mask-positive pixels, a share positive_fraction of rays is drawn from those (an MLLM's
 // points cover a tiny share of an image: uniform rays would almost never see one).
 P2A_HD void MakeTrainingRay(const ViewDesc* views, int view_count, uint32_t seed,
-                            uint32_t iteration, uint32_t index, bool masks,
-                            float positive_fraction, RayDesc* ray) {
+                            uint32_t iteration, uint32_t index, bool masks, float positive_fraction,
+                            RayDesc* ray) {
   const uint32_t h0 = Hash3(seed, iteration, index);
   const uint32_t h1 = HashU32(h0 ^ 0x9e3779b9u), h2 = HashU32(h1 ^ 0x85ebca6bu);
   const ViewDesc& v = views[h0 % static_cast<uint32_t>(view_count)];
@@ -487,8 +487,8 @@ P2A_HD bool RayBox(Vec3f o, Vec3f d, const Box& b, float* t0, float* t1) {
 // Fixed-step marching through the box, skipping cells that the occupancy grid marks empty.
 struct MarchSpec {
   Box box;
-  float dt = 0.01f;       // step, metres along the ray
-  float near_m = 0.05f;   // nothing closer to the camera
+  float dt = 0.01f;        // step, metres along the ray
+  float near_m = 0.05f;    // nothing closer to the camera
   int max_samples = 1024;  // per ray
   int occ_res = 64;        // occupancy cells per axis
   Vec3f occ_scale;         // occ_res / box size per axis
@@ -508,8 +508,8 @@ P2A_HD int OccupancyCell(const MarchSpec& m, Vec3f p) {
 // Calls emit(k, t) for the ray's k-th sample and returns the count. jitter in [0, 1) offsets the
 // first sample, so that training sees every depth and not one lattice.
 template <class Emit>
-P2A_HD int MarchRay(const MarchSpec& m, const uint8_t* occupancy, Vec3f o, Vec3f d,
-                    float jitter, Emit emit) {
+P2A_HD int MarchRay(const MarchSpec& m, const uint8_t* occupancy, Vec3f o, Vec3f d, float jitter,
+                    Emit emit) {
   float t0, t1;
   if (!RayBox(o, d, m.box, &t0, &t1)) return 0;
   t0 = t0 > m.near_m ? t0 : m.near_m;
@@ -640,7 +640,8 @@ P2A_HD uint8_t CellOccupied(float ema, float dt, float threshold, float mean_sig
 
 // A random point in occupancy cell `cell`.
 P2A_HD Vec3f OccupancyCellPoint(const MarchSpec& m, int cell, uint32_t seed, uint32_t round) {
-  const int x = cell % m.occ_res, y = cell / m.occ_res % m.occ_res, z = cell / (m.occ_res * m.occ_res);
+  const int x = cell % m.occ_res, y = cell / m.occ_res % m.occ_res,
+            z = cell / (m.occ_res * m.occ_res);
   const uint32_t h = Hash3(seed ^ 0x51ed270bu, round, static_cast<uint32_t>(cell));
   const uint32_t h1 = HashU32(h), h2 = HashU32(h1);
   return {m.box.lo.x + (x + UnitFloat(h)) / m.occ_scale.x,

@@ -85,10 +85,11 @@ TEST(NerfLegoTest, TrainingViewPsnrPasses25Db) {
     ASSERT_TRUE(t->Render({v.camera, v.X_WC, 1}, &r));
     psnr += Psnr(r, v.rgb) / views.size();
   }
-  std::printf("lego 100x100: %d iterations in %.1f s (last batch %lld samples, occupied %.1f%%), "
-              "training-view PSNR %.2f dB\n",
-              iterations, train_s, static_cast<long long>(stats.samples),
-              100 * t->OccupiedFraction(), psnr);
+  std::printf(
+      "lego 100x100: %d iterations in %.1f s (last batch %lld samples, occupied %.1f%%), "
+      "training-view PSNR %.2f dB\n",
+      iterations, train_s, static_cast<long long>(stats.samples), 100 * t->OccupiedFraction(),
+      psnr);
   EXPECT_GT(psnr, 25.0);
 }
 

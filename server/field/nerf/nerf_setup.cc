@@ -62,8 +62,8 @@ bool Build(const NerfConfig& c, NerfSetup* s) {
     return false;
   }
   const Vec3f size = c.box.hi - c.box.lo;
-  if (c.occ_res < 1 || c.occ_res > 512 || c.steps_per_diagonal < 1 ||
-      c.max_samples_per_ray < 1 || c.max_samples_per_batch < 1) {
+  if (c.occ_res < 1 || c.occ_res > 512 || c.steps_per_diagonal < 1 || c.max_samples_per_ray < 1 ||
+      c.max_samples_per_batch < 1) {
     return false;
   }
   s->march.box = c.box;
@@ -76,7 +76,8 @@ bool Build(const NerfConfig& c, NerfSetup* s) {
   std::vector<float>& p = s->initial_params;
   p.assign(s->sizes.total(), 0.f);
   // Small grid features (instant-ngp's 1e-4), Glorot MLP weights.
-  for (int64_t i = 0; i < s->sizes.grid; ++i) p[i] = Uniform(c.seed, 1, static_cast<uint32_t>(i), 1e-4f);
+  for (int64_t i = 0; i < s->sizes.grid; ++i)
+    p[i] = Uniform(c.seed, 1, static_cast<uint32_t>(i), 1e-4f);
   const int64_t rel_grid = s->sizes.geometry();
   for (int64_t i = 0; i < s->sizes.rel_grid; ++i) {
     p[rel_grid + i] = Uniform(c.seed, 2, static_cast<uint32_t>(i), 1e-4f);

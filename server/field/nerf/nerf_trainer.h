@@ -49,7 +49,7 @@ struct NerfConfig {
 
 struct StepOptions {
   int rays = 4096;
-  bool geometry = true;   // L_rgb moves the geometry and colour
+  bool geometry = true;    // L_rgb moves the geometry and colour
   bool relevancy = false;  // L_rel moves the relevancy head (views with masks)
 };
 
@@ -88,16 +88,15 @@ class NerfTrainer {
   const NerfConfig& config() const { return config_; }
 
   // Copies a view (rgb: width * height * 3 bytes, RGB); returns its index, -1 on failure.
-  virtual int AddView(const CameraIntrinsics& camera, const Pose34f& X_WC,
-                      const uint8_t* rgb) = 0;
+  virtual int AddView(const CameraIntrinsics& camera, const Pose34f& X_WC, const uint8_t* rgb) = 0;
   // mask: the view's width * height relevancy of prompt `channel` (255 = 1).
   virtual bool SetMask(int view, int channel, const uint8_t* mask) = 0;
   // One iteration: a batch of rays, gradients, Adam; the occupancy grid on its schedule.
   virtual bool Step(const StepOptions& options, StepStats* stats) = 0;
   // The batch's gradient (no update) for iteration `iteration`'s rays, in the parameter
   // vector's layout; for tests against finite differences and between backends.
-  virtual bool Gradients(const StepOptions& options, uint32_t iteration,
-                         std::vector<float>* grads, StepStats* stats) = 0;
+  virtual bool Gradients(const StepOptions& options, uint32_t iteration, std::vector<float>* grads,
+                         StepStats* stats) = 0;
   virtual bool Render(const RenderRequest& request, RenderResult* out) = 0;
   // kRelChannels values per point.
   virtual bool QueryRelevancy(const std::vector<Vec3f>& points_W, std::vector<float>* out) = 0;

@@ -58,9 +58,9 @@ absl::StatusOr<std::unique_ptr<RgbField>> RgbField::Create(const Eigen::AlignedB
 absl::StatusOr<int> RgbField::AddFrame(const PosedFrame& frame) {
   if (frame.color.empty() || frame.color.type() != CV_8UC3 ||
       frame.color.cols != frame.camera.width() || frame.color.rows != frame.camera.height()) {
-    return absl::InvalidArgumentError(absl::StrFormat(
-        "frame %s: the RGB field needs CV_8UC3 colour of the camera's %dx%d", frame.id,
-        frame.camera.width(), frame.camera.height()));
+    return absl::InvalidArgumentError(
+        absl::StrFormat("frame %s: the RGB field needs CV_8UC3 colour of the camera's %dx%d",
+                        frame.id, frame.camera.width(), frame.camera.height()));
   }
   cv::Mat rgb;
   cv::cvtColor(frame.color, rgb, cv::COLOR_BGR2RGB);
@@ -152,8 +152,8 @@ absl::StatusOr<PointCloud> RgbField::ExtractCloud() {
       for (int x = 0; x < r->width; ++x) {
         const int i = y * r->width + x;
         if (r->opacity[i] < options_.min_opacity || r->depth_z[i] <= 0.f) continue;
-        const Eigen::Vector3d p_W = frames_[v].CameraToWorld(cameras_[v].Unproject(
-            Eigen::Vector2d(x * stride, y * stride), r->depth_z[i]));
+        const Eigen::Vector3d p_W = frames_[v].CameraToWorld(
+            cameras_[v].Unproject(Eigen::Vector2d(x * stride, y * stride), r->depth_z[i]));
         if ((p_W.array() < lo.array()).any() || (p_W.array() > hi.array()).any()) continue;
         cloud.points.push_back(p_W.cast<float>());
         std::array<uint8_t, 3> c;

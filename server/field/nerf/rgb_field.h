@@ -58,9 +58,7 @@ class RgbField {
   absl::Status TrainRelevancy(int iterations);
   bool done() const { return iteration() >= total_iterations(); }
   int iteration() const { return trainer_->iteration(); }
-  int total_iterations() const {
-    return options_.geometry_iterations + options_.joint_iterations;
-  }
+  int total_iterations() const { return options_.geometry_iterations + options_.joint_iterations; }
 
   // The surface seen by the training views, with colours, a "view" channel (which view each
   // point came from) and relevancy_<prompt> channels as the field holds them now.
@@ -80,7 +78,9 @@ class RgbField {
  private:
   RgbField(std::unique_ptr<nerf::NerfTrainer> trainer, const Eigen::AlignedBox3d& workspace_W,
            int prompts, const RgbFieldOptions& options)
-      : trainer_(std::move(trainer)), workspace_W_(workspace_W), prompts_(prompts),
+      : trainer_(std::move(trainer)),
+        workspace_W_(workspace_W),
+        prompts_(prompts),
         options_(options) {}
   std::unique_ptr<nerf::NerfTrainer> trainer_;
   Eigen::AlignedBox3d workspace_W_;

@@ -84,7 +84,8 @@ TEST(RgbFieldTest, HeldOutDepthOfASimulatedScene) {
   for (const CameraPose& pose : *held_out) {
     sim::RenderOptions depth_only;
     depth_only.color = false;
-    absl::StatusOr<sim::RenderedView> truth = sim::Render(scenario->scene, camera, pose, depth_only);
+    absl::StatusOr<sim::RenderedView> truth =
+        sim::Render(scenario->scene, camera, pose, depth_only);
     ASSERT_TRUE(truth.ok());
     absl::StatusOr<nerf::RenderResult> r = (*field)->Render(camera, pose);
     ASSERT_TRUE(r.ok());
@@ -103,9 +104,10 @@ TEST(RgbFieldTest, HeldOutDepthOfASimulatedScene) {
   ASSERT_GT(errors.size(), 1000u);
   std::nth_element(errors.begin(), errors.begin() + errors.size() / 2, errors.end());
   const double median = errors[errors.size() / 2];
-  std::printf("office_supplies 160x90: 200 iterations x 512 rays in %.1f s, held-out median depth "
-              "error %.2f mm over %zu pixels\n",
-              train_s, 1e3 * median, errors.size());
+  std::printf(
+      "office_supplies 160x90: 200 iterations x 512 rays in %.1f s, held-out median depth "
+      "error %.2f mm over %zu pixels\n",
+      train_s, 1e3 * median, errors.size());
   EXPECT_LT(median, 0.005);
   absl::StatusOr<PointCloud> cloud = (*field)->ExtractCloud();
   ASSERT_TRUE(cloud.ok());
