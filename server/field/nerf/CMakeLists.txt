@@ -3,6 +3,13 @@
 # builds with -DP2A_KERNELS_ONLY=ON for the GPU machine.
 add_library(p2a_nerf nerf_setup.cc nerf_cpu.cc)
 target_link_libraries(p2a_nerf PUBLIC p2a_kernels)
+if(P2A_WITH_CUDA)
+  target_sources(p2a_nerf PRIVATE nerf_cuda.cu)
+  target_compile_definitions(p2a_nerf PRIVATE P2A_WITH_CUDA)
+  # No fused multiply-adds, as the TSDF kernels: the test compares the GPU's gradients with the
+  # CPU's, and only the order of the atomic sums should differ.
+  target_compile_options(p2a_nerf PRIVATE $<$<COMPILE_LANGUAGE:CUDA>:--fmad=false --extended-lambda>)
+endif()
 
 # Finite differences on a tiny model, compositing, and (with a device) CUDA against the CPU.
 p2a_test(nerf_kernels_test SOURCES nerf_gradient_test.cc LIBS p2a_nerf)
@@ -16,4 +23,14 @@ if(NOT P2A_KERNELS_ONLY)
   target_link_libraries(p2a_field_rgb PUBLIC p2a_nerf p2a_common opencv_imgproc)
   # The simulator renders the test scene (a test-only dependency; the library uses common only).
   p2a_test(field_rgb_test SOURCES rgb_field_test.cc LIBS p2a_field_rgb p2a_sim)
+endif()
+
+# Training time of 300 iterations at 4096 rays on a synthetic scene, CPU and (where present) CUDA.
+# Standard library and CUDA only, static C++ runtime: built here, run on the GPU machine.
+add_executable(p2a-nerf-bench nerf_bench_main.cc)
+target_link_libraries(p2a-nerf-bench PRIVATE p2a_nerf)
+target_link_options(p2a-nerf-bench PRIVATE -static-libstdc++ -static-libgcc)
+if(P2A_WITH_CUDA)
+  target_compile_definitions(p2a-nerf-bench PRIVATE P2A_WITH_CUDA)
+  target_link_libraries(p2a-nerf-bench PRIVATE CUDA::cudart_static)
 endif()

@@ -3,6 +3,7 @@
 // gradients in per-thread copies too (atomic adds cost a third of a step), so results do not
 // depend on thread timing.
 #include <algorithm>
+#include <array>
 #include <cstring>
 #include <thread>
 
@@ -139,7 +140,7 @@ class CpuNerf final : public NerfTrainer {
       const Records r = records();
       for (int i = begin; i < end; ++i) {
         RayResult res;
-        CompositeRay<D>(r, rays[i], s_.march.dt, config_.background, 0.f, 0.f, &res);
+        CompositeRay<D>(r, rays[i], s_.march.dt, background(), 0.f, 0.f, &res);
         for (int k = 0; k < 3; ++k) out->rgb[3 * i + k] = res.rgb[k];
         out->opacity[i] = res.opacity;
         out->depth_z[i] = res.opacity > 0.f ? res.t * rays[i].z_per_t : 0.f;
@@ -215,6 +216,7 @@ class CpuNerf final : public NerfTrainer {
 
  private:
   Records records() { return {records_.data(), L::kSize, 1}; }
+  const float* background() const { return params_.data() + sizes_.grid + Weights<D>::kBackground; }
 
   void RebuildDescs() {
     descs_.clear();
@@ -308,13 +310,21 @@ class CpuNerf final : public NerfTrainer {
     const float rel_scale = options.relevancy ? scale * config_.rel_loss_weight : 0.f;
     std::vector<double> loss_rgb(threads_, 0.0), loss_rel(threads_, 0.0);
     std::vector<int> with_samples(threads_, 0);
+    const bool learn_bg = config_.learn_background && options.geometry;
+    std::vector<std::array<double, 3>> d_bg(threads_, {0.0, 0.0, 0.0});
     ParallelFor(threads_, n, [&](int t, int64_t b, int64_t e) {
       for (int64_t i = b; i < e; ++i) {
         if (dropped[i]) continue;
         RayResult res;
         RayDesc& ray = rays_[i];
-        CompositeRay<D>(r, ray, s_.march.dt, config_.background, rgb_scale, rel_scale, &res);
+        CompositeRay<D>(r, ray, s_.march.dt, background(), rgb_scale, rel_scale, &res);
         with_samples[t] += ray.count > 0;
+        if (learn_bg) {
+          // d loss / d bg = d loss / d C * T, with T the ray's final transmittance.
+          for (int k = 0; k < 3; ++k) {
+            d_bg[t][k] += rgb_scale * 2.f * (res.rgb[k] - ray.target[k]) * (1.f - res.opacity);
+          }
+        }
         for (int k = 0; k < 3; ++k) {
           loss_rgb[t] += (res.rgb[k] - ray.target[k]) * (res.rgb[k] - ray.target[k]);
         }
@@ -368,6 +378,11 @@ class CpuNerf final : public NerfTrainer {
     for (const std::vector<float>& part : dw) {
       for (int64_t i = 0; i < mlp; ++i) mlp_grad[i] += part[i];
       for (int64_t i = 0; i < rel_mlp; ++i) rel_mlp_grad[i] += part[mlp + i];
+    }
+    for (int t = 0; t < threads_; ++t) {
+      for (int k = 0; k < 3; ++k) {
+        mlp_grad[Weights<D>::kBackground + k] += static_cast<float>(d_bg[t][k]);
+      }
     }
     if (stats != nullptr) {
       double lr = 0, ll = 0;

@@ -52,6 +52,7 @@ NerfConfig TinyConfig() {
   c.background[0] = 1.f;
   c.background[1] = 0.5f;
   c.background[2] = 0.f;
+  c.learn_background = true;  // its 3 parameters are checked with the geometry MLP's
   c.threads = 1;
   return c;
 }
@@ -63,8 +64,11 @@ std::vector<float> RandomParams(size_t n, uint32_t seed) {
   return p;
 }
 
-std::unique_ptr<NerfTrainer> TinyTrainer(std::unique_ptr<NerfTrainer> (*make)(const NerfConfig&)) {
-  std::unique_ptr<NerfTrainer> t = make(TinyConfig());
+std::unique_ptr<NerfTrainer> TinyTrainer(std::unique_ptr<NerfTrainer> (*make)(const NerfConfig&),
+                                         bool learn_background = true) {
+  NerfConfig c = TinyConfig();
+  c.learn_background = learn_background;
+  std::unique_ptr<NerfTrainer> t = make(c);
   if (!t) return nullptr;
   const CameraIntrinsics k = SmallCamera(6);
   const int pixels = k.width * k.height;
@@ -78,7 +82,12 @@ std::unique_ptr<NerfTrainer> TinyTrainer(std::unique_ptr<NerfTrainer> (*make)(co
   }
   std::vector<float> params;
   t->GetParams(&params);
-  EXPECT_TRUE(t->SetParams(RandomParams(params.size(), 5)));
+  params = RandomParams(params.size(), 5);
+  // The background keeps the config's colour (a random one would be partly negative).
+  for (int j = 0; j < 3; ++j) {
+    params[t->param_sizes().grid + Weights<TinyDims>::kBackground + j] = c.background[j];
+  }
+  EXPECT_TRUE(t->SetParams(params));
   return t;
 }
 
@@ -251,7 +260,7 @@ TEST(NerfGradientTest, ThreadsGiveTheSameGradient) {
 
 // Training reduces the loss of a fixed batch: the update's sign and the optimiser are right.
 TEST(NerfGradientTest, StepsReduceTheLoss) {
-  std::unique_ptr<NerfTrainer> t = TinyTrainer(&MakeCpuNerfTrainer);
+  std::unique_ptr<NerfTrainer> t = TinyTrainer(&MakeCpuNerfTrainer, /*learn_background=*/false);
   ASSERT_NE(t, nullptr);
   StepOptions options;
   options.rays = 36;

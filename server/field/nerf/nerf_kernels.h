@@ -86,7 +86,7 @@ P2A_HD float Sigmoid(float x) { return 1.f / (1.f + expf(-x)); }
 P2A_HD float ClampF(float x, float lo, float hi) { return x < lo ? lo : (x > hi ? hi : x); }
 // Density from its logit: exp, capped so that one sample cannot overflow the compositing; the
 // backward pass uses d sigma / d logit = sigma (a "truncated exp", as instant-ngp's).
-P2A_HD float DensityFromLogit(float x) { return expf(x < 11.f ? x : 11.f); }
+P2A_HD float DensityFromLogit(float x, float scale) { return scale * expf(x < 11.f ? x : 11.f); }
 
 // A 32-bit integer hash (PCG's output permutation), the deterministic RNG of ray sampling.
 P2A_HD uint32_t HashU32(uint32_t x) {
@@ -115,6 +115,9 @@ struct GridSpec {
   int res[kMaxLevels] = {};
   Vec3f lo;
   Vec3f inv_size;  // 1 / box size per axis
+  // Density = density_scale * exp(logit), in 1/m. Set from the march step so that a logit means
+  // the same optical depth per step at any scene scale (see NerfConfig::step_density).
+  float density_scale = 1.f;
   P2A_HD uint32_t table_size() const { return 1u << log2_table; }
   P2A_HD int64_t params() const { return static_cast<int64_t>(levels) * table_size() * kFeatures; }
 };
@@ -224,7 +227,10 @@ struct Weights {
   static constexpr int kC1 = kD2 + kGeo * D::kHidden;         // [H][ColorIn]
   static constexpr int kC2 = kC1 + D::kHidden * D::kColorIn;  // [H][H]
   static constexpr int kC3 = kC2 + D::kHidden * D::kHidden;   // [3][H]
-  static constexpr int kGeometrySize = kC3 + 3 * D::kHidden;
+  // The background colour behind the box (RGB), learned where NerfConfig::learn_background: what
+  // rays leaving the box see is then fitted by 3 numbers instead of by floaters inside the box.
+  static constexpr int kBackground = kC3 + 3 * D::kHidden;
+  static constexpr int kGeometrySize = kBackground + 3;
   static constexpr int kR1 = 0;                                 // [RelH][RelEnc]
   static constexpr int kR2 = kR1 + D::kRelHidden * D::kRelEnc;  // [Rel][RelH]
   static constexpr int kRelevancySize = kR2 + kRelChannels * D::kRelHidden;
@@ -275,7 +281,7 @@ P2A_HD float DensityAt(const GridSpec& g, const float* table, const float* w, Ve
   MatVec<D::kHidden, D::kEnc, true>(w + W::kD1, enc, h1);
   float logit = 0.f;
   for (int i = 0; i < D::kHidden; ++i) logit += w[W::kD2 + i] * h1[i];
-  return DensityFromLogit(logit);
+  return DensityFromLogit(logit, g.density_scale);
 }
 
 // Geometry and colour at sample s (position p, unit direction d); writes its activations.
@@ -291,7 +297,7 @@ P2A_HD void GeometryForward(const GridSpec& g, const float* table, const float* 
   StoreFields<D::kEnc>(r, s, L::kEnc, enc);
   StoreFields<D::kHidden>(r, s, L::kH1, h1);
   r.at(s, L::kLogit) = geo[0];
-  r.at(s, L::kSigma) = DensityFromLogit(geo[0]);
+  r.at(s, L::kSigma) = DensityFromLogit(geo[0], g.density_scale);
   float cin[D::kColorIn], ch1[D::kHidden], ch2[D::kHidden], out[3];
   for (int i = 0; i < kGeo - 1; ++i) cin[i] = geo[1 + i];
   SphericalHarmonics16(d, cin + kGeo - 1);

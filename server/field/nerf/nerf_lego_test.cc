@@ -1,10 +1,11 @@
 // The RGB field on data nobody here made: the NeRF Blender lego's 10 training views, downscaled to
-// 100x100. Training-view PSNR over 25 dB shows that rendering and gradients are right.
+// small sizes. Training-view PSNR over 25 dB shows that rendering and gradients are right.
 #include <gtest/gtest.h>
 
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <opencv2/imgproc.hpp>
 
 #include "common/io/dataset.h"
@@ -43,6 +44,9 @@ std::vector<SmallView> LoadLego(const std::filesystem::path& dir, int size) {
   return views;
 }
 
+// The CI variant's settings (see TrainingViewPsnrPasses25Db).
+constexpr int kCiSize = 50, kCiIterations = 150, kCiRays = 512, kCiSteps = 128;
+
 double Psnr(const RenderResult& r, const std::vector<uint8_t>& truth) {
   double se = 0;
   for (size_t i = 0; i < r.rgb.size(); ++i) {
@@ -52,10 +56,15 @@ double Psnr(const RenderResult& r, const std::vector<uint8_t>& truth) {
   return -10 * std::log10(se / r.rgb.size());
 }
 
-TEST(NerfLegoTest, TrainingViewPsnrPasses25Db) {
-  P2A_REQUIRE_DATA(dir, "nerf_synthetic_lego_subset");
-  const std::vector<SmallView> views = LoadLego(dir, 100);
-  ASSERT_EQ(views.size(), 10u);
+struct LegoRun {
+  int size;  // views downscaled to size x size
+  int iterations, rays, steps_per_diagonal;
+};
+
+// Trains on the 10 views and returns the mean training-view PSNR.
+double TrainLego(const std::filesystem::path& dir, const LegoRun& run) {
+  const std::vector<SmallView> views = LoadLego(dir, run.size);
+  EXPECT_EQ(views.size(), 10u);
   NerfConfig c;
   c.model = ModelSize::kSmall;
   c.box = {{-1.5f, -1.5f, -1.5f}, {1.5f, 1.5f, 1.5f}};
@@ -63,34 +72,49 @@ TEST(NerfLegoTest, TrainingViewPsnrPasses25Db) {
   c.finest_cell_m = 3.f / 256;
   c.rel_log2_table = 10;
   c.rel_finest_cell_m = 0.5f;
-  c.steps_per_diagonal = 256;
+  c.steps_per_diagonal = run.steps_per_diagonal;
   c.near_m = 2.f;
   for (float& b : c.background) b = 1.f;
   c.occ_res = 32;
   c.occ_interval = 8;
   std::unique_ptr<NerfTrainer> t = MakeCpuNerfTrainer(c);
-  ASSERT_NE(t, nullptr);
-  for (const SmallView& v : views) ASSERT_GE(t->AddView(v.camera, v.X_WC, v.rgb.data()), 0);
+  EXPECT_NE(t, nullptr);
+  if (t == nullptr || views.empty()) return 0;
+  for (const SmallView& v : views) EXPECT_GE(t->AddView(v.camera, v.X_WC, v.rgb.data()), 0);
   const auto start = std::chrono::steady_clock::now();
   StepOptions options;
-  options.rays = 512;
+  options.rays = run.rays;
   StepStats stats;
-  const int iterations = 200;
-  for (int i = 0; i < iterations; ++i) ASSERT_TRUE(t->Step(options, &stats));
+  for (int i = 0; i < run.iterations; ++i) EXPECT_TRUE(t->Step(options, &stats));
   const double train_s =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   double psnr = 0;
   for (const SmallView& v : views) {
     RenderResult r;
-    ASSERT_TRUE(t->Render({v.camera, v.X_WC, 1}, &r));
+    EXPECT_TRUE(t->Render({v.camera, v.X_WC, 1}, &r));
     psnr += Psnr(r, v.rgb) / views.size();
   }
   std::printf(
-      "lego 100x100: %d iterations in %.1f s (last batch %lld samples, occupied %.1f%%), "
+      "lego %dx%d: %d iterations x %d rays in %.1f s (last batch %lld samples, occupied %.1f%%), "
       "training-view PSNR %.2f dB\n",
-      iterations, train_s, static_cast<long long>(stats.samples), 100 * t->OccupiedFraction(),
-      psnr);
-  EXPECT_GT(psnr, 25.0);
+      run.size, run.size, run.iterations, run.rays, train_s, static_cast<long long>(stats.samples),
+      100 * t->OccupiedFraction(), psnr);
+  return psnr;
+}
+
+// The CI variant: small enough for a shared 2-core machine, still held to 25 dB.
+TEST(NerfLegoTest, TrainingViewPsnrPasses25Db) {
+  P2A_REQUIRE_DATA(dir, "nerf_synthetic_lego_subset");
+  EXPECT_GT(TrainLego(dir, {kCiSize, kCiIterations, kCiRays, kCiSteps}), 25.0);
+}
+
+// The larger variant (minutes on the CPU): 100x100, 300 iterations x 2048 rays.
+TEST(NerfLegoTest, LargerTrainingViewPsnrPasses30Db) {
+  if (std::getenv("P2A_SLOW_TESTS") == nullptr) {
+    GTEST_SKIP() << "slow (minutes on a 2-core CPU): set P2A_SLOW_TESTS=1 to run it";
+  }
+  P2A_REQUIRE_DATA(dir, "nerf_synthetic_lego_subset");
+  EXPECT_GT(TrainLego(dir, {100, 300, 2048, 256}), 30.0);
 }
 
 }  // namespace

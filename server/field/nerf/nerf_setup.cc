@@ -68,6 +68,8 @@ bool Build(const NerfConfig& c, NerfSetup* s) {
   }
   s->march.box = c.box;
   s->march.dt = kernels::Norm(size) / c.steps_per_diagonal;
+  if (c.step_density < 0.f) return false;
+  s->grid.density_scale = c.step_density > 0.f ? c.step_density / s->march.dt : 1.f;
   s->march.near_m = c.near_m;
   s->march.max_samples = c.max_samples_per_ray;
   s->march.occ_res = c.occ_res;
@@ -83,6 +85,7 @@ bool Build(const NerfConfig& c, NerfSetup* s) {
     p[rel_grid + i] = Uniform(c.seed, 2, static_cast<uint32_t>(i), 1e-4f);
   }
   InitMlp<D>(c.seed, 10, Layers<D>::kLayers, 0, 5, p.data() + s->sizes.grid);
+  for (int j = 0; j < 3; ++j) p[s->sizes.grid + Weights<D>::kBackground + j] = c.background[j];
   InitMlp<D>(c.seed, 20, Layers<D>::kLayers, 5, 7, p.data() + rel_grid + s->sizes.rel_grid);
   return true;
 }

@@ -28,9 +28,16 @@ struct NerfConfig {
   // Marching: steps_per_diagonal fixed steps across the box's diagonal.
   int steps_per_diagonal = 512;
   int max_samples_per_ray = 1024;
+  // Density at logit 0 as an optical depth per step (sigma * dt); 0 keeps sigma = exp(logit) in
+  // 1/m, whatever the step.
+  float step_density = 0.f;
   int max_samples_per_batch = 1 << 18;  // rays past it get no samples (bounds memory)
   float near_m = 0.05f;
-  float background[3] = {0.f, 0.f, 0.f};  // RGB in [0, 1] behind the box
+  float background[3] = {0.f, 0.f, 0.f};  // RGB in [0, 1] behind the box (the initial value)
+  // Learn the background colour (a parameter of the geometry MLP block) instead of keeping it. A
+  // scene without a known backdrop needs it: with a wrong fixed colour, every ray that leaves the
+  // box (the table and room beyond it) forces density inside the box to paint its colour.
+  bool learn_background = false;
   // Occupancy grid: occ_res^3 cells, refreshed every occ_interval iterations from occ_warmup on.
   int occ_res = 64;
   int occ_interval = 16;

@@ -43,6 +43,10 @@ absl::StatusOr<std::unique_ptr<RgbField>> RgbField::Create(const Eigen::AlignedB
   hi.y() += options.xy_margin_m;
   lo.z() -= options.floor_margin_m;
   config.box = {ToKernel(lo), ToKernel(hi)};
+  if (options.learn_background) {
+    config.learn_background = true;
+    for (float& b : config.background) b = 0.5f;
+  }
   std::unique_ptr<nerf::NerfTrainer> trainer = options.device == ComputeDevice::kCuda
                                                    ? nerf::MakeCudaNerfTrainer(config)
                                                    : nerf::MakeCpuNerfTrainer(config);

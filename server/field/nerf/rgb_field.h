@@ -31,6 +31,9 @@ struct RgbFieldOptions {
   int cloud_stride = 2;
   float min_opacity = 0.9f;
   nerf::NerfConfig model;  // its box is set from the workspace
+  // What rays that leave the box see (the room beyond the table) is not known: it is learned,
+  // starting from mid grey, unless this is false (model.background is then kept).
+  bool learn_background = true;
   ComputeDevice device = ComputeDevice::kCpu;
 };
 

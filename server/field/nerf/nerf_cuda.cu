@@ -1,0 +1,613 @@
+// CUDA backend of NerfTrainer: the same P2A_HD stages as the CPU reference (nerf_kernels.h), one
+// kernel per stage. Rays: one thread each (generation, marching, compositing). Samples: one thread
+// each (encoding and MLPs forward and backward); records are struct-of-arrays, so a warp's
+// threads read one field of consecutive samples (coalesced). Hash-table gradients are scattered
+// with atomic adds (a sample touches 8 corners per level, too sparse to tile); MLP weight
+// gradients are summed per block over a chunk of samples in registers and added to the global
+// gradient once per block, not once per sample. Ray offsets (with the batch's sample budget) are
+// computed on the host from the per-ray counts, exactly as the CPU does, so both backends keep
+// the same rays.
+#include <cuda_runtime.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+#include <vector>
+
+#include "server/field/nerf/nerf_trainer.h"
+
+namespace p2a::nerf {
+namespace {
+
+#define P2A_CUDA_OK(call) (cudaSuccess == (call))
+
+constexpr int kThreads = 128;
+// Samples summed per block in the weight-gradient kernel: the per-block atomic adds (one per
+// weight) are then a small share of the work.
+constexpr int kSamplesPerGradBlock = 2048;
+
+int Blocks(int64_t n, int threads = kThreads) {
+  return static_cast<int>(std::max<int64_t>(1, (n + threads - 1) / threads));
+}
+
+// A device buffer of T, grown on demand (never shrunk: batches repeat their size).
+template <class T>
+class DeviceBuffer {
+ public:
+  DeviceBuffer() = default;
+  DeviceBuffer(const DeviceBuffer&) = delete;
+  DeviceBuffer& operator=(const DeviceBuffer&) = delete;
+  ~DeviceBuffer() {
+    if (ptr_ != nullptr) cudaFree(ptr_);
+  }
+  bool Reserve(size_t n) {
+    if (n <= capacity_) return true;
+    if (ptr_ != nullptr) cudaFree(ptr_);
+    ptr_ = nullptr;
+    capacity_ = 0;
+    if (!P2A_CUDA_OK(cudaMalloc(&ptr_, std::max<size_t>(n, 1) * sizeof(T)))) return false;
+    capacity_ = n;
+    return true;
+  }
+  bool Upload(const T* host, size_t n) {
+    return Reserve(n) && P2A_CUDA_OK(cudaMemcpy(ptr_, host, n * sizeof(T), cudaMemcpyHostToDevice));
+  }
+  bool Download(T* host, size_t n) const {
+    return P2A_CUDA_OK(cudaMemcpy(host, ptr_, n * sizeof(T), cudaMemcpyDeviceToHost));
+  }
+  bool Zero(size_t n) { return Reserve(n) && P2A_CUDA_OK(cudaMemset(ptr_, 0, n * sizeof(T))); }
+  T* get() const { return ptr_; }
+  size_t capacity() const { return capacity_; }
+
+ private:
+  T* ptr_ = nullptr;
+  size_t capacity_ = 0;
+};
+
+struct DeviceView {
+  CameraIntrinsics camera;
+  Pose34f X_WC;
+  DeviceBuffer<uint8_t> rgb, masks;
+  DeviceBuffer<int32_t> positives;
+  uint32_t mask_valid = 0;
+  int positive_count = 0;
+};
+
+// The seven layers by value (a kernel argument: static constexpr arrays live on the host only).
+struct LayerTable {
+  LayerDesc layers[7];
+};
+
+// ----------------------------------------------------------------------------------------------
+// Kernels.
+
+__device__ float Jitter(uint32_t seed, uint32_t iteration, uint32_t ray) {
+  return UnitFloat(Hash3(seed ^ 0x2545f491u, iteration, ray));
+}
+
+__global__ void MakeRaysKernel(const ViewDesc* views, int view_count, uint32_t seed,
+                               uint32_t iteration, int n, bool masks, float positive_fraction,
+                               MarchSpec march, const uint8_t* occupancy, RayDesc* rays) {
+  const int i = blockIdx.x * blockDim.x + threadIdx.x;
+  if (i >= n) return;
+  RayDesc ray;
+  MakeTrainingRay(views, view_count, seed, iteration, static_cast<uint32_t>(i), masks,
+                  positive_fraction, &ray);
+  ray.count =
+      MarchRay(march, occupancy, ray.o, ray.d, Jitter(seed, iteration, i), [](int, float) {});
+  rays[i] = ray;
+}
+
+__global__ void PixelRaysKernel(CameraIntrinsics camera, Pose34f X_WC, int width, int stride, int n,
+                                MarchSpec march, const uint8_t* occupancy, RayDesc* rays) {
+  const int i = blockIdx.x * blockDim.x + threadIdx.x;
+  if (i >= n) return;
+  RayDesc ray;
+  PixelRay(camera, X_WC, static_cast<float>(i % width * stride),
+           static_cast<float>(i / width * stride), &ray);
+  ray.count = MarchRay(march, occupancy, ray.o, ray.d, 0.5f, [](int, float) {});
+  rays[i] = ray;
+}
+
+// Writes each kept sample's t and ray; jitter < 0 draws the training jitter.
+template <class D>
+__global__ void MarchKernel(const RayDesc* rays, int n, MarchSpec march, const uint8_t* occupancy,
+                            float jitter, uint32_t seed, uint32_t iteration, Records r,
+                            int32_t* sample_ray) {
+  const int i = blockIdx.x * blockDim.x + threadIdx.x;
+  if (i >= n) return;
+  const RayDesc ray = rays[i];
+  if (ray.count == 0) return;
+  const float j = jitter >= 0.f ? jitter : Jitter(seed, iteration, i);
+  MarchRay(march, occupancy, ray.o, ray.d, j, [&](int k, float t) {
+    if (k < ray.count) {
+      r.at(ray.first + k, Layout<D>::kT) = t;
+      sample_ray[ray.first + k] = i;
+    }
+  });
+}
+
+template <class D>
+__global__ void ForwardKernel(const RayDesc* rays, const int32_t* sample_ray, int64_t total,
+                              GridSpec grid, const float* table, const float* w, GridSpec rel_grid,
+                              const float* rel_table, const float* rel_w, bool relevancy,
+                              Records r) {
+  const int64_t s = static_cast<int64_t>(blockIdx.x) * blockDim.x + threadIdx.x;
+  if (s >= total) return;
+  const RayDesc& ray = rays[sample_ray[s]];
+  const Vec3f p = ray.o + r.at(s, Layout<D>::kT) * ray.d;
+  GeometryForward<D>(grid, table, w, p, ray.d, r, s);
+  if (relevancy) {
+    RelevancyForward<D>(rel_grid, rel_table, rel_w, p, r, s);
+  } else {
+    for (int c = 0; c < kRelChannels; ++c) r.at(s, Layout<D>::kRel + c) = 0.f;
+  }
+}
+
+// One thread per ray; losses per ray (summed on the host in ray order).
+template <class D>
+__global__ void CompositeKernel(const RayDesc* rays, const uint8_t* dropped, int n, float dt,
+                                const float* background, float rgb_scale, float rel_scale,
+                                Records r, RayResult* results) {
+  const int i = blockIdx.x * blockDim.x + threadIdx.x;
+  if (i >= n) return;
+  if (dropped != nullptr && dropped[i]) return;
+  const float bg[3] = {background[0], background[1], background[2]};
+  RayResult res;
+  CompositeRay<D>(r, rays[i], dt, bg, rgb_scale, rel_scale, &res);
+  results[i] = res;
+}
+
+template <class D>
+__global__ void BackwardKernel(const RayDesc* rays, const int32_t* sample_ray, int64_t total,
+                               GridSpec grid, const float* w, GridSpec rel_grid, const float* rel_w,
+                               bool geometry, bool relevancy, Records r, float* grid_grad,
+                               float* rel_grid_grad) {
+  const int64_t s = static_cast<int64_t>(blockIdx.x) * blockDim.x + threadIdx.x;
+  if (s >= total) return;
+  const RayDesc& ray = rays[sample_ray[s]];
+  const Vec3f p = ray.o + r.at(s, Layout<D>::kT) * ray.d;
+  if (geometry) {
+    GeometryBackward<D>(grid, w, p, r, s,
+                        [grid_grad](int64_t o, float v) { atomicAdd(grid_grad + o, v); });
+  }
+  if (relevancy) {
+    RelevancyBackward<D>(rel_grid, rel_w, p, r, s,
+                         [rel_grid_grad](int64_t o, float v) { atomicAdd(rel_grid_grad + o, v); });
+  }
+}
+
+// dW[o][i] = sum_s delta_s[o] act_s[i] for layers [first, last): each thread owns some weights
+// and sums them over the block's chunk of samples in registers; one atomic add per weight and
+// block. Weight offsets are relative to `dw` (the geometry MLP block or the relevancy MLP block).
+__global__ void WeightGradKernel(LayerTable table, int first, int last, int total_weights,
+                                 int64_t samples, Records r, float* dw) {
+  const int64_t s0 = static_cast<int64_t>(blockIdx.x) * kSamplesPerGradBlock;
+  const int64_t s1 = s0 + kSamplesPerGradBlock < samples ? s0 + kSamplesPerGradBlock : samples;
+  for (int j = threadIdx.x; j < total_weights; j += blockDim.x) {
+    // Which layer and element j is (the layers are contiguous in their block).
+    int l = first;
+    while (l + 1 < last &&
+           j >= table.layers[l + 1].weight_offset - table.layers[first].weight_offset)
+      ++l;
+    const LayerDesc& layer = table.layers[l];
+    const int e = j - (layer.weight_offset - table.layers[first].weight_offset);
+    const int o = e / layer.in, in = e % layer.in;
+    float acc = 0.f;
+    for (int64_t s = s0; s < s1; ++s) {
+      acc += r.at(s, layer.delta_field + o) * r.at(s, layer.act_field + in);
+    }
+    if (acc != 0.f) atomicAdd(dw + layer.weight_offset + e, acc);
+  }
+}
+
+// The background colour's gradient, summed on the host from the rays' results.
+__global__ void AddKernel(float* dst, float a, float b, float c) {
+  dst[0] += a;
+  dst[1] += b;
+  dst[2] += c;
+}
+
+__global__ void AdamKernel(AdamSpec a, int64_t n, const float* g, float* p, float* m, float* v) {
+  const int64_t i = static_cast<int64_t>(blockIdx.x) * blockDim.x + threadIdx.x;
+  if (i < n) AdamUpdate(a, g[i], p + i, m + i, v + i);
+}
+
+template <class D>
+__global__ void OccupancyDensityKernel(MarchSpec m, int cells, uint32_t seed, uint32_t round,
+                                       GridSpec grid, const float* table, const float* w,
+                                       float decay, float* ema, float* sum) {
+  const int c = blockIdx.x * blockDim.x + threadIdx.x;
+  float e = 0.f;
+  if (c < cells) {
+    const Vec3f p = OccupancyCellPoint(m, c, seed, round);
+    UpdateCellDensity(DensityAt<D>(grid, table, w, p), decay, ema + c);
+    e = ema[c];
+  }
+  // Block sum, then one atomic add per block.
+  __shared__ float part[kThreads];
+  part[threadIdx.x] = e;
+  __syncthreads();
+  for (int k = blockDim.x / 2; k > 0; k >>= 1) {
+    if (threadIdx.x < k) part[threadIdx.x] += part[threadIdx.x + k];
+    __syncthreads();
+  }
+  if (threadIdx.x == 0) atomicAdd(sum, part[0]);
+}
+
+__global__ void OccupancyMarkKernel(int cells, const float* ema, const float* sum, float dt,
+                                    float threshold, uint8_t* occupancy) {
+  const int c = blockIdx.x * blockDim.x + threadIdx.x;
+  if (c < cells) occupancy[c] = CellOccupied(ema[c], dt, threshold, *sum / cells);
+}
+
+template <class D>
+__global__ void QueryKernel(const Vec3f* points, int n, bool relevancy, GridSpec grid,
+                            const float* table, const float* w, float* out) {
+  const int i = blockIdx.x * blockDim.x + threadIdx.x;
+  if (i >= n) return;
+  if (relevancy) {
+    float enc[D::kRelEnc], h[D::kRelHidden];
+    RelevancyAt<D>(grid, table, w, points[i], enc, h, out + static_cast<int64_t>(i) * kRelChannels);
+  } else {
+    out[i] = DensityAt<D>(grid, table, w, points[i]);
+  }
+}
+
+// ----------------------------------------------------------------------------------------------
+
+template <class D>
+class CudaNerf final : public NerfTrainer {
+  using L = Layout<D>;
+
+ public:
+  CudaNerf(const NerfConfig& config, NerfSetup setup) : NerfTrainer(config), s_(std::move(setup)) {
+    sizes_ = s_.sizes;
+  }
+
+  bool Init() {
+    const size_t n = static_cast<size_t>(sizes_.total());
+    cells_ = s_.march.occ_res * s_.march.occ_res * s_.march.occ_res;
+    const std::vector<uint8_t> full(cells_, 1);
+    return params_.Upload(s_.initial_params.data(), n) && grads_.Zero(n) && m_.Zero(n) &&
+           v_.Zero(n) && occupancy_.Upload(full.data(), cells_) && ema_.Zero(cells_) &&
+           sum_.Zero(1) &&
+           records_.Reserve(static_cast<size_t>(config_.max_samples_per_batch) * L::kSize) &&
+           sample_ray_.Reserve(config_.max_samples_per_batch);
+  }
+
+  int AddView(const CameraIntrinsics& camera, const Pose34f& X_WC, const uint8_t* rgb) override {
+    if (camera.width <= 0 || camera.height <= 0 || rgb == nullptr) return -1;
+    auto view = std::make_unique<DeviceView>();
+    view->camera = camera;
+    view->X_WC = X_WC;
+    if (!view->rgb.Upload(rgb, 3 * static_cast<size_t>(camera.width) * camera.height)) return -1;
+    views_.push_back(std::move(view));
+    if (!RebuildDescs()) return -1;
+    return views() - 1;
+  }
+
+  bool SetMask(int view, int channel, const uint8_t* mask) override {
+    if (view < 0 || view >= views() || channel < 0 || channel >= kRelChannels || !mask) {
+      return false;
+    }
+    DeviceView& v = *views_[view];
+    const size_t pixels = static_cast<size_t>(v.camera.width) * v.camera.height;
+    // The host keeps a copy of the masks to list the positive pixels (once per answer).
+    std::vector<uint8_t>& host = host_masks_[view];
+    if (host.empty()) host.assign(kRelChannels * pixels, 0);
+    std::memcpy(host.data() + channel * pixels, mask, pixels);
+    v.mask_valid |= 1u << channel;
+    std::vector<int32_t> positives;
+    for (size_t i = 0; i < pixels; ++i) {
+      for (int c = 0; c < kRelChannels; ++c) {
+        if ((v.mask_valid >> c & 1u) && host[c * pixels + i] >= kPositiveMask) {
+          positives.push_back(static_cast<int32_t>(i));
+          break;
+        }
+      }
+    }
+    v.positive_count = static_cast<int>(positives.size());
+    if (!v.masks.Upload(host.data(), host.size())) return false;
+    if (!positives.empty() && !v.positives.Upload(positives.data(), positives.size())) return false;
+    return RebuildDescs();
+  }
+
+  bool Gradients(const StepOptions& options, uint32_t iteration, std::vector<float>* grads,
+                 StepStats* stats) override {
+    if (views_.empty() || options.rays < 1) return false;
+    const size_t n = static_cast<size_t>(sizes_.total());
+    if (!grads_.Zero(n) || !ComputeGradients(options, iteration, stats)) return false;
+    grads->resize(n);
+    return grads_.Download(grads->data(), n);
+  }
+
+  bool Step(const StepOptions& options, StepStats* stats) override {
+    if (views_.empty() || options.rays < 1) return false;
+    if (!grads_.Zero(static_cast<size_t>(sizes_.total()))) return false;
+    if (!ComputeGradients(options, static_cast<uint32_t>(iteration_), stats)) return false;
+    if (options.geometry) Adam(0, sizes_.geometry(), config_.lr, ++geometry_steps_);
+    if (options.relevancy)
+      Adam(sizes_.geometry(), sizes_.total(), config_.rel_lr, ++relevancy_steps_);
+    ++iteration_;
+    if (options.geometry && iteration_ >= config_.occ_warmup &&
+        iteration_ % config_.occ_interval == 0) {
+      if (!UpdateOccupancy()) return false;
+    }
+    return P2A_CUDA_OK(cudaGetLastError());
+  }
+
+  bool Render(const RenderRequest& request, RenderResult* out) override {
+    const int stride = std::max(1, request.stride);
+    out->width = (request.camera.width + stride - 1) / stride;
+    out->height = (request.camera.height + stride - 1) / stride;
+    const int n = out->width * out->height;
+    out->rgb.assign(3 * n, 0.f);
+    out->depth_z.assign(n, 0.f);
+    out->opacity.assign(n, 0.f);
+    out->relevancy.assign(kRelChannels * n, 0.f);
+    if (!rays_.Reserve(n) || !results_.Reserve(n)) return false;
+    PixelRaysKernel<<<Blocks(n), kThreads>>>(request.camera, request.X_WC, out->width, stride, n,
+                                             s_.march, occupancy_.get(), rays_.get());
+    std::vector<RayDesc> rays(n);
+    if (!rays_.Download(rays.data(), n)) return false;
+    std::vector<RayResult> results(n);
+    for (int begin = 0; begin < n;) {
+      int64_t total = 0;
+      int end = begin;
+      while (end < n &&
+             (end == begin || total + rays[end].count <= config_.max_samples_per_batch)) {
+        rays[end].first = static_cast<int>(total);
+        total += rays[end++].count;
+      }
+      const int m = end - begin;
+      if (!rays_.Upload(rays.data() + begin, m)) return false;
+      if (!RunForward(m, total, 0.5f, 0, true)) return false;
+      CompositeKernel<D><<<Blocks(m), kThreads>>>(
+          rays_.get(), nullptr, m, s_.march.dt, Background(), 0.f, 0.f, records(), results_.get());
+      if (!results_.Download(results.data() + begin, m)) return false;
+      begin = end;
+    }
+    for (int i = 0; i < n; ++i) {
+      const RayResult& res = results[i];
+      for (int k = 0; k < 3; ++k) out->rgb[3 * i + k] = res.rgb[k];
+      out->opacity[i] = res.opacity;
+      out->depth_z[i] = res.opacity > 0.f ? res.t * rays[i].z_per_t : 0.f;
+      for (int c = 0; c < kRelChannels; ++c) out->relevancy[kRelChannels * i + c] = res.rel[c];
+    }
+    return P2A_CUDA_OK(cudaGetLastError());
+  }
+
+  bool QueryRelevancy(const std::vector<Vec3f>& points, std::vector<float>* out) override {
+    return Query(points, true, out);
+  }
+  bool QueryDensity(const std::vector<Vec3f>& points, std::vector<float>* out) override {
+    return Query(points, false, out);
+  }
+
+  bool GetParams(std::vector<float>* params) override {
+    params->resize(sizes_.total());
+    return params_.Download(params->data(), params->size());
+  }
+  bool SetParams(const std::vector<float>& params) override {
+    if (static_cast<int64_t>(params.size()) != sizes_.total()) return false;
+    return params_.Upload(params.data(), params.size());
+  }
+  bool FillOccupancy() override { return P2A_CUDA_OK(cudaMemset(occupancy_.get(), 1, cells_)); }
+  bool UpdateOccupancy() override {
+    const uint32_t round = static_cast<uint32_t>(occ_rounds_++);
+    if (!sum_.Zero(1)) return false;
+    OccupancyDensityKernel<D><<<Blocks(cells_), kThreads>>>(
+        s_.march, cells_, config_.seed, round, s_.grid, params_.get(), params_.get() + sizes_.grid,
+        config_.occ_decay, ema_.get(), sum_.get());
+    OccupancyMarkKernel<<<Blocks(cells_), kThreads>>>(cells_, ema_.get(), sum_.get(), s_.march.dt,
+                                                      config_.occ_threshold, occupancy_.get());
+    return P2A_CUDA_OK(cudaGetLastError());
+  }
+  double OccupiedFraction() override {
+    std::vector<uint8_t> occ(cells_);
+    if (!occupancy_.Download(occ.data(), cells_)) return 0;
+    int64_t n = 0;
+    for (uint8_t o : occ) n += o;
+    return static_cast<double>(n) / cells_;
+  }
+  int views() const override { return static_cast<int>(views_.size()); }
+
+ private:
+  Records records() const {
+    return {records_.get(), 1, static_cast<int64_t>(config_.max_samples_per_batch)};
+  }
+  const float* Background() const { return params_.get() + sizes_.grid + Weights<D>::kBackground; }
+
+  bool RebuildDescs() {
+    std::vector<ViewDesc> descs;
+    for (const auto& v : views_) {
+      ViewDesc d;
+      d.camera = v->camera;
+      d.X_WC = v->X_WC;
+      d.rgb = v->rgb.get();
+      d.masks = v->mask_valid != 0 ? v->masks.get() : nullptr;
+      d.mask_valid = v->mask_valid;
+      d.positives = v->positive_count > 0 ? v->positives.get() : nullptr;
+      d.positive_count = v->positive_count;
+      descs.push_back(d);
+    }
+    host_masks_.resize(views_.size());
+    return descs_.Upload(descs.data(), descs.size());
+  }
+
+  // Samples of the n rays in rays_ (first and count set; total samples) through the networks.
+  bool RunForward(int n, int64_t total, float jitter, uint32_t iteration, bool relevancy) {
+    if (total == 0) return true;
+    MarchKernel<D><<<Blocks(n), kThreads>>>(rays_.get(), n, s_.march, occupancy_.get(), jitter,
+                                            config_.seed, iteration, records(), sample_ray_.get());
+    const float* table = params_.get();
+    const float* rel_table = params_.get() + sizes_.geometry();
+    ForwardKernel<D><<<Blocks(total), kThreads>>>(
+        rays_.get(), sample_ray_.get(), total, s_.grid, table, table + sizes_.grid, s_.rel_grid,
+        rel_table, rel_table + sizes_.rel_grid, relevancy, records());
+    return P2A_CUDA_OK(cudaGetLastError());
+  }
+
+  bool ComputeGradients(const StepOptions& options, uint32_t iteration, StepStats* stats) {
+    const int n = options.rays;
+    if (!rays_.Reserve(n) || !results_.Reserve(n) || !dropped_.Reserve(n)) return false;
+    MakeRaysKernel<<<Blocks(n), kThreads>>>(descs_.get(), views(), config_.seed, iteration, n,
+                                            options.relevancy, config_.rel_positive_fraction,
+                                            s_.march, occupancy_.get(), rays_.get());
+    // Offsets on the host, exactly as the CPU keeps or drops rays (the budget in ray order).
+    host_rays_.resize(n);
+    if (!rays_.Download(host_rays_.data(), n)) return false;
+    std::vector<uint8_t> dropped(n, 0);
+    int64_t total = 0;
+    int kept = 0;
+    for (int i = 0; i < n; ++i) {
+      RayDesc& ray = host_rays_[i];
+      if (total + ray.count > config_.max_samples_per_batch) {
+        ray.count = 0;
+        dropped[i] = 1;
+        continue;
+      }
+      ray.first = static_cast<int>(total);
+      total += ray.count;
+      ++kept;
+    }
+    if (!rays_.Upload(host_rays_.data(), n) || !dropped_.Upload(dropped.data(), n)) return false;
+    if (!RunForward(n, total, -1.f, iteration, options.relevancy)) return false;
+    const float scale = kept > 0 ? 1.f / kept : 0.f;
+    const float rgb_scale = options.geometry ? scale : 0.f;
+    const float rel_scale = options.relevancy ? scale * config_.rel_loss_weight : 0.f;
+    CompositeKernel<D><<<Blocks(n), kThreads>>>(rays_.get(), dropped_.get(), n, s_.march.dt,
+                                                Background(), rgb_scale, rel_scale, records(),
+                                                results_.get());
+    if (total > 0) {
+      const float* w = params_.get() + sizes_.grid;
+      const float* rel_w = params_.get() + sizes_.geometry() + sizes_.rel_grid;
+      BackwardKernel<D><<<Blocks(total), kThreads>>>(
+          rays_.get(), sample_ray_.get(), total, s_.grid, w, s_.rel_grid, rel_w, options.geometry,
+          options.relevancy, records(), grads_.get(), grads_.get() + sizes_.geometry());
+      LayerTable table;
+      for (int l = 0; l < 7; ++l) table.layers[l] = Layers<D>::kLayers[l];
+      const int blocks =
+          static_cast<int>((total + kSamplesPerGradBlock - 1) / kSamplesPerGradBlock);
+      if (options.geometry) {
+        WeightGradKernel<<<blocks, 256>>>(table, 0, 5, static_cast<int>(sizes_.geometry_mlp), total,
+                                          records(), grads_.get() + sizes_.grid);
+      }
+      if (options.relevancy) {
+        WeightGradKernel<<<blocks, 256>>>(table, 5, 7, static_cast<int>(sizes_.rel_mlp), total,
+                                          records(),
+                                          grads_.get() + sizes_.geometry() + sizes_.rel_grid);
+      }
+    }
+    const bool learn_bg = config_.learn_background && options.geometry;
+    if (stats != nullptr || learn_bg) {
+      std::vector<RayResult> results(n);
+      if (!results_.Download(results.data(), n)) return false;
+      double lr = 0, ll = 0, d_bg[3] = {0, 0, 0};
+      int ws = 0;
+      for (int i = 0; i < n; ++i) {
+        if (dropped[i]) continue;
+        const RayDesc& ray = host_rays_[i];
+        ws += ray.count > 0;
+        for (int k = 0; k < 3; ++k) {
+          d_bg[k] +=
+              rgb_scale * 2.f * (results[i].rgb[k] - ray.target[k]) * (1.f - results[i].opacity);
+        }
+        for (int k = 0; k < 3; ++k) {
+          const double e = results[i].rgb[k] - ray.target[k];
+          lr += e * e;
+        }
+        for (int c = 0; c < kRelChannels; ++c) {
+          if (ray.mask_valid >> c & 1u) {
+            const double e = results[i].rel[c] - ray.mask[c];
+            ll += e * e;
+          }
+        }
+      }
+      if (learn_bg) {
+        AddKernel<<<1, 1>>>(grads_.get() + sizes_.grid + Weights<D>::kBackground,
+                            static_cast<float>(d_bg[0]), static_cast<float>(d_bg[1]),
+                            static_cast<float>(d_bg[2]));
+      }
+      if (stats != nullptr) {
+        stats->loss_rgb = lr * scale;
+        stats->loss_rel = ll * scale;
+        stats->samples = total;
+        stats->rays_with_samples = ws;
+      }
+    }
+    return P2A_CUDA_OK(cudaGetLastError());
+  }
+
+  void Adam(int64_t begin, int64_t end, float lr, int step) {
+    AdamSpec a;
+    a.lr = lr;
+    a.beta1 = config_.beta1;
+    a.beta2 = config_.beta2;
+    a.eps = config_.eps;
+    a.bias1 = 1.f - std::pow(a.beta1, static_cast<float>(step));
+    a.bias2 = 1.f - std::pow(a.beta2, static_cast<float>(step));
+    const int64_t n = end - begin;
+    AdamKernel<<<Blocks(n, 256), 256>>>(a, n, grads_.get() + begin, params_.get() + begin,
+                                        m_.get() + begin, v_.get() + begin);
+  }
+
+  bool Query(const std::vector<Vec3f>& points, bool relevancy, std::vector<float>* out) {
+    const int n = static_cast<int>(points.size());
+    const size_t per = relevancy ? kRelChannels : 1;
+    out->assign(points.size() * per, 0.f);
+    if (n == 0) return true;
+    DeviceBuffer<Vec3f> p;
+    DeviceBuffer<float> o;
+    if (!p.Upload(points.data(), n) || !o.Reserve(n * per)) return false;
+    const float* table = relevancy ? params_.get() + sizes_.geometry() : params_.get();
+    const float* w = table + (relevancy ? sizes_.rel_grid : sizes_.grid);
+    QueryKernel<D><<<Blocks(n), kThreads>>>(p.get(), n, relevancy,
+                                            relevancy ? s_.rel_grid : s_.grid, table, w, o.get());
+    return o.Download(out->data(), n * per);
+  }
+
+  NerfSetup s_;
+  int cells_ = 0;
+  DeviceBuffer<float> params_, grads_, m_, v_, ema_, sum_, records_;
+  DeviceBuffer<uint8_t> occupancy_, dropped_;
+  DeviceBuffer<int32_t> sample_ray_;
+  DeviceBuffer<RayDesc> rays_;
+  DeviceBuffer<RayResult> results_;
+  DeviceBuffer<ViewDesc> descs_;
+  std::vector<std::unique_ptr<DeviceView>> views_;
+  std::vector<std::vector<uint8_t>> host_masks_;
+  std::vector<RayDesc> host_rays_;
+  int geometry_steps_ = 0, relevancy_steps_ = 0, occ_rounds_ = 0;
+};
+
+template <class D>
+std::unique_ptr<NerfTrainer> Make(const NerfConfig& config, NerfSetup setup) {
+  auto t = std::make_unique<CudaNerf<D>>(config, std::move(setup));
+  if (!t->Init()) return nullptr;
+  return t;
+}
+
+}  // namespace
+
+std::unique_ptr<NerfTrainer> MakeCudaNerfTrainer(const NerfConfig& config) {
+  int devices = 0;
+  if (cudaGetDeviceCount(&devices) != cudaSuccess || devices == 0) {
+    cudaGetLastError();  // clear the sticky "no device" error
+    return nullptr;
+  }
+  NerfSetup setup;
+  if (!BuildNerfSetup(config, &setup)) return nullptr;
+  switch (config.model) {
+    case ModelSize::kFull:
+      return Make<FullDims>(config, std::move(setup));
+    case ModelSize::kSmall:
+      return Make<SmallDims>(config, std::move(setup));
+    case ModelSize::kTiny:
+      return Make<TinyDims>(config, std::move(setup));
+  }
+  return nullptr;
+}
+
+}  // namespace p2a::nerf
