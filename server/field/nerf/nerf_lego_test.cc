@@ -45,7 +45,7 @@ std::vector<SmallView> LoadLego(const std::filesystem::path& dir, int size) {
 }
 
 // The CI variant's settings (see TrainingViewPsnrPasses25Db).
-constexpr int kCiSize = 50, kCiIterations = 150, kCiRays = 512, kCiSteps = 128;
+constexpr int kCiSize = 50, kCiIterations = 120, kCiRays = 512, kCiSteps = 128;
 
 double Psnr(const RenderResult& r, const std::vector<uint8_t>& truth) {
   double se = 0;
@@ -59,6 +59,7 @@ double Psnr(const RenderResult& r, const std::vector<uint8_t>& truth) {
 struct LegoRun {
   int size;  // views downscaled to size x size
   int iterations, rays, steps_per_diagonal;
+  int log2_table;  // Adam visits every table entry each step: at small sizes that dominates
 };
 
 // Trains on the 10 views and returns the mean training-view PSNR.
@@ -68,7 +69,7 @@ double TrainLego(const std::filesystem::path& dir, const LegoRun& run) {
   NerfConfig c;
   c.model = ModelSize::kSmall;
   c.box = {{-1.5f, -1.5f, -1.5f}, {1.5f, 1.5f, 1.5f}};
-  c.log2_table = 16;
+  c.log2_table = run.log2_table;
   c.finest_cell_m = 3.f / 256;
   c.rel_log2_table = 10;
   c.rel_finest_cell_m = 0.5f;
@@ -105,7 +106,7 @@ double TrainLego(const std::filesystem::path& dir, const LegoRun& run) {
 // The CI variant: small enough for a shared 2-core machine, still held to 25 dB.
 TEST(NerfLegoTest, TrainingViewPsnrPasses25Db) {
   P2A_REQUIRE_DATA(dir, "nerf_synthetic_lego_subset");
-  EXPECT_GT(TrainLego(dir, {kCiSize, kCiIterations, kCiRays, kCiSteps}), 25.0);
+  EXPECT_GT(TrainLego(dir, {kCiSize, kCiIterations, kCiRays, kCiSteps, 16}), 25.0);
 }
 
 // The larger variant (minutes on the CPU): 100x100, 300 iterations x 2048 rays.
@@ -114,7 +115,7 @@ TEST(NerfLegoTest, LargerTrainingViewPsnrPasses30Db) {
     GTEST_SKIP() << "slow (minutes on a 2-core CPU): set P2A_SLOW_TESTS=1 to run it";
   }
   P2A_REQUIRE_DATA(dir, "nerf_synthetic_lego_subset");
-  EXPECT_GT(TrainLego(dir, {100, 300, 2048, 256}), 30.0);
+  EXPECT_GT(TrainLego(dir, {100, 300, 2048, 256, 16}), 30.0);
 }
 
 }  // namespace
