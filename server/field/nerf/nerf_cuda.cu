@@ -491,8 +491,9 @@ class CudaNerf final : public NerfTrainer {
       const int blocks =
           static_cast<int>((total + kSamplesPerGradBlock - 1) / kSamplesPerGradBlock);
       if (options.geometry) {
-        WeightGradKernel<<<blocks, 256>>>(table, 0, 5, static_cast<int>(sizes_.geometry_mlp), total,
-                                          records(), grads_.get() + sizes_.grid);
+        // The layers only: the background's 3 entries after them get their gradient below.
+        WeightGradKernel<<<blocks, 256>>>(table, 0, 5, Weights<D>::kBackground, total, records(),
+                                          grads_.get() + sizes_.grid);
       }
       if (options.relevancy) {
         WeightGradKernel<<<blocks, 256>>>(table, 5, 7, static_cast<int>(sizes_.rel_mlp), total,
