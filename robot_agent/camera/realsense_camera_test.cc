@@ -72,11 +72,20 @@ TEST(RealSenseCameraTest, AlignedFramesBecomeMetricDepthBgrColourAndIntrinsics) 
   color_frame.stride = kWidth * 3;
   color_frame.bpp = 3;
   color_frame.profile = color_stream.get();
-  sensor.on_video_frame(depth_frame);
-  sensor.on_video_frame(color_frame);
-
-  rs2::frameset frames = sync.wait_for_frames(5000);
-  ASSERT_TRUE(frames.get_depth_frame() && frames.get_color_frame());
+  // The syncer matches colour and depth by frame number and time, and lets a frameset go only
+  // once later frames show that nothing else belongs to it: feed frames until one comes whole.
+  rs2::frameset frames;
+  for (int n = 0; n < 30 && !(frames && frames.get_depth_frame() && frames.get_color_frame());
+       ++n) {
+    depth_frame.frame_number = color_frame.frame_number = 7 + n;
+    depth_frame.timestamp = color_frame.timestamp = stamp_ms + 33.0 * n;
+    sensor.on_video_frame(depth_frame);
+    sensor.on_video_frame(color_frame);
+    rs2::frameset got;
+    if (sync.try_wait_for_frames(&got, 200)) frames = got;
+  }
+  ASSERT_TRUE(frames && frames.get_depth_frame() && frames.get_color_frame());
+  const double frame_stamp_ms = frames.get_color_frame().get_timestamp();
   rs2::align align(RS2_STREAM_COLOR);
   absl::StatusOr<CameraCapture> capture =
       CaptureFromAlignedFrames(align.process(frames), kDepthUnits);
@@ -88,7 +97,8 @@ TEST(RealSenseCameraTest, AlignedFramesBecomeMetricDepthBgrColourAndIntrinsics) 
   EXPECT_FLOAT_EQ(capture->camera.intrinsics().fy, 61.f);
   EXPECT_FLOAT_EQ(capture->camera.intrinsics().cx, 31.5f);
   EXPECT_FLOAT_EQ(capture->camera.intrinsics().cy, 17.5f);
-  EXPECT_DOUBLE_EQ(capture->capture_time_s, stamp_ms / 1000);
+  EXPECT_DOUBLE_EQ(capture->capture_time_s, frame_stamp_ms / 1000);
+  EXPECT_GE(frame_stamp_ms, stamp_ms);
   ASSERT_EQ(capture->color.type(), CV_8UC3);
   ASSERT_EQ(capture->depth.type(), CV_32FC1);
   const cv::Vec3b bgr = capture->color.at<cv::Vec3b>(20, 30);
