@@ -9,9 +9,7 @@
 #include <thread>
 #include <vector>
 
-#include "absl/strings/numbers.h"
 #include "absl/strings/str_format.h"
-#include "absl/strings/str_split.h"
 #include "client/lib/grounding_client.h"
 #include "common/util/arg_parser.h"
 #include "common/util/logging.h"
@@ -30,7 +28,7 @@
 #if defined(P2A_WITH_REALSENSE)
 #include "robot_agent/camera/realsense_camera.h"
 #endif
-#include "client/lib/access_flags.h"
+#include "client/lib/command_line.h"
 #include "sim/scan_planner.h"
 #include "sim/scenario.h"
 
@@ -38,31 +36,6 @@ namespace p2a::agent {
 namespace {
 
 namespace v1 = point2act::v1;
-
-absl::StatusOr<v1::GroundingMode> ParseMode(const std::string& mode) {
-  if (mode == "rgbd") return v1::GROUNDING_MODE_RGBD;
-  if (mode == "rgb") return v1::GROUNDING_MODE_RGB;
-  if (mode == "single-view") return v1::GROUNDING_MODE_SINGLE_VIEW;
-  return absl::InvalidArgumentError(
-      absl::StrFormat("--mode: '%s' is not one of rgbd, rgb, single-view", mode));
-}
-
-// "x0,y0,z0,x1,y1,z1" in metres, the robot base frame.
-absl::StatusOr<Eigen::AlignedBox3d> ParseWorkspace(const std::string& text) {
-  const std::vector<std::string> parts = absl::StrSplit(text, ',');
-  double v[6] = {};
-  bool ok = parts.size() == 6;
-  for (size_t i = 0; ok && i < 6; ++i)
-    ok = absl::SimpleAtod(parts[i], &v[i]) && std::isfinite(v[i]);
-  const Eigen::AlignedBox3d box(Eigen::Vector3d(v[0], v[1], v[2]),
-                                Eigen::Vector3d(v[3], v[4], v[5]));
-  if (!ok || !(box.sizes().array() > 0).all()) {
-    return absl::InvalidArgumentError(absl::StrFormat(
-        "--workspace: '%s' is not x0,y0,z0,x1,y1,z1 in metres with x0 < x1, y0 < y1, z0 < z1",
-        text));
-  }
-  return box;
-}
 
 // The arm the options ask for; *sim is set where it is the simulated one.
 absl::StatusOr<std::unique_ptr<Arm>> MakeArm(const ArgParser& parser, SimArm** sim) {
@@ -216,7 +189,7 @@ int Run(const std::vector<std::string>& args) {
     return FailWith(absl::InvalidArgumentError("--prompt is required (or --serve ADDR)"));
   }
   absl::StatusOr<int> views = parser.IntOption("views");
-  absl::StatusOr<v1::GroundingMode> mode = ParseMode(*parser.option("mode"));
+  absl::StatusOr<v1::GroundingMode> mode = client::ParseMode(*parser.option("mode"));
   for (const absl::Status& st : {views.status(), mode.status()}) {
     if (!st.ok()) return FailWith(st);
   }
@@ -229,14 +202,22 @@ int Run(const std::vector<std::string>& args) {
     X_FC = *loaded;
   }
   const bool simulated = *parser.option("camera") == "sim";
-  Eigen::AlignedBox3d ws = scenario->scene.workspace_W();
+  v1::Workspace workspace;
   if (std::optional<std::string> text = parser.option("workspace")) {
-    absl::StatusOr<Eigen::AlignedBox3d> parsed = ParseWorkspace(*text);
+    absl::StatusOr<v1::Workspace> parsed = client::ParseWorkspace(*text);
     if (!parsed.ok()) return FailWith(parsed.status());
-    ws = *parsed;
+    workspace = *parsed;
   } else if (!simulated) {
     return FailWith(absl::InvalidArgumentError(
         "--workspace: required with a real camera (x0,y0,z0,x1,y1,z1 in the robot base frame)"));
+  } else {
+    const Eigen::AlignedBox3d& ws = scenario->scene.workspace_W();
+    workspace.mutable_min()->set_x(ws.min().x());
+    workspace.mutable_min()->set_y(ws.min().y());
+    workspace.mutable_min()->set_z(ws.min().z());
+    workspace.mutable_max()->set_x(ws.max().x());
+    workspace.mutable_max()->set_y(ws.max().y());
+    workspace.mutable_max()->set_z(ws.max().z());
   }
   SimArm* sim_arm = nullptr;
   absl::StatusOr<std::unique_ptr<Arm>> made_arm = MakeArm(parser, &sim_arm);
@@ -271,13 +252,7 @@ int Run(const std::vector<std::string>& args) {
   if (std::optional<std::string> also = parser.option("also")) task.config.add_prompts(*also);
   task.config.set_mode(*mode);
   if (simulated) task.config.set_simulated_scene(scenario->name());
-  auto* workspace = task.config.mutable_workspace();
-  workspace->mutable_min()->set_x(ws.min().x());
-  workspace->mutable_min()->set_y(ws.min().y());
-  workspace->mutable_min()->set_z(ws.min().z());
-  workspace->mutable_max()->set_x(ws.max().x());
-  workspace->mutable_max()->set_y(ws.max().y());
-  workspace->mutable_max()->set_z(ws.max().z());
+  *task.config.mutable_workspace() = workspace;
 
   std::printf("agent: %s, %s, server %s\n", camera.Describe().c_str(), arm.Describe().c_str(),
               parser.option("server")->c_str());

@@ -9,14 +9,12 @@
 #include <opencv2/imgproc.hpp>
 #include <sstream>
 
-#include "absl/strings/numbers.h"
 #include "absl/strings/str_format.h"
-#include "absl/strings/str_split.h"
 #include "client/cli/dataset_commands.h"
 #include "client/cli/ground_outputs.h"
 #include "client/cli/progress.h"
-#include "client/lib/access_flags.h"
 #include "client/lib/agent_client.h"
+#include "client/lib/command_line.h"
 #include "client/lib/ground_capture.h"
 #include "client/lib/grounding_client.h"
 #include "common/io/ply.h"
@@ -86,35 +84,6 @@ void AddOptions(ArgParser* parser) {
   parser->AddOption("sheet-columns", "contact sheet: views per row", "10");
   parser->AddOption("connect-timeout", "seconds to wait for the server or agent", "10");
   client::AddAccessOptions(parser);
-}
-
-absl::StatusOr<v1::GroundingMode> ParseMode(const std::string& mode) {
-  if (mode == "rgbd") return v1::GROUNDING_MODE_RGBD;
-  if (mode == "rgb") return v1::GROUNDING_MODE_RGB;
-  if (mode == "single-view") return v1::GROUNDING_MODE_SINGLE_VIEW;
-  return absl::InvalidArgumentError(
-      absl::StrFormat("--mode: '%s' is not one of rgbd, rgb, single-view", mode));
-}
-
-absl::StatusOr<v1::Workspace> ParseWorkspace(const std::string& text) {
-  const std::vector<std::string> parts = absl::StrSplit(text, ',');
-  double v[6];
-  bool ok = parts.size() == 6;
-  for (size_t i = 0; ok && i < 6; ++i) ok = absl::SimpleAtod(parts[i], &v[i]);
-  if (!ok || !(v[0] < v[3] && v[1] < v[4] && v[2] < v[5])) {
-    return absl::InvalidArgumentError(absl::StrFormat(
-        "--workspace: '%s' is not xmin,ymin,zmin,xmax,ymax,zmax (six numbers in metres, each max "
-        "above its min)",
-        text));
-  }
-  v1::Workspace w;
-  w.mutable_min()->set_x(v[0]);
-  w.mutable_min()->set_y(v[1]);
-  w.mutable_min()->set_z(v[2]);
-  w.mutable_max()->set_x(v[3]);
-  w.mutable_max()->set_y(v[4]);
-  w.mutable_max()->set_z(v[5]);
-  return w;
 }
 
 // Sets the GroundingOptions the command line gives; the others stay 0 for the server's defaults.
@@ -254,11 +223,11 @@ int GroundDatasetCommand(const ArgParser& parser, const std::string& server) {
   v1::SessionConfig config;
   for (const std::string& p : common->prompts) config.add_prompts(p);
   absl::StatusOr<v1::GroundingMode> mode =
-      ParseMode(parser.option("mode").value_or(dataset->has_depth() ? "rgbd" : "rgb"));
+      client::ParseMode(parser.option("mode").value_or(dataset->has_depth() ? "rgbd" : "rgb"));
   if (!mode.ok()) return FailWith(mode.status());
   config.set_mode(*mode);
   if (std::optional<std::string> text = parser.option("workspace")) {
-    absl::StatusOr<v1::Workspace> workspace = ParseWorkspace(*text);
+    absl::StatusOr<v1::Workspace> workspace = client::ParseWorkspace(*text);
     if (!workspace.ok()) return FailWith(workspace.status());
     *config.mutable_workspace() = *workspace;
   } else if (*scenario && (*scenario)->scene().has_workspace()) {
@@ -362,7 +331,7 @@ int RunAgentCommand(const ArgParser& parser, const std::string& agent) {
   v1::TaskRequest request;
   for (const std::string& p : common->prompts) request.add_prompts(p);
   if (std::optional<std::string> text = parser.option("mode")) {
-    absl::StatusOr<v1::GroundingMode> mode = ParseMode(*text);
+    absl::StatusOr<v1::GroundingMode> mode = client::ParseMode(*text);
     if (!mode.ok()) return FailWith(mode.status());
     request.set_mode(*mode);
   }
