@@ -96,6 +96,7 @@ class CpuNerf final : public NerfTrainer {
 
   bool Step(const StepOptions& options, StepStats* stats) override {
     if (views_.empty() || options.rays < 1) return false;
+    if (options.geometry) ScheduleLevels(config_, geometry_steps_, &s_.grid);
     grads_.resize(params_.size());
     std::fill(grads_.begin(), grads_.end(), 0.f);
     ComputeGradients(options, static_cast<uint32_t>(iteration_), grads_.data(), stats);
@@ -140,10 +141,10 @@ class CpuNerf final : public NerfTrainer {
       const Records r = records();
       for (int i = begin; i < end; ++i) {
         RayResult res;
-        CompositeRay<D>(r, rays[i], s_.march.dt, background(), 0.f, 0.f, &res);
+        CompositeRay<D>(r, rays[i], s_.march.dt, background(), LossScales{}, &res);
         for (int k = 0; k < 3; ++k) out->rgb[3 * i + k] = res.rgb[k];
         out->opacity[i] = res.opacity;
-        out->depth_z[i] = res.opacity > 0.f ? res.t * rays[i].z_per_t : 0.f;
+        out->depth_z[i] = res.opacity > 0.f ? res.t_median * rays[i].z_per_t : 0.f;
         for (int c = 0; c < kRelChannels; ++c) out->relevancy[kRelChannels * i + c] = res.rel[c];
       }
       begin = end;
@@ -245,9 +246,8 @@ class CpuNerf final : public NerfTrainer {
         RayDesc& ray = rays[i];
         if (ray.count == 0) continue;
         const float jitter =
-            fixed_jitter
-                ? jitter_or_negative
-                : UnitFloat(Hash3(config_.seed ^ 0x2545f491u, iteration, static_cast<uint32_t>(i)));
+            fixed_jitter ? jitter_or_negative
+                         : TrainingJitter(config_.seed, iteration, static_cast<uint32_t>(i));
         MarchRay(s_.march, occupancy_.data(), ray.o, ray.d, jitter, [&](int k, float t) {
           if (k < ray.count) {
             r.at(ray.first + k, L::kT) = t;
@@ -282,11 +282,9 @@ class CpuNerf final : public NerfTrainer {
     ParallelFor(threads_, n, [&](int, int64_t b, int64_t e) {
       for (int64_t i = b; i < e; ++i) {
         RayDesc& ray = rays_[i];
-        MakeTrainingRay(descs_.data(), views(), config_.seed, iteration, static_cast<uint32_t>(i),
-                        masks, config_.rel_positive_fraction, &ray);
-        const float jitter =
-            UnitFloat(Hash3(config_.seed ^ 0x2545f491u, iteration, static_cast<uint32_t>(i)));
-        ray.count = MarchRay(s_.march, occupancy_.data(), ray.o, ray.d, jitter, [](int, float) {});
+        PrepareTrainingRay(descs_.data(), views(), config_.seed, iteration,
+                           static_cast<uint32_t>(i), masks, config_.rel_positive_fraction, s_.march,
+                           occupancy_.data(), &ray);
       }
     });
     // Offsets; rays past the batch budget are dropped whole (a cut ray would see through).
@@ -306,8 +304,8 @@ class CpuNerf final : public NerfTrainer {
     RunForward(rays_.data(), n, total, -1.f, iteration, options.relevancy);
     const Records r = records();
     const float scale = kept > 0 ? 1.f / kept : 0.f;
-    const float rgb_scale = options.geometry ? scale : 0.f;
-    const float rel_scale = options.relevancy ? scale * config_.rel_loss_weight : 0.f;
+    const LossScales scales = TrainingLossScales(config_, options, scale);
+    const float rgb_scale = scales.rgb;
     std::vector<double> loss_rgb(threads_, 0.0), loss_rel(threads_, 0.0);
     std::vector<int> with_samples(threads_, 0);
     const bool learn_bg = config_.learn_background && options.geometry;
@@ -317,9 +315,9 @@ class CpuNerf final : public NerfTrainer {
         if (dropped[i]) continue;
         RayResult res;
         RayDesc& ray = rays_[i];
-        CompositeRay<D>(r, ray, s_.march.dt, background(), rgb_scale, rel_scale, &res);
+        CompositeRay<D>(r, ray, s_.march.dt, background(), scales, &res);
         with_samples[t] += ray.count > 0;
-        if (learn_bg) {
+        if (learn_bg && !ray.random_background) {
           // d loss / d bg = d loss / d C * T, with T the ray's final transmittance.
           for (int k = 0; k < 3; ++k) {
             d_bg[t][k] += rgb_scale * 2.f * (res.rgb[k] - ray.target[k]) * (1.f - res.opacity);

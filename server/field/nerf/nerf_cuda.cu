@@ -81,20 +81,14 @@ struct LayerTable {
 // ----------------------------------------------------------------------------------------------
 // Kernels.
 
-__device__ float Jitter(uint32_t seed, uint32_t iteration, uint32_t ray) {
-  return UnitFloat(Hash3(seed ^ 0x2545f491u, iteration, ray));
-}
-
 __global__ void MakeRaysKernel(const ViewDesc* views, int view_count, uint32_t seed,
                                uint32_t iteration, int n, bool masks, float positive_fraction,
                                MarchSpec march, const uint8_t* occupancy, RayDesc* rays) {
   const int i = blockIdx.x * blockDim.x + threadIdx.x;
   if (i >= n) return;
   RayDesc ray;
-  MakeTrainingRay(views, view_count, seed, iteration, static_cast<uint32_t>(i), masks,
-                  positive_fraction, &ray);
-  ray.count =
-      MarchRay(march, occupancy, ray.o, ray.d, Jitter(seed, iteration, i), [](int, float) {});
+  PrepareTrainingRay(views, view_count, seed, iteration, static_cast<uint32_t>(i), masks,
+                     positive_fraction, march, occupancy, &ray);
   rays[i] = ray;
 }
 
@@ -118,7 +112,7 @@ __global__ void MarchKernel(const RayDesc* rays, int n, MarchSpec march, const u
   if (i >= n) return;
   const RayDesc ray = rays[i];
   if (ray.count == 0) return;
-  const float j = jitter >= 0.f ? jitter : Jitter(seed, iteration, i);
+  const float j = jitter >= 0.f ? jitter : TrainingJitter(seed, iteration, i);
   MarchRay(march, occupancy, ray.o, ray.d, j, [&](int k, float t) {
     if (k < ray.count) {
       r.at(ray.first + k, Layout<D>::kT) = t;
@@ -147,14 +141,14 @@ __global__ void ForwardKernel(const RayDesc* rays, const int32_t* sample_ray, in
 // One thread per ray; losses per ray (summed on the host in ray order).
 template <class D>
 __global__ void CompositeKernel(const RayDesc* rays, const uint8_t* dropped, int n, float dt,
-                                const float* background, float rgb_scale, float rel_scale,
-                                Records r, RayResult* results) {
+                                const float* background, LossScales scales, Records r,
+                                RayResult* results) {
   const int i = blockIdx.x * blockDim.x + threadIdx.x;
   if (i >= n) return;
   if (dropped != nullptr && dropped[i]) return;
   const float bg[3] = {background[0], background[1], background[2]};
   RayResult res;
-  CompositeRay<D>(r, rays[i], dt, bg, rgb_scale, rel_scale, &res);
+  CompositeRay<D>(r, rays[i], dt, bg, scales, &res);
   results[i] = res;
 }
 
@@ -324,6 +318,7 @@ class CudaNerf final : public NerfTrainer {
 
   bool Step(const StepOptions& options, StepStats* stats) override {
     if (views_.empty() || options.rays < 1) return false;
+    if (options.geometry) ScheduleLevels(config_, geometry_steps_, &s_.grid);
     if (!grads_.Zero(static_cast<size_t>(sizes_.total()))) return false;
     if (!ComputeGradients(options, static_cast<uint32_t>(iteration_), stats)) return false;
     if (options.geometry) Adam(0, sizes_.geometry(), config_.lr, ++geometry_steps_);
@@ -363,8 +358,9 @@ class CudaNerf final : public NerfTrainer {
       const int m = end - begin;
       if (!rays_.Upload(rays.data() + begin, m)) return false;
       if (!RunForward(m, total, 0.5f, 0, true)) return false;
-      CompositeKernel<D><<<Blocks(m), kThreads>>>(
-          rays_.get(), nullptr, m, s_.march.dt, Background(), 0.f, 0.f, records(), results_.get());
+      CompositeKernel<D><<<Blocks(m), kThreads>>>(rays_.get(), nullptr, m, s_.march.dt,
+                                                  Background(), LossScales{}, records(),
+                                                  results_.get());
       if (!results_.Download(results.data() + begin, m)) return false;
       begin = end;
     }
@@ -372,7 +368,7 @@ class CudaNerf final : public NerfTrainer {
       const RayResult& res = results[i];
       for (int k = 0; k < 3; ++k) out->rgb[3 * i + k] = res.rgb[k];
       out->opacity[i] = res.opacity;
-      out->depth_z[i] = res.opacity > 0.f ? res.t * rays[i].z_per_t : 0.f;
+      out->depth_z[i] = res.opacity > 0.f ? res.t_median * rays[i].z_per_t : 0.f;
       for (int c = 0; c < kRelChannels; ++c) out->relevancy[kRelChannels * i + c] = res.rel[c];
     }
     return P2A_CUDA_OK(cudaGetLastError());
@@ -475,11 +471,10 @@ class CudaNerf final : public NerfTrainer {
     if (!rays_.Upload(host_rays_.data(), n) || !dropped_.Upload(dropped.data(), n)) return false;
     if (!RunForward(n, total, -1.f, iteration, options.relevancy)) return false;
     const float scale = kept > 0 ? 1.f / kept : 0.f;
-    const float rgb_scale = options.geometry ? scale : 0.f;
-    const float rel_scale = options.relevancy ? scale * config_.rel_loss_weight : 0.f;
+    const LossScales scales = TrainingLossScales(config_, options, scale);
+    const float rgb_scale = scales.rgb;
     CompositeKernel<D><<<Blocks(n), kThreads>>>(rays_.get(), dropped_.get(), n, s_.march.dt,
-                                                Background(), rgb_scale, rel_scale, records(),
-                                                results_.get());
+                                                Background(), scales, records(), results_.get());
     if (total > 0) {
       const float* w = params_.get() + sizes_.grid;
       const float* rel_w = params_.get() + sizes_.geometry() + sizes_.rel_grid;
@@ -511,7 +506,7 @@ class CudaNerf final : public NerfTrainer {
         if (dropped[i]) continue;
         const RayDesc& ray = host_rays_[i];
         ws += ray.count > 0;
-        for (int k = 0; k < 3; ++k) {
+        for (int k = 0; k < 3 && !ray.random_background; ++k) {
           d_bg[k] +=
               rgb_scale * 2.f * (results[i].rgb[k] - ray.target[k]) * (1.f - results[i].opacity);
         }

@@ -53,6 +53,8 @@ NerfConfig TinyConfig() {
   c.background[1] = 0.5f;
   c.background[2] = 0.f;
   c.learn_background = true;  // its 3 parameters are checked with the geometry MLP's
+  c.opaque_floor = true;      // rays through z = 0 see a random colour instead
+  c.distortion_weight = 0.05f;
   c.threads = 1;
   return c;
 }
@@ -165,14 +167,19 @@ TEST(NerfGradientTest, EveryParameterMatchesFiniteDifferences) {
   t->SetParams(params);
 }
 
-// Compositing alone: d loss / d sigma and d loss / d rgb of one ray, through early termination.
+// Compositing alone: d loss / d sigma and d loss / d rgb of one ray, through early termination,
+// with and without the distortion loss.
 TEST(NerfGradientTest, CompositingMatchesFiniteDifferences) {
   using D = TinyDims;
   using L = Layout<D>;
   const int n = 12;
   std::vector<float> data(n * L::kSize, 0.f);
   const Records r{data.data(), L::kSize, 1};
-  for (bool terminates : {false, true}) {
+  for (int variant = 0; variant < 4; ++variant) {
+    const bool terminates = variant & 1;
+    LossScales scales;
+    scales.rgb = 1.f;
+    scales.distortion = (variant & 2) ? 0.7f : 0.f;
     for (int s = 0; s < n; ++s) {
       r.at(s, L::kT) = 0.1f * s;
       // The dense variant's transmittance falls below kMinTransmittance within the ray.
@@ -188,7 +195,7 @@ TEST(NerfGradientTest, CompositingMatchesFiniteDifferences) {
     ray.target[2] = 0.4f;
     const float bg[3] = {1.f, 1.f, 1.f}, dt = 0.1f;
     RayResult res;
-    CompositeRay<D>(r, ray, dt, bg, 1.f, 0.f, &res);
+    CompositeRay<D>(r, ray, dt, bg, scales, &res);
     if (terminates) {
       EXPECT_GT(res.opacity, 1.f - kMinTransmittance);
     }
@@ -200,7 +207,7 @@ TEST(NerfGradientTest, CompositingMatchesFiniteDifferences) {
     auto loss = [&] {
       std::vector<float> copy = data;
       const Records rc{copy.data(), L::kSize, 1};
-      return static_cast<double>(CompositeRay<D>(rc, ray, dt, bg, 1.f, 0.f, nullptr));
+      return static_cast<double>(CompositeRay<D>(rc, ray, dt, bg, scales, nullptr));
     };
     const float eps = 1e-3f;
     for (int s = 0; s < n; ++s) {
@@ -210,7 +217,8 @@ TEST(NerfGradientTest, CompositingMatchesFiniteDifferences) {
       r.at(s, L::kSigma) = sigma - eps;
       const double down = loss();
       r.at(s, L::kSigma) = sigma;
-      EXPECT_NEAR(dsigma[s], (up - down) / (2 * eps), 2e-4) << "sigma " << s << " " << terminates;
+      EXPECT_NEAR(dsigma[s], (up - down) / (2 * eps), 2e-4)
+          << "sigma " << s << " variant " << variant;
       for (int k = 0; k < 3; ++k) {
         const float c = r.at(s, L::kRgb + k);
         r.at(s, L::kRgb + k) = c + eps;

@@ -118,6 +118,13 @@ struct GridSpec {
   // Density = density_scale * exp(logit), in 1/m. Set from the march step so that a logit means
   // the same optical depth per step at any scene scale (see NerfConfig::step_density).
   float density_scale = 1.f;
+  // Each level's share of its features in the encoding (coarse to fine: finer levels join as
+  // training goes on; a level at 0 is skipped).
+  float level_weight[kMaxLevels] = {};
+  // How many of the 16 view-direction harmonics reach the colour MLP (1: view-independent
+  // colour, 4: degree 1, 16: degree 3); the rest read 0. Carried here, the one spec that every
+  // geometry pass receives.
+  int view_harmonics = kSh;
   P2A_HD uint32_t table_size() const { return 1u << log2_table; }
   P2A_HD int64_t params() const { return static_cast<int64_t>(levels) * table_size() * kFeatures; }
 };
@@ -129,7 +136,8 @@ P2A_HD uint32_t GridIndex(const GridSpec& g, int level, uint32_t x, uint32_t y, 
   return (x ^ (y * 2654435761u) ^ (z * 805459861u)) & (size - 1);
 }
 
-// Calls fn(level, entry_index, trilinear_weight) for the 8 vertices of p's cell at every level;
+// Calls fn(level, entry_index, weight) for the 8 vertices of p's cell at every level, the weight
+// being trilinear times the level's;
 // entry_index counts table entries (multiply by kFeatures for the float offset).
 template <class Fn>
 P2A_HD void ForEachGridCorner(const GridSpec& g, int levels, Vec3f p, Fn fn) {
@@ -137,6 +145,8 @@ P2A_HD void ForEachGridCorner(const GridSpec& g, int levels, Vec3f p, Fn fn) {
                       ClampF((p.y - g.lo.y) * g.inv_size.y, 0.f, 1.f),
                       ClampF((p.z - g.lo.z) * g.inv_size.z, 0.f, 1.f)};
   for (int l = 0; l < levels; ++l) {
+    const float level_weight = g.level_weight[l];
+    if (level_weight == 0.f) continue;
     const int res = g.res[l];
     uint32_t i0[3];
     float f[3];
@@ -150,8 +160,8 @@ P2A_HD void ForEachGridCorner(const GridSpec& g, int levels, Vec3f p, Fn fn) {
     const int64_t level_base = static_cast<int64_t>(l) * g.table_size();
     for (int c = 0; c < 8; ++c) {
       const int bx = c & 1, by = (c >> 1) & 1, bz = (c >> 2) & 1;
-      const float w =
-          (bx ? f[0] : 1.f - f[0]) * (by ? f[1] : 1.f - f[1]) * (bz ? f[2] : 1.f - f[2]);
+      const float w = level_weight * (bx ? f[0] : 1.f - f[0]) * (by ? f[1] : 1.f - f[1]) *
+                      (bz ? f[2] : 1.f - f[2]);
       fn(l, level_base + GridIndex(g, l, i0[0] + bx, i0[1] + by, i0[2] + bz), w);
     }
   }
@@ -301,6 +311,7 @@ P2A_HD void GeometryForward(const GridSpec& g, const float* table, const float* 
   float cin[D::kColorIn], ch1[D::kHidden], ch2[D::kHidden], out[3];
   for (int i = 0; i < kGeo - 1; ++i) cin[i] = geo[1 + i];
   SphericalHarmonics16(d, cin + kGeo - 1);
+  for (int i = g.view_harmonics; i < kSh; ++i) cin[kGeo - 1 + i] = 0.f;
   MatVec<D::kHidden, D::kColorIn, true>(w + W::kC1, cin, ch1);
   MatVec<D::kHidden, D::kHidden, true>(w + W::kC2, ch1, ch2);
   MatVec<3, D::kHidden, false>(w + W::kC3, ch2, out);
@@ -425,6 +436,10 @@ struct RayDesc {
   float mask[kRelChannels] = {};
   uint32_t mask_valid = 0;
   int first = 0, count = 0;  // its samples
+  // A ray that leaves the box through an opaque floor composites over this random colour
+  // instead of the (learned) background; see FloorBackground.
+  bool random_background = false;
+  float background[3] = {0, 0, 0};
 };
 
 // The ray through pixel (u, v) of a camera at X_WC.
@@ -493,11 +508,12 @@ P2A_HD bool RayBox(Vec3f o, Vec3f d, const Box& b, float* t0, float* t1) {
 // Fixed-step marching through the box, skipping cells that the occupancy grid marks empty.
 struct MarchSpec {
   Box box;
-  float dt = 0.01f;        // step, metres along the ray
-  float near_m = 0.05f;    // nothing closer to the camera
-  int max_samples = 1024;  // per ray
-  int occ_res = 64;        // occupancy cells per axis
-  Vec3f occ_scale;         // occ_res / box size per axis
+  float dt = 0.01f;           // step, metres along the ray
+  float near_m = 0.05f;       // nothing closer to the camera
+  int max_samples = 1024;     // per ray
+  int occ_res = 64;           // occupancy cells per axis
+  Vec3f occ_scale;            // occ_res / box size per axis
+  bool opaque_floor = false;  // the box's bottom face (z = box.lo.z) lies inside solid matter
 };
 
 P2A_HD int OccupancyCell(const MarchSpec& m, Vec3f p) {
@@ -509,6 +525,11 @@ P2A_HD int OccupancyCell(const MarchSpec& m, Vec3f p) {
     c[a] = i < 0 ? 0 : (i >= m.occ_res ? m.occ_res - 1 : i);
   }
   return (c[2] * m.occ_res + c[1]) * m.occ_res + c[0];
+}
+
+// The offset of training ray `index`'s first sample, in steps.
+P2A_HD float TrainingJitter(uint32_t seed, uint32_t iteration, uint32_t index) {
+  return UnitFloat(Hash3(seed ^ 0x2545f491u, iteration, index));
 }
 
 // Calls emit(k, t) for the ray's k-th sample and returns the count. jitter in [0, 1) offsets the
@@ -527,6 +548,36 @@ P2A_HD int MarchRay(const MarchSpec& m, const uint8_t* occupancy, Vec3f o, Vec3f
   return count;
 }
 
+// A training ray that leaves the box through an opaque floor (the table under the workspace)
+// must have been stopped inside the box: it composites over a random colour, so that seeing
+// through the table costs loss whatever the colour, instead of over a learned background that
+// can take the table's mean colour and leave the table as fog (instant-ngp's random background,
+// applied where the scene is known to be solid).
+P2A_HD void FloorBackground(const MarchSpec& m, uint32_t hash, RayDesc* ray) {
+  ray->random_background = false;
+  float t0, t1;
+  if (!m.opaque_floor || ray->d.z >= 0.f || !RayBox(ray->o, ray->d, m.box, &t0, &t1)) return;
+  const float t_floor = (m.box.lo.z - ray->o.z) / ray->d.z;
+  if (t_floor > t1 * (1.f + 1e-5f)) return;  // it leaves through a side
+  ray->random_background = true;
+  uint32_t h = hash;
+  for (int k = 0; k < 3; ++k) {
+    h = HashU32(h ^ (0x68e31da4u + k));
+    ray->background[k] = UnitFloat(h);
+  }
+}
+
+// Training ray `index` of `iteration` (MakeTrainingRay), its background and its sample count.
+P2A_HD void PrepareTrainingRay(const ViewDesc* views, int view_count, uint32_t seed,
+                               uint32_t iteration, uint32_t index, bool masks,
+                               float positive_fraction, const MarchSpec& march,
+                               const uint8_t* occupancy, RayDesc* ray) {
+  MakeTrainingRay(views, view_count, seed, iteration, index, masks, positive_fraction, ray);
+  FloorBackground(march, Hash3(seed ^ 0x7f4a7c15u, iteration, index), ray);
+  ray->count = MarchRay(march, occupancy, ray->o, ray->d, TrainingJitter(seed, iteration, index),
+                        [](int, float) {});
+}
+
 // ---------------------------------------------------------------------------------------------
 // Compositing.
 
@@ -534,35 +585,55 @@ inline constexpr float kMinTransmittance = 1e-4f;  // a ray stops here, forward 
 
 struct RayResult {
   float rgb[3] = {0, 0, 0};
-  float t = 0;        // expected distance (over the rendered opacity)
-  float opacity = 0;  // 1 - final transmittance
+  float t = 0;         // expected distance (over the rendered opacity)
+  float t_median = 0;  // where the opacity passes half of its final value (a surface's distance
+                       // that fog in front of it moves less than the expected one)
+  float opacity = 0;   // 1 - final transmittance
   float rel[kRelChannels] = {};
 };
 
+// What one ray's loss is made of: its terms' weights (0 = the term is off; with rgb 0 neither
+// colour nor distortion gradients are written).
+struct LossScales {
+  float rgb = 0.f;
+  float rel = 0.f;
+  // mip-NeRF 360's distortion: sum_ij w_i w_j |t_i - t_j| + dt / 3 sum_i w_i^2, which is small
+  // only where a ray's weight sits in one short stretch. It removes the fog in front of surfaces
+  // that few views leave unconstrained.
+  float distortion = 0.f;
+};
+
 // Composites the ray's samples [first, first + count) with step dt over `background`. With
-// rgb_scale > 0 also writes the L2 loss's gradients (d loss / d sigma, d loss / d rgb) to every
-// sample, the loss being rgb_scale * |C - target|^2; with rel_scale > 0 the relevancy loss's
-// gradient rel_scale * 2 (M - mask) w per valid channel, with the weights w held fixed, so
-// relevancy never moves the geometry. Returns the ray's loss.
+// scales.rgb > 0 also writes the gradients (d loss / d sigma, d loss / d rgb) of
+// scales.rgb |C - target|^2 + scales.distortion L_dist to every sample; with scales.rel > 0 the
+// relevancy loss's gradient rel * 2 (M - mask) w per valid channel, with the weights w held
+// fixed, so relevancy never moves the geometry. Returns the ray's loss.
 template <class D>
 P2A_HD float CompositeRay(const Records& r, const RayDesc& ray, float dt, const float* background,
-                          float rgb_scale, float rel_scale, RayResult* out) {
+                          const LossScales& scales, RayResult* out) {
   using L = Layout<D>;
+  const float rgb_scale = scales.rgb, rel_scale = scales.rel;
   float T = 1.f, c[3] = {0, 0, 0}, t_sum = 0.f, rel[kRelChannels] = {};
+  float w_sum = 0.f, dist = 0.f;  // the weights' sum and the distortion so far
   int used = 0;
   for (int k = 0; k < ray.count && T > kMinTransmittance; ++k, ++used) {
     const int64_t s = ray.first + k;
     const float alpha = 1.f - expf(-r.at(s, L::kSigma) * dt);
     const float w = T * alpha;
+    const float t = r.at(s, L::kT);
     for (int j = 0; j < 3; ++j) c[j] += w * r.at(s, L::kRgb + j);
-    t_sum += w * r.at(s, L::kT);
-    for (int j = 0; j < kRelChannels; ++j) rel[j] += w * r.at(s, L::kRel + j);
+    // Samples come in increasing t: sum_{j<k} w_j |t - t_j| = t W_<k - S_<k.
+    dist += 2.f * w * (t * w_sum - t_sum) + dt / 3.f * w * w;
+    w_sum += w;
+    t_sum += w * t;
     r.at(s, L::kWeight) = w;
+    for (int j = 0; j < kRelChannels; ++j) rel[j] += w * r.at(s, L::kRel + j);
     T *= 1.f - alpha;
   }
   float loss = 0.f, dc[3] = {0, 0, 0}, color[3];
+  const float* bg = ray.random_background ? ray.background : background;
   for (int j = 0; j < 3; ++j) {
-    color[j] = c[j] + T * background[j];
+    color[j] = c[j] + T * bg[j];
     const float e = color[j] - ray.target[j];
     loss += rgb_scale * e * e;
     dc[j] = rgb_scale * 2.f * e;
@@ -574,17 +645,48 @@ P2A_HD float CompositeRay(const Records& r, const RayDesc& ray, float dt, const 
     if (valid) loss += rel_scale * e * e;
     drel[j] = valid ? rel_scale * 2.f * e : 0.f;
   }
+  const bool distortion = rgb_scale > 0.f && scales.distortion > 0.f;
+  if (distortion) loss += scales.distortion * dist;
   if (out != nullptr) {
     for (int j = 0; j < 3; ++j) out->rgb[j] = color[j];
     out->opacity = 1.f - T;
     out->t = out->opacity > 0.f ? t_sum / out->opacity : 0.f;
+    // The first sample at which the running weight reaches half the total.
+    float acc = 0.f;
+    out->t_median = 0.f;
+    for (int k = 0; k < used && out->opacity > 0.f; ++k) {
+      acc += r.at(ray.first + k, L::kWeight);
+      if (acc >= 0.5f * out->opacity) {
+        out->t_median = r.at(ray.first + k, L::kT);
+        break;
+      }
+    }
     for (int j = 0; j < kRelChannels; ++j) out->rel[j] = rel[j];
   }
   if (rgb_scale > 0.f) {
     // d C / d sigma_k = dt [T_{k+1} c_k - (C - C_<=k)], with C - C_<=k the colour still to come
-    // (later samples and the background).
+    // (later samples and the background). The distortion's gradient has the same form in its
+    // per-weight gradient g_j = d L_dist / d w_j: d / d sigma_k = dt [T_{k+1} g_k - sum_{j>k}
+    // g_j w_j], where g_k = 2 sum_j w_j |t_k - t_j| + 2 dt / 3 w_k.
     float rest[3] = {color[0], color[1], color[2]};
     float Tk = 1.f;
+    // Totals for the distortion: weights and weighted t still to come, and sum_{j>k} g_j w_j.
+    float w_after = w_sum, wt_after = t_sum, w_before = 0.f, wt_before = 0.f, gw_after = 0.f;
+    if (distortion) {
+      for (int k = 0; k < used; ++k) {
+        const int64_t s = ray.first + k;
+        const float w = r.at(s, L::kWeight), t = r.at(s, L::kT);
+        w_after -= w;
+        wt_after -= w * t;
+        gw_after +=
+            w * (2.f * (t * w_before - wt_before + wt_after - t * w_after) + 2.f * dt / 3.f * w);
+        w_before += w;
+        wt_before += w * t;
+      }
+      w_after = w_sum;
+      wt_after = t_sum;
+      w_before = wt_before = 0.f;
+    }
     for (int k = 0; k < ray.count; ++k) {
       const int64_t s = ray.first + k;
       if (k >= used) {
@@ -601,6 +703,17 @@ P2A_HD float CompositeRay(const Records& r, const RayDesc& ray, float dt, const 
         rest[j] -= w * ck;
         g += dc[j] * (Tnext * ck - rest[j]);
         r.at(s, L::kDRgb + j) = dc[j] * w;
+      }
+      if (distortion) {
+        const float t = r.at(s, L::kT);
+        w_after -= w;
+        wt_after -= w * t;
+        const float gk =
+            2.f * (t * w_before - wt_before + wt_after - t * w_after) + 2.f * dt / 3.f * w;
+        gw_after -= gk * w;
+        g += scales.distortion * (Tnext * gk - gw_after);
+        w_before += w;
+        wt_before += w * t;
       }
       r.at(s, L::kDSigma) = dt * g;
       Tk = Tnext;

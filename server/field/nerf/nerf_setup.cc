@@ -30,6 +30,7 @@ bool MakeGrid(const Box& box, int levels, int log2_table, float base_res, float 
   for (int l = 0; l < levels; ++l) {
     g->res[l] = std::max(1, static_cast<int>(std::floor(base_res * std::pow(growth, l))));
   }
+  SetActiveLevels(static_cast<float>(levels), g);
   g->lo = box.lo;
   g->inv_size = {1.f / side, 1.f / side, 1.f / side};
   return true;
@@ -66,11 +67,17 @@ bool Build(const NerfConfig& c, NerfSetup* s) {
       c.max_samples_per_batch < 1) {
     return false;
   }
+  if (c.view_harmonics != 1 && c.view_harmonics != 4 && c.view_harmonics != 9 &&
+      c.view_harmonics != kSh) {
+    return false;
+  }
+  s->grid.view_harmonics = c.view_harmonics;
   s->march.box = c.box;
   s->march.dt = kernels::Norm(size) / c.steps_per_diagonal;
   if (c.step_density < 0.f) return false;
   s->grid.density_scale = c.step_density > 0.f ? c.step_density / s->march.dt : 1.f;
   s->march.near_m = c.near_m;
+  s->march.opaque_floor = c.opaque_floor;
   s->march.max_samples = c.max_samples_per_ray;
   s->march.occ_res = c.occ_res;
   s->march.occ_scale = {c.occ_res / size.x, c.occ_res / size.y, c.occ_res / size.z};
@@ -91,6 +98,18 @@ bool Build(const NerfConfig& c, NerfSetup* s) {
 }
 
 }  // namespace
+
+void SetActiveLevels(float active, GridSpec* grid) {
+  for (int l = 0; l < kMaxLevels; ++l) grid->level_weight[l] = std::clamp(active - l, 0.f, 1.f);
+}
+
+void ScheduleLevels(const NerfConfig& config, int iteration, GridSpec* grid) {
+  const float all = static_cast<float>(grid->levels);
+  const int ramp = config.coarse_to_fine_iterations;
+  const float start = std::min(all, static_cast<float>(config.coarse_to_fine_start_levels));
+  SetActiveLevels(ramp > 0 && iteration < ramp ? start + (all - start) * iteration / ramp : all,
+                  grid);
+}
 
 bool BuildNerfSetup(const NerfConfig& config, NerfSetup* setup) {
   const Box& b = config.box;

@@ -22,6 +22,15 @@ struct NerfConfig {
   int log2_table = 19;
   float base_res = 16.f;
   float finest_cell_m = 0.0005f;
+  // Coarse to fine: training starts with the coarsest coarse_to_fine_start_levels levels and the
+  // finer ones join one by one until all are on at coarse_to_fine_iterations (0 = all at once).
+  // Few views leave a fine grid free to paint each view on its own fog; coarse levels first
+  // must find the geometry the views agree on.
+  int coarse_to_fine_iterations = 0;
+  int coarse_to_fine_start_levels = 4;
+  // View-direction harmonics of the colour (1, 4, 9 or 16): few views let degree 3 give each
+  // view its own colour of a fog sheet in front of the scene; degree 1 leaves some gloss.
+  int view_harmonics = 16;
   // The relevancy head's own, coarser grid (relevancy is smooth at the scale of a part).
   int rel_log2_table = 16;
   float rel_finest_cell_m = 0.004f;
@@ -38,6 +47,9 @@ struct NerfConfig {
   // scene without a known backdrop needs it: with a wrong fixed colour, every ray that leaves the
   // box (the table and room beyond it) forces density inside the box to paint its colour.
   bool learn_background = false;
+  // The box's bottom face lies inside solid matter (the table): rays that leave through it
+  // composite over a random colour in training (FloorBackground in nerf_kernels.h).
+  bool opaque_floor = false;
   // Occupancy grid: occ_res^3 cells, refreshed every occ_interval iterations from occ_warmup on.
   int occ_res = 64;
   int occ_interval = 16;
@@ -48,6 +60,8 @@ struct NerfConfig {
   float lr = 1e-2f;
   float rel_lr = 1e-2f;
   float beta1 = 0.9f, beta2 = 0.99f, eps = 1e-15f;
+  // Weight of the distortion loss (LossScales::distortion, distances in metres) beside L_rgb.
+  float distortion_weight = 0.f;
   float rel_positive_fraction = 0.5f;
   float rel_loss_weight = 1.f;
   uint32_t seed = 0;
@@ -77,7 +91,7 @@ struct RenderRequest {
 struct RenderResult {
   int width = 0, height = 0;
   std::vector<float> rgb;        // 3 per pixel
-  std::vector<float> depth_z;    // camera z of the expected ray distance, 0 where empty
+  std::vector<float> depth_z;    // camera z of the median ray distance, 0 where empty
   std::vector<float> opacity;    // accumulated opacity
   std::vector<float> relevancy;  // kRelChannels per pixel
 };
@@ -128,6 +142,16 @@ class NerfTrainer {
   int iteration_ = 0;
 };
 
+// The loss terms' weights of one training batch of `kept` rays (per_ray = 1 / kept).
+inline LossScales TrainingLossScales(const NerfConfig& config, const StepOptions& options,
+                                     float per_ray) {
+  LossScales scales;
+  scales.rgb = options.geometry ? per_ray : 0.f;
+  scales.rel = options.relevancy ? per_ray * config.rel_loss_weight : 0.f;
+  scales.distortion = options.geometry ? per_ray * config.distortion_weight : 0.f;
+  return scales;
+}
+
 // Returns nullptr for a config it cannot build (an empty box, sizes out of range).
 std::unique_ptr<NerfTrainer> MakeCpuNerfTrainer(const NerfConfig& config);
 // nullptr without CUDA or a device, or when the model does not fit in device memory.
@@ -142,5 +166,9 @@ struct NerfSetup {
   std::vector<float> initial_params;
 };
 bool BuildNerfSetup(const NerfConfig& config, NerfSetup* setup);
+// Level weights: the first `active` levels on, the next one by the fraction left.
+void SetActiveLevels(float active, GridSpec* grid);
+// The coarse-to-fine schedule's level weights at `iteration`.
+void ScheduleLevels(const NerfConfig& config, int iteration, GridSpec* grid);
 
 }  // namespace p2a::nerf
