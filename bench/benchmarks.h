@@ -11,6 +11,7 @@ int RunRenderBench(const std::vector<std::string>& args);
 int RunOracleBench(const std::vector<std::string>& args);
 int RunLocalizationBench(const std::vector<std::string>& args);
 int RunFusionBench(const std::vector<std::string>& args);
+int RunNerfBench(const std::vector<std::string>& args);
 int RunGraspBench(const std::vector<std::string>& args);
 int RunPipelineBench(const std::vector<std::string>& args);
 // Only in builds with the MuJoCo lift check (P2A_WITH_PHYSICS).

@@ -15,6 +15,7 @@ constexpr char kUsage[] =
     "  oracle   single-view accuracy of the oracle MLLM over the scenario library\n"
     "  localization  projection accuracy and distance error: Point2Act RGB-D vs MLLM*\n"
     "  fusion   TSDF + relevancy fusion speed: CPU vs Open3D (and CUDA via p2a-fusion-bench)\n"
+    "  nerf     RGB field training time and held-out quality (CUDA via p2a-nerf-bench)\n"
     "  grasp-gen  grasp generation and selection time on the demo scene's fused cloud\n"
     "  pipeline  grounding server on loopback: time from end of capture to result vs sequential\n"
     "  grasp    Object / Part / Lift success of the chosen grasp in the physics lift check:\n"
@@ -33,6 +34,7 @@ int main(int argc, char** argv) {
   if (args[0] == "oracle") return p2a::bench::RunOracleBench(rest);
   if (args[0] == "localization") return p2a::bench::RunLocalizationBench(rest);
   if (args[0] == "fusion") return p2a::bench::RunFusionBench(rest);
+  if (args[0] == "nerf") return p2a::bench::RunNerfBench(rest);
   if (args[0] == "grasp-gen") return p2a::bench::RunGraspBench(rest);
   if (args[0] == "pipeline") return p2a::bench::RunPipelineBench(rest);
   if (args[0] == "grasp") {

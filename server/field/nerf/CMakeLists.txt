@@ -1,7 +1,7 @@
 # The RGB relevancy field: hash-grid NeRF + relevancy head, CPU and CUDA backends over shared
 # per-sample and per-ray numerics (nerf_kernels.h). Standard library and CUDA only, so that it
 # builds with -DP2A_KERNELS_ONLY=ON for the GPU machine.
-add_library(p2a_nerf nerf_setup.cc nerf_cpu.cc)
+add_library(p2a_nerf nerf_setup.cc nerf_cpu.cc nerf_eval.cc view_pack.cc)
 target_link_libraries(p2a_nerf PUBLIC p2a_kernels)
 if(P2A_WITH_CUDA)
   target_sources(p2a_nerf PRIVATE nerf_cuda.cu)
@@ -25,7 +25,8 @@ if(NOT P2A_KERNELS_ONLY)
   p2a_test(field_rgb_test SOURCES rgb_field_test.cc LIBS p2a_field_rgb p2a_sim)
 endif()
 
-# Training time of 300 iterations at 4096 rays on a synthetic scene, CPU and (where present) CUDA.
+# Training time of 300 iterations at 4096 rays on a view pack (p2a-bench nerf --pack), with the
+# held-out scores, CPU and (where present) CUDA.
 # Standard library and CUDA only, static C++ runtime: built here, run on the GPU machine.
 add_executable(p2a-nerf-bench nerf_bench_main.cc)
 target_link_libraries(p2a-nerf-bench PRIVATE p2a_nerf)

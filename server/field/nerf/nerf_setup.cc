@@ -99,6 +99,27 @@ bool Build(const NerfConfig& c, NerfSetup* s) {
 
 }  // namespace
 
+NerfConfig DefaultRgbModel(const Box& box) {
+  NerfConfig m;
+  m.box = box;
+  m.model = ModelSize::kSmall;
+  m.log2_table = 17;
+  m.finest_cell_m = 0.006f;  // near a pixel's footprint at 0.5 m
+  m.rel_log2_table = 12;
+  m.steps_per_diagonal = 256;
+  m.step_density = 0.01f;
+  m.max_samples_per_batch = 1 << 20;  // about 64 samples for each of 4096 rays early on
+  m.lr = 0.04f;
+  m.occ_res = 48;
+  m.occ_interval = 8;
+  m.view_harmonics = 1;
+  m.distortion_weight = 0.01f;
+  m.opaque_floor = true;
+  m.learn_background = true;
+  for (float& b : m.background) b = 0.5f;  // where the learned background starts
+  return m;
+}
+
 void SetActiveLevels(float active, GridSpec* grid) {
   for (int l = 0; l < kMaxLevels; ++l) grid->level_weight[l] = std::clamp(active - l, 0.f, 1.f);
 }

@@ -166,6 +166,12 @@ struct NerfSetup {
   std::vector<float> initial_params;
 };
 bool BuildNerfSetup(const NerfConfig& config, NerfSetup* setup);
+
+// The RGB field's model over `box` as issue #8 measured it (bench/RESULTS.md: 2.1 mm held-out
+// median depth error on office_supplies after 300 iterations of 4096 rays): the small network
+// on a 2^17 table with a 6 mm finest cell, 4.6 mm steps, view-independent colour, the
+// distortion loss, an opaque floor and a learned background.
+NerfConfig DefaultRgbModel(const Box& box);
 // Level weights: the first `active` levels on, the next one by the fraction left.
 void SetActiveLevels(float active, GridSpec* grid);
 // The coarse-to-fine schedule's level weights at `iteration`.

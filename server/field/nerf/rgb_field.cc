@@ -17,21 +17,15 @@ std::string ChannelName(int prompt) { return absl::StrFormat("relevancy_%d", pro
 
 }  // namespace
 
-nerf::NerfConfig RgbFieldOptions::DefaultModel() {
-  nerf::NerfConfig m;
-  m.model = nerf::ModelSize::kSmall;
-  m.log2_table = 17;
-  m.finest_cell_m = 0.006f;  // near a pixel's footprint at 0.5 m
-  m.rel_log2_table = 12;
-  m.steps_per_diagonal = 256;
-  m.step_density = 0.01f;
-  m.max_samples_per_batch = 1 << 20;  // about 64 samples for each of 4096 rays early on
-  m.lr = 0.04f;
-  m.occ_res = 48;
-  m.occ_interval = 8;
-  m.view_harmonics = 1;
-  m.distortion_weight = 0.01f;
-  return m;
+nerf::Box RgbField::FieldBox(const Eigen::AlignedBox3d& workspace_W,
+                             const RgbFieldOptions& options) {
+  Eigen::Vector3d lo = workspace_W.min(), hi = workspace_W.max();
+  lo.x() -= options.xy_margin_m;
+  lo.y() -= options.xy_margin_m;
+  hi.x() += options.xy_margin_m;
+  hi.y() += options.xy_margin_m;
+  lo.z() -= options.floor_margin_m;
+  return {ToKernel(lo), ToKernel(hi)};
 }
 
 absl::StatusOr<std::unique_ptr<RgbField>> RgbField::Create(const Eigen::AlignedBox3d& workspace_W,
@@ -53,18 +47,7 @@ absl::StatusOr<std::unique_ptr<RgbField>> RgbField::Create(const Eigen::AlignedB
         options.cloud_stride));
   }
   nerf::NerfConfig config = options.model;
-  Eigen::Vector3d lo = workspace_W.min(), hi = workspace_W.max();
-  lo.x() -= options.xy_margin_m;
-  lo.y() -= options.xy_margin_m;
-  hi.x() += options.xy_margin_m;
-  hi.y() += options.xy_margin_m;
-  lo.z() -= options.floor_margin_m;
-  config.box = {ToKernel(lo), ToKernel(hi)};
-  config.opaque_floor = options.opaque_floor;
-  if (options.learn_background) {
-    config.learn_background = true;
-    for (float& b : config.background) b = 0.5f;
-  }
+  config.box = FieldBox(workspace_W, options);
   std::unique_ptr<nerf::NerfTrainer> trainer = options.device == ComputeDevice::kCuda
                                                    ? nerf::MakeCudaNerfTrainer(config)
                                                    : nerf::MakeCpuNerfTrainer(config);

@@ -26,27 +26,22 @@ struct RgbFieldOptions {
   // table around it) and floor_margin_m below (the table top inside).
   double xy_margin_m = 0.15;
   double floor_margin_m = 0.03;
-  // The box's floor, floor_margin_m under the table top, is inside the table: rays that reach it
-  // were stopped by the table (nerf::NerfConfig::opaque_floor).
-  bool opaque_floor = true;
   // Cloud: every cloud_stride-th pixel of each training view where the rendered opacity reaches
   // min_opacity, cropped to the workspace (the table top kept).
   int cloud_stride = 2;
   float min_opacity = 0.9f;
-  nerf::NerfConfig model = DefaultModel();  // its box is set from the workspace
-  // The model of issue #8's measurement (bench/RESULTS.md, 2.1 mm held-out median depth error on
-  // office_supplies after 300 iterations of 4096 rays): the small network on a 2^17 table with a
-  // 6 mm finest cell, 4.6 mm steps, view-independent colour and the distortion loss.
-  static nerf::NerfConfig DefaultModel();
-  // What rays that leave the box see (the room beyond the table) is not known: it is learned,
-  // starting from mid grey, unless this is false (model.background is then kept).
-  bool learn_background = true;
+  // nerf::DefaultRgbModel: the box's floor, floor_margin_m under the table top, is opaque and
+  // what rays that leave through the sides see (the room) is learned. Its box is set here.
+  nerf::NerfConfig model = nerf::DefaultRgbModel({});
   ComputeDevice device = ComputeDevice::kCpu;
 };
 
 class RgbField {
  public:
   static constexpr int kMaxPrompts = nerf::kRelChannels;
+
+  // The field's box for a workspace: grown by options.xy_margin_m sideways, floor_margin_m below.
+  static nerf::Box FieldBox(const Eigen::AlignedBox3d& workspace_W, const RgbFieldOptions& options);
 
   // INVALID_ARGUMENT for an empty workspace or prompts out of [1, 8]; FAILED_PRECONDITION for
   // cuda without a device.

@@ -3,30 +3,17 @@
 #include <cstring>
 #include <fstream>
 
+#include "common/io/binary_stream.h"
+
 namespace p2a::tsdf {
 namespace {
 
-constexpr char kMagic[8] = {'P', '2', 'A', 'F', 'R', 'M', 'S', '2'};
+using binary::Read;
+using binary::ReadVector;
+using binary::Write;
+using binary::WriteVector;
 
-template <typename T>
-void Write(std::ofstream& out, const T& value) {
-  out.write(reinterpret_cast<const char*>(&value), sizeof(T));
-}
-template <typename T>
-void WriteVector(std::ofstream& out, const std::vector<T>& v) {
-  out.write(reinterpret_cast<const char*>(v.data()),
-            static_cast<std::streamsize>(v.size() * sizeof(T)));
-}
-template <typename T>
-bool Read(std::ifstream& in, T* value) {
-  return static_cast<bool>(in.read(reinterpret_cast<char*>(value), sizeof(T)));
-}
-template <typename T>
-bool ReadVector(std::ifstream& in, size_t n, std::vector<T>* v) {
-  v->resize(n);
-  return static_cast<bool>(
-      in.read(reinterpret_cast<char*>(v->data()), static_cast<std::streamsize>(n * sizeof(T))));
-}
+constexpr char kMagic[8] = {'P', '2', 'A', 'F', 'R', 'M', 'S', '2'};
 
 }  // namespace
 
