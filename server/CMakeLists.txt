@@ -6,7 +6,7 @@ add_library(p2a_pipeline
   pipeline/frame_check.cc pipeline/pointing_client.cc pipeline/session_pipeline.cc
   pipeline/session_settings.cc)
 target_link_libraries(p2a_pipeline
-  PUBLIC p2a_field_rgbd p2a_field p2a_proto p2a_common absl::synchronization absl::time
+  PUBLIC p2a_field_rgbd p2a_field_rgb p2a_field p2a_proto p2a_common absl::synchronization absl::time
   PRIVATE p2a_api_convert opencv_imgproc)
 
 # The pointing client that talks to p2a-proxy.

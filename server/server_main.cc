@@ -48,6 +48,8 @@ void AddFlags(ArgParser* p) {
   p->AddOption("min-answered-views",
                "views that must get an MLLM answer for a prompt to be answered (default 1)",
                std::nullopt);
+  p->AddOption("rgb-rays", "GROUNDING_MODE_RGB rays per training batch (default 4096)",
+               std::nullopt);
   p->AddOption("metrics-listen", "HOST:PORT of a Prometheus metrics endpoint (GET /metrics)",
                std::nullopt);
 }
@@ -92,6 +94,7 @@ absl::StatusOr<v1::GroundingServerConfig> ConfigFromFlags(const ArgParser& p) {
   text("tokens", [&](const std::string& v) { config.set_tokens_file(v); });
   text("metrics-listen", [&](const std::string& v) { config.set_metrics_listen(v); });
   integer("min-answered-views", [&](int v) { config.set_min_answered_views(v); });
+  integer("rgb-rays", [&](int v) { config.set_rgb_rays_per_batch(v); });
   text("tls-cert", [&](const std::string& v) { config.set_tls_cert_file(v); });
   text("tls-key", [&](const std::string& v) { config.set_tls_key_file(v); });
   integer("max-sessions-per-robot", [&](int v) { config.set_max_sessions_per_robot(v); });

@@ -12,7 +12,9 @@
 #include "common/pointing/relevancy_mask.h"
 #include "common/util/logging.h"
 #include "proto/api_convert.h"
+#include "server/field/nerf/rgb_field.h"
 #include "server/field/single_view.h"
+#include "server/field/tsdf/rgbd_field.h"
 
 namespace p2a::server {
 namespace {
@@ -145,14 +147,26 @@ void SessionPipeline::Start(EventSink sink, absl::Time deadline) {
     absl::MutexLock lock(&mu_);
     deadline_ = deadline;
   }
-  if (settings_.mode == v1::GROUNDING_MODE_RGBD) {
-    // Made on the main thread: allocating the volume takes a while.
+  if (settings_.mode != v1::GROUNDING_MODE_SINGLE_VIEW) {
+    // Made on the main thread: allocating the volume or the model takes a while.
     Post([this] {
-      RgbdFieldOptions options;
-      options.voxel_size_m = settings_.options.voxel_size_m();
-      options.device = limits_.device;
-      absl::StatusOr<std::unique_ptr<RgbdField>> field = RgbdField::Create(
-          settings_.workspace_W, static_cast<int>(settings_.prompts.size()), options);
+      const int prompts = static_cast<int>(settings_.prompts.size());
+      absl::StatusOr<std::unique_ptr<RelevancyField>> field;
+      if (settings_.mode == v1::GROUNDING_MODE_RGB) {
+        RgbFieldOptions options;
+        // The paper's 200 + 100 of 300: two thirds geometry only, then joint.
+        const int iterations = settings_.options.nerf_iterations();
+        options.geometry_iterations = iterations * 2 / 3;
+        options.joint_iterations = iterations - options.geometry_iterations;
+        options.rays_per_batch = limits_.rgb_rays_per_batch;
+        options.device = limits_.device;
+        field = RgbField::Create(settings_.workspace_W, prompts, options);
+      } else {
+        RgbdFieldOptions options;
+        options.voxel_size_m = settings_.options.voxel_size_m();
+        options.device = limits_.device;
+        field = RgbdField::Create(settings_.workspace_W, prompts, options);
+      }
       if (!field.ok()) return Fail(field.status());
       field_ = *std::move(field);
     });
@@ -272,6 +286,8 @@ void SessionPipeline::Fuse(CheckedFrame frame) {
     event.mutable_progress()->set_stage("fusion");
     event.mutable_progress()->set_frames_integrated(static_cast<int>(frames_.size()));
     Emit(std::move(event));
+    // The RGB field trains on the frames so far while the next ones are on their way.
+    if (absl::Status st = field_->Refine(); !st.ok()) return Fail(st);
   }
   for (int p = 0; p < static_cast<int>(answers_.size()); ++p) IntegrateMasks(p);
   MaybeFinish();
@@ -581,7 +597,7 @@ void SessionPipeline::AddPrompt(std::string prompt, absl::Time deadline, AddProm
       return done(absl::FailedPreconditionError(
           absl::StrFormat("session_id: session %s is already adding a prompt", id_)));
     }
-    if (prompts_.size() >= RgbdField::kMaxPrompts) {
+    if (static_cast<int>(prompts_.size()) >= MaxFieldPrompts(settings_.mode)) {
       return done(absl::ResourceExhaustedError(absl::StrFormat(
           "prompt: session %s has %d prompts, the most it holds", id_, prompts_.size())));
     }

@@ -25,7 +25,7 @@
 #include "common/util/work_queue.h"
 #include "point2act/v1/grounding.pb.h"
 #include "server/field/answer.h"
-#include "server/field/tsdf/rgbd_field.h"
+#include "server/field/relevancy_field.h"
 #include "server/pipeline/frame_check.h"
 #include "server/pipeline/grasp_planner.h"
 #include "server/pipeline/pointing_client.h"
@@ -161,7 +161,7 @@ class SessionPipeline : public std::enable_shared_from_this<SessionPipeline> {
   int positions_ = 0;  // frames accepted so far: the next one's position
 
   // Main thread only.
-  std::unique_ptr<RgbdField> field_;
+  std::unique_ptr<RelevancyField> field_;
   std::optional<PointCloud> cloud_;
   std::vector<StoredFrame> frames_;
   // [prompt][position]: unset until the answer (or the failure) arrives.

@@ -3,6 +3,7 @@
 // questions are non-fatal, and the grasp stage's grasps reach the result.
 #include "server/pipeline/session_pipeline.h"
 
+#include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
 #include <deque>
@@ -263,6 +264,58 @@ TEST_F(SessionPipelineTest, ADroppedSessionAnswersItsPendingAddPromptWithCancell
   pipeline.reset();
   ASSERT_TRUE(added.has_value());
   EXPECT_EQ(added->code(), absl::StatusCode::kCancelled);
+}
+
+// GROUNDING_MODE_RGB end to end: colour-only frames train the NeRF field during the scan and
+// after it, its cloud is extracted and the answer lies on it, inside the workspace. (How well the
+// field converges is RgbFieldTest's and p2a-bench nerf's business: three views and a few
+// iterations here.)
+TEST_F(SessionPipelineTest, RgbModeTrainsTheFieldOnColourFramesAndAnswers) {
+  limits_.rgb_rays_per_batch = 512;
+  v1::SessionConfig config = testing::SimConfig(*scenario_, {scenario_->prompts[0].text}, *camera_);
+  config.set_mode(v1::GROUNDING_MODE_RGB);
+  config.mutable_options()->set_nerf_iterations(45);
+  std::shared_ptr<SessionPipeline> pipeline = SessionPipeline::Create(
+      "test", SettingsFromConfig(config, limits_).value(), limits_, &pointing_, nullptr);
+  Events events;
+  pipeline->Start(events.Sink(), absl::InfiniteFuture());
+  for (v1::Frame f : *frames_) {
+    f.clear_depth();
+    pipeline->AddFrame(f);
+  }
+  pipeline->EndCapture();
+  pointing_.AwaitQuestions(3);
+  for (int i = 0; i < 3; ++i) pointing_.Answer(i, ScriptedPointing::Centre(0));
+  const std::vector<v1::GroundEvent> got = events.AwaitEnd();
+  ASSERT_TRUE(got.back().has_result()) << got.back().error().message();
+  int64_t cloud_points = 0;
+  int fused = 0;
+  for (const v1::GroundEvent& e : got) {
+    if (e.has_cloud_ready()) cloud_points = e.cloud_ready().num_points();
+    if (e.has_progress() && e.progress().stage() == "fusion") ++fused;
+  }
+  EXPECT_EQ(fused, 3);
+  EXPECT_GT(cloud_points, 500);
+  const v1::GroundingResult& result = got.back().result();
+  EXPECT_EQ(result.mode(), v1::GROUNDING_MODE_RGB);
+  EXPECT_EQ(result.frames_used(), 3);
+  ASSERT_GT(result.prompts(0).modes_size(), 0);
+  const v1::Vec3& p = result.prompts(0).modes(0).surface_p_w();
+  const Eigen::AlignedBox3d ws = scenario_->scene.workspace_W();
+  EXPECT_TRUE(ws.contains(Eigen::Vector3d(p.x(), p.y(), p.z())))
+      << p.ShortDebugString() << " outside the workspace";
+}
+
+// More prompts than the RGB field's 8 channels are refused up front, naming the limit.
+TEST_F(SessionPipelineTest, RgbModeRefusesMorePromptsThanItsChannels) {
+  limits_.max_prompts = 16;
+  v1::SessionConfig config = testing::SimConfig(
+      *scenario_, std::vector<std::string>(9, scenario_->prompts[0].text), *camera_);
+  config.set_mode(v1::GROUNDING_MODE_RGB);
+  const absl::StatusOr<SessionSettings> settings = SettingsFromConfig(config, limits_);
+  ASSERT_FALSE(settings.ok());
+  EXPECT_EQ(settings.status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_THAT(std::string(settings.status().message()), ::testing::HasSubstr("give 1 to 8"));
 }
 
 }  // namespace

@@ -1,13 +1,18 @@
 #include "server/pipeline/session_settings.h"
 
+#include <algorithm>
 #include <cmath>
 
 #include "absl/strings/ascii.h"
 #include "absl/strings/str_format.h"
 #include "proto/api_convert.h"
+#include "server/field/nerf/rgb_field.h"
+#include "server/field/tsdf/rgbd_field.h"
 
 namespace p2a::server {
 namespace {
+
+constexpr int kMaxNerfIterations = 20000;  // a session's training, bounded
 
 namespace v1 = point2act::v1;
 
@@ -64,6 +69,10 @@ absl::StatusOr<v1::GroundingOptions> OptionsWithDefaults(const v1::GroundingOpti
     return absl::InvalidArgumentError(
         absl::StrFormat("config.options.max_modes: %d is outside [1, 16]", o.max_modes()));
   }
+  if (o.nerf_iterations() > kMaxNerfIterations) {
+    return absl::InvalidArgumentError(absl::StrFormat(
+        "config.options.nerf_iterations: %d, at most %d", o.nerf_iterations(), kMaxNerfIterations));
+  }
   if (o.nerf_iterations() < 0) {
     return absl::InvalidArgumentError(
         absl::StrFormat("config.options.nerf_iterations: %d is negative", o.nerf_iterations()));
@@ -107,26 +116,29 @@ std::string FieldOf(const absl::Status& status) {
   return std::string(head);
 }
 
+int MaxFieldPrompts(v1::GroundingMode mode) {
+  return mode == v1::GROUNDING_MODE_RGB ? RgbField::kMaxPrompts : RgbdField::kMaxPrompts;
+}
+
 absl::StatusOr<SessionSettings> SettingsFromConfig(const v1::SessionConfig& config,
                                                    const ServerLimits& limits) {
   SessionSettings s;
   switch (config.mode()) {
     case v1::GROUNDING_MODE_RGBD:
+    case v1::GROUNDING_MODE_RGB:
     case v1::GROUNDING_MODE_SINGLE_VIEW:
       s.mode = config.mode();
       break;
-    case v1::GROUNDING_MODE_RGB:
-      return absl::UnimplementedError(
-          "config.mode: GROUNDING_MODE_RGB (the NeRF field) is not implemented yet; use "
-          "GROUNDING_MODE_RGBD or GROUNDING_MODE_SINGLE_VIEW with depth");
     default:
-      return absl::InvalidArgumentError(absl::StrFormat(
-          "config.mode: %d; choose GROUNDING_MODE_RGBD or GROUNDING_MODE_SINGLE_VIEW",
-          static_cast<int>(config.mode())));
+      return absl::InvalidArgumentError(
+          absl::StrFormat("config.mode: %d; choose GROUNDING_MODE_RGBD, GROUNDING_MODE_RGB or "
+                          "GROUNDING_MODE_SINGLE_VIEW",
+                          static_cast<int>(config.mode())));
   }
-  if (config.prompts().empty() || config.prompts_size() > limits.max_prompts) {
+  const int max_prompts = std::min(limits.max_prompts, MaxFieldPrompts(s.mode));
+  if (config.prompts().empty() || config.prompts_size() > max_prompts) {
     return absl::InvalidArgumentError(absl::StrFormat("config.prompts: %d prompts, give 1 to %d",
-                                                      config.prompts_size(), limits.max_prompts));
+                                                      config.prompts_size(), max_prompts));
   }
   for (int i = 0; i < config.prompts_size(); ++i) {
     absl::StatusOr<std::string> prompt =

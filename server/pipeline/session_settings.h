@@ -31,7 +31,12 @@ struct ServerLimits {
   // fewer fail the session (UNAVAILABLE) rather than give an answer from too little.
   int min_answered_views = 1;
   ComputeDevice device = ComputeDevice::kCpu;
+  // GROUNDING_MODE_RGB: rays per training batch (the iterations are the session's option).
+  int rgb_rays_per_batch = 4096;
 };
+
+// The most prompts a session's field holds in `mode` (AddPrompt stops there).
+int MaxFieldPrompts(point2act::v1::GroundingMode mode);
 
 struct SessionSettings {
   std::string requested_id;  // empty: the server makes one up

@@ -81,6 +81,8 @@ absl::StatusOr<ServerSetup> MakeServerSetup(const v1::GroundingServerConfig& con
         [&](int64_t v) { limits.max_frames = static_cast<int>(v); });
   count(config.min_answered_views(), 1, 1, 1000, "min_answered_views",
         [&](int64_t v) { limits.min_answered_views = static_cast<int>(v); });
+  count(config.rgb_rays_per_batch(), 4096, 1, 1 << 20, "rgb_rays_per_batch",
+        [&](int64_t v) { limits.rgb_rays_per_batch = static_cast<int>(v); });
   count(config.max_image_width(), 1280, 16, 8192, "max_image_width",
         [&](int64_t v) { limits.max_image_width = static_cast<int>(v); });
   count(config.max_image_height(), 720, 16, 8192, "max_image_height",

@@ -96,6 +96,7 @@ absl::Status RgbField::AddMask(int frame_index, int prompt, const std::vector<fl
     return absl::InternalError("RGB field backend failed to take the mask");
   }
   any_mask_ = true;
+  masks_after_schedule_ |= done();
   return absl::OkStatus();
 }
 
@@ -145,6 +146,12 @@ absl::StatusOr<nerf::RenderResult> RgbField::Render(const PinholeCamera& camera,
 }
 
 absl::StatusOr<PointCloud> RgbField::ExtractCloud() {
+  if (frames_.empty()) return absl::FailedPreconditionError("the RGB field has no frames yet");
+  if (absl::Status st = Train(total_iterations()); !st.ok()) return st;
+  if (masks_after_schedule_) {
+    if (absl::Status st = TrainRelevancy(options_.joint_iterations); !st.ok()) return st;
+    masks_after_schedule_ = false;
+  }
   PointCloud cloud;
   std::vector<float> views;
   const Eigen::Vector3d lo = workspace_W_.min() - Eigen::Vector3d(0, 0, 0.004);  // table top

@@ -15,6 +15,7 @@
 #include "common/io/posed_frame.h"
 #include "common/util/compute_device.h"
 #include "server/field/nerf/nerf_trainer.h"
+#include "server/field/relevancy_field.h"
 
 namespace p2a {
 
@@ -29,6 +30,8 @@ struct RgbFieldOptions {
   // Cloud: every cloud_stride-th pixel of each training view where the rendered opacity reaches
   // min_opacity, cropped to the workspace (the table top kept).
   int cloud_stride = 2;
+  // In a session (Refine): iterations trained after each frame joins, while the scan goes on.
+  int iterations_per_frame = 10;
   float min_opacity = 0.9f;
   // nerf::DefaultRgbModel: the box's floor, floor_margin_m under the table top, is opaque and
   // what rays that leave through the sides see (the room) is learned. Its box is set here.
@@ -36,7 +39,7 @@ struct RgbFieldOptions {
   ComputeDevice device = ComputeDevice::kCpu;
 };
 
-class RgbField {
+class RgbField final : public RelevancyField {
  public:
   static constexpr int kMaxPrompts = nerf::kRelChannels;
 
@@ -50,11 +53,11 @@ class RgbField {
                                                           const RgbFieldOptions& options = {});
 
   // A colour frame (depth, if any, is ignored); returns its index for AddMask.
-  absl::StatusOr<int> AddFrame(const PosedFrame& frame);
+  absl::StatusOr<int> AddFrame(const PosedFrame& frame) override;
   // mask: the frame's width * height relevancy in [0, 1] for prompt `prompt`.
-  absl::Status AddMask(int frame_index, int prompt, const std::vector<float>& mask);
+  absl::Status AddMask(int frame_index, int prompt, const std::vector<float>& mask) override;
   // A prompt added after the scan; RESOURCE_EXHAUSTED past kMaxPrompts.
-  absl::StatusOr<int> AddPrompt();
+  absl::StatusOr<int> AddPrompt() override;
 
   // Runs up to `iterations` more iterations of the schedule (fewer where it ends); relevancy
   // trains in the joint phase only on views whose masks have arrived.
@@ -65,9 +68,13 @@ class RgbField {
   int iteration() const { return trainer_->iteration(); }
   int total_iterations() const { return options_.geometry_iterations + options_.joint_iterations; }
 
+  // Trains iterations_per_frame more iterations of the schedule.
+  absl::Status Refine() override { return Train(options_.iterations_per_frame); }
   // The surface seen by the training views, with colours, a "view" channel (which view each
-  // point came from) and relevancy_<prompt> channels as the field holds them now.
-  absl::StatusOr<PointCloud> ExtractCloud();
+  // point came from) and relevancy_<prompt> channels, once the schedule has run to its end (and
+  // the relevancy has been refitted to masks that came after it).
+  absl::StatusOr<PointCloud> ExtractCloud() override;
+  int max_prompts() const override { return kMaxPrompts; }
   // Queries the cloud's relevancy_<prompt> channels again (after more relevancy training).
   absl::Status UpdateRelevancy(PointCloud* cloud);
   // Renders a view: depth (camera z, 0 where empty) and opacity, at full resolution.
@@ -94,6 +101,7 @@ class RgbField {
   std::vector<CameraPose> frames_;
   std::vector<PinholeCamera> cameras_;
   bool any_mask_ = false;
+  bool masks_after_schedule_ = false;  // masks that joined once the schedule had ended
   nerf::StepStats last_stats_;
 };
 

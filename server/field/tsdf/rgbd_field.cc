@@ -109,7 +109,7 @@ absl::Status RgbdField::AddMask(int frame_index, int prompt, const std::vector<f
   return absl::OkStatus();
 }
 
-absl::StatusOr<PointCloud> RgbdField::ExtractCloud() const {
+absl::StatusOr<PointCloud> RgbdField::Cloud() const {
   // The CPU volume is read in place: a copy would double the session's memory.
   tsdf::VolumeData downloaded;
   const tsdf::VolumeData* volume = fusion_->host_data();

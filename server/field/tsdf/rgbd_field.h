@@ -13,6 +13,7 @@
 #include "common/io/posed_frame.h"
 #include "common/util/compute_device.h"
 #include "server/field/answer.h"
+#include "server/field/relevancy_field.h"
 #include "server/field/tsdf/surface_extraction.h"
 #include "server/field/tsdf/tsdf_fusion.h"
 
@@ -32,7 +33,7 @@ struct RgbdFieldOptions {
 absl::StatusOr<tsdf::VolumeSpec> RgbdVolumeSpec(const Eigen::AlignedBox3d& workspace_W, int prompts,
                                                 const RgbdFieldOptions& options);
 
-class RgbdField {
+class RgbdField final : public RelevancyField {
  public:
   static constexpr int kMaxPrompts = 16;
 
@@ -42,15 +43,17 @@ class RgbdField {
                                                            const RgbdFieldOptions& options = {});
 
   // Integrates a frame's geometry and colour; returns its index for AddMask. Needs depth.
-  absl::StatusOr<int> AddFrame(const PosedFrame& frame);
+  absl::StatusOr<int> AddFrame(const PosedFrame& frame) override;
   // A prompt added after the scan, with no masks yet: returns its index for AddMask. The geometry
   // and the other prompts' relevancy stay as they are. RESOURCE_EXHAUSTED past 16 prompts.
-  absl::StatusOr<int> AddPrompt();
+  absl::StatusOr<int> AddPrompt() override;
   // mask: the frame's width * height relevancy in [0, 1] for prompt `prompt`.
-  absl::Status AddMask(int frame_index, int prompt, const std::vector<float>& mask);
+  absl::Status AddMask(int frame_index, int prompt, const std::vector<float>& mask) override;
 
   // The surface inside the workspace (table included) with relevancy_<prompt> channels.
-  absl::StatusOr<PointCloud> ExtractCloud() const;
+  absl::StatusOr<PointCloud> ExtractCloud() override { return Cloud(); }
+  absl::StatusOr<PointCloud> Cloud() const;
+  int max_prompts() const override { return kMaxPrompts; }
 
   int frames() const { return fusion_->frames(); }
   int prompts() const { return fusion_->spec().relevancy_channels; }

@@ -1,0 +1,35 @@
+// What a grounding session needs of a 3D relevancy field, whichever reconstruction holds it: the
+// TSDF of RGB-D frames (RgbdField) or the NeRF of colour frames (RgbField). Frames join as they
+// are captured, each prompt's masks as the MLLM answers, prompts may be added after the scan, and
+// the cloud for grasping comes with one relevancy channel per prompt.
+#pragma once
+
+#include <vector>
+
+#include "absl/status/status.h"
+#include "absl/status/statusor.h"
+#include "common/geometry/point_cloud.h"
+#include "common/io/posed_frame.h"
+
+namespace p2a {
+
+class RelevancyField {
+ public:
+  virtual ~RelevancyField() = default;
+
+  // Returns the frame's index for AddMask.
+  virtual absl::StatusOr<int> AddFrame(const PosedFrame& frame) = 0;
+  // mask: the frame's width * height relevancy in [0, 1] for prompt `prompt`.
+  virtual absl::Status AddMask(int frame_index, int prompt, const std::vector<float>& mask) = 0;
+  // A prompt after the scan: its index; RESOURCE_EXHAUSTED past max_prompts().
+  virtual absl::StatusOr<int> AddPrompt() = 0;
+  // Work that may run between frames while the scan goes on (the RGB field trains a few
+  // iterations); the default has none.
+  virtual absl::Status Refine() { return absl::OkStatus(); }
+  // The surface inside the workspace (table top included) with relevancy_<prompt> channels, after
+  // whatever work is left (the RGB field finishes its schedule first).
+  virtual absl::StatusOr<PointCloud> ExtractCloud() = 0;
+  virtual int max_prompts() const = 0;
+};
+
+}  // namespace p2a
