@@ -96,7 +96,6 @@ class CpuNerf final : public NerfTrainer {
 
   bool Step(const StepOptions& options, StepStats* stats) override {
     if (views_.empty() || options.rays < 1) return false;
-    if (options.geometry) ScheduleLevels(config_, geometry_steps_, &s_.grid);
     grads_.resize(params_.size());
     std::fill(grads_.begin(), grads_.end(), 0.f);
     ComputeGradients(options, static_cast<uint32_t>(iteration_), grads_.data(), stats);

@@ -318,7 +318,6 @@ class CudaNerf final : public NerfTrainer {
 
   bool Step(const StepOptions& options, StepStats* stats) override {
     if (views_.empty() || options.rays < 1) return false;
-    if (options.geometry) ScheduleLevels(config_, geometry_steps_, &s_.grid);
     if (!grads_.Zero(static_cast<size_t>(sizes_.total()))) return false;
     if (!ComputeGradients(options, static_cast<uint32_t>(iteration_), stats)) return false;
     if (options.geometry) Adam(0, sizes_.geometry(), config_.lr, ++geometry_steps_);

@@ -118,9 +118,6 @@ struct GridSpec {
   // Density = density_scale * exp(logit), in 1/m. Set from the march step so that a logit means
   // the same optical depth per step at any scene scale (see NerfConfig::step_density).
   float density_scale = 1.f;
-  // Each level's share of its features in the encoding (coarse to fine: finer levels join as
-  // training goes on; a level at 0 is skipped).
-  float level_weight[kMaxLevels] = {};
   // How many of the 16 view-direction harmonics reach the colour MLP (1: view-independent
   // colour, 4: degree 1, 16: degree 3); the rest read 0. Carried here, the one spec that every
   // geometry pass receives.
@@ -136,8 +133,7 @@ P2A_HD uint32_t GridIndex(const GridSpec& g, int level, uint32_t x, uint32_t y, 
   return (x ^ (y * 2654435761u) ^ (z * 805459861u)) & (size - 1);
 }
 
-// Calls fn(level, entry_index, weight) for the 8 vertices of p's cell at every level, the weight
-// being trilinear times the level's;
+// Calls fn(level, entry_index, trilinear_weight) for the 8 vertices of p's cell at every level;
 // entry_index counts table entries (multiply by kFeatures for the float offset).
 template <class Fn>
 P2A_HD void ForEachGridCorner(const GridSpec& g, int levels, Vec3f p, Fn fn) {
@@ -145,8 +141,6 @@ P2A_HD void ForEachGridCorner(const GridSpec& g, int levels, Vec3f p, Fn fn) {
                       ClampF((p.y - g.lo.y) * g.inv_size.y, 0.f, 1.f),
                       ClampF((p.z - g.lo.z) * g.inv_size.z, 0.f, 1.f)};
   for (int l = 0; l < levels; ++l) {
-    const float level_weight = g.level_weight[l];
-    if (level_weight == 0.f) continue;
     const int res = g.res[l];
     uint32_t i0[3];
     float f[3];
@@ -160,8 +154,8 @@ P2A_HD void ForEachGridCorner(const GridSpec& g, int levels, Vec3f p, Fn fn) {
     const int64_t level_base = static_cast<int64_t>(l) * g.table_size();
     for (int c = 0; c < 8; ++c) {
       const int bx = c & 1, by = (c >> 1) & 1, bz = (c >> 2) & 1;
-      const float w = level_weight * (bx ? f[0] : 1.f - f[0]) * (by ? f[1] : 1.f - f[1]) *
-                      (bz ? f[2] : 1.f - f[2]);
+      const float w =
+          (bx ? f[0] : 1.f - f[0]) * (by ? f[1] : 1.f - f[1]) * (bz ? f[2] : 1.f - f[2]);
       fn(l, level_base + GridIndex(g, l, i0[0] + bx, i0[1] + by, i0[2] + bz), w);
     }
   }

@@ -30,7 +30,6 @@ bool MakeGrid(const Box& box, int levels, int log2_table, float base_res, float 
   for (int l = 0; l < levels; ++l) {
     g->res[l] = std::max(1, static_cast<int>(std::floor(base_res * std::pow(growth, l))));
   }
-  SetActiveLevels(static_cast<float>(levels), g);
   g->lo = box.lo;
   g->inv_size = {1.f / side, 1.f / side, 1.f / side};
   return true;
@@ -118,18 +117,6 @@ NerfConfig DefaultRgbModel(const Box& box) {
   m.learn_background = true;
   for (float& b : m.background) b = 0.5f;  // where the learned background starts
   return m;
-}
-
-void SetActiveLevels(float active, GridSpec* grid) {
-  for (int l = 0; l < kMaxLevels; ++l) grid->level_weight[l] = std::clamp(active - l, 0.f, 1.f);
-}
-
-void ScheduleLevels(const NerfConfig& config, int iteration, GridSpec* grid) {
-  const float all = static_cast<float>(grid->levels);
-  const int ramp = config.coarse_to_fine_iterations;
-  const float start = std::min(all, static_cast<float>(config.coarse_to_fine_start_levels));
-  SetActiveLevels(ramp > 0 && iteration < ramp ? start + (all - start) * iteration / ramp : all,
-                  grid);
 }
 
 bool BuildNerfSetup(const NerfConfig& config, NerfSetup* setup) {

@@ -22,12 +22,6 @@ struct NerfConfig {
   int log2_table = 19;
   float base_res = 16.f;
   float finest_cell_m = 0.0005f;
-  // Coarse to fine: training starts with the coarsest coarse_to_fine_start_levels levels and the
-  // finer ones join one by one until all are on at coarse_to_fine_iterations (0 = all at once).
-  // Few views leave a fine grid free to paint each view on its own fog; coarse levels first
-  // must find the geometry the views agree on.
-  int coarse_to_fine_iterations = 0;
-  int coarse_to_fine_start_levels = 4;
   // View-direction harmonics of the colour (1, 4, 9 or 16): few views let degree 3 give each
   // view its own colour of a fog sheet in front of the scene; degree 1 leaves some gloss.
   int view_harmonics = 16;
@@ -172,9 +166,5 @@ bool BuildNerfSetup(const NerfConfig& config, NerfSetup* setup);
 // on a 2^17 table with a 6 mm finest cell, 4.6 mm steps, view-independent colour, the
 // distortion loss, an opaque floor and a learned background.
 NerfConfig DefaultRgbModel(const Box& box);
-// Level weights: the first `active` levels on, the next one by the fraction left.
-void SetActiveLevels(float active, GridSpec* grid);
-// The coarse-to-fine schedule's level weights at `iteration`.
-void ScheduleLevels(const NerfConfig& config, int iteration, GridSpec* grid);
 
 }  // namespace p2a::nerf
