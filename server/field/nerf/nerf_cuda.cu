@@ -10,8 +10,13 @@
 #include <cuda_runtime.h>
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
+#include <cstdio>
+#include <cstdlib>
 #include <cstring>
+#include <map>
+#include <string>
 #include <vector>
 
 #include "server/field/nerf/nerf_trainer.h"
@@ -23,8 +28,41 @@ namespace {
 
 constexpr int kThreads = 128;
 // Samples summed per block in the weight-gradient kernel: the per-block atomic adds (one per
-// weight) are then a small share of the work.
+// weight) are then a small share of the work. P2A_NERF_GRAD_CHUNK overrides it (measurement).
 constexpr int kSamplesPerGradBlock = 2048;
+
+// With P2A_NERF_PROFILE set, the device is synchronised after every stage of a step and the
+// stages' wall times are printed to stderr when the trainer goes (p2a-nerf-bench).
+class StageProfile {
+ public:
+  StageProfile() : enabled_(std::getenv("P2A_NERF_PROFILE") != nullptr) {}
+  ~StageProfile() {
+    if (!enabled_) return;
+    double total = 0;
+    for (const auto& [stage, s] : seconds_) total += s;
+    for (const auto& [stage, s] : seconds_) {
+      std::fprintf(stderr, "  %-12s %8.1f ms  %5.1f%%\n", stage.c_str(), 1e3 * s,
+                   100 * s / std::max(total, 1e-12));
+    }
+  }
+  void Start() {
+    if (!enabled_) return;
+    cudaDeviceSynchronize();
+    last_ = std::chrono::steady_clock::now();
+  }
+  void Mark(const char* stage) {
+    if (!enabled_) return;
+    cudaDeviceSynchronize();
+    const auto now = std::chrono::steady_clock::now();
+    seconds_[stage] += std::chrono::duration<double>(now - last_).count();
+    last_ = now;
+  }
+
+ private:
+  bool enabled_;
+  std::map<std::string, double> seconds_;
+  std::chrono::steady_clock::time_point last_;
+};
 
 int Blocks(int64_t n, int threads = kThreads) {
   return static_cast<int>(std::max<int64_t>(1, (n + threads - 1) / threads));
@@ -175,9 +213,9 @@ __global__ void BackwardKernel(const RayDesc* rays, const int32_t* sample_ray, i
 // and sums them over the block's chunk of samples in registers; one atomic add per weight and
 // block. Weight offsets are relative to `dw` (the geometry MLP block or the relevancy MLP block).
 __global__ void WeightGradKernel(LayerTable table, int first, int last, int total_weights,
-                                 int64_t samples, Records r, float* dw) {
-  const int64_t s0 = static_cast<int64_t>(blockIdx.x) * kSamplesPerGradBlock;
-  const int64_t s1 = s0 + kSamplesPerGradBlock < samples ? s0 + kSamplesPerGradBlock : samples;
+                                 int64_t samples, int chunk, Records r, float* dw) {
+  const int64_t s0 = static_cast<int64_t>(blockIdx.x) * chunk;
+  const int64_t s1 = s0 + chunk < samples ? s0 + chunk : samples;
   for (int j = threadIdx.x; j < total_weights; j += blockDim.x) {
     // Which layer and element j is (the layers are contiguous in their block).
     int l = first;
@@ -318,15 +356,19 @@ class CudaNerf final : public NerfTrainer {
 
   bool Step(const StepOptions& options, StepStats* stats) override {
     if (views_.empty() || options.rays < 1) return false;
+    profile_.Start();
     if (!grads_.Zero(static_cast<size_t>(sizes_.total()))) return false;
+    profile_.Mark("zero");
     if (!ComputeGradients(options, static_cast<uint32_t>(iteration_), stats)) return false;
     if (options.geometry) Adam(0, sizes_.geometry(), config_.lr, ++geometry_steps_);
     if (options.relevancy)
       Adam(sizes_.geometry(), sizes_.total(), config_.rel_lr, ++relevancy_steps_);
+    profile_.Mark("adam");
     ++iteration_;
     if (options.geometry && iteration_ >= config_.occ_warmup &&
         iteration_ % config_.occ_interval == 0) {
       if (!UpdateOccupancy()) return false;
+      profile_.Mark("occupancy");
     }
     return P2A_CUDA_OK(cudaGetLastError());
   }
@@ -468,12 +510,15 @@ class CudaNerf final : public NerfTrainer {
       ++kept;
     }
     if (!rays_.Upload(host_rays_.data(), n) || !dropped_.Upload(dropped.data(), n)) return false;
+    profile_.Mark("rays");
     if (!RunForward(n, total, -1.f, iteration, options.relevancy)) return false;
+    profile_.Mark("forward");
     const float scale = kept > 0 ? 1.f / kept : 0.f;
     const LossScales scales = TrainingLossScales(config_, options, scale);
     const float rgb_scale = scales.rgb;
     CompositeKernel<D><<<Blocks(n), kThreads>>>(rays_.get(), dropped_.get(), n, s_.march.dt,
                                                 Background(), scales, records(), results_.get());
+    profile_.Mark("composite");
     if (total > 0) {
       const float* w = params_.get() + sizes_.grid;
       const float* rel_w = params_.get() + sizes_.geometry() + sizes_.rel_grid;
@@ -482,18 +527,19 @@ class CudaNerf final : public NerfTrainer {
           options.relevancy, records(), grads_.get(), grads_.get() + sizes_.geometry());
       LayerTable table;
       for (int l = 0; l < 7; ++l) table.layers[l] = Layers<D>::kLayers[l];
-      const int blocks =
-          static_cast<int>((total + kSamplesPerGradBlock - 1) / kSamplesPerGradBlock);
+      profile_.Mark("backward");
+      const int blocks = static_cast<int>((total + grad_chunk_ - 1) / grad_chunk_);
       if (options.geometry) {
         // The layers only: the background's 3 entries after them get their gradient below.
-        WeightGradKernel<<<blocks, 256>>>(table, 0, 5, Weights<D>::kBackground, total, records(),
-                                          grads_.get() + sizes_.grid);
+        WeightGradKernel<<<blocks, 256>>>(table, 0, 5, Weights<D>::kBackground, total, grad_chunk_,
+                                          records(), grads_.get() + sizes_.grid);
       }
       if (options.relevancy) {
         WeightGradKernel<<<blocks, 256>>>(table, 5, 7, static_cast<int>(sizes_.rel_mlp), total,
-                                          records(),
+                                          grad_chunk_, records(),
                                           grads_.get() + sizes_.geometry() + sizes_.rel_grid);
       }
+      profile_.Mark("weight_grad");
     }
     const bool learn_bg = config_.learn_background && options.geometry;
     if (stats != nullptr || learn_bg) {
@@ -532,6 +578,7 @@ class CudaNerf final : public NerfTrainer {
         stats->rays_with_samples = ws;
       }
     }
+    profile_.Mark("results");
     return P2A_CUDA_OK(cudaGetLastError());
   }
 
@@ -575,6 +622,10 @@ class CudaNerf final : public NerfTrainer {
   std::vector<std::vector<uint8_t>> host_masks_;
   std::vector<RayDesc> host_rays_;
   int geometry_steps_ = 0, relevancy_steps_ = 0, occ_rounds_ = 0;
+  int grad_chunk_ = std::getenv("P2A_NERF_GRAD_CHUNK") != nullptr
+                        ? std::max(1, std::atoi(std::getenv("P2A_NERF_GRAD_CHUNK")))
+                        : kSamplesPerGradBlock;
+  StageProfile profile_;
 };
 
 template <class D>
