@@ -4,6 +4,7 @@
 // the cloud for grasping comes with one relevancy channel per prompt.
 #pragma once
 
+#include <string>
 #include <vector>
 
 #include "absl/status/status.h"
@@ -12,6 +13,11 @@
 #include "common/io/posed_frame.h"
 
 namespace p2a {
+
+// The point cloud channel that holds prompt `prompt`'s relevancy.
+inline std::string RelevancyChannelName(int prompt) {
+  return "relevancy_" + std::to_string(prompt);
+}
 
 class RelevancyField {
  public:

@@ -154,11 +154,8 @@ void SessionPipeline::Start(EventSink sink, absl::Time deadline) {
       absl::StatusOr<std::unique_ptr<RelevancyField>> field;
       if (settings_.mode == v1::GROUNDING_MODE_RGB) {
         RgbFieldOptions options;
-        // The paper's 200 + 100 of 300: two thirds geometry only, then joint.
-        const int iterations = settings_.options.nerf_iterations();
-        options.geometry_iterations = iterations * 2 / 3;
-        options.joint_iterations = iterations - options.geometry_iterations;
-        options.rays_per_batch = limits_.rgb_rays_per_batch;
+        options.schedule = nerf::Schedule::OfTotal(settings_.options.nerf_iterations(),
+                                                   limits_.rgb_rays_per_batch);
         options.device = limits_.device;
         field = RgbField::Create(settings_.workspace_W, prompts, options);
       } else {

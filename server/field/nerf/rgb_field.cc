@@ -13,8 +13,6 @@ nerf::Vec3f ToKernel(const Eigen::Vector3d& v) {
   return {static_cast<float>(v.x()), static_cast<float>(v.y()), static_cast<float>(v.z())};
 }
 
-std::string ChannelName(int prompt) { return absl::StrFormat("relevancy_%d", prompt); }
-
 }  // namespace
 
 nerf::Box RgbField::FieldBox(const Eigen::AlignedBox3d& workspace_W,
@@ -38,12 +36,13 @@ absl::StatusOr<std::unique_ptr<RgbField>> RgbField::Create(const Eigen::AlignedB
     return absl::InvalidArgumentError(
         absl::StrFormat("an RGB field holds 1 to %d prompts, got %d", kMaxPrompts, prompts));
   }
-  if (options.geometry_iterations < 0 || options.joint_iterations < 0 ||
-      options.rays_per_batch < 1 || options.cloud_stride < 1) {
+  const nerf::Schedule& schedule = options.schedule;
+  if (schedule.geometry_iterations < 0 || schedule.joint_iterations < 0 || schedule.rays < 1 ||
+      options.cloud_stride < 1) {
     return absl::InvalidArgumentError(absl::StrFormat(
-        "geometry_iterations %d and joint_iterations %d must be >= 0, rays_per_batch %d and "
-        "cloud_stride %d >= 1",
-        options.geometry_iterations, options.joint_iterations, options.rays_per_batch,
+        "schedule.geometry_iterations %d and schedule.joint_iterations %d must be >= 0, "
+        "schedule.rays %d and cloud_stride %d >= 1",
+        schedule.geometry_iterations, schedule.joint_iterations, schedule.rays,
         options.cloud_stride));
   }
   nerf::NerfConfig config = options.model;
@@ -110,28 +109,17 @@ absl::StatusOr<int> RgbField::AddPrompt() {
 
 absl::Status RgbField::Train(int iterations) {
   if (frames_.empty()) return absl::FailedPreconditionError("the RGB field has no frames yet");
-  for (int i = 0; i < iterations && !done(); ++i) {
-    nerf::StepOptions step;
-    step.rays = options_.rays_per_batch;
-    step.geometry = true;
-    step.relevancy = any_mask_ && iteration() >= options_.geometry_iterations;
-    if (!trainer_->Step(step, &last_stats_)) {
-      return absl::InternalError("RGB field backend failed a training step");
-    }
+  if (!nerf::TrainOnSchedule(trainer_.get(), options_.schedule, iterations, any_mask_,
+                             &last_stats_)) {
+    return absl::InternalError("RGB field backend failed a training step");
   }
   return absl::OkStatus();
 }
 
 absl::Status RgbField::TrainRelevancy(int iterations) {
   if (!any_mask_) return absl::FailedPreconditionError("the RGB field has no masks yet");
-  for (int i = 0; i < iterations; ++i) {
-    nerf::StepOptions step;
-    step.rays = options_.rays_per_batch;
-    step.geometry = false;
-    step.relevancy = true;
-    if (!trainer_->Step(step, &last_stats_)) {
-      return absl::InternalError("RGB field backend failed a training step");
-    }
+  if (!nerf::TrainRelevancyOnly(trainer_.get(), options_.schedule.rays, iterations, &last_stats_)) {
+    return absl::InternalError("RGB field backend failed a training step");
   }
   return absl::OkStatus();
 }
@@ -145,60 +133,50 @@ absl::StatusOr<nerf::RenderResult> RgbField::Render(const PinholeCamera& camera,
   return result;
 }
 
+nerf::Box RgbField::CloudCrop(const Eigen::AlignedBox3d& workspace_W) {
+  const Eigen::Vector3d table_top(0, 0, 0.004);
+  return {ToKernel(workspace_W.min() - table_top), ToKernel(workspace_W.max())};
+}
+
+PointCloud RgbField::ToPointCloud(const nerf::SurfaceCloud& surface, int prompts,
+                                  bool has_relevancy) {
+  PointCloud cloud;
+  cloud.points.reserve(surface.size());
+  std::vector<float>& views = cloud.channels["view"];
+  for (size_t i = 0; i < surface.size(); ++i) {
+    const nerf::Vec3f& p = surface.points_W[i];
+    cloud.points.emplace_back(p.x, p.y, p.z);
+    cloud.colors_rgb.push_back(
+        {surface.rgb[3 * i], surface.rgb[3 * i + 1], surface.rgb[3 * i + 2]});
+    views.push_back(static_cast<float>(surface.view[i]));
+  }
+  for (int p = 0; p < prompts; ++p) {
+    std::vector<float>& channel = cloud.channels[RelevancyChannelName(p)];
+    channel.resize(surface.size());
+    for (size_t i = 0; i < surface.size(); ++i) {
+      channel[i] = has_relevancy ? surface.relevancy[i * nerf::kRelChannels + p] : 0.f;
+    }
+  }
+  return cloud;
+}
+
 absl::StatusOr<PointCloud> RgbField::ExtractCloud() {
   if (frames_.empty()) return absl::FailedPreconditionError("the RGB field has no frames yet");
   if (absl::Status st = Train(total_iterations()); !st.ok()) return st;
   if (masks_after_schedule_) {
-    if (absl::Status st = TrainRelevancy(options_.joint_iterations); !st.ok()) return st;
+    if (absl::Status st = TrainRelevancy(options_.schedule.joint_iterations); !st.ok()) return st;
     masks_after_schedule_ = false;
   }
-  PointCloud cloud;
-  std::vector<float> views;
-  const Eigen::Vector3d lo = workspace_W_.min() - Eigen::Vector3d(0, 0, 0.004);  // table top
-  const Eigen::Vector3d hi = workspace_W_.max();
-  const int stride = options_.cloud_stride;
+  std::vector<nerf::SurfaceView> views;
   for (int v = 0; v < frames(); ++v) {
-    absl::StatusOr<nerf::RenderResult> r = Render(cameras_[v], frames_[v], stride);
-    if (!r.ok()) return r.status();
-    for (int y = 0; y < r->height; ++y) {
-      for (int x = 0; x < r->width; ++x) {
-        const int i = y * r->width + x;
-        if (r->opacity[i] < options_.min_opacity || r->depth_z[i] <= 0.f) continue;
-        const Eigen::Vector3d p_W = frames_[v].CameraToWorld(
-            cameras_[v].Unproject(Eigen::Vector2d(x * stride, y * stride), r->depth_z[i]));
-        if ((p_W.array() < lo.array()).any() || (p_W.array() > hi.array()).any()) continue;
-        cloud.points.push_back(p_W.cast<float>());
-        std::array<uint8_t, 3> c;
-        for (int k = 0; k < 3; ++k) {
-          c[k] = static_cast<uint8_t>(std::clamp(r->rgb[3 * i + k], 0.f, 1.f) * 255.f + 0.5f);
-        }
-        cloud.colors_rgb.push_back(c);
-        views.push_back(static_cast<float>(v));
-      }
-    }
+    views.push_back({cameras_[v].intrinsics(), frames_[v].X_WC().ToKernel()});
   }
-  cloud.channels["view"] = std::move(views);
-  if (absl::Status st = UpdateRelevancy(&cloud); !st.ok()) return st;
-  return cloud;
-}
-
-absl::Status RgbField::UpdateRelevancy(PointCloud* cloud) {
-  std::vector<nerf::Vec3f> points(cloud->size());
-  for (size_t i = 0; i < cloud->size(); ++i) {
-    points[i] = {cloud->points[i].x(), cloud->points[i].y(), cloud->points[i].z()};
+  nerf::SurfaceCloud surface;
+  if (!nerf::RenderSurface(trainer_.get(), views, options_.cloud_stride, options_.min_opacity,
+                           CloudCrop(workspace_W_), &surface)) {
+    return absl::InternalError("RGB field backend failed to render the surface");
   }
-  std::vector<float> values;
-  if (!trainer_->QueryRelevancy(points, &values)) {
-    return absl::InternalError("RGB field backend failed to query relevancy");
-  }
-  for (int p = 0; p < prompts_; ++p) {
-    std::vector<float>& channel = cloud->channels[ChannelName(p)];
-    channel.resize(cloud->size());
-    for (size_t i = 0; i < cloud->size(); ++i) {
-      channel[i] = any_mask_ ? values[i * nerf::kRelChannels + p] : 0.f;
-    }
-  }
-  return absl::OkStatus();
+  return ToPointCloud(surface, prompts_, any_mask_);
 }
 
 }  // namespace p2a

@@ -1,9 +1,9 @@
 // The RGB relevancy field of one session (the paper's RGB mode): a hash-grid NeRF for geometry and
 // colour plus a light relevancy head, trained on colour frames alone. Frames join as they are
 // captured and training can run between them (geometry needs no MLLM answer); a view's masks join
-// when the MLLM answers. The schedule: geometry_iterations on L_rgb only, then joint_iterations
-// with L_rel too. The cloud for grasping is rendered from the training views at any iteration
-// (the paper: at 200) and its relevancy queried again at the end.
+// when the MLLM answers. The schedule (nerf::Schedule): geometry iterations on L_rgb only, then
+// joint iterations with L_rel too. The cloud for grasping is rendered from the training views at
+// any iteration (the paper: at 200) and its relevancy queried again at the end.
 #pragma once
 
 #include <Eigen/Geometry>
@@ -14,15 +14,14 @@
 #include "common/geometry/point_cloud.h"
 #include "common/io/posed_frame.h"
 #include "common/util/compute_device.h"
+#include "server/field/nerf/field_training.h"
 #include "server/field/nerf/nerf_trainer.h"
 #include "server/field/relevancy_field.h"
 
 namespace p2a {
 
 struct RgbFieldOptions {
-  int geometry_iterations = 200;
-  int joint_iterations = 100;
-  int rays_per_batch = 4096;
+  nerf::Schedule schedule;  // 200 geometry + 100 joint iterations of 4096 rays
   // The field's box: the workspace grown by xy_margin_m sideways (what the cameras see of the
   // table around it) and floor_margin_m below (the table top inside).
   double xy_margin_m = 0.15;
@@ -66,7 +65,7 @@ class RgbField final : public RelevancyField {
   absl::Status TrainRelevancy(int iterations);
   bool done() const { return iteration() >= total_iterations(); }
   int iteration() const { return trainer_->iteration(); }
-  int total_iterations() const { return options_.geometry_iterations + options_.joint_iterations; }
+  int total_iterations() const { return options_.schedule.total(); }
 
   // Trains iterations_per_frame more iterations of the schedule.
   absl::Status Refine() override { return Train(options_.iterations_per_frame); }
@@ -75,8 +74,12 @@ class RgbField final : public RelevancyField {
   // the relevancy has been refitted to masks that came after it).
   absl::StatusOr<PointCloud> ExtractCloud() override;
   int max_prompts() const override { return kMaxPrompts; }
-  // Queries the cloud's relevancy_<prompt> channels again (after more relevancy training).
-  absl::Status UpdateRelevancy(PointCloud* cloud);
+  // The cloud of a rendered surface: colours, a "view" channel and relevancy_<p> channels for
+  // the first `prompts` channels (zero where `has_relevancy` is false: no mask has arrived).
+  static PointCloud ToPointCloud(const nerf::SurfaceCloud& surface, int prompts,
+                                 bool has_relevancy);
+  // The box the cloud is cropped to: the workspace and the table top under it.
+  static nerf::Box CloudCrop(const Eigen::AlignedBox3d& workspace_W);
   // Renders a view: depth (camera z, 0 where empty) and opacity, at full resolution.
   absl::StatusOr<nerf::RenderResult> Render(const PinholeCamera& camera, const CameraPose& pose,
                                             int stride = 1);

@@ -22,7 +22,7 @@ TEST(RgbFieldTest, RejectsBadArguments) {
   EXPECT_FALSE(RgbField::Create(ws, RgbField::kMaxPrompts + 1).ok());
   EXPECT_FALSE(RgbField::Create(Eigen::AlignedBox3d(), 1).ok());
   RgbFieldOptions bad;
-  bad.rays_per_batch = 0;
+  bad.schedule.rays = 0;
   EXPECT_FALSE(RgbField::Create(ws, 1, bad).ok());
   RgbFieldOptions small;
   small.model.model = nerf::ModelSize::kTiny;
@@ -129,7 +129,7 @@ TEST(RgbFieldTest, HeldOutDepthOfASimulatedScene) {
   std::printf(
       "office_supplies 160x90: %d iterations x %d rays in %.1f s, median depth error %.2f mm "
       "over %zu pixels\n",
-      (*field)->total_iterations(), options.rays_per_batch, train_s, 1e3 * median, errors.size());
+      (*field)->total_iterations(), options.schedule.rays, train_s, 1e3 * median, errors.size());
   EXPECT_LT(median, 0.005);
   absl::StatusOr<PointCloud> cloud = (*field)->ExtractCloud();
   ASSERT_TRUE(cloud.ok());

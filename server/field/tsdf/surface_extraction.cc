@@ -4,7 +4,6 @@
 #include <cmath>
 #include <thread>
 
-#include "absl/strings/str_format.h"
 
 namespace p2a {
 namespace {
@@ -77,8 +76,6 @@ void ExtractSlab(const VolumeData& v, const SurfaceExtractionOptions& o, int z_b
 }
 
 }  // namespace
-
-std::string RelevancyChannelName(int channel) { return absl::StrFormat("relevancy_%d", channel); }
 
 PointCloud ExtractSurface(const VolumeData& volume, const SurfaceExtractionOptions& options) {
   const int nz = volume.spec.voxels(2);

@@ -8,6 +8,7 @@
 #include <string>
 
 #include "common/geometry/point_cloud.h"
+#include "server/field/relevancy_field.h"
 #include "server/field/tsdf/tsdf_fusion.h"
 
 namespace p2a {
@@ -17,8 +18,6 @@ struct SurfaceExtractionOptions {
   Eigen::Vector3f crop_min_W = Eigen::Vector3f::Constant(-1e9f);
   Eigen::Vector3f crop_max_W = Eigen::Vector3f::Constant(1e9f);
 };
-
-std::string RelevancyChannelName(int channel);
 
 PointCloud ExtractSurface(const tsdf::VolumeData& volume,
                           const SurfaceExtractionOptions& options = {});

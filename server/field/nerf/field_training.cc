@@ -1,0 +1,111 @@
+#include "server/field/nerf/field_training.h"
+
+#include <algorithm>
+#include <cstring>
+#include <fstream>
+
+#include "common/io/binary_stream.h"
+
+namespace p2a::nerf {
+namespace {
+
+constexpr char kCloudMagic[8] = {'P', '2', 'A', 'S', 'U', 'R', 'F', '1'};
+
+bool Inside(const Box& box, Vec3f p) {
+  return p.x >= box.lo.x && p.y >= box.lo.y && p.z >= box.lo.z && p.x <= box.hi.x &&
+         p.y <= box.hi.y && p.z <= box.hi.z;
+}
+
+}  // namespace
+
+Schedule Schedule::OfTotal(int iterations, int rays) {
+  Schedule s;
+  s.geometry_iterations = iterations * 2 / 3;
+  s.joint_iterations = iterations - s.geometry_iterations;
+  s.rays = rays;
+  return s;
+}
+
+bool TrainOnSchedule(NerfTrainer* trainer, const Schedule& schedule, int iterations, bool relevancy,
+                     StepStats* stats) {
+  for (int i = 0; i < iterations && trainer->iteration() < schedule.total(); ++i) {
+    StepOptions step;
+    step.rays = schedule.rays;
+    step.geometry = true;
+    step.relevancy = relevancy && trainer->iteration() >= schedule.geometry_iterations;
+    if (!trainer->Step(step, stats)) return false;
+  }
+  return true;
+}
+
+bool TrainRelevancyOnly(NerfTrainer* trainer, int rays, int iterations, StepStats* stats) {
+  for (int i = 0; i < iterations; ++i) {
+    StepOptions step;
+    step.rays = rays;
+    step.geometry = false;
+    step.relevancy = true;
+    if (!trainer->Step(step, stats)) return false;
+  }
+  return true;
+}
+
+bool RenderSurface(NerfTrainer* trainer, const std::vector<SurfaceView>& views, int stride,
+                   float min_opacity, const Box& crop, SurfaceCloud* out) {
+  *out = SurfaceCloud{};
+  for (size_t v = 0; v < views.size(); ++v) {
+    RenderResult r;
+    if (!trainer->Render({views[v].camera, views[v].X_WC, stride}, &r)) return false;
+    for (int y = 0; y < r.height; ++y) {
+      for (int x = 0; x < r.width; ++x) {
+        const int i = y * r.width + x;
+        if (r.opacity[i] < min_opacity || r.depth_z[i] <= 0.f) continue;
+        const Vec3f p_W = kernels::Apply(
+            views[v].X_WC, kernels::UnprojectPixel(views[v].camera, static_cast<float>(x * stride),
+                                                   static_cast<float>(y * stride), r.depth_z[i]));
+        if (!Inside(crop, p_W)) continue;
+        out->points_W.push_back(p_W);
+        for (int k = 0; k < 3; ++k) {
+          out->rgb.push_back(
+              static_cast<uint8_t>(std::clamp(r.rgb[3 * i + k], 0.f, 1.f) * 255.f + 0.5f));
+        }
+        out->view.push_back(static_cast<int32_t>(v));
+      }
+    }
+  }
+  return QuerySurfaceRelevancy(trainer, out);
+}
+
+bool QuerySurfaceRelevancy(NerfTrainer* trainer, SurfaceCloud* cloud) {
+  return trainer->QueryRelevancy(cloud->points_W, &cloud->relevancy);
+}
+
+std::string WriteSurfaceCloud(const SurfaceCloud& cloud, const std::string& path) {
+  std::ofstream out(path, std::ios::binary | std::ios::trunc);
+  if (!out) return "cannot write " + path;
+  out.write(kCloudMagic, sizeof(kCloudMagic));
+  binary::Write(out, static_cast<uint64_t>(cloud.size()));
+  binary::WriteVector(out, cloud.points_W);
+  binary::WriteVector(out, cloud.rgb);
+  binary::WriteVector(out, cloud.view);
+  binary::WriteVector(out, cloud.relevancy);
+  return out ? "" : "error writing " + path;
+}
+
+std::string ReadSurfaceCloud(const std::string& path, SurfaceCloud* cloud) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) return "cannot open " + path;
+  char magic[sizeof(kCloudMagic)];
+  uint64_t n = 0;
+  if (!in.read(magic, sizeof(magic)) || std::memcmp(magic, kCloudMagic, sizeof(magic)) != 0) {
+    return path + " is not a surface cloud (p2a-nerf-bench --clouds writes them)";
+  }
+  if (!binary::Read(in, &n) || n > (uint64_t{1} << 28) ||
+      !binary::ReadVector(in, n, &cloud->points_W) || !binary::ReadVector(in, 3 * n, &cloud->rgb) ||
+      !binary::ReadVector(in, n, &cloud->view) ||
+      !binary::ReadVector(in, n * kRelChannels, &cloud->relevancy)) {
+    return path + ": truncated or corrupt surface cloud";
+  }
+  return "";
+}
+
+}  // namespace p2a::nerf
