@@ -1,23 +1,28 @@
 // Localization benchmark (the paper's): for every scenario prompt, 10 scan views are fused into the
-// RGB-D relevancy field and 10 held-out views judge its most relevant point: projection accuracy
-// (the point projects onto the target's occlusion-free mask) and distance error (to the target's
-// surface). MLLM*, the single-view baseline, is scored the same way for each scan view in turn.
+// RGB-D relevancy field (and, with --rgb, the RGB field trained on their colour) and 10 held-out
+// views judge its most relevant point: projection accuracy (the point projects onto the target's
+// occlusion-free mask) and distance error (to the target's surface). MLLM*, the single-view
+// baseline, is scored the same way for each scan view in turn.
 #include <unistd.h>
 
 #include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
 #include <map>
 #include <nlohmann/json.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "absl/strings/numbers.h"
 #include "absl/strings/str_format.h"
+#include "absl/strings/str_split.h"
 #include "bench/bench_util.h"
 #include "bench/benchmarks.h"
 #include "bench/chart.h"
 #include "bench/sim_scan.h"
 #include "common/pointing/relevancy_mask.h"
+#include "server/field/nerf/rgb_field.h"
 #include "server/field/single_view.h"
 #include "server/field/tsdf/rgbd_field.h"
 #include "sim/ground_truth.h"
@@ -43,7 +48,17 @@ struct Config {
   AnswerOptions answer;
   int downsample = 1;
   RgbdFieldOptions field;
+  std::string preset;
+  // Point2Act RGB, once per entry of rgb_iterations (each trained from scratch on its schedule):
+  // trained here on rgb_device, or written as packs to rgb_export_dir for p2a-nerf-bench, or
+  // read back from its clouds in rgb_clouds_dir.
+  std::vector<int> rgb_iterations;
+  int rgb_rays = 4096;
+  ComputeDevice rgb_device = ComputeDevice::kCpu;
+  std::string rgb_export_dir, rgb_clouds_dir;
 };
+
+std::string RgbMethod(int iterations) { return absl::StrFormat("point2act_rgb_%d", iterations); }
 
 // Per-prompt scores, collected per method and category.
 struct Scores {
@@ -193,6 +208,90 @@ PosedFrame Downsampled(const PosedFrame& frame, int ratio) {
   return out;
 }
 
+// The field's answer for each prompt, judged under `method`.
+void JudgeField(const PreparedScenario& s, const Config& config, const PointCloud& cloud,
+                const std::vector<std::vector<sim::OracleAnswer>>& answers, bool sensor_depth,
+                const std::string& method, MethodScores* scores) {
+  const std::vector<sim::Prompt>& prompts = s.scenario->prompts;
+  for (size_t p = 0; p < prompts.size(); ++p) {
+    std::vector<ViewAnswer> views;
+    for (size_t v = 0; v < s.scan.size(); ++v) {
+      // An RGB session's frames have no depth: visibility by the frustum alone.
+      views.push_back({s.scan[v].camera, s.scan[v].pose, sensor_depth ? s.scan[v].depth : cv::Mat(),
+                       answers[p][v].points});
+    }
+    const std::string channel = RelevancyChannelName(static_cast<int>(p));
+    absl::StatusOr<FieldAnswer> answer = FindAnswer(cloud, channel, config.answer, views);
+    Scores& fused = (*scores)[method][std::string(sim::CategoryName(prompts[p].category))];
+    if (!answer.ok() || answer->best_relevancy <= 0) {
+      fused.accuracy.push_back(0);
+      ++fused.trials_without_point;
+    } else {
+      Judge(s, prompts[p], answer->best_W.cast<double>(), &fused);
+    }
+    if (config.verbose && answer.ok()) {
+      std::printf("%s ", method.c_str());
+      PrintPromptDetail(s, prompts[p], answers[p], *answer, cloud, cloud.channels.at(channel),
+                        fused);
+    }
+  }
+}
+
+// The scan's colour views and every prompt's masks, as p2a-nerf-bench trains them.
+nerf::ViewPack RgbPack(const PreparedScenario& s, const std::vector<std::vector<float>>& masks) {
+  const Eigen::AlignedBox3d ws = s.scenario->scene.workspace_W();
+  nerf::ViewPack pack;
+  pack.box = RgbField::FieldBox(ws, RgbFieldOptions{});
+  pack.crop = RgbField::CloudCrop(ws);
+  const size_t prompts = s.scenario->prompts.size();
+  for (size_t v = 0; v < s.scan.size(); ++v) {
+    nerf::PackedView view = PackColourView(s.scan[v].color, s.scan[v].camera, s.scan[v].pose);
+    for (size_t p = 0; p < prompts; ++p) {
+      const std::vector<uint8_t> q = QuantizeMask(masks[v * prompts + p]);
+      view.masks.insert(view.masks.end(), q.begin(), q.end());
+    }
+    pack.train.push_back(std::move(view));
+  }
+  return pack;
+}
+
+// Point2Act RGB's cloud after `iterations`: trained here, or read from p2a-nerf-bench's output.
+absl::StatusOr<PointCloud> RgbCloud(const PreparedScenario& s, const Config& config,
+                                    const std::vector<std::vector<float>>& masks, int iterations) {
+  const int prompts = static_cast<int>(s.scenario->prompts.size());
+  if (!config.rgb_clouds_dir.empty()) {
+    const std::string path = absl::StrFormat("%s/%s/%s_%d.cloud", config.rgb_clouds_dir,
+                                             config.preset, s.scenario->name(), iterations);
+    nerf::SurfaceCloud surface;
+    if (std::string error = nerf::ReadSurfaceCloud(path, &surface); !error.empty()) {
+      return absl::NotFoundError("--rgb-clouds: " + error);
+    }
+    return RgbField::ToPointCloud(surface, prompts, true);
+  }
+  RgbFieldOptions options;
+  options.schedule = nerf::Schedule::OfTotal(iterations, config.rgb_rays);
+  options.device = config.rgb_device;
+  absl::StatusOr<std::unique_ptr<RgbField>> field =
+      RgbField::Create(s.scenario->scene.workspace_W(), prompts, options);
+  if (!field.ok()) return field.status();
+  for (size_t v = 0; v < s.scan.size(); ++v) {
+    absl::StatusOr<int> index = (*field)->AddFrame(s.scan[v]);
+    if (!index.ok()) return index.status();
+    for (int p = 0; p < prompts; ++p) {
+      absl::Status st = (*field)->AddMask(*index, p, masks[v * prompts + p]);
+      if (!st.ok()) return st;
+    }
+  }
+  const auto start = std::chrono::steady_clock::now();
+  absl::StatusOr<PointCloud> cloud = (*field)->ExtractCloud();
+  if (isatty(STDERR_FILENO)) {
+    std::fprintf(stderr, "%s: RGB field, %d iterations in %.1f s\n", s.scenario->name().c_str(),
+                 iterations,
+                 std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
+  }
+  return cloud;
+}
+
 // Runs both methods on one scenario under one configuration.
 absl::Status Evaluate(const PreparedScenario& s, const Config& config, MethodScores* scores) {
   const std::vector<sim::Prompt>& prompts = s.scenario->prompts;
@@ -201,11 +300,13 @@ absl::Status Evaluate(const PreparedScenario& s, const Config& config, MethodSco
   if (!field.ok()) return field.status();
   const sim::Oracle oracle(s.scenario->scene, config.oracle);
   std::vector<std::vector<sim::OracleAnswer>> answers(prompts.size());
+  std::vector<std::vector<float>> full_masks;  // view-major: the RGB field's, at full resolution
   for (size_t v = 0; v < s.scan.size(); ++v) {
     const PosedFrame frame = Downsampled(s.scan[v], config.downsample);
     absl::StatusOr<int> index = (*field)->AddFrame(frame);
     if (!index.ok()) return index.status();
     const double sigma = MaskSigmaPx(frame.camera.width(), config.sigma_at_640);
+    const PinholeCamera& full = s.scan[v].camera;
     for (size_t p = 0; p < prompts.size(); ++p) {
       answers[p].push_back(oracle.Answer(prompts[p], s.scan_truth[v]));
       const std::vector<float> mask = RelevancyMask(answers[p].back().points, frame.camera.width(),
@@ -213,33 +314,23 @@ absl::Status Evaluate(const PreparedScenario& s, const Config& config, MethodSco
       if (absl::Status st = (*field)->AddMask(*index, static_cast<int>(p), mask); !st.ok()) {
         return st;
       }
+      if (!config.rgb_iterations.empty()) {
+        full_masks.push_back(config.downsample == 1
+                                 ? mask
+                                 : RelevancyMask(answers[p].back().points, full.width(),
+                                                 full.height(),
+                                                 MaskSigmaPx(full.width(), config.sigma_at_640)));
+      }
     }
   }
   absl::StatusOr<PointCloud> cloud = (*field)->ExtractCloud();
   if (!cloud.ok()) return cloud.status();
+  JudgeField(s, config, *cloud, answers, true, "point2act_rgbd", scores);
   for (size_t p = 0; p < prompts.size(); ++p) {
-    const std::string category(sim::CategoryName(prompts[p].category));
-    std::vector<ViewAnswer> views;
+    Scores& single = (*scores)["mllm_star"][std::string(sim::CategoryName(prompts[p].category))];
     for (size_t v = 0; v < s.scan.size(); ++v) {
-      views.push_back({s.scan[v].camera, s.scan[v].pose, s.scan[v].depth, answers[p][v].points});
-    }
-    absl::StatusOr<FieldAnswer> answer =
-        FindAnswer(*cloud, RelevancyChannelName(static_cast<int>(p)), config.answer, views);
-    Scores& fused = (*scores)["point2act_rgbd"][category];
-    if (!answer.ok() || answer->best_relevancy <= 0) {
-      fused.accuracy.push_back(0);
-      ++fused.trials_without_point;
-    } else {
-      Judge(s, prompts[p], answer->best_W.cast<double>(), &fused);
-    }
-    if (config.verbose) {
-      const std::string channel = RelevancyChannelName(static_cast<int>(p));
-      PrintPromptDetail(s, prompts[p], answers[p], *answer, *cloud, cloud->channels.at(channel),
-                        fused);
-    }
-    Scores& single = (*scores)["mllm_star"][category];
-    for (const ViewAnswer& view : views) {
-      const std::optional<Eigen::Vector3d> point = UnprojectSingleView(view);
+      const std::optional<Eigen::Vector3d> point = UnprojectSingleView(
+          {s.scan[v].camera, s.scan[v].pose, s.scan[v].depth, answers[p][v].points});
       if (!point) {
         single.accuracy.push_back(0);
         ++single.trials_without_point;
@@ -247,6 +338,21 @@ absl::Status Evaluate(const PreparedScenario& s, const Config& config, MethodSco
         Judge(s, prompts[p], *point, &single);
       }
     }
+  }
+  if (!config.rgb_export_dir.empty()) {
+    const std::string dir = config.rgb_export_dir + "/" + config.preset;
+    std::error_code error;
+    std::filesystem::create_directories(dir, error);
+    const std::string path = dir + "/" + s.scenario->name() + ".pack";
+    if (std::string e = nerf::WriteViewPack(RgbPack(s, full_masks), path); !e.empty()) {
+      return absl::InternalError("--rgb-export: " + e);
+    }
+    return absl::OkStatus();
+  }
+  for (const int iterations : config.rgb_iterations) {
+    absl::StatusOr<PointCloud> rgb = RgbCloud(s, config, full_masks, iterations);
+    if (!rgb.ok()) return rgb.status();
+    JudgeField(s, config, *rgb, answers, false, RgbMethod(iterations), scores);
   }
   return absl::OkStatus();
 }
@@ -278,8 +384,11 @@ int RunLocalizationBench(const std::vector<std::string>& args) {
   ArgParser parser(
       "p2a-bench localization [options]",
       "Projection accuracy and distance error of the most relevant 3D point, for Point2Act\n"
-      "RGB-D (10 views fused) and the single-view baseline MLLM* (each scan view in turn),\n"
-      "per prompt category, over the built-in scenario library, with the oracle MLLM.");
+      "RGB-D (10 views fused), Point2Act RGB (with --rgb: the RGB field trained on their\n"
+      "colour) and the single-view baseline MLLM* (each scan view in turn), per prompt\n"
+      "category, over the built-in scenario library, with the oracle MLLM. Where the GPU is on\n"
+      "another machine, --rgb-export writes the RGB field's inputs for p2a-nerf-bench there and\n"
+      "--rgb-clouds scores the clouds it wrote.");
   parser.AddOption("preset", "oracle preset: easy, default, hard, or all", "all");
   parser.AddOption("scenario", "only this scenario of the library (default: all)", std::nullopt);
   parser.AddOption("views", "scan views per scenario", "10");
@@ -287,7 +396,23 @@ int RunLocalizationBench(const std::vector<std::string>& args) {
   parser.AddOption("seed", "oracle and depth-noise seed", "0");
   parser.AddOption("sigma", "relevancy mask sigma in pixels at 640x360", "4");
   parser.AddOption("smoothing", "answer smoothing radius in metres", "0.02");
-  parser.AddOption("device", "fusion backend: cpu or cuda", "cpu");
+  parser.AddOption("device", "field backend (fusion and RGB training): cpu or cuda", "cpu");
+  parser.AddFlag("rgb", "also score Point2Act RGB (minutes per scenario on a CPU)");
+  parser.AddOption("rgb-iterations",
+                   "RGB field: iterations (2/3 geometry, then joint), or a comma-separated list, "
+                   "each trained from scratch",
+                   "300");
+  parser.AddOption("rgb-rays", "RGB field: rays per batch", "4096");
+  parser.AddOption("rgb-export",
+                   "write DIR/<preset>/<scenario>.pack (colour scan and masks) for p2a-nerf-bench "
+                   "instead of training the RGB field",
+                   std::nullopt);
+  parser.AddOption("rgb-clouds",
+                   "score the RGB field from DIR/<preset>/<scenario>_<iterations>.cloud "
+                   "(p2a-nerf-bench --clouds) instead of training it",
+                   std::nullopt);
+  parser.AddOption("rgb-chart", "with --rgb: write accuracy over RGB iterations as a PNG",
+                   std::nullopt);
   parser.AddFlag("clean-depth", "render depth without the RealSense-like noise and dropout");
   parser.AddFlag("sweep",
                  "also sweep the mask sigma and the image downsample ratio (default preset)");
@@ -302,8 +427,31 @@ int RunLocalizationBench(const std::vector<std::string>& args) {
   absl::StatusOr<int> seed = parser.IntOption("seed");
   absl::StatusOr<double> voxel = parser.DoubleOption("voxel");
   absl::StatusOr<ComputeDevice> device = ParseComputeDevice(*parser.option("device"));
-  for (const absl::Status& st : {views.status(), seed.status(), voxel.status(), device.status()}) {
+  absl::StatusOr<int> rgb_rays = parser.IntOption("rgb-rays");
+  for (const absl::Status& st :
+       {views.status(), seed.status(), voxel.status(), device.status(), rgb_rays.status()}) {
     if (!st.ok()) return FailWith(st);
+  }
+  std::vector<int> rgb_iterations;
+  const std::optional<std::string> rgb_export = parser.option("rgb-export");
+  const std::optional<std::string> rgb_clouds = parser.option("rgb-clouds");
+  if (parser.flag("rgb") || rgb_export || rgb_clouds) {
+    for (absl::string_view item : absl::StrSplit(*parser.option("rgb-iterations"), ',')) {
+      int n = 0;
+      if (!absl::SimpleAtoi(item, &n) || n < 1 || n > 20000) {
+        return FailWith(absl::InvalidArgumentError(absl::StrFormat(
+            "--rgb-iterations: '%s' is not a count in [1, 20000]", std::string(item))));
+      }
+      rgb_iterations.push_back(n);
+    }
+    if (*rgb_rays < 1) {
+      return FailWith(absl::InvalidArgumentError(
+          absl::StrFormat("--rgb-rays must be >= 1, got %d", *rgb_rays)));
+    }
+    if (rgb_export && rgb_clouds) {
+      return FailWith(absl::InvalidArgumentError(
+          "--rgb-export and --rgb-clouds are the two ends of one run: give one of them"));
+    }
   }
   if (*views < 1) return FailWith(absl::InvalidArgumentError("--views must be >= 1"));
   std::vector<std::string> presets = sim::OraclePresetNames();
@@ -333,6 +481,11 @@ int RunLocalizationBench(const std::vector<std::string>& args) {
   Config base;
   base.field.voxel_size_m = *voxel;
   base.field.device = *device;
+  base.rgb_iterations = rgb_iterations;
+  base.rgb_rays = *rgb_rays;
+  base.rgb_device = *device;
+  base.rgb_export_dir = rgb_export.value_or("");
+  base.rgb_clouds_dir = rgb_clouds.value_or("");
   base.verbose = parser.flag("verbose");
   absl::StatusOr<double> sigma = parser.DoubleOption("sigma");
   absl::StatusOr<double> smoothing = parser.DoubleOption("smoothing");
@@ -347,7 +500,10 @@ int RunLocalizationBench(const std::vector<std::string>& args) {
                         {"scenarios", library->size()},
                         {"machine", MachineDescription()}};
   std::vector<Series> bars = {{"Point2Act RGB-D", {}}, {"MLLM*", {}}};
-  std::printf("%-8s %-15s %-14s %10s %12s %8s\n", "preset", "method", "category", "proj. acc.",
+  const bool score_rgb = !rgb_iterations.empty() && !rgb_export;
+  if (score_rgb) bars.push_back({"Point2Act RGB", {}});
+  std::vector<Series> rgb_curve;  // one per preset
+  std::printf("%-8s %-17s %-14s %10s %12s %8s\n", "preset", "method", "category", "proj. acc.",
               "median dist", "trials");
   for (const std::string& preset : presets) {
     absl::StatusOr<sim::OracleOptions> oracle = sim::OraclePreset(preset);
@@ -355,12 +511,13 @@ int RunLocalizationBench(const std::vector<std::string>& args) {
     Config config = base;
     config.oracle = *oracle;
     config.oracle.seed = static_cast<uint64_t>(*seed);
+    config.preset = preset;
     absl::StatusOr<MethodScores> scores = EvaluateAll(prepared, config);
     if (!scores.ok()) return FailWith(scores.status());
     for (const auto& [method, categories] : *scores) {
       for (const auto& [category, s] : categories) {
         doc[method][preset][category == "overall" ? "overall" : category] = ScoresJson(s);
-        std::printf("%-8s %-15s %-14s %9.1f%% %10.1f mm %8zu\n", preset.c_str(), method.c_str(),
+        std::printf("%-8s %-17s %-14s %9.1f%% %10.1f mm %8zu\n", preset.c_str(), method.c_str(),
                     category.c_str(), 100 * s.MeanAccuracy(), 1e3 * s.MedianDistance(),
                     s.accuracy.size());
       }
@@ -370,6 +527,28 @@ int RunLocalizationBench(const std::vector<std::string>& args) {
     }
     bars[0].values.push_back(scores->at("point2act_rgbd").at("overall").MeanAccuracy());
     bars[1].values.push_back(scores->at("mllm_star").at("overall").MeanAccuracy());
+    if (score_rgb) {
+      Series curve{preset, {}};
+      for (const int n : rgb_iterations) {
+        const Scores& rgb = scores->at(RgbMethod(n)).at("overall");
+        curve.values.push_back(rgb.MeanAccuracy());
+        doc["rgb_curve"][preset].push_back({{"iterations", n},
+                                            {"projection_accuracy", rgb.MeanAccuracy()},
+                                            {"median_distance_error_m", rgb.MedianDistance()}});
+      }
+      bars[2].values.push_back(curve.values.back());
+      rgb_curve.push_back(std::move(curve));
+    }
+  }
+  if (rgb_export) {
+    std::printf("wrote the RGB field's packs under %s/<preset>/ for p2a-nerf-bench\n",
+                rgb_export->c_str());
+  }
+  if (std::optional<std::string> path = parser.option("rgb-chart"); path && score_rgb) {
+    const std::vector<double> xs(rgb_iterations.begin(), rgb_iterations.end());
+    absl::Status st = WriteLineChart(*path, "Point2Act RGB projection accuracy: iterations", xs,
+                                     "training iterations", rgb_curve, 1.0, "accuracy");
+    if (!st.ok()) return FailWith(st);
   }
 
   if (parser.flag("sweep")) {

@@ -18,17 +18,6 @@
 namespace p2a::bench {
 namespace {
 
-nerf::PackedView Pack(const cv::Mat& bgr, const PinholeCamera& camera, const CameraPose& pose) {
-  nerf::PackedView v;
-  v.camera = camera.intrinsics();
-  v.X_WC = pose.X_WC().ToKernel();
-  v.rgb.resize(3 * bgr.total());
-  for (size_t i = 0; i < bgr.total(); ++i) {
-    for (int k = 0; k < 3; ++k) v.rgb[3 * i + k] = bgr.data[3 * i + 2 - k];
-  }
-  return v;
-}
-
 // Training views: the default scan. Held-out views: the planner's evaluation views, scored where
 // the true surface lies in the workspace (the table beyond it is outside the field's box).
 absl::StatusOr<nerf::ViewPack> RenderViewPack(const sim::Scenario& scenario, int views, int width,
@@ -43,15 +32,16 @@ absl::StatusOr<nerf::ViewPack> RenderViewPack(const sim::Scenario& scenario, int
   const Eigen::AlignedBox3d ws = scenario.scene.workspace_W();
   nerf::ViewPack pack;
   pack.box = RgbField::FieldBox(ws, RgbFieldOptions{});
+  pack.crop = RgbField::CloudCrop(ws);
   for (const CameraPose& pose : *train) {
     absl::StatusOr<sim::RenderedView> view = sim::Render(scenario.scene, *camera, pose);
     if (!view.ok()) return view.status();
-    pack.train.push_back(Pack(view->color, *camera, pose));
+    pack.train.push_back(PackColourView(view->color, *camera, pose));
   }
   for (const CameraPose& pose : *held_out) {
     absl::StatusOr<sim::RenderedView> view = sim::Render(scenario.scene, *camera, pose);
     if (!view.ok()) return view.status();
-    nerf::PackedView v = Pack(view->color, *camera, pose);
+    nerf::PackedView v = PackColourView(view->color, *camera, pose);
     v.depth_z.assign(camera->width() * camera->height(), 0.f);
     for (int y = 0; y < camera->height(); ++y) {
       for (int x = 0; x < camera->width(); ++x) {
@@ -127,8 +117,8 @@ int RunNerfBench(const std::vector<std::string>& args) {
         nerf::MakeCpuNerfTrainer(nerf::DefaultRgbModel(pack->box));
     if (!trainer) return FailWith(absl::InternalError("the default RGB model did not build"));
     nerf::NerfEvaluation e;
-    if (std::string error =
-            nerf::TrainAndEvaluate(trainer.get(), *pack, *iterations, *rays, {}, &e);
+    if (std::string error = nerf::TrainAndEvaluate(
+            trainer.get(), *pack, nerf::Schedule::OfTotal(*iterations, *rays), {}, &e);
         !error.empty()) {
       return FailWith(absl::InternalError(error));
     }

@@ -37,4 +37,16 @@ absl::StatusOr<std::vector<PosedFrame>> RenderScan(const sim::Scenario& scenario
   return frames;
 }
 
+nerf::PackedView PackColourView(const cv::Mat& bgr, const PinholeCamera& camera,
+                                const CameraPose& pose) {
+  nerf::PackedView v;
+  v.camera = camera.intrinsics();
+  v.X_WC = pose.X_WC().ToKernel();
+  v.rgb.resize(3 * bgr.total());
+  for (size_t i = 0; i < bgr.total(); ++i) {
+    for (int k = 0; k < 3; ++k) v.rgb[3 * i + k] = bgr.data[3 * i + 2 - k];
+  }
+  return v;
+}
+
 }  // namespace p2a::bench

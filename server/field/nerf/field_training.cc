@@ -28,12 +28,14 @@ Schedule Schedule::OfTotal(int iterations, int rays) {
 
 bool TrainOnSchedule(NerfTrainer* trainer, const Schedule& schedule, int iterations, bool relevancy,
                      StepStats* stats) {
-  for (int i = 0; i < iterations && trainer->iteration() < schedule.total(); ++i) {
+  const int steps = std::min(iterations, schedule.total() - trainer->iteration());
+  for (int i = 0; i < steps; ++i) {
     StepOptions step;
     step.rays = schedule.rays;
     step.geometry = true;
     step.relevancy = relevancy && trainer->iteration() >= schedule.geometry_iterations;
-    if (!trainer->Step(step, stats)) return false;
+    // Statistics of the last step only: on a device, reading them back waits for it.
+    if (!trainer->Step(step, i + 1 == steps ? stats : nullptr)) return false;
   }
   return true;
 }
@@ -44,21 +46,22 @@ bool TrainRelevancyOnly(NerfTrainer* trainer, int rays, int iterations, StepStat
     step.rays = rays;
     step.geometry = false;
     step.relevancy = true;
-    if (!trainer->Step(step, stats)) return false;
+    if (!trainer->Step(step, i + 1 == iterations ? stats : nullptr)) return false;
   }
   return true;
 }
 
-bool RenderSurface(NerfTrainer* trainer, const std::vector<SurfaceView>& views, int stride,
-                   float min_opacity, const Box& crop, SurfaceCloud* out) {
+bool RenderSurface(NerfTrainer* trainer, const std::vector<SurfaceView>& views,
+                   const SurfaceOptions& options, const Box& crop, SurfaceCloud* out) {
   *out = SurfaceCloud{};
+  const int stride = options.stride;
   for (size_t v = 0; v < views.size(); ++v) {
     RenderResult r;
     if (!trainer->Render({views[v].camera, views[v].X_WC, stride}, &r)) return false;
     for (int y = 0; y < r.height; ++y) {
       for (int x = 0; x < r.width; ++x) {
         const int i = y * r.width + x;
-        if (r.opacity[i] < min_opacity || r.depth_z[i] <= 0.f) continue;
+        if (r.opacity[i] < options.min_opacity || r.depth_z[i] <= 0.f) continue;
         const Vec3f p_W = kernels::Apply(
             views[v].X_WC, kernels::UnprojectPixel(views[v].camera, static_cast<float>(x * stride),
                                                    static_cast<float>(y * stride), r.depth_z[i]));

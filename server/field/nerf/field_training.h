@@ -44,11 +44,16 @@ struct SurfaceCloud {
   size_t size() const { return points_W.size(); }
 };
 
-// Every stride-th pixel of each view where the rendered opacity reaches min_opacity, unprojected
-// at its median depth and kept inside `crop`; relevancy queried at the points. False when the
-// backend fails.
-bool RenderSurface(NerfTrainer* trainer, const std::vector<SurfaceView>& views, int stride,
-                   float min_opacity, const Box& crop, SurfaceCloud* out);
+// Every stride-th pixel of each training view where the rendered opacity reaches min_opacity.
+struct SurfaceOptions {
+  int stride = 2;
+  float min_opacity = 0.9f;
+};
+
+// The surface's pixels unprojected at their median depth and kept inside `crop`; relevancy
+// queried at the points. False when the backend fails.
+bool RenderSurface(NerfTrainer* trainer, const std::vector<SurfaceView>& views,
+                   const SurfaceOptions& options, const Box& crop, SurfaceCloud* out);
 // Queries the relevancy of the cloud's points again (after more relevancy training).
 bool QuerySurfaceRelevancy(NerfTrainer* trainer, SurfaceCloud* cloud);
 

@@ -2,12 +2,15 @@
 // on a view pack written by `p2a-bench nerf --pack FILE`, on the CPU and, where present, CUDA,
 // with the default model (nerf::DefaultRgbModel), and scores the held-out views. Standard library
 // (and CUDA) only, so that it runs on the GPU machine as built here.
+#include <algorithm>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
 #include <fstream>
 #include <string>
+#include <vector>
 
+#include "server/field/nerf/field_training.h"
 #include "server/field/nerf/nerf_eval.h"
 
 #if defined(P2A_WITH_CUDA)
@@ -21,14 +24,43 @@ constexpr char kUsage[] =
     "usage: p2a-nerf-bench PACK [options]\n"
     "\n"
     "Trains the RGB field (default model) on the training views of PACK (written by\n"
-    "`p2a-bench nerf --pack PACK`) and scores its held-out views: training time, held-out\n"
-    "PSNR and median depth error.\n"
+    "`p2a-bench nerf --pack PACK` or `p2a-bench localization --rgb-export DIR`), through the\n"
+    "schedule of two thirds geometry and one third joint iterations (relevancy joins where the\n"
+    "views have masks), and scores its held-out views: training time, held-out PSNR and median\n"
+    "depth error.\n"
     "\n"
     "options:\n"
     "  --device V       cpu, cuda or both (default: both)\n"
-    "  --iterations V   training iterations (default: 300)\n"
+    "  --iterations V   training iterations, or a comma-separated list of them, each trained\n"
+    "                   from scratch (default: 300)\n"
     "  --rays V         rays per batch (default: 4096)\n"
+    "  --clouds DIR     write each run's surface cloud (with relevancy) as\n"
+    "                   DIR/<PACK's stem>_<iterations>.cloud, for p2a-bench localization\n"
+    "                   --rgb-clouds; needs one --device\n"
     "  --json V         also write the results as JSON to this file\n";
+
+// "50,100,300" -> {50, 100, 300}; false on anything but positive integers.
+bool ParseIterations(const std::string& text, std::vector<int>* out) {
+  out->clear();
+  size_t begin = 0;
+  while (begin <= text.size()) {
+    const size_t end = std::min(text.find(',', begin), text.size());
+    const std::string item = text.substr(begin, end - begin);
+    char* rest = nullptr;
+    const long v = std::strtol(item.c_str(), &rest, 10);
+    if (item.empty() || *rest != '\0' || v < 1 || v > 1000000) return false;
+    out->push_back(static_cast<int>(v));
+    begin = end + 1;
+  }
+  return !out->empty();
+}
+
+std::string Stem(const std::string& path) {
+  const size_t slash = path.find_last_of('/');
+  std::string name = slash == std::string::npos ? path : path.substr(slash + 1);
+  const size_t dot = name.rfind('.');
+  return dot == std::string::npos || dot == 0 ? name : name.substr(0, dot);
+}
 
 int Main(int argc, char** argv) {
   if (argc < 2 || std::strcmp(argv[1], "--help") == 0 || std::strcmp(argv[1], "-h") == 0) {
@@ -36,8 +68,8 @@ int Main(int argc, char** argv) {
     return argc < 2 ? 2 : 0;
   }
   const std::string pack_path = argv[1];
-  std::string device = "both", json_path;
-  int iterations = 300, rays = 4096;
+  std::string device = "both", json_path, clouds_dir, iterations_text = "300";
+  int rays = 4096;
   for (int i = 2; i < argc; i += 2) {
     const std::string a = argv[i];
     if (i + 1 >= argc) {
@@ -48,9 +80,11 @@ int Main(int argc, char** argv) {
     if (a == "--device") {
       device = v;
     } else if (a == "--iterations") {
-      iterations = std::atoi(v);
+      iterations_text = v;
     } else if (a == "--rays") {
       rays = std::atoi(v);
+    } else if (a == "--clouds") {
+      clouds_dir = v;
     } else if (a == "--json") {
       json_path = v;
     } else {
@@ -62,8 +96,16 @@ int Main(int argc, char** argv) {
     std::fprintf(stderr, "--device must be cpu, cuda or both, got '%s'\n", device.c_str());
     return 2;
   }
-  if (iterations < 1 || rays < 1) {
-    std::fprintf(stderr, "--iterations %d and --rays %d must be at least 1\n", iterations, rays);
+  std::vector<int> iteration_list;
+  if (!ParseIterations(iterations_text, &iteration_list) || rays < 1) {
+    std::fprintf(stderr,
+                 "--iterations '%s' must be positive integers separated by commas, and "
+                 "--rays %d at least 1\n",
+                 iterations_text.c_str(), rays);
+    return 2;
+  }
+  if (!clouds_dir.empty() && device == "both") {
+    std::fprintf(stderr, "--clouds needs --device cpu or --device cuda\n");
     return 2;
   }
   ViewPack pack;
@@ -72,41 +114,76 @@ int Main(int argc, char** argv) {
     return 1;
   }
   const NerfConfig config = DefaultRgbModel(pack.box);
-  std::string json = "{";
+  std::vector<SurfaceView> surface_views;
+  for (const PackedView& v : pack.train) surface_views.push_back({v.camera, v.X_WC});
+  std::string json = "{", runs;
   int rc = 0;
   for (const char* name : {"cpu", "cuda"}) {
     if (device != "both" && device != name) continue;
     const bool cuda = std::strcmp(name, "cuda") == 0;
-    std::unique_ptr<NerfTrainer> trainer =
-        cuda ? MakeCudaNerfTrainer(config) : MakeCpuNerfTrainer(config);
-    if (!trainer) {
-      std::printf("%s: not available (no device, or built without CUDA)\n", name);
-      rc = 1;
-      continue;
-    }
-    std::function<void()> sync;
+    for (const int iterations : iteration_list) {
+      std::unique_ptr<NerfTrainer> trainer =
+          cuda ? MakeCudaNerfTrainer(config) : MakeCpuNerfTrainer(config);
+      if (!trainer) {
+        std::printf("%s: not available (no device, or built without CUDA)\n", name);
+        rc = 1;
+        break;
+      }
+      std::function<void()> sync;
 #if defined(P2A_WITH_CUDA)
-    if (cuda) sync = [] { cudaDeviceSynchronize(); };
+      if (cuda) sync = [] { cudaDeviceSynchronize(); };
 #endif
-    NerfEvaluation e;
-    if (std::string error = TrainAndEvaluate(trainer.get(), pack, iterations, rays, sync, &e);
-        !error.empty()) {
-      std::printf("%s: %s\n", name, error.c_str());
-      rc = 1;
-      continue;
+      NerfEvaluation e;
+      if (std::string error =
+              TrainAndEvaluate(trainer.get(), pack, Schedule::OfTotal(iterations, rays), sync, &e);
+          !error.empty()) {
+        std::printf("%s: %s\n", name, error.c_str());
+        rc = 1;
+        continue;
+      }
+      std::printf(
+          "%s_s %.3f (%d views, %d iterations x %d rays, last batch %lld samples, occupied "
+          "%.1f%%); ",
+          name, e.train_s, static_cast<int>(pack.train.size()), iterations, rays,
+          static_cast<long long>(e.last_batch_samples), 100 * e.occupied_fraction);
+      if (pack.held_out.empty()) {
+        std::printf("no held-out views\n");
+      } else {
+        std::printf(
+            "held-out: PSNR %.2f dB, median depth error %.2f mm over %lld pixels (%.1f%% "
+            "opaque)\n",
+            e.held_out_psnr_db, 1e3 * e.median_depth_error_m,
+            static_cast<long long>(e.scored_pixels), 100 * e.opaque_share);
+      }
+      if (!clouds_dir.empty()) {
+        SurfaceCloud cloud;
+        const std::string path =
+            clouds_dir + "/" + Stem(pack_path) + "_" + std::to_string(iterations) + ".cloud";
+        std::string error;
+        if (!RenderSurface(trainer.get(), surface_views, SurfaceOptions{}, pack.crop, &cloud)) {
+          error = "rendering the surface failed";
+        } else {
+          error = WriteSurfaceCloud(cloud, path);
+        }
+        if (!error.empty()) {
+          std::printf("%s: %s\n", name, error.c_str());
+          rc = 1;
+        } else {
+          std::printf("  wrote %s (%zu points)\n", path.c_str(), cloud.size());
+        }
+      }
+      std::fflush(stdout);
+      const std::string result = EvaluationJson(e);
+      if (!runs.empty()) runs += ", ";
+      runs += "{\"device\": \"" + std::string(name) + "\", \"result\": " + result + "}";
+      // The headline per device: its last run.
+      if (iterations == iteration_list.back()) {
+        if (json.size() > 1) json += ", ";
+        json += "\"" + std::string(name) + "\": " + result;
+      }
     }
-    std::printf(
-        "%s_s %.3f (%d views, %d iterations x %d rays, last batch %lld samples, occupied %.1f%%); "
-        "held-out: PSNR %.2f dB, median depth error %.2f mm over %lld pixels (%.1f%% opaque)\n",
-        name, e.train_s, static_cast<int>(pack.train.size()), iterations, rays,
-        static_cast<long long>(e.last_batch_samples), 100 * e.occupied_fraction, e.held_out_psnr_db,
-        1e3 * e.median_depth_error_m, static_cast<long long>(e.scored_pixels),
-        100 * e.opaque_share);
-    std::fflush(stdout);
-    if (json.size() > 1) json += ", ";
-    json += "\"" + std::string(name) + "\": " + EvaluationJson(e);
   }
-  json += "}\n";
+  json += (json.size() > 1 ? ", " : "") + std::string("\"runs\": [") + runs + "]}\n";
   if (!json_path.empty()) {
     std::ofstream out(json_path);
     out << json;

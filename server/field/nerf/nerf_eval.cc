@@ -8,23 +8,26 @@
 
 namespace p2a::nerf {
 
-std::string TrainAndEvaluate(NerfTrainer* trainer, const ViewPack& pack, int iterations, int rays,
+std::string TrainAndEvaluate(NerfTrainer* trainer, const ViewPack& pack, const Schedule& schedule,
                              const std::function<void()>& synchronize, NerfEvaluation* out) {
-  if (iterations < 1 || rays < 1) return "iterations and rays must be at least 1";
+  if (schedule.total() < 1 || schedule.rays < 1) return "iterations and rays must be at least 1";
   *out = NerfEvaluation{};
-  out->iterations = iterations;
-  out->rays = rays;
+  out->iterations = schedule.total();
+  out->rays = schedule.rays;
   const auto start = std::chrono::steady_clock::now();
+  bool masks = false;
   for (const PackedView& v : pack.train) {
-    if (trainer->AddView(v.camera, v.X_WC, v.rgb.data()) < 0) return "adding a view failed";
-  }
-  StepOptions step;
-  step.rays = rays;
-  StepStats stats;
-  for (int i = 0; i < iterations; ++i) {
-    if (!trainer->Step(step, i + 1 == iterations ? &stats : nullptr)) {
-      return "training step " + std::to_string(i) + " failed";
+    const int view = trainer->AddView(v.camera, v.X_WC, v.rgb.data());
+    if (view < 0) return "adding a view failed";
+    const size_t pixels = static_cast<size_t>(v.camera.width) * v.camera.height;
+    for (int c = 0; c < v.mask_channels(); ++c) {
+      if (!trainer->SetMask(view, c, v.masks.data() + c * pixels)) return "adding a mask failed";
+      masks = true;
     }
+  }
+  StepStats stats;
+  if (!TrainOnSchedule(trainer, schedule, schedule.total(), masks, &stats)) {
+    return "a training step failed";
   }
   if (synchronize) synchronize();
   out->train_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();

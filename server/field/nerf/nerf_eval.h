@@ -6,6 +6,7 @@
 #include <functional>
 #include <string>
 
+#include "server/field/nerf/field_training.h"
 #include "server/field/nerf/nerf_trainer.h"
 #include "server/field/nerf/view_pack.h"
 
@@ -25,9 +26,10 @@ struct NerfEvaluation {
   double opaque_share = 0;  // of the scored pixels
 };
 
-// Returns an error message, empty on success. `synchronize` (may be empty) waits for the
-// device before the clock stops.
-std::string TrainAndEvaluate(NerfTrainer* trainer, const ViewPack& pack, int iterations, int rays,
+// Adds the pack's training views (and their masks) and trains through `schedule`, relevancy
+// joining in its joint phase where the views have masks. Returns an error message, empty on
+// success. `synchronize` (may be empty) waits for the device before the clock stops.
+std::string TrainAndEvaluate(NerfTrainer* trainer, const ViewPack& pack, const Schedule& schedule,
                              const std::function<void()>& synchronize, NerfEvaluation* out);
 
 // One line of JSON: {"train_s": ..., "held_out_psnr_db": ..., ...}.

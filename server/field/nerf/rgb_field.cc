@@ -38,12 +38,12 @@ absl::StatusOr<std::unique_ptr<RgbField>> RgbField::Create(const Eigen::AlignedB
   }
   const nerf::Schedule& schedule = options.schedule;
   if (schedule.geometry_iterations < 0 || schedule.joint_iterations < 0 || schedule.rays < 1 ||
-      options.cloud_stride < 1) {
+      options.surface.stride < 1) {
     return absl::InvalidArgumentError(absl::StrFormat(
         "schedule.geometry_iterations %d and schedule.joint_iterations %d must be >= 0, "
-        "schedule.rays %d and cloud_stride %d >= 1",
+        "schedule.rays %d and surface.stride %d >= 1",
         schedule.geometry_iterations, schedule.joint_iterations, schedule.rays,
-        options.cloud_stride));
+        options.surface.stride));
   }
   nerf::NerfConfig config = options.model;
   config.box = FieldBox(workspace_W, options);
@@ -172,8 +172,8 @@ absl::StatusOr<PointCloud> RgbField::ExtractCloud() {
     views.push_back({cameras_[v].intrinsics(), frames_[v].X_WC().ToKernel()});
   }
   nerf::SurfaceCloud surface;
-  if (!nerf::RenderSurface(trainer_.get(), views, options_.cloud_stride, options_.min_opacity,
-                           CloudCrop(workspace_W_), &surface)) {
+  if (!nerf::RenderSurface(trainer_.get(), views, options_.surface, CloudCrop(workspace_W_),
+                           &surface)) {
     return absl::InternalError("RGB field backend failed to render the surface");
   }
   return ToPointCloud(surface, prompts_, any_mask_);

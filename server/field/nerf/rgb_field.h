@@ -26,12 +26,11 @@ struct RgbFieldOptions {
   // table around it) and floor_margin_m below (the table top inside).
   double xy_margin_m = 0.15;
   double floor_margin_m = 0.03;
-  // Cloud: every cloud_stride-th pixel of each training view where the rendered opacity reaches
-  // min_opacity, cropped to the workspace (the table top kept).
-  int cloud_stride = 2;
+  // The cloud: the training views' rendered surface, cropped to the workspace (the table top
+  // kept).
+  nerf::SurfaceOptions surface;
   // In a session (Refine): iterations trained after each frame joins, while the scan goes on.
   int iterations_per_frame = 10;
-  float min_opacity = 0.9f;
   // nerf::DefaultRgbModel: the box's floor, floor_margin_m under the table top, is opaque and
   // what rays that leave through the sides see (the room) is learned. Its box is set here.
   nerf::NerfConfig model = nerf::DefaultRgbModel({});

@@ -8,7 +8,7 @@
 namespace p2a::nerf {
 namespace {
 
-constexpr char kMagic[8] = {'P', '2', 'A', 'V', 'I', 'E', 'W', '1'};
+constexpr char kMagic[8] = {'P', '2', 'A', 'V', 'I', 'E', 'W', '2'};
 
 void WriteViews(std::ofstream& out, const std::vector<PackedView>& views) {
   binary::Write(out, static_cast<uint32_t>(views.size()));
@@ -18,6 +18,8 @@ void WriteViews(std::ofstream& out, const std::vector<PackedView>& views) {
     binary::Write(out, static_cast<uint8_t>(!v.depth_z.empty()));
     binary::WriteVector(out, v.rgb);
     binary::WriteVector(out, v.depth_z);
+    binary::Write(out, static_cast<uint8_t>(v.mask_channels()));
+    binary::WriteVector(out, v.masks);
   }
 }
 
@@ -36,8 +38,10 @@ bool ReadViews(std::ifstream& in, std::vector<PackedView>* views) {
       return false;
     }
     const size_t n = static_cast<size_t>(v.camera.width) * v.camera.height;
+    uint8_t channels = 0;
     if (!binary::ReadVector(in, 3 * n, &v.rgb) ||
-        !binary::ReadVector(in, has_depth ? n : 0, &v.depth_z)) {
+        !binary::ReadVector(in, has_depth ? n : 0, &v.depth_z) || !binary::Read(in, &channels) ||
+        channels > kRelChannels || !binary::ReadVector(in, channels * n, &v.masks)) {
       return false;
     }
   }
@@ -46,11 +50,17 @@ bool ReadViews(std::ifstream& in, std::vector<PackedView>* views) {
 
 }  // namespace
 
+int PackedView::mask_channels() const {
+  const size_t n = static_cast<size_t>(camera.width) * camera.height;
+  return n > 0 ? static_cast<int>(masks.size() / n) : 0;
+}
+
 std::string WriteViewPack(const ViewPack& pack, const std::string& path) {
   std::ofstream out(path, std::ios::binary | std::ios::trunc);
   if (!out) return "cannot write " + path;
   out.write(kMagic, sizeof(kMagic));
   binary::Write(out, pack.box);
+  binary::Write(out, pack.crop);
   WriteViews(out, pack.train);
   WriteViews(out, pack.held_out);
   return out ? "" : "error writing " + path;
@@ -61,10 +71,10 @@ std::string ReadViewPack(const std::string& path, ViewPack* pack) {
   if (!in) return "cannot open " + path;
   char magic[sizeof(kMagic)];
   if (!in.read(magic, sizeof(magic)) || std::memcmp(magic, kMagic, sizeof(kMagic)) != 0) {
-    return path + " is not a view pack (p2a-bench nerf --pack writes one)";
+    return path + " is not a view pack of this version (p2a-bench nerf --pack writes one)";
   }
-  if (!binary::Read(in, &pack->box) || !ReadViews(in, &pack->train) ||
-      !ReadViews(in, &pack->held_out)) {
+  if (!binary::Read(in, &pack->box) || !binary::Read(in, &pack->crop) ||
+      !ReadViews(in, &pack->train) || !ReadViews(in, &pack->held_out)) {
     return path + ": truncated or corrupt view pack";
   }
   if (pack->train.empty()) return path + ": no training views";

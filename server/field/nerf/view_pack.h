@@ -1,6 +1,7 @@
-// A self-contained binary pack of posed colour views for the RGB field's benchmark: training
-// views, and held-out views with their true depth for scoring. p2a-bench nerf writes it from a
-// simulated scan; p2a-nerf-bench reads it on the GPU machine, which has no image libraries.
+// A self-contained binary pack of posed colour views for the RGB field's benchmarks: training
+// views (with relevancy masks, for localization), and held-out views with their true depth for
+// scoring. p2a-bench nerf and p2a-bench localization write it from a simulated scan;
+// p2a-nerf-bench reads it on the GPU machine, which has no image libraries.
 #pragma once
 
 #include <string>
@@ -15,10 +16,15 @@ struct PackedView {
   Pose34f X_WC;
   std::vector<uint8_t> rgb;    // width * height * 3, RGB
   std::vector<float> depth_z;  // held-out views: true camera z, 0 where not scored
+  // Training views: width * height quantized relevancy (255 = 1) per channel, channel-major;
+  // empty without masks.
+  std::vector<uint8_t> masks;
+  int mask_channels() const;
 };
 
 struct ViewPack {
-  Box box;  // the field's box
+  Box box;   // the field's box
+  Box crop;  // the surface cloud's box (the workspace)
   std::vector<PackedView> train, held_out;
 };
 
