@@ -12,7 +12,7 @@ if(P2A_WITH_CUDA)
 endif()
 
 # Finite differences on a tiny model, compositing, and (with a device) CUDA against the CPU.
-p2a_test(nerf_kernels_test SOURCES nerf_gradient_test.cc LIBS p2a_nerf)
+p2a_test(nerf_kernels_test SOURCES nerf_gradient_test.cc field_training_test.cc LIBS p2a_nerf)
 target_link_options(nerf_kernels_test PRIVATE -static-libstdc++ -static-libgcc)
 
 if(NOT P2A_KERNELS_ONLY)

@@ -9,7 +9,7 @@
 namespace p2a::nerf {
 namespace {
 
-constexpr char kCloudMagic[8] = {'P', '2', 'A', 'S', 'U', 'R', 'F', '1'};
+constexpr char kCloudMagic[8] = {'P', '2', 'A', 'S', 'U', 'R', 'F', '2'};
 
 bool Inside(const Box& box, Vec3f p) {
   return p.x >= box.lo.x && p.y >= box.lo.y && p.z >= box.lo.z && p.x <= box.hi.x &&
@@ -82,15 +82,27 @@ bool QuerySurfaceRelevancy(NerfTrainer* trainer, SurfaceCloud* cloud) {
   return trainer->QueryRelevancy(cloud->points_W, &cloud->relevancy);
 }
 
-std::string WriteSurfaceCloud(const SurfaceCloud& cloud, const std::string& path) {
+std::string WriteSurfaceCloud(const SurfaceCloud& cloud, int channels, const std::string& path) {
+  if (channels < 0 || channels > kRelChannels) return "channels out of [0, kRelChannels]";
   std::ofstream out(path, std::ios::binary | std::ios::trunc);
   if (!out) return "cannot write " + path;
+  const size_t n = cloud.size();
+  std::vector<uint16_t> views(n);
+  std::vector<uint8_t> relevancy(n * channels);
+  for (size_t i = 0; i < n; ++i) {
+    views[i] = static_cast<uint16_t>(std::clamp(cloud.view[i], 0, 65535));
+    for (int c = 0; c < channels; ++c) {
+      const float r = std::clamp(cloud.relevancy[i * kRelChannels + c], 0.f, 1.f);
+      relevancy[i * channels + c] = static_cast<uint8_t>(r * 255.f + 0.5f);
+    }
+  }
   out.write(kCloudMagic, sizeof(kCloudMagic));
-  binary::Write(out, static_cast<uint64_t>(cloud.size()));
+  binary::Write(out, static_cast<uint64_t>(n));
+  binary::Write(out, static_cast<uint8_t>(channels));
   binary::WriteVector(out, cloud.points_W);
   binary::WriteVector(out, cloud.rgb);
-  binary::WriteVector(out, cloud.view);
-  binary::WriteVector(out, cloud.relevancy);
+  binary::WriteVector(out, views);
+  binary::WriteVector(out, relevancy);
   return out ? "" : "error writing " + path;
 }
 
@@ -98,15 +110,25 @@ std::string ReadSurfaceCloud(const std::string& path, SurfaceCloud* cloud) {
   std::ifstream in(path, std::ios::binary);
   if (!in) return "cannot open " + path;
   char magic[sizeof(kCloudMagic)];
-  uint64_t n = 0;
   if (!in.read(magic, sizeof(magic)) || std::memcmp(magic, kCloudMagic, sizeof(magic)) != 0) {
-    return path + " is not a surface cloud (p2a-nerf-bench --clouds writes them)";
+    return path + " is not a surface cloud of this version (p2a-nerf-bench --clouds writes them)";
   }
-  if (!binary::Read(in, &n) || n > (uint64_t{1} << 28) ||
-      !binary::ReadVector(in, n, &cloud->points_W) || !binary::ReadVector(in, 3 * n, &cloud->rgb) ||
-      !binary::ReadVector(in, n, &cloud->view) ||
-      !binary::ReadVector(in, n * kRelChannels, &cloud->relevancy)) {
+  uint64_t n = 0;
+  uint8_t channels = 0;
+  std::vector<uint16_t> views;
+  std::vector<uint8_t> relevancy;
+  if (!binary::Read(in, &n) || n > (uint64_t{1} << 28) || !binary::Read(in, &channels) ||
+      channels > kRelChannels || !binary::ReadVector(in, n, &cloud->points_W) ||
+      !binary::ReadVector(in, 3 * n, &cloud->rgb) || !binary::ReadVector(in, n, &views) ||
+      !binary::ReadVector(in, n * channels, &relevancy)) {
     return path + ": truncated or corrupt surface cloud";
+  }
+  cloud->view.assign(views.begin(), views.end());
+  cloud->relevancy.assign(n * kRelChannels, 0.f);
+  for (size_t i = 0; i < n; ++i) {
+    for (int c = 0; c < channels; ++c) {
+      cloud->relevancy[i * kRelChannels + c] = relevancy[i * channels + c] / 255.f;
+    }
   }
   return "";
 }

@@ -45,8 +45,10 @@ struct SurfaceCloud {
 };
 
 // Every stride-th pixel of each training view where the rendered opacity reaches min_opacity.
+// Stride 4 at 640x360 keeps ~4 mm between a view's points at half a metre, what the grasp
+// generator down-samples to anyway; ten overlapping views fill in between.
 struct SurfaceOptions {
-  int stride = 2;
+  int stride = 4;
   float min_opacity = 0.9f;
 };
 
@@ -57,8 +59,10 @@ bool RenderSurface(NerfTrainer* trainer, const std::vector<SurfaceView>& views,
 // Queries the relevancy of the cloud's points again (after more relevancy training).
 bool QuerySurfaceRelevancy(NerfTrainer* trainer, SurfaceCloud* cloud);
 
-// Both return an error message, empty on success.
-std::string WriteSurfaceCloud(const SurfaceCloud& cloud, const std::string& path);
+// Both return an error message, empty on success. The file keeps the first `channels` relevancy
+// channels, quantized to 1/255 (the reader leaves the others 0), to travel back from the GPU
+// machine compactly.
+std::string WriteSurfaceCloud(const SurfaceCloud& cloud, int channels, const std::string& path);
 std::string ReadSurfaceCloud(const std::string& path, SurfaceCloud* cloud);
 
 }  // namespace p2a::nerf

@@ -163,7 +163,7 @@ int Main(int argc, char** argv) {
         if (!RenderSurface(trainer.get(), surface_views, SurfaceOptions{}, pack.crop, &cloud)) {
           error = "rendering the surface failed";
         } else {
-          error = WriteSurfaceCloud(cloud, path);
+          error = WriteSurfaceCloud(cloud, pack.train.front().mask_channels(), path);
         }
         if (!error.empty()) {
           std::printf("%s: %s\n", name, error.c_str());

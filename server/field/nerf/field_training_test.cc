@@ -1,0 +1,163 @@
+// The RGB field's schedule, surface cloud and the packs that carry its benchmark inputs and
+// outputs between machines: what each phase trains, what the surface keeps, round trips.
+#include "server/field/nerf/field_training.h"
+
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include "server/field/nerf/view_pack.h"
+
+namespace p2a::nerf {
+namespace {
+
+// A 6x6 camera at (0.5, 0.5, -1.5) looking along +z into the unit box.
+SurfaceView BoxView() {
+  SurfaceView v;
+  v.camera.width = v.camera.height = 6;
+  v.camera.fx = v.camera.fy = 15.f;
+  v.camera.cx = v.camera.cy = 2.5f;
+  v.X_WC.t[0] = v.X_WC.t[1] = 0.5f;
+  v.X_WC.t[2] = -1.5f;
+  return v;
+}
+
+std::unique_ptr<NerfTrainer> TinyTrainer() {
+  NerfConfig c;
+  c.model = ModelSize::kTiny;
+  c.box = {{0.f, 0.f, 0.f}, {1.f, 1.f, 1.f}};
+  c.log2_table = 6;
+  c.base_res = 2.f;
+  c.finest_cell_m = 0.25f;
+  c.rel_log2_table = 6;
+  c.rel_finest_cell_m = 0.25f;
+  c.steps_per_diagonal = 24;
+  c.threads = 1;
+  std::unique_ptr<NerfTrainer> t = MakeCpuNerfTrainer(c);
+  if (!t) return nullptr;
+  const SurfaceView v = BoxView();
+  const std::vector<uint8_t> rgb(36 * 3, 200), mask(36, 255);
+  EXPECT_EQ(t->AddView(v.camera, v.X_WC, rgb.data()), 0);
+  EXPECT_TRUE(t->SetMask(0, 0, mask.data()));
+  return t;
+}
+
+std::vector<float> RelevancyParams(NerfTrainer& t) {
+  std::vector<float> p;
+  EXPECT_TRUE(t.GetParams(&p));
+  return std::vector<float>(p.begin() + t.param_sizes().geometry(), p.end());
+}
+
+std::string TempPath(const std::string& name) {
+  return (std::filesystem::temp_directory_path() / (name + std::to_string(::getpid()))).string();
+}
+
+TEST(FieldTrainingTest, ScheduleOfTotalSplitsTwoThirdsGeometry) {
+  const Schedule paper = Schedule::OfTotal(300, 4096);
+  EXPECT_EQ(paper.geometry_iterations, 200);
+  EXPECT_EQ(paper.joint_iterations, 100);
+  EXPECT_EQ(paper.rays, 4096);
+  const Schedule short_run = Schedule::OfTotal(50, 512);
+  EXPECT_EQ(short_run.geometry_iterations, 33);
+  EXPECT_EQ(short_run.total(), 50);
+}
+
+TEST(FieldTrainingTest, RelevancyTrainsInTheJointPhaseOnlyAndTheScheduleEnds) {
+  std::unique_ptr<NerfTrainer> t = TinyTrainer();
+  ASSERT_NE(t, nullptr);
+  Schedule schedule;
+  schedule.geometry_iterations = 3;
+  schedule.joint_iterations = 2;
+  schedule.rays = 16;
+  const std::vector<float> initial = RelevancyParams(*t);
+  ASSERT_TRUE(TrainOnSchedule(t.get(), schedule, 3, true, nullptr));
+  EXPECT_EQ(t->iteration(), 3);
+  EXPECT_EQ(RelevancyParams(*t), initial) << "the geometry phase moved the relevancy head";
+  StepStats stats;
+  ASSERT_TRUE(TrainOnSchedule(t.get(), schedule, 100, true, &stats));
+  EXPECT_EQ(t->iteration(), 5) << "training ran past the schedule's end";
+  EXPECT_NE(RelevancyParams(*t), initial) << "the joint phase left the relevancy head";
+  EXPECT_GT(stats.loss_rel, 0.0);
+}
+
+TEST(FieldTrainingTest, SurfaceKeepsOpaquePixelsInsideTheCrop) {
+  std::unique_ptr<NerfTrainer> t = TinyTrainer();
+  ASSERT_NE(t, nullptr);
+  std::vector<float> params;
+  ASSERT_TRUE(t->GetParams(&params));
+  std::fill(params.begin(), params.end(), 0.5f);  // a dense, opaque box
+  ASSERT_TRUE(t->SetParams(params));
+  ASSERT_TRUE(t->FillOccupancy());
+  SurfaceOptions options;
+  options.stride = 1;
+  options.min_opacity = 0.5f;
+  SurfaceCloud all, half;
+  ASSERT_TRUE(RenderSurface(t.get(), {BoxView()}, options, {{0, 0, 0}, {1, 1, 1}}, &all));
+  ASSERT_TRUE(RenderSurface(t.get(), {BoxView()}, options, {{0, 0, 0}, {0.5f, 1, 1}}, &half));
+  ASSERT_GT(all.size(), 10u);
+  EXPECT_LT(half.size(), all.size());
+  EXPECT_GT(half.size(), 0u);
+  for (size_t i = 0; i < half.size(); ++i) EXPECT_LE(half.points_W[i].x, 0.5f);
+  EXPECT_EQ(all.relevancy.size(), all.size() * kRelChannels);
+  EXPECT_EQ(all.view.size(), all.size());
+  options.min_opacity = 1.01f;  // nothing reaches it
+  ASSERT_TRUE(RenderSurface(t.get(), {BoxView()}, options, {{0, 0, 0}, {1, 1, 1}}, &all));
+  EXPECT_EQ(all.size(), 0u);
+}
+
+TEST(FieldTrainingTest, SurfaceCloudRoundTripQuantizesTheKeptChannels) {
+  SurfaceCloud cloud;
+  cloud.points_W = {{0.1f, 0.2f, 0.3f}, {-1.f, 2.f, 0.5f}};
+  cloud.rgb = {1, 2, 3, 4, 5, 6};
+  cloud.view = {0, 7};
+  cloud.relevancy.assign(2 * kRelChannels, 0.f);
+  cloud.relevancy[0] = 0.5f;
+  cloud.relevancy[1] = 1.f;
+  cloud.relevancy[kRelChannels + 1] = 0.25f;
+  cloud.relevancy[kRelChannels + 2] = 0.9f;  // past the kept channels
+  const std::string path = TempPath("p2a_surface_");
+  ASSERT_EQ(WriteSurfaceCloud(cloud, 2, path), "");
+  SurfaceCloud back;
+  ASSERT_EQ(ReadSurfaceCloud(path, &back), "");
+  std::filesystem::remove(path);
+  ASSERT_EQ(back.size(), 2u);
+  EXPECT_EQ(back.points_W[1].y, 2.f);
+  EXPECT_EQ(back.rgb, cloud.rgb);
+  EXPECT_EQ(back.view, cloud.view);
+  EXPECT_NEAR(back.relevancy[0], 0.5f, 0.51f / 255);
+  EXPECT_EQ(back.relevancy[1], 1.f);
+  EXPECT_NEAR(back.relevancy[kRelChannels + 1], 0.25f, 0.51f / 255);
+  EXPECT_EQ(back.relevancy[kRelChannels + 2], 0.f);
+  EXPECT_NE(ReadSurfaceCloud(path, &back), "");  // gone
+}
+
+TEST(FieldTrainingTest, ViewPackRoundTripKeepsMasksAndCrop) {
+  ViewPack pack;
+  pack.box = {{-1, -1, 0}, {1, 1, 1}};
+  pack.crop = {{-0.5f, -0.5f, 0.1f}, {0.5f, 0.5f, 0.9f}};
+  PackedView v;
+  v.camera = BoxView().camera;
+  v.rgb.assign(36 * 3, 9);
+  v.masks.assign(36 * 2, 0);
+  v.masks[36 + 5] = 255;
+  pack.train.push_back(v);
+  const std::string path = TempPath("p2a_pack_");
+  ASSERT_EQ(WriteViewPack(pack, path), "");
+  ViewPack back;
+  ASSERT_EQ(ReadViewPack(path, &back), "");
+  std::filesystem::remove(path);
+  ASSERT_EQ(back.train.size(), 1u);
+  EXPECT_EQ(back.train[0].mask_channels(), 2);
+  EXPECT_EQ(back.train[0].masks, v.masks);
+  EXPECT_EQ(back.crop.lo.z, 0.1f);
+  EXPECT_EQ(back.crop.hi.x, 0.5f);
+  EXPECT_TRUE(back.held_out.empty());
+}
+
+}  // namespace
+}  // namespace p2a::nerf
