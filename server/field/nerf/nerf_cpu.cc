@@ -73,15 +73,7 @@ class CpuNerf final : public NerfTrainer {
     if (v.masks.empty()) v.masks.assign(kRelChannels * pixels, 0);
     std::memcpy(v.masks.data() + channel * pixels, mask, pixels);
     v.mask_valid |= 1u << channel;
-    v.positives.clear();
-    for (size_t i = 0; i < pixels; ++i) {
-      for (int c = 0; c < kRelChannels; ++c) {
-        if ((v.mask_valid >> c & 1u) && v.masks[c * pixels + i] >= kPositiveMask) {
-          v.positives.push_back(static_cast<int32_t>(i));
-          break;
-        }
-      }
-    }
+    v.positives = PositivePixels(v.masks, pixels, v.mask_valid);
     RebuildDescs();
     return true;
   }

@@ -330,15 +330,7 @@ class CudaNerf final : public NerfTrainer {
     if (host.empty()) host.assign(kRelChannels * pixels, 0);
     std::memcpy(host.data() + channel * pixels, mask, pixels);
     v.mask_valid |= 1u << channel;
-    std::vector<int32_t> positives;
-    for (size_t i = 0; i < pixels; ++i) {
-      for (int c = 0; c < kRelChannels; ++c) {
-        if ((v.mask_valid >> c & 1u) && host[c * pixels + i] >= kPositiveMask) {
-          positives.push_back(static_cast<int32_t>(i));
-          break;
-        }
-      }
-    }
+    const std::vector<int32_t> positives = PositivePixels(host, pixels, v.mask_valid);
     v.positive_count = static_cast<int>(positives.size());
     if (!v.masks.Upload(host.data(), host.size())) return false;
     if (!positives.empty() && !v.positives.Upload(positives.data(), positives.size())) return false;

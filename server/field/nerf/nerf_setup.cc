@@ -133,4 +133,18 @@ bool BuildNerfSetup(const NerfConfig& config, NerfSetup* setup) {
   return false;
 }
 
+std::vector<int32_t> PositivePixels(const std::vector<uint8_t>& masks, size_t pixels,
+                                    uint32_t mask_valid) {
+  std::vector<int32_t> positives;
+  for (size_t i = 0; i < pixels; ++i) {
+    for (int c = 0; c < kRelChannels; ++c) {
+      if ((mask_valid >> c & 1u) && masks[c * pixels + i] >= kPositiveMask) {
+        positives.push_back(static_cast<int32_t>(i));
+        break;
+      }
+    }
+  }
+  return positives;
+}
+
 }  // namespace p2a::nerf

@@ -146,6 +146,11 @@ inline LossScales TrainingLossScales(const NerfConfig& config, const StepOptions
   return scales;
 }
 
+// The pixels of a view where some valid channel of its masks (kRelChannels planes of `pixels`
+// bytes) reaches kPositiveMask: the joint phase draws half its rays from them.
+std::vector<int32_t> PositivePixels(const std::vector<uint8_t>& masks, size_t pixels,
+                                    uint32_t mask_valid);
+
 // Returns nullptr for a config it cannot build (an empty box, sizes out of range).
 std::unique_ptr<NerfTrainer> MakeCpuNerfTrainer(const NerfConfig& config);
 // nullptr without CUDA or a device, or when the model does not fit in device memory.
