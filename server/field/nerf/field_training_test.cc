@@ -110,15 +110,15 @@ TEST(FieldTrainingTest, SurfaceKeepsOpaquePixelsInsideTheCrop) {
   EXPECT_EQ(all.size(), 0u);
 }
 
-TEST(FieldTrainingTest, SurfaceCloudRoundTripQuantizesTheKeptChannels) {
+TEST(FieldTrainingTest, SurfaceCloudRoundTripKeepsSmallRelevancy) {
   SurfaceCloud cloud;
   cloud.points_W = {{0.1f, 0.2f, 0.3f}, {-1.f, 2.f, 0.5f}};
   cloud.rgb = {1, 2, 3, 4, 5, 6};
   cloud.view = {0, 7};
   cloud.relevancy.assign(2 * kRelChannels, 0.f);
   cloud.relevancy[0] = 0.5f;
-  cloud.relevancy[1] = 1.f;
-  cloud.relevancy[kRelChannels + 1] = 0.25f;
+  cloud.relevancy[1] = 0.004f;  // a channel's peak far below 1 keeps its precision
+  cloud.relevancy[kRelChannels + 1] = 0.001f;
   cloud.relevancy[kRelChannels + 2] = 0.9f;  // past the kept channels
   const std::string path = TempPath("p2a_surface_");
   ASSERT_EQ(WriteSurfaceCloud(cloud, 2, path), "");
@@ -129,9 +129,9 @@ TEST(FieldTrainingTest, SurfaceCloudRoundTripQuantizesTheKeptChannels) {
   EXPECT_EQ(back.points_W[1].y, 2.f);
   EXPECT_EQ(back.rgb, cloud.rgb);
   EXPECT_EQ(back.view, cloud.view);
-  EXPECT_NEAR(back.relevancy[0], 0.5f, 0.51f / 255);
-  EXPECT_EQ(back.relevancy[1], 1.f);
-  EXPECT_NEAR(back.relevancy[kRelChannels + 1], 0.25f, 0.51f / 255);
+  EXPECT_EQ(back.relevancy[0], 0.5f);
+  EXPECT_EQ(back.relevancy[1], 0.004f);
+  EXPECT_NEAR(back.relevancy[kRelChannels + 1], 0.001f, 0.004f / 65535);
   EXPECT_EQ(back.relevancy[kRelChannels + 2], 0.f);
   EXPECT_NE(ReadSurfaceCloud(path, &back), "");  // gone
 }

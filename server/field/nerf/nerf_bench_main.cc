@@ -37,6 +37,11 @@ constexpr char kUsage[] =
     "  --clouds DIR     write each run's surface cloud (with relevancy) as\n"
     "                   DIR/<PACK's stem>_<iterations>.cloud, for p2a-bench localization\n"
     "                   --rgb-clouds; needs one --device\n"
+    "  --rel-lr V       the relevancy head's Adam learning rate (default: the model's)\n"
+    "  --rel-log2-table V\n"
+    "                   log2 of the relevancy hash table's entries per level\n"
+    "  --rel-positive-fraction V\n"
+    "                   share of joint-phase rays drawn from mask-positive pixels\n"
     "  --json V         also write the results as JSON to this file\n";
 
 // "50,100,300" -> {50, 100, 300}; false on anything but positive integers.
@@ -70,6 +75,9 @@ int Main(int argc, char** argv) {
   const std::string pack_path = argv[1];
   std::string device = "both", json_path, clouds_dir, iterations_text = "300";
   int rays = 4096;
+  NerfConfig config;
+  float rel_lr = -1.f, rel_positive_fraction = -1.f;
+  int rel_log2_table = 0;
   for (int i = 2; i < argc; i += 2) {
     const std::string a = argv[i];
     if (i + 1 >= argc) {
@@ -87,6 +95,12 @@ int Main(int argc, char** argv) {
       clouds_dir = v;
     } else if (a == "--json") {
       json_path = v;
+    } else if (a == "--rel-lr") {
+      rel_lr = static_cast<float>(std::atof(v));
+    } else if (a == "--rel-log2-table") {
+      rel_log2_table = std::atoi(v);
+    } else if (a == "--rel-positive-fraction") {
+      rel_positive_fraction = static_cast<float>(std::atof(v));
     } else {
       std::fprintf(stderr, "unknown option %s\n%s", a.c_str(), kUsage);
       return 2;
@@ -104,6 +118,10 @@ int Main(int argc, char** argv) {
                  iterations_text.c_str(), rays);
     return 2;
   }
+  if (rel_positive_fraction > 1.f) {
+    std::fprintf(stderr, "--rel-positive-fraction %g is not in [0, 1]\n", rel_positive_fraction);
+    return 2;
+  }
   if (!clouds_dir.empty() && device == "both") {
     std::fprintf(stderr, "--clouds needs --device cpu or --device cuda\n");
     return 2;
@@ -113,7 +131,10 @@ int Main(int argc, char** argv) {
     std::fprintf(stderr, "%s\n", error.c_str());
     return 1;
   }
-  const NerfConfig config = DefaultRgbModel(pack.box);
+  config = DefaultRgbModel(pack.box);
+  if (rel_lr > 0.f) config.rel_lr = rel_lr;
+  if (rel_log2_table > 0) config.rel_log2_table = rel_log2_table;
+  if (rel_positive_fraction >= 0.f) config.rel_positive_fraction = rel_positive_fraction;
   std::vector<SurfaceView> surface_views;
   for (const PackedView& v : pack.train) surface_views.push_back({v.camera, v.X_WC});
   std::string json = "{", runs;
