@@ -29,7 +29,7 @@ namespace {
 constexpr int kThreads = 128;
 // Samples summed per block in the weight-gradient kernel: the per-block atomic adds (one per
 // weight) are then a small share of the work. P2A_NERF_GRAD_CHUNK overrides it (measurement).
-constexpr int kSamplesPerGradBlock = 2048;
+constexpr int kSamplesPerGradBlock = 512;
 
 // With P2A_NERF_PROFILE set, the device is synchronised after every stage of a step and the
 // stages' wall times are printed to stderr when the trainer goes (p2a-nerf-bench).
@@ -209,27 +209,60 @@ __global__ void BackwardKernel(const RayDesc* rays, const int32_t* sample_ray, i
   }
 }
 
-// dW[o][i] = sum_s delta_s[o] act_s[i] for layers [first, last): each thread owns some weights
-// and sums them over the block's chunk of samples in registers; one atomic add per weight and
-// block. Weight offsets are relative to `dw` (the geometry MLP block or the relevancy MLP block).
-__global__ void WeightGradKernel(LayerTable table, int first, int last, int total_weights,
-                                 int64_t samples, int chunk, Records r, float* dw) {
+// dW[o][i] = sum_s delta_s[o] act_s[i] for layers [first, last), a small GEMM per layer: the
+// block stages tiles of kGradTile samples of the layer's deltas and activations in shared memory
+// (coalesced: consecutive threads read consecutive samples of one field), each thread sums its
+// weights over the block's chunk of samples in registers, and adds them to the global gradient
+// once per block. Weight offsets are relative to `dw` (the geometry or relevancy MLP block).
+constexpr int kGradTile = 32;
+constexpr int kGradThreads = 256;
+constexpr int kMaxLayerWidth = 64;  // FullDims' hidden width, the widest layer side
+constexpr int kWeightsPerThread = kMaxLayerWidth * kMaxLayerWidth / kGradThreads;
+static_assert(FullDims::kHidden <= kMaxLayerWidth && FullDims::kEnc <= kMaxLayerWidth &&
+                  FullDims::kColorIn <= kMaxLayerWidth && FullDims::kRelEnc <= kMaxLayerWidth,
+              "a layer wider than the weight-gradient kernel's tiles");
+
+__global__ void WeightGradKernel(LayerTable table, int first, int last, int64_t samples, int chunk,
+                                 Records r, float* dw) {
+  __shared__ float delta[kMaxLayerWidth][kGradTile + 1];
+  __shared__ float act[kMaxLayerWidth][kGradTile + 1];
   const int64_t s0 = static_cast<int64_t>(blockIdx.x) * chunk;
   const int64_t s1 = s0 + chunk < samples ? s0 + chunk : samples;
-  for (int j = threadIdx.x; j < total_weights; j += blockDim.x) {
-    // Which layer and element j is (the layers are contiguous in their block).
-    int l = first;
-    while (l + 1 < last &&
-           j >= table.layers[l + 1].weight_offset - table.layers[first].weight_offset)
-      ++l;
+  for (int l = first; l < last; ++l) {
     const LayerDesc& layer = table.layers[l];
-    const int e = j - (layer.weight_offset - table.layers[first].weight_offset);
-    const int o = e / layer.in, in = e % layer.in;
-    float acc = 0.f;
-    for (int64_t s = s0; s < s1; ++s) {
-      acc += r.at(s, layer.delta_field + o) * r.at(s, layer.act_field + in);
+    const int weights = layer.out * layer.in;
+    float acc[kWeightsPerThread];
+#pragma unroll
+    for (int q = 0; q < kWeightsPerThread; ++q) acc[q] = 0.f;
+    for (int64_t t0 = s0; t0 < s1; t0 += kGradTile) {
+      const int tile = s1 - t0 < kGradTile ? static_cast<int>(s1 - t0) : kGradTile;
+      for (int k = threadIdx.x; k < layer.out * kGradTile; k += blockDim.x) {
+        const int f = k / kGradTile, t = k % kGradTile;
+        delta[f][t] = t < tile ? r.at(t0 + t, layer.delta_field + f) : 0.f;
+      }
+      for (int k = threadIdx.x; k < layer.in * kGradTile; k += blockDim.x) {
+        const int f = k / kGradTile, t = k % kGradTile;
+        act[f][t] = t < tile ? r.at(t0 + t, layer.act_field + f) : 0.f;
+      }
+      __syncthreads();
+#pragma unroll
+      for (int q = 0; q < kWeightsPerThread; ++q) {
+        const int e = threadIdx.x + q * kGradThreads;
+        if (e < weights) {
+          const int o = e / layer.in, i = e % layer.in;
+          float sum = 0.f;
+#pragma unroll
+          for (int t = 0; t < kGradTile; ++t) sum += delta[o][t] * act[i][t];
+          acc[q] += sum;
+        }
+      }
+      __syncthreads();
     }
-    if (acc != 0.f) atomicAdd(dw + layer.weight_offset + e, acc);
+#pragma unroll
+    for (int q = 0; q < kWeightsPerThread; ++q) {
+      const int e = threadIdx.x + q * kGradThreads;
+      if (e < weights && acc[q] != 0.f) atomicAdd(dw + layer.weight_offset + e, acc[q]);
+    }
   }
 }
 
@@ -523,13 +556,13 @@ class CudaNerf final : public NerfTrainer {
       const int blocks = static_cast<int>((total + grad_chunk_ - 1) / grad_chunk_);
       if (options.geometry) {
         // The layers only: the background's 3 entries after them get their gradient below.
-        WeightGradKernel<<<blocks, 256>>>(table, 0, 5, Weights<D>::kBackground, total, grad_chunk_,
-                                          records(), grads_.get() + sizes_.grid);
+        WeightGradKernel<<<blocks, kGradThreads>>>(table, 0, 5, total, grad_chunk_, records(),
+                                                   grads_.get() + sizes_.grid);
       }
       if (options.relevancy) {
-        WeightGradKernel<<<blocks, 256>>>(table, 5, 7, static_cast<int>(sizes_.rel_mlp), total,
-                                          grad_chunk_, records(),
-                                          grads_.get() + sizes_.geometry() + sizes_.rel_grid);
+        WeightGradKernel<<<blocks, kGradThreads>>>(
+            table, 5, 7, total, grad_chunk_, records(),
+            grads_.get() + sizes_.geometry() + sizes_.rel_grid);
       }
       profile_.Mark("weight_grad");
     }
