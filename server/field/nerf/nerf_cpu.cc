@@ -344,13 +344,18 @@ class CpuNerf final : public NerfTrainer {
         const RayDesc& ray = rays_[sample_ray_[s]];
         const Vec3f p = ray.o + r.at(s, L::kT) * ray.d;
         if (options.geometry) {
-          GeometryBackward<D>(s_.grid, w, p, r, s,
-                              [g = grid_of(t)](int64_t o, float v) { g[o] += v; });
+          GeometryBackward<D>(s_.grid, w, p, r, s, [g = grid_of(t)](int64_t o, float v0, float v1) {
+            g[o] += v0;
+            g[o + 1] += v1;
+          });
           for (int l = 0; l < 5; ++l) AccumulateLayerGrad(Layers<D>::kLayers[l], r, s, tw);
         }
         if (options.relevancy) {
           RelevancyBackward<D>(s_.rel_grid, rel_w, p, r, s,
-                               [g = rel_grid_of(t)](int64_t o, float v) { g[o] += v; });
+                               [g = rel_grid_of(t)](int64_t o, float v0, float v1) {
+                                 g[o] += v0;
+                                 g[o + 1] += v1;
+                               });
           for (int l = 5; l < 7; ++l) AccumulateLayerGrad(Layers<D>::kLayers[l], r, s, tw + mlp);
         }
       }

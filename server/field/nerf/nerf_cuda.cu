@@ -190,6 +190,17 @@ __global__ void CompositeKernel(const RayDesc* rays, const uint8_t* dropped, int
   results[i] = res;
 }
 
+// Two adjacent floats (8-byte aligned: the tables start at allocations and entries are pairs):
+// Hopper adds both in one atomic, halving the hash-table scatter's atomics.
+__device__ inline void AtomicAddPair(float* dst, float v0, float v1) {
+#if defined(__CUDA_ARCH__) && __CUDA_ARCH__ >= 900
+  atomicAdd(reinterpret_cast<float2*>(dst), make_float2(v0, v1));
+#else
+  atomicAdd(dst, v0);
+  atomicAdd(dst + 1, v1);
+#endif
+}
+
 template <class D>
 __global__ void BackwardKernel(const RayDesc* rays, const int32_t* sample_ray, int64_t total,
                                GridSpec grid, const float* w, GridSpec rel_grid, const float* rel_w,
@@ -200,12 +211,14 @@ __global__ void BackwardKernel(const RayDesc* rays, const int32_t* sample_ray, i
   const RayDesc& ray = rays[sample_ray[s]];
   const Vec3f p = ray.o + r.at(s, Layout<D>::kT) * ray.d;
   if (geometry) {
-    GeometryBackward<D>(grid, w, p, r, s,
-                        [grid_grad](int64_t o, float v) { atomicAdd(grid_grad + o, v); });
+    GeometryBackward<D>(grid, w, p, r, s, [grid_grad](int64_t o, float v0, float v1) {
+      AtomicAddPair(grid_grad + o, v0, v1);
+    });
   }
   if (relevancy) {
-    RelevancyBackward<D>(rel_grid, rel_w, p, r, s,
-                         [rel_grid_grad](int64_t o, float v) { atomicAdd(rel_grid_grad + o, v); });
+    RelevancyBackward<D>(rel_grid, rel_w, p, r, s, [rel_grid_grad](int64_t o, float v0, float v1) {
+      AtomicAddPair(rel_grid_grad + o, v0, v1);
+    });
   }
 }
 

@@ -170,13 +170,13 @@ P2A_HD void EncodeForward(const GridSpec& g, const float* table, Vec3f p, float*
   });
 }
 
-// add(float_offset, value) accumulates into the table's gradient (an atomic add where threads
-// share the table).
+// add(float_offset, v0, v1) accumulates an entry's two features into the table's gradient (one
+// 8-byte atomic add where threads share the table).
+static_assert(kFeatures == 2, "EncodeBackward adds an entry's features as a pair");
 template <int kLevels, class Add>
 P2A_HD void EncodeBackward(const GridSpec& g, Vec3f p, const float* d_out, Add add) {
   ForEachGridCorner(g, kLevels, p, [&](int l, int64_t entry, float w) {
-    add(entry * kFeatures, w * d_out[l * kFeatures]);
-    add(entry * kFeatures + 1, w * d_out[l * kFeatures + 1]);
+    add(entry * kFeatures, w * d_out[l * kFeatures], w * d_out[l * kFeatures + 1]);
   });
 }
 
@@ -234,7 +234,10 @@ struct Weights {
   // The background colour behind the box (RGB), learned where NerfConfig::learn_background: what
   // rays leaving the box see is then fitted by 3 numbers instead of by floaters inside the box.
   static constexpr int kBackground = kC3 + 3 * D::kHidden;
-  static constexpr int kGeometrySize = kBackground + 3;
+  // The 3 colours and a pad: the relevancy table after this block stays 8-byte aligned, as the
+  // CUDA backend's paired atomic adds need.
+  static constexpr int kGeometrySize = kBackground + 4;
+  static_assert(kBackground % 2 == 0, "the geometry block must keep the next table aligned");
   static constexpr int kR1 = 0;                                 // [RelH][RelEnc]
   static constexpr int kR2 = kR1 + D::kRelHidden * D::kRelEnc;  // [Rel][RelH]
   static constexpr int kRelevancySize = kR2 + kRelChannels * D::kRelHidden;
@@ -339,7 +342,7 @@ P2A_HD void RelevancyForward(const GridSpec& g, const float* table, const float*
 }
 
 // From the compositing gradients (kDSigma, kDRgb) to the deltas of every geometry layer, and the
-// hash table's gradient through add(float_offset, value).
+// hash table's gradient through add(float_offset, v0, v1).
 template <class D, class Add>
 P2A_HD void GeometryBackward(const GridSpec& g, const float* w, Vec3f p, const Records& r,
                              int64_t s, Add add) {
