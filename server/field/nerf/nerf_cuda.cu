@@ -27,9 +27,10 @@ namespace {
 #define P2A_CUDA_OK(call) (cudaSuccess == (call))
 
 constexpr int kThreads = 128;
-// Samples summed per block in the weight-gradient kernel: the per-block atomic adds (one per
-// weight) are then a small share of the work. P2A_NERF_GRAD_CHUNK overrides it (measurement).
-constexpr int kSamplesPerGradBlock = 512;
+// Samples summed per block in the weight-gradient kernel. Measured on the H100 (300 x 4096
+// rays, bench/RESULTS.md): 128 / 256 / 512 / 1024 / 2048 gave 0.73 / 0.75 / 0.76 / 0.87 / 1.07 s,
+// more blocks filling the GPU outweighing their atomic adds. P2A_NERF_GRAD_CHUNK overrides it.
+constexpr int kSamplesPerGradBlock = 128;
 
 // With P2A_NERF_PROFILE set, the device is synchronised after every stage of a step and the
 // stages' wall times are printed to stderr when the trainer goes (p2a-nerf-bench).
