@@ -9,7 +9,7 @@
 namespace p2a::nerf {
 namespace {
 
-constexpr char kCloudMagic[8] = {'P', '2', 'A', 'S', 'U', 'R', 'F', '3'};
+constexpr char kCloudMagic[8] = {'P', '2', 'A', 'S', 'U', 'R', 'F', '4'};
 
 bool Inside(const Box& box, Vec3f p) {
   return p.x >= box.lo.x && p.y >= box.lo.y && p.z >= box.lo.z && p.x <= box.hi.x &&
@@ -87,19 +87,20 @@ std::string WriteSurfaceCloud(const SurfaceCloud& cloud, int channels, const std
   std::ofstream out(path, std::ios::binary | std::ios::trunc);
   if (!out) return "cannot write " + path;
   const size_t n = cloud.size();
-  // Each channel in 1/65535 of its own peak: a relevancy head's values can all lie far below 1.
+  // Each channel in 1/255 of its own peak: a relevancy head's values can all lie far below 1.
   std::vector<float> peak(channels, 0.f);
   for (size_t i = 0; i < n; ++i) {
     for (int c = 0; c < channels; ++c) {
       peak[c] = std::max(peak[c], cloud.relevancy[i * kRelChannels + c]);
     }
   }
-  std::vector<uint16_t> views(n), relevancy(n * channels);
+  std::vector<uint16_t> views(n);
+  std::vector<uint8_t> relevancy(n * channels);
   for (size_t i = 0; i < n; ++i) {
     views[i] = static_cast<uint16_t>(std::clamp(cloud.view[i], 0, 65535));
     for (int c = 0; c < channels; ++c) {
       const float r = peak[c] > 0.f ? cloud.relevancy[i * kRelChannels + c] / peak[c] : 0.f;
-      relevancy[i * channels + c] = static_cast<uint16_t>(std::clamp(r, 0.f, 1.f) * 65535.f + 0.5f);
+      relevancy[i * channels + c] = static_cast<uint8_t>(std::clamp(r, 0.f, 1.f) * 255.f + 0.5f);
     }
   }
   out.write(kCloudMagic, sizeof(kCloudMagic));
@@ -123,7 +124,8 @@ std::string ReadSurfaceCloud(const std::string& path, SurfaceCloud* cloud) {
   uint64_t n = 0;
   uint8_t channels = 0;
   std::vector<float> peak;
-  std::vector<uint16_t> views, relevancy;
+  std::vector<uint16_t> views;
+  std::vector<uint8_t> relevancy;
   if (!binary::Read(in, &n) || n > (uint64_t{1} << 28) || !binary::Read(in, &channels) ||
       channels > kRelChannels || !binary::ReadVector(in, channels, &peak) ||
       !binary::ReadVector(in, n, &cloud->points_W) || !binary::ReadVector(in, 3 * n, &cloud->rgb) ||
@@ -134,7 +136,7 @@ std::string ReadSurfaceCloud(const std::string& path, SurfaceCloud* cloud) {
   cloud->relevancy.assign(n * kRelChannels, 0.f);
   for (size_t i = 0; i < n; ++i) {
     for (int c = 0; c < channels; ++c) {
-      cloud->relevancy[i * kRelChannels + c] = relevancy[i * channels + c] / 65535.f * peak[c];
+      cloud->relevancy[i * kRelChannels + c] = relevancy[i * channels + c] / 255.f * peak[c];
     }
   }
   return "";

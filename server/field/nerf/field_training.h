@@ -60,7 +60,7 @@ bool RenderSurface(NerfTrainer* trainer, const std::vector<SurfaceView>& views,
 bool QuerySurfaceRelevancy(NerfTrainer* trainer, SurfaceCloud* cloud);
 
 // Both return an error message, empty on success. The file keeps the first `channels` relevancy
-// channels (the reader leaves the others 0), each in steps of 1/65535 of its peak, to travel
+// channels (the reader leaves the others 0), each in steps of 1/255 of its peak, to travel
 // back from the GPU machine compactly.
 std::string WriteSurfaceCloud(const SurfaceCloud& cloud, int channels, const std::string& path);
 std::string ReadSurfaceCloud(const std::string& path, SurfaceCloud* cloud);

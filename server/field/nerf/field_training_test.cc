@@ -131,7 +131,7 @@ TEST(FieldTrainingTest, SurfaceCloudRoundTripKeepsSmallRelevancy) {
   EXPECT_EQ(back.view, cloud.view);
   EXPECT_EQ(back.relevancy[0], 0.5f);
   EXPECT_EQ(back.relevancy[1], 0.004f);
-  EXPECT_NEAR(back.relevancy[kRelChannels + 1], 0.001f, 0.004f / 65535);
+  EXPECT_NEAR(back.relevancy[kRelChannels + 1], 0.001f, 0.51f * 0.004f / 255);
   EXPECT_EQ(back.relevancy[kRelChannels + 2], 0.f);
   EXPECT_NE(ReadSurfaceCloud(path, &back), "");  // gone
 }
