@@ -208,17 +208,23 @@ PosedFrame Downsampled(const PosedFrame& frame, int ratio) {
   return out;
 }
 
-// The field's answer for each prompt, judged under `method`.
+// The field's answer for each prompt, judged under `method`. RGB: the scan's depth stays unused;
+// the views' occlusion test reads the depth of the field's own cloud, as an RGB session does.
 void JudgeField(const PreparedScenario& s, const Config& config, const PointCloud& cloud,
                 const std::vector<std::vector<sim::OracleAnswer>>& answers, bool sensor_depth,
                 const std::string& method, MethodScores* scores) {
   const std::vector<sim::Prompt>& prompts = s.scenario->prompts;
+  std::vector<cv::Mat> depth;
+  for (size_t v = 0; v < s.scan.size(); ++v) {
+    depth.push_back(sensor_depth
+                        ? s.scan[v].depth
+                        : RgbField::RenderedDepth(cloud, static_cast<int>(v), s.scan[v].camera,
+                                                  s.scan[v].pose, nerf::SurfaceOptions{}.stride));
+  }
   for (size_t p = 0; p < prompts.size(); ++p) {
     std::vector<ViewAnswer> views;
     for (size_t v = 0; v < s.scan.size(); ++v) {
-      // An RGB session's frames have no depth: visibility by the frustum alone.
-      views.push_back({s.scan[v].camera, s.scan[v].pose, sensor_depth ? s.scan[v].depth : cv::Mat(),
-                       answers[p][v].points});
+      views.push_back({s.scan[v].camera, s.scan[v].pose, depth[v], answers[p][v].points});
     }
     const std::string channel = RelevancyChannelName(static_cast<int>(p));
     absl::StatusOr<FieldAnswer> answer = FindAnswer(cloud, channel, config.answer, views);

@@ -4,6 +4,7 @@
 // the cloud for grasping comes with one relevancy channel per prompt.
 #pragma once
 
+#include <opencv2/core/mat.hpp>
 #include <string>
 #include <vector>
 
@@ -35,6 +36,9 @@ class RelevancyField {
   // The surface inside the workspace (table top included) with relevancy_<prompt> channels, after
   // whatever work is left (the RGB field finishes its schedule first).
   virtual absl::StatusOr<PointCloud> ExtractCloud() = 0;
+  // The depth (CV_32FC1 camera z, 0 where unknown) the extracted cloud shows in frame
+  // `frame_index`, for fields whose frames come without depth; empty where the frames had it.
+  virtual cv::Mat ViewDepth(const PointCloud& cloud, int frame_index) const { return {}; }
   virtual int max_prompts() const = 0;
 };
 

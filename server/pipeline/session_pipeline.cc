@@ -406,7 +406,9 @@ std::vector<ViewAnswer> SessionPipeline::Views(int prompt) const {
     const absl::StatusOr<PointingAnswer>& answer = *answers_[prompt][i];
     if (!answer.ok()) continue;  // a failed question says nothing about the view
     const PosedFrame& f = frames_[i].checked.frame;
-    views.push_back({f.camera, f.pose, f.depth, answer->points});
+    // An RGB frame has no depth: the field's cloud gives it back for the occlusion test.
+    const cv::Mat& depth = f.depth.empty() && i < view_depth_.size() ? view_depth_[i] : f.depth;
+    views.push_back({f.camera, f.pose, depth, answer->points});
   }
   return views;
 }
@@ -415,6 +417,11 @@ absl::Status SessionPipeline::ExtractCloud() {
   absl::StatusOr<PointCloud> cloud = field_->ExtractCloud();
   if (!cloud.ok()) return cloud.status();
   cloud_ = *std::move(cloud);
+  view_depth_.clear();
+  for (const StoredFrame& frame : frames_) {
+    view_depth_.push_back(frame.field_index >= 0 ? field_->ViewDepth(*cloud_, frame.field_index)
+                                                 : cv::Mat());
+  }
   return absl::OkStatus();
 }
 

@@ -163,6 +163,7 @@ class SessionPipeline : public std::enable_shared_from_this<SessionPipeline> {
   // Main thread only.
   std::unique_ptr<RelevancyField> field_;
   std::optional<PointCloud> cloud_;
+  std::vector<cv::Mat> view_depth_;  // per frame: the field's depth where the frame had none
   std::vector<StoredFrame> frames_;
   // [prompt][position]: unset until the answer (or the failure) arrives.
   std::vector<std::vector<std::optional<absl::StatusOr<PointingAnswer>>>> answers_;

@@ -1,7 +1,9 @@
 #include "server/field/nerf/rgb_field.h"
 
 #include <algorithm>
+#include <cmath>
 #include <opencv2/imgproc.hpp>
+#include <optional>
 
 #include "absl/strings/str_format.h"
 #include "common/pointing/relevancy_mask.h"
@@ -158,6 +160,36 @@ PointCloud RgbField::ToPointCloud(const nerf::SurfaceCloud& surface, int prompts
     }
   }
   return cloud;
+}
+
+cv::Mat RgbField::RenderedDepth(const PointCloud& cloud, int view, const PinholeCamera& camera,
+                                const CameraPose& pose, int stride) {
+  cv::Mat depth(camera.height(), camera.width(), CV_32FC1, cv::Scalar(0));
+  const auto views = cloud.channels.find("view");
+  if (views == cloud.channels.end()) return depth;
+  const int half = stride / 2;
+  for (size_t i = 0; i < cloud.size(); ++i) {
+    if (static_cast<int>(views->second[i]) != view) continue;
+    const Eigen::Vector3d p_C = pose.WorldToCamera(cloud.points[i].cast<double>());
+    const std::optional<Eigen::Vector2d> pixel = camera.Project(p_C);
+    if (!pixel) continue;
+    const int u0 = static_cast<int>(std::lround(pixel->x())) - half;
+    const int v0 = static_cast<int>(std::lround(pixel->y())) - half;
+    for (int y = std::max(0, v0); y < std::min(camera.height(), v0 + stride); ++y) {
+      float* row = depth.ptr<float>(y);
+      for (int x = std::max(0, u0); x < std::min(camera.width(), u0 + stride); ++x) {
+        const float z = static_cast<float>(p_C.z());
+        if (row[x] == 0.f || z < row[x]) row[x] = z;
+      }
+    }
+  }
+  return depth;
+}
+
+cv::Mat RgbField::ViewDepth(const PointCloud& cloud, int frame_index) const {
+  if (frame_index < 0 || frame_index >= frames()) return {};
+  return RenderedDepth(cloud, frame_index, cameras_[frame_index], frames_[frame_index],
+                       options_.surface.stride);
 }
 
 absl::StatusOr<PointCloud> RgbField::ExtractCloud() {

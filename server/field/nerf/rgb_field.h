@@ -8,6 +8,7 @@
 
 #include <Eigen/Geometry>
 #include <memory>
+#include <opencv2/core/mat.hpp>
 #include <vector>
 
 #include "absl/status/statusor.h"
@@ -73,10 +74,17 @@ class RgbField final : public RelevancyField {
   // the relevancy has been refitted to masks that came after it).
   absl::StatusOr<PointCloud> ExtractCloud() override;
   int max_prompts() const override { return kMaxPrompts; }
+  cv::Mat ViewDepth(const PointCloud& cloud, int frame_index) const override;
   // The cloud of a rendered surface: colours, a "view" channel and relevancy_<p> channels for
   // the first `prompts` channels (zero where `has_relevancy` is false: no mask has arrived).
   static PointCloud ToPointCloud(const nerf::SurfaceCloud& surface, int prompts,
                                  bool has_relevancy);
+  // The depth (camera z, CV_32FC1 at the camera's size, 0 where unknown) that the RGB field's
+  // cloud shows in training view `view`: its points from that view, each filling the
+  // stride x stride block it was rendered for. An RGB session's views have no sensor depth;
+  // this gives the answer's vote its occlusion test back.
+  static cv::Mat RenderedDepth(const PointCloud& cloud, int view, const PinholeCamera& camera,
+                               const CameraPose& pose, int stride);
   // The box the cloud is cropped to: the workspace and the table top under it.
   static nerf::Box CloudCrop(const Eigen::AlignedBox3d& workspace_W);
   // Renders a view: depth (camera z, 0 where empty) and opacity, at full resolution.
