@@ -8,6 +8,7 @@
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
+#include <opencv2/core.hpp>
 
 #include "sim/renderer.h"
 #include "sim/scan_planner.h"
@@ -41,6 +42,33 @@ TEST(RgbFieldTest, RejectsBadArguments) {
   EXPECT_FALSE((*field)->AddMask(0, 1, std::vector<float>(64, 0.f)).ok());  // no prompt 1
   EXPECT_FALSE((*field)->AddMask(0, 0, std::vector<float>(63, 0.f)).ok());  // wrong size
   EXPECT_TRUE((*field)->AddMask(0, 0, std::vector<float>(64, 0.f)).ok());
+}
+
+// The depth a cloud shows in one of its views: its points from that view fill their stride
+// blocks at their camera z (the nearest where two meet), other views' points leave no trace.
+TEST(RgbFieldTest, RenderedDepthFillsTheViewsBlocksFromItsOwnPoints) {
+  const PinholeCamera camera = *PinholeCamera::Create(16, 16, 20, 20, 7.5, 7.5);
+  const CameraPose pose;  // identity: camera frame = world frame
+  PointCloud cloud;
+  std::vector<float>& views = cloud.channels["view"];
+  auto add = [&](double u, double v, double z, int view) {
+    cloud.points.push_back(camera.Unproject(Eigen::Vector2d(u, v), z).cast<float>());
+    cloud.colors_rgb.push_back({0, 0, 0});
+    views.push_back(static_cast<float>(view));
+  };
+  add(4, 4, 0.5, 0);
+  add(4, 4, 0.4, 0);    // nearer, same block
+  add(12, 12, 0.7, 1);  // another view's
+  const cv::Mat depth = RgbField::RenderedDepth(cloud, 0, camera, pose, 4);
+  ASSERT_EQ(depth.type(), CV_32FC1);
+  ASSERT_EQ(depth.size(), cv::Size(16, 16));
+  for (int y = 2; y < 6; ++y) {
+    for (int x = 2; x < 6; ++x) EXPECT_NEAR(depth.at<float>(y, x), 0.4f, 1e-6) << x << "," << y;
+  }
+  EXPECT_EQ(depth.at<float>(1, 1), 0.f);
+  EXPECT_EQ(depth.at<float>(6, 6), 0.f);
+  EXPECT_EQ(depth.at<float>(12, 12), 0.f);
+  EXPECT_EQ(cv::countNonZero(depth), 16);
 }
 
 // Issue #8's criterion: after the default 300 iterations, the held-out median depth error is
