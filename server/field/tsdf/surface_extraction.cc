@@ -4,7 +4,6 @@
 #include <cmath>
 #include <thread>
 
-
 namespace p2a {
 namespace {
 
