@@ -73,9 +73,14 @@ std::string RequestBody(const OpenAiModel& model, const std::string& prompt,
   return body.dump();
 }
 
-// The HTTP status of a failed call as a status code: what a retry may cure is UNAVAILABLE (5xx)
-// or RESOURCE_EXHAUSTED (429, the host's own rate limit).
-absl::Status HttpError(long status, const std::string& body) {
+void InitCurlOnce() {
+  static std::once_flag once;
+  std::call_once(once, [] { curl_global_init(CURL_GLOBAL_DEFAULT); });
+}
+
+}  // namespace
+
+absl::Status HttpErrorStatus(long status, std::string_view body) {
   std::string detail = Excerpt(body);
   const json reply = json::parse(body, nullptr, /*allow_exceptions=*/false);
   if (reply.is_object() && reply.contains("error")) {
@@ -93,8 +98,7 @@ absl::Status HttpError(long status, const std::string& body) {
   return absl::FailedPreconditionError(message);
 }
 
-// The answer text of a chat completion reply.
-absl::StatusOr<std::string> AnswerText(const std::string& body) {
+absl::StatusOr<std::string> ChatCompletionAnswer(std::string_view body) {
   const json reply = json::parse(body, nullptr, /*allow_exceptions=*/false);
   if (!reply.is_object() || !reply.contains("choices") || !reply["choices"].is_array() ||
       reply["choices"].empty() || !reply["choices"][0].is_object() ||
@@ -129,13 +133,6 @@ absl::StatusOr<std::string> AnswerText(const std::string& body) {
   }
   return text;
 }
-
-void InitCurlOnce() {
-  static std::once_flag once;
-  std::call_once(once, [] { curl_global_init(CURL_GLOBAL_DEFAULT); });
-}
-
-}  // namespace
 
 PointFormat GuessPointFormat(std::string_view model_name) {
   const std::string name = Lower(model_name);
@@ -263,8 +260,8 @@ absl::StatusOr<std::string> OpenAiBackend::Ask(const PointingQuery& query, absl:
     return absl::UnavailableError(absl::StrFormat(
         "POST %s failed: %s", url, error[0] != '\0' ? error : curl_easy_strerror(code)));
   }
-  if (http_status != 200) return HttpError(http_status, reply);
-  return AnswerText(reply);
+  if (http_status != 200) return HttpErrorStatus(http_status, reply);
+  return ChatCompletionAnswer(reply);
 }
 
 }  // namespace p2a::proxy

@@ -35,6 +35,15 @@ std::string RenderPrompt(std::string_view prompt_template, std::string_view prom
 // "scheme://host:port" of a base URL (the port filled in from the scheme), or INVALID_ARGUMENT.
 absl::StatusOr<std::string> HostOfUrl(std::string_view base_url);
 
+// What the backend makes of the host's reply, pure so that tests and fuzz/ call it without HTTP.
+// The answer text of a chat completion reply body: FAILED_PRECONDITION for a refusal, INTERNAL
+// for a body that is not a chat completion or has no answer text.
+absl::StatusOr<std::string> ChatCompletionAnswer(std::string_view body);
+// A failed call's HTTP status (not 200) and body as an error, quoting the host's message: what a
+// retry may cure is UNAVAILABLE (5xx), RESOURCE_EXHAUSTED (429, the host's own rate limit) or
+// DEADLINE_EXCEEDED (408); anything else is FAILED_PRECONDITION.
+absl::Status HttpErrorStatus(long status, std::string_view body);
+
 class OpenAiBackend : public PointingBackend {
  public:
   // Errors name the model and the field (empty name or template, bad URL).

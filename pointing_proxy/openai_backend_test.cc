@@ -301,5 +301,27 @@ TEST(OpenAiConfig, HostsFormatsTemplatesAndBadModels) {
   EXPECT_TRUE(absl::StrContains(s.message(), "prompt_template")) << s;
 }
 
+// The reply parsers on their own, as fuzz/openai_reply_fuzzer calls them.
+TEST(OpenAiReplies, AnswersRefusalsAndErrors) {
+  EXPECT_EQ(ChatCompletionAnswer(Completion("[(0.5, 0.25)]").dump()).value(), "[(0.5, 0.25)]");
+  const json parts = json::array(
+      {{{"type", "text"}, {"text", "[(0.5, "}}, {{"type", "text"}, {"text", "0.25)]"}}});
+  EXPECT_EQ(ChatCompletionAnswer(Completion(parts).dump()).value(), "[(0.5, 0.25)]");
+  EXPECT_EQ(ChatCompletionAnswer(Completion(" \n").dump()).status().code(),
+            absl::StatusCode::kInternal);
+  EXPECT_EQ(ChatCompletionAnswer("{\"choices\": []}").status().code(), absl::StatusCode::kInternal);
+  json refused = Completion(nullptr);
+  refused["choices"][0]["message"]["refusal"] = "no";
+  EXPECT_EQ(ChatCompletionAnswer(refused.dump()).status().code(),
+            absl::StatusCode::kFailedPrecondition);
+
+  const absl::Status error = HttpErrorStatus(503, R"({"error": {"message": "loading the model"}})");
+  EXPECT_EQ(error.code(), absl::StatusCode::kUnavailable);
+  EXPECT_EQ(error.message(), "HTTP 503 from the MLLM host: loading the model");
+  EXPECT_EQ(HttpErrorStatus(429, "slow down").code(), absl::StatusCode::kResourceExhausted);
+  EXPECT_EQ(HttpErrorStatus(408, "").code(), absl::StatusCode::kDeadlineExceeded);
+  EXPECT_EQ(HttpErrorStatus(404, "not found").code(), absl::StatusCode::kFailedPrecondition);
+}
+
 }  // namespace
 }  // namespace p2a::proxy

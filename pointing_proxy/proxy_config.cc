@@ -103,16 +103,21 @@ absl::StatusOr<std::unique_ptr<PointingBackend>> MakeOpenAi(const v1::PointingPr
 
 }  // namespace
 
+absl::StatusOr<v1::PointingProxyConfig> ParseProxyConfig(std::string_view json,
+                                                         std::string_view source) {
+  v1::PointingProxyConfig config;
+  const auto status = google::protobuf::util::JsonStringToMessage(json, &config);
+  if (!status.ok()) {
+    return absl::InvalidArgumentError(
+        absl::StrFormat("%s: not a PointingProxyConfig: %s", source, status.ToString()));
+  }
+  return config;
+}
+
 absl::StatusOr<v1::PointingProxyConfig> ReadProxyConfigFile(const std::filesystem::path& path) {
   absl::StatusOr<std::string> text = ReadFileBytes(path);
   if (!text.ok()) return text.status();
-  v1::PointingProxyConfig config;
-  const auto status = google::protobuf::util::JsonStringToMessage(*text, &config);
-  if (!status.ok()) {
-    return absl::InvalidArgumentError(
-        absl::StrFormat("%s: not a PointingProxyConfig: %s", path.string(), status.ToString()));
-  }
-  return config;
+  return ParseProxyConfig(*text, path.string());
 }
 
 absl::StatusOr<ProxySetup> MakeProxySetup(const v1::PointingProxyConfig& config) {

@@ -5,6 +5,7 @@
 
 #include <filesystem>
 #include <memory>
+#include <string_view>
 
 #include "absl/status/statusor.h"
 #include "point2act/v1/pointing_proxy_config.pb.h"
@@ -20,6 +21,10 @@ struct ProxySetup {
   std::unique_ptr<PointingBackend> backend;
 };
 
+// A config file's JSON text as a config (unknown fields are errors); errors begin with `source`,
+// the file's name.
+absl::StatusOr<point2act::v1::PointingProxyConfig> ParseProxyConfig(std::string_view json,
+                                                                    std::string_view source);
 // The file's JSON as a config (unknown fields are errors, naming the file).
 absl::StatusOr<point2act::v1::PointingProxyConfig> ReadProxyConfigFile(
     const std::filesystem::path& path);

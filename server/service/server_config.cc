@@ -33,16 +33,21 @@ absl::StatusOr<absl::Duration> Seconds(double value, double fallback, std::strin
 
 }  // namespace
 
+absl::StatusOr<v1::GroundingServerConfig> ParseServerConfig(std::string_view json,
+                                                            std::string_view source) {
+  v1::GroundingServerConfig config;
+  const auto status = google::protobuf::util::JsonStringToMessage(json, &config);
+  if (!status.ok()) {
+    return absl::InvalidArgumentError(
+        absl::StrFormat("%s: not a GroundingServerConfig: %s", source, status.ToString()));
+  }
+  return config;
+}
+
 absl::StatusOr<v1::GroundingServerConfig> ReadServerConfigFile(const std::filesystem::path& path) {
   absl::StatusOr<std::string> text = ReadFileBytes(path);
   if (!text.ok()) return text.status();
-  v1::GroundingServerConfig config;
-  const auto status = google::protobuf::util::JsonStringToMessage(*text, &config);
-  if (!status.ok()) {
-    return absl::InvalidArgumentError(
-        absl::StrFormat("%s: not a GroundingServerConfig: %s", path.string(), status.ToString()));
-  }
-  return config;
+  return ParseServerConfig(*text, path.string());
 }
 
 absl::StatusOr<ServerSetup> MakeServerSetup(const v1::GroundingServerConfig& config) {

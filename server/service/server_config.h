@@ -5,6 +5,7 @@
 
 #include <filesystem>
 #include <string>
+#include <string_view>
 
 #include "absl/status/statusor.h"
 #include "point2act/v1/grounding_server_config.pb.h"
@@ -19,6 +20,10 @@ struct ServerSetup {
   int max_pointing_in_flight = 16;
 };
 
+// A config file's JSON text as a config (unknown fields are errors); errors begin with `source`,
+// the file's name.
+absl::StatusOr<point2act::v1::GroundingServerConfig> ParseServerConfig(std::string_view json,
+                                                                       std::string_view source);
 // The file's JSON as a config (unknown fields are errors, naming the file).
 absl::StatusOr<point2act::v1::GroundingServerConfig> ReadServerConfigFile(
     const std::filesystem::path& path);
