@@ -6,7 +6,9 @@ set(CMAKE_CXX_STANDARD 20)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
 set(CMAKE_CXX_EXTENSIONS OFF)
 set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
-if(NOT CMAKE_BUILD_TYPE)
+if(NOT CMAKE_BUILD_TYPE AND P2A_FUZZ)
+  set(CMAKE_BUILD_TYPE Debug CACHE STRING "Build type" FORCE)  # assertions on (see P2A_FUZZ)
+elseif(NOT CMAKE_BUILD_TYPE)
   set(CMAKE_BUILD_TYPE RelWithDebInfo CACHE STRING "Build type" FORCE)
 endif()
 set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
@@ -24,6 +26,24 @@ option(P2A_WITH_CUDA "Build the CUDA backends" ${p2a_cuda_default})
 # Only the portable kernels and their tests: CUDA, Eigen and the standard library, for the
 # device machine that has none of the Debian -dev libraries.
 option(P2A_KERNELS_ONLY "Build only the CUDA/CPU kernel libraries and their tests" OFF)
+# Only the libFuzzer targets of fuzz/ and the libraries they need, instrumented with ASan and
+# UBSan; for a separate build directory configured with clang (docs/FUZZING.md).
+option(P2A_FUZZ "Build only the libFuzzer targets (clang)" OFF)
+if(P2A_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
+    message(FATAL_ERROR "P2A_FUZZ needs clang: configure with CC=clang CXX=clang++")
+  endif()
+  if(P2A_KERNELS_ONLY)
+    message(FATAL_ERROR "P2A_FUZZ and P2A_KERNELS_ONLY exclude each other")
+  endif()
+  # No CUDA: the fuzzed parsers are host code, and nvcc would not take the sanitizer flags.
+  set(P2A_WITH_CUDA OFF CACHE BOOL "Build the CUDA backends" FORCE)
+  # Every object instrumented (coverage for the fuzzer, ASan, UBSan); -O1 over the Debug build
+  # type, which keeps assertions on.
+  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-omit-frame-pointer
+                      -fno-sanitize-recover=undefined -O1 -gline-tables-only)
+  add_link_options(-fsanitize=address,undefined)
+endif()
 
 if(P2A_WITH_CUDA)
   if(NOT DEFINED CMAKE_CUDA_ARCHITECTURES)
@@ -41,6 +61,27 @@ find_package(GTest REQUIRED)
 include(GoogleTest)
 enable_testing()
 include(cmake/p2a.cmake)
+
+if(P2A_FUZZ)
+  # What the fuzzed libraries link, and nothing heavier (no PCL, VTK, MuJoCo or httplib).
+  find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+  find_package(absl REQUIRED)
+  find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs)
+  find_package(spdlog REQUIRED)
+  find_package(nlohmann_json 3 REQUIRED)
+  find_package(Protobuf REQUIRED)
+  find_package(gRPC CONFIG REQUIRED)  # p2a_net's token tables, read by both configs
+  find_package(OpenSSL REQUIRED)
+  find_package(CURL REQUIRED)
+  add_subdirectory(common/kernels)
+  add_subdirectory(common)
+  add_subdirectory(proto)
+  add_subdirectory(sim)
+  add_subdirectory(pointing_proxy)
+  add_subdirectory(server)
+  add_subdirectory(fuzz)
+  return()
+endif()
 
 if(NOT P2A_KERNELS_ONLY)
   find_package(Eigen3 3.3 REQUIRED NO_MODULE)

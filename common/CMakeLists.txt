@@ -32,6 +32,9 @@ add_library(p2a_net net/access.cc)
 target_link_libraries(p2a_net PUBLIC gRPC::grpc++ absl::statusor absl::flat_hash_map absl::strings
                               PRIVATE OpenSSL::Crypto)
 target_include_directories(p2a_net PUBLIC ${PROJECT_SOURCE_DIR})
+if(P2A_FUZZ)
+  return()  # the fuzz build needs no test support and builds no unit tests
+endif()
 add_library(p2a_net_test_support net/self_signed.cc)
 target_link_libraries(p2a_net_test_support PUBLIC absl::statusor PRIVATE OpenSSL::Crypto)
 target_include_directories(p2a_net_test_support PUBLIC ${PROJECT_SOURCE_DIR})

@@ -14,18 +14,23 @@ target_link_libraries(p2a_openai_backend
   PUBLIC p2a_pointing_core
   PRIVATE CURL::libcurl nlohmann_json::nlohmann_json opencv_imgproc)
 
+# The config uses only proxy_server.h's ServerOptions (a plain struct), so it does not link the
+# server: the fuzz build parses configs without gRPC's generated stubs.
+add_library(p2a_proxy_config proxy_config.cc)
+target_link_libraries(p2a_proxy_config
+  PUBLIC p2a_pointing_core p2a_net p2a_proto
+  PRIVATE p2a_oracle_backend p2a_openai_backend)
+if(P2A_FUZZ)
+  return()
+endif()
+
 add_library(p2a_proxy_server proxy_server.cc)
 target_link_libraries(p2a_proxy_server
   PUBLIC p2a_pointing_core p2a_net
   PRIVATE p2a_grpc p2a_api_convert gRPC::grpc++_reflection)
 
-add_library(p2a_proxy_config proxy_config.cc)
-target_link_libraries(p2a_proxy_config
-  PUBLIC p2a_proxy_server p2a_proto
-  PRIVATE p2a_oracle_backend p2a_openai_backend)
-
 add_executable(p2a-proxy proxy_main.cc)
-target_link_libraries(p2a-proxy PRIVATE p2a_proxy_config)
+target_link_libraries(p2a-proxy PRIVATE p2a_proxy_config p2a_proxy_server)
 
 p2a_test(pointing_proxy_test
   SOURCES pointing_core_test.cc
@@ -41,4 +46,4 @@ p2a_test(openai_backend_test
 # The whole proxy in-process on loopback with the oracle, through the generated client stub.
 p2a_test(proxy_server_test
   SOURCES proxy_server_test.cc
-  LIBS p2a_proxy_config p2a_oracle_backend p2a_grpc p2a_api_convert p2a_sim)
+  LIBS p2a_proxy_config p2a_proxy_server p2a_oracle_backend p2a_grpc p2a_api_convert p2a_sim)

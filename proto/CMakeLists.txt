@@ -17,6 +17,9 @@ protobuf_generate(TARGET p2a_proto LANGUAGE cpp IMPORT_DIRS ${CMAKE_CURRENT_SOUR
                   PROTOC_OUT_DIR ${CMAKE_CURRENT_BINARY_DIR})
 # Generated code is not ours to warn about.
 target_compile_options(p2a_proto PRIVATE -w)
+if(P2A_FUZZ)
+  return()  # the fuzzed config parsers need the messages only
+endif()
 
 # p2a_grpc: the gRPC services' stubs (the messages are in p2a_proto), apart so that what needs
 # only the messages (sim, scene files) does not link gRPC.

@@ -1,5 +1,13 @@
 # The grounding server (p2a-server): per-session pipelines, the session store and the gRPC edge.
 
+# The configuration file. It fills in grounding_server.h's option structs (plain, inline) and
+# links none of the server, so that the fuzz build parses configs without the pipeline and PCL.
+add_library(p2a_server_config service/server_config.cc)
+target_link_libraries(p2a_server_config PUBLIC p2a_common p2a_proto p2a_net)
+if(P2A_FUZZ)
+  return()
+endif()
+
 # Per-session pipeline: checks, pointing client interface, fusion, answers. Protobuf messages,
 # no gRPC, so that tests drive it in-process.
 add_library(p2a_pipeline
@@ -20,16 +28,15 @@ target_link_libraries(p2a_grasp_planner PUBLIC p2a_pipeline p2a_grasp PRIVATE p2
 add_library(p2a_session_store session/session_store.cc)
 target_link_libraries(p2a_session_store PUBLIC p2a_pipeline)
 
-# The gRPC edge and the configuration.
-add_library(p2a_grounding_server
-  service/grounding_server.cc service/metrics.cc service/server_config.cc)
+# The gRPC edge.
+add_library(p2a_grounding_server service/grounding_server.cc service/metrics.cc)
 target_link_libraries(p2a_grounding_server
   PUBLIC p2a_session_store p2a_pipeline p2a_proto p2a_net
   PRIVATE p2a_grpc gRPC::grpc++_reflection PkgConfig::httplib)
 
 add_executable(p2a-server server_main.cc)
 target_link_libraries(p2a-server
-  PRIVATE p2a_grounding_server p2a_grpc_pointing_client p2a_grasp_planner)
+  PRIVATE p2a_server_config p2a_grounding_server p2a_grpc_pointing_client p2a_grasp_planner)
 
 # The stack on loopback (proxy with the oracle, server, a pacing client) for tests and benchmarks.
 add_library(p2a_server_testing testing/loopback_stack.cc)
@@ -40,7 +47,7 @@ target_link_libraries(p2a_server_testing
 # The server end to end, with the proxy's oracle, through the generated client stub.
 p2a_test(grounding_server_test
   SOURCES service/grounding_server_test.cc
-  LIBS p2a_server_testing p2a_field_rgbd p2a_api_convert p2a_sim opencv_imgcodecs)
+  LIBS p2a_server_testing p2a_server_config p2a_field_rgbd p2a_api_convert p2a_sim opencv_imgcodecs)
 
 # Tokens, TLS and session ownership on the server and the proxy.
 p2a_test(access_control_test

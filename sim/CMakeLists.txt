@@ -27,6 +27,9 @@ add_library(p2a_sim
   ${p2a_embedded_scenarios}
 )
 target_link_libraries(p2a_sim PUBLIC p2a_common p2a_proto p2a_scan_planner opencv_core)
+if(P2A_FUZZ)
+  return()  # the fuzz build needs p2a_sim for the proxy config's oracle backend only
+endif()
 
 # The lift check (MuJoCo); absent when MuJoCo is, and p2a-sim then has no lift command.
 add_subdirectory(physics)

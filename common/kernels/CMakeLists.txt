@@ -10,6 +10,8 @@ if(P2A_WITH_CUDA)
   target_link_libraries(p2a_kernels PUBLIC CUDA::cudart_static)
 endif()
 
-p2a_test(kernels_test SOURCES depth_unprojection_test.cc LIBS p2a_kernels)
-# Static C++ runtime: the test binary built here is carried to and run on the device machine.
-target_link_options(kernels_test PRIVATE -static-libstdc++ -static-libgcc)
+if(NOT P2A_FUZZ)
+  p2a_test(kernels_test SOURCES depth_unprojection_test.cc LIBS p2a_kernels)
+  # Static C++ runtime: the test binary built here is carried to and run on the device machine.
+  target_link_options(kernels_test PRIVATE -static-libstdc++ -static-libgcc)
+endif()
