@@ -22,7 +22,14 @@ absl::StatusOr<absl::Duration> Seconds(double value, double fallback, std::strin
     return absl::InvalidArgumentError(
         absl::StrFormat("%s: %g s must be positive and at most a day", field, value));
   }
-  return absl::Seconds(value);
+  // A positive value below the Duration's resolution would become a zero timeout, which fails
+  // every MLLM call at once (fuzz/config_fuzzer's invariant).
+  const absl::Duration duration = absl::Seconds(value);
+  if (duration <= absl::ZeroDuration()) {
+    return absl::InvalidArgumentError(
+        absl::StrFormat("%s: %g s is too short to measure (below a nanosecond)", field, value));
+  }
+  return duration;
 }
 
 absl::StatusOr<int> Count(int64_t value, int64_t fallback, int64_t min, int64_t max,

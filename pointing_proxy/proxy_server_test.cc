@@ -267,6 +267,12 @@ TEST(ProxyConfig, DefaultsAndErrorsThatNameTheField) {
   config = v1::PointingProxyConfig();
   config.set_timeout_s(-1);
   EXPECT_TRUE(absl::StartsWith(MakeProxySetup(config).status().message(), "timeout_s"));
+  // Positive, but a zero Duration: every MLLM call would time out at once.
+  config.set_timeout_s(1e-300);
+  EXPECT_TRUE(absl::StartsWith(MakeProxySetup(config).status().message(), "timeout_s"));
+  config = v1::PointingProxyConfig();
+  config.set_max_backoff_s(1e-12);
+  EXPECT_TRUE(absl::StartsWith(MakeProxySetup(config).status().message(), "max_backoff_s"));
   config = v1::PointingProxyConfig();
   config.set_retries(11);
   EXPECT_TRUE(absl::StartsWith(MakeProxySetup(config).status().message(), "retries"));

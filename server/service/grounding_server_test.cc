@@ -732,6 +732,13 @@ TEST(ServerConfigTest, DefaultsAndErrorsThatNameTheField) {
   config.set_max_frames(-2);
   EXPECT_TRUE(absl::StartsWith(MakeServerSetup(config).status().message(), "max_frames:"));
   config.clear_max_frames();
+  // Positive, but a zero Duration: it would time every pointing call out at once.
+  config.set_pointing_timeout_s(1e-300);
+  EXPECT_TRUE(absl::StartsWith(MakeServerSetup(config).status().message(), "pointing_timeout_s:"));
+  config.clear_pointing_timeout_s();
+  config.set_session_ttl_s(1e-12);
+  EXPECT_TRUE(absl::StartsWith(MakeServerSetup(config).status().message(), "session_ttl_s:"));
+  config.clear_session_ttl_s();
   config.set_device("tpu");
   EXPECT_TRUE(absl::StartsWith(MakeServerSetup(config).status().message(), "device:"));
   const std::filesystem::path path = std::filesystem::temp_directory_path() / "p2a_server.json";

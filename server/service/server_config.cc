@@ -28,7 +28,14 @@ absl::StatusOr<absl::Duration> Seconds(double value, double fallback, std::strin
     return absl::InvalidArgumentError(
         absl::StrFormat("%s: %g s must be positive and at most a week", field, value));
   }
-  return absl::Seconds(value);
+  // A positive value below the Duration's resolution would become a zero timeout or TTL, which
+  // fails every call (or drops every session) at once (fuzz/config_fuzzer's invariant).
+  const absl::Duration duration = absl::Seconds(value);
+  if (duration <= absl::ZeroDuration()) {
+    return absl::InvalidArgumentError(
+        absl::StrFormat("%s: %g s is too short to measure (below a nanosecond)", field, value));
+  }
+  return duration;
 }
 
 }  // namespace
