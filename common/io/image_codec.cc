@@ -1,6 +1,7 @@
 #include "common/io/image_codec.h"
 
 #include <cmath>
+#include <cstdint>
 #include <fstream>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
@@ -14,6 +15,34 @@ namespace {
 cv::Mat BytesAsMat(std::string_view bytes) {
   return cv::Mat(1, static_cast<int>(bytes.size()), CV_8UC1,
                  const_cast<char*>(bytes.data()));  // imdecode only reads it
+}
+
+uint32_t BigEndian(std::string_view b, size_t at, int bytes) {
+  uint32_t v = 0;
+  for (int i = 0; i < bytes; ++i) v = (v << 8) | static_cast<uint8_t>(b[at + i]);
+  return v;
+}
+
+bool IsPng(std::string_view b) {
+  return b.substr(0, 8) == std::string_view("\x89PNG\r\n\x1a\n", 8);
+}
+
+// The header's size when the decoders may go ahead: only JPEG and PNG reach imdecode (it would
+// hand other bytes to every decoder OpenCV has, OpenEXR and TIFF among them), and only up to
+// max_side, checked before decoding allocates anything. fuzz/image_codec_fuzzer found both:
+// 75 bytes that OpenEXR took over 10 s to refuse, and a 118-byte JPEG of 1 GB.
+absl::Status CheckHeader(std::string_view bytes, int max_side, std::string_view what) {
+  const std::optional<std::pair<int, int>> size = ImageSizeFromHeader(bytes);
+  if (!size) {
+    return absl::InvalidArgumentError(
+        absl::StrFormat("%s: %d bytes do not begin as a JPEG or PNG", what, bytes.size()));
+  }
+  const auto [width, height] = *size;
+  if (width < 1 || height < 1 || width > max_side || height > max_side) {
+    return absl::InvalidArgumentError(absl::StrFormat("%s: declares %dx%d, beyond 1 to %d a side",
+                                                      what, width, height, max_side));
+  }
+  return absl::OkStatus();
 }
 
 std::string BufferToString(const std::vector<uchar>& buffer) {
@@ -32,6 +61,38 @@ cv::Mat CompositeOnWhite(const cv::Mat& bgra) {
 }
 
 }  // namespace
+
+std::optional<std::pair<int, int>> ImageSizeFromHeader(std::string_view b) {
+  const auto size = [](uint32_t width, uint32_t height) -> std::optional<std::pair<int, int>> {
+    if (width > INT32_MAX || height > INT32_MAX) return std::nullopt;
+    return std::make_pair(static_cast<int>(width), static_cast<int>(height));
+  };
+  // PNG: signature, then the IHDR chunk with width and height.
+  if (b.size() >= 24 && IsPng(b) && b.substr(12, 4) == "IHDR") {
+    return size(BigEndian(b, 16, 4), BigEndian(b, 20, 4));
+  }
+  // JPEG: segments after SOI up to a start-of-frame marker (SOF0..SOF15 but DHT, JPG and DAC).
+  if (b.size() < 4 || static_cast<uint8_t>(b[0]) != 0xFF || static_cast<uint8_t>(b[1]) != 0xD8) {
+    return std::nullopt;
+  }
+  size_t at = 2;
+  while (at + 4 <= b.size()) {
+    if (static_cast<uint8_t>(b[at]) != 0xFF) return std::nullopt;
+    const uint8_t marker = static_cast<uint8_t>(b[at + 1]);
+    if (marker == 0xFF) {  // fill byte
+      ++at;
+      continue;
+    }
+    const uint32_t length = BigEndian(b, at + 2, 2);
+    if (marker >= 0xC0 && marker <= 0xCF && marker != 0xC4 && marker != 0xC8 && marker != 0xCC) {
+      if (at + 9 > b.size()) return std::nullopt;
+      return size(BigEndian(b, at + 7, 2), BigEndian(b, at + 5, 2));
+    }
+    if (length < 2) return std::nullopt;
+    at += 2 + length;
+  }
+  return std::nullopt;
+}
 
 absl::StatusOr<std::string> EncodeColor(const cv::Mat& image, ImageFormat format,
                                         int jpeg_quality) {
@@ -53,8 +114,9 @@ absl::StatusOr<std::string> EncodeColor(const cv::Mat& image, ImageFormat format
   return BufferToString(buffer);
 }
 
-absl::StatusOr<cv::Mat> DecodeColor(std::string_view bytes) {
+absl::StatusOr<cv::Mat> DecodeColor(std::string_view bytes, int max_side) {
   if (bytes.empty()) return absl::InvalidArgumentError("colour image bytes are empty");
+  if (absl::Status s = CheckHeader(bytes, max_side, "colour image"); !s.ok()) return s;
   cv::Mat image = cv::imdecode(BytesAsMat(bytes), cv::IMREAD_UNCHANGED);
   if (image.empty()) {
     return absl::InvalidArgumentError(
@@ -102,12 +164,18 @@ absl::StatusOr<std::string> EncodeDepthPng(const cv::Mat& depth_m, double metres
   return BufferToString(buffer);
 }
 
-absl::StatusOr<cv::Mat> DecodeDepthPng(std::string_view bytes, double metres_per_unit) {
+absl::StatusOr<cv::Mat> DecodeDepthPng(std::string_view bytes, double metres_per_unit,
+                                       int max_side) {
   if (!(metres_per_unit > 0) || !std::isfinite(metres_per_unit)) {
     return absl::InvalidArgumentError(
         absl::StrFormat("depth metres_per_unit must be positive, got %g", metres_per_unit));
   }
   if (bytes.empty()) return absl::InvalidArgumentError("depth image bytes are empty");
+  if (!IsPng(bytes)) {
+    return absl::InvalidArgumentError(
+        absl::StrFormat("depth image: %d bytes are not a 16-bit single-channel PNG", bytes.size()));
+  }
+  if (absl::Status s = CheckHeader(bytes, max_side, "depth image"); !s.ok()) return s;
   const cv::Mat units = cv::imdecode(BytesAsMat(bytes), cv::IMREAD_ANYDEPTH);
   if (units.empty() || units.type() != CV_16UC1) {
     return absl::InvalidArgumentError(

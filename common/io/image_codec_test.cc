@@ -74,5 +74,50 @@ TEST(ImageCodecTest, BadInputGivesClearErrors) {
   EXPECT_EQ(ReadColorFile("/nonexistent/x.png").status().code(), absl::StatusCode::kNotFound);
 }
 
+// Regression (fuzz/image_codec_fuzzer): other formats OpenCV reads are refused before decoding.
+// An OpenEXR header of 75 bytes (the fuzzer's input, fuzz/corpus/image_codec_fuzzer/) took
+// OpenEXR over 10 s to refuse; a PPM would have decoded.
+TEST(ImageCodecTest, OnlyPngAndJpegAreDecoded) {
+  std::vector<uchar> ppm, tiff;
+  ASSERT_TRUE(cv::imencode(".ppm", Pattern(), ppm));
+  ASSERT_TRUE(cv::imencode(".tiff", Pattern(), tiff));
+  const std::string exr_header("v/1\x01\x02\0\0\0", 8);
+  for (const std::string& bytes :
+       {std::string(ppm.begin(), ppm.end()), std::string(tiff.begin(), tiff.end()), exr_header}) {
+    const absl::Status colour = DecodeColor(bytes).status();
+    EXPECT_EQ(colour.code(), absl::StatusCode::kInvalidArgument);
+    EXPECT_NE(colour.message().find("JPEG or PNG"), std::string::npos) << colour;
+    EXPECT_EQ(DecodeDepthPng(bytes).status().code(), absl::StatusCode::kInvalidArgument);
+  }
+  cv::Mat units(2, 2, CV_16UC1, cv::Scalar(1000));
+  std::vector<uchar> depth_tiff;
+  ASSERT_TRUE(cv::imencode(".tiff", units, depth_tiff));
+  EXPECT_FALSE(DecodeDepthPng(std::string(depth_tiff.begin(), depth_tiff.end())).ok());
+}
+
+// Regression (fuzz/image_codec_fuzzer): a 118-byte JPEG declared a 1 GB image, and decoding it took
+// over 10 s. Sizes are read from the header and refused before decoding.
+TEST(ImageCodecTest, DeclaredSizesBeyondTheLimitAreRefusedBeforeDecoding) {
+  std::string jpeg = EncodeColor(Pattern(), ImageFormat::kJpeg).value();
+  ASSERT_EQ(ImageSizeFromHeader(jpeg), std::make_pair(64, 40));
+  const size_t sof = jpeg.find("\xFF\xC0");
+  ASSERT_NE(sof, std::string::npos);
+  jpeg[sof + 5] = jpeg[sof + 7] = '\xEA';  // height and width 0xEA.. > 59000
+  ASSERT_GT(ImageSizeFromHeader(jpeg)->first, kMaxDecodedSide);
+  const absl::Status big = DecodeColor(jpeg).status();
+  EXPECT_EQ(big.code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_NE(big.message().find("declares"), std::string::npos) << big;
+
+  const std::string png = EncodeColor(Pattern(), ImageFormat::kPng).value();
+  EXPECT_EQ(DecodeColor(png, 64).value().cols, 64);
+  EXPECT_EQ(DecodeColor(png, 63).status().code(), absl::StatusCode::kInvalidArgument);
+  std::string huge = png;
+  huge.replace(16, 4, "\xFF\xFF\xFF\xFF");  // IHDR width beyond int
+  EXPECT_FALSE(ImageSizeFromHeader(huge).has_value());
+  EXPECT_EQ(DecodeColor(huge).status().code(), absl::StatusCode::kInvalidArgument);
+  const std::string depth = EncodeDepthPng(cv::Mat(40, 64, CV_32FC1, cv::Scalar(1.f))).value();
+  EXPECT_EQ(DecodeDepthPng(depth, 1e-3, 63).status().code(), absl::StatusCode::kInvalidArgument);
+}
+
 }  // namespace
 }  // namespace p2a

@@ -11,45 +11,11 @@ namespace {
 
 namespace v1 = point2act::v1;
 
-int BigEndian(std::string_view b, size_t at, int bytes) {
-  int v = 0;
-  for (int i = 0; i < bytes; ++i) v = (v << 8) | static_cast<uint8_t>(b[at + i]);
-  return v;
-}
-
 bool NeedsDepth(v1::GroundingMode mode) {
   return mode == v1::GROUNDING_MODE_RGBD || mode == v1::GROUNDING_MODE_SINGLE_VIEW;
 }
 
 }  // namespace
-
-std::optional<std::pair<int, int>> ImageSizeFromHeader(std::string_view b) {
-  // PNG: signature, then the IHDR chunk with width and height.
-  if (b.size() >= 24 && b.substr(0, 8) == "\x89PNG\r\n\x1a\n" && b.substr(12, 4) == "IHDR") {
-    return std::make_pair(BigEndian(b, 16, 4), BigEndian(b, 20, 4));
-  }
-  // JPEG: segments after SOI up to a start-of-frame marker (SOF0..SOF15 but DHT, JPG and DAC).
-  if (b.size() < 4 || static_cast<uint8_t>(b[0]) != 0xFF || static_cast<uint8_t>(b[1]) != 0xD8) {
-    return std::nullopt;
-  }
-  size_t at = 2;
-  while (at + 4 <= b.size()) {
-    if (static_cast<uint8_t>(b[at]) != 0xFF) return std::nullopt;
-    const uint8_t marker = static_cast<uint8_t>(b[at + 1]);
-    if (marker == 0xFF) {  // fill byte
-      ++at;
-      continue;
-    }
-    const int length = BigEndian(b, at + 2, 2);
-    if (marker >= 0xC0 && marker <= 0xCF && marker != 0xC4 && marker != 0xC8 && marker != 0xCC) {
-      if (at + 9 > b.size()) return std::nullopt;
-      return std::make_pair(BigEndian(b, at + 7, 2), BigEndian(b, at + 5, 2));
-    }
-    if (length < 2) return std::nullopt;
-    at += 2 + length;
-  }
-  return std::nullopt;
-}
 
 absl::StatusOr<CheckedFrame> CheckFrame(const v1::Frame& frame, const SessionSettings& settings,
                                         const ServerLimits& limits) {

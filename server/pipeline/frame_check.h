@@ -24,7 +24,4 @@ absl::StatusOr<CheckedFrame> CheckFrame(const point2act::v1::Frame& frame,
                                         const SessionSettings& settings,
                                         const ServerLimits& limits);
 
-// Width and height from a PNG's or JPEG's header, without decoding; none for other bytes.
-std::optional<std::pair<int, int>> ImageSizeFromHeader(std::string_view bytes);
-
 }  // namespace p2a::server
