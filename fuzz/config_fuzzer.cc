@@ -2,10 +2,10 @@
 // (pointing_proxy/proxy_config.h). Every input is parsed as each config. An accepted config must
 // survive a JSON round trip, and the setup made from it must hold the limits the schemas and
 // config code document (counts in range, durations positive and bounded, a backend made).
-#include <google/protobuf/io/coded_stream.h>
-#include <google/protobuf/io/zero_copy_stream_impl_lite.h>
 #include <google/protobuf/message.h>
+#include <google/protobuf/util/field_comparator.h>
 #include <google/protobuf/util/json_util.h>
+#include <google/protobuf/util/message_differencer.h>
 
 #include <cstddef>
 #include <cstdint>
@@ -27,15 +27,16 @@ bool PositiveAtMost(absl::Duration d, absl::Duration max) {
   return d > absl::ZeroDuration() && d <= max;
 }
 
-// Deterministic wire bytes: equal messages give equal bytes (NaN fields included).
-std::string Bytes(const google::protobuf::Message& message) {
-  std::string bytes;
-  google::protobuf::io::StringOutputStream stream(&bytes);
-  google::protobuf::io::CodedOutputStream out(&stream);
-  out.SetSerializationDeterministic(true);
-  message.SerializeToCodedStream(&out);
-  out.Trim();
-  return bytes;
+// Field by field, numbers by value, an unset field equal to its default: protobuf prints -0.0 as
+// -0, which reads back as 0 and so unset, and both mean "the default" to the config code. A NaN
+// equals a NaN (a seconds field may be "NaN" in JSON).
+bool SameConfig(const google::protobuf::Message& a, const google::protobuf::Message& b) {
+  google::protobuf::util::DefaultFieldComparator comparator;
+  comparator.set_treat_nan_as_equal(true);
+  google::protobuf::util::MessageDifferencer differencer;
+  differencer.set_field_comparator(&comparator);
+  differencer.set_message_field_comparison(google::protobuf::util::MessageDifferencer::EQUIVALENT);
+  return differencer.Compare(a, b);
 }
 
 // The config written back as JSON (what a tool printing the effective config would write) must
@@ -47,7 +48,7 @@ void CheckJsonRoundTrip(const Config& config, Parse parse) {
   P2A_FUZZ_CHECK(printed.ok(), printed.ToString());
   const absl::StatusOr<Config> again = parse(json, "round trip");
   P2A_FUZZ_CHECK(again.ok(), again.status().ToString() + " for " + json);
-  P2A_FUZZ_CHECK(Bytes(*again) == Bytes(config), json);
+  P2A_FUZZ_CHECK(SameConfig(*again, config), json);
 }
 
 void CheckServerConfig(std::string_view json) {
