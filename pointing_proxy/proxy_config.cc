@@ -22,7 +22,14 @@ absl::StatusOr<absl::Duration> Seconds(double value, double fallback, std::strin
     return absl::InvalidArgumentError(
         absl::StrFormat("%s: %g s must be positive and at most a day", field, value));
   }
-  return absl::Seconds(value);
+  // A positive value below the Duration's resolution would become a zero timeout, which fails
+  // every MLLM call at once (fuzz/config_fuzzer's invariant).
+  const absl::Duration duration = absl::Seconds(value);
+  if (duration <= absl::ZeroDuration()) {
+    return absl::InvalidArgumentError(
+        absl::StrFormat("%s: %g s is too short to measure (below a nanosecond)", field, value));
+  }
+  return duration;
 }
 
 absl::StatusOr<int> Count(int64_t value, int64_t fallback, int64_t min, int64_t max,
@@ -103,16 +110,21 @@ absl::StatusOr<std::unique_ptr<PointingBackend>> MakeOpenAi(const v1::PointingPr
 
 }  // namespace
 
+absl::StatusOr<v1::PointingProxyConfig> ParseProxyConfig(std::string_view json,
+                                                         std::string_view source) {
+  v1::PointingProxyConfig config;
+  const auto status = google::protobuf::util::JsonStringToMessage(json, &config);
+  if (!status.ok()) {
+    return absl::InvalidArgumentError(
+        absl::StrFormat("%s: not a PointingProxyConfig: %s", source, status.ToString()));
+  }
+  return config;
+}
+
 absl::StatusOr<v1::PointingProxyConfig> ReadProxyConfigFile(const std::filesystem::path& path) {
   absl::StatusOr<std::string> text = ReadFileBytes(path);
   if (!text.ok()) return text.status();
-  v1::PointingProxyConfig config;
-  const auto status = google::protobuf::util::JsonStringToMessage(*text, &config);
-  if (!status.ok()) {
-    return absl::InvalidArgumentError(
-        absl::StrFormat("%s: not a PointingProxyConfig: %s", path.string(), status.ToString()));
-  }
-  return config;
+  return ParseProxyConfig(*text, path.string());
 }
 
 absl::StatusOr<ProxySetup> MakeProxySetup(const v1::PointingProxyConfig& config) {
