@@ -62,17 +62,21 @@ include(GoogleTest)
 enable_testing()
 include(cmake/p2a.cmake)
 
-if(P2A_FUZZ)
-  # What the fuzzed libraries link, and nothing heavier (no PCL, VTK, MuJoCo or httplib).
+if(NOT P2A_KERNELS_ONLY)
+  # What every library above the kernels links; the fuzz build links nothing heavier.
   find_package(Eigen3 3.3 REQUIRED NO_MODULE)
   find_package(absl REQUIRED)
   find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs)
   find_package(spdlog REQUIRED)
   find_package(nlohmann_json 3 REQUIRED)
   find_package(Protobuf REQUIRED)
-  find_package(gRPC CONFIG REQUIRED)  # p2a_net's token tables, read by both configs
+  find_package(gRPC CONFIG REQUIRED)  # also p2a_net's token tables, read by both configs
   find_package(OpenSSL REQUIRED)
   find_package(CURL REQUIRED)
+endif()
+
+if(P2A_FUZZ)
+  # No PCL, VTK, MuJoCo or httplib: only the fuzzed libraries and their own.
   add_subdirectory(common/kernels)
   add_subdirectory(common)
   add_subdirectory(proto)
@@ -84,15 +88,6 @@ if(P2A_FUZZ)
 endif()
 
 if(NOT P2A_KERNELS_ONLY)
-  find_package(Eigen3 3.3 REQUIRED NO_MODULE)
-  find_package(absl REQUIRED)
-  find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs)
-  find_package(spdlog REQUIRED)
-  find_package(nlohmann_json 3 REQUIRED)
-  find_package(Protobuf REQUIRED)
-  find_package(gRPC CONFIG REQUIRED)
-  find_package(OpenSSL REQUIRED)
-  find_package(CURL REQUIRED)
   find_package(PkgConfig REQUIRED)
   pkg_check_modules(httplib REQUIRED IMPORTED_TARGET cpp-httplib)
   # PCL's config pulls VTK, which needs MPI's C bindings found first.

@@ -50,11 +50,10 @@ struct Config {
   RgbdFieldOptions field;
   std::string preset;
   // Point2Act RGB, once per entry of rgb_iterations (each trained from scratch on its schedule):
-  // trained here on rgb_device, or written as packs to rgb_export_dir for p2a-nerf-bench, or
+  // trained here on field.device, or written as packs to rgb_export_dir for p2a-nerf-bench, or
   // read back from its clouds in rgb_clouds_dir.
   std::vector<int> rgb_iterations;
   int rgb_rays = 4096;
-  ComputeDevice rgb_device = ComputeDevice::kCpu;
   std::string rgb_export_dir, rgb_clouds_dir;
 };
 
@@ -276,7 +275,7 @@ absl::StatusOr<PointCloud> RgbCloud(const PreparedScenario& s, const Config& con
   }
   RgbFieldOptions options;
   options.schedule = nerf::Schedule::OfTotal(iterations, config.rgb_rays);
-  options.device = config.rgb_device;
+  options.device = config.field.device;
   absl::StatusOr<std::unique_ptr<RgbField>> field =
       RgbField::Create(s.scenario->scene.workspace_W(), prompts, options);
   if (!field.ok()) return field.status();
@@ -489,7 +488,6 @@ int RunLocalizationBench(const std::vector<std::string>& args) {
   base.field.device = *device;
   base.rgb_iterations = rgb_iterations;
   base.rgb_rays = *rgb_rays;
-  base.rgb_device = *device;
   base.rgb_export_dir = rgb_export.value_or("");
   base.rgb_clouds_dir = rgb_clouds.value_or("");
   base.verbose = parser.flag("verbose");
@@ -562,8 +560,13 @@ int RunLocalizationBench(const std::vector<std::string>& args) {
     if (!oracle.ok()) return FailWith(oracle.status());
     const std::vector<double> sigmas = {1, 2, 4, 8, 16}, ratios = {1, 2, 4, 8};
     Series by_sigma{"accuracy vs sigma (px at 640)", {}}, by_ratio{"accuracy vs downsample", {}};
+    // The sweep is the RGB-D field's: the RGB field is neither trained nor exported again.
+    Config sweep = base;
+    sweep.preset = "default";
+    sweep.rgb_iterations.clear();
+    sweep.rgb_export_dir.clear();
     for (double sigma : sigmas) {
-      Config config = base;
+      Config config = sweep;
       config.oracle = *oracle;
       config.sigma_at_640 = sigma;
       absl::StatusOr<MethodScores> s = EvaluateAll(prepared, config);
@@ -574,7 +577,7 @@ int RunLocalizationBench(const std::vector<std::string>& args) {
       std::printf("sweep sigma %4.0f px: %.1f%%\n", sigma, 100 * by_sigma.values.back());
     }
     for (double ratio : ratios) {
-      Config config = base;
+      Config config = sweep;
       config.oracle = *oracle;
       config.downsample = static_cast<int>(ratio);
       absl::StatusOr<MethodScores> s = EvaluateAll(prepared, config);

@@ -75,11 +75,7 @@ bool RenderSurface(NerfTrainer* trainer, const std::vector<SurfaceView>& views,
       }
     }
   }
-  return QuerySurfaceRelevancy(trainer, out);
-}
-
-bool QuerySurfaceRelevancy(NerfTrainer* trainer, SurfaceCloud* cloud) {
-  return trainer->QueryRelevancy(cloud->points_W, &cloud->relevancy);
+  return trainer->QueryRelevancy(out->points_W, &out->relevancy);
 }
 
 std::string WriteSurfaceCloud(const SurfaceCloud& cloud, int channels, const std::string& path) {

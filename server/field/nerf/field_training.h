@@ -56,8 +56,6 @@ struct SurfaceOptions {
 // queried at the points. False when the backend fails.
 bool RenderSurface(NerfTrainer* trainer, const std::vector<SurfaceView>& views,
                    const SurfaceOptions& options, const Box& crop, SurfaceCloud* out);
-// Queries the relevancy of the cloud's points again (after more relevancy training).
-bool QuerySurfaceRelevancy(NerfTrainer* trainer, SurfaceCloud* cloud);
 
 // Both return an error message, empty on success. The file keeps the first `channels` relevancy
 // channels (the reader leaves the others 0), each in steps of 1/255 of its peak, to travel

@@ -75,7 +75,6 @@ int Main(int argc, char** argv) {
   const std::string pack_path = argv[1];
   std::string device = "both", json_path, clouds_dir, iterations_text = "300";
   int rays = 4096;
-  NerfConfig config;
   float rel_lr = -1.f, rel_positive_fraction = -1.f;
   int rel_log2_table = 0;
   for (int i = 2; i < argc; i += 2) {
@@ -131,7 +130,7 @@ int Main(int argc, char** argv) {
     std::fprintf(stderr, "%s\n", error.c_str());
     return 1;
   }
-  config = DefaultRgbModel(pack.box);
+  NerfConfig config = DefaultRgbModel(pack.box);
   if (rel_lr > 0.f) config.rel_lr = rel_lr;
   if (rel_log2_table > 0) config.rel_log2_table = rel_log2_table;
   if (rel_positive_fraction >= 0.f) config.rel_positive_fraction = rel_positive_fraction;

@@ -173,12 +173,12 @@ cv::Mat RgbField::RenderedDepth(const PointCloud& cloud, int view, const Pinhole
     const Eigen::Vector3d p_C = pose.WorldToCamera(cloud.points[i].cast<double>());
     const std::optional<Eigen::Vector2d> pixel = camera.Project(p_C);
     if (!pixel) continue;
+    const float z = static_cast<float>(p_C.z());
     const int u0 = static_cast<int>(std::lround(pixel->x())) - half;
     const int v0 = static_cast<int>(std::lround(pixel->y())) - half;
     for (int y = std::max(0, v0); y < std::min(camera.height(), v0 + stride); ++y) {
       float* row = depth.ptr<float>(y);
       for (int x = std::max(0, u0); x < std::min(camera.width(), u0 + stride); ++x) {
-        const float z = static_cast<float>(p_C.z());
         if (row[x] == 0.f || z < row[x]) row[x] = z;
       }
     }
