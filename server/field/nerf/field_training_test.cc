@@ -159,5 +159,62 @@ TEST(FieldTrainingTest, ViewPackRoundTripKeepsMasksAndCrop) {
   EXPECT_TRUE(back.held_out.empty());
 }
 
+// The joint phase fits eight prompts' masks that each cover 3% of the view, as an MLLM's points
+// do, and keeps the rest of the view low: what the sigmoid head without a prior failed at (it fell
+// to 0.001 everywhere, the targets too).
+TEST(FieldTrainingTest, JointPhaseFitsSmallMasksOfEveryChannel) {
+  NerfConfig c;
+  c.model = ModelSize::kSmall;
+  c.box = {{0.f, 0.f, 0.f}, {1.f, 1.f, 1.f}};
+  c.log2_table = 12;
+  c.finest_cell_m = 0.05f;
+  c.rel_log2_table = 12;
+  c.rel_finest_cell_m = 0.05f;
+  c.steps_per_diagonal = 64;
+  c.lr = 0.04f;
+  c.rel_prior = DefaultRgbModel(c.box).rel_prior;
+  c.threads = 2;
+  std::unique_ptr<NerfTrainer> t = MakeCpuNerfTrainer(c);
+  ASSERT_NE(t, nullptr);
+  SurfaceView v = BoxView();
+  constexpr int kSide = 24, kBlob = 4;
+  v.camera.width = v.camera.height = kSide;
+  v.camera.fx = v.camera.fy = 30.f;
+  v.camera.cx = v.camera.cy = 11.5f;
+  const std::vector<uint8_t> rgb(kSide * kSide * 3, 200);
+  ASSERT_EQ(t->AddView(v.camera, v.X_WC, rgb.data()), 0);
+  auto in_blob = [&](int channel, int pixel) {
+    const int x0 = 1 + 6 * (channel % 4), y0 = channel < 4 ? 3 : 15;
+    const int x = pixel % kSide, y = pixel / kSide;
+    return x >= x0 && x < x0 + kBlob && y >= y0 && y < y0 + kBlob;
+  };
+  for (int channel = 0; channel < kRelChannels; ++channel) {
+    std::vector<uint8_t> mask(kSide * kSide, 0);
+    for (int i = 0; i < kSide * kSide; ++i) mask[i] = in_blob(channel, i) ? 255 : 0;
+    ASSERT_TRUE(t->SetMask(0, channel, mask.data()));
+  }
+  ASSERT_TRUE(TrainOnSchedule(t.get(), Schedule::OfTotal(150, 256), 150, true, nullptr));
+  RenderResult r;
+  ASSERT_TRUE(t->Render({v.camera, v.X_WC, 1}, &r));
+  for (int channel = 0; channel < kRelChannels; ++channel) {
+    double on = 0, off = 0;
+    int n_on = 0, n_off = 0;
+    for (int i = 0; i < kSide * kSide; ++i) {
+      const float rel = r.relevancy[i * kRelChannels + channel];
+      bool any = false;
+      for (int other = 0; other < kRelChannels; ++other) any |= in_blob(other, i);
+      if (in_blob(channel, i)) {
+        on += rel;
+        ++n_on;
+      } else if (!any) {
+        off += rel;
+        ++n_off;
+      }
+    }
+    EXPECT_GT(on / n_on, 0.5) << "channel " << channel;
+    EXPECT_LT(off / n_off, 0.05) << "channel " << channel;
+  }
+}
+
 }  // namespace
 }  // namespace p2a::nerf

@@ -37,11 +37,13 @@ constexpr char kUsage[] =
     "  --clouds DIR     write each run's surface cloud (with relevancy) as\n"
     "                   DIR/<PACK's stem>_<iterations>.cloud, for p2a-bench localization\n"
     "                   --rgb-clouds; needs one --device\n"
+    "  --cloud-stride V every V-th pixel of each view becomes a cloud point (default: 4)\n"
     "  --rel-lr V       the relevancy head's Adam learning rate (default: the model's)\n"
     "  --rel-log2-table V\n"
     "                   log2 of the relevancy hash table's entries per level\n"
     "  --rel-positive-fraction V\n"
     "                   share of joint-phase rays drawn from mask-positive pixels\n"
+    "  --rel-prior V    the relevancy head's initial value, in (0, 1)\n"
     "  --json V         also write the results as JSON to this file\n";
 
 // "50,100,300" -> {50, 100, 300}; false on anything but positive integers.
@@ -75,8 +77,9 @@ int Main(int argc, char** argv) {
   const std::string pack_path = argv[1];
   std::string device = "both", json_path, clouds_dir, iterations_text = "300";
   int rays = 4096;
-  float rel_lr = -1.f, rel_positive_fraction = -1.f;
+  float rel_lr = -1.f, rel_positive_fraction = -1.f, rel_prior = -1.f;
   int rel_log2_table = 0;
+  SurfaceOptions surface;
   for (int i = 2; i < argc; i += 2) {
     const std::string a = argv[i];
     if (i + 1 >= argc) {
@@ -92,12 +95,16 @@ int Main(int argc, char** argv) {
       rays = std::atoi(v);
     } else if (a == "--clouds") {
       clouds_dir = v;
+    } else if (a == "--cloud-stride") {
+      surface.stride = std::atoi(v);
     } else if (a == "--json") {
       json_path = v;
     } else if (a == "--rel-lr") {
       rel_lr = static_cast<float>(std::atof(v));
     } else if (a == "--rel-log2-table") {
       rel_log2_table = std::atoi(v);
+    } else if (a == "--rel-prior") {
+      rel_prior = static_cast<float>(std::atof(v));
     } else if (a == "--rel-positive-fraction") {
       rel_positive_fraction = static_cast<float>(std::atof(v));
     } else {
@@ -110,11 +117,19 @@ int Main(int argc, char** argv) {
     return 2;
   }
   std::vector<int> iteration_list;
+  if (surface.stride < 1) {
+    std::fprintf(stderr, "--cloud-stride %d must be at least 1\n", surface.stride);
+    return 2;
+  }
   if (!ParseIterations(iterations_text, &iteration_list) || rays < 1) {
     std::fprintf(stderr,
                  "--iterations '%s' must be positive integers separated by commas, and "
                  "--rays %d at least 1\n",
                  iterations_text.c_str(), rays);
+    return 2;
+  }
+  if (rel_prior != -1.f && !(rel_prior > 0.f && rel_prior < 1.f)) {
+    std::fprintf(stderr, "--rel-prior %g is not in (0, 1)\n", rel_prior);
     return 2;
   }
   if (rel_positive_fraction > 1.f) {
@@ -133,6 +148,7 @@ int Main(int argc, char** argv) {
   NerfConfig config = DefaultRgbModel(pack.box);
   if (rel_lr > 0.f) config.rel_lr = rel_lr;
   if (rel_log2_table > 0) config.rel_log2_table = rel_log2_table;
+  if (rel_prior > 0.f) config.rel_prior = rel_prior;
   if (rel_positive_fraction >= 0.f) config.rel_positive_fraction = rel_positive_fraction;
   std::vector<SurfaceView> surface_views;
   for (const PackedView& v : pack.train) surface_views.push_back({v.camera, v.X_WC});
@@ -175,12 +191,19 @@ int Main(int argc, char** argv) {
             e.held_out_psnr_db, 1e3 * e.median_depth_error_m,
             static_cast<long long>(e.scored_pixels), 100 * e.opaque_share);
       }
+      for (size_t c = 0; c < e.relevancy_fit.size(); ++c) {
+        const NerfEvaluation::ChannelFit& f = e.relevancy_fit[c];
+        std::printf(
+            "  relevancy %zu: rendered %.3f on its %lld positive pixels (mask %.3f), %.4f "
+            "elsewhere\n",
+            c, f.positive, static_cast<long long>(f.positive_pixels), f.mask_positive, f.negative);
+      }
       if (!clouds_dir.empty()) {
         SurfaceCloud cloud;
         const std::string path =
             clouds_dir + "/" + Stem(pack_path) + "_" + std::to_string(iterations) + ".cloud";
         std::string error;
-        if (!RenderSurface(trainer.get(), surface_views, SurfaceOptions{}, pack.crop, &cloud)) {
+        if (!RenderSurface(trainer.get(), surface_views, surface, pack.crop, &cloud)) {
           error = "rendering the surface failed";
         } else {
           error = WriteSurfaceCloud(cloud, pack.train.front().mask_channels(), path);

@@ -53,6 +53,42 @@ std::string TrainAndEvaluate(NerfTrainer* trainer, const ViewPack& pack, const S
       errors.push_back(hit ? std::fabs(r.depth_z[i] - v.depth_z[i]) : 1.f);
     }
   }
+  if (masks) {
+    // Every second pixel: the fit is a mean, and a training view renders at full size slowly.
+    constexpr int kStride = 2;
+    const int channels = pack.train.front().mask_channels();
+    out->relevancy_fit.assign(channels, {});
+    std::vector<int64_t> negatives(channels, 0);
+    for (const PackedView& v : pack.train) {
+      RenderResult r;
+      if (!trainer->Render({v.camera, v.X_WC, kStride}, &r)) return "rendering a view failed";
+      const size_t pixels = static_cast<size_t>(v.camera.width) * v.camera.height;
+      for (int y = 0; y < r.height; ++y) {
+        for (int x = 0; x < r.width; ++x) {
+          const size_t i = static_cast<size_t>(y) * kStride * v.camera.width + x * kStride;
+          const float* rel = &r.relevancy[(static_cast<size_t>(y) * r.width + x) * kRelChannels];
+          for (int c = 0; c < channels && c < kRelChannels; ++c) {
+            const uint8_t m = v.masks[c * pixels + i];
+            NerfEvaluation::ChannelFit& f = out->relevancy_fit[c];
+            if (m >= kPositiveMask) {
+              f.positive += rel[c];
+              f.mask_positive += m / 255.0;
+              ++f.positive_pixels;
+            } else if (m == 0) {
+              f.negative += rel[c];
+              ++negatives[c];
+            }
+          }
+        }
+      }
+    }
+    for (int c = 0; c < channels; ++c) {
+      NerfEvaluation::ChannelFit& f = out->relevancy_fit[c];
+      if (f.positive_pixels > 0) f.positive /= f.positive_pixels;
+      if (f.positive_pixels > 0) f.mask_positive /= f.positive_pixels;
+      if (negatives[c] > 0) f.negative /= negatives[c];
+    }
+  }
   out->held_out_psnr_db = values > 0 ? -10.0 * std::log10(std::max(squared / values, 1e-12)) : 0;
   out->scored_pixels = static_cast<int64_t>(errors.size());
   if (!errors.empty()) {

@@ -5,6 +5,7 @@
 #include <cstdint>
 #include <functional>
 #include <string>
+#include <vector>
 
 #include "server/field/nerf/field_training.h"
 #include "server/field/nerf/nerf_trainer.h"
@@ -24,6 +25,14 @@ struct NerfEvaluation {
   double median_depth_error_m = 0;
   int64_t scored_pixels = 0;
   double opaque_share = 0;  // of the scored pixels
+  // How well the relevancy head fits its masks on the training views (views with masks only):
+  // per channel the mean rendered relevancy over the mask-positive pixels (>= kPositiveMask)
+  // and over the pixels whose mask is 0; the mean of the mask itself over the positive ones.
+  struct ChannelFit {
+    double positive = 0, negative = 0, mask_positive = 0;
+    int64_t positive_pixels = 0;
+  };
+  std::vector<ChannelFit> relevancy_fit;
 };
 
 // Adds the pack's training views (and their masks) and trains through `schedule`, relevancy

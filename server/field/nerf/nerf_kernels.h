@@ -319,6 +319,13 @@ P2A_HD void GeometryForward(const GridSpec& g, const float* table, const float* 
   StoreFields<3>(r, s, L::kRgb, out);
 }
 
+// The relevancy head's last hidden unit is a constant 1, so that the last column of its output
+// layer is a per-channel bias: it starts at the prior (NerfConfig::rel_prior), and the grid only
+// has to raise the parts a mask points at instead of first pushing the whole scene down from the
+// sigmoid's 0.5 (which saturated it: values under 0.001 on the targets after 100 iterations).
+template <class D>
+inline constexpr int kRelBiasUnit = D::kRelHidden - 1;
+
 // Relevancy of every channel at p, into out[kRelChannels]; optionally its activations.
 template <class D>
 P2A_HD void RelevancyAt(const GridSpec& g, const float* table, const float* w, Vec3f p, float* enc,
@@ -326,6 +333,7 @@ P2A_HD void RelevancyAt(const GridSpec& g, const float* table, const float* w, V
   using W = Weights<D>;
   EncodeForward<D::kRelLevels>(g, table, p, enc);
   MatVec<D::kRelHidden, D::kRelEnc, true>(w + W::kR1, enc, h);
+  h[kRelBiasUnit<D>] = 1.f;
   MatVec<kRelChannels, D::kRelHidden, false>(w + W::kR2, h, out);
   for (int c = 0; c < kRelChannels; ++c) out[c] = Sigmoid(out[c]);
 }
@@ -393,6 +401,7 @@ P2A_HD void RelevancyBackward(const GridSpec& g, const float* w, Vec3f p, const 
   MatTVec<kRelChannels, D::kRelHidden>(w + W::kR2, dpre, dh);
   LoadFields<D::kRelHidden>(r, s, L::kRelH, act);
   for (int i = 0; i < D::kRelHidden; ++i) dh[i] = act[i] > 0.f ? dh[i] : 0.f;
+  dh[kRelBiasUnit<D>] = 0.f;  // a constant
   StoreFields<D::kRelHidden>(r, s, L::kDRelH, dh);
   float denc[D::kRelEnc];
   MatTVec<D::kRelHidden, D::kRelEnc>(w + W::kR1, dh, denc);

@@ -73,7 +73,7 @@ bool Build(const NerfConfig& c, NerfSetup* s) {
   s->grid.view_harmonics = c.view_harmonics;
   s->march.box = c.box;
   s->march.dt = kernels::Norm(size) / c.steps_per_diagonal;
-  if (c.step_density < 0.f) return false;
+  if (c.step_density < 0.f || !(c.rel_prior > 0.f && c.rel_prior < 1.f)) return false;
   s->grid.density_scale = c.step_density > 0.f ? c.step_density / s->march.dt : 1.f;
   s->march.near_m = c.near_m;
   s->march.opaque_floor = c.opaque_floor;
@@ -92,7 +92,15 @@ bool Build(const NerfConfig& c, NerfSetup* s) {
   }
   InitMlp<D>(c.seed, 10, Layers<D>::kLayers, 0, 5, p.data() + s->sizes.grid);
   for (int j = 0; j < 3; ++j) p[s->sizes.grid + Weights<D>::kBackground + j] = c.background[j];
-  InitMlp<D>(c.seed, 20, Layers<D>::kLayers, 5, 7, p.data() + rel_grid + s->sizes.rel_grid);
+  float* rel_w = p.data() + rel_grid + s->sizes.rel_grid;
+  InitMlp<D>(c.seed, 20, Layers<D>::kLayers, 5, 7, rel_w);
+  // The bias unit: no input weights, and its output weights at the prior's logit.
+  constexpr int kBias = kRelBiasUnit<D>;
+  for (int i = 0; i < D::kRelEnc; ++i) rel_w[Weights<D>::kR1 + kBias * D::kRelEnc + i] = 0.f;
+  const float prior_logit = std::log(c.rel_prior / (1.f - c.rel_prior));
+  for (int o = 0; o < kRelChannels; ++o) {
+    rel_w[Weights<D>::kR2 + o * D::kRelHidden + kBias] = prior_logit;
+  }
   return true;
 }
 
@@ -105,6 +113,8 @@ NerfConfig DefaultRgbModel(const Box& box) {
   m.log2_table = 17;
   m.finest_cell_m = 0.006f;  // near a pixel's footprint at 0.5 m
   m.rel_log2_table = 12;
+  // An MLLM's points cover a few percent of a view: the head starts near that, not at 0.5.
+  m.rel_prior = 0.05f;
   m.steps_per_diagonal = 256;
   m.step_density = 0.01f;
   m.max_samples_per_batch = 1 << 20;  // about 64 samples for each of 4096 rays early on

@@ -57,6 +57,8 @@ struct NerfConfig {
   // Weight of the distortion loss (LossScales::distortion, distances in metres) beside L_rgb.
   float distortion_weight = 0.f;
   float rel_positive_fraction = 0.5f;
+  // The relevancy head's value where no mask has said anything yet (kRelBiasUnit), in (0, 1).
+  float rel_prior = 0.5f;
   float rel_loss_weight = 1.f;
   uint32_t seed = 0;
   int threads = 0;  // CPU: 0 = all cores
