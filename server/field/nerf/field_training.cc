@@ -1,6 +1,7 @@
 #include "server/field/nerf/field_training.h"
 
 #include <algorithm>
+#include <cmath>
 #include <cstring>
 #include <fstream>
 
@@ -15,6 +16,25 @@ bool Inside(const Box& box, Vec3f p) {
   return p.x >= box.lo.x && p.y >= box.lo.y && p.z >= box.lo.z && p.x <= box.hi.x &&
          p.y <= box.hi.y && p.z <= box.hi.z;
 }
+
+// A view's depth on its stride grid, read back from the view's own cloud points (0 = none).
+struct DepthMap {
+  CameraIntrinsics camera;
+  Pose34f X_CW;
+  float stride = 1.f;
+  int width = 0, height = 0;
+  std::vector<float> z;
+  // The grid cell and camera z of p_W; false outside the view.
+  bool Cell(Vec3f p_W, int* x, int* y, float* z_C) const {
+    const Vec3f p_C = kernels::Apply(X_CW, p_W);
+    float u = 0.f, v = 0.f;
+    if (!kernels::ProjectPoint(camera, p_C, &u, &v)) return false;
+    *x = static_cast<int>(std::lround(u / stride));
+    *y = static_cast<int>(std::lround(v / stride));
+    *z_C = p_C.z;
+    return *x >= 0 && *y >= 0 && *x < width && *y < height;
+  }
+};
 
 }  // namespace
 
@@ -75,7 +95,75 @@ bool RenderSurface(NerfTrainer* trainer, const std::vector<SurfaceView>& views,
       }
     }
   }
+  DropFloaters(views, options, out);
   return trainer->QueryRelevancy(out->points_W, &out->relevancy);
+}
+
+size_t DropFloaters(const std::vector<SurfaceView>& views, const SurfaceOptions& options,
+                    SurfaceCloud* cloud) {
+  if (options.floater_views <= 0 || cloud->size() == 0) return 0;
+  const int stride = std::max(1, options.stride);
+  std::vector<DepthMap> maps(views.size());
+  for (size_t v = 0; v < views.size(); ++v) {
+    DepthMap& m = maps[v];
+    m.camera = views[v].camera;
+    m.X_CW = kernels::Inverse(views[v].X_WC);
+    m.stride = static_cast<float>(stride);
+    m.width = (m.camera.width + stride - 1) / stride;
+    m.height = (m.camera.height + stride - 1) / stride;
+    m.z.assign(static_cast<size_t>(m.width) * m.height, 0.f);
+  }
+  const size_t n = cloud->size();
+  for (size_t i = 0; i < n; ++i) {
+    const int v = cloud->view[i];
+    if (v < 0 || v >= static_cast<int>(maps.size())) continue;
+    int x = 0, y = 0;
+    float z = 0.f;
+    if (!maps[v].Cell(cloud->points_W[i], &x, &y, &z)) continue;
+    float& cell = maps[v].z[static_cast<size_t>(y) * maps[v].width + x];
+    cell = cell > 0.f ? std::min(cell, z) : z;
+  }
+  std::vector<uint8_t> keep(n, 1);
+  for (size_t i = 0; i < n; ++i) {
+    int seen_through = 0;
+    for (size_t u = 0; u < maps.size() && seen_through < options.floater_views; ++u) {
+      if (static_cast<int>(u) == cloud->view[i]) continue;
+      const DepthMap& m = maps[u];
+      int x = 0, y = 0;
+      float z = 0.f;
+      if (!m.Cell(cloud->points_W[i], &x, &y, &z)) continue;
+      // The nearest surface around the projection: an edge point is not in front of itself.
+      float nearest = 0.f;
+      for (int dy = -1; dy <= 1; ++dy) {
+        for (int dx = -1; dx <= 1; ++dx) {
+          const int cx = x + dx, cy = y + dy;
+          if (cx < 0 || cy < 0 || cx >= m.width || cy >= m.height) continue;
+          const float d = m.z[static_cast<size_t>(cy) * m.width + cx];
+          if (d > 0.f && (nearest == 0.f || d < nearest)) nearest = d;
+        }
+      }
+      if (nearest > 0.f && z < nearest - options.floater_margin_m) ++seen_through;
+    }
+    keep[i] = seen_through < options.floater_views;
+  }
+  const bool with_relevancy = cloud->relevancy.size() == n * kRelChannels;
+  size_t kept = 0;
+  for (size_t i = 0; i < n; ++i) {
+    if (!keep[i]) continue;
+    cloud->points_W[kept] = cloud->points_W[i];
+    std::memmove(&cloud->rgb[3 * kept], &cloud->rgb[3 * i], 3);
+    cloud->view[kept] = cloud->view[i];
+    if (with_relevancy) {
+      std::memmove(&cloud->relevancy[kept * kRelChannels], &cloud->relevancy[i * kRelChannels],
+                   kRelChannels * sizeof(float));
+    }
+    ++kept;
+  }
+  cloud->points_W.resize(kept);
+  cloud->rgb.resize(3 * kept);
+  cloud->view.resize(kept);
+  if (with_relevancy) cloud->relevancy.resize(kept * kRelChannels);
+  return n - kept;
 }
 
 std::string WriteSurfaceCloud(const SurfaceCloud& cloud, int channels, const std::string& path) {

@@ -50,12 +50,23 @@ struct SurfaceCloud {
 struct SurfaceOptions {
   int stride = 4;
   float min_opacity = 0.9f;
+  // A point that floater_views other views see through (it lies more than floater_margin_m in
+  // front of the surface they render around its projection) is a floater and dropped: free
+  // space near one camera is constrained by few views. 0 keeps every point.
+  int floater_views = 2;
+  float floater_margin_m = 0.01f;
 };
 
 // The surface's pixels unprojected at their median depth and kept inside `crop`; relevancy
 // queried at the points. False when the backend fails.
 bool RenderSurface(NerfTrainer* trainer, const std::vector<SurfaceView>& views,
                    const SurfaceOptions& options, const Box& crop, SurfaceCloud* out);
+
+// The floater test of SurfaceOptions on a cloud rendered from `views` with options.stride (each
+// view's depth read back from its own points); relevancy, where present, is kept in step.
+// Returns the number of points dropped.
+size_t DropFloaters(const std::vector<SurfaceView>& views, const SurfaceOptions& options,
+                    SurfaceCloud* cloud);
 
 // Both return an error message, empty on success. The file keeps the first `channels` relevancy
 // channels (the reader leaves the others 0), each in steps of 1/255 of its peak, to travel

@@ -38,6 +38,11 @@ constexpr char kUsage[] =
     "                   DIR/<PACK's stem>_<iterations>.cloud, for p2a-bench localization\n"
     "                   --rgb-clouds; needs one --device\n"
     "  --cloud-stride V every V-th pixel of each view becomes a cloud point (default: 4)\n"
+    "  --floater-views V\n"
+    "                   drop cloud points that V other views see through (0: keep all;\n"
+    "                   default: 2)\n"
+    "  --rel-finest-cell V\n"
+    "                   the relevancy grid's finest cell in metres\n"
     "  --rel-lr V       the relevancy head's Adam learning rate (default: the model's)\n"
     "  --rel-log2-table V\n"
     "                   log2 of the relevancy hash table's entries per level\n"
@@ -77,7 +82,7 @@ int Main(int argc, char** argv) {
   const std::string pack_path = argv[1];
   std::string device = "both", json_path, clouds_dir, iterations_text = "300";
   int rays = 4096;
-  float rel_lr = -1.f, rel_positive_fraction = -1.f, rel_prior = -1.f;
+  float rel_lr = -1.f, rel_positive_fraction = -1.f, rel_prior = -1.f, rel_finest_cell = -1.f;
   int rel_log2_table = 0;
   SurfaceOptions surface;
   for (int i = 2; i < argc; i += 2) {
@@ -97,6 +102,10 @@ int Main(int argc, char** argv) {
       clouds_dir = v;
     } else if (a == "--cloud-stride") {
       surface.stride = std::atoi(v);
+    } else if (a == "--floater-views") {
+      surface.floater_views = std::atoi(v);
+    } else if (a == "--rel-finest-cell") {
+      rel_finest_cell = static_cast<float>(std::atof(v));
     } else if (a == "--json") {
       json_path = v;
     } else if (a == "--rel-lr") {
@@ -117,8 +126,9 @@ int Main(int argc, char** argv) {
     return 2;
   }
   std::vector<int> iteration_list;
-  if (surface.stride < 1) {
-    std::fprintf(stderr, "--cloud-stride %d must be at least 1\n", surface.stride);
+  if (surface.stride < 1 || surface.floater_views < 0) {
+    std::fprintf(stderr, "--cloud-stride %d must be at least 1, --floater-views %d at least 0\n",
+                 surface.stride, surface.floater_views);
     return 2;
   }
   if (!ParseIterations(iterations_text, &iteration_list) || rays < 1) {
@@ -149,6 +159,7 @@ int Main(int argc, char** argv) {
   if (rel_lr > 0.f) config.rel_lr = rel_lr;
   if (rel_log2_table > 0) config.rel_log2_table = rel_log2_table;
   if (rel_prior > 0.f) config.rel_prior = rel_prior;
+  if (rel_finest_cell > 0.f) config.rel_finest_cell_m = rel_finest_cell;
   if (rel_positive_fraction >= 0.f) config.rel_positive_fraction = rel_positive_fraction;
   std::vector<SurfaceView> surface_views;
   for (const PackedView& v : pack.train) surface_views.push_back({v.camera, v.X_WC});

@@ -112,7 +112,11 @@ NerfConfig DefaultRgbModel(const Box& box) {
   m.model = ModelSize::kSmall;
   m.log2_table = 17;
   m.finest_cell_m = 0.006f;  // near a pixel's footprint at 0.5 m
-  m.rel_log2_table = 12;
+  // Relevancy on a dense grid (8 mm: 79^3 vertices fit 2^19 entries up to a 0.63 m box): hashed
+  // at 2^12, the head lit far-off points whose entries a target's shared (office_supplies: 86%
+  // -> 97.5% projection accuracy with 1024 rays).
+  m.rel_log2_table = 19;
+  m.rel_finest_cell_m = 0.008f;
   // An MLLM's points cover a few percent of a view: the head starts near that, not at 0.5.
   m.rel_prior = 0.05f;
   m.steps_per_diagonal = 256;
