@@ -216,5 +216,48 @@ TEST(FieldTrainingTest, JointPhaseFitsSmallMasksOfEveryChannel) {
   }
 }
 
+// Three views of a plane at z = 1 and, in the first view's cloud, one point half way to the
+// plane: the other two see through it, so it goes; every point of the plane stays, with its
+// relevancy and view.
+TEST(FieldTrainingTest, DropFloatersRemovesWhatOtherViewsSeeThrough) {
+  std::vector<SurfaceView> views(3);
+  for (int v = 0; v < 3; ++v) {
+    views[v].camera.width = views[v].camera.height = 40;
+    views[v].camera.fx = views[v].camera.fy = 40.f;
+    views[v].camera.cx = views[v].camera.cy = 19.5f;
+    views[v].X_WC.t[0] = 0.1f * (v - 1);
+  }
+  SurfaceCloud cloud;
+  auto add = [&](int v, int x, int y, float depth) {
+    const Vec3f p_C = kernels::UnprojectPixel(views[v].camera, x, y, depth);
+    cloud.points_W.push_back(kernels::Apply(views[v].X_WC, p_C));
+    cloud.rgb.insert(cloud.rgb.end(), {0, 0, 0});
+    cloud.view.push_back(v);
+    for (int c = 0; c < kRelChannels; ++c) cloud.relevancy.push_back(depth + 0.01f * c);
+  };
+  for (int v = 0; v < 3; ++v) {
+    for (int y = 0; y < 40; ++y) {
+      for (int x = 0; x < 40; ++x) add(v, x, y, 1.f);
+    }
+  }
+  const size_t plane = cloud.size();
+  add(0, 20, 20, 0.5f);
+  SurfaceOptions options;
+  options.stride = 1;
+  EXPECT_EQ(DropFloaters(views, options, &cloud), 1u);
+  ASSERT_EQ(cloud.size(), plane);
+  EXPECT_EQ(cloud.relevancy.size(), plane * kRelChannels);
+  for (size_t i = 0; i < cloud.size(); ++i) {
+    EXPECT_NEAR(cloud.points_W[i].z, 1.f, 1e-5f);
+    EXPECT_FLOAT_EQ(cloud.relevancy[i * kRelChannels + 3], 1.03f);
+  }
+  // One view that sees through it is not enough at floater_views 2.
+  add(0, 20, 20, 0.5f);
+  std::vector<SurfaceView> two(views.begin(), views.begin() + 2);
+  EXPECT_EQ(DropFloaters(two, options, &cloud), 0u);
+  options.floater_views = 0;
+  EXPECT_EQ(DropFloaters(views, options, &cloud), 0u);
+}
+
 }  // namespace
 }  // namespace p2a::nerf
