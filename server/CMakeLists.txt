@@ -8,13 +8,20 @@ if(P2A_FUZZ)
   return()
 endif()
 
+# The scheduler: admission of sessions to a device and the order of their tasks (no gRPC).
+add_library(p2a_scheduler scheduler/scheduler.cc)
+target_link_libraries(p2a_scheduler
+  PUBLIC p2a_common absl::status absl::synchronization absl::time PRIVATE p2a_kernels)
+p2a_test(scheduler_test SOURCES scheduler/scheduler_test.cc LIBS p2a_scheduler)
+
 # Per-session pipeline: checks, pointing client interface, fusion, answers. Protobuf messages,
 # no gRPC, so that tests drive it in-process.
 add_library(p2a_pipeline
-  pipeline/frame_check.cc pipeline/pointing_client.cc pipeline/session_pipeline.cc
-  pipeline/session_settings.cc)
+  pipeline/frame_check.cc pipeline/pointing_client.cc pipeline/session_memory.cc
+  pipeline/session_pipeline.cc pipeline/session_settings.cc)
 target_link_libraries(p2a_pipeline
-  PUBLIC p2a_field_rgbd p2a_field_rgb p2a_field p2a_proto p2a_common absl::synchronization absl::time
+  PUBLIC p2a_scheduler p2a_field_rgbd p2a_field_rgb p2a_field p2a_proto p2a_common
+         absl::synchronization absl::time
   PRIVATE p2a_api_convert opencv_imgproc)
 
 # The pointing client that talks to p2a-proxy.
@@ -39,7 +46,7 @@ target_link_libraries(p2a-server
   PRIVATE p2a_server_config p2a_grounding_server p2a_grpc_pointing_client p2a_grasp_planner)
 
 # The stack on loopback (proxy with the oracle, server, a pacing client) for tests and benchmarks.
-add_library(p2a_server_testing testing/loopback_stack.cc)
+add_library(p2a_server_testing testing/loopback_stack.cc testing/fleet.cc)
 target_link_libraries(p2a_server_testing
   PUBLIC p2a_grounding_server p2a_proxy_server p2a_grpc p2a_sim
   PRIVATE p2a_grpc_pointing_client p2a_grasp_planner p2a_oracle_backend p2a_api_convert p2a_net)
@@ -53,6 +60,12 @@ p2a_test(grounding_server_test
 p2a_test(access_control_test
   SOURCES service/access_control_test.cc
   LIBS p2a_server_testing p2a_net p2a_net_test_support p2a_grpc p2a_sim)
+
+# Many robots at once on one server, admission refusals with their retry hint, the scheduler's
+# config.
+p2a_test(multi_robot_test
+  SOURCES service/multi_robot_test.cc
+  LIBS p2a_server_testing p2a_server_config p2a_net p2a_grpc p2a_sim)
 
 # The Prometheus metrics, counted and served.
 p2a_test(metrics_test

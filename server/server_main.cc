@@ -52,6 +52,25 @@ void AddFlags(ArgParser* p) {
                std::nullopt);
   p->AddOption("metrics-listen", "HOST:PORT of a Prometheus metrics endpoint (GET /metrics)",
                std::nullopt);
+  p->AddOption("cpu-workers",
+               "threads running sessions' CPU work (fusion on the cpu device, answers, grasps; "
+               "default the machine's cores)",
+               std::nullopt);
+  p->AddOption("gpu-workers", "threads running sessions' work per CUDA device (default 2)",
+               std::nullopt);
+  p->AddOption("host-memory-budget-mb",
+               "host memory running sessions may hold, by their configs' estimate; more are "
+               "refused with RESOURCE_EXHAUSTED and a retry hint (default 3/4 of the machine's)",
+               std::nullopt);
+  p->AddOption("gpu-memory-budget-mb",
+               "memory per CUDA device running sessions may hold (default 90% of the device's)",
+               std::nullopt);
+  p->AddOption("max-running-sessions",
+               "sessions running at once per device (the CPU, each CUDA device); more are "
+               "refused as above (default 8)",
+               std::nullopt);
+  p->AddOption("max-priority", "highest options.priority a session may ask for (default 9)",
+               std::nullopt);
 }
 
 // The config file (if any) with the flags given applied over it.
@@ -95,6 +114,12 @@ absl::StatusOr<v1::GroundingServerConfig> ConfigFromFlags(const ArgParser& p) {
   text("metrics-listen", [&](const std::string& v) { config.set_metrics_listen(v); });
   integer("min-answered-views", [&](int v) { config.set_min_answered_views(v); });
   integer("rgb-rays", [&](int v) { config.set_rgb_rays_per_batch(v); });
+  integer("cpu-workers", [&](int v) { config.set_cpu_workers(v); });
+  integer("gpu-workers", [&](int v) { config.set_gpu_workers(v); });
+  integer("host-memory-budget-mb", [&](int v) { config.set_host_memory_budget_mb(v); });
+  integer("gpu-memory-budget-mb", [&](int v) { config.set_gpu_memory_budget_mb(v); });
+  integer("max-running-sessions", [&](int v) { config.set_max_running_sessions(v); });
+  integer("max-priority", [&](int v) { config.set_max_priority(v); });
   text("tls-cert", [&](const std::string& v) { config.set_tls_cert_file(v); });
   text("tls-key", [&](const std::string& v) { config.set_tls_key_file(v); });
   integer("max-sessions-per-robot", [&](int v) { config.set_max_sessions_per_robot(v); });

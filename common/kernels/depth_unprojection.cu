@@ -3,6 +3,7 @@
 
 #include <cstdio>
 
+#include "common/kernels/cuda_device.h"
 #include "common/kernels/depth_unprojection.h"
 
 namespace p2a::kernels {
@@ -95,6 +96,10 @@ bool CudaMemoryInfo(int device, size_t* free_bytes, size_t* total_bytes) {
   const bool ok = cudaMemGetInfo(free_bytes, total_bytes) == cudaSuccess;
   cudaSetDevice(previous);
   return ok;
+}
+
+bool UseCudaDevice(int device) {
+  return device >= 0 && device < CudaDeviceCount() && cudaSetDevice(device) == cudaSuccess;
 }
 
 std::unique_ptr<DepthUnprojector> MakeCudaDepthUnprojector() {

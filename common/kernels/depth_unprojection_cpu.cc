@@ -1,6 +1,7 @@
 #include <algorithm>
 #include <thread>
 
+#include "common/kernels/cuda_device.h"
 #include "common/kernels/depth_unprojection.h"
 
 namespace p2a::kernels {
@@ -46,6 +47,7 @@ std::unique_ptr<DepthUnprojector> MakeCpuDepthUnprojector() {
 std::unique_ptr<DepthUnprojector> MakeCudaDepthUnprojector() { return nullptr; }
 int CudaDeviceCount() { return 0; }
 bool CudaMemoryInfo(int, size_t*, size_t*) { return false; }
+bool UseCudaDevice(int) { return false; }
 #endif
 
 }  // namespace p2a::kernels

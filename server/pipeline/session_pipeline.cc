@@ -79,23 +79,33 @@ void SessionPipeline::StageClock::Add(double start, double duration) {
 std::shared_ptr<SessionPipeline> SessionPipeline::Create(std::string id, SessionSettings settings,
                                                          const ServerLimits& limits,
                                                          PointingClient* pointing,
-                                                         GraspPlanner* grasps) {
-  return std::shared_ptr<SessionPipeline>(
-      new SessionPipeline(std::move(id), std::move(settings), limits, pointing, grasps));
+                                                         GraspPlanner* grasps,
+                                                         std::unique_ptr<SessionSlot> slot) {
+  return std::shared_ptr<SessionPipeline>(new SessionPipeline(
+      std::move(id), std::move(settings), limits, pointing, grasps, std::move(slot)));
+}
+
+int MaxSessionTasks(const ServerLimits& limits) {
+  // Every frame's fusion and answers, and a few unary calls, may wait on the main thread.
+  return (limits.max_frames + 2) * (RgbdField::kMaxPrompts + 2);
 }
 
 SessionPipeline::SessionPipeline(std::string id, SessionSettings settings,
                                  const ServerLimits& limits, PointingClient* pointing,
-                                 GraspPlanner* grasps)
+                                 GraspPlanner* grasps, std::unique_ptr<SessionSlot> slot)
     : id_(std::move(id)),
       settings_(std::move(settings)),
       limits_(limits),
       pointing_(pointing),
       grasps_(grasps),
       prompts_(settings_.prompts),
-      // Every frame's fusion and answers, and a few unary calls, may wait on the main thread.
-      main_(std::make_unique<WorkQueue>(1, (limits.max_frames + 2) * (RgbdField::kMaxPrompts + 2))),
+      main_(std::move(slot)),
       intake_(std::make_unique<WorkQueue>(1, limits.max_frames + 16)) {
+  if (main_ == nullptr) {
+    own_scheduler_ =
+        Scheduler::Create({{"cpu", -1, 1, int64_t{1} << 62, 1}}, MaxSessionTasks(limits)).value();
+    main_ = own_scheduler_->Admit({}).value();
+  }
   answers_.resize(settings_.prompts.size());
   masks_done_.assign(settings_.prompts.size(), 0);
 }
@@ -106,6 +116,7 @@ SessionPipeline::~SessionPipeline() {
   // main. A pending AddPrompt is answered here, since its answers will not come.
   intake_.reset();
   main_.reset();
+  own_scheduler_.reset();
   if (pending_add_) pending_add_->done(absl::CancelledError("the session was dropped"));
 }
 
@@ -133,7 +144,13 @@ void SessionPipeline::EmitError(const absl::Status& status, int frame_index, boo
 }
 
 bool SessionPipeline::Post(std::function<void()> task) {
-  if (main_->TrySubmit(std::move(task))) return true;
+  if (main_->Post(std::move(task))) return true;
+  spdlog::error("session {}: main queue full, a task was dropped", id_);
+  return false;
+}
+
+bool SessionPipeline::PostHost(std::function<void()> task) {
+  if (main_->PostHost(std::move(task))) return true;
   spdlog::error("session {}: main queue full, a task was dropped", id_);
   return false;
 }
@@ -356,7 +373,8 @@ void SessionPipeline::IntegrateMasks(int prompt) {
 bool SessionPipeline::AllMasksIn(int prompt) const { return masks_done_[prompt] == frames_.size(); }
 
 void SessionPipeline::MaybeFinish() {
-  if (abandoned() || expected_frames_ < 0 || static_cast<int>(frames_.size()) < expected_frames_) {
+  if (finishing_ || abandoned() || expected_frames_ < 0 ||
+      static_cast<int>(frames_.size()) < expected_frames_) {
     return;
   }
   for (int p = 0; p < static_cast<int>(answers_.size()); ++p) {
@@ -378,6 +396,7 @@ void SessionPipeline::Fail(const absl::Status& status) {
     finished_ = absl::Now();
   }
   abandoned_->store(true);
+  main_->Release();
   spdlog::warn("session {} failed: {}", id_, status.ToString());
   EmitError(status, -1, true);
 }
@@ -392,6 +411,7 @@ void SessionPipeline::Stop(const absl::Status& reason) {
     finished_ = absl::Now();
   }
   abandoned_->store(true);
+  main_->Release();
   EmitError(reason, -1, true);
 }
 
@@ -497,6 +517,7 @@ absl::Status SessionPipeline::PlanGrasps(int prompt, v1::GroundingResult* result
 }
 
 void SessionPipeline::Finish() {
+  finishing_ = true;
   if (frames_.empty()) {
     return Fail(absl::FailedPreconditionError(
         "frames: no frame was accepted; the session needs at least one usable frame"));
@@ -518,6 +539,16 @@ void SessionPipeline::Finish() {
     }
     Emit(std::move(event));
   }
+  // The answers and grasps need only the cloud: the CPU's work, off the field's device.
+  const bool posted =
+      PostHost([this, result = std::move(result), extraction_start, extraction_s]() mutable {
+        if (!abandoned()) FinishOnHost(std::move(result), extraction_start, extraction_s);
+      });
+  if (!posted) Fail(absl::ResourceExhaustedError("the session's task queue is full"));
+}
+
+void SessionPipeline::FinishOnHost(v1::GroundingResult result, double extraction_start,
+                                   double extraction_s) {
   const double answer_start = Now();
   for (int p = 0; p < static_cast<int>(answers_.size()); ++p) {
     absl::StatusOr<v1::PromptResult> prompt = AnswerPrompt(p);
@@ -549,6 +580,7 @@ void SessionPipeline::Finish() {
     finished_ = absl::Now();
     result_ = result;
   }
+  main_->Release();
   v1::GroundEvent event;
   *event.mutable_result() = std::move(result);
   Emit(std::move(event));

@@ -4,12 +4,13 @@
 // the capture has ended and the answers are in. After that the session answers new prompts on
 // its stored views and kept geometry, and exports itself as a data set.
 //
-// Threads: frames are decoded and asked about on the session's intake thread, everything that
-// touches the field runs on its main thread, so that neither waits on the other and gRPC's
-// threads never wait on either. Masks of a prompt are fused in frame order whatever order the
-// answers come in, so a session's result does not depend on the MLLM's timing: it equals the
-// library's on the same frames and answers. No gRPC here: the service (server/service) feeds it
-// and forwards its events; tests drive it directly.
+// Threads: frames are decoded and asked about on the session's intake thread; everything that
+// touches the field runs as the session's tasks on the scheduler (server/scheduler): on its
+// device, the answers and grasps on the CPU, one task at a time in order (the "main thread"
+// below), so that neither waits on the other and gRPC's threads never wait on either. Masks of a
+// prompt are fused in frame order whatever order the answers come in, so a session's result does
+// not depend on the MLLM's timing: it equals the library's on the same frames and answers. No gRPC
+// here: the service (server/service) feeds it and forwards its events; tests drive it directly.
 #pragma once
 
 #include <atomic>
@@ -30,6 +31,7 @@
 #include "server/pipeline/grasp_planner.h"
 #include "server/pipeline/pointing_client.h"
 #include "server/pipeline/session_settings.h"
+#include "server/scheduler/scheduler.h"
 
 namespace p2a::server {
 
@@ -39,16 +41,22 @@ struct ExportedFile {
   std::string bytes;
 };
 
+// The most tasks a session may have waiting on the scheduler (SchedulingOptions).
+int MaxSessionTasks(const ServerLimits& limits);
+
 class SessionPipeline : public std::enable_shared_from_this<SessionPipeline> {
  public:
   using EventSink = std::function<void(const point2act::v1::GroundEvent&)>;
   using AddPromptDone = std::function<void(absl::StatusOr<point2act::v1::AddPromptResponse>)>;
   using ExportDone = std::function<void(absl::StatusOr<std::vector<ExportedFile>>)>;
 
-  // `pointing` (and `grasps`, which may be null: no grasp stage) outlive the pipeline.
+  // `pointing` (and `grasps`, which may be null: no grasp stage) outlive the pipeline, as does
+  // the scheduler of `slot`, the session's admission (null: a scheduler of its own, one CPU
+  // worker). The slot is released when the session ends.
   static std::shared_ptr<SessionPipeline> Create(std::string id, SessionSettings settings,
                                                  const ServerLimits& limits,
-                                                 PointingClient* pointing, GraspPlanner* grasps);
+                                                 PointingClient* pointing, GraspPlanner* grasps,
+                                                 std::unique_ptr<SessionSlot> slot = nullptr);
   // Abandons what still runs (waiting questions are not sent, late answers dropped) and fails a
   // pending AddPrompt with CANCELLED.
   ~SessionPipeline();
@@ -100,14 +108,17 @@ class SessionPipeline : public std::enable_shared_from_this<SessionPipeline> {
   };
 
   SessionPipeline(std::string id, SessionSettings settings, const ServerLimits& limits,
-                  PointingClient* pointing, GraspPlanner* grasps);
+                  PointingClient* pointing, GraspPlanner* grasps,
+                  std::unique_ptr<SessionSlot> slot);
 
   double Now() const;  // seconds since the first frame arrived (0 before)
   void Emit(point2act::v1::GroundEvent event);
   void EmitError(const absl::Status& status, int frame_index, bool fatal);
   void Fail(const absl::Status& status);  // from the main thread
   bool abandoned() const { return abandoned_->load(); }
-  bool Post(std::function<void()> task);  // to the main thread
+  // To the main thread: on the session's device, or on the CPU (PostHost).
+  bool Post(std::function<void()> task);
+  bool PostHost(std::function<void()> task);
 
   // Intake thread.
   void Intake(const point2act::v1::Frame& frame);
@@ -123,7 +134,9 @@ class SessionPipeline : public std::enable_shared_from_this<SessionPipeline> {
   void IntegrateMasks(int prompt);
   bool AllMasksIn(int prompt) const;
   void MaybeFinish();
-  void Finish();
+  void Finish();  // the cloud on the session's device, then FinishOnHost on the CPU
+  void FinishOnHost(point2act::v1::GroundingResult result, double extraction_start,
+                    double extraction_s);
   std::vector<ViewAnswer> Views(int prompt) const;
   absl::StatusOr<point2act::v1::PromptResult> AnswerPrompt(int prompt);
   absl::Status PlanGrasps(int prompt, point2act::v1::GroundingResult* result);
@@ -170,13 +183,15 @@ class SessionPipeline : public std::enable_shared_from_this<SessionPipeline> {
   std::vector<size_t> masks_done_;  // per prompt: positions whose mask is fused (or skipped)
   std::vector<point2act::v1::FramePoints> points_;  // the events, kept for AddPrompt's reply
   int expected_frames_ = -1;                        // set at the end of capture
+  bool finishing_ = false;                          // Finish has run
   double end_s_ = 0, last_answer_s_ = 0;
   StageClock mllm_, fusion_;
   std::optional<PendingAddPrompt> pending_add_;
 
   // Reset first in the destructor, intake before main, each finishing its tasks while the
-  // members above still exist.
-  std::unique_ptr<WorkQueue> main_;
+  // members above still exist; the scheduler of its own (if any) last.
+  std::unique_ptr<Scheduler> own_scheduler_;
+  std::unique_ptr<SessionSlot> main_;
   std::unique_ptr<WorkQueue> intake_;
 };
 

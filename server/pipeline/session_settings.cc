@@ -65,6 +65,11 @@ absl::StatusOr<v1::GroundingOptions> OptionsWithDefaults(const v1::GroundingOpti
         absl::StrFormat("config.options.single_view_frame: %d is outside [0, %d)",
                         o.single_view_frame(), limits.max_frames));
   }
+  if (o.priority() < 0 || o.priority() > limits.max_priority) {
+    return absl::InvalidArgumentError(absl::StrFormat(
+        "config.options.priority: %d is outside [0, %d] (the server's max_priority)", o.priority(),
+        limits.max_priority));
+  }
   if (o.max_modes() < 1 || o.max_modes() > 16) {
     return absl::InvalidArgumentError(
         absl::StrFormat("config.options.max_modes: %d is outside [1, 16]", o.max_modes()));

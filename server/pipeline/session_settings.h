@@ -33,6 +33,7 @@ struct ServerLimits {
   ComputeDevice device = ComputeDevice::kCpu;
   // GROUNDING_MODE_RGB: rays per training batch (the iterations are the session's option).
   int rgb_rays_per_batch = 4096;
+  int max_priority = 9;  // highest options.priority a session may ask for
 };
 
 // The most prompts a session's field holds in `mode` (AddPrompt stops there).

@@ -11,12 +11,14 @@
 
 #include "absl/strings/ascii.h"
 #include "absl/strings/numbers.h"
+#include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
 #include "absl/strings/strip.h"
 #include "common/kernels/depth_unprojection.h"
 #include "common/net/access.h"
 #include "common/util/logging.h"
 #include "point2act/v1/grounding.grpc.pb.h"
+#include "server/pipeline/session_memory.h"
 #include "server/service/metrics.h"
 // Last: it pulls <resolv.h>, whose _res macro breaks Eigen headers included after it.
 #include <httplib.h>
@@ -44,6 +46,7 @@ struct Shared {
   GroundingServerOptions options;
   std::unique_ptr<PointingClient> pointing;
   std::unique_ptr<GraspPlanner> grasps;
+  std::unique_ptr<Scheduler> scheduler;  // outlives the sessions, which hold its slots
   SessionStore store;
   ServerMetrics metrics;
 
@@ -196,14 +199,25 @@ class GroundReactor final : public grpc::ServerBidiReactor<v1::GroundRequest, v1
   }
 
   void StartSession(const v1::SessionConfig& config) {
-    absl::StatusOr<SessionSettings> settings = SettingsFromConfig(config, shared_->options.limits);
+    const ServerLimits& limits = shared_->options.limits;
+    absl::StatusOr<SessionSettings> settings = SettingsFromConfig(config, limits);
     if (!settings.ok()) return FailCall(settings.status());
+    // Admission: a device with room for the session's memory, or RESOURCE_EXHAUSTED.
+    const SessionMemory memory = EstimateSessionMemory(*settings, limits);
+    absl::StatusOr<std::unique_ptr<SessionSlot>> slot =
+        shared_->scheduler->Admit({.robot = robot_,
+                                   .priority = settings->options.priority(),
+                                   .cuda = limits.device == ComputeDevice::kCuda,
+                                   .device_bytes = memory.field_bytes,
+                                   .host_bytes = memory.host_bytes});
+    if (!slot.ok()) return FailCall(slot.status());
+    const std::string device = (*slot)->device();
     const std::string requested = settings->requested_id;
     absl::StatusOr<std::shared_ptr<SessionPipeline>> session = shared_->store.Create(
         requested,
         [&](const std::string& id) {
-          return SessionPipeline::Create(id, *std::move(settings), shared_->options.limits,
-                                         shared_->pointing.get(), shared_->grasps.get());
+          return SessionPipeline::Create(id, *std::move(settings), limits, shared_->pointing.get(),
+                                         shared_->grasps.get(), *std::move(slot));
         },
         robot_);
     if (!session.ok()) return FailCall(session.status());
@@ -213,9 +227,9 @@ class GroundReactor final : public grpc::ServerBidiReactor<v1::GroundRequest, v1
       session_ = *session;
     }
     if (robot_.empty()) {
-      spdlog::info("session {} started", session_->id());
+      spdlog::info("session {} started on {}", session_->id(), device);
     } else {
-      spdlog::info("session {} started by robot {}", session_->id(), robot_);
+      spdlog::info("session {} started by robot {} on {}", session_->id(), robot_, device);
     }
     session_->Start([this](const v1::GroundEvent& event) { Send(event); }, DeadlineOf(*context_));
   }
@@ -261,6 +275,10 @@ class GroundReactor final : public grpc::ServerBidiReactor<v1::GroundRequest, v1
   // A problem with the call itself: a fatal error event, then the call ends with its code.
   void FailCall(const absl::Status& status) {
     spdlog::warn("Ground call rejected: {}", status.ToString());
+    if (const std::optional<absl::Duration> retry = RetryAfter(status)) {
+      context_->AddTrailingMetadata("retry-after-ms",
+                                    absl::StrCat(absl::ToInt64Milliseconds(*retry)));
+    }
     if (session_ != nullptr) {
       session_->Stop(status);  // its fatal event finishes the call
       shared_->store.Remove(session_->id());
@@ -451,8 +469,9 @@ class GroundingService final : public v1::Grounding::CallbackService {
 // sessions and the pointing client its calls use still exist.
 struct GroundingServer::Impl {
   Impl(const GroundingServerOptions& options, std::unique_ptr<PointingClient> pointing,
-       std::unique_ptr<GraspPlanner> grasps)
-      : shared{options, std::move(pointing), std::move(grasps), SessionStore(options.store)},
+       std::unique_ptr<GraspPlanner> grasps, std::unique_ptr<Scheduler> scheduler)
+      : shared{options, std::move(pointing), std::move(grasps), std::move(scheduler),
+               SessionStore(options.store)},
         service(&shared) {}
   ~Impl() {
     StopMetrics();
@@ -472,6 +491,7 @@ struct GroundingServer::Impl {
     const PointingLoad load = shared.pointing->load();
     gauges.pointing_in_flight = load.in_flight;
     gauges.pointing_waiting = load.waiting;
+    gauges.devices = shared.scheduler->Load();
     for (int d = 0; d < kernels::CudaDeviceCount(); ++d) {
       size_t free = 0, total = 0;
       if (kernels::CudaMemoryInfo(d, &free, &total))
@@ -520,7 +540,14 @@ struct GroundingServer::Impl {
 absl::StatusOr<std::unique_ptr<GroundingServer>> GroundingServer::Start(
     const GroundingServerOptions& options, std::unique_ptr<PointingClient> pointing,
     std::unique_ptr<GraspPlanner> grasps) {
-  auto impl = std::make_unique<Impl>(options, std::move(pointing), std::move(grasps));
+  absl::StatusOr<std::vector<DeviceSpec>> devices =
+      MakeDeviceSpecs(options.scheduling, options.limits.device);
+  if (!devices.ok()) return devices.status();
+  absl::StatusOr<std::unique_ptr<Scheduler>> scheduler =
+      Scheduler::Create(*std::move(devices), MaxSessionTasks(options.limits));
+  if (!scheduler.ok()) return scheduler.status();
+  auto impl = std::make_unique<Impl>(options, std::move(pointing), std::move(grasps),
+                                     *std::move(scheduler));
   grpc::EnableDefaultHealthCheckService(true);
   grpc::reflection::InitProtoReflectionServerBuilderPlugin();
   grpc::ServerBuilder builder;
@@ -547,6 +574,7 @@ GroundingServer::~GroundingServer() = default;
 int GroundingServer::port() const { return impl_->port; }
 int GroundingServer::metrics_port() const { return impl_->metrics_port; }
 SessionStore& GroundingServer::sessions() { return impl_->shared.store; }
+Scheduler& GroundingServer::scheduler() { return *impl_->shared.scheduler; }
 void GroundingServer::Wait() { impl_->server->Wait(); }
 void GroundingServer::Shutdown() {
   impl_->server->Shutdown(std::chrono::system_clock::now() + std::chrono::seconds(1));

@@ -14,6 +14,7 @@
 #include "server/pipeline/grasp_planner.h"
 #include "server/pipeline/pointing_client.h"
 #include "server/pipeline/session_settings.h"
+#include "server/scheduler/scheduler.h"
 #include "server/session/session_store.h"
 
 namespace p2a::server {
@@ -31,12 +32,15 @@ struct GroundingServerOptions {
   int64_t max_message_bytes = 8 << 20;
   ServerLimits limits;
   SessionStoreOptions store;
+  // Devices, workers, memory budgets and running sessions per device (server/scheduler); the
+  // fields run on limits.device.
+  SchedulingOptions scheduling;
 };
 
 class GroundingServer {
  public:
   // Listens and serves until Shutdown() or destruction. `grasps` may be null (no grasp stage).
-  // UNAVAILABLE when it cannot listen.
+  // UNAVAILABLE when it cannot listen; FAILED_PRECONDITION for cuda without a CUDA device.
   static absl::StatusOr<std::unique_ptr<GroundingServer>> Start(
       const GroundingServerOptions& options, std::unique_ptr<PointingClient> pointing,
       std::unique_ptr<GraspPlanner> grasps);
@@ -45,6 +49,7 @@ class GroundingServer {
   int port() const;          // the port listened on (the one picked, for port 0)
   int metrics_port() const;  // 0 without a metrics endpoint
   SessionStore& sessions();
+  Scheduler& scheduler();
   void Wait();      // blocks until Shutdown()
   void Shutdown();  // stops taking calls; waits up to a second for running ones
 

@@ -117,6 +117,29 @@ std::string ServerMetrics::Render(const Gauges& gauges) const {
   for (const auto& [stage, h] : stage_seconds_) {
     histogram("p2a_stage_seconds", absl::StrFormat("stage=\"%s\"", Label(stage)), h);
   }
+  using Load = Scheduler::DeviceLoad;
+  const struct {
+    const char* name;
+    const char* help;
+    int64_t (*value)(const Load&);
+  } device_gauges[] = {
+      {"p2a_scheduler_sessions", "Sessions admitted to each device and still running.",
+       [](const Load& d) -> int64_t { return d.sessions; }},
+      {"p2a_scheduler_queued_tasks", "Session tasks waiting for a worker of each device.",
+       [](const Load& d) -> int64_t { return d.queued_tasks; }},
+      {"p2a_scheduler_running_tasks", "Session tasks running on each device's workers.",
+       [](const Load& d) -> int64_t { return d.running_tasks; }},
+      {"p2a_scheduler_memory_bytes", "Memory budgeted to the running sessions of each device.",
+       [](const Load& d) { return d.memory_bytes; }},
+      {"p2a_scheduler_memory_budget_bytes", "Each device's memory budget for sessions.",
+       [](const Load& d) { return d.memory_budget_bytes; }},
+  };
+  for (const auto& g : device_gauges) {
+    header(g.name, "gauge", g.help);
+    for (const Load& d : gauges.devices) {
+      absl::StrAppendFormat(&out, "%s{device=\"%s\"} %d\n", g.name, Label(d.name), g.value(d));
+    }
+  }
   if (!gauges.gpu_memory.empty()) {
     header("p2a_gpu_memory_used_bytes", "gauge", "Memory in use on each CUDA device.");
     for (size_t d = 0; d < gauges.gpu_memory.size(); ++d) {

@@ -8,6 +8,7 @@
 
 #include "absl/synchronization/mutex.h"
 #include "point2act/v1/grounding.pb.h"
+#include "server/scheduler/scheduler.h"
 
 namespace p2a::server {
 
@@ -25,6 +26,8 @@ class ServerMetrics {
     int pointing_waiting = 0;
     // Per CUDA device: used and total bytes; empty without CUDA.
     std::vector<std::pair<size_t, size_t>> gpu_memory;
+    // The scheduler's devices: running sessions, tasks waiting and running, memory held.
+    std::vector<Scheduler::DeviceLoad> devices;
   };
   std::string Render(const Gauges& gauges) const;
 

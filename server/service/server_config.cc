@@ -105,6 +105,20 @@ absl::StatusOr<ServerSetup> MakeServerSetup(const v1::GroundingServerConfig& con
         [&](int64_t v) { limits.max_prompt_chars = static_cast<int>(v); });
   count(config.max_voxels(), 25'000'000, 1000, 2'000'000'000, "max_voxels",
         [&](int64_t v) { limits.max_voxels = v; });
+  SchedulingOptions& scheduling = setup.server.scheduling;
+  // 0 (unset) keeps the scheduler's own default, which depends on the machine.
+  count(config.cpu_workers(), 0, 0, 1024, "cpu_workers",
+        [&](int64_t v) { scheduling.cpu_workers = static_cast<int>(v); });
+  count(config.gpu_workers(), 2, 1, 64, "gpu_workers",
+        [&](int64_t v) { scheduling.gpu_workers = static_cast<int>(v); });
+  count(config.host_memory_budget_mb(), 0, 0, int64_t{1} << 30, "host_memory_budget_mb",
+        [&](int64_t v) { scheduling.host_memory_budget_bytes = v << 20; });
+  count(config.gpu_memory_budget_mb(), 0, 0, int64_t{1} << 30, "gpu_memory_budget_mb",
+        [&](int64_t v) { scheduling.gpu_memory_budget_bytes = v << 20; });
+  count(config.max_running_sessions(), 8, 1, 4096, "max_running_sessions",
+        [&](int64_t v) { scheduling.max_running_sessions = static_cast<int>(v); });
+  count(config.max_priority(), 9, 1, 100, "max_priority",
+        [&](int64_t v) { limits.max_priority = static_cast<int>(v); });
   if (!status.ok()) return status;
   absl::StatusOr<ComputeDevice> device =
       ParseComputeDevice(config.device().empty() ? "cpu" : config.device());
