@@ -14,6 +14,7 @@ int RunFusionBench(const std::vector<std::string>& args);
 int RunNerfBench(const std::vector<std::string>& args);
 int RunGraspBench(const std::vector<std::string>& args);
 int RunPipelineBench(const std::vector<std::string>& args);
+int RunLoadBench(const std::vector<std::string>& args);
 // Only in builds with the MuJoCo lift check (P2A_WITH_PHYSICS).
 int RunGraspSuccessBench(const std::vector<std::string>& args);
 

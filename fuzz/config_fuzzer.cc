@@ -83,6 +83,15 @@ void CheckServerConfig(std::string_view json) {
   P2A_FUZZ_CHECK(InRange(server.max_message_bytes, 1 << 16, 1 << 30), "max_message_bytes");
   P2A_FUZZ_CHECK(InRange(limits.max_prompt_chars, 1, 100000), "max_prompt_chars");
   P2A_FUZZ_CHECK(InRange(limits.max_voxels, 1000, 2'000'000'000), "max_voxels");
+  P2A_FUZZ_CHECK(InRange(limits.max_priority, 1, 100), "max_priority");
+  const p2a::server::SchedulingOptions& scheduling = server.scheduling;
+  P2A_FUZZ_CHECK(InRange(scheduling.cpu_workers, 0, 1024), "cpu_workers");
+  P2A_FUZZ_CHECK(InRange(scheduling.gpu_workers, 1, 64), "gpu_workers");
+  P2A_FUZZ_CHECK(InRange(scheduling.max_running_sessions, 1, 4096), "max_running_sessions");
+  P2A_FUZZ_CHECK(InRange(scheduling.host_memory_budget_bytes, 0, int64_t{1} << 50),
+                 "host_memory_budget_bytes");
+  P2A_FUZZ_CHECK(InRange(scheduling.gpu_memory_budget_bytes, 0, int64_t{1} << 50),
+                 "gpu_memory_budget_bytes");
 }
 
 void CheckProxyConfig(std::string_view json) {
