@@ -115,6 +115,7 @@ SessionPipeline::~SessionPipeline() {
   // The queues finish their tasks, which return early once abandoned; intake's may still post to
   // main. A pending AddPrompt is answered here, since its answers will not come.
   intake_.reset();
+  main_->Close();  // main_ stays set: the tasks that still run may post (and are refused)
   main_.reset();
   own_scheduler_.reset();
   if (pending_add_) pending_add_->done(absl::CancelledError("the session was dropped"));
@@ -145,13 +146,13 @@ void SessionPipeline::EmitError(const absl::Status& status, int frame_index, boo
 
 bool SessionPipeline::Post(std::function<void()> task) {
   if (main_->Post(std::move(task))) return true;
-  spdlog::error("session {}: main queue full, a task was dropped", id_);
+  if (!abandoned()) spdlog::error("session {}: main queue full, a task was dropped", id_);
   return false;
 }
 
 bool SessionPipeline::PostHost(std::function<void()> task) {
   if (main_->PostHost(std::move(task))) return true;
-  spdlog::error("session {}: main queue full, a task was dropped", id_);
+  if (!abandoned()) spdlog::error("session {}: main queue full, a task was dropped", id_);
   return false;
 }
 

@@ -339,15 +339,17 @@ std::vector<Scheduler::DeviceLoad> Scheduler::Load() const {
   return load;
 }
 
-SessionSlot::~SessionSlot() {
+SessionSlot::~SessionSlot() { Close(); }
+
+void SessionSlot::Close() {
   Scheduler::Impl& s = *scheduler_->impl_;
   absl::MutexLock lock(&s.mu);
   s.ReleaseLocked(*strand_);
   strand_->closed = true;
   if (current_strand == strand_.get()) {
-    // Dropped by its own task: it cannot wait for itself, and what is queued would run on a
-    // session that is gone.
-    spdlog::error("scheduler: a session's slot was dropped by its own task");
+    // Closed by its own task: it cannot wait for itself, and what is queued would run on a
+    // session that is going.
+    spdlog::error("scheduler: a session's slot was closed by its own task");
     for (const Task& t : strand_->tasks) --s.devices[t.device].queued;
     strand_->tasks.clear();
     return;

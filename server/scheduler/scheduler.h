@@ -61,7 +61,7 @@ struct Strand;
 // A session's place on its device, from admission until it is destroyed.
 class SessionSlot {
  public:
-  ~SessionSlot();  // Release(), then waits for the tasks posted to have run
+  ~SessionSlot();  // Close()
   SessionSlot(const SessionSlot&) = delete;
   SessionSlot& operator=(const SessionSlot&) = delete;
 
@@ -75,6 +75,9 @@ class SessionSlot {
   // The session has ended: its memory and its place are free for new sessions. Tasks posted
   // later still run (a done session's AddPrompt), at the session's priority. Idempotent.
   void Release();
+  // Release(), refuse further tasks (Post is false), and wait until the tasks posted have run.
+  // The slot stays usable meanwhile, for the tasks that still run. Idempotent.
+  void Close();
 
  private:
   friend class Scheduler;

@@ -258,6 +258,24 @@ TEST(SchedulerTest, ADroppedSlotRunsWhatWasQueuedFirst) {
   EXPECT_EQ(ran.load(), 5);
 }
 
+TEST(SchedulerTest, AClosingSlotWaitsForItsRunningTaskAndRefusesWhatItPosts) {
+  std::unique_ptr<Scheduler> scheduler = Scheduler::Create({Cpu()}).value();
+  std::unique_ptr<SessionSlot> slot = scheduler->Admit({}).value();
+  absl::Notification started;
+  std::atomic<bool> done{false}, posted{true};
+  ASSERT_TRUE(slot->Post([&] {
+    started.Notify();
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    posted = slot->PostHost([] {});  // the slot is closing meanwhile
+    done = true;
+  }));
+  started.WaitForNotification();
+  slot->Close();
+  EXPECT_TRUE(done.load());
+  EXPECT_FALSE(posted.load());
+  EXPECT_EQ(scheduler->Load()[0].sessions, 0);
+}
+
 TEST(SchedulerTest, RefusesTasksPastTheSessionsQueue) {
   std::unique_ptr<Scheduler> scheduler = Scheduler::Create({Cpu()}, 2).value();
   absl::Notification open;
