@@ -63,6 +63,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     const std::string_view authority = std::string_view(*host).substr(https ? 8 : 7);
     P2A_FUZZ_CHECK(!authority.empty() && authority.front() != ':', *host);
     P2A_FUZZ_CHECK(authority.find(':') != std::string_view::npos, *host);
+    P2A_FUZZ_CHECK(authority.back() != ':', *host);  // a port, never an empty one
   }
   return 0;
 }

@@ -11,6 +11,7 @@
 
 #include "absl/strings/escaping.h"
 #include "absl/strings/match.h"
+#include "absl/strings/numbers.h"
 #include "absl/strings/str_format.h"
 #include "absl/strings/str_replace.h"
 #include "common/io/image_codec.h"
@@ -178,7 +179,20 @@ absl::StatusOr<std::string> HostOfUrl(std::string_view base_url) {
   if (authority.empty() || authority.front() == ':') {
     return absl::InvalidArgumentError(absl::StrFormat("base_url: \"%s\" has no host", base_url));
   }
-  const bool has_port = authority.find(':') != std::string::npos;
+  // The port follows the last ':' outside an IPv6 literal's brackets.
+  const size_t colon = authority.rfind(':');
+  const bool has_port = colon != std::string::npos &&
+                        (authority.find(']') == std::string::npos || colon > authority.rfind(']'));
+  if (has_port) {
+    const std::string port = authority.substr(colon + 1);
+    int number = 0;
+    if (port.empty() || port.find_first_not_of("0123456789") != std::string::npos ||
+        !absl::SimpleAtoi(port, &number) || number < 1 || number > 65535) {
+      return absl::InvalidArgumentError(
+          absl::StrFormat("base_url: \"%s\" has port \"%s\"; give a number in [1, 65535] or no ':'",
+                          base_url, port));
+    }
+  }
   return absl::StrFormat("%s://%s%s", scheme, Lower(authority),
                          has_port ? "" : (scheme == "https" ? ":443" : ":80"));
 }

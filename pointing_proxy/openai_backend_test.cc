@@ -281,6 +281,16 @@ TEST(OpenAiConfig, HostsFormatsTemplatesAndBadModels) {
   EXPECT_EQ(HostOfUrl("https://api.example.com").value(), "https://api.example.com:443");
   EXPECT_EQ(HostOfUrl("ftp://x").status().code(), absl::StatusCode::kInvalidArgument);
   EXPECT_EQ(HostOfUrl("http://").status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_EQ(HostOfUrl("http://[::1]:8000/v1").value(), "http://[::1]:8000");
+  EXPECT_EQ(HostOfUrl("http://[::1]/v1").value(), "http://[::1]:80");
+  // An empty, non-numeric or out-of-range port is an error that names the URL and the port.
+  for (const char* bad : {"http://gpu1:/v1", "http://gpu1:", "http://gpu1:80a", "http://gpu1:0",
+                          "http://gpu1:70000", "http://gpu1:+80"}) {
+    const absl::Status status = HostOfUrl(bad).status();
+    EXPECT_EQ(status.code(), absl::StatusCode::kInvalidArgument) << bad;
+    EXPECT_TRUE(absl::StrContains(status.message(), bad)) << status;
+    EXPECT_TRUE(absl::StrContains(status.message(), "port")) << status;
+  }
   EXPECT_EQ(GuessPointFormat("allenai/Molmo-7B-D-0924"), PointFormat::kMolmo);
   EXPECT_EQ(GuessPointFormat("allenai/Molmo2-8B"), PointFormat::kMolmo2);
   EXPECT_EQ(GuessPointFormat("wentao-yuan/robopoint-v1-vicuna-v1.5-13b"), PointFormat::kRoboPoint);

@@ -140,6 +140,11 @@ absl::StatusOr<ProxySetup> MakeProxySetup(const v1::PointingProxyConfig& config)
   absl::StatusOr<absl::Duration> max_backoff = Seconds(config.max_backoff_s(), 5, "max_backoff_s");
   if (!max_backoff.ok()) return max_backoff.status();
   setup.core.max_backoff = *max_backoff;
+  if (setup.core.backoff > setup.core.max_backoff) {
+    return absl::InvalidArgumentError(absl::StrFormat(
+        "backoff_s: %g s is longer than max_backoff_s (%g s), the longest wait between attempts",
+        absl::ToDoubleSeconds(setup.core.backoff), absl::ToDoubleSeconds(setup.core.max_backoff)));
+  }
   setup.core.retries = config.has_retries() ? config.retries() : 2;
   if (setup.core.retries < 0 || setup.core.retries > 10) {
     return absl::InvalidArgumentError(

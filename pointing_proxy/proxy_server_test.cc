@@ -273,6 +273,18 @@ TEST(ProxyConfig, DefaultsAndErrorsThatNameTheField) {
   config = v1::PointingProxyConfig();
   config.set_max_backoff_s(1e-12);
   EXPECT_TRUE(absl::StartsWith(MakeProxySetup(config).status().message(), "max_backoff_s"));
+  // The first wait may not exceed the longest: 0.2 s default against 0.1 s, and both set.
+  config = v1::PointingProxyConfig();
+  config.set_max_backoff_s(0.1);
+  absl::Status backoff = MakeProxySetup(config).status();
+  EXPECT_TRUE(absl::StartsWith(backoff.message(), "backoff_s: 0.2 s")) << backoff;
+  EXPECT_TRUE(absl::StrContains(backoff.message(), "max_backoff_s (0.1 s)")) << backoff;
+  config.set_backoff_s(3);
+  config.set_max_backoff_s(2);
+  backoff = MakeProxySetup(config).status();
+  EXPECT_TRUE(absl::StartsWith(backoff.message(), "backoff_s: 3 s")) << backoff;
+  config.set_max_backoff_s(3);
+  EXPECT_TRUE(MakeProxySetup(config).ok());  // equal is fine
   config = v1::PointingProxyConfig();
   config.set_retries(11);
   EXPECT_TRUE(absl::StartsWith(MakeProxySetup(config).status().message(), "retries"));
