@@ -1,6 +1,7 @@
 # The client: the C++ client library of the grounding and agent APIs and the `p2a` command line.
 add_library(p2a_client
-  lib/command_line.cc lib/grounding_client.cc lib/ground_capture.cc lib/agent_client.cc)
+  lib/command_line.cc lib/grounding_client.cc lib/ground_capture.cc lib/agent_client.cc
+  lib/server_target.cc)
 target_link_libraries(p2a_client PUBLIC p2a_grpc p2a_common p2a_net PRIVATE p2a_api_convert)
 
 add_library(p2a_cli_commands

@@ -72,6 +72,10 @@ void CheckServerConfig(std::string_view json) {
                  absl::FormatDuration(limits.pointing_timeout));
   P2A_FUZZ_CHECK(PositiveAtMost(server.store.session_ttl, absl::Hours(7 * 24)),
                  absl::FormatDuration(server.store.session_ttl));
+  P2A_FUZZ_CHECK(PositiveAtMost(server.drain_timeout, absl::Hours(7 * 24)),
+                 absl::FormatDuration(server.drain_timeout));
+  P2A_FUZZ_CHECK(server.advertise_address.empty() || server.advertise_address.back() != ':',
+                 server.advertise_address);
   P2A_FUZZ_CHECK(InRange(setup->max_pointing_in_flight, 1, 4096), "max_pointing_in_flight");
   P2A_FUZZ_CHECK(InRange(server.store.max_sessions, 1, 4096), "max_sessions");
   P2A_FUZZ_CHECK(InRange(server.store.max_sessions_per_robot, 1, 4096), "max_sessions_per_robot");
@@ -101,6 +105,7 @@ void CheckProxyConfig(std::string_view json) {
   for (const absl::Duration d : {core.timeout, core.backoff, core.max_backoff}) {
     P2A_FUZZ_CHECK(PositiveAtMost(d, absl::Hours(24)), absl::FormatDuration(d));
   }
+  P2A_FUZZ_CHECK(core.backoff <= core.max_backoff, absl::FormatDuration(core.backoff));
   P2A_FUZZ_CHECK(InRange(core.retries, 0, 10), "retries");
   P2A_FUZZ_CHECK(InRange(core.max_concurrency_per_host, 1, 1024), "max_concurrency_per_host");
   P2A_FUZZ_CHECK(

@@ -153,7 +153,10 @@ int Run(const std::vector<std::string>& args) {
       "Scans the scene with the wrist camera, streams every view to the grounding server as it\n"
       "is captured, prints the ranked grasps and per-stage timings, and executes the best grasp\n"
       "(pre-grasp, approach, close, lift 10 cm). Simulated camera and arm by default.");
-  parser.AddOption("server", "grounding server address", "127.0.0.1:50051");
+  parser.AddOption("server",
+                   "grounding server HOST:PORT, a list HOST:PORT,HOST:PORT or dns:///NAME:PORT "
+                   "(sessions spread over them)",
+                   "127.0.0.1:50051");
   parser.AddOption("prompt", "what to grasp, e.g. \"the handle of the red mug\"", std::nullopt);
   parser.AddOption("also", "a second prompt channel (a place or avoid region)", std::nullopt);
   parser.AddOption("scenario", "simulated scene (p2a-sim list shows them)", "office_supplies");

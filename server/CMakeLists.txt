@@ -8,13 +8,18 @@ if(P2A_FUZZ)
   return()
 endif()
 
+# The session store on disk (--session-dir): protobuf files, written atomically.
+add_library(p2a_session_dir session/session_dir.cc)
+target_link_libraries(p2a_session_dir PUBLIC p2a_proto PRIVATE p2a_common)
+
 # Per-session pipeline: checks, pointing client interface, fusion, answers. Protobuf messages,
 # no gRPC, so that tests drive it in-process.
 add_library(p2a_pipeline
   pipeline/frame_check.cc pipeline/pointing_client.cc pipeline/session_pipeline.cc
   pipeline/session_settings.cc)
 target_link_libraries(p2a_pipeline
-  PUBLIC p2a_field_rgbd p2a_field_rgb p2a_field p2a_proto p2a_common absl::synchronization absl::time
+  PUBLIC p2a_field_rgbd p2a_field_rgb p2a_field p2a_proto p2a_common p2a_session_dir
+    absl::synchronization absl::time
   PRIVATE p2a_api_convert opencv_imgproc)
 
 # The pointing client that talks to p2a-proxy.
@@ -49,6 +54,12 @@ p2a_test(grounding_server_test
   SOURCES service/grounding_server_test.cc
   LIBS p2a_server_testing p2a_server_config p2a_field_rgbd p2a_api_convert p2a_sim opencv_imgcodecs)
 
+# Faults: proxy restarts, drains, disconnects, the session store over a restart, two servers
+# behind one balanced client channel.
+p2a_test(faults_test
+  SOURCES service/faults_test.cc
+  LIBS p2a_server_testing p2a_server_config p2a_client p2a_common p2a_sim)
+
 # Tokens, TLS and session ownership on the server and the proxy.
 p2a_test(access_control_test
   SOURCES service/access_control_test.cc
@@ -63,3 +74,6 @@ p2a_test(session_pipeline_test
   SOURCES pipeline/session_pipeline_test.cc
   LIBS p2a_pipeline p2a_server_testing p2a_sim)
 p2a_test(session_store_test SOURCES session/session_store_test.cc LIBS p2a_session_store)
+p2a_test(session_dir_test
+  SOURCES session/session_dir_test.cc
+  LIBS p2a_session_dir p2a_session_store p2a_server_testing p2a_common p2a_sim)

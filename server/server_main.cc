@@ -52,6 +52,17 @@ void AddFlags(ArgParser* p) {
                std::nullopt);
   p->AddOption("metrics-listen", "HOST:PORT of a Prometheus metrics endpoint (GET /metrics)",
                std::nullopt);
+  p->AddOption("session-dir",
+               "folder where each session's frames, config and answers are kept as they are "
+               "accepted; a restart lists and exports them (default: none, memory only)",
+               std::nullopt);
+  p->AddOption("advertise-address",
+               "HOST:PORT clients reach this server at, for the follow-up calls of its sessions "
+               "(default: the listen address, this host's name for a wildcard host)",
+               std::nullopt);
+  p->AddOption("drain-timeout",
+               "seconds a shutdown waits for running sessions to finish (default 30)",
+               std::nullopt);
 }
 
 // The config file (if any) with the flags given applied over it.
@@ -95,6 +106,9 @@ absl::StatusOr<v1::GroundingServerConfig> ConfigFromFlags(const ArgParser& p) {
   text("metrics-listen", [&](const std::string& v) { config.set_metrics_listen(v); });
   integer("min-answered-views", [&](int v) { config.set_min_answered_views(v); });
   integer("rgb-rays", [&](int v) { config.set_rgb_rays_per_batch(v); });
+  text("session-dir", [&](const std::string& v) { config.set_session_dir(v); });
+  text("advertise-address", [&](const std::string& v) { config.set_advertise_address(v); });
+  real("drain-timeout", [&](double v) { config.set_drain_timeout_s(v); });
   text("tls-cert", [&](const std::string& v) { config.set_tls_cert_file(v); });
   text("tls-key", [&](const std::string& v) { config.set_tls_key_file(v); });
   integer("max-sessions-per-robot", [&](int v) { config.set_max_sessions_per_robot(v); });
@@ -127,8 +141,8 @@ int Main(int argc, char** argv) {
       setup->server, LimitConcurrency(*std::move(pointing), setup->max_pointing_in_flight),
       MakeGeneratorGraspPlanner());
   if (!server.ok()) return FailWith(server.status());
-  spdlog::info("p2a-server serving point2act.v1.Grounding on port {} (pointing proxy {})",
-               (*server)->port(), setup->pointing_proxy);
+  spdlog::info("p2a-server serving point2act.v1.Grounding on port {} as {} (pointing proxy {})",
+               (*server)->port(), (*server)->advertised_address(), setup->pointing_proxy);
   if ((*server)->metrics_port() != 0) {
     spdlog::info("p2a-server metrics on http://{}/metrics (port {})", setup->server.metrics_listen,
                  (*server)->metrics_port());

@@ -39,7 +39,10 @@ constexpr char kSummary[] =
     "the simulated scene (for the oracle MLLM) are read unless given.";
 
 void AddOptions(ArgParser* parser) {
-  parser->AddOption("server", "grounding server HOST:PORT (with --dataset)", std::nullopt);
+  parser->AddOption("server",
+                    "grounding server HOST:PORT, a list HOST:PORT,HOST:PORT or dns:///NAME:PORT, "
+                    "sessions spread over them (with --dataset)",
+                    std::nullopt);
   parser->AddOption("agent", "robot agent HOST:PORT (p2a-agent --serve) instead of --server",
                     std::nullopt);
   parser->AddOption("dataset", "the capture folder to ground (with --server)", std::nullopt);
@@ -292,6 +295,11 @@ int GroundDatasetCommand(const ArgParser& parser, const std::string& server) {
                      absl::StrFormat("server %s: %s", server, grounded.status().message())));
   }
   std::printf("%s", FormatResult(grounded->result, common->top).c_str());
+  if (!grounded->server_address.empty()) {
+    // Behind a list of servers, the calls that name this session must go to this one.
+    std::printf("session %s is kept on server %s\n", grounded->result.session_id().c_str(),
+                grounded->server_address.c_str());
+  }
   if (!grounded->frame_errors.empty()) {
     std::printf("%zu warning(s) from the server: frames refused or MLLM calls failed (above)\n",
                 grounded->frame_errors.size());

@@ -76,6 +76,7 @@ absl::StatusOr<GroundedCapture> Stream(std::shared_ptr<grpc::Channel> channel,
   absl::StatusOr<v1::GroundingResult> result = (*session)->Finish();
   if (!result.ok()) return result.status();
   out.result = *std::move(result);
+  out.server_address = (*session)->server_address();
   if (!ply.empty()) {
     absl::StatusOr<PointCloud> cloud = DecodePly(ply, "PointCloudReady.ply");
     if (!cloud.ok()) return cloud.status();

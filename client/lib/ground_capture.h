@@ -8,6 +8,7 @@
 #include <functional>
 #include <memory>
 #include <optional>
+#include <string>
 #include <vector>
 
 #include "absl/status/statusor.h"
@@ -33,6 +34,8 @@ struct CaptureOptions {
 // What a session produced: the result and what its events carried.
 struct GroundedCapture {
   point2act::v1::GroundingResult result;
+  // The server that ran the session, for the calls that name it (ConnectToSessionServer).
+  std::string server_address;
   int frames_sent = 0;
   // Every MLLM answer (FramePoints), in the order they arrived.
   std::vector<point2act::v1::FramePoints> points;

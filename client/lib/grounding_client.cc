@@ -7,6 +7,7 @@
 #include <thread>
 
 #include "absl/strings/str_format.h"
+#include "client/lib/server_target.h"
 #include "common/io/image_codec.h"
 #include "common/net/access.h"
 #include "point2act/v1/grounding.grpc.pb.h"
@@ -29,16 +30,21 @@ absl::Status FromGrpc(const grpc::Status& s) {
 }
 }  // namespace
 
-std::shared_ptr<grpc::Channel> ConnectToServer(const std::string& address) {
-  return *ConnectToServer(address, net::ClientAccess());  // plaintext reads no files
-}
-
-absl::StatusOr<std::shared_ptr<grpc::Channel>> ConnectToServer(const std::string& address,
+absl::StatusOr<std::shared_ptr<grpc::Channel>> ConnectToServer(const std::string& servers,
                                                                const net::ClientAccess& access) {
+  absl::StatusOr<std::string> target = ServerTarget(servers);
+  if (!target.ok()) return target.status();
   grpc::ChannelArguments args;
   args.SetMaxReceiveMessageSize(kMaxReceiveBytes);
   args.SetMaxSendMessageSize(kMaxSendBytes);
-  return net::MakeChannel(address, access, args);
+  args.SetServiceConfigJSON(BalancedServiceConfig());
+  return net::MakeChannel(*target, access, args);
+}
+
+absl::StatusOr<std::shared_ptr<grpc::Channel>> ConnectToSessionServer(
+    const std::string& server_address, const std::string& servers,
+    const net::ClientAccess& access) {
+  return ConnectToServer(server_address.empty() ? servers : server_address, access);
 }
 
 struct GroundingSession::State {
@@ -49,6 +55,7 @@ struct GroundingSession::State {
   std::thread reader;
   std::mutex mutex;
   std::string session_id;
+  std::string server_address;
   bool have_result = false;
   v1::GroundingResult result;
   bool finished = false;
@@ -59,7 +66,10 @@ struct GroundingSession::State {
     while (stream->Read(&event)) {
       {
         std::lock_guard<std::mutex> lock(mutex);
-        if (event.has_started()) session_id = event.started().session_id();
+        if (event.has_started()) {
+          session_id = event.started().session_id();
+          server_address = event.started().server_address();
+        }
         if (event.has_result()) {
           result = event.result();
           have_result = true;
@@ -135,6 +145,11 @@ absl::StatusOr<v1::GroundingResult> GroundingSession::Finish() {
 }
 
 const std::string& GroundingSession::session_id() const { return state_->session_id; }
+
+std::string GroundingSession::server_address() const {
+  std::lock_guard<std::mutex> lock(state_->mutex);
+  return state_->server_address;
+}
 
 absl::StatusOr<v1::Frame> MakeFrame(int index, const cv::Mat& color_bgr, const cv::Mat& depth_m,
                                     const CameraPose& pose, double capture_time_s, bool jpeg) {

@@ -23,12 +23,18 @@ namespace p2a::client {
 // Called on the stream's reader thread, one event at a time, in order.
 using EventCallback = std::function<void(const point2act::v1::GroundEvent&)>;
 
-// An insecure channel to host:port (a grounding server or an agent) with message limits for
-// 1280x720 colour plus depth out and a streamed point cloud in.
-std::shared_ptr<grpc::Channel> ConnectToServer(const std::string& address);
-// The same with TLS and a token as `access` says. NOT_FOUND for unreadable TLS roots.
-absl::StatusOr<std::shared_ptr<grpc::Channel>> ConnectToServer(const std::string& address,
+// A channel to `servers` (a grounding server or an agent; ServerTarget: host:port, a list
+// "h1:p1,h2:p2", or a URI such as dns:///name:port), with TLS and a token as `access` says,
+// message limits for 1280x720 colour plus depth out and a streamed point cloud in, and round_robin
+// over the servers with health checking (BalancedServiceConfig). INVALID_ARGUMENT for a bad
+// server list, NOT_FOUND for unreadable TLS roots.
+absl::StatusOr<std::shared_ptr<grpc::Channel>> ConnectToServer(const std::string& servers,
                                                                const net::ClientAccess& access);
+// The channel for the calls that name a session (GetResult, AddPrompt, ExportSession,
+// CancelSession): to `server_address`, the server that holds it (SessionStarted's), or to
+// `servers` where that is empty (a server that names no address: one server only).
+absl::StatusOr<std::shared_ptr<grpc::Channel>> ConnectToSessionServer(
+    const std::string& server_address, const std::string& servers, const net::ClientAccess& access);
 
 class GroundingSession {
  public:
@@ -45,6 +51,9 @@ class GroundingSession {
   // Ends the capture and waits for the result (or the server's error).
   absl::StatusOr<point2act::v1::GroundingResult> Finish();
   const std::string& session_id() const;
+  // Where the calls that name this session go (SessionStarted.server_address); empty before
+  // the server's SessionStarted or when it names none.
+  std::string server_address() const;
 
  private:
   struct State;

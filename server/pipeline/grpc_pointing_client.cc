@@ -13,6 +13,24 @@ namespace {
 
 namespace v1 = point2act::v1;
 
+// A proxy that restarts (or is not up yet) is waited for within each question's deadline, and a
+// question that it drops as it goes down (UNAVAILABLE) is asked again, twice at most; the
+// reconnection attempts stay a second or two apart, so that a proxy back on its port is found
+// soon.
+constexpr char kServiceConfig[] = R"({
+  "methodConfig": [{
+    "name": [{"service": "point2act.v1.Pointing"}],
+    "waitForReady": true,
+    "retryPolicy": {
+      "maxAttempts": 3,
+      "initialBackoff": "0.2s",
+      "maxBackoff": "1s",
+      "backoffMultiplier": 2,
+      "retryableStatusCodes": ["UNAVAILABLE"]
+    }
+  }]
+})";
+
 class GrpcPointingClient final : public PointingClient {
  public:
   explicit GrpcPointingClient(std::shared_ptr<grpc::Channel> channel)
@@ -34,6 +52,7 @@ class GrpcPointingClient final : public PointingClient {
     *call->request.mutable_x_wc() = RigidTransformToProto(question.pose.X_WC());
     *call->request.mutable_intrinsics() = CameraToProto(question.camera);
     call->request.set_simulated_scene(question.simulated_scene);
+    call->context.set_wait_for_ready(true);
     if (question.deadline != absl::InfiniteFuture()) {
       call->context.set_deadline(absl::ToChronoTime(question.deadline));
     }
@@ -67,7 +86,11 @@ class GrpcPointingClient final : public PointingClient {
 
 absl::StatusOr<std::unique_ptr<PointingClient>> MakeGrpcPointingClient(
     const std::string& target, const net::ClientAccess& access) {
-  absl::StatusOr<std::shared_ptr<grpc::Channel>> channel = net::MakeChannel(target, access);
+  grpc::ChannelArguments args;
+  args.SetServiceConfigJSON(kServiceConfig);
+  args.SetInt(GRPC_ARG_INITIAL_RECONNECT_BACKOFF_MS, 100);
+  args.SetInt(GRPC_ARG_MAX_RECONNECT_BACKOFF_MS, 2000);
+  absl::StatusOr<std::shared_ptr<grpc::Channel>> channel = net::MakeChannel(target, access, args);
   if (!channel.ok()) return channel.status();
   return std::make_unique<GrpcPointingClient>(*std::move(channel));
 }

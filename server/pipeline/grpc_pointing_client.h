@@ -11,9 +11,10 @@
 
 namespace p2a::server {
 
-// A client of the proxy at `target` ("host:port") with TLS and a token as `access` says; the
-// channel connects lazily, so an absent proxy shows as UNAVAILABLE answers. Errors: unreadable
-// TLS roots.
+// A client of the proxy at `target` ("host:port") with TLS and a token as `access` says. The
+// channel connects lazily; a question waits for an absent or restarting proxy until its
+// deadline (then DEADLINE_EXCEEDED), and one the proxy dropped while going down is retried.
+// Errors: unreadable TLS roots.
 absl::StatusOr<std::unique_ptr<PointingClient>> MakeGrpcPointingClient(
     const std::string& target, const net::ClientAccess& access = {});
 

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <filesystem>
+#include <map>
 #include <random>
 #include <utility>
 
@@ -24,7 +25,7 @@ namespace fs = std::filesystem;
 
 bool IsFinal(v1::SessionState s) {
   return s == v1::SESSION_STATE_DONE || s == v1::SESSION_STATE_FAILED ||
-         s == v1::SESSION_STATE_CANCELLED;
+         s == v1::SESSION_STATE_CANCELLED || s == v1::SESSION_STATE_INTERRUPTED;
 }
 
 v1::Vec3 ToVec3(const Eigen::Vector3f& p) {
@@ -98,6 +99,64 @@ SessionPipeline::SessionPipeline(std::string id, SessionSettings settings,
       intake_(std::make_unique<WorkQueue>(1, limits.max_frames + 16)) {
   answers_.resize(settings_.prompts.size());
   masks_done_.assign(settings_.prompts.size(), 0);
+}
+
+absl::StatusOr<std::shared_ptr<SessionPipeline>> SessionPipeline::Restore(
+    const StoredSession& stored, const ServerLimits& limits, PointingClient* pointing,
+    GraspPlanner* grasps) {
+  absl::StatusOr<SessionSettings> settings = SettingsFromConfig(stored.config, limits);
+  if (!settings.ok()) {
+    return absl::Status(
+        settings.status().code(),
+        absl::StrFormat("session_dir: '%s': %s", stored.dir.string(), settings.status().message()));
+  }
+  std::shared_ptr<SessionPipeline> session =
+      Create(stored.summary.session_id(), *std::move(settings), limits, pointing, grasps);
+  session->restored_ = stored.dir;
+  session->owner_ = stored.summary.robot_id();
+  session->created_ =
+      absl::FromUnixNanos(static_cast<int64_t>(stored.summary.created_time_s() * 1e9));
+  absl::MutexLock lock(&session->mu_);
+  session->prompts_.assign(stored.summary.prompts().begin(), stored.summary.prompts().end());
+  session->frames_accepted_ = stored.summary.num_frames();
+  // Expiry counts from the restart, so that it leaves the whole ttl to export the session.
+  session->finished_ = absl::Now();
+  if (stored.result) {
+    session->state_ = v1::SESSION_STATE_DONE;
+    session->result_ = stored.result;
+  } else if (IsFinal(stored.summary.state())) {
+    session->state_ = stored.summary.state();
+    session->failure_ = absl::UnknownError(absl::StrFormat(
+        "it ended %s before the server restarted", v1::SessionState_Name(session->state_)));
+  } else {
+    session->state_ = v1::SESSION_STATE_INTERRUPTED;
+    session->failure_ = absl::AbortedError(
+        "the server stopped before the session finished; export it and ground it again");
+  }
+  return session;
+}
+
+absl::Status SessionPipeline::RecordTo(const fs::path& root, v1::SessionConfig config,
+                                       const std::string& robot) {
+  owner_ = robot;
+  config.set_session_id(id_);
+  absl::StatusOr<SessionRecorder> recorder = SessionRecorder::Create(root, Summary(), config);
+  if (!recorder.ok()) return recorder.status();
+  recorder_ = *std::move(recorder);
+  return absl::OkStatus();
+}
+
+void SessionPipeline::RecordState() {
+  if (!recorder_) return;
+  std::optional<v1::GroundingResult> result;
+  {
+    absl::MutexLock lock(&mu_);
+    result = result_;
+  }
+  // The result first: a summary that says DONE always finds it.
+  absl::Status status = result ? recorder_->WriteResult(*result) : absl::OkStatus();
+  status.Update(recorder_->WriteSummary(Summary()));
+  if (!status.ok()) spdlog::error("session {}: {}", id_, status.ToString());
 }
 
 SessionPipeline::~SessionPipeline() {
@@ -218,6 +277,14 @@ void SessionPipeline::Intake(const v1::Frame& proto) {
     absl::MutexLock lock(&mu_);
     decode_.Add(start, Now() - start);
   }
+  if (frame.ok() && recorder_) {
+    // On disk before anything else: a frame the client sees accepted is kept.
+    v1::Frame kept = proto;
+    *kept.mutable_intrinsics() = CameraToProto(frame->frame.camera);
+    if (absl::Status st = recorder_->WriteFrame(kept); !st.ok()) {
+      frame = absl::UnavailableError(absl::StrFormat("frame: not kept: %s", st.message()));
+    }
+  }
   if (!frame.ok()) return EmitError(frame.status(), proto.index(), false);
   last_index_ = frame->index;
   const int position = positions_++;
@@ -315,6 +382,11 @@ void SessionPipeline::OnAnswer(int prompt, int position, int frame_index,
     points.set_raw_text(answer->raw_text);
     points.set_mllm_latency_s(answer->latency_s);
     points.set_cached(answer->cached);
+    if (recorder_) {
+      if (absl::Status st = recorder_->WritePoints(points); !st.ok()) {
+        spdlog::error("session {}: {}", id_, st.ToString());
+      }
+    }
     points_.push_back(points);
     v1::GroundEvent event;
     *event.mutable_points() = std::move(points);
@@ -379,6 +451,7 @@ void SessionPipeline::Fail(const absl::Status& status) {
   }
   abandoned_->store(true);
   spdlog::warn("session {} failed: {}", id_, status.ToString());
+  RecordState();
   EmitError(status, -1, true);
 }
 
@@ -392,6 +465,7 @@ void SessionPipeline::Stop(const absl::Status& reason) {
     finished_ = absl::Now();
   }
   abandoned_->store(true);
+  RecordState();
   EmitError(reason, -1, true);
 }
 
@@ -549,6 +623,7 @@ void SessionPipeline::Finish() {
     finished_ = absl::Now();
     result_ = result;
   }
+  RecordState();
   v1::GroundEvent event;
   *event.mutable_result() = std::move(result);
   Emit(std::move(event));
@@ -575,6 +650,8 @@ v1::SessionSummary SessionPipeline::Summary() const {
   for (const std::string& p : prompts_) s.add_prompts(p);
   s.set_num_frames(frames_accepted_);
   s.set_created_time_s(absl::ToDoubleSeconds(created_ - absl::UnixEpoch()));
+  s.set_restored(restored_.has_value());
+  s.set_robot_id(owner_);
   return s;
 }
 
@@ -596,6 +673,12 @@ void SessionPipeline::AddPrompt(std::string prompt, absl::Time deadline, AddProm
       return done(absl::FailedPreconditionError(
           absl::StrFormat("session_id: session %s is %s; prompts are added to done sessions", id_,
                           v1::SessionState_Name(state_))));
+    }
+    if (restored_) {
+      return done(absl::FailedPreconditionError(absl::StrFormat(
+          "session_id: session %s was read back from the session directory and its field is "
+          "gone; export it and ground it again with the prompt",
+          id_)));
     }
     if (adding_prompt_) {
       return done(absl::FailedPreconditionError(
@@ -694,27 +777,84 @@ void SessionPipeline::MaybeFinishAddPrompt() {
     absl::MutexLock lock(&mu_);
     result_ = result;
   }
+  RecordState();
   finish(std::move(response));
 }
 
 void SessionPipeline::Export(const v1::ExportSessionRequest& request, ExportDone done) {
-  if (state() != v1::SESSION_STATE_DONE) {
+  if (state() != v1::SESSION_STATE_DONE && !restored_) {
     return done(absl::FailedPreconditionError(
         absl::StrFormat("session_id: session %s is %s; only done sessions export", id_,
                         v1::SessionState_Name(state()))));
+  }
+  // A restored session that never finished exports the frames it had accepted.
+  if (restored_) {
+    Post([this, request, done = std::move(done)] { done(BuildStoredExport(request)); });
+    return;
   }
   Post([this, request, done = std::move(done)] { done(BuildExport(request)); });
 }
 
 absl::StatusOr<std::vector<ExportedFile>> SessionPipeline::BuildExport(
     const v1::ExportSessionRequest& request) const {
+  std::vector<PosedFrame> frames;
+  for (const StoredFrame& f : frames_) frames.push_back(f.checked.frame);
+  std::vector<std::vector<const std::vector<Eigen::Vector2d>*>> points(answers_.size());
+  for (size_t p = 0; p < answers_.size(); ++p) {
+    // A prompt still being added has answers for some frames only.
+    for (size_t i = 0; i < frames_.size() && i < answers_[p].size(); ++i) {
+      const bool answered = answers_[p][i].has_value() && answers_[p][i]->ok();
+      points[p].push_back(answered ? &(**answers_[p][i]).points : nullptr);
+    }
+  }
+  return ExportFiles(frames, points, cloud_ ? &*cloud_ : nullptr, request);
+}
+
+absl::StatusOr<std::vector<ExportedFile>> SessionPipeline::BuildStoredExport(
+    const v1::ExportSessionRequest& request) const {
+  absl::StatusOr<StoredSession> stored = ReadStoredSession(*restored_);
+  if (!stored.ok()) return stored.status();
+  std::vector<PosedFrame> frames;
+  std::map<int, size_t> position;  // of a frame index
+  for (const v1::Frame& f : stored->frames) {
+    absl::StatusOr<CheckedFrame> checked = CheckFrame(f, settings_, limits_);
+    if (!checked.ok()) {
+      return absl::Status(checked.status().code(),
+                          absl::StrFormat("session_dir: frame %d of '%s': %s", f.index(),
+                                          restored_->string(), checked.status().message()));
+    }
+    position[f.index()] = frames.size();
+    frames.push_back(std::move(checked->frame));
+  }
+  // [prompt][position]: the stored answers, unset where none was stored.
+  std::vector<std::vector<std::optional<std::vector<Eigen::Vector2d>>>> answered;
+  for (const v1::FramePoints& fp : stored->points) {
+    const auto it = position.find(fp.frame_index());
+    if (it == position.end() || fp.prompt_index() < 0) continue;
+    const size_t p = static_cast<size_t>(fp.prompt_index());
+    if (answered.size() <= p) answered.resize(p + 1);
+    answered[p].resize(frames.size());
+    std::vector<Eigen::Vector2d>& points = answered[p][it->second].emplace();
+    for (const v1::ImagePoint& point : fp.points()) points.emplace_back(point.x(), point.y());
+  }
+  std::vector<std::vector<const std::vector<Eigen::Vector2d>*>> points(answered.size());
+  for (size_t p = 0; p < answered.size(); ++p) {
+    for (const std::optional<std::vector<Eigen::Vector2d>>& a : answered[p]) {
+      points[p].push_back(a ? &*a : nullptr);
+    }
+  }
+  return ExportFiles(frames, points, nullptr, request);
+}
+
+absl::StatusOr<std::vector<ExportedFile>> SessionPipeline::ExportFiles(
+    const std::vector<PosedFrame>& frames,
+    const std::vector<std::vector<const std::vector<Eigen::Vector2d>*>>& points,
+    const PointCloud* cloud, const v1::ExportSessionRequest& request) const {
   // transforms.json, images and depth come from the project's nerfstudio writer, through a
   // scratch folder.
   std::random_device random;
   const fs::path dir = fs::temp_directory_path() /
                        absl::StrFormat("p2a-export-%s-%08x", id_, static_cast<uint32_t>(random()));
-  std::vector<PosedFrame> frames;
-  for (const StoredFrame& f : frames_) frames.push_back(f.checked.frame);
   const absl::Status written = WriteNerfstudioDataset(frames, dir);
   std::vector<ExportedFile> files;
   absl::Status status = written;
@@ -738,25 +878,23 @@ absl::StatusOr<std::vector<ExportedFile>> SessionPipeline::BuildExport(
   std::sort(files.begin(), files.end(),
             [](const ExportedFile& a, const ExportedFile& b) { return a.path < b.path; });
   if (!request.skip_masks()) {
-    for (size_t p = 0; p < answers_.size(); ++p) {
-      // A prompt still being added has answers for some frames only.
-      for (size_t i = 0; i < frames_.size() && i < answers_[p].size(); ++i) {
-        if (!answers_[p][i].has_value() || !answers_[p][i]->ok()) continue;
-        const PointingAnswer& answer = **answers_[p][i];
-        const PinholeCamera& camera = frames_[i].checked.frame.camera;
+    for (size_t p = 0; p < points.size(); ++p) {
+      for (size_t i = 0; i < frames.size() && i < points[p].size(); ++i) {
+        if (points[p][i] == nullptr) continue;
+        const PinholeCamera& camera = frames[i].camera;
         std::vector<uint8_t> mask = QuantizeMask(
-            RelevancyMask(answer.points, camera.width(), camera.height(),
+            RelevancyMask(*points[p][i], camera.width(), camera.height(),
                           MaskSigmaPx(camera.width(), settings_.options.mask_sigma_px())));
         absl::StatusOr<std::string> png = EncodeColor(
             cv::Mat(camera.height(), camera.width(), CV_8UC1, mask.data()), ImageFormat::kPng);
         if (!png.ok()) return png.status();
-        files.push_back({absl::StrFormat("masks/%s_prompt%d.png", frames_[i].checked.frame.id, p),
-                         *std::move(png)});
+        files.push_back(
+            {absl::StrFormat("masks/%s_prompt%d.png", frames[i].id, p), *std::move(png)});
       }
     }
   }
-  if (!request.skip_point_cloud() && cloud_) {
-    absl::StatusOr<std::string> ply = EncodePly(*cloud_);
+  if (!request.skip_point_cloud() && cloud != nullptr) {
+    absl::StatusOr<std::string> ply = EncodePly(*cloud);
     if (!ply.ok()) return ply.status();
     files.push_back({"point_cloud.ply", *std::move(ply)});
   }

@@ -13,6 +13,7 @@
 #pragma once
 
 #include <atomic>
+#include <filesystem>
 #include <functional>
 #include <memory>
 #include <optional>
@@ -30,6 +31,7 @@
 #include "server/pipeline/grasp_planner.h"
 #include "server/pipeline/pointing_client.h"
 #include "server/pipeline/session_settings.h"
+#include "server/session/session_dir.h"
 
 namespace p2a::server {
 
@@ -49,9 +51,24 @@ class SessionPipeline : public std::enable_shared_from_this<SessionPipeline> {
   static std::shared_ptr<SessionPipeline> Create(std::string id, SessionSettings settings,
                                                  const ServerLimits& limits,
                                                  PointingClient* pointing, GraspPlanner* grasps);
+  // A session read back from the session directory after a restart (`stored` as
+  // ReadStoredSummary gives it): it lists, exports from its files and keeps its result; a session
+  // that had not finished is INTERRUPTED. AddPrompt is refused (its field is gone). Errors: a
+  // config the server's limits now refuse, naming the folder.
+  static absl::StatusOr<std::shared_ptr<SessionPipeline>> Restore(const StoredSession& stored,
+                                                                  const ServerLimits& limits,
+                                                                  PointingClient* pointing,
+                                                                  GraspPlanner* grasps);
   // Abandons what still runs (waiting questions are not sent, late answers dropped) and fails a
   // pending AddPrompt with CANCELLED.
   ~SessionPipeline();
+
+  // Writes the session under root/<id>/ as it goes (session_dir.h): `config` and the summary
+  // now, each frame before its FrameAccepted (a frame that cannot be written is refused), each
+  // MLLM answer, the summary at the end and the result. `robot` is the session's owner, kept
+  // for a restart. Before Start.
+  absl::Status RecordTo(const std::filesystem::path& root, point2act::v1::SessionConfig config,
+                        const std::string& robot);
 
   // The Ground stream. Events go to `sink` one at a time, in order, from the pipeline's threads;
   // Start sends SessionStarted. Pointing calls end by `deadline` (the stream's) at the latest.
@@ -79,7 +96,8 @@ class SessionPipeline : public std::enable_shared_from_this<SessionPipeline> {
   // no other AddPrompt runs; RESOURCE_EXHAUSTED past the field's prompts.
   void AddPrompt(std::string prompt, absl::Time deadline, AddPromptDone done);
   // transforms.json, images/, depth/, masks/ and point_cloud.ply of a done session (see
-  // grounding.proto's ExportSession), built on the main thread.
+  // grounding.proto's ExportSession), built on the main thread. A restored session, done or
+  // not, exports from its files (no point_cloud.ply: the field is gone).
   void Export(const point2act::v1::ExportSessionRequest& request, ExportDone done);
 
  private:
@@ -132,13 +150,27 @@ class SessionPipeline : public std::enable_shared_from_this<SessionPipeline> {
   void MaybeFinishAddPrompt();
   absl::StatusOr<std::vector<ExportedFile>> BuildExport(
       const point2act::v1::ExportSessionRequest& request) const;
+  // The files of an export: the frames, the MLLM's points per [prompt][frame] (null: no
+  // answer) and the cloud (null: none).
+  absl::StatusOr<std::vector<ExportedFile>> ExportFiles(
+      const std::vector<PosedFrame>& frames,
+      const std::vector<std::vector<const std::vector<Eigen::Vector2d>*>>& points,
+      const PointCloud* cloud, const point2act::v1::ExportSessionRequest& request) const;
+  // A restored session's export, from its files.
+  absl::StatusOr<std::vector<ExportedFile>> BuildStoredExport(
+      const point2act::v1::ExportSessionRequest& request) const;
+  // The summary (and the result, once there is one) to the session's folder, if it has one.
+  void RecordState();
 
   const std::string id_;
   const SessionSettings settings_;
   const ServerLimits limits_;
   PointingClient* const pointing_;
   GraspPlanner* const grasps_;
-  const absl::Time created_ = absl::Now();
+  absl::Time created_ = absl::Now();
+  std::string owner_;                              // set before Start
+  std::optional<SessionRecorder> recorder_;        // set before Start
+  std::optional<std::filesystem::path> restored_;  // the folder a restored session came from
   std::shared_ptr<std::atomic<bool>> abandoned_ = std::make_shared<std::atomic<bool>>(false);
   std::atomic<int64_t> first_frame_ns_{0};  // absl::ToUnixNanos; 0 before the first frame
 

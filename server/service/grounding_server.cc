@@ -3,7 +3,9 @@
 #include <grpcpp/ext/proto_server_reflection_plugin.h>
 #include <grpcpp/grpcpp.h>
 #include <grpcpp/health_check_service_interface.h>
+#include <unistd.h>
 
+#include <atomic>
 #include <chrono>
 #include <deque>
 #include <thread>
@@ -46,6 +48,8 @@ struct Shared {
   std::unique_ptr<GraspPlanner> grasps;
   SessionStore store;
   ServerMetrics metrics;
+  std::string advertised_address = "";  // for SessionStarted.server_address
+  std::atomic<bool> draining{false};    // Shutdown has begun: no new sessions
 
   // The calling robot: empty without access control, UNAUTHENTICATED for a bad token.
   absl::StatusOr<std::string> Caller(const grpc::CallbackServerContext& context) const {
@@ -73,6 +77,11 @@ class GroundReactor final : public grpc::ServerBidiReactor<v1::GroundRequest, v1
       return;
     }
     robot_ = *std::move(caller);
+    if (shared_->draining) {
+      Finish(grpc::Status(grpc::StatusCode::UNAVAILABLE,
+                          "the server is shutting down; open the session on another server"));
+      return;
+    }
     StartRead(&request_);
   }
 
@@ -207,6 +216,13 @@ class GroundReactor final : public grpc::ServerBidiReactor<v1::GroundRequest, v1
         },
         robot_);
     if (!session.ok()) return FailCall(session.status());
+    if (!shared_->options.session_dir.empty()) {
+      absl::Status kept = (*session)->RecordTo(shared_->options.session_dir, config, robot_);
+      if (!kept.ok()) {
+        shared_->store.Remove((*session)->id());
+        return FailCall(kept);
+      }
+    }
     shared_->metrics.SessionStarted();
     {
       absl::MutexLock lock(&mu_);
@@ -217,7 +233,15 @@ class GroundReactor final : public grpc::ServerBidiReactor<v1::GroundRequest, v1
     } else {
       spdlog::info("session {} started by robot {}", session_->id(), robot_);
     }
-    session_->Start([this](const v1::GroundEvent& event) { Send(event); }, DeadlineOf(*context_));
+    session_->Start(
+        [this](v1::GroundEvent event) {
+          // Where the follow-up calls of this session must go (docs/DEPLOYMENT.md).
+          if (event.has_started()) {
+            event.mutable_started()->set_server_address(shared_->advertised_address);
+          }
+          Send(event);
+        },
+        DeadlineOf(*context_));
   }
 
   // Queues an event; the result and fatal errors are the last, after which the call finishes.
@@ -502,6 +526,28 @@ struct GroundingServer::Impl {
     return absl::OkStatus();
   }
 
+  // Shutdown's first part: no new sessions, health NOT_SERVING (clients that check health pick
+  // another server), then the running sessions get until the drain timeout.
+  void Drain() {
+    shared.draining = true;
+    server->GetHealthCheckService()->SetServingStatus(false);
+    auto running = [this] {
+      std::vector<std::shared_ptr<SessionPipeline>> out;
+      for (std::shared_ptr<SessionPipeline>& s : shared.store.List()) {
+        if (!s->finished()) out.push_back(std::move(s));
+      }
+      return out;
+    };
+    const absl::Time until = absl::Now() + shared.options.drain_timeout;
+    while (!running().empty() && absl::Now() < until) absl::SleepFor(absl::Milliseconds(20));
+    for (const std::shared_ptr<SessionPipeline>& s : running()) {
+      spdlog::warn("session {}: still running at the end of the drain; ended", s->id());
+      s->Stop(absl::UnavailableError(
+          "the server is shutting down and the session did not finish within its drain "
+          "timeout; ground it again on another server"));
+    }
+  }
+
   void StopMetrics() {
     if (!metrics_thread.joinable()) return;
     metrics_http.stop();
@@ -521,6 +567,13 @@ absl::StatusOr<std::unique_ptr<GroundingServer>> GroundingServer::Start(
     const GroundingServerOptions& options, std::unique_ptr<PointingClient> pointing,
     std::unique_ptr<GraspPlanner> grasps) {
   auto impl = std::make_unique<Impl>(options, std::move(pointing), std::move(grasps));
+  if (!options.session_dir.empty()) {
+    absl::StatusOr<int> restored =
+        RestoreSessions(options.session_dir, options.limits, impl->shared.pointing.get(),
+                        impl->shared.grasps.get(), &impl->shared.store);
+    if (!restored.ok()) return restored.status();
+    spdlog::info("{} sessions read back from {}", *restored, options.session_dir);
+  }
   grpc::EnableDefaultHealthCheckService(true);
   grpc::reflection::InitProtoReflectionServerBuilderPlugin();
   grpc::ServerBuilder builder;
@@ -535,6 +588,8 @@ absl::StatusOr<std::unique_ptr<GroundingServer>> GroundingServer::Start(
     return absl::UnavailableError(
         absl::StrFormat("listen: cannot serve on \"%s\"", options.listen));
   }
+  impl->shared.advertised_address =
+      AdvertisedAddress(options.advertise_address, options.listen, impl->port);
   if (!options.metrics_listen.empty()) {
     if (absl::Status st = impl->StartMetrics(options.metrics_listen); !st.ok()) return st;
   }
@@ -547,9 +602,23 @@ GroundingServer::~GroundingServer() = default;
 int GroundingServer::port() const { return impl_->port; }
 int GroundingServer::metrics_port() const { return impl_->metrics_port; }
 SessionStore& GroundingServer::sessions() { return impl_->shared.store; }
+const std::string& GroundingServer::advertised_address() const {
+  return impl_->shared.advertised_address;
+}
 void GroundingServer::Wait() { impl_->server->Wait(); }
 void GroundingServer::Shutdown() {
+  impl_->Drain();
   impl_->server->Shutdown(std::chrono::system_clock::now() + std::chrono::seconds(1));
+}
+
+std::string AdvertisedAddress(const std::string& advertise, const std::string& listen, int port) {
+  if (!advertise.empty()) return advertise;
+  std::string host = listen.substr(0, listen.rfind(':'));
+  if (host.empty() || host == "0.0.0.0" || host == "[::]" || host == "[::0]") {
+    char name[256] = {};
+    host = gethostname(name, sizeof(name) - 1) == 0 && name[0] != 0 ? name : "localhost";
+  }
+  return absl::StrFormat("%s:%d", host, port);
 }
 
 }  // namespace p2a::server

@@ -10,6 +10,7 @@
 #include <string>
 
 #include "absl/status/statusor.h"
+#include "absl/time/time.h"
 #include "common/net/access_options.h"
 #include "server/pipeline/grasp_planner.h"
 #include "server/pipeline/pointing_client.h"
@@ -31,7 +32,19 @@ struct GroundingServerOptions {
   int64_t max_message_bytes = 8 << 20;
   ServerLimits limits;
   SessionStoreOptions store;
+  // Where sessions are written as they go (session_dir.h); a server started on it lists and
+  // exports the sessions of the last run. Empty: in memory only.
+  std::string session_dir;
+  // "host:port" returned in SessionStarted.server_address for follow-up calls; empty: the
+  // listen address (AdvertisedAddress).
+  std::string advertise_address;
+  // How long Shutdown waits for running sessions before it ends them with UNAVAILABLE.
+  absl::Duration drain_timeout = absl::Seconds(30);
 };
+
+// `advertise` when set, else `listen`'s host (this machine's host name in place of a wildcard
+// host: "", 0.0.0.0, [::]) with `port`.
+std::string AdvertisedAddress(const std::string& advertise, const std::string& listen, int port);
 
 class GroundingServer {
  public:
@@ -45,8 +58,12 @@ class GroundingServer {
   int port() const;          // the port listened on (the one picked, for port 0)
   int metrics_port() const;  // 0 without a metrics endpoint
   SessionStore& sessions();
-  void Wait();      // blocks until Shutdown()
-  void Shutdown();  // stops taking calls; waits up to a second for running ones
+  const std::string& advertised_address() const;
+  void Wait();  // blocks until Shutdown()
+  // Drains: the health service turns NOT_SERVING and new Ground calls are refused with
+  // UNAVAILABLE at once; running sessions get up to drain_timeout to finish, then end with
+  // UNAVAILABLE; then the server stops (waiting up to a second for calls still open).
+  void Shutdown();
 
  private:
   struct Impl;

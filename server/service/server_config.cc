@@ -89,6 +89,8 @@ absl::StatusOr<ServerSetup> MakeServerSetup(const v1::GroundingServerConfig& con
         [&](int64_t v) { setup.server.store.max_sessions_per_robot = static_cast<int>(v); });
   seconds(config.session_ttl_s(), 600, "session_ttl_s",
           [&](absl::Duration d) { setup.server.store.session_ttl = d; });
+  seconds(config.drain_timeout_s(), 30, "drain_timeout_s",
+          [&](absl::Duration d) { setup.server.drain_timeout = d; });
   count(config.max_frames(), 64, 1, 1000, "max_frames",
         [&](int64_t v) { limits.max_frames = static_cast<int>(v); });
   count(config.min_answered_views(), 1, 1, 1000, "min_answered_views",
@@ -122,6 +124,14 @@ absl::StatusOr<ServerSetup> MakeServerSetup(const v1::GroundingServerConfig& con
   }
   setup.server.tls = {config.tls_cert_file(), config.tls_key_file()};
   setup.server.metrics_listen = config.metrics_listen();
+  setup.server.session_dir = config.session_dir();
+  setup.server.advertise_address = config.advertise_address();
+  if (!setup.server.advertise_address.empty() &&
+      (setup.server.advertise_address.find(':') == std::string::npos ||
+       setup.server.advertise_address.back() == ':')) {
+    return absl::InvalidArgumentError(absl::StrFormat("advertise_address: \"%s\" is not host:port",
+                                                      setup.server.advertise_address));
+  }
   setup.pointing_proxy_access.root_cert_file = config.pointing_proxy_root_cert_file();
   if (!config.pointing_proxy_token_file().empty()) {
     // A file, so that the token stays off the command line and out of the config.

@@ -4,6 +4,8 @@
 #include <random>
 
 #include "absl/strings/str_format.h"
+#include "common/util/logging.h"
+#include "server/session/session_dir.h"
 
 namespace p2a::server {
 
@@ -133,6 +135,43 @@ size_t SessionStore::size() {
   absl::MutexLock lock(&mu_);
   ExpireLocked(&dropped);
   return sessions_.size();
+}
+
+absl::StatusOr<int> RestoreSessions(const std::filesystem::path& root, const ServerLimits& limits,
+                                    PointingClient* pointing, GraspPlanner* grasps,
+                                    SessionStore* store) {
+  absl::StatusOr<std::vector<std::filesystem::path>> dirs = ListSessionDirs(root);
+  if (!dirs.ok()) return dirs.status();
+  std::vector<StoredSession> stored;
+  for (const std::filesystem::path& dir : *dirs) {
+    absl::StatusOr<StoredSession> s = ReadStoredSummary(dir);
+    if (s.ok()) {
+      stored.push_back(*std::move(s));
+    } else {
+      spdlog::warn("session directory: skipped {}", s.status().ToString());
+    }
+  }
+  std::stable_sort(stored.begin(), stored.end(),
+                   [](const StoredSession& a, const StoredSession& b) {
+                     return a.summary.created_time_s() < b.summary.created_time_s();
+                   });
+  int restored = 0;
+  for (const StoredSession& s : stored) {
+    absl::StatusOr<std::shared_ptr<SessionPipeline>> session =
+        SessionPipeline::Restore(s, limits, pointing, grasps);
+    if (session.ok()) {
+      std::shared_ptr<SessionPipeline> pipeline = *session;
+      session = store->Create(
+          s.summary.session_id(), [&pipeline](const std::string&) { return pipeline; },
+          s.summary.robot_id());
+    }
+    if (session.ok()) {
+      ++restored;
+    } else {
+      spdlog::warn("session directory: skipped {}", session.status().ToString());
+    }
+  }
+  return restored;
 }
 
 }  // namespace p2a::server

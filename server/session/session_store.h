@@ -3,6 +3,7 @@
 // and ExportSession). Expiry is checked on every access, so no thread of its own is needed.
 #pragma once
 
+#include <filesystem>
 #include <map>
 #include <memory>
 #include <string>
@@ -62,5 +63,13 @@ class SessionStore {
   int64_t created_ ABSL_GUARDED_BY(mu_) = 0;
   uint64_t id_state_ ABSL_GUARDED_BY(mu_) = 0;
 };
+
+// Reads the sessions kept under `root` (session_dir.h) into `store`, oldest first, as restored
+// pipelines (SessionPipeline::Restore) with their owners. A folder that cannot be read is
+// skipped with a warning naming the file; a store too small keeps the newest. Returns how many
+// were read; errors only for a root that is not a folder.
+absl::StatusOr<int> RestoreSessions(const std::filesystem::path& root, const ServerLimits& limits,
+                                    PointingClient* pointing, GraspPlanner* grasps,
+                                    SessionStore* store);
 
 }  // namespace p2a::server

@@ -14,28 +14,53 @@ namespace p2a::server::testing {
 
 namespace v1 = point2act::v1;
 
-absl::StatusOr<std::unique_ptr<LoopbackStack>> LoopbackStack::Start(LoopbackOptions options) {
-  auto stack = std::make_unique<LoopbackStack>();
+absl::Status LoopbackStack::StartProxyOn(int port) {
   absl::StatusOr<std::unique_ptr<proxy::OracleBackend>> oracle =
-      proxy::OracleBackend::Create(options.oracle);
+      proxy::OracleBackend::Create(options_.oracle);
   if (!oracle.ok()) return oracle.status();
   proxy::CoreOptions core;
   core.retries = 0;
-  core.max_concurrency_per_host = options.proxy_concurrency;
-  if (!options.proxy_cache) core.cache_entries = 0;
+  core.max_concurrency_per_host = options_.proxy_concurrency;
+  if (!options_.proxy_cache) core.cache_entries = 0;
   proxy::ServerOptions proxy_options;
-  proxy_options.listen = "127.0.0.1:0";
-  proxy_options.workers = std::max(8, options.proxy_concurrency);
-  proxy_options.tokens = options.proxy_tokens;
-  proxy_options.tls = options.proxy_tls;
+  proxy_options.listen = "127.0.0.1:" + std::to_string(port);
+  proxy_options.workers = std::max(8, options_.proxy_concurrency);
+  proxy_options.tokens = options_.proxy_tokens;
+  proxy_options.tls = options_.proxy_tls;
   absl::StatusOr<std::unique_ptr<proxy::ProxyServer>> proxy = proxy::ProxyServer::Start(
       proxy_options, std::make_unique<proxy::PointingCore>(*std::move(oracle), core));
   if (!proxy.ok()) return proxy.status();
-  stack->proxy_ = *std::move(proxy);
+  proxy_ = *std::move(proxy);
+  proxy_port_ = proxy_->port();
+  return absl::OkStatus();
+}
+
+void LoopbackStack::StopProxy() { proxy_.reset(); }
+
+absl::StatusOr<std::unique_ptr<GroundingServer>> LoopbackStack::StartAnotherServer(
+    GroundingServerOptions options) const {
+  options.listen = "127.0.0.1:0";
+  absl::StatusOr<std::unique_ptr<PointingClient>> pointing =
+      MakeGrpcPointingClient("127.0.0.1:" + std::to_string(proxy_port_), options_.server_to_proxy);
+  if (!pointing.ok()) return pointing.status();
+  return GroundingServer::Start(
+      options, LimitConcurrency(*std::move(pointing), options_.max_pointing_in_flight),
+      options_.plan_grasps ? MakeGeneratorGraspPlanner() : nullptr);
+}
+
+absl::Status LoopbackStack::RestartProxy() {
+  proxy_.reset();
+  return StartProxyOn(proxy_port_);
+}
+
+absl::StatusOr<std::unique_ptr<LoopbackStack>> LoopbackStack::Start(LoopbackOptions options) {
+  auto stack = std::make_unique<LoopbackStack>();
+  stack->options_ = options;
+  if (absl::Status st = stack->StartProxyOn(0); !st.ok()) return st;
 
   options.server.listen = "127.0.0.1:0";
   absl::StatusOr<std::unique_ptr<PointingClient>> pointing = MakeGrpcPointingClient(
-      "127.0.0.1:" + std::to_string(stack->proxy_->port()), options.server_to_proxy);
+      "127.0.0.1:" + std::to_string(stack->proxy_port_), options.server_to_proxy);
   if (!pointing.ok()) return pointing.status();
   absl::StatusOr<std::unique_ptr<GroundingServer>> server = GroundingServer::Start(
       options.server, LimitConcurrency(*std::move(pointing), options.max_pointing_in_flight),

@@ -43,10 +43,21 @@ class LoopbackStack {
 
   GroundingServer& server() { return *server_; }
   proxy::ProxyServer& proxy() { return *proxy_; }
+  // A proxy that goes down (its answers in flight finish, within a second) and one that comes
+  // back on the same port, as a restarted p2a-proxy would (its cache empty).
+  void StopProxy();
+  absl::Status RestartProxy();
+  // One more server on a free loopback port asking the same proxy, as the stack's own does.
+  absl::StatusOr<std::unique_ptr<GroundingServer>> StartAnotherServer(
+      GroundingServerOptions options) const;
   std::shared_ptr<grpc::Channel> channel() { return channel_; }
   point2act::v1::Grounding::Stub& stub() { return *stub_; }
 
  private:
+  absl::Status StartProxyOn(int port);  // 0: a free one
+
+  LoopbackOptions options_;
+  int proxy_port_ = 0;
   std::unique_ptr<proxy::ProxyServer> proxy_;
   std::unique_ptr<GroundingServer> server_;
   std::shared_ptr<grpc::Channel> channel_;
