@@ -48,8 +48,16 @@ struct Shared {
   std::unique_ptr<GraspPlanner> grasps;
   SessionStore store;
   ServerMetrics metrics;
-  std::string advertised_address = "";  // for SessionStarted.server_address
-  std::atomic<bool> draining{false};    // Shutdown has begun: no new sessions
+  std::atomic<bool> draining{false};  // Shutdown has begun: no new sessions
+  // For SessionStarted.server_address; set once the port is known, which is after calls may
+  // have begun to arrive.
+  mutable absl::Mutex address_mu{};
+  std::string advertised_address ABSL_GUARDED_BY(address_mu) = "";
+
+  std::string AdvertisedAddress() const {
+    absl::MutexLock lock(&address_mu);
+    return advertised_address;
+  }
 
   // The calling robot: empty without access control, UNAUTHENTICATED for a bad token.
   absl::StatusOr<std::string> Caller(const grpc::CallbackServerContext& context) const {
@@ -237,7 +245,7 @@ class GroundReactor final : public grpc::ServerBidiReactor<v1::GroundRequest, v1
         [this](v1::GroundEvent event) {
           // Where the follow-up calls of this session must go (docs/DEPLOYMENT.md).
           if (event.has_started()) {
-            event.mutable_started()->set_server_address(shared_->advertised_address);
+            event.mutable_started()->set_server_address(shared_->AdvertisedAddress());
           }
           Send(event);
         },
@@ -588,8 +596,11 @@ absl::StatusOr<std::unique_ptr<GroundingServer>> GroundingServer::Start(
     return absl::UnavailableError(
         absl::StrFormat("listen: cannot serve on \"%s\"", options.listen));
   }
-  impl->shared.advertised_address =
-      AdvertisedAddress(options.advertise_address, options.listen, impl->port);
+  {
+    absl::MutexLock lock(&impl->shared.address_mu);
+    impl->shared.advertised_address =
+        AdvertisedAddress(options.advertise_address, options.listen, impl->port);
+  }
   if (!options.metrics_listen.empty()) {
     if (absl::Status st = impl->StartMetrics(options.metrics_listen); !st.ok()) return st;
   }
@@ -602,8 +613,8 @@ GroundingServer::~GroundingServer() = default;
 int GroundingServer::port() const { return impl_->port; }
 int GroundingServer::metrics_port() const { return impl_->metrics_port; }
 SessionStore& GroundingServer::sessions() { return impl_->shared.store; }
-const std::string& GroundingServer::advertised_address() const {
-  return impl_->shared.advertised_address;
+std::string GroundingServer::advertised_address() const {
+  return impl_->shared.AdvertisedAddress();
 }
 void GroundingServer::Wait() { impl_->server->Wait(); }
 void GroundingServer::Shutdown() {

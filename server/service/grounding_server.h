@@ -58,8 +58,8 @@ class GroundingServer {
   int port() const;          // the port listened on (the one picked, for port 0)
   int metrics_port() const;  // 0 without a metrics endpoint
   SessionStore& sessions();
-  const std::string& advertised_address() const;
-  void Wait();  // blocks until Shutdown()
+  std::string advertised_address() const;  // SessionStarted.server_address
+  void Wait();                             // blocks until Shutdown()
   // Drains: the health service turns NOT_SERVING and new Ground calls are refused with
   // UNAVAILABLE at once; running sessions get up to drain_timeout to finish, then end with
   // UNAVAILABLE; then the server stops (waiting up to a second for calls still open).

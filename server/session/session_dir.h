@@ -38,8 +38,9 @@ struct StoredSession {
   std::optional<point2act::v1::GroundingResult> result;
 };
 
-// One session's folder, written as the session goes. Methods are called from one thread at a
-// time per kind of item (the pipeline's intake writes frames, its main thread the rest).
+// One session's folder, written as the session goes (the pipeline's intake thread writes the
+// frames, its main thread the answers, any thread the summary): each write has a temporary of
+// its own, so writes from several threads never mix.
 class SessionRecorder {
  public:
   // Makes DIR/<id>/ (and frames/, points/) and writes the summary and config. INTERNAL naming
