@@ -275,6 +275,21 @@ TEST_F(ClientTest, CliSingleViewModeWritesNoCloud) {
   EXPECT_TRUE(fs::exists(out / "contact_sheet.png"));
 }
 
+// A list of servers (here the one server twice, so the test needs no second one; faults_test
+// balances over two): the session runs, and the CLI says which server keeps it.
+TEST_F(ClientTest, CliTakesAListOfServersAndSaysWhichOneKeepsTheSession) {
+  const std::string servers = ServerAddress() + "," + ServerAddress();
+  CliRun run = P2aGround({"--server", servers, "--dataset", (*dir_ / "scan").string(), "--prompt",
+                          kPrompt, "--out", (*dir_ / "out_list").string(), "--progress", "lines"});
+  ASSERT_EQ(run.code, 0) << run.err;
+  EXPECT_NE(run.out.find("is kept on server " + ServerAddress()), std::string::npos) << run.out;
+  run =
+      P2aGround({"--server", ServerAddress() + ",127.0.0.1", "--dataset", (*dir_ / "scan").string(),
+                 "--prompt", kPrompt, "--out", (*dir_ / "out_list").string()});
+  EXPECT_EQ(run.code, 1);
+  EXPECT_NE(run.err.find("--server: entry 1 \"127.0.0.1\""), std::string::npos) << run.err;
+}
+
 TEST_F(ClientTest, CliErrorsNameWhatIsWrongAndExitNonZero) {
   const std::string scan = (*dir_ / "scan").string();
   const std::string out = (*dir_ / "out_errors").string();
