@@ -190,11 +190,13 @@ void PrintPromptDetail(const PreparedScenario& s, const sim::Prompt& prompt,
                        const Scores& scores) {
   std::string kinds;
   for (const sim::OracleAnswer& a : answers) kinds += sim::AnswerKindName(a.kind)[0];
-  std::printf("  %-12s %-45.45s acc %3.0f%%  views %s  best on %s, rel %.2f, %zu modes; %s\n",
-              s.scenario->name().c_str(), prompt.text.c_str(), 100 * scores.accuracy.back(),
-              kinds.c_str(), NearestPart(s.scenario->scene, answer.best_W.cast<double>()).c_str(),
-              answer.best_relevancy, answer.modes.size(),
-              PartRelevancy(s.scenario->scene, prompt, cloud, relevancy).c_str());
+  std::printf(
+      "  %-12s %-45.45s acc %3.0f%%  views %s  best at (%.3f %.3f %.3f) on %s, rel %.2f, %zu "
+      "modes; %s\n",
+      s.scenario->name().c_str(), prompt.text.c_str(), 100 * scores.accuracy.back(), kinds.c_str(),
+      answer.best_W.x(), answer.best_W.y(), answer.best_W.z(),
+      NearestPart(s.scenario->scene, answer.best_W.cast<double>()).c_str(), answer.best_relevancy,
+      answer.modes.size(), PartRelevancy(s.scenario->scene, prompt, cloud, relevancy).c_str());
 }
 
 PosedFrame Downsampled(const PosedFrame& frame, int ratio) {
