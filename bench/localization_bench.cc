@@ -54,6 +54,7 @@ struct Config {
   // read back from its clouds in rgb_clouds_dir.
   std::vector<int> rgb_iterations;
   int rgb_rays = 4096;
+  float rgb_sparse_fill = RgbField::kAnswerSparseFill;
   std::string rgb_export_dir, rgb_clouds_dir;
 };
 
@@ -228,7 +229,9 @@ void JudgeField(const PreparedScenario& s, const Config& config, const PointClou
       views.push_back({s.scan[v].camera, s.scan[v].pose, depth[v], answers[p][v].points});
     }
     const std::string channel = RelevancyChannelName(static_cast<int>(p));
-    absl::StatusOr<FieldAnswer> answer = FindAnswer(cloud, channel, config.answer, views);
+    AnswerOptions options = config.answer;
+    if (!sensor_depth) options.sparse_fill = config.rgb_sparse_fill;
+    absl::StatusOr<FieldAnswer> answer = FindAnswer(cloud, channel, options, views);
     Scores& fused = (*scores)[method][std::string(sim::CategoryName(prompts[p].category))];
     if (!answer.ok() || answer->best_relevancy <= 0) {
       fused.accuracy.push_back(0);
@@ -410,6 +413,10 @@ int RunLocalizationBench(const std::vector<std::string>& args) {
                    "each trained from scratch",
                    "300");
   parser.AddOption("rgb-rays", "RGB field: rays per batch", "4096");
+  parser.AddOption("rgb-sparse-fill",
+                   "RGB answer: balls sparser than this share of the cloud's median are filled "
+                   "with zero relevancy (0: the plain mean)",
+                   absl::StrFormat("%g", RgbField::kAnswerSparseFill));
   parser.AddOption("rgb-export",
                    "write DIR/<preset>/<scenario>.pack (colour scan and masks) for p2a-nerf-bench "
                    "instead of training the RGB field",
@@ -497,6 +504,13 @@ int RunLocalizationBench(const std::vector<std::string>& args) {
   absl::StatusOr<double> smoothing = parser.DoubleOption("smoothing");
   if (!sigma.ok()) return FailWith(sigma.status());
   if (!smoothing.ok()) return FailWith(smoothing.status());
+  absl::StatusOr<double> sparse_fill = parser.DoubleOption("rgb-sparse-fill");
+  if (!sparse_fill.ok()) return FailWith(sparse_fill.status());
+  if (!(*sparse_fill >= 0 && *sparse_fill <= 10)) {
+    return FailWith(absl::InvalidArgumentError(
+        absl::StrFormat("--rgb-sparse-fill must be in [0, 10], got %g", *sparse_fill)));
+  }
+  base.rgb_sparse_fill = static_cast<float>(*sparse_fill);
   base.sigma_at_640 = *sigma;
   base.answer.smoothing_radius_m = static_cast<float>(*smoothing);
   nlohmann::json doc = {{"benchmark", "localization"},

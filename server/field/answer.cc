@@ -47,6 +47,20 @@ double ViewVote(const Eigen::Vector3f& p_W, const std::vector<ViewAnswer>& views
   return sum / views.size();
 }
 
+// Points within `radius` of a cloud point, the median over about a thousand of them.
+size_t MedianBallPopulation(const std::vector<Eigen::Vector3f>& points, const PointGrid& grid,
+                            float radius) {
+  const size_t step = std::max<size_t>(1, points.size() / 1000);
+  std::vector<size_t> counts;
+  std::vector<uint32_t> near;
+  for (size_t i = 0; i < points.size(); i += step) {
+    grid.Within(points[i], radius, &near);
+    counts.push_back(near.size());
+  }
+  std::nth_element(counts.begin(), counts.begin() + counts.size() / 2, counts.end());
+  return counts[counts.size() / 2];
+}
+
 }  // namespace
 
 absl::StatusOr<FieldAnswer> FindAnswer(const PointCloud& cloud, const std::string& channel,
@@ -70,13 +84,19 @@ absl::StatusOr<FieldAnswer> FindAnswer(const PointCloud& cloud, const std::strin
   const PointGrid relevant_grid(relevant_points, options.smoothing_radius_m);
   std::vector<float> smoothed(cloud.size(), 0.f);
   std::vector<uint32_t> near;
+  const size_t min_population =
+      options.sparse_fill > 0
+          ? static_cast<size_t>(
+                std::lround(options.sparse_fill *
+                            MedianBallPopulation(cloud.points, grid, options.smoothing_radius_m)))
+          : 0;
   for (size_t i = 0; i < cloud.size(); ++i) {
     relevant_grid.Within(cloud.points[i], options.smoothing_radius_m, &near);
     if (near.empty()) continue;
     grid.Within(cloud.points[i], options.smoothing_radius_m, &near);
     float sum = 0;
     for (uint32_t j : near) sum += relevancy[j];
-    smoothed[i] = sum / near.size();  // near holds i itself
+    smoothed[i] = sum / std::max(near.size(), min_population);  // near holds i itself
   }
   const size_t best = std::max_element(smoothed.begin(), smoothed.end()) - smoothed.begin();
   FieldAnswer answer;

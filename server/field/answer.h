@@ -33,6 +33,11 @@ struct AnswerOptions {
   double vote_sigma_px_at_640 = 4.0;
   double occlusion_tolerance_m = 0.01;
   float candidate_radius_m = 0.01f;  // a candidate is the centroid of the mode points this near
+  // A ball holding fewer points than this share of the cloud's median ball population is filled
+  // up to it with zero relevancy before the mean: a sparse cluster (an RGB field's fog rendered
+  // as surface) then counts less than a well-supported surface. 0: the plain mean (a fused TSDF
+  // surface has no fog, and its thin parts are sparse).
+  float sparse_fill = 0.f;
 };
 
 struct RelevancyMode {

@@ -43,6 +43,26 @@ TEST(FindAnswerTest, BestPointAndModes) {
   EXPECT_EQ(FindAnswer(cloud, "relevancy_0", one)->modes.size(), 1u);
 }
 
+// An RGB field's fog: a few points floating above the part with more relevancy than the part.
+TEST(FindAnswerTest, SparseFillPrefersTheSupportedSurface) {
+  PointCloud cloud;
+  AddPatch(&cloud, {0.05f, 0.02f, 0.0f}, 0.04f, 0.5f);  // the target part's surface
+  const Eigen::Vector3f fog(-0.04f, -0.03f, 0.05f);
+  for (int i = 0; i < 4; ++i) {
+    cloud.points.push_back(fog + Eigen::Vector3f(0.003f * i, 0, 0));
+    cloud.channels["relevancy_0"].push_back(0.9f);
+  }
+  absl::StatusOr<FieldAnswer> plain = FindAnswer(cloud, "relevancy_0");
+  ASSERT_TRUE(plain.ok()) << plain.status();
+  EXPECT_LT((plain->best_W - fog).norm(), 0.01f);  // the plain mean picks the fog
+  AnswerOptions filled;
+  filled.sparse_fill = 1.f;
+  absl::StatusOr<FieldAnswer> answer = FindAnswer(cloud, "relevancy_0", filled);
+  ASSERT_TRUE(answer.ok()) << answer.status();
+  EXPECT_LT((answer->best_W - Eigen::Vector3f(0.05f, 0.02f, 0.f)).norm(), 0.004f);
+  EXPECT_NEAR(answer->best_relevancy, 0.5f, 0.05f);
+}
+
 TEST(FindAnswerTest, ErrorsAndNothingRelevant) {
   PointCloud cloud;
   EXPECT_FALSE(FindAnswer(cloud, "relevancy_0").ok());

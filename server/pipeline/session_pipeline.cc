@@ -563,6 +563,7 @@ absl::StatusOr<v1::PromptResult> SessionPipeline::AnswerPrompt(int prompt) {
   }
   AnswerOptions options;
   options.max_modes = settings_.options.max_modes();
+  if (settings_.mode == v1::GROUNDING_MODE_RGB) options.sparse_fill = RgbField::kAnswerSparseFill;
   absl::StatusOr<FieldAnswer> answer =
       FindAnswer(*cloud_, RelevancyChannelName(prompt), options, views);
   if (!answer.ok()) return answer.status();

@@ -41,6 +41,9 @@ struct RgbFieldOptions {
 class RgbField final : public RelevancyField {
  public:
   static constexpr int kMaxPrompts = nerf::kRelChannels;
+  // AnswerOptions::sparse_fill for this field's clouds: fog that a few views render as surface
+  // leaves sparse clusters whose mean relevancy is high (bench/RESULTS.md, Point2Act RGB).
+  static constexpr float kAnswerSparseFill = 1.0f;
 
   // The field's box for a workspace: grown by options.xy_margin_m sideways, floor_margin_m below.
   static nerf::Box FieldBox(const Eigen::AlignedBox3d& workspace_W, const RgbFieldOptions& options);
