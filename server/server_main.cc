@@ -52,6 +52,11 @@ void AddFlags(ArgParser* p) {
                std::nullopt);
   p->AddOption("metrics-listen", "HOST:PORT of a Prometheus metrics endpoint (GET /metrics)",
                std::nullopt);
+  p->AddOption("viewer-listen",
+               "HOST:PORT of the browser viewer: a page of the sessions, each shown live (views "
+               "with the MLLM's points, the cloud, the grasps); with --tokens it asks for a token "
+               "(default: none)",
+               std::nullopt);
   p->AddOption("cpu-workers",
                "threads running sessions' CPU work (fusion on the cpu device, answers, grasps; "
                "default the machine's cores)",
@@ -123,6 +128,7 @@ absl::StatusOr<v1::GroundingServerConfig> ConfigFromFlags(const ArgParser& p) {
   text("device", [&](const std::string& v) { config.set_device(v); });
   text("tokens", [&](const std::string& v) { config.set_tokens_file(v); });
   text("metrics-listen", [&](const std::string& v) { config.set_metrics_listen(v); });
+  text("viewer-listen", [&](const std::string& v) { config.set_viewer_listen(v); });
   integer("min-answered-views", [&](int v) { config.set_min_answered_views(v); });
   integer("rgb-rays", [&](int v) { config.set_rgb_rays_per_batch(v); });
   integer("cpu-workers", [&](int v) { config.set_cpu_workers(v); });
@@ -171,6 +177,10 @@ int Main(int argc, char** argv) {
   if ((*server)->metrics_port() != 0) {
     spdlog::info("p2a-server metrics on http://{}/metrics (port {})", setup->server.metrics_listen,
                  (*server)->metrics_port());
+  }
+  if ((*server)->viewer_port() != 0) {
+    spdlog::info("p2a-server viewer on http://{}/",
+                 AdvertisedAddress("", setup->server.viewer_listen, (*server)->viewer_port()));
   }
 
   std::thread stopper = OnStopSignal([&server] { (*server)->Shutdown(); });

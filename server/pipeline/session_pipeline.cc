@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <filesystem>
 #include <map>
+#include <opencv2/imgproc.hpp>
 #include <random>
 #include <utility>
 
@@ -189,6 +190,16 @@ void SessionPipeline::Emit(v1::GroundEvent event) {
   event.set_session_id(id_);
   event.set_time_s(Now());
   absl::MutexLock lock(&sink_mu_);
+  {
+    // Journalled under the sink's lock, so in the order the stream sends them.
+    absl::MutexLock journal(&viewer_mu_);
+    if (event.has_progress() && !journal_.empty() && journal_.back().event.has_progress() &&
+        journal_.back().event.progress().stage() == event.progress().stage()) {
+      journal_.pop_back();
+    }
+    journal_.push_back({++last_seq_, event});
+    if (event.has_cloud_ready()) journal_.back().event.mutable_cloud_ready()->clear_ply();
+  }
   if (sink_) sink_(event);
 }
 
@@ -316,10 +327,69 @@ void SessionPipeline::Intake(const v1::Frame& proto) {
   for (int p = 0; p < static_cast<int>(settings_.prompts.size()); ++p) {
     Ask(p, position, *frame, deadline);
   }
+  KeepViewerFrame(*frame, proto.capture_time_s());
   v1::GroundEvent event;
   event.mutable_frame_accepted()->set_frame_index(frame->index);
   Emit(std::move(event));
   Post([this, frame = *std::move(frame)]() mutable { Fuse(std::move(frame)); });
+}
+
+void SessionPipeline::KeepViewerFrame(const CheckedFrame& frame, double capture_time_s) {
+  ViewerFrame kept;
+  kept.frame.set_index(frame.index);
+  *kept.frame.mutable_x_wc() = RigidTransformToProto(frame.frame.pose.X_WC());
+  *kept.frame.mutable_intrinsics() = CameraToProto(frame.frame.camera);
+  kept.frame.set_capture_time_s(capture_time_s);
+  const cv::Mat& color = frame.frame.color;
+  cv::Mat small = color;
+  if (color.cols > kViewerThumbnailWidth) {
+    const int height = std::max(1, color.rows * kViewerThumbnailWidth / color.cols);
+    cv::resize(color, small, cv::Size(kViewerThumbnailWidth, height), 0, 0, cv::INTER_AREA);
+  }
+  absl::StatusOr<std::string> jpeg = EncodeColor(small, ImageFormat::kJpeg, 85);
+  // A decoded 8-bit image always encodes; without one the viewer shows the frame blank.
+  if (jpeg.ok()) kept.thumbnail_jpeg = *std::move(jpeg);
+  absl::MutexLock lock(&viewer_mu_);
+  viewer_frames_.push_back(std::move(kept));
+}
+
+std::vector<JournalEntry> SessionPipeline::EventsAfter(int64_t seq) const {
+  absl::MutexLock lock(&viewer_mu_);
+  const auto first =
+      std::upper_bound(journal_.begin(), journal_.end(), seq,
+                       [](int64_t s, const JournalEntry& entry) { return s < entry.seq; });
+  return std::vector<JournalEntry>(first, journal_.end());
+}
+
+std::vector<ViewerFrame> SessionPipeline::ViewerFrames() const {
+  absl::MutexLock lock(&viewer_mu_);
+  return viewer_frames_;
+}
+
+void SessionPipeline::CloudPly(CloudDone done) {
+  if (restored_) {
+    return done(absl::FailedPreconditionError(absl::StrFormat(
+        "session_id: session %s was read back from the session directory; its field is gone",
+        id_)));
+  }
+  if (settings_.mode == v1::GROUNDING_MODE_SINGLE_VIEW) {
+    return done(absl::FailedPreconditionError(
+        absl::StrFormat("session_id: session %s is single-view and builds no point cloud", id_)));
+  }
+  if (const v1::SessionState s = state(); s != v1::SESSION_STATE_DONE) {
+    return done(absl::FailedPreconditionError(
+        absl::StrFormat("session_id: session %s is %s; its cloud exists once it is done", id_,
+                        v1::SessionState_Name(s))));
+  }
+  auto shared = std::make_shared<CloudDone>(std::move(done));
+  const bool posted = Post([this, shared] {
+    if (!cloud_) {
+      return (*shared)(absl::FailedPreconditionError(
+          absl::StrFormat("session_id: session %s has no point cloud", id_)));
+    }
+    (*shared)(EncodePly(*cloud_));
+  });
+  if (!posted) (*shared)(absl::ResourceExhaustedError("the session's task queue is full"));
 }
 
 void SessionPipeline::Ask(int prompt, int position, const CheckedFrame& frame,

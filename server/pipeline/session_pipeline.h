@@ -43,6 +43,21 @@ struct ExportedFile {
   std::string bytes;
 };
 
+// An accepted frame as the browser viewer (server/viewer) shows it: the frame's message without
+// its images (index, X_WC, intrinsics as checked, capture time) and a small JPEG of its colour
+// image (kViewerThumbnailWidth wide, or the image's width where narrower).
+struct ViewerFrame {
+  point2act::v1::Frame frame;
+  std::string thumbnail_jpeg;
+};
+inline constexpr int kViewerThumbnailWidth = 320;
+
+// An event the session emitted, with its place in the session's sequence (1, 2, ...).
+struct JournalEntry {
+  int64_t seq = 0;
+  point2act::v1::GroundEvent event;
+};
+
 // The most tasks a session may have waiting on the scheduler (SchedulingOptions).
 int MaxSessionTasks(const ServerLimits& limits);
 
@@ -51,6 +66,7 @@ class SessionPipeline : public std::enable_shared_from_this<SessionPipeline> {
   using EventSink = std::function<void(const point2act::v1::GroundEvent&)>;
   using AddPromptDone = std::function<void(absl::StatusOr<point2act::v1::AddPromptResponse>)>;
   using ExportDone = std::function<void(absl::StatusOr<std::vector<ExportedFile>>)>;
+  using CloudDone = std::function<void(absl::StatusOr<std::string>)>;
 
   // `pointing` (and `grasps`, which may be null: no grasp stage) outlive the pipeline, as does
   // the scheduler of `slot`, the session's admission (null: a scheduler of its own, one CPU
@@ -108,6 +124,18 @@ class SessionPipeline : public std::enable_shared_from_this<SessionPipeline> {
   // not, exports from its files (no point_cloud.ply: the field is gone).
   void Export(const point2act::v1::ExportSessionRequest& request, ExportDone done);
 
+  // What the browser viewer reads. Every event the session has emitted, also those of AddPrompt
+  // after its Ground call ended, is journalled as it was sent, except that a cloud's PLY bytes
+  // are left out (CloudPly has them) and a progress event replaces the previous one when that
+  // was the last entry and of the same stage. Events after `seq`, in order:
+  std::vector<JournalEntry> EventsAfter(int64_t seq) const;
+  // The accepted frames so far, in order (none for a restored session).
+  std::vector<ViewerFrame> ViewerFrames() const;
+  // The field's point cloud as ExportSession's point_cloud.ply (PointCloudReady's PLY bytes: x y
+  // z, colour, one relevancy_<i> per prompt), encoded on the main thread. FAILED_PRECONDITION
+  // until the session is done, for single-view sessions (no field) and restored ones.
+  void CloudPly(CloudDone done);
+
  private:
   struct StoredFrame {
     CheckedFrame checked;
@@ -140,6 +168,7 @@ class SessionPipeline : public std::enable_shared_from_this<SessionPipeline> {
 
   // Intake thread.
   void Intake(const point2act::v1::Frame& frame);
+  void KeepViewerFrame(const CheckedFrame& frame, double capture_time_s);
   // Any thread: one question about the frame at `position` for `prompt`, answered on main.
   void Ask(int prompt, int position, const CheckedFrame& frame, absl::Time deadline);
   // Main thread.
@@ -189,6 +218,12 @@ class SessionPipeline : public std::enable_shared_from_this<SessionPipeline> {
 
   absl::Mutex sink_mu_;
   EventSink sink_ ABSL_GUARDED_BY(sink_mu_);
+
+  // The viewer's journal and frames (taken after sink_mu_ when both are held).
+  mutable absl::Mutex viewer_mu_ ABSL_ACQUIRED_AFTER(sink_mu_);
+  std::vector<JournalEntry> journal_ ABSL_GUARDED_BY(viewer_mu_);
+  int64_t last_seq_ ABSL_GUARDED_BY(viewer_mu_) = 0;
+  std::vector<ViewerFrame> viewer_frames_ ABSL_GUARDED_BY(viewer_mu_);
 
   mutable absl::Mutex mu_;
   point2act::v1::SessionState state_ ABSL_GUARDED_BY(mu_) = point2act::v1::SESSION_STATE_CAPTURING;

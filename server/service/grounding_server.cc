@@ -22,6 +22,7 @@
 #include "point2act/v1/grounding.grpc.pb.h"
 #include "server/pipeline/session_memory.h"
 #include "server/service/metrics.h"
+#include "server/viewer/viewer_server.h"
 // Last: it pulls <resolv.h>, whose _res macro breaks Eigen headers included after it.
 #include <httplib.h>
 
@@ -44,7 +45,17 @@ absl::Time DeadlineOf(const grpc::CallbackServerContext& context) {
   return absl::FromChrono(deadline);
 }
 
-struct Shared {
+// What the calls share; also what the viewer's requests call (ViewerCalls), so that they take
+// the gRPC calls' paths.
+struct Shared final : ViewerCalls {
+  Shared(GroundingServerOptions options, std::unique_ptr<PointingClient> pointing,
+         std::unique_ptr<GraspPlanner> grasps, std::unique_ptr<Scheduler> scheduler)
+      : options(std::move(options)),
+        pointing(std::move(pointing)),
+        grasps(std::move(grasps)),
+        scheduler(std::move(scheduler)),
+        store(this->options.store) {}
+
   GroundingServerOptions options;
   std::unique_ptr<PointingClient> pointing;
   std::unique_ptr<GraspPlanner> grasps;
@@ -67,12 +78,34 @@ struct Shared {
     if (options.tokens == nullptr) return std::string();
     return options.tokens->Authenticate(context.client_metadata());
   }
+  absl::StatusOr<std::string> Authenticate(const std::string* authorization) const override {
+    if (options.tokens == nullptr) return std::string();
+    std::multimap<grpc::string_ref, grpc::string_ref> metadata;
+    if (authorization != nullptr) metadata.emplace(net::kAuthorizationKey, *authorization);
+    return options.tokens->Authenticate(metadata);
+  }
   // The caller's session by id: UNAUTHENTICATED, NOT_FOUND or PERMISSION_DENIED otherwise.
   absl::StatusOr<std::shared_ptr<SessionPipeline>> Session(
       const grpc::CallbackServerContext& context, const std::string& id) {
     absl::StatusOr<std::string> caller = Caller(context);
     if (!caller.ok()) return caller.status();
     return store.Get(id, *caller);
+  }
+  absl::StatusOr<std::shared_ptr<SessionPipeline>> Session(const std::string& caller,
+                                                           const std::string& id) override {
+    return store.Get(id, caller);
+  }
+  std::vector<std::shared_ptr<SessionPipeline>> ListSessions(const std::string& caller) override {
+    return store.List(caller);
+  }
+  void AddPrompt(const std::string& caller, const v1::AddPromptRequest& request,
+                 absl::Time deadline, SessionPipeline::AddPromptDone done) override {
+    absl::StatusOr<std::shared_ptr<SessionPipeline>> session =
+        Session(caller, request.session_id());
+    if (!session.ok()) return done(session.status());
+    absl::StatusOr<std::string> prompt = CheckPrompt(request.prompt(), "prompt", options.limits);
+    if (!prompt.ok()) return done(prompt.status());
+    (*session)->AddPrompt(*std::move(prompt), deadline, std::move(done));
   }
 };
 
@@ -428,7 +461,7 @@ class GroundingService final : public v1::Grounding::CallbackService {
       reactor->Finish(ToGrpc(caller.status()));
       return reactor;
     }
-    for (const std::shared_ptr<SessionPipeline>& s : shared_->store.List(*caller)) {
+    for (const std::shared_ptr<SessionPipeline>& s : shared_->ListSessions(*caller)) {
       *response->add_sessions() = s->Summary();
     }
     reactor->Finish(grpc::Status::OK);
@@ -456,23 +489,16 @@ class GroundingService final : public v1::Grounding::CallbackService {
                                       const v1::AddPromptRequest* request,
                                       v1::AddPromptResponse* response) override {
     grpc::ServerUnaryReactor* reactor = context->DefaultReactor();
-    absl::StatusOr<std::shared_ptr<SessionPipeline>> session =
-        shared_->Session(*context, request->session_id());
-    if (!session.ok()) {
-      reactor->Finish(ToGrpc(session.status()));
+    absl::StatusOr<std::string> caller = shared_->Caller(*context);
+    if (!caller.ok()) {
+      reactor->Finish(ToGrpc(caller.status()));
       return reactor;
     }
-    absl::StatusOr<std::string> prompt =
-        CheckPrompt(request->prompt(), "prompt", shared_->options.limits);
-    if (!prompt.ok()) {
-      reactor->Finish(ToGrpc(prompt.status()));
-      return reactor;
-    }
-    (*session)->AddPrompt(*std::move(prompt), DeadlineOf(*context),
-                          [reactor, response](absl::StatusOr<v1::AddPromptResponse> result) {
-                            if (result.ok()) *response = *std::move(result);
-                            reactor->Finish(ToGrpc(result.status()));
-                          });
+    shared_->AddPrompt(*caller, *request, DeadlineOf(*context),
+                       [reactor, response](absl::StatusOr<v1::AddPromptResponse> result) {
+                         if (result.ok()) *response = *std::move(result);
+                         reactor->Finish(ToGrpc(result.status()));
+                       });
     return reactor;
   }
 
@@ -502,10 +528,10 @@ class GroundingService final : public v1::Grounding::CallbackService {
 struct GroundingServer::Impl {
   Impl(const GroundingServerOptions& options, std::unique_ptr<PointingClient> pointing,
        std::unique_ptr<GraspPlanner> grasps, std::unique_ptr<Scheduler> scheduler)
-      : shared{options, std::move(pointing), std::move(grasps), std::move(scheduler),
-               SessionStore(options.store)},
+      : shared(options, std::move(pointing), std::move(grasps), std::move(scheduler)),
         service(&shared) {}
   ~Impl() {
+    viewer.reset();  // its requests use the sessions
     StopMetrics();
     if (server != nullptr) {
       server->Shutdown(std::chrono::system_clock::now() + std::chrono::seconds(1));
@@ -589,6 +615,7 @@ struct GroundingServer::Impl {
   httplib::Server metrics_http;
   std::thread metrics_thread;
   int metrics_port = 0;
+  std::unique_ptr<ViewerServer> viewer;
 };
 
 absl::StatusOr<std::unique_ptr<GroundingServer>> GroundingServer::Start(
@@ -631,6 +658,17 @@ absl::StatusOr<std::unique_ptr<GroundingServer>> GroundingServer::Start(
   if (!options.metrics_listen.empty()) {
     if (absl::Status st = impl->StartMetrics(options.metrics_listen); !st.ok()) return st;
   }
+  if (!options.viewer_listen.empty()) {
+    ViewerOptions viewer;
+    viewer.listen = options.viewer_listen;
+    // A prompt added from the page has the MLLM calls' time, as a gRPC client without a
+    // deadline gets.
+    viewer.add_prompt_timeout = options.limits.pointing_timeout;
+    absl::StatusOr<std::unique_ptr<ViewerServer>> started =
+        ViewerServer::Start(viewer, &impl->shared);
+    if (!started.ok()) return started.status();
+    impl->viewer = *std::move(started);
+  }
   return std::unique_ptr<GroundingServer>(new GroundingServer(std::move(impl)));
 }
 
@@ -639,6 +677,9 @@ GroundingServer::~GroundingServer() = default;
 
 int GroundingServer::port() const { return impl_->port; }
 int GroundingServer::metrics_port() const { return impl_->metrics_port; }
+int GroundingServer::viewer_port() const {
+  return impl_->viewer != nullptr ? impl_->viewer->port() : 0;
+}
 SessionStore& GroundingServer::sessions() { return impl_->shared.store; }
 Scheduler& GroundingServer::scheduler() { return *impl_->shared.scheduler; }
 std::string GroundingServer::advertised_address() const {

@@ -28,6 +28,8 @@ struct GroundingServerOptions {
   net::ServerTls tls;
   // "host:port" of the Prometheus metrics endpoint (HTTP GET /metrics); empty: none.
   std::string metrics_listen;
+  // "host:port" of the browser viewer (server/viewer); empty: none. It asks for the same tokens.
+  std::string viewer_listen;
   // Largest request: a 1280x720 PNG colour image (at most 2.8 MB), its 16-bit depth (1.8 MB)
   // and the rest of the frame.
   int64_t max_message_bytes = 8 << 20;
@@ -61,6 +63,7 @@ class GroundingServer {
 
   int port() const;          // the port listened on (the one picked, for port 0)
   int metrics_port() const;  // 0 without a metrics endpoint
+  int viewer_port() const;   // 0 without a viewer
   SessionStore& sessions();
   Scheduler& scheduler();
   std::string advertised_address() const;  // SessionStarted.server_address

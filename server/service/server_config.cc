@@ -138,6 +138,7 @@ absl::StatusOr<ServerSetup> MakeServerSetup(const v1::GroundingServerConfig& con
   }
   setup.server.tls = {config.tls_cert_file(), config.tls_key_file()};
   setup.server.metrics_listen = config.metrics_listen();
+  setup.server.viewer_listen = config.viewer_listen();
   setup.server.session_dir = config.session_dir();
   setup.server.advertise_address = config.advertise_address();
   if (!setup.server.advertise_address.empty() &&
