@@ -179,7 +179,8 @@ int Main(int argc, char** argv) {
                  (*server)->metrics_port());
   }
   if ((*server)->viewer_port() != 0) {
-    spdlog::info("p2a-server viewer on http://{}/",
+    spdlog::info("p2a-server viewer on {}://{}/",
+                 setup->server.tls.cert_file.empty() ? "http" : "https",
                  AdvertisedAddress("", setup->server.viewer_listen, (*server)->viewer_port()));
   }
 

@@ -661,6 +661,8 @@ absl::StatusOr<std::unique_ptr<GroundingServer>> GroundingServer::Start(
   if (!options.viewer_listen.empty()) {
     ViewerOptions viewer;
     viewer.listen = options.viewer_listen;
+    viewer.tls_cert_file = options.tls.cert_file;
+    viewer.tls_key_file = options.tls.key_file;
     // A prompt added from the page has the MLLM calls' time, as a gRPC client without a
     // deadline gets.
     viewer.add_prompt_timeout = options.limits.pointing_timeout;

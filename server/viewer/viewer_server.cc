@@ -79,7 +79,7 @@ void ReplyError(const absl::Status& status, httplib::Response& response) {
   response.set_content(StatusJson(status).dump(), "application/json");
 }
 
-std::string HtmlEscape(std::string_view text) {
+std::string HtmlEscape(absl::string_view text) {
   return absl::StrReplaceAll(
       text, {{"&", "&amp;"}, {"<", "&lt;"}, {">", "&gt;"}, {"\"", "&quot;"}, {"'", "&#39;"}});
 }
@@ -114,7 +114,7 @@ struct Pending {
 struct ViewerServer::Impl {
   ~Impl() {
     if (thread.joinable()) {
-      http.stop();
+      http->stop();
       thread.join();
     }
   }
@@ -265,7 +265,7 @@ struct ViewerServer::Impl {
     if (const auto parsed = google::protobuf::util::JsonStringToMessage(request.body, &add);
         !parsed.ok()) {
       return ReplyError(absl::InvalidArgumentError(absl::StrFormat(
-                            "body: not an AddPromptRequest in JSON: %s", parsed.message())),
+                            "body: not an AddPromptRequest in JSON: %s", parsed.ToString())),
                         response);
     }
     const std::string id = request.matches[1];
@@ -300,6 +300,23 @@ struct ViewerServer::Impl {
       return absl::InvalidArgumentError(
           absl::StrFormat("viewer_listen: \"%s\" is not host:port", listen));
     }
+    if (options.tls_cert_file.empty() != options.tls_key_file.empty()) {
+      return absl::InvalidArgumentError(
+          absl::StrFormat("tls_cert_file and tls_key_file: both or neither, got '%s' and '%s'",
+                          options.tls_cert_file, options.tls_key_file));
+    }
+    if (options.tls_cert_file.empty()) {
+      http = std::make_unique<httplib::Server>();
+    } else {
+      auto https = std::make_unique<httplib::SSLServer>(options.tls_cert_file.c_str(),
+                                                        options.tls_key_file.c_str());
+      if (!https->is_valid()) {
+        return absl::InvalidArgumentError(
+            absl::StrFormat("viewer: cannot serve HTTPS with the certificate '%s' and the key '%s'",
+                            options.tls_cert_file, options.tls_key_file));
+      }
+      http = std::move(https);
+    }
     std::string host = listen.substr(0, colon);
     if (host.size() >= 2 && host.front() == '[' && host.back() == ']') {
       host = host.substr(1, host.size() - 2);  // [::1]
@@ -309,30 +326,30 @@ struct ViewerServer::Impl {
         (this->*method)(q, r);
       };
     };
-    http.Get("/", bind(&Impl::Page));
-    http.Get("/index.html", bind(&Impl::Page));
-    http.Get("/assets/.*", bind(&Impl::Asset));
-    http.Get("/api/sessions", bind(&Impl::List));
-    http.Get(kSessionRoute, bind(&Impl::Snapshot));
-    http.Get(absl::StrCat(kSessionRoute, "/result"), bind(&Impl::Result));
-    http.Get(absl::StrCat(kSessionRoute, "/frames/([0-9]{1,9})\\.jpg"), bind(&Impl::Thumbnail));
-    http.Get(absl::StrCat(kSessionRoute, "/cloud\\.ply"), bind(&Impl::Cloud));
-    http.Post(absl::StrCat(kSessionRoute, "/prompts"), bind(&Impl::AddPrompt));
-    http.set_payload_max_length(1 << 16);  // an AddPromptRequest: a prompt of 1000 characters
-    port =
-        wanted == 0 ? http.bind_to_any_port(host) : (http.bind_to_port(host, wanted) ? wanted : -1);
+    http->Get("/", bind(&Impl::Page));
+    http->Get("/index.html", bind(&Impl::Page));
+    http->Get("/assets/.*", bind(&Impl::Asset));
+    http->Get("/api/sessions", bind(&Impl::List));
+    http->Get(kSessionRoute, bind(&Impl::Snapshot));
+    http->Get(absl::StrCat(kSessionRoute, "/result"), bind(&Impl::Result));
+    http->Get(absl::StrCat(kSessionRoute, "/frames/([0-9]{1,9})\\.jpg"), bind(&Impl::Thumbnail));
+    http->Get(absl::StrCat(kSessionRoute, "/cloud\\.ply"), bind(&Impl::Cloud));
+    http->Post(absl::StrCat(kSessionRoute, "/prompts"), bind(&Impl::AddPrompt));
+    http->set_payload_max_length(1 << 16);  // an AddPromptRequest: a prompt of 1000 characters
+    port = wanted == 0 ? http->bind_to_any_port(host)
+                       : (http->bind_to_port(host, wanted) ? wanted : -1);
     if (port <= 0) {
       port = 0;
       return absl::UnavailableError(
           absl::StrFormat("viewer_listen: cannot serve on \"%s\"", listen));
     }
-    thread = std::thread([this] { http.listen_after_bind(); });
+    thread = std::thread([this] { http->listen_after_bind(); });
     return absl::OkStatus();
   }
 
   ViewerOptions options;
   ViewerCalls* calls = nullptr;
-  httplib::Server http;
+  std::unique_ptr<httplib::Server> http;  // an SSLServer with TLS
   std::thread thread;
   int port = 0;
 };

@@ -37,6 +37,10 @@ class ViewerCalls {
 
 struct ViewerOptions {
   std::string listen;  // "host:port"; port 0 picks a free one
+  // PEM certificate chain and key: serve HTTPS (the server's --tls-cert and --tls-key, so that a
+  // token sent to the page is as protected as on the gRPC port). Empty: plain HTTP.
+  std::string tls_cert_file;
+  std::string tls_key_file;
   // How long a POST of a prompt waits for its answer (the MLLM calls' deadline, then the refit).
   absl::Duration add_prompt_timeout = absl::Seconds(60);
 };
@@ -52,7 +56,8 @@ const std::vector<ViewerAsset>& ViewerAssets();
 class ViewerServer {
  public:
   // Listens and serves on its own threads until destroyed. INVALID_ARGUMENT for a listen address
-  // that is not host:port, UNAVAILABLE when it cannot listen. `calls` outlives the server.
+  // that is not host:port or a certificate or key that does not load, UNAVAILABLE when it cannot
+  // listen. `calls` outlives the server.
   static absl::StatusOr<std::unique_ptr<ViewerServer>> Start(const ViewerOptions& options,
                                                              ViewerCalls* calls);
   ~ViewerServer();  // stops listening and waits for the requests being served
