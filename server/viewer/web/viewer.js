@@ -316,6 +316,7 @@ const scene3d = (() => {
 
   return {render, frame, setCloud, setGrasps, setAnswer, setCameras, groups, renderer};
 })();
+state.scene = scene3d;
 
 // ---- the views
 
@@ -624,6 +625,8 @@ function openSession(id) {
                         points: new Map(), result: null, resultJson: '', prompt: 0,
                         cloud: null, cloudFor: '', cloudError: ''});
   $('views').textContent = '';
+  renderScene();  // empty until the session's data come
+  renderTimings();
   $('session-error').hidden = true;
   $('add-prompt-status').textContent = '';
   $('session').hidden = false;
@@ -703,6 +706,12 @@ $('add-prompt').addEventListener('submit', async (event) => {
   } finally {
     button.disabled = false;
   }
+});
+
+// The session in the address's fragment (a link, or the browser's back and forward buttons).
+window.addEventListener('hashchange', () => {
+  const id = decodeURIComponent(location.hash.slice(1));
+  if (id && id !== state.sessionId) openSession(id);
 });
 
 pollSessions();

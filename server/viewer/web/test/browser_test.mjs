@@ -9,8 +9,9 @@
 //
 // Usage: node browser_test.mjs --bin BUILD/bin --out DIR [--chromium /usr/bin/chromium]
 //                              [--rgb-iterations N] [--no-rgb]
-import {spawn} from 'node:child_process';
+import {execFileSync, spawn} from 'node:child_process';
 import fs from 'node:fs';
+import https from 'node:https';
 import os from 'node:os';
 import path from 'node:path';
 import {chromium} from 'playwright-core';
@@ -153,6 +154,7 @@ async function main() {
     const pageErrors = [];
     page.on('pageerror', (e) => pageErrors.push(e.message));
     page.on('console', (m) => { if (m.type() === 'error') pageErrors.push(m.text()); });
+    await checkLive(page, viewer, ground);
     await checkRgbd(page, viewer);
     await checkTwoPrompts(page, viewer);
     await checkSingleView(page, viewer);
@@ -234,7 +236,19 @@ async function checkRgbd(page, viewer) {
   check(views.answers >= 3, `the 3D answer projected into views (${views.answers})`);
   const pixels = await canvasPixels(page);
   check(pixels.lit > 0.1 * pixels.total, `the 3D view shows the cloud (${pixels.lit} lit pixels)`);
-  check(pixels.green > 30, `the chosen grasp drawn in green (${pixels.green} pixels)`);
+  const withoutGrasps = await page.evaluate(() => {
+    const {scene} = window.p2aViewer;
+    scene.groups.grasps.visible = false;
+    scene.render();
+    return true;
+  }).then(() => canvasPixels(page));
+  await page.evaluate(() => {
+    window.p2aViewer.scene.groups.grasps.visible = true;
+    window.p2aViewer.scene.render();
+  });
+  check(pixels.green - withoutGrasps.green > 30,
+        `the chosen grasp drawn in green (${pixels.green} pixels, ${withoutGrasps.green} without ` +
+        'the grasps)');
   check(pixels.magenta > 10, `the answer drawn in 3D (${pixels.magenta} pixels)`);
   check(pixels.yellow > 50 && pixels.ringMagenta > 50,
         `points and answers drawn on the thumbnails (${pixels.yellow} yellow, ` +
@@ -296,6 +310,33 @@ async function checkRgbd(page, viewer) {
   check(added.lit > 0.1 * added.total && added.green > 30,
         `the cloud and grasp redrawn for the new prompt (${added.lit} lit, ${added.green} green)`);
   await page.screenshot({path: path.join(out, 'viewer_added_prompt.png'), fullPage: true});
+}
+
+// A session opened while its scan streams in: thumbnails and points appear before the result.
+async function checkLive(page, viewer, ground) {
+  log('session live (watched while p2a ground streams it, a frame every 0.4 s)');
+  const grounding = ground('live', ['--prompt', mug, '--interval', '0.4', '--max-frames', '8',
+                                    '--voxel-size', '0.004']);
+  await page.goto(viewer);
+  await page.waitForFunction(() => [...document.querySelectorAll('#sessions tbody tr')].some(
+      (r) => r.dataset.session === 'live'), null, {timeout: 20000});
+  await page.click('#sessions tbody tr[data-session="live"]');
+  await page.waitForFunction(() => document.querySelectorAll('.view[data-points]').length >= 2 &&
+      [...document.querySelectorAll('.view')].some((v) => Number(v.dataset.points) > 0),
+                             null, {timeout: 20000});
+  const early = await page.evaluate(() => ({
+    views: document.querySelectorAll('.view').length,
+    state: document.getElementById('session-state').dataset.state,
+    result: !!window.p2aViewer.result,
+  }));
+  check(!early.result && early.state === 'SESSION_STATE_CAPTURING' && early.views < 8,
+        `thumbnails with points while the scan goes on (${early.views} of 8 views, ${early.state})`);
+  await grounding;
+  await page.waitForFunction(() => window.p2aViewer.result &&
+      Number(document.getElementById('scene').dataset.cloudPoints) > 0, null, {timeout: 30000});
+  const late = await viewStats(page);
+  check(late.views === 8 && late.answers > 0,
+        `then the result, drawn without reloading (${late.views} views, ${late.answers} answers)`);
 }
 
 async function checkTwoPrompts(page, viewer) {
@@ -364,36 +405,52 @@ async function checkErrors(viewer) {
   check(frame.status === 404, `a frame that is not there is 404 (${(await frame.json()).message})`);
 }
 
-// With --tokens the page and its endpoints ask for a robot's token, as the gRPC API does.
+// GET over HTTPS trusting `ca` (a self-signed certificate): {status, body}.
+function httpsGet(url, ca, headers = {}) {
+  return new Promise((resolve, reject) => {
+    https.get(url, {ca, headers}, (response) => {
+      let body = '';
+      response.on('data', (c) => { body += c; });
+      response.on('end', () => resolve({status: response.statusCode, body}));
+    }).on('error', reject);
+  });
+}
+
+// With --tokens the page and its endpoints ask for a robot's token, as the gRPC API does; with
+// --tls-cert the viewer serves HTTPS with the gRPC port's certificate.
 async function checkTokens(proxyPort) {
-  log('a server with --tokens');
+  log('a server with --tokens and --tls-cert');
   const token = 'viewer-test-token-0123456789abcdef';
   const tokens = path.join(out, 'tokens.txt');
   fs.writeFileSync(tokens, `robot-1 ${token}\n`);
+  const cert = path.join(out, 'cert.pem'), key = path.join(out, 'key.pem');
+  execFileSync('openssl', ['req', '-x509', '-newkey', 'ec', '-pkeyopt', 'ec_paramgen_curve:P-256',
+                           '-nodes', '-days', '1', '-subj', '/CN=localhost', '-addext',
+                           'subjectAltName=DNS:localhost,IP:127.0.0.1', '-keyout', key, '-out',
+                           cert], {stdio: 'ignore'});
   const server = await startProcess(
       'server-tokens', ['p2a-server', '--listen', '127.0.0.1:0', '--pointing-proxy',
                         `127.0.0.1:${proxyPort}`, '--viewer-listen', '127.0.0.1:0', '--tokens',
-                        tokens],
-      /viewer on (http:\/\/\S+\/)/);
-  const viewer = server[1];
-  const none = await fetch(`${viewer}api/sessions`);
-  check(none.status === 401 && (await none.json()).status === 'UNAUTHENTICATED',
-        'no token: 401 UNAUTHENTICATED');
-  const wrong = await fetch(`${viewer}api/sessions`,
-                            {headers: {Authorization: 'Bearer not-a-token-of-this-server'}});
+                        tokens, '--tls-cert', cert, '--tls-key', key],
+      /viewer on (https:\/\/\S+\/)/);
+  const viewer = server[1].replace(/\/\/[^/:]+:/, '//127.0.0.1:');
+  const ca = fs.readFileSync(cert);
+  const none = await httpsGet(`${viewer}api/sessions`, ca);
+  check(none.status === 401 && JSON.parse(none.body).status === 'UNAUTHENTICATED',
+        `HTTPS, no token: 401 UNAUTHENTICATED (${JSON.parse(none.body).message})`);
+  const wrong = await httpsGet(`${viewer}api/sessions`, ca,
+                               {Authorization: 'Bearer not-a-token-of-this-server'});
   check(wrong.status === 401, 'a wrong token: 401');
-  const bearer = await fetch(`${viewer}api/sessions`, {headers: {Authorization: `Bearer ${token}`}});
-  check(bearer.status === 200 && Array.isArray((await bearer.json()).sessions || []),
+  const bearer = await httpsGet(`${viewer}api/sessions`, ca, {Authorization: `Bearer ${token}`});
+  check(bearer.status === 200 && Array.isArray(JSON.parse(bearer.body).sessions),
         'the robot\'s token as a bearer header: 200');
-  const query = await fetch(`${viewer}api/sessions?token=${token}`);
+  const query = await httpsGet(`${viewer}api/sessions?token=${token}`, ca);
   check(query.status === 200, 'the token as ?token=: 200');
-  const page = await fetch(viewer);
-  const pageText = await page.text();
-  check(page.status === 401 && pageText.includes('name="token"'),
+  const page = await httpsGet(viewer, ca);
+  check(page.status === 401 && page.body.includes('name="token"'),
         'the page without a token: 401 and a form that asks for it');
-  const opened = await fetch(`${viewer}?token=${token}`);
-  check(opened.status === 200 && (await opened.text()).includes('viewer.js'),
-        'the page with ?token=: 200');
+  const opened = await httpsGet(`${viewer}?token=${token}`, ca);
+  check(opened.status === 200 && opened.body.includes('viewer.js'), 'the page with ?token=: 200');
 }
 
 try {
