@@ -10,6 +10,9 @@
 
 #include "absl/strings/match.h"
 #include "absl/synchronization/mutex.h"
+#include "absl/synchronization/notification.h"
+#include "common/io/image_codec.h"
+#include "common/io/ply.h"
 #include "server/testing/loopback_stack.h"
 #include "sim/renderer.h"
 #include "sim/scan_planner.h"
@@ -264,6 +267,88 @@ TEST_F(SessionPipelineTest, ADroppedSessionAnswersItsPendingAddPromptWithCancell
   pipeline.reset();
   ASSERT_TRUE(added.has_value());
   EXPECT_EQ(added->code(), absl::StatusCode::kCancelled);
+}
+
+// What the browser viewer reads: the journal holds the stream's events in order (a progress
+// event replaced by the next of its stage when nothing came between them), AddPrompt's answers
+// after the stream ended, the accepted frames with their poses and thumbnails, and the cloud.
+TEST_F(SessionPipelineTest, TheViewerJournalHoldsTheStreamAndTheAcceptedFrames) {
+  Events events;
+  std::shared_ptr<SessionPipeline> pipeline = Make(1);
+  Stream(pipeline.get(), &events);
+  pointing_.AwaitQuestions(3);
+  for (int i = 0; i < 3; ++i) pointing_.Answer(i, ScriptedPointing::Centre(0));
+  const std::vector<v1::GroundEvent> streamed = events.AwaitEnd();
+  ASSERT_TRUE(streamed.back().has_result());
+  pipeline->DetachSink();
+
+  const std::vector<JournalEntry> journal = pipeline->EventsAfter(0);
+  auto without_progress = [](const std::vector<v1::GroundEvent>& in) {
+    std::vector<std::string> out;
+    for (const v1::GroundEvent& e : in) {
+      if (!e.has_progress()) out.push_back(e.SerializeAsString());
+    }
+    return out;
+  };
+  std::vector<v1::GroundEvent> journalled;
+  for (size_t i = 0; i < journal.size(); ++i) {
+    if (i > 0) EXPECT_GT(journal[i].seq, journal[i - 1].seq);
+    journalled.push_back(journal[i].event);
+  }
+  EXPECT_EQ(without_progress(journalled), without_progress(streamed));
+  ASSERT_GE(journal.size(), 3u);
+  const std::vector<JournalEntry> tail = pipeline->EventsAfter(journal[journal.size() - 3].seq);
+  ASSERT_EQ(tail.size(), 2u);
+  EXPECT_TRUE(tail.back().event.has_result());
+  EXPECT_TRUE(pipeline->EventsAfter(journal.back().seq).empty());
+
+  const std::vector<ViewerFrame> frames = pipeline->ViewerFrames();
+  ASSERT_EQ(frames.size(), 3u);
+  for (int i = 0; i < 3; ++i) {
+    EXPECT_EQ(frames[i].frame.index(), i);
+    EXPECT_FALSE(frames[i].frame.has_depth());
+    EXPECT_TRUE(frames[i].frame.color().empty());
+    EXPECT_EQ(frames[i].frame.intrinsics().width(), 160);
+    EXPECT_NEAR(frames[i].frame.x_wc().translation().x(), (*frames_)[i].x_wc().translation().x(),
+                1e-9);
+    const absl::StatusOr<cv::Mat> thumbnail = DecodeColor(frames[i].thumbnail_jpeg);
+    ASSERT_TRUE(thumbnail.ok()) << thumbnail.status();
+    EXPECT_EQ(thumbnail->cols, 160);  // narrower than kViewerThumbnailWidth: kept as it is
+    EXPECT_EQ(thumbnail->rows, 90);
+  }
+
+  int64_t cloud_points = 0;
+  for (const v1::GroundEvent& e : streamed) {
+    if (e.has_cloud_ready()) cloud_points = e.cloud_ready().num_points();
+  }
+  absl::Notification cloud_done;
+  absl::StatusOr<std::string> ply;
+  pipeline->CloudPly([&](absl::StatusOr<std::string> bytes) {
+    ply = std::move(bytes);
+    cloud_done.Notify();
+  });
+  cloud_done.WaitForNotification();
+  ASSERT_TRUE(ply.ok()) << ply.status();
+  const absl::StatusOr<PointCloud> cloud = DecodePly(*ply);
+  ASSERT_TRUE(cloud.ok()) << cloud.status();
+  EXPECT_EQ(static_cast<int64_t>(cloud->size()), cloud_points);
+  EXPECT_TRUE(cloud->channels.contains("relevancy_0"));
+
+  // A prompt added after the stream ended: its answers are journalled, after the result.
+  absl::Notification added;
+  pipeline->AddPrompt(scenario_->prompts[1].text, absl::InfiniteFuture(),
+                      [&](absl::StatusOr<v1::AddPromptResponse> r) {
+                        EXPECT_TRUE(r.ok()) << r.status();
+                        added.Notify();
+                      });
+  pointing_.AwaitQuestions(6);
+  for (int i = 3; i < 6; ++i) pointing_.Answer(i, ScriptedPointing::Centre(0.01));
+  added.WaitForNotification();
+  int new_points = 0;
+  for (const JournalEntry& e : pipeline->EventsAfter(journal.back().seq)) {
+    if (e.event.has_points() && e.event.points().prompt_index() == 1) ++new_points;
+  }
+  EXPECT_EQ(new_points, 3);
 }
 
 // GROUNDING_MODE_RGB end to end: colour-only frames train the NeRF field during the scan and
