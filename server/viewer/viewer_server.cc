@@ -336,6 +336,10 @@ struct ViewerServer::Impl {
     http->Get(absl::StrCat(kSessionRoute, "/cloud\\.ply"), bind(&Impl::Cloud));
     http->Post(absl::StrCat(kSessionRoute, "/prompts"), bind(&Impl::AddPrompt));
     http->set_payload_max_length(1 << 16);  // an AddPromptRequest: a prompt of 1000 characters
+    // A connection holds a thread while it is kept alive: a browser keeps six open, and
+    // requests that wait for an AddPrompt hold theirs, so threads to spare and short keep-alives.
+    http->new_task_queue = [] { return new httplib::ThreadPool(32); };
+    http->set_keep_alive_timeout(1);
     port = wanted == 0 ? http->bind_to_any_port(host)
                        : (http->bind_to_port(host, wanted) ? wanted : -1);
     if (port <= 0) {

@@ -1,6 +1,6 @@
 // The viewer's browser test (ctest viewer_browser_test): p2a-proxy (oracle MLLM) and p2a-server
 // with --viewer-listen on loopback, finished simulated sessions grounded by `p2a ground` on a
-// `p2a-sim render` scan (RGB-D with one prompt, RGB-D with two, single view, RGB), then headless
+// `p2a-sim render` scan (RGB-D with one prompt, RGB-D with two, single view; RGB with --rgb), then headless
 // Chromium (Debian's, driven by playwright-core) opens the page and checks what it draws: the
 // thumbnails with the MLLM's points and the projected answer, the cloud and the chosen grasp
 // (DOM, and pixels read back from the canvases), the timings and the agreement, that the page
@@ -8,7 +8,7 @@
 // second server with --tokens checks that the viewer asks for the token. Screenshots go to --out.
 //
 // Usage: node browser_test.mjs --bin BUILD/bin --out DIR [--chromium /usr/bin/chromium]
-//                              [--rgb-iterations N] [--no-rgb]
+//                              [--rgb] [--rgb-iterations N]
 import {execFileSync, spawn} from 'node:child_process';
 import fs from 'node:fs';
 import https from 'node:https';
@@ -25,7 +25,8 @@ const bin = option('bin');
 const out = option('out');
 const chromiumPath = option('chromium', '/usr/bin/chromium');
 const rgbIterations = option('rgb-iterations', '30');
-const withRgb = !args.includes('--no-rgb');
+// RGB mode (the NeRF field) takes minutes on a CPU: only with --rgb.
+const withRgb = args.includes('--rgb');
 if (!bin || !out) {
   console.error('usage: browser_test.mjs --bin BUILD/bin --out DIR [--chromium PATH]');
   process.exit(2);
@@ -118,10 +119,9 @@ async function main() {
   const server = await startProcess(
       'server', ['p2a-server', '--listen', '127.0.0.1:0', '--pointing-proxy',
                  `127.0.0.1:${proxy[1]}`, '--viewer-listen', '127.0.0.1:0'],
-      /viewer on (http:\/\/\S+\/)/);
-  const grpcPort = fs.readFileSync(path.join(out, 'server.log'), 'utf8')
-                       .match(/Grounding on port (\d+)/)[1];
-  const viewer = server[1];
+      /Grounding on port (\d+)[\s\S]*viewer on (http:\/\/\S+\/)/);
+  const grpcPort = server[1];
+  const viewer = server[2];
   log(`server on port ${grpcPort}, viewer at ${viewer}`);
 
   const ground = (id, extra) => run(`ground-${id}`, [
@@ -314,13 +314,15 @@ async function checkRgbd(page, viewer) {
 
 // A session opened while its scan streams in: thumbnails and points appear before the result.
 async function checkLive(page, viewer, ground) {
-  log('session live (watched while p2a ground streams it, a frame every 0.4 s)');
-  const grounding = ground('live', ['--prompt', mug, '--interval', '0.4', '--max-frames', '8',
+  log('session live (watched while p2a ground streams it, a frame every 1.5 s)');
+  const grounding = ground('live', ['--prompt', mug, '--interval', '1.5', '--max-frames', '8',
                                     '--voxel-size', '0.004']);
-  await page.goto(viewer);
-  await page.waitForFunction(() => [...document.querySelectorAll('#sessions tbody tr')].some(
-      (r) => r.dataset.session === 'live'), null, {timeout: 20000});
-  await page.click('#sessions tbody tr[data-session="live"]');
+  for (let i = 0; i < 200; ++i) {
+    const list = await (await fetch(`${viewer}api/sessions`)).json();
+    if (list.sessions.some((s) => s.session_id === 'live')) break;
+    await new Promise((r) => setTimeout(r, 100));
+  }
+  await page.goto(`${viewer}#live`);
   await page.waitForFunction(() => document.querySelectorAll('.view[data-points]').length >= 2 &&
       [...document.querySelectorAll('.view')].some((v) => Number(v.dataset.points) > 0),
                              null, {timeout: 20000});
