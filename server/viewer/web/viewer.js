@@ -606,6 +606,7 @@ async function pollSession() {
   try {
     const snapshot = await api(`/api/sessions/${id}?after=${state.lastSeq}`);
     if (id !== state.sessionId) return;
+    $('session-error').hidden = true;
     await applySnapshot(snapshot);
     // Finished sessions change only by an added prompt: looked at less often.
     if (finalStates.includes(snapshot.summary.state)) delay = 2000;
@@ -613,7 +614,8 @@ async function pollSession() {
     if (id !== state.sessionId) return;
     $('session-error').hidden = false;
     $('session-error').textContent = e.message;
-    delay = 3000;
+    // A session named in the address may be about to start.
+    delay = e.httpStatus === 404 ? 500 : 3000;
   }
   document.body.dataset.lastPoll = String(Date.now());
   state.polling = setTimeout(pollSession, delay);
@@ -656,9 +658,9 @@ async function pollSessions() {
     $('sessions-empty').hidden = list.sessions.length > 0;
     $('server-status').textContent = `${list.sessions.length} session(s)`;
     const wanted = decodeURIComponent(location.hash.slice(1));
-    if (!state.sessionId && list.sessions.length > 0) {
-      const open = list.sessions.find((s) => s.session_id === wanted) || list.sessions[0];
-      openSession(open.session_id);
+    // The session the address names (also one yet to start), else the newest.
+    if (!state.sessionId && (wanted || list.sessions.length > 0)) {
+      openSession(wanted || list.sessions[0].session_id);
     }
   } catch (e) {
     $('server-status').textContent = `cannot list the sessions: ${e.message}`;
