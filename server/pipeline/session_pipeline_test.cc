@@ -292,7 +292,9 @@ TEST_F(SessionPipelineTest, TheViewerJournalHoldsTheStreamAndTheAcceptedFrames) 
   };
   std::vector<v1::GroundEvent> journalled;
   for (size_t i = 0; i < journal.size(); ++i) {
-    if (i > 0) EXPECT_GT(journal[i].seq, journal[i - 1].seq);
+    if (i > 0) {
+      EXPECT_GT(journal[i].seq, journal[i - 1].seq);
+    }
     journalled.push_back(journal[i].event);
   }
   EXPECT_EQ(without_progress(journalled), without_progress(streamed));
