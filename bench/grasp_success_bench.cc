@@ -178,6 +178,7 @@ struct Config {
   sim::OracleOptions oracle;
   grasp::GraspOptions grasp;
   bool verbose = false;
+  bool mllm_star = true;  // false: Point2Act only (faster, for iterating on a subset)
 };
 
 absl::StatusOr<PreparedScenario> Prepare(const sim::Scenario& scenario, int views, uint64_t seed) {
@@ -210,11 +211,14 @@ absl::StatusOr<PreparedScenario> Prepare(const sim::Scenario& scenario, int view
 }
 
 // Executes a grasp in the lift check and scores it.
+// The hand goes where the robot's TCP would (sim::HandPoseForGrasp): its fingertips reach the
+// grasp's depth_m beyond X_WG's origin.
 absl::Status Execute(sim::LiftChecker& checker, const sim::SceneModel& scene,
                      const sim::Prompt& prompt, const RigidTransform& X_WG, double width_m,
-                     bool answer_on_target, Trial* trial) {
+                     double depth_m, bool answer_on_target, Trial* trial) {
   absl::StatusOr<sim::LiftOutcome> outcome =
-      checker.Check({X_WG, std::min(width_m + kOpenMarginM, sim::kFrankaMaxOpening)});
+      checker.Check({sim::HandPoseForGrasp(X_WG, depth_m),
+                     std::min(width_m + kOpenMarginM, sim::kFrankaMaxOpening)});
   if (!outcome.ok()) return outcome.status();
   TrialFacts facts;
   facts.grasp_found = true;
@@ -272,7 +276,7 @@ absl::StatusOr<Trial> RunPoint2Act(const PreparedScenario& s, const sim::Prompt&
   absl::StatusOr<RigidTransform> X_WG = RigidTransformFromProto(best.x_wg(), "grasp.X_WG");
   if (!X_WG.ok()) return X_WG.status();
   if (absl::Status st = Execute(checker, s.scenario->scene, prompt, *X_WG, best.width_m(),
-                                answer_on_target, &trial);
+                                best.depth_m(), answer_on_target, &trial);
       !st.ok()) {
     return st;
   }
@@ -328,8 +332,8 @@ absl::StatusOr<std::vector<Trial>> RunSingleView(const PreparedScenario& s,
       trial.detail = "no grasp: " + result->empty_reason;
     } else {
       const grasp::Grasp& g = result->grasps[*nearest];
-      if (absl::Status st =
-              Execute(checker, s.scenario->scene, prompt, g.X_WG, g.width_m, on_target, &trial);
+      if (absl::Status st = Execute(checker, s.scenario->scene, prompt, g.X_WG, g.width_m,
+                                    g.depth_m, on_target, &trial);
           !st.ok()) {
         return st;
       }
@@ -381,7 +385,8 @@ absl::StatusOr<PresetResult> RunPreset(const std::vector<PreparedScenario>& prep
       fused->liftable = liftable;
       out.point2act.Add(*fused);
       absl::StatusOr<std::vector<Trial>> single =
-          RunSingleView(s, prompt, oracle, config, *checker);
+          config.mllm_star ? RunSingleView(s, prompt, oracle, config, *checker)
+                           : std::vector<Trial>{};
       if (!single.ok()) return single.status();
       Tally prompt_single;
       for (Trial& t : *single) {
@@ -439,6 +444,7 @@ int RunGraspSuccessBench(const std::vector<std::string>& args) {
   parser.AddOption("views", "scan views per scenario", "10");
   parser.AddOption("seed", "oracle, depth-noise and grasp search seed", "0");
   parser.AddFlag("verbose", "one line per prompt: its outcome, what the fingers touched, why");
+  parser.AddFlag("no-mllm-star", "skip MLLM* (Point2Act RGB-D only: faster, for iterating)");
   parser.AddOption("json", "write the results to this JSON file", std::nullopt);
   parser.AddOption("chart", "write a bar chart PNG of Object / Part / Lift", std::nullopt);
   int code;
@@ -470,6 +476,7 @@ int RunGraspSuccessBench(const std::vector<std::string>& args) {
 
   Config base;
   base.verbose = parser.flag("verbose");
+  base.mllm_star = !parser.flag("no-mllm-star");
   base.grasp.seed = static_cast<uint64_t>(*seed);
   nlohmann::json doc = {
       {"benchmark", "grasp"},

@@ -233,7 +233,8 @@ int Run(const std::vector<std::string>& args) {
 
 #if defined(P2A_WITH_PHYSICS)
   // The simulated gripper's outcome comes from the physics lift check of the executed grasp,
-  // posed from where the arm actually closed (X_WG = X_WF * X_FG, X_FG from the grasp itself).
+  // posed from where the arm actually closed (X_WF * X_FG, X_FG the checked hand's pose in the
+  // flange frame from the grasp itself).
   // Only where arm and camera are both simulated: then the scene is the one the camera saw.
   RigidTransform X_FG;
   if (sim_arm != nullptr && simulated) {
@@ -269,7 +270,11 @@ int Run(const std::vector<std::string>& args) {
   agent.SetExecuteObserver([&](const v1::Grasp& grasp) {
     absl::StatusOr<RigidTransform> X_WF = RigidTransformFromProto(grasp.x_wf(), "grasp.X_WF");
     absl::StatusOr<RigidTransform> X_WG = RigidTransformFromProto(grasp.x_wg(), "grasp.X_WG");
-    if (X_WF.ok() && X_WG.ok()) X_FG = X_WF->inverse() * *X_WG;
+    // The checked hand's pose relative to the flange: its TCP where the grasp's puts it, the
+    // fingertips grasp.depth_m beyond X_WG's origin.
+    if (X_WF.ok() && X_WG.ok()) {
+      X_FG = X_WF->inverse() * sim::HandPoseForGrasp(*X_WG, grasp.depth_m());
+    }
   });
 #endif
   if (serve) {

@@ -18,13 +18,17 @@ struct Grasp {
   // Gripper frame G in the world: x approach, y closing, z finger height, origin at the contact
   // centre (between the contacts, where the object sits between the fingers).
   RigidTransform X_WG;
-  double width_m = 0;      // the object's extent between the fingers: where they stop closing
-  double depth_m = 0;      // how far the fingertips reach beyond the origin along x
-  double height_m = 0;     // the fingers' extent along z
-  double quality = 0;      // in [0, 1]: antipodal score times a clearance factor
-  double friction_mu = 0;  // the lowest tested friction coefficient whose cone holds the contacts
+  double width_m = 0;   // the object's extent between the fingers: where they stop closing
+  double depth_m = 0;   // how far the fingertips reach beyond the origin along x
+  double height_m = 0;  // the fingers' extent along z
+  double quality = 0;   // in [0, 1]: antipodal score times a clearance factor
+  // The lowest tested friction coefficient whose cone holds the contacts (GenerateGrasps: whose
+  // cone, reduced by GraspOptions::normal_uncertainty_rad, holds them by the estimated normals).
+  double friction_mu = 0;
   double clearance_m = 0;  // how far the hand can slide along y before a finger hits the cloud
-  double relevancy = 0;    // highest relevancy among the k cloud points nearest to the origin
+  // GenerateGrasps: the highest relevancy among the k cloud points nearest to the origin, or,
+  // with GraspOptions::relevancy_at_contacts, among the k nearest to either contact.
+  double relevancy = 0;
   std::array<Eigen::Vector3d, 2> contacts_W;  // where the -y and the +y finger touch
   RobotPoses robot;
 };

@@ -35,6 +35,29 @@ void DrawSeeds(const std::vector<int>& pool, int count, std::mt19937_64* rng,
   }
 }
 
+// Each point's relevancy averaged over the points within options.relevancy_smoothing_m (all
+// zero without relevancy).
+std::vector<float> SmoothedRelevancy(const GraspCloud& cloud, const GraspOptions& options) {
+  std::vector<float> out(cloud.size(), 0.f);
+  if (cloud.max_relevancy() <= 0) return out;
+  const int threads = options.threads > 0
+                          ? options.threads
+                          : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+#pragma omp parallel num_threads(threads)
+  {
+    std::vector<int> near;
+#pragma omp for schedule(static)
+    for (size_t i = 0; i < cloud.size(); ++i) {
+      cloud.RadiusSearch(cloud.points()[i], static_cast<float>(options.relevancy_smoothing_m),
+                         &near);
+      double sum = 0;
+      for (int j : near) sum += cloud.relevancy()[j];
+      out[i] = near.empty() ? cloud.relevancy()[i] : static_cast<float>(sum / near.size());
+    }
+  }
+  return out;
+}
+
 std::string RejectSummary(const GraspStats& s) {
   const RejectCounts& r = s.rejects;
   return absl::StrFormat(
@@ -64,6 +87,9 @@ absl::Status GraspOptions::Validate() const {
   if (!(table_clearance_m >= table_band_m)) {
     return bad("table_clearance_m", table_clearance_m, "must be >= table_band_m");
   }
+  if (!(fingertip_clearance_m >= 0 && fingertip_clearance_m <= table_clearance_m)) {
+    return bad("fingertip_clearance_m", fingertip_clearance_m, "must be in [0, table_clearance_m]");
+  }
   if (!(collision_margin_m >= 0)) {
     return bad("collision_margin_m", collision_margin_m, "must be >= 0");
   }
@@ -71,6 +97,9 @@ absl::Status GraspOptions::Validate() const {
   if (num_relevant_seeds < 0) return bad("num_relevant_seeds", num_relevant_seeds, "must be >= 0");
   if (num_seeds + num_relevant_seeds == 0) {
     return bad("num_seeds", num_seeds, "plus num_relevant_seeds must be > 0");
+  }
+  if (!(relevancy_smoothing_m >= 0)) {
+    return bad("relevancy_smoothing_m", relevancy_smoothing_m, "must be >= 0");
   }
   if (!(relevant_fraction > 0 && relevant_fraction <= 1)) {
     return bad("relevant_fraction", relevant_fraction, "must be in (0, 1]");
@@ -95,6 +124,11 @@ absl::Status GraspOptions::Validate() const {
           absl::StrFormat("options.friction_coefficients[%d] must be > 0 and ascending, got %g", i,
                           friction_coefficients[i]));
     }
+  }
+  if (!(normal_uncertainty_rad >= 0 &&
+        normal_uncertainty_rad < std::atan(friction_coefficients.back()))) {
+    return bad("normal_uncertainty_rad", normal_uncertainty_rad,
+               "must be in [0, atan(friction_coefficients.back()))");
   }
   if (!(clearance_scale_m > 0)) return bad("clearance_scale_m", clearance_scale_m, "must be > 0");
   if (!(nms_distance_m >= 0)) return bad("nms_distance_m", nms_distance_m, "must be >= 0");
@@ -128,15 +162,18 @@ absl::StatusOr<GraspResult> GenerateGrasps(const PointCloud& cloud_W, const Gras
   }
 
   // Seeds: uniform over the cloud, then extra ones in the relevant region so that the part the
-  // prompt names is never short of candidates.
+  // prompt names is never short of candidates. The region is judged on relevancy averaged over a
+  // small ball: a fused field's relevancy is spiky on thin parts (a voxel seen by one view at its
+  // mask's peak), and a region relative to one spike is that one point.
   start = std::chrono::steady_clock::now();
   std::mt19937_64 rng(options.seed);
   std::vector<char> taken(cloud->size(), 0);
   std::vector<int> all(cloud->size()), relevant;
+  const std::vector<float> region = SmoothedRelevancy(*cloud, options);
+  const float region_max = region.empty() ? 0.f : *std::max_element(region.begin(), region.end());
   for (size_t i = 0; i < all.size(); ++i) {
     all[i] = static_cast<int>(i);
-    if (cloud->max_relevancy() > 0 &&
-        cloud->relevancy()[i] >= options.relevant_fraction * cloud->max_relevancy()) {
+    if (region_max > 0 && region[i] >= options.relevant_fraction * region_max) {
       relevant.push_back(static_cast<int>(i));
     }
   }
@@ -184,15 +221,26 @@ absl::StatusOr<GraspResult> GenerateGrasps(const PointCloud& cloud_W, const Gras
     return result;
   }
   // The paper's selection: the highest relevancy among the k cloud points nearest to the
-  // contact centre; grasps within relevancy_tie of each other rank by quality.
+  // contact centre; with relevancy_at_contacts, among the k points nearest to either contact
+  // instead, so that a grasp whose centre lies near the named part but whose fingers close on
+  // its neighbour (a mug's body beside its handle, a screwdriver's handle beside its tip) ranks
+  // low. (The lower of the two contacts' was too strict: the fused relevancy is sparse on the
+  // sides the fingers touch, 0 at both of a stapler's.) Grasps within relevancy_tie of each
+  // other rank by quality.
   if (!request.relevancy_channel.empty()) {
     std::vector<int> near;
     double top = 0;
-    for (Grasp& g : kept) {
-      cloud->NearestK(g.X_WG.translation().cast<float>(), options.selection_k, &near);
+    auto highest_near = [&](const Eigen::Vector3d& p_W, int k) {
+      cloud->NearestK(p_W.cast<float>(), k, &near);
       float r = 0;
       for (int i : near) r = std::max(r, cloud->relevancy()[i]);
-      g.relevancy = r;
+      return static_cast<double>(r);
+    };
+    for (Grasp& g : kept) {
+      g.relevancy = options.relevancy_at_contacts
+                        ? std::max(highest_near(g.contacts_W[0], options.selection_k),
+                                   highest_near(g.contacts_W[1], options.selection_k))
+                        : highest_near(g.X_WG.translation(), options.selection_k);
       top = std::max(top, g.relevancy);
     }
     auto tier = [&](const Grasp& g) {

@@ -39,21 +39,41 @@ struct GraspOptions {
   double frame_radius_m = 0.012;   // local frame from the normals and curvature around a seed
   // Points up to this far above the table plane count as table: the hand keeps above them.
   double table_band_m = 0.004;
-  double table_clearance_m = 0.005;    // the hand's lowest point above the table plane
+  double table_clearance_m = 0.005;  // the palm's and the corridor's lowest point above the table
+  // The fingers' lowest point above the table plane: they may reach below the table band, to
+  // pinch a part that lies flat (scissors 4-7.5 mm tall, a spoon) from above or from the side.
+  double fingertip_clearance_m = 0.0015;
   double collision_margin_m = 0.0015;  // finger and palm boxes grow by this (down-sampling error)
   int num_seeds = 300;                 // uniform over the cloud above the table
-  int num_relevant_seeds = 200;        // among points with relevancy >= relevant_fraction * max
+  // Extra seeds among the points whose relevancy, averaged over relevancy_smoothing_m, is at
+  // least relevant_fraction of the highest such average.
+  int num_relevant_seeds = 200;
   double relevant_fraction = 0.5;
-  int num_rotations = 7;        // approaches about the local axis, over [-90, 90] degrees
-  int hand_axes = 2;            // 1: the curvature axis (GPD), 2: also that axis turned 90 degrees
-  double depth_step_m = 0.005;  // fingertip depths tried from the deepest up
+  double relevancy_smoothing_m = 0.01;
+  int num_rotations = 7;  // approaches about the local axis, over [-90, 90] degrees
+  int hand_axes = 2;      // 1: the curvature axis (GPD), 2: also that axis turned 90 degrees
+  // Also hands from straight above, closing horizontally along each hand axis's direction.
+  bool top_down_grasps = true;
+  double depth_step_m = 0.005;           // fingertip depths tried from the deepest up
   double min_fingertip_depth_m = 0.005;  // fingertips at least this far past the seed
   double pregrasp_distance_m = 0.08;     // approach corridor length, and the pre-grasp offset
   std::vector<double> friction_coefficients = {0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 1.0};
+  // The friction-cone test judges contacts by the cloud's estimated normals (PCL's plane fits
+  // over normal_radius_m on a noisy, down-sampled surface), which are off the true surface
+  // normals by a few degrees, most near edges and on thin parts. A contact passes a coefficient
+  // only if it lies this much inside that coefficient's cone: the half-angle atan(mu) is reduced
+  // by this, so that a grasp the generator accepts still holds, at the coefficient it records in
+  // friction_mu, by true normals up to this far from the estimates (without it, a grasp that its
+  // estimates put inside the 45-degree cone was 45.3 degrees off a true normal). 0 trusts the
+  // estimates exactly; below atan(friction_coefficients.back()), else no contact could pass.
+  double normal_uncertainty_rad = 5 * M_PI / 180;
   double clearance_scale_m = 0.01;  // clearance beyond this no longer raises the quality
   double nms_distance_m = 0.01;
   double nms_angle_rad = 30 * M_PI / 180;
-  int selection_k = 30;         // nearest cloud points whose highest relevancy a grasp gets
+  int selection_k = 30;  // nearest cloud points whose highest relevancy a grasp gets
+  // Rank by the relevancy near the contacts (the selection_k points nearest to either) instead
+  // of near the contact centre: the fingers must close on the relevant part, not merely near it.
+  bool relevancy_at_contacts = true;
   double relevancy_tie = 0.05;  // grasps closer than this in relevancy rank by quality
   int max_grasps = 50;          // the ranked list is cut here (0: all)
   uint64_t seed = 0;
@@ -71,8 +91,9 @@ struct RejectCounts {
   int64_t too_narrow = 0;
   int64_t table = 0;             // a finger or the palm below the table clearance
   int64_t palm_or_corridor = 0;  // points in the palm or its approach corridor
-  int64_t not_antipodal = 0;     // outside the friction cone at the highest coefficient
-  int64_t unstable = 0;          // at a width maximum: turning narrows the object
+  // Outside the friction cone at the highest coefficient, reduced by normal_uncertainty_rad.
+  int64_t not_antipodal = 0;
+  int64_t unstable = 0;  // at a width maximum: turning narrows the object
 };
 
 struct GraspStats {

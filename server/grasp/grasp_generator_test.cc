@@ -262,6 +262,11 @@ TEST(GraspGeneratorTest, BadInputNamesTheField) {
   options.voxel_size_m = 0;
   result = GenerateGrasps(cloud, Request(), options);
   EXPECT_NE(result.status().message().find("options.voxel_size_m"), std::string::npos);
+  // An uncertainty as wide as the widest cone would reject every contact.
+  options = {};
+  options.normal_uncertainty_rad = std::atan(options.friction_coefficients.back());
+  result = GenerateGrasps(cloud, Request(), options);
+  EXPECT_NE(result.status().message().find("options.normal_uncertainty_rad"), std::string::npos);
   GraspRequest no_workspace = Request();
   no_workspace.workspace_W = Eigen::AlignedBox3d();
   EXPECT_NE(GenerateGrasps(cloud, no_workspace, {}).status().message().find("workspace_W"),

@@ -86,6 +86,10 @@ struct BandPoint {
   int index;
 };
 
+// Hands from straight above: fingertip depths in these steps, from this close past the seed.
+constexpr double kTopDownDepthStepM = 0.001;
+constexpr double kTopDownMinDepthM = 0.002;
+
 // Turning the closing direction by this about either other hand axis must not narrow the
 // object by more than kWidthTolerance: a grasp at a width maximum (a box squeezed across its
 // diagonal or on an edge) twists into another one when the fingers close.
@@ -121,17 +125,43 @@ std::vector<Grasp> SearchSeed(const GraspCloud& cloud, int seed, const GraspRequ
 
   // Every finger placement keeps the seed between the fingers, so the fingers stay within
   // |x| <= L + m and |y| <= w + t + m of it.
-  const double x_lo = options.min_fingertip_depth_m - L - m, x_hi = L + m;
+  const double x_lo = std::min(options.min_fingertip_depth_m, kTopDownMinDepthM) - L - m;
+  const double x_hi = L + m;
   const double y_ext = w + t + m;
   std::vector<int> near;
   cloud.RadiusSearch(s, static_cast<float>(std::sqrt(L * L + y_ext * y_ext + half_h * half_h) + m),
                      &near);
-  std::vector<Grasp> found;
+  // The hand frames to search: GPD's local frame (and, with two hand axes, the same turned a
+  // quarter about the normal: the fingers then close along the curvature axis, which on a flat
+  // patch is no better a guess than across it), each turned about its axis over [-90, 90]
+  // degrees. Then, with top_down_grasps, the same closing directions made horizontal under a
+  // vertical approach: a noisy normal tilts the local frame's closing direction, and with the
+  // fingers open 10 cm apart a tilt of 10 degrees lowers the outer one by almost a centimetre,
+  // so no tilted hand reaches an object that lies low on the table, which one from straight
+  // above does.
+  struct HandFrame {
+    LocalFrame frame;
+    bool rotate = true;  // false: only the frame itself (theta = 0)
+  };
+  std::vector<HandFrame> frames;
   for (int hand_axis = 0; hand_axis < options.hand_axes; ++hand_axis) {
-    // The second hand axis turns the frame a quarter about the normal: the fingers then close
-    // along the curvature axis, which on a flat patch is no better a guess than across it.
-    const LocalFrame frame =
-        hand_axis == 0 ? local : LocalFrame{local.normal, local.binormal, -local.axis};
+    frames.push_back(
+        {hand_axis == 0 ? local : LocalFrame{local.normal, local.binormal, -local.axis}, true});
+  }
+  if (options.top_down_grasps) {
+    const Eigen::Vector3f up = Eigen::Vector3f::UnitZ();
+    for (int hand_axis = 0; hand_axis < options.hand_axes; ++hand_axis) {
+      Eigen::Vector3f axis = hand_axis == 0 ? local.axis : local.binormal;
+      axis.z() = 0;
+      // A nearly vertical axis has no horizontal direction to keep.
+      if (axis.norm() < 0.3f) continue;
+      axis.normalize();
+      frames.push_back({LocalFrame{up, axis, up.cross(axis)}, false});
+    }
+  }
+  std::vector<Grasp> found;
+  for (const HandFrame& hand_frame : frames) {
+    const LocalFrame& frame = hand_frame.frame;
     std::vector<BandPoint> band;
     for (int i : near) {
       const Eigen::Vector3f q = cloud.points()[i] - s;
@@ -139,7 +169,7 @@ std::vector<Grasp> SearchSeed(const GraspCloud& cloud, int seed, const GraspRequ
       band.push_back({-q.dot(frame.normal), q.dot(frame.binormal), q.dot(frame.axis), i});
     }
 
-    const int rotations = options.num_rotations;
+    const int rotations = hand_frame.rotate ? options.num_rotations : 1;
     for (int k = 0; k < rotations; ++k) {
       const double theta = rotations == 1 ? 0 : -M_PI / 2 + M_PI * k / (rotations - 1);
       const double c = std::cos(theta), sn = std::sin(theta);
@@ -149,23 +179,35 @@ std::vector<Grasp> SearchSeed(const GraspCloud& cloud, int seed, const GraspRequ
       R_WG.col(0) = -c * n + sn * b;
       R_WG.col(1) = sn * n + c * b;
       R_WG.col(2) = frame.axis.cast<double>();
-      // The lowest world z of the fingers, the palm and the corridor with the fingertips at `tip`
-      // and the hand centred at y, both along the hand's axes from the seed. It is linear in both,
-      // so over a range it is highest at an end.
+      // How far the fingers, the palm and the corridor keep above their floors with the fingertips
+      // at `tip` and the hand centred at y, both along the hand's axes from the seed. Each box's
+      // lowest z is linear in both, so over a range it is highest at an end.
       const double palm_back = L + g.palm_depth_m + options.pregrasp_distance_m;
       const Eigen::Vector3d finger_half(L / 2, (w + 2 * t) / 2, half_h);
       const Eigen::Vector3d palm_half(palm_back / 2 - L / 2, g.palm_width_m / 2,
                                       g.palm_height_m / 2);
+      // Returned as the height above the lowest each may reach: the fingers may come down to
+      // fingertip_clearance_m above the table (a pinch on a part lying flat), the palm and the
+      // corridor to table_clearance_m; negative is too low.
+      const double finger_floor_z = request.table_height_m + options.fingertip_clearance_m;
+      const double palm_floor_z = request.table_height_m + options.table_clearance_m;
       auto lowest_at = [&](double tip, double y) {
         const Eigen::Vector3d hand_W = s.cast<double>() + tip * R_WG.col(0) + y * R_WG.col(1);
-        return std::min(LowestZ(R_WG, hand_W - (L / 2) * R_WG.col(0), finger_half),
-                        LowestZ(R_WG, hand_W - (L + palm_half.x()) * R_WG.col(0), palm_half));
+        return std::min(
+            LowestZ(R_WG, hand_W - (L / 2) * R_WG.col(0), finger_half) - finger_floor_z,
+            LowestZ(R_WG, hand_W - (L + palm_half.x()) * R_WG.col(0), palm_half) - palm_floor_z);
       };
-      const double floor_z = request.table_height_m + options.table_clearance_m;
-      const int depths = static_cast<int>(
-          std::floor((L - options.min_fingertip_depth_m) / options.depth_step_m + 1e-9));
-      const double tip_min = options.min_fingertip_depth_m;
-      const double tip_max = tip_min + depths * options.depth_step_m;
+      const double floor_z = 0;
+      // Hands from above try fingertip depths in finer steps, from closer to the seed: on a part
+      // that lies flat (scissors 4-7.5 mm tall) the fingertips must stop between the table's
+      // fingertip clearance and the seed, a window of a few millimetres.
+      const double step = hand_frame.rotate ? options.depth_step_m
+                                            : std::min(options.depth_step_m, kTopDownDepthStepM);
+      const double tip_min = hand_frame.rotate
+                                 ? options.min_fingertip_depth_m
+                                 : std::min(options.min_fingertip_depth_m, kTopDownMinDepthM);
+      const int depths = static_cast<int>(std::floor((L - tip_min) / step + 1e-9));
+      const double tip_max = tip_min + depths * step;
       if (std::max({lowest_at(tip_min, -w / 2), lowest_at(tip_min, w / 2),
                     lowest_at(tip_max, -w / 2), lowest_at(tip_max, w / 2)}) < floor_z) {
         rejects->table += depths + 1;  // no depth or placement keeps this approach off the table
@@ -182,7 +224,7 @@ std::vector<Grasp> SearchSeed(const GraspCloud& cloud, int seed, const GraspRequ
       const int placements = static_cast<int>(std::floor(w / 2 / kCell));
       // Fingertip depths from the deepest the fingers allow up to the shallowest.
       for (int depth = depths; depth >= 0; --depth) {
-        const double tip = tip_min + depth * options.depth_step_m;
+        const double tip = tip_min + depth * step;
         if (std::max(lowest_at(tip, -w / 2), lowest_at(tip, w / 2)) < floor_z) {
           ++rejects->table;
           continue;
@@ -297,8 +339,15 @@ std::vector<Grasp> SearchSeed(const GraspCloud& cloud, int seed, const GraspRequ
           std::nth_element(angles.begin(), angles.begin() + q, angles.end());
           angle = std::max(angle, angles[std::min(q, angles.size() - 1)]);
         }
+        // The estimated normals may be off by normal_uncertainty_rad: a hand from above must
+        // hold its contacts that much inside the cone, so that the recorded coefficient holds by
+        // the true normals. Only those: they close along a horizontal direction that is not fitted
+        // to the normals, so their contacts sit near a cone's edge (one desk_markers grasp was
+        // 45.3 deg off the true normal); the local frame's hands close along the normals' own
+        // binormal, and the margin cost them the mug-handle grasps the agent tests need.
+        const double margin = hand_frame.rotate ? 0.0 : options.normal_uncertainty_rad;
         const std::optional<double> mu =
-            LowestFrictionForAngle(angle, options.friction_coefficients);
+            LowestFrictionForAngle(angle + margin, options.friction_coefficients);
         if (!mu) {
           ++rejects->not_antipodal;
           continue;

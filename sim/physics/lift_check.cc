@@ -425,6 +425,15 @@ class LiftRun {
 
 }  // namespace
 
+double FingertipsBeyondTcp() {
+  return mjcf::kFlangeToFingerBase + mjcf::kFingerLength - mjcf::kFlangeToTcp;
+}
+
+RigidTransform HandPoseForGrasp(const RigidTransform& X_WG, double depth_m) {
+  return RigidTransform(X_WG.rotation(), X_WG.translation() + (depth_m - FingertipsBeyondTcp()) *
+                                                                  X_WG.rotation().col(0));
+}
+
 std::string_view LiftFailureName(LiftFailure failure) {
   switch (failure) {
     case LiftFailure::kNone:

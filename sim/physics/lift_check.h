@@ -25,6 +25,16 @@ struct GraspPose {
   double width = kFrankaMaxOpening;  // opening of the fingers before they close, metres
 };
 
+// The gripper's tips reach this far beyond its TCP (the centre of the pads, GraspPose's origin)
+// along the approach, as on the Franka hand (flange to TCP 0.1034 m, to the fingertips 0.1124 m).
+double FingertipsBeyondTcp();
+
+// The pose to check for a planned grasp frame X_WG whose fingertips reach depth_m beyond its
+// origin along its approach (grasp::Grasp::depth_m, point2act.v1.Grasp.depth_m): the hand where
+// the robot puts it, its TCP at the grasp's X_WT (depth_m - FingertipsBeyondTcp() past the
+// origin), so that the fingertips reach where the grasp planned them.
+RigidTransform HandPoseForGrasp(const RigidTransform& X_WG, double depth_m);
+
 struct LiftOptions {
   double pre_grasp_distance_m = 0.10;  // start this far back along the approach
   // The hand lifts 12 cm so that a held object can rise more than the 10 cm of the paper's

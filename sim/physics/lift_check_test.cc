@@ -53,6 +53,22 @@ TEST(LiftCheckTest, TopDownGraspLiftsTheBox) {
   EXPECT_GT(outcome->simulated_s, 1.0);
 }
 
+// A planned grasp's fingertips reach depth_m beyond its origin: the checked hand's TCP lies
+// depth_m - FingertipsBeyondTcp() along the approach from it, the rotation kept.
+TEST(LiftCheckTest, HandPoseForGraspPutsTheFingertipsAtTheGraspsDepth) {
+  EXPECT_NEAR(FingertipsBeyondTcp(), 0.009, 1e-12);
+  const RigidTransform X_WG = TopDownBoxGrasp().X_WG;
+  const RigidTransform hand = HandPoseForGrasp(X_WG, 0.02);
+  EXPECT_TRUE(hand.rotation().isApprox(X_WG.rotation()));
+  EXPECT_TRUE(hand.translation().isApprox(X_WG.translation() - 0.011 * Vector3d::UnitZ()));
+  // The fingertips 2 cm below the origin, 7 mm above the table: the box lifts.
+  absl::StatusOr<LiftOutcome> outcome =
+      CheckLift(BoxScenario().scene,
+                {HandPoseForGrasp(TopDownBoxGrasp(Vector3d(0, 0, 0.002)).X_WG, 0.02), 0.07});
+  ASSERT_TRUE(outcome.ok()) << outcome.status();
+  EXPECT_TRUE(outcome->success) << outcome->detail;
+}
+
 TEST(LiftCheckTest, AHeavySlipperyBoxSlipsOut) {
   // 3 kg at friction 0.1: two pads at 70 N hold 14 N, the box weighs 29 N. The same grasp lifts
   // the light box above, so what fails is the scene's mass and friction.

@@ -48,7 +48,7 @@ absl::StatusOr<GraspPose> GraspFromText(const std::string& text) {
   return GraspPose{*X_WG, values[7]};
 }
 
-// A point2act.v1.Grasp in JSON (its X_WG and width_m), given inline or as a file name.
+// A point2act.v1.Grasp in JSON (its X_WG, depth_m and width_m), given inline or as a file name.
 absl::StatusOr<GraspPose> GraspFromJson(const std::string& text_or_path) {
   std::string json = text_or_path;
   if (json.find('{') == std::string::npos) {
@@ -68,6 +68,10 @@ absl::StatusOr<GraspPose> GraspFromJson(const std::string& text_or_path) {
   }
   absl::StatusOr<RigidTransform> X_WG = RigidTransformFromProto(grasp.x_wg(), "--grasp-json X_WG");
   if (!X_WG.ok()) return X_WG.status();
+  // A server's grasp says how far its fingertips reach (depth_m): the hand goes where the robot
+  // puts it. Without depth_m, X_WG is the hand's TCP itself, as with --grasp.
+  if (grasp.depth_m() > 0)
+    return GraspPose{HandPoseForGrasp(*X_WG, grasp.depth_m()), grasp.width_m()};
   return GraspPose{*X_WG, grasp.width_m()};
 }
 
@@ -92,7 +96,9 @@ int Lift(const std::vector<std::string>& args) {
                    std::nullopt);
   parser.AddOption("grasp", "\"x y z qw qx qy qz width\": X_WG and the opening in metres",
                    std::nullopt);
-  parser.AddOption("grasp-json", "a point2act.v1.Grasp as JSON text or a JSON file (X_WG, width_m)",
+  parser.AddOption("grasp-json",
+                   "a point2act.v1.Grasp as JSON text or a JSON file (X_WG, width_m; depth_m "
+                   "places the fingertips)",
                    std::nullopt);
   parser.AddOption("force", "grasp force per finger, newtons", "70");
   parser.AddOption("lift", "how far the hand lifts, metres", "0.12");
