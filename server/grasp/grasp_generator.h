@@ -66,6 +66,8 @@ struct GraspOptions {
   // friction_mu, by true normals up to this far from the estimates (without it, a grasp that its
   // estimates put inside the 45-degree cone was 45.3 degrees off a true normal). 0 trusts the
   // estimates exactly; below atan(friction_coefficients.back()), else no contact could pass.
+  // Applied to the hands from above (top_down_grasps) only: that 45.3-degree grasp was one of
+  // theirs, and on the local frame's hands the margin cost the mug-handle grasps.
   double normal_uncertainty_rad = 5 * M_PI / 180;
   double clearance_scale_m = 0.01;  // clearance beyond this no longer raises the quality
   double nms_distance_m = 0.01;
@@ -73,7 +75,9 @@ struct GraspOptions {
   int selection_k = 30;  // nearest cloud points whose highest relevancy a grasp gets
   // Rank by the relevancy near the contacts (the selection_k points nearest to either) instead
   // of near the contact centre: the fingers must close on the relevant part, not merely near it.
-  bool relevancy_at_contacts = true;
+  // Off: with it, agent_e2e_test's packing_box "the fruit" chose a grasp across the apple whose
+  // centre lay 13.5 mm from its surface (the test asks for 1 cm); not yet measured in the bench.
+  bool relevancy_at_contacts = false;
   double relevancy_tie = 0.05;  // grasps closer than this in relevancy rank by quality
   int max_grasps = 50;          // the ranked list is cut here (0: all)
   uint64_t seed = 0;
@@ -91,7 +95,8 @@ struct RejectCounts {
   int64_t too_narrow = 0;
   int64_t table = 0;             // a finger or the palm below the table clearance
   int64_t palm_or_corridor = 0;  // points in the palm or its approach corridor
-  // Outside the friction cone at the highest coefficient, reduced by normal_uncertainty_rad.
+  // Outside the friction cone at the highest coefficient (for hands from above, reduced by
+  // normal_uncertainty_rad).
   int64_t not_antipodal = 0;
   int64_t unstable = 0;  // at a width maximum: turning narrows the object
 };
