@@ -19,3 +19,7 @@ p2a_test(client_test
   SOURCES ground_test.cc
   LIBS p2a_client p2a_cli_commands p2a_server_testing p2a_agent p2a_sim p2a_api_convert
        opencv_imgcodecs)
+
+# p2a-health: a grpc.health.v1 check of a server, the health check of the container images.
+add_executable(p2a-health health/health_main.cc)
+target_link_libraries(p2a-health PRIVATE p2a_health_grpc p2a_common)

@@ -39,3 +39,19 @@ target_compile_options(p2a_grpc PRIVATE -w)
 # API messages <-> common geometry, with the API's checks (for the services and their clients).
 add_library(p2a_api_convert ${CMAKE_CURRENT_SOURCE_DIR}/api_convert.cc)
 target_link_libraries(p2a_api_convert PUBLIC p2a_proto p2a_common)
+
+# grpc.health.v1's client stubs, from Debian's grpc-proto, for p2a-health (the containers'
+# health checks). The services serve it through gRPC's default health service.
+set(p2a_grpc_proto_dir /usr/share/grpc-proto)
+find_file(P2A_GRPC_HEALTH_PROTO grpc/health/v1/health.proto PATHS ${p2a_grpc_proto_dir}
+          NO_DEFAULT_PATH REQUIRED)
+add_library(p2a_health_grpc ${P2A_GRPC_HEALTH_PROTO})
+target_link_libraries(p2a_health_grpc PUBLIC protobuf::libprotobuf gRPC::grpc++)
+target_include_directories(p2a_health_grpc PUBLIC ${CMAKE_CURRENT_BINARY_DIR}/health)
+protobuf_generate(TARGET p2a_health_grpc LANGUAGE cpp IMPORT_DIRS ${p2a_grpc_proto_dir}
+                  PROTOC_OUT_DIR ${CMAKE_CURRENT_BINARY_DIR}/health)
+protobuf_generate(TARGET p2a_health_grpc LANGUAGE grpc IMPORT_DIRS ${p2a_grpc_proto_dir}
+                  PROTOC_OUT_DIR ${CMAKE_CURRENT_BINARY_DIR}/health
+                  GENERATE_EXTENSIONS .grpc.pb.h .grpc.pb.cc
+                  PLUGIN "protoc-gen-grpc=$<TARGET_FILE:gRPC::grpc_cpp_plugin>")
+target_compile_options(p2a_health_grpc PRIVATE -w)

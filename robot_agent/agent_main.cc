@@ -182,6 +182,9 @@ int Run(const std::vector<std::string>& args) {
   parser.AddOption("serve", "serve the Agent gRPC service on this address instead of one task",
                    std::nullopt);
   parser.AddFlag("no-execute", "ground only; do not move to the grasp");
+  parser.AddFlag("require-hold",
+                 "exit with code 3 unless the gripper holds the object after the lift (a test's "
+                 "verdict; the simulated arm's physics check or the real gripper's reading)");
   client::AddAccessOptions(&parser);
   parser.AddFlag("clean-depth", "simulated camera without RealSense-like depth noise");
   int code;
@@ -296,6 +299,7 @@ int Run(const std::vector<std::string>& args) {
   absl::StatusOr<TaskReport> report = agent.RunTask(task, callbacks);
   if (!report.ok()) return FailWith(report.status());
   PrintReport(*report);
+  const bool held = report->execution && report->execution->holding.value_or(false);
   if (std::optional<std::string> json = parser.option("json")) {
     std::string text;
     google::protobuf::util::JsonPrintOptions options;
@@ -304,6 +308,12 @@ int Run(const std::vector<std::string>& args) {
         !(std::ofstream(*json) << text)) {
       return FailWith(absl::InternalError(absl::StrFormat("--json: cannot write '%s'", *json)));
     }
+  }
+  if (parser.flag("require-hold") && !held) {
+    std::fprintf(stderr, "error: --require-hold: the gripper %s\n",
+                 report->execution ? "does not hold the object after the lift"
+                                   : "did not execute a grasp (--no-execute?)");
+    return 3;
   }
   return 0;
 }

@@ -1,6 +1,7 @@
 #include "robot_agent/agent_service.h"
 
 #include <grpcpp/grpcpp.h>
+#include <grpcpp/health_check_service_interface.h>
 
 #include <chrono>
 #include <mutex>
@@ -105,6 +106,8 @@ absl::StatusOr<std::unique_ptr<AgentServer>> AgentServer::Start(const std::strin
   auto impl = std::make_unique<Impl>();
   impl->service = std::make_unique<AgentService>(agent, defaults);
   int port = 0;
+  // grpc.health.v1.Health (SERVING while the agent serves), for container health checks.
+  grpc::EnableDefaultHealthCheckService(true);
   grpc::ServerBuilder builder;
   builder.AddListeningPort(address, grpc::InsecureServerCredentials(), &port);
   builder.RegisterService(impl->service.get());
