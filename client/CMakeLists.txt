@@ -23,3 +23,6 @@ p2a_test(client_test
 # p2a-health: a grpc.health.v1 check of a server, the health check of the container images.
 add_executable(p2a-health health/health_main.cc)
 target_link_libraries(p2a-health PRIVATE p2a_health_grpc p2a_common)
+
+# The Python client's generated stubs (client/python); the Node client loads proto/ at run time.
+add_subdirectory(python)

@@ -1,2 +1,27 @@
 # Project-wide tests that are not unit tests of one component.
 add_test(NAME clang_format COMMAND ${PROJECT_SOURCE_DIR}/scripts/check-format)
+
+# Debian's Python (/usr/bin/python3), where python3-grpcio and python3-protobuf are installed,
+# before any other python3 on the PATH.
+find_program(P2A_PYTHON3 python3 PATHS /usr/bin NO_DEFAULT_PATH)
+if(NOT P2A_PYTHON3)
+  find_program(P2A_PYTHON3 python3 REQUIRED)
+endif()
+
+# Cross-language: the Python and the Node client each ground a rendered simulated scan against a
+# live p2a-proxy (oracle) and p2a-server on loopback and must get p2a ground's result (77: skip,
+# only where the language's gRPC runtime is absent).
+foreach(lang python node)
+  add_test(NAME ${lang}_client_parity
+           COMMAND ${P2A_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/clients/client_parity_test.py
+                   --lang ${lang} --bin ${CMAKE_BINARY_DIR}/bin --stubs ${CMAKE_BINARY_DIR}/python
+                   --work ${CMAKE_CURRENT_BINARY_DIR}/client_parity_${lang})
+  set_tests_properties(${lang}_client_parity PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 600)
+endforeach()
+
+# docker/compose.yaml and docker/compose.test.yaml are valid compose files (docker-compose
+# config, no engine needed), with the variables they need and their refusals.
+add_test(NAME compose_files
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/deployment/compose_config_test
+                 ${PROJECT_SOURCE_DIR}/docker)
+set_tests_properties(compose_files PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 120)
