@@ -7,7 +7,7 @@ FUZZ_SECONDS ?= 20
 JOBS ?= $(shell nproc)
 CMAKE_FLAGS ?=
 
-.PHONY: demo test setup build fuzz
+.PHONY: demo test setup build fuzz container-test
 
 demo: build
 	./scripts/demo $(BUILD_DIR)
@@ -30,3 +30,8 @@ setup:
 build: setup
 	cmake -S . -B $(BUILD_DIR) -G Ninja $(CMAKE_FLAGS)
 	cmake --build $(BUILD_DIR) -j$(JOBS)
+
+# The container images and the test deployment end to end with rootful podman (not part of
+# `make test`: its build stage compiles the project in a container; README gives the time).
+container-test:
+	./scripts/container-test

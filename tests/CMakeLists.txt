@@ -5,7 +5,12 @@ add_test(NAME clang_format COMMAND ${PROJECT_SOURCE_DIR}/scripts/check-format)
 # before any other python3 on the PATH.
 find_program(P2A_PYTHON3 python3 PATHS /usr/bin NO_DEFAULT_PATH)
 if(NOT P2A_PYTHON3)
-  find_program(P2A_PYTHON3 python3 REQUIRED)
+  find_program(P2A_PYTHON3 python3)
+endif()
+if(NOT P2A_PYTHON3)
+  # A build-only machine (the container images' build stage) has no Python.
+  message(STATUS "python3 not found: the client parity and compose tests are not registered")
+  return()
 endif()
 
 # Cross-language: the Python and the Node client each ground a rendered simulated scan against a
