@@ -45,13 +45,18 @@ target_link_libraries(p2a_api_convert PUBLIC p2a_proto p2a_common)
 set(p2a_grpc_proto_dir /usr/share/grpc-proto)
 find_file(P2A_GRPC_HEALTH_PROTO grpc/health/v1/health.proto PATHS ${p2a_grpc_proto_dir}
           NO_DEFAULT_PATH REQUIRED)
-add_library(p2a_health_grpc ${P2A_GRPC_HEALTH_PROTO})
+set(p2a_health_out ${CMAKE_CURRENT_BINARY_DIR}/health)
+set(p2a_health_stem ${p2a_health_out}/grpc/health/v1/health)
+add_custom_command(
+  OUTPUT ${p2a_health_stem}.pb.h ${p2a_health_stem}.pb.cc ${p2a_health_stem}.grpc.pb.h
+         ${p2a_health_stem}.grpc.pb.cc
+  COMMAND ${CMAKE_COMMAND} -E make_directory ${p2a_health_out}
+  COMMAND protobuf::protoc -I ${p2a_grpc_proto_dir} --cpp_out=${p2a_health_out}
+          --grpc_out=${p2a_health_out}
+          --plugin=protoc-gen-grpc=$<TARGET_FILE:gRPC::grpc_cpp_plugin> ${P2A_GRPC_HEALTH_PROTO}
+  DEPENDS ${P2A_GRPC_HEALTH_PROTO}
+  VERBATIM)
+add_library(p2a_health_grpc ${p2a_health_stem}.pb.cc ${p2a_health_stem}.grpc.pb.cc)
 target_link_libraries(p2a_health_grpc PUBLIC protobuf::libprotobuf gRPC::grpc++)
-target_include_directories(p2a_health_grpc PUBLIC ${CMAKE_CURRENT_BINARY_DIR}/health)
-protobuf_generate(TARGET p2a_health_grpc LANGUAGE cpp IMPORT_DIRS ${p2a_grpc_proto_dir}
-                  PROTOC_OUT_DIR ${CMAKE_CURRENT_BINARY_DIR}/health)
-protobuf_generate(TARGET p2a_health_grpc LANGUAGE grpc IMPORT_DIRS ${p2a_grpc_proto_dir}
-                  PROTOC_OUT_DIR ${CMAKE_CURRENT_BINARY_DIR}/health
-                  GENERATE_EXTENSIONS .grpc.pb.h .grpc.pb.cc
-                  PLUGIN "protoc-gen-grpc=$<TARGET_FILE:gRPC::grpc_cpp_plugin>")
+target_include_directories(p2a_health_grpc PUBLIC ${p2a_health_out})
 target_compile_options(p2a_health_grpc PRIVATE -w)
