@@ -30,3 +30,14 @@ add_test(NAME compose_files
          COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/deployment/compose_config_test
                  ${PROJECT_SOURCE_DIR}/docker)
 set_tests_properties(compose_files PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 120)
+
+# The clients' unit tests (capture readers, pose conventions, configs and their errors), without
+# a server; 77 (skip) only where the language's gRPC runtime is absent.
+add_test(NAME python_client_unit
+         COMMAND sh -c "${P2A_PYTHON3} -c 'import grpc, google.protobuf' 2>/dev/null || { echo 'SKIP: python3-grpcio / python3-protobuf not installed (scripts/setup installs them)'; exit 77; }; exec ${P2A_PYTHON3} -m unittest discover -v -s ${PROJECT_SOURCE_DIR}/client/python/tests")
+set_tests_properties(python_client_unit PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 120
+  ENVIRONMENT "PYTHONPATH=${CMAKE_BINARY_DIR}/python:${PROJECT_SOURCE_DIR}/client/python")
+add_test(NAME node_client_unit
+         COMMAND sh -c "command -v node >/dev/null && test -d node_modules/@grpc/grpc-js && test -d node_modules/@grpc/proto-loader || { echo 'SKIP: node or client/node/node_modules missing (scripts/setup installs nodejs and runs npm ci)'; exit 77; }; exec node --test test/"
+         WORKING_DIRECTORY ${PROJECT_SOURCE_DIR}/client/node)
+set_tests_properties(node_client_unit PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 120)
