@@ -41,3 +41,9 @@ add_test(NAME node_client_unit
          COMMAND sh -c "command -v node >/dev/null && test -d node_modules/@grpc/grpc-js && test -d node_modules/@grpc/proto-loader || { echo 'SKIP: node or client/node/node_modules missing (scripts/setup installs nodejs and runs npm ci)'; exit 77; }; exec node --test test/"
          WORKING_DIRECTORY ${PROJECT_SOURCE_DIR}/client/node)
 set_tests_properties(node_client_unit PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 120)
+
+# p2a-health (the images' health check) against the proxy and a served agent on loopback.
+add_test(NAME health_probe
+         COMMAND ${P2A_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/deployment/health_probe_test.py
+                 ${CMAKE_BINARY_DIR}/bin)
+set_tests_properties(health_probe PROPERTIES TIMEOUT 120)
