@@ -2,7 +2,8 @@
 """Cross-language test: the Python or Node client grounds a recorded simulated scan against a
 live p2a-proxy (oracle MLLM) and p2a-server on loopback and must get the same result as the C++
 client `p2a ground` on the same scan and servers. Also checks that the client fails cleanly
-(exit 1, the folder named on stderr) on a folder that does not exist.
+(exit 1, the folder named on stderr) on a folder that does not exist, and passes the server's
+refusal (INVALID_ARGUMENT, a prompt over 1000 characters) on with its code.
 
 Same result: every field of the GroundingResult but the session's id and timings (grasps, their
 poses and scores, each prompt's modes, agreement and grasp ranking, frames used) equal, doubles
@@ -185,6 +186,13 @@ def main():
                   f"the {args.lang} client on a missing folder", expect=1, timeout=60)
         if missing not in bad.stderr:
             fail(f"the {args.lang} client's error does not name the folder: {bad.stderr!r}")
+        # The server refuses a prompt over its 1000 characters: the client passes its code and
+        # message on.
+        refused = run(client + ["--server", address, "--dataset", scan, "--prompt", "x" * 1001],
+                      f"the {args.lang} client with a prompt the server refuses", expect=1)
+        if "INVALID_ARGUMENT" not in refused.stderr or "prompt" not in refused.stderr:
+            fail(f"the {args.lang} client does not pass the server's refusal on: "
+                 f"{refused.stderr!r}")
     finally:
         for s in reversed(services):
             s.stop()

@@ -349,8 +349,14 @@ async function groundCapture(client, config, capture,
   // A stream the server ended stops the sending; `finished` says why.
   let broken = false;
   finished.catch(() => { broken = true; });
+  // Waits for room in the stream's buffer, or for its end (a server that ended the call).
   const write = (request) => new Promise((resolve) => {
-    if (call.write(request)) resolve(); else call.once('drain', resolve);
+    if (call.write(request)) {
+      resolve();
+    } else {
+      call.once('drain', resolve);
+      finished.then(resolve, resolve);
+    }
   });
   await write({config});
   const start = Date.now();
