@@ -163,5 +163,5 @@ p2a_test(session_dir_test
 find_program(P2A_NODE node REQUIRED)
 add_test(NAME viewer_browser_test
   COMMAND ${P2A_NODE} ${p2a_viewer_web}/test/browser_test.mjs --bin ${CMAKE_BINARY_DIR}/bin
-          --out ${CMAKE_BINARY_DIR}/viewer_test)
+          --out ${CMAKE_BINARY_DIR}/viewer_test --rgb)
 set_tests_properties(viewer_browser_test PROPERTIES TIMEOUT 400 PROCESSORS 2)

@@ -8,7 +8,7 @@
 // second server with --tokens checks that the viewer asks for the token. Screenshots go to --out.
 //
 // Usage: node browser_test.mjs --bin BUILD/bin --out DIR [--chromium /usr/bin/chromium]
-//                              [--rgb] [--rgb-iterations N]
+//                              [--rgb] [--rgb-iterations N] [--rgb-rays N]
 import {execFileSync, spawn} from 'node:child_process';
 import fs from 'node:fs';
 import https from 'node:https';
@@ -25,7 +25,8 @@ const bin = option('bin');
 const out = option('out');
 const chromiumPath = option('chromium', '/usr/bin/chromium');
 const rgbIterations = option('rgb-iterations', '30');
-// RGB mode (the NeRF field) takes minutes on a CPU: only with --rgb.
+const rgbRays = option('rgb-rays', '512');  // the server's rays per batch, with --rgb
+// RGB mode (the NeRF field): with --rgb (ctest passes it), at --rgb-rays rays a batch.
 const withRgb = args.includes('--rgb');
 if (!bin || !out) {
   console.error('usage: browser_test.mjs --bin BUILD/bin --out DIR [--chromium PATH]');
@@ -118,7 +119,8 @@ async function main() {
       /serving point2act\.v1\.Pointing on port (\d+)/);
   const server = await startProcess(
       'server', ['p2a-server', '--listen', '127.0.0.1:0', '--pointing-proxy',
-                 `127.0.0.1:${proxy[1]}`, '--viewer-listen', '127.0.0.1:0'],
+                 `127.0.0.1:${proxy[1]}`, '--viewer-listen', '127.0.0.1:0',
+                 ...(withRgb ? ['--rgb-rays', rgbRays] : [])],
       /Grounding on port (\d+)[\s\S]*viewer on (http:\/\/\S+\/)/);
   const grpcPort = server[1];
   const viewer = server[2];
