@@ -14,6 +14,8 @@ ENV DEBIAN_FRONTEND=noninteractive
 COPY scripts/setup /src/scripts/setup
 RUN /src/scripts/setup --build-only && rm -rf /var/lib/apt/lists/*
 COPY . /src
+# Again with the sources in: the viewer's npm packages (three.js, embedded into p2a-server).
+RUN /src/scripts/setup --build-only
 # JOBS: parallel compile jobs (empty: one per core).
 ARG JOBS=
 RUN cmake -S /src -B /build -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DP2A_WITH_CUDA=OFF \
