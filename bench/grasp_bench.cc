@@ -116,14 +116,20 @@ int RunGraspBench(const std::vector<std::string>& args) {
   std::printf("%d seeds, %lld hands, %d candidates, %d after suppression, %zu returned\n",
               stats.seeds, static_cast<long long>(stats.hands), stats.candidates, stats.after_nms,
               result->grasps.size());
-  const grasp::RejectCounts& r = stats.rejects;
-  std::printf(
-      "rejected: finger collision %lld, empty %lld, too wide or off-centre %lld, too narrow %lld, "
-      "table %lld, palm/corridor %lld, friction cone %lld, twisting %lld\n",
-      static_cast<long long>(r.finger_collision), static_cast<long long>(r.empty),
-      static_cast<long long>(r.too_wide), static_cast<long long>(r.too_narrow),
-      static_cast<long long>(r.table), static_cast<long long>(r.palm_or_corridor),
-      static_cast<long long>(r.not_antipodal), static_cast<long long>(r.unstable));
+  auto print_rejects = [](const char* what, const grasp::RejectCounts& r) {
+    std::printf(
+        "%s: finger collision %lld, empty %lld, too wide or off-centre %lld, too narrow %lld, "
+        "table %lld, palm/corridor %lld, friction cone %lld, twisting %lld, behind the pads %lld\n",
+        what, static_cast<long long>(r.finger_collision), static_cast<long long>(r.empty),
+        static_cast<long long>(r.too_wide), static_cast<long long>(r.too_narrow),
+        static_cast<long long>(r.table), static_cast<long long>(r.palm_or_corridor),
+        static_cast<long long>(r.not_antipodal), static_cast<long long>(r.unstable),
+        static_cast<long long>(r.off_pads));
+  };
+  print_rejects("rejected", stats.rejects);
+  std::printf("relevant region: %d seeds, %d candidates\n", stats.relevant_seeds,
+              stats.relevant_candidates);
+  print_rejects("  rejected there", stats.relevant_rejects);
   std::printf(
       "total %.1f ms median, %.1f ms best (prepare %.1f, search %.1f, select %.1f ms "
       "median) over %d runs\n",

@@ -23,6 +23,9 @@
 #include "bench/grasp_outcome.h"
 #include "bench/sim_scan.h"
 #include "proto/api_convert.h"
+#include "server/field/answer.h"
+#include "server/field/nerf/field_training.h"
+#include "server/field/nerf/rgb_field.h"
 #include "server/field/single_view.h"
 #include "server/field/tsdf/rgbd_field.h"
 #include "server/grasp/grasp_generator.h"
@@ -175,10 +178,16 @@ struct Tally {
 };
 
 struct Config {
+  std::string preset;
   sim::OracleOptions oracle;
   grasp::GraspOptions grasp;
   bool verbose = false;
   bool mllm_star = true;  // false: Point2Act only (faster, for iterating on a subset)
+  // Point2Act RGB: the RGB field's clouds that p2a-nerf-bench (or p2a-bench localization
+  // --rgb-export on a GPU machine) wrote, <dir>/<preset>/<scenario>_<iterations>.cloud; empty:
+  // no RGB row.
+  std::string rgb_clouds_dir;
+  int rgb_iterations = 300;
 };
 
 absl::StatusOr<PreparedScenario> Prepare(const sim::Scenario& scenario, int views, uint64_t seed) {
@@ -284,6 +293,54 @@ absl::StatusOr<Trial> RunPoint2Act(const PreparedScenario& s, const sim::Prompt&
   return trial;
 }
 
+// Point2Act RGB: the RGB field's cloud of the scene (every prompt's channel, trained elsewhere
+// on the same scan and oracle masks), the answer and the grasp stage as an RGB session runs
+// them (the sparse fill; the views' vote left out: it judges only whether the answer is on the
+// target), its best grasp executed.
+absl::StatusOr<Trial> RunPoint2ActRgb(const PreparedScenario& s, const PointCloud& cloud,
+                                      int prompt_index, server::GraspPlanner* planner,
+                                      sim::LiftChecker& checker) {
+  const sim::Prompt& prompt = s.scenario->prompts[prompt_index];
+  const std::string channel = RelevancyChannelName(prompt_index);
+  Trial trial;
+  const Clock::time_point start = Clock::now();
+  AnswerOptions answer_options;
+  answer_options.sparse_fill = RgbField::kAnswerSparseFill;
+  absl::StatusOr<FieldAnswer> answer = FindAnswer(cloud, channel, answer_options, {});
+  if (!answer.ok()) return answer.status();
+  const bool answer_on_target =
+      PointOnTarget(s.scenario->scene, prompt.target_labels, answer->best_W.cast<double>());
+  server::GraspQuery query;
+  query.cloud_W = &cloud;
+  query.relevancy_channel = channel;
+  query.workspace_W = s.scenario->scene.workspace_W();
+  for (const PosedFrame& f : s.scan) query.viewpoints_W.push_back(f.pose.position_W());
+  absl::StatusOr<std::vector<v1::Grasp>> grasps = planner->Plan(query);
+  if (!grasps.ok()) return grasps.status();
+  trial.runtime_s = SecondsSince(start);
+  if (grasps->empty() || grasps->front().relevancy() < kMinGraspRelevancy) {
+    TrialFacts facts;
+    facts.answer_on_target = answer_on_target;
+    trial.score = ScoreTrial(s.scenario->scene, prompt.target_labels, facts);
+    trial.detail = grasps->empty() ? "the grasp stage found no grasp"
+                                   : absl::StrFormat(
+                                         "the best grasp's relevancy %.2f is below the agent's "
+                                         "%.2f",
+                                         grasps->front().relevancy(), kMinGraspRelevancy);
+    return trial;
+  }
+  const v1::Grasp& best = grasps->front();
+  absl::StatusOr<RigidTransform> X_WG = RigidTransformFromProto(best.x_wg(), "grasp.X_WG");
+  if (!X_WG.ok()) return X_WG.status();
+  if (absl::Status st = Execute(checker, s.scenario->scene, prompt, *X_WG, best.width_m(),
+                                best.depth_m(), answer_on_target, &trial);
+      !st.ok()) {
+    return st;
+  }
+  trial.detail += absl::StrFormat(" (relevancy %.2f)", best.relevancy());
+  return trial;
+}
+
 // MLLM*: one trial per scan view, its answer unprojected and the nearest candidate executed.
 absl::StatusOr<std::vector<Trial>> RunSingleView(const PreparedScenario& s,
                                                  const sim::Prompt& prompt,
@@ -363,7 +420,7 @@ bool PromptLiftable(const sim::SceneModel& scene, const sim::Prompt& prompt) {
 }
 
 struct PresetResult {
-  Tally point2act, single_view;
+  Tally point2act, point2act_rgb, single_view;
   nlohmann::json prompts = nlohmann::json::array();
 };
 
@@ -378,12 +435,34 @@ absl::StatusOr<PresetResult> RunPreset(const std::vector<PreparedScenario>& prep
     pointing.Use(&s, &oracle);
     absl::StatusOr<sim::LiftChecker> checker = sim::LiftChecker::Create(scene);
     if (!checker.ok()) return checker.status();
-    for (const sim::Prompt& prompt : s.scenario->prompts) {
+    std::optional<PointCloud> rgb_cloud;
+    if (!config.rgb_clouds_dir.empty()) {
+      const std::string path =
+          absl::StrFormat("%s/%s/%s_%d.cloud", config.rgb_clouds_dir, config.preset,
+                          s.scenario->name(), config.rgb_iterations);
+      nerf::SurfaceCloud surface;
+      if (std::string error = nerf::ReadSurfaceCloud(path, &surface); !error.empty()) {
+        return absl::NotFoundError("--rgb-clouds: " + error);
+      }
+      rgb_cloud =
+          RgbField::ToPointCloud(surface, static_cast<int>(s.scenario->prompts.size()), true);
+    }
+    for (size_t p = 0; p < s.scenario->prompts.size(); ++p) {
+      const sim::Prompt& prompt = s.scenario->prompts[p];
       const bool liftable = PromptLiftable(scene, prompt);
       absl::StatusOr<Trial> fused = RunPoint2Act(s, prompt, &pointing, planner.get(), *checker);
       if (!fused.ok()) return fused.status();
       fused->liftable = liftable;
       out.point2act.Add(*fused);
+      std::optional<Trial> rgb;
+      if (rgb_cloud) {
+        absl::StatusOr<Trial> trial =
+            RunPoint2ActRgb(s, *rgb_cloud, static_cast<int>(p), planner.get(), *checker);
+        if (!trial.ok()) return trial.status();
+        rgb = *trial;
+        rgb->liftable = liftable;
+        out.point2act_rgb.Add(*rgb);
+      }
       absl::StatusOr<std::vector<Trial>> single =
           config.mllm_star ? RunSingleView(s, prompt, oracle, config, *checker)
                            : std::vector<Trial>{};
@@ -406,6 +485,14 @@ absl::StatusOr<PresetResult> RunPreset(const std::vector<PreparedScenario>& prep
                               {"detail", fused->detail},
                               {"runtime_s", fused->runtime_s}}},
                             {"mllm_star", prompt_single.Json()}};
+      if (rgb) {
+        row["point2act_rgb"] = {{"object", rgb->score.object},
+                                {"part", rgb->score.part},
+                                {"lift", rgb->score.lift},
+                                {"failure", GraspFailureName(rgb->score.failure)},
+                                {"touched", Labels(scene, rgb->touched)},
+                                {"detail", rgb->detail}};
+      }
       out.prompts.push_back(row);
       if (config.verbose) {
         std::string single_failures;
@@ -418,6 +505,12 @@ absl::StatusOr<PresetResult> RunPreset(const std::vector<PreparedScenario>& prep
             liftable ? " " : "*", std::string(GraspFailureName(fused->score.failure)).c_str(),
             Labels(scene, fused->touched).c_str(), fused->detail.c_str(), prompt_single.object,
             prompt_single.part, prompt_single.lift, prompt_single.trials, single_failures.c_str());
+        if (rgb) {
+          std::printf("  %-15s %-44s %s  %-12s touched %-28.28s %s (RGB)\n", "", "",
+                      Flags(rgb->score).c_str(),
+                      std::string(GraspFailureName(rgb->score.failure)).c_str(),
+                      Labels(scene, rgb->touched).c_str(), rgb->detail.c_str());
+        }
       }
     }
   }
@@ -438,20 +531,28 @@ int RunGraspSuccessBench(const std::vector<std::string>& args) {
       "Object, Part and Lift success of the chosen grasp for every scenario prompt (10 views,\n"
       "oracle MLLM), executed by the MuJoCo lift check, for Point2Act RGB-D (the server's\n"
       "session pipeline in-process) and MLLM* (each view's answer unprojected, the nearest\n"
-      "grasp candidate). Point2Act RGB is not measured: its field (issue #8) has not landed.");
+      "grasp candidate). Point2Act RGB (with --rgb-clouds): the RGB field's clouds trained on a\n"
+      "GPU machine from the same scans (p2a-bench localization --rgb-export, p2a-nerf-bench),\n"
+      "the answer and the grasp stage as an RGB session runs them.");
   parser.AddOption("preset", "oracle preset: easy, default, hard, or all", "default");
   parser.AddOption("scenario", "only this scenario of the library (default: all)", std::nullopt);
   parser.AddOption("views", "scan views per scenario", "10");
   parser.AddOption("seed", "oracle, depth-noise and grasp search seed", "0");
   parser.AddFlag("verbose", "one line per prompt: its outcome, what the fingers touched, why");
   parser.AddFlag("no-mllm-star", "skip MLLM* (Point2Act RGB-D only: faster, for iterating)");
+  parser.AddOption("rgb-clouds",
+                   "Point2Act RGB: the folder of RGB field clouds, DIR/PRESET/SCENARIO_N.cloud "
+                   "(default: no RGB row)",
+                   std::nullopt);
+  parser.AddOption("rgb-iterations", "Point2Act RGB: the clouds' training iterations N", "300");
   parser.AddOption("json", "write the results to this JSON file", std::nullopt);
   parser.AddOption("chart", "write a bar chart PNG of Object / Part / Lift", std::nullopt);
   int code;
   if (!parser.ParseOrExit(args, &code)) return code;
   absl::StatusOr<int> views = parser.IntOption("views");
   absl::StatusOr<int> seed = parser.IntOption("seed");
-  for (const absl::Status& st : {views.status(), seed.status()}) {
+  absl::StatusOr<int> rgb_iterations = parser.IntOption("rgb-iterations");
+  for (const absl::Status& st : {views.status(), seed.status(), rgb_iterations.status()}) {
     if (!st.ok()) return FailWith(st);
   }
   if (*views < 1) return FailWith(absl::InvalidArgumentError("--views must be >= 1"));
@@ -478,6 +579,9 @@ int RunGraspSuccessBench(const std::vector<std::string>& args) {
   base.verbose = parser.flag("verbose");
   base.mllm_star = !parser.flag("no-mllm-star");
   base.grasp.seed = static_cast<uint64_t>(*seed);
+  base.rgb_clouds_dir = parser.option("rgb-clouds").value_or("");
+  base.rgb_iterations = *rgb_iterations;
+  const bool rgb = !base.rgb_clouds_dir.empty();
   nlohmann::json doc = {
       {"benchmark", "grasp"},
       {"views", *views},
@@ -485,16 +589,22 @@ int RunGraspSuccessBench(const std::vector<std::string>& args) {
       {"machine", MachineDescription()},
       {"point2act_rgb", nullptr},
       {"note",
-       "Point2Act RGB is absent: its field (issue #8) has not landed. Runtime is the in-process "
-       "run from the first frame to the grasp with the oracle answering at once (no MLLM "
-       "latency); MLLM*'s includes fusing the scan's geometry."}};
+       "Runtime is the in-process run from the first frame to the grasp with the oracle "
+       "answering at once (no MLLM latency); MLLM*'s includes fusing the scan's geometry; "
+       "Point2Act RGB's is the answer and the grasp stage on its trained cloud only."}};
+  if (rgb) {
+    doc["rgb_clouds"] = base.rgb_clouds_dir;
+    doc["rgb_iterations"] = base.rgb_iterations;
+  }
   std::vector<Series> bars = {{"Point2Act RGB-D (sim)", {}}, {"MLLM* (sim)", {}}};
+  if (rgb) bars.insert(bars.begin() + 1, {"Point2Act RGB (sim)", {}});
   std::printf("%-8s %-16s %7s %7s %7s %13s %8s %10s  failures\n", "preset", "method", "object",
               "part", "lift", "lift liftable", "trials", "runtime");
   for (const std::string& preset : presets) {
     absl::StatusOr<sim::OracleOptions> oracle = sim::OraclePreset(preset);
     if (!oracle.ok()) return FailWith(oracle.status());
     Config config = base;
+    config.preset = preset;
     config.oracle = *oracle;
     config.oracle.seed = static_cast<uint64_t>(*seed);
     if (config.verbose)
@@ -503,7 +613,9 @@ int RunGraspSuccessBench(const std::vector<std::string>& args) {
     if (!result.ok()) return FailWith(result.status());
     for (auto [key, name, tally] :
          {std::tuple{"point2act_rgbd", "Point2Act RGB-D", &result->point2act},
+          std::tuple{"point2act_rgb", "Point2Act RGB", &result->point2act_rgb},
           std::tuple{"mllm_star", "MLLM*", &result->single_view}}) {
+      if (tally->trials == 0) continue;
       doc[key][preset] = tally->Json();
       std::printf("%-8s %-16s %6.1f%% %6.1f%% %6.1f%% %12.1f%% %8d %8.3f s  %s\n", preset.c_str(),
                   name, 100 * Tally::Share(tally->object, tally->trials),
@@ -512,14 +624,18 @@ int RunGraspSuccessBench(const std::vector<std::string>& args) {
                   100 * Tally::Share(tally->liftable_lift, tally->liftable_trials), tally->trials,
                   tally->MedianRuntime(), FailureList(*tally).c_str());
     }
-    std::printf("%-8s %-16s %s\n", preset.c_str(), "Point2Act RGB",
-                "not measured: the RGB field (issue #8) has not landed");
+    if (!rgb) {
+      std::printf("%-8s %-16s %s\n", preset.c_str(), "Point2Act RGB",
+                  "not measured: give --rgb-clouds");
+    }
     doc["prompts"][preset] = result->prompts;
     if (preset == presets.front()) {
-      for (const Tally* t : {&result->point2act, &result->single_view}) {
-        bars[t == &result->point2act ? 0 : 1].values = {Tally::Share(t->object, t->trials),
-                                                        Tally::Share(t->part, t->trials),
-                                                        Tally::Share(t->lift, t->trials)};
+      std::vector<const Tally*> tallies = {&result->point2act, &result->single_view};
+      if (rgb) tallies.insert(tallies.begin() + 1, &result->point2act_rgb);
+      for (size_t i = 0; i < tallies.size(); ++i) {
+        const Tally* t = tallies[i];
+        bars[i].values = {Tally::Share(t->object, t->trials), Tally::Share(t->part, t->trials),
+                          Tally::Share(t->lift, t->trials)};
       }
     }
   }
@@ -530,6 +646,7 @@ int RunGraspSuccessBench(const std::vector<std::string>& args) {
   if (std::optional<std::string> chart = parser.option("chart")) {
     // The paper's real-robot numbers beside ours, as its figure shows them.
     bars.push_back({"Point2Act RGB-D (paper)", {0.96, 0.92, 0.69}});
+    if (rgb) bars.push_back({"Point2Act RGB (paper)", {0.98, 0.93, 0.73}});
     bars.push_back({"MLLM* (paper)", {0.89, 0.68, 0.41}});
     absl::Status st = WriteBarChart(
         *chart,

@@ -58,15 +58,27 @@ std::vector<float> SmoothedRelevancy(const GraspCloud& cloud, const GraspOptions
   return out;
 }
 
+void AddRejects(const RejectCounts& r, RejectCounts* sum) {
+  sum->finger_collision += r.finger_collision;
+  sum->empty += r.empty;
+  sum->too_wide += r.too_wide;
+  sum->too_narrow += r.too_narrow;
+  sum->table += r.table;
+  sum->palm_or_corridor += r.palm_or_corridor;
+  sum->not_antipodal += r.not_antipodal;
+  sum->unstable += r.unstable;
+  sum->off_pads += r.off_pads;
+}
+
 std::string RejectSummary(const GraspStats& s) {
   const RejectCounts& r = s.rejects;
   return absl::StrFormat(
       "no hand fits at any of %d seeds (%d hands): finger collision %d, nothing between the "
       "fingers %d, too wide or off-centre %d, too narrow %d, below the table clearance %d, palm or "
       "approach "
-      "corridor %d, outside the friction cone %d, twisting %d",
+      "corridor %d, outside the friction cone %d, twisting %d, behind the pads %d",
       s.seeds, s.hands, r.finger_collision, r.empty, r.too_wide, r.too_narrow, r.table,
-      r.palm_or_corridor, r.not_antipodal, r.unstable);
+      r.palm_or_corridor, r.not_antipodal, r.unstable, r.off_pads);
 }
 
 }  // namespace
@@ -196,15 +208,12 @@ absl::StatusOr<GraspResult> GenerateGrasps(const PointCloud& cloud_W, const Gras
   for (size_t i = 0; i < seeds.size(); ++i) {
     candidates.insert(candidates.end(), per_seed[i].begin(), per_seed[i].end());
     stats.hands += hands[i];
-    RejectCounts& r = stats.rejects;
-    r.finger_collision += rejects[i].finger_collision;
-    r.empty += rejects[i].empty;
-    r.too_wide += rejects[i].too_wide;
-    r.too_narrow += rejects[i].too_narrow;
-    r.table += rejects[i].table;
-    r.palm_or_corridor += rejects[i].palm_or_corridor;
-    r.not_antipodal += rejects[i].not_antipodal;
-    r.unstable += rejects[i].unstable;
+    AddRejects(rejects[i], &stats.rejects);
+    if (region_max > 0 && region[seeds[i]] >= options.relevant_fraction * region_max) {
+      ++stats.relevant_seeds;
+      stats.relevant_candidates += static_cast<int>(per_seed[i].size());
+      AddRejects(rejects[i], &stats.relevant_rejects);
+    }
   }
   stats.candidates = static_cast<int>(candidates.size());
   stats.search_ms = MsSince(start);

@@ -99,6 +99,7 @@ struct RejectCounts {
   // normal_uncertainty_rad).
   int64_t not_antipodal = 0;
   int64_t unstable = 0;  // at a width maximum: turning narrows the object
+  int64_t off_pads = 0;  // a finger's contact lies behind its pad, deeper than pad_length_m
 };
 
 struct GraspStats {
@@ -109,6 +110,10 @@ struct GraspStats {
   int candidates = 0;  // passed every test, before suppression
   int after_nms = 0;
   RejectCounts rejects;
+  // The same for the seeds in the relevant region alone: why the named part got no grasp.
+  int relevant_seeds = 0;
+  int relevant_candidates = 0;
+  RejectCounts relevant_rejects;
   double prepare_ms = 0;  // crop, down-sample, normals, search trees
   double search_ms = 0;
   double select_ms = 0;  // suppression, relevancy, ranking

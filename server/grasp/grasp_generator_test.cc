@@ -231,7 +231,12 @@ TEST(GraspGeneratorTest, RelevancySeedsAndSelectsTheRelevantObject) {
   result = GenerateGrasps(cloud, Request("relevancy_0"), options);
   ASSERT_TRUE(result.ok()) << result.status();
   ASSERT_FALSE(result->grasps.empty()) << result->empty_reason;
-  for (const Grasp& g : result->grasps) EXPECT_TRUE(relevant.contains(g.X_WG.translation()));
+  // Down-sampled points lie up to kTouch off the faces: a centre that near is on the box.
+  Eigen::AlignedBox3d near_relevant = relevant;
+  near_relevant.extend(lo - Vector3d::Constant(kTouch)).extend(hi + Vector3d::Constant(kTouch));
+  for (const Grasp& g : result->grasps) {
+    EXPECT_TRUE(near_relevant.contains(g.X_WG.translation())) << g.X_WG.translation().transpose();
+  }
 }
 
 TEST(GraspGeneratorTest, NothingGraspableCarriesTheReason) {

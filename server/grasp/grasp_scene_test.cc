@@ -1,7 +1,8 @@
 // Grasps on rendered sim scenes fused by the RGB-D field, with relevancy from the ground truth
 // (distance to a part): every grasp is collision-free and antipodal by the scene's true normals;
 // relevancy on a mug's handle picks a grasp that closes on the handle, on a knife's handle one
-// that never closes on the blade, on a marker's cap one on the marker.
+// that never closes on the blade, on a marker's cap one on the marker, on a spoon lying flat one
+// that pinches its handle.
 #include <gtest/gtest.h>
 
 #include <map>
@@ -69,16 +70,28 @@ void SetRelevancy(const ScannedScene& scan, const std::string& part, PointCloud*
   }
 }
 
+// The scene's signed distance at q: the union of its primitives.
+double SceneDistance(const sim::SceneModel& scene, const Vector3d& q) {
+  double d = INFINITY;
+  for (const sim::PlacedPrimitive& prim : scene.primitives()) {
+    d = std::min(d, sim::SignedDistance(prim.shape, prim.X_PW * q));
+  }
+  return d;
+}
+
+// Where a pad closing along `dir` through `contact` first meets the scene: from 2 cm outside the
+// contact, in 0.25 mm steps.
+Vector3d FirstTouchAlong(const sim::SceneModel& scene, const Vector3d& contact,
+                         const Vector3d& dir) {
+  Vector3d q = contact - 0.02 * dir;
+  for (int i = 0; i < 160 && SceneDistance(scene, q) > 0; ++i) q += 0.00025 * dir;
+  return q;
+}
+
 // The scene's outward normals near p: the gradient of the union's signed distance just outside
 // p in each axis direction, so that at an edge the faces on both sides are found.
 std::vector<Vector3d> SceneNormals(const sim::SceneModel& scene, const Vector3d& p) {
-  auto sdf = [&](const Vector3d& q) {
-    double d = INFINITY;
-    for (const sim::PlacedPrimitive& prim : scene.primitives()) {
-      d = std::min(d, sim::SignedDistance(prim.shape, prim.X_PW * q));
-    }
-    return d;
-  };
+  auto sdf = [&](const Vector3d& q) { return SceneDistance(scene, q); };
   auto gradient = [&](const Vector3d& q) {
     Vector3d g;
     for (int a = 0; a < 3; ++a) {
@@ -118,9 +131,18 @@ TEST(GraspSceneTest, EveryGraspIsCollisionFreeAndAntipodal) {
     for (const Grasp& g : result->grasps) {
       EXPECT_TRUE(testing::IsCollisionFree(g, scan.cloud, options, 0, options.voxel_size_m / 2))
           << name;
+      // A contact in the table band (a pinch from above on a part lying flat) is where the cloud
+      // sees nothing: there the pad's true contact is where its closing line meets the scene.
+      Grasp truth = g;
+      const Vector3d closing = (g.contacts_W[1] - g.contacts_W[0]).normalized();
+      for (int side = 0; side < 2; ++side) {
+        if (g.contacts_W[side].z() > options.table_band_m + 0.002) continue;
+        truth.contacts_W[side] = FirstTouchAlong(scan.scenario.scene, g.contacts_W[side],
+                                                 side == 0 ? closing : Vector3d(-closing));
+      }
       EXPECT_TRUE(testing::IsAntipodal(
-          g, [&](const Vector3d& p) { return SceneNormals(scan.scenario.scene, p); }, options))
-          << name;
+          truth, [&](const Vector3d& p) { return SceneNormals(scan.scenario.scene, p); }, options))
+          << name << ", approach " << g.X_WG.rotation().col(0).transpose();
     }
   }
 }
@@ -171,6 +193,24 @@ TEST(GraspSceneTest, RelevancyOnAMarkerCapGraspsThatMarker) {
   }
   // A marker is thin: the hand closes to about its diameter.
   EXPECT_LT(chosen.width_m, 0.03);
+}
+
+// A spoon lies flat: its 9 mm handle is a bump in the fused cloud whose normals point up, and
+// only a pinch from above at its outline, fingertips 1.5 mm above the table, closes on it.
+TEST(GraspSceneTest, RelevancyOnAFlatSpoonHandlePinchesTheHandle) {
+  const ScannedScene& scan = Scan("breakfast_table");
+  PointCloud cloud = scan.cloud;
+  SetRelevancy(scan, "spoon/handle", &cloud);
+  absl::StatusOr<GraspResult> result = GenerateGrasps(cloud, RequestFor(scan, "relevancy_0"), {});
+  ASSERT_TRUE(result.ok()) << result.status();
+  ASSERT_FALSE(result->grasps.empty()) << result->empty_reason;
+  const Grasp& chosen = result->grasps.front();
+  EXPECT_GT(chosen.relevancy, 0.5);
+  for (const Vector3d& contact : chosen.contacts_W) {
+    EXPECT_LT(DistanceTo(scan, "spoon/handle", contact), 0.004);
+  }
+  EXPECT_LT(chosen.width_m, 0.015);                     // across the 9 mm handle
+  EXPECT_LT(chosen.X_WG.rotation().col(0).z(), -0.99);  // straight down
 }
 
 TEST(GraspSceneTest, SameSeedSameGrasps) {

@@ -35,6 +35,11 @@ absl::Status GripperModel::Validate() const {
         absl::StrFormat("gripper.palm_height_m must be >= finger_height_m = %g, got %g",
                         finger_height_m, palm_height_m));
   }
+  if (!(pad_length_m > 0 && pad_length_m <= finger_length_m)) {
+    return absl::InvalidArgumentError(
+        absl::StrFormat("gripper.pad_length_m must be in (0, finger_length_m = %g], got %g",
+                        finger_length_m, pad_length_m));
+  }
   if (!(tcp_behind_fingertips_m >= 0 && tcp_behind_fingertips_m <= finger_length_m)) {
     return absl::InvalidArgumentError(absl::StrFormat(
         "gripper.tcp_behind_fingertips_m must be in [0, finger_length_m = %g], got %g",
@@ -51,6 +56,7 @@ GripperModel FrankaHand() {
   g.finger_length_m = 0.054;  // finger base at 0.0584 m from the flange, tips at 0.1124 m
   g.finger_thickness_m = 0.011;
   g.finger_height_m = 0.021;
+  g.pad_length_m = 0.018;  // the TCP, 9 mm behind the tips, is the pads' centre
   g.palm_depth_m = 0.0584;
   g.palm_width_m = 0.205;
   g.palm_height_m = 0.064;

@@ -21,6 +21,9 @@ struct GripperModel {
   double finger_length_m = 0;
   double finger_thickness_m = 0;
   double finger_height_m = 0;
+  // The fingers' rubber pads cover this much of each finger from its tip: the finger behind them
+  // is recessed, so a narrow object held deeper meets nothing.
+  double pad_length_m = 0;
   // The palm: a box behind the finger bases, centred on the closing line. It must cover the
   // open fingers' cross-section, so that its approach corridor covers theirs.
   double palm_depth_m = 0;

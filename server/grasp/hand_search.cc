@@ -3,6 +3,7 @@
 #include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <cmath>
+#include <map>
 
 namespace p2a::grasp {
 namespace {
@@ -89,6 +90,9 @@ struct BandPoint {
 // Hands from straight above: fingertip depths in these steps, from this close past the seed.
 constexpr double kTopDownDepthStepM = 0.001;
 constexpr double kTopDownMinDepthM = 0.002;
+// A part whose lowest cloud point lies within this of the table band's top reaches down to the
+// table (its lower sides are in the band, or hidden).
+constexpr double kOutlineReachM = 0.002;
 
 // Turning the closing direction by this about either other hand axis must not narrow the
 // object by more than kWidthTolerance: a grasp at a width maximum (a box squeezed across its
@@ -110,6 +114,42 @@ bool StableWidth(const std::vector<Eigen::Vector3d>& inner, double width) {
     }
   }
   return true;
+}
+
+// A part lying on the table, pinched from above with the fingertips below all of it: the flat
+// pads meet its outline in the horizontal plane, whose normals are horizontal, while the cloud's
+// own normals there are those of a smoothed bump (a normal estimate over 8 mm on a 9 mm spoon
+// handle points up). The outline's tilt against the closing direction on each side: a line
+// fitted to the outermost point of each slice along the hand's axis, over the slices within
+// `patch` of the extreme. Hand coordinates: x along the approach, y closing, z the axis.
+double OutlineAngle(const std::vector<Eigen::Vector3d>& inner, double y_min, double y_max,
+                    double patch) {
+  constexpr double kSlice = 0.002;
+  double angle = 0;
+  for (int side = 0; side < 2; ++side) {
+    std::map<int, double> outermost;  // slice -> the outermost y (sign-flipped on side 1)
+    for (const Eigen::Vector3d& p : inner) {
+      const double y = side == 0 ? p.y() : -p.y();
+      const int slice = static_cast<int>(std::floor(p.z() / kSlice));
+      auto [it, added] = outermost.emplace(slice, y);
+      if (!added) it->second = std::min(it->second, y);
+    }
+    const double extreme = side == 0 ? y_min : -y_max;
+    double n = 0, sz = 0, sy = 0, szz = 0, szy = 0;
+    for (const auto& [slice, y] : outermost) {
+      if (y > extreme + patch) continue;
+      const double z = (slice + 0.5) * kSlice;
+      n += 1;
+      sz += z;
+      sy += y;
+      szz += z * z;
+      szy += z * y;
+    }
+    const double var = szz - sz * sz / std::max(n, 1.0);
+    if (n < 2 || var <= 0) continue;  // one slice: the pad touches a point at its extreme
+    angle = std::max(angle, std::atan(std::abs((szy - sz * sy / n) / var)));
+  }
+  return angle;
 }
 
 }  // namespace
@@ -198,6 +238,7 @@ std::vector<Grasp> SearchSeed(const GraspCloud& cloud, int seed, const GraspRequ
             LowestZ(R_WG, hand_W - (L + palm_half.x()) * R_WG.col(0), palm_half) - palm_floor_z);
       };
       const double floor_z = 0;
+      const double band_top_z = request.table_height_m + options.table_band_m;
       // Hands from above try fingertip depths in finer steps, from closer to the seed: on a part
       // that lies flat (scissors 4-7.5 mm tall) the fingertips must stop between the table's
       // fingertip clearance and the seed, a window of a few millimetres.
@@ -268,6 +309,7 @@ std::vector<Grasp> SearchSeed(const GraspCloud& cloud, int seed, const GraspRequ
         const double y_mid = 0.5 * (best_lo + best_hi) * kCell;
         // The object between the fingers, exactly.
         double y_min = INFINITY, y_max = -INFINITY, x_sum = 0;
+        double lowest_inner_x = -INFINITY;  // the deepest one's x (from above: the lowest)
         std::vector<Eigen::Vector3d> inner;
         for (size_t i = 0; i < band.size(); ++i) {
           const Eigen::Vector2d& p = xy[i];
@@ -275,6 +317,7 @@ std::vector<Grasp> SearchSeed(const GraspCloud& cloud, int seed, const GraspRequ
           y_min = std::min(y_min, p.y());
           y_max = std::max(y_max, p.y());
           x_sum += p.x();
+          lowest_inner_x = std::max(lowest_inner_x, p.x());
           inner.emplace_back(p.x(), p.y(), band[i].z);
         }
         if (inner.empty()) {
@@ -305,19 +348,28 @@ std::vector<Grasp> SearchSeed(const GraspCloud& cloud, int seed, const GraspRequ
         const double patch = std::min(options.voxel_size_m, width / 3);
         Eigen::Vector3d contact[2] = {Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero()};
         std::vector<int> touching[2];
+        bool on_pads[2] = {false, false};
         for (size_t i = 0; i < band.size(); ++i) {
           const Eigen::Vector2d& p = xy[i];
           if (p.x() < tip - L || p.x() > tip || std::abs(p.y() - y_mid) >= w / 2) continue;
           const int side = p.y() <= y_min + patch ? 0 : (p.y() >= y_max - patch ? 1 : -1);
           if (side < 0) continue;
-          contact[side] += cloud.points()[band[i].index].cast<double>();
           touching[side].push_back(band[i].index);
+          on_pads[side] |= p.x() >= tip - g.pad_length_m;
+        }
+        // Only the pads touch (the finger behind them is recessed): with fingertips this deep, a
+        // side's patch lies behind its pad.
+        if (!on_pads[0] || !on_pads[1]) {
+          ++rejects->off_pads;
+          continue;
         }
         double angle = 0;
         // A contact is the patch's point nearest to the patch's middle: on the surface, where a
         // mean over a curved patch would lie inside it.
         for (int side = 0; side < 2; ++side) {
-          const Eigen::Vector3d middle = contact[side] / touching[side].size();
+          Eigen::Vector3d middle = Eigen::Vector3d::Zero();
+          for (int i : touching[side]) middle += cloud.points()[i].cast<double>();
+          middle /= touching[side].size();
           double nearest = INFINITY;
           for (int i : touching[side]) {
             const double d = (cloud.points()[i].cast<double>() - middle).squaredNorm();
@@ -346,8 +398,20 @@ std::vector<Grasp> SearchSeed(const GraspCloud& cloud, int seed, const GraspRequ
         // 45.3 deg off the true normal); the local frame's hands close along the normals' own
         // binormal, and the margin cost them the mug-handle grasps the agent tests need.
         const double margin = hand_frame.rotate ? 0.0 : options.normal_uncertainty_rad;
-        const std::optional<double> mu =
+        std::optional<double> mu =
             LowestFrictionForAngle(angle + margin, options.friction_coefficients);
+        // From above, on a part that reaches down into the table band (below the fingertips
+        // there is only the band), the pads meet its outline (OutlineAngle): where
+        // the cloud's normals fail the test, the outline's may pass. Such a grasp records the
+        // highest coefficient (and so ranks below the grasps its normals confirm): its contact
+        // normals are inferred, not measured.
+        if (!mu && !hand_frame.rotate && s.z() - lowest_inner_x <= band_top_z + kOutlineReachM &&
+            LowestFrictionForAngle(OutlineAngle(inner, y_min, y_max, patch) + margin,
+                                   options.friction_coefficients)) {
+          mu = options.friction_coefficients.back();
+          // The pads meet the outline below the cloud's points: at its lowest seen height.
+          for (Eigen::Vector3d& c : contact) c.z() = s.z() - lowest_inner_x;
+        }
         if (!mu) {
           ++rejects->not_antipodal;
           continue;
