@@ -241,6 +241,14 @@ absl::Status Execute(sim::LiftChecker& checker, const sim::SceneModel& scene,
   return absl::OkStatus();
 }
 
+// The executed grasp in a few words: relevancy, approach direction, opening and depth.
+std::string GraspSummary(const RigidTransform& X_WG, const v1::Grasp& g) {
+  const Eigen::Vector3d a = X_WG.rotation().col(0);
+  return absl::StrFormat(" (relevancy %.2f; approach %.2f %.2f %.2f, width %.1f mm, depth %.1f mm)",
+                         g.relevancy(), a.x(), a.y(), a.z(), 1000 * g.width_m(),
+                         1000 * g.depth_m());
+}
+
 // Point2Act RGB-D: one server session for the prompt, its best grasp executed.
 absl::StatusOr<Trial> RunPoint2Act(const PreparedScenario& s, const sim::Prompt& prompt,
                                    OraclePointing* pointing, server::GraspPlanner* planner,
@@ -289,7 +297,7 @@ absl::StatusOr<Trial> RunPoint2Act(const PreparedScenario& s, const sim::Prompt&
       !st.ok()) {
     return st;
   }
-  trial.detail += absl::StrFormat(" (relevancy %.2f)", best.relevancy());
+  trial.detail += GraspSummary(*X_WG, best);
   return trial;
 }
 
@@ -337,7 +345,7 @@ absl::StatusOr<Trial> RunPoint2ActRgb(const PreparedScenario& s, const PointClou
       !st.ok()) {
     return st;
   }
-  trial.detail += absl::StrFormat(" (relevancy %.2f)", best.relevancy());
+  trial.detail += GraspSummary(*X_WG, best);
   return trial;
 }
 
