@@ -15,6 +15,7 @@ add_library(p2a_common
   pointing/relevancy_mask.cc
   util/arg_parser.cc
   util/compute_device.cc
+  util/host_port.cc
   util/logging.cc
   util/stop_signals.cc
   util/text_numbers.cc
@@ -47,5 +48,5 @@ p2a_test(common_test
   SOURCES geometry/rigid_transform_test.cc geometry/pinhole_camera_test.cc
           geometry/pose_conventions_test.cc io/image_codec_test.cc io/ply_test.cc
           io/dataset_test.cc pointing/point_parsing_test.cc pointing/relevancy_mask_test.cc
-          util/arg_parser_test.cc
+          util/arg_parser_test.cc util/host_port_test.cc
   LIBS p2a_common p2a_test_support opencv_imgcodecs)

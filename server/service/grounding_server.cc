@@ -18,6 +18,7 @@
 #include "absl/strings/strip.h"
 #include "common/kernels/depth_unprojection.h"
 #include "common/net/access.h"
+#include "common/util/host_port.h"
 #include "common/util/logging.h"
 #include "point2act/v1/grounding.grpc.pb.h"
 #include "server/pipeline/session_memory.h"
@@ -559,14 +560,10 @@ struct GroundingServer::Impl {
   }
 
   absl::Status StartMetrics(const std::string& listen) {
-    const size_t colon = listen.rfind(':');
-    int port = -1;
-    if (colon == std::string::npos || !absl::SimpleAtoi(listen.substr(colon + 1), &port) ||
-        port < 0 || port > 65535) {
-      return absl::InvalidArgumentError(
-          absl::StrFormat("metrics_listen: \"%s\" is not host:port", listen));
-    }
-    const std::string host = listen.substr(0, colon);
+    absl::StatusOr<HostPort> address = ParseHostPort("metrics_listen", listen);
+    if (!address.ok()) return address.status();
+    const std::string host = address->BareHost();
+    const int port = address->port;
     metrics_http.Get("/metrics", [this](const httplib::Request&, httplib::Response& response) {
       response.set_content(RenderMetrics(), "text/plain; version=0.0.4");
     });

@@ -6,6 +6,7 @@
 #include "absl/strings/str_format.h"
 #include "common/io/image_codec.h"
 #include "common/net/access.h"
+#include "common/util/host_port.h"
 
 namespace p2a::server {
 namespace {
@@ -141,11 +142,10 @@ absl::StatusOr<ServerSetup> MakeServerSetup(const v1::GroundingServerConfig& con
   setup.server.viewer_listen = config.viewer_listen();
   setup.server.session_dir = config.session_dir();
   setup.server.advertise_address = config.advertise_address();
-  if (!setup.server.advertise_address.empty() &&
-      (setup.server.advertise_address.find(':') == std::string::npos ||
-       setup.server.advertise_address.back() == ':')) {
-    return absl::InvalidArgumentError(absl::StrFormat("advertise_address: \"%s\" is not host:port",
-                                                      setup.server.advertise_address));
+  if (!setup.server.advertise_address.empty()) {
+    absl::StatusOr<HostPort> address =
+        ParseHostPort("advertise_address", setup.server.advertise_address);
+    if (!address.ok()) return address.status();
   }
   setup.pointing_proxy_access.root_cert_file = config.pointing_proxy_root_cert_file();
   if (!config.pointing_proxy_token_file().empty()) {

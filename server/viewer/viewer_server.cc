@@ -11,6 +11,7 @@
 #include "absl/strings/str_format.h"
 #include "absl/strings/str_replace.h"
 #include "absl/synchronization/notification.h"
+#include "common/util/host_port.h"
 #include "common/util/logging.h"
 // Last: it pulls <resolv.h>, whose _res macro breaks Eigen headers included after it.
 #include <httplib.h>
@@ -293,13 +294,8 @@ struct ViewerServer::Impl {
 
   absl::Status Listen() {
     const std::string& listen = options.listen;
-    const size_t colon = listen.rfind(':');
-    int wanted = -1;
-    if (colon == std::string::npos || !absl::SimpleAtoi(listen.substr(colon + 1), &wanted) ||
-        wanted < 0 || wanted > 65535) {
-      return absl::InvalidArgumentError(
-          absl::StrFormat("viewer_listen: \"%s\" is not host:port", listen));
-    }
+    absl::StatusOr<HostPort> address = ParseHostPort("viewer_listen", listen);
+    if (!address.ok()) return address.status();
     if (options.tls_cert_file.empty() != options.tls_key_file.empty()) {
       return absl::InvalidArgumentError(
           absl::StrFormat("tls_cert_file and tls_key_file: both or neither, got '%s' and '%s'",
@@ -317,10 +313,8 @@ struct ViewerServer::Impl {
       }
       http = std::move(https);
     }
-    std::string host = listen.substr(0, colon);
-    if (host.size() >= 2 && host.front() == '[' && host.back() == ']') {
-      host = host.substr(1, host.size() - 2);  // [::1]
-    }
+    const std::string host = address->BareHost();
+    const int wanted = address->port;
     auto bind = [this](auto method) {
       return [this, method](const httplib::Request& q, httplib::Response& r) {
         (this->*method)(q, r);
