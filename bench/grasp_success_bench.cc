@@ -249,6 +249,31 @@ std::string GraspSummary(const RigidTransform& X_WG, const v1::Grasp& g) {
                          1000 * g.depth_m());
 }
 
+// A method's best grasp (nullptr: none), executed as p2a-agent would: refused below the agent's
+// relevancy, else executed and described.
+absl::Status ExecuteBest(sim::LiftChecker& checker, const sim::SceneModel& scene,
+                         const sim::Prompt& prompt, const v1::Grasp* best, bool answer_on_target,
+                         Trial* trial) {
+  if (best == nullptr || best->relevancy() < kMinGraspRelevancy) {
+    trial->score = ScoreTrial(scene, prompt.target_labels, {});
+    trial->detail =
+        best == nullptr
+            ? "the grasp stage found no grasp"
+            : absl::StrFormat("the best grasp's relevancy %.2f is below the agent's %.2f",
+                              best->relevancy(), kMinGraspRelevancy);
+    return absl::OkStatus();
+  }
+  absl::StatusOr<RigidTransform> X_WG = RigidTransformFromProto(best->x_wg(), "grasp.X_WG");
+  if (!X_WG.ok()) return X_WG.status();
+  if (absl::Status st = Execute(checker, scene, prompt, *X_WG, best->width_m(), best->depth_m(),
+                                answer_on_target, trial);
+      !st.ok()) {
+    return st;
+  }
+  trial->detail += GraspSummary(*X_WG, *best);
+  return absl::OkStatus();
+}
+
 // Point2Act RGB-D: one server session for the prompt, its best grasp executed.
 absl::StatusOr<Trial> RunPoint2Act(const PreparedScenario& s, const sim::Prompt& prompt,
                                    OraclePointing* pointing, server::GraspPlanner* planner,
@@ -278,26 +303,13 @@ absl::StatusOr<Trial> RunPoint2Act(const PreparedScenario& s, const sim::Prompt&
     answer_on_target = PointOnTarget(s.scenario->scene, prompt.target_labels,
                                      Eigen::Vector3d(p.x(), p.y(), p.z()));
   }
-  if (answer.grasp_indices_size() == 0) {
-    trial.score = ScoreTrial(s.scenario->scene, prompt.target_labels, {});
-    trial.detail = "the grasp stage found no grasp";
-    return trial;
-  }
-  const v1::Grasp& best = result->grasps(answer.grasp_indices(0));
-  if (best.relevancy() < kMinGraspRelevancy) {
-    trial.score = ScoreTrial(s.scenario->scene, prompt.target_labels, {});
-    trial.detail = absl::StrFormat("the best grasp's relevancy %.2f is below the agent's %.2f",
-                                   best.relevancy(), kMinGraspRelevancy);
-    return trial;
-  }
-  absl::StatusOr<RigidTransform> X_WG = RigidTransformFromProto(best.x_wg(), "grasp.X_WG");
-  if (!X_WG.ok()) return X_WG.status();
-  if (absl::Status st = Execute(checker, s.scenario->scene, prompt, *X_WG, best.width_m(),
-                                best.depth_m(), answer_on_target, &trial);
+  const v1::Grasp* best =
+      answer.grasp_indices_size() > 0 ? &result->grasps(answer.grasp_indices(0)) : nullptr;
+  if (absl::Status st =
+          ExecuteBest(checker, s.scenario->scene, prompt, best, answer_on_target, &trial);
       !st.ok()) {
     return st;
   }
-  trial.detail += GraspSummary(*X_WG, best);
   return trial;
 }
 
@@ -326,26 +338,12 @@ absl::StatusOr<Trial> RunPoint2ActRgb(const PreparedScenario& s, const PointClou
   absl::StatusOr<std::vector<v1::Grasp>> grasps = planner->Plan(query);
   if (!grasps.ok()) return grasps.status();
   trial.runtime_s = SecondsSince(start);
-  if (grasps->empty() || grasps->front().relevancy() < kMinGraspRelevancy) {
-    TrialFacts facts;
-    facts.answer_on_target = answer_on_target;
-    trial.score = ScoreTrial(s.scenario->scene, prompt.target_labels, facts);
-    trial.detail = grasps->empty() ? "the grasp stage found no grasp"
-                                   : absl::StrFormat(
-                                         "the best grasp's relevancy %.2f is below the agent's "
-                                         "%.2f",
-                                         grasps->front().relevancy(), kMinGraspRelevancy);
-    return trial;
-  }
-  const v1::Grasp& best = grasps->front();
-  absl::StatusOr<RigidTransform> X_WG = RigidTransformFromProto(best.x_wg(), "grasp.X_WG");
-  if (!X_WG.ok()) return X_WG.status();
-  if (absl::Status st = Execute(checker, s.scenario->scene, prompt, *X_WG, best.width_m(),
-                                best.depth_m(), answer_on_target, &trial);
+  if (absl::Status st =
+          ExecuteBest(checker, s.scenario->scene, prompt,
+                      grasps->empty() ? nullptr : &grasps->front(), answer_on_target, &trial);
       !st.ok()) {
     return st;
   }
-  trial.detail += GraspSummary(*X_WG, best);
   return trial;
 }
 
