@@ -15,6 +15,7 @@ int RunNerfBench(const std::vector<std::string>& args);
 int RunGraspBench(const std::vector<std::string>& args);
 int RunPipelineBench(const std::vector<std::string>& args);
 int RunLoadBench(const std::vector<std::string>& args);
+int RunTasksBench(const std::vector<std::string>& args);
 // Only in builds with the MuJoCo lift check (P2A_WITH_PHYSICS).
 int RunGraspSuccessBench(const std::vector<std::string>& args);
 

@@ -20,7 +20,8 @@ constexpr char kUsage[] =
     "  pipeline  grounding server on loopback: time from end of capture to result vs sequential\n"
     "  load     N robots at once on one server (--robots N): p50/p95 latency vs one robot alone\n"
     "  grasp    Object / Part / Lift success of the chosen grasp in the physics lift check:\n"
-    "           Point2Act RGB-D vs MLLM* (needs MuJoCo)\n";
+    "           Point2Act RGB-D vs MLLM* (needs MuJoCo)\n"
+    "  tasks    safe handover and pick and place on the task library, judged by true geometry\n";
 
 }  // namespace
 
@@ -39,6 +40,7 @@ int main(int argc, char** argv) {
   if (args[0] == "grasp-gen") return p2a::bench::RunGraspBench(rest);
   if (args[0] == "pipeline") return p2a::bench::RunPipelineBench(rest);
   if (args[0] == "load") return p2a::bench::RunLoadBench(rest);
+  if (args[0] == "tasks") return p2a::bench::RunTasksBench(rest);
   if (args[0] == "grasp") {
 #if defined(P2A_WITH_PHYSICS)
     return p2a::bench::RunGraspSuccessBench(rest);

@@ -67,26 +67,41 @@ absl::StatusOr<TaskReport> RobotAgent::RunTask(const TaskSpec& task,
   report.result = std::move(*result);
 
   if (task.execute) {
-    if (report.result.grasps().empty()) {
+    // The task's grasp where a task was planned, else the best one.
+    int chosen = 0;
+    if (report.result.task().has_handover()) chosen = report.result.task().handover().grasp_index();
+    if (report.result.task().has_pick_place()) {
+      chosen = report.result.task().pick_place().grasp_index();
+    }
+    if (report.result.grasps().empty() || chosen < 0 || chosen >= report.result.grasps_size()) {
       return absl::NotFoundError(absl::StrFormat("session %s: the server found no grasp for '%s'",
                                                  report.result.session_id(),
                                                  task.config.prompts(0)));
     }
-    const double relevancy = report.result.grasps(0).relevancy();
+    const point2act::v1::Grasp& grasp_proto = report.result.grasps(chosen);
+    const double relevancy = grasp_proto.relevancy();
     if (relevancy < task.min_grasp_relevancy) {
       return absl::NotFoundError(absl::StrFormat(
           "session %s: the best grasp has relevancy %.2f (< %.2f): nothing graspable on '%s'",
           report.result.session_id(), relevancy, task.min_grasp_relevancy, task.config.prompts(0)));
     }
-    absl::StatusOr<GraspTargets> grasp = GraspTargetsFromProto(report.result.grasps(0));
+    absl::StatusOr<GraspTargets> grasp = GraspTargetsFromProto(grasp_proto);
     if (!grasp.ok()) return grasp.status();
     progress("grasp: executing the best grasp");
-    if (execute_observer_) execute_observer_(report.result.grasps(0));
-    if (callbacks.on_execute) callbacks.on_execute(report.result.grasps(0));
+    if (execute_observer_) execute_observer_(grasp_proto);
+    if (callbacks.on_execute) callbacks.on_execute(grasp_proto);
     absl::StatusOr<ExecutionReport> executed = ExecuteGrasp(*arm_, *grasp, task.execute_options);
     if (!executed.ok()) return executed.status();
+    if (report.result.has_task()) {
+      progress(report.result.task().has_handover() ? "task: handover" : "task: place");
+      if (absl::Status st =
+              ExecuteTaskMotion(*arm_, report.result.task(), task.execute_options, &*executed);
+          !st.ok()) {
+        return st;
+      }
+    }
     report.execution = std::move(*executed);
-    report.executed_grasp = 0;
+    report.executed_grasp = chosen;
   }
   report.total_s = SecondsSince(start);
   return report;

@@ -24,7 +24,9 @@ namespace p2a::agent {
 struct TaskSpec {
   point2act::v1::SessionConfig config;  // prompts, mode, workspace, options, simulated scene
   int views = 10;
-  bool execute = true;  // run the best grasp of config.prompts[0]
+  // Run the best grasp of config.prompts[0]; with config.task, the task's grasp and then the
+  // handover or the placement.
+  bool execute = true;
   // A best grasp with less relevancy than this is not on what was asked for (e.g. the part is
   // too flat to grasp): the task fails instead of grasping something else.
   double min_grasp_relevancy = 0.05;

@@ -132,6 +132,7 @@ void PrintReport(const TaskReport& report) {
         "grasp %d: contact (%.3f, %.3f, %.3f), width %.3f m, relevancy %.2f, quality %.2f\n", i,
         t.x(), t.y(), t.z(), g.width_m(), g.relevancy(), g.quality());
   }
+  std::printf("%s", client::DescribeTask(r).c_str());
   for (const v1::StageTiming& t : r.timings()) {
     std::printf("  %-12s %6.3f s (from %.3f s)\n", t.stage().c_str(), t.duration_s(), t.start_s());
   }
@@ -158,7 +159,11 @@ int Run(const std::vector<std::string>& args) {
                    "(sessions spread over them)",
                    "127.0.0.1:50051");
   parser.AddOption("prompt", "what to grasp, e.g. \"the handle of the red mug\"", std::nullopt);
-  parser.AddOption("also", "a second prompt channel (a place or avoid region)", std::nullopt);
+  parser.AddOption("also",
+                   "a second prompt channel (the dangerous part of a handover, the place region "
+                   "of a pick and place)",
+                   std::nullopt);
+  client::AddTaskOptions(&parser);
   parser.AddOption("scenario", "simulated scene (p2a-sim list shows them)", "office_supplies");
   parser.AddOption("views", "scan views", "10");
   parser.AddOption("mode", "rgbd, rgb or single-view", "rgbd");
@@ -258,6 +263,9 @@ int Run(const std::vector<std::string>& args) {
   if (std::optional<std::string> prompt = parser.option("prompt")) task.config.add_prompts(*prompt);
   if (std::optional<std::string> also = parser.option("also")) task.config.add_prompts(*also);
   task.config.set_mode(*mode);
+  absl::StatusOr<std::optional<v1::TaskSpec>> task_spec = client::TaskFromOptions(parser);
+  if (!task_spec.ok()) return FailWith(task_spec.status());
+  if (*task_spec) *task.config.mutable_task() = **task_spec;
   if (simulated) task.config.set_simulated_scene(scenario->name());
   *task.config.mutable_workspace() = workspace;
 

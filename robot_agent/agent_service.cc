@@ -40,6 +40,11 @@ class AgentService final : public v1::Agent::Service {
     if (request->views() > 0) task.views = request->views();
     if (request->has_options()) *task.config.mutable_options() = request->options();
     task.execute = !request->ground_only();
+    if (request->has_task()) {
+      *task.config.mutable_task() = request->task();
+    } else {
+      task.config.clear_task();
+    }
 
     const auto start = std::chrono::steady_clock::now();
     std::mutex write_mutex;  // progress and grounding events come from two threads

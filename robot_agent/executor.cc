@@ -15,6 +15,8 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 
+constexpr double kOpenWidthM = 0.08;  // the hand's full opening, to release
+
 absl::Status StepFailed(const std::string& step, const absl::Status& status) {
   return absl::Status(status.code(),
                       absl::StrFormat("grasp step '%s': %s", step, std::string(status.message())));
@@ -38,18 +40,24 @@ absl::StatusOr<GraspTargets> GraspTargetsFromProto(const point2act::v1::Grasp& g
   return GraspTargets{*X_WF, *X_WT_pre * X_FT.inverse(), grasp.width_m()};
 }
 
+// Runs one step, recording its name and duration; a failure names the step.
+template <typename Action>
+absl::Status Timed(const std::string& name, ExecutionReport* report, Action&& action) {
+  const Clock::time_point start = Clock::now();
+  absl::Status status = action();
+  report->steps.push_back({name, std::chrono::duration<double>(Clock::now() - start).count()});
+  return status.ok() ? status : StepFailed(name, status);
+}
+
 absl::StatusOr<ExecutionReport> ExecuteGrasp(Arm& arm, const GraspTargets& targets,
                                              const ExecuteOptions& options) {
   ExecutionReport report;
-  auto timed = [&](const std::string& name, auto&& action) -> absl::Status {
-    const Clock::time_point start = Clock::now();
-    absl::Status status = action();
-    report.steps.push_back({name, std::chrono::duration<double>(Clock::now() - start).count()});
-    return status.ok() ? status : StepFailed(name, status);
+  auto timed = [&](const std::string& name, auto&& action) {
+    return Timed(name, &report, std::forward<decltype(action)>(action));
   };
   const double opening = targets.width_m + options.open_margin_m;
   absl::Status st =
-      timed("open", [&] { return arm.OpenGripper(std::min(opening, 0.08)).status(); });
+      timed("open", [&] { return arm.OpenGripper(std::min(opening, kOpenWidthM)).status(); });
   if (st.ok()) st = timed("pregrasp", [&] { return arm.MoveFlangeTo(targets.X_WF_pregrasp); });
   if (st.ok()) st = timed("approach", [&] { return arm.MoveFlangeTo(targets.X_WF); });
   if (st.ok()) {
@@ -67,6 +75,37 @@ absl::StatusOr<ExecutionReport> ExecuteGrasp(Arm& arm, const GraspTargets& targe
   }
   if (!st.ok()) return st;
   return report;
+}
+
+absl::Status ExecuteTaskMotion(Arm& arm, const point2act::v1::TaskResult& task,
+                               const ExecuteOptions& options, ExecutionReport* report) {
+  if (task.has_handover()) {
+    absl::StatusOr<RigidTransform> X_WF =
+        RigidTransformFromProto(task.handover().x_wf(), "task.handover.X_WF");
+    if (!X_WF.ok()) return X_WF.status();
+    return Timed("handover", report, [&] { return arm.MoveFlangeTo(*X_WF); });
+  }
+  if (!task.has_pick_place()) return absl::OkStatus();
+  if (task.pick_place().places().empty()) {
+    return absl::NotFoundError(
+        absl::StrFormat("task.pick_place: no place pose (%s)", task.pick_place().empty_reason()));
+  }
+  const point2act::v1::PlaceCandidate& place = task.pick_place().places(0);
+  absl::StatusOr<RigidTransform> X_WF = RigidTransformFromProto(place.x_wf(), "place.X_WF");
+  if (!X_WF.ok()) return X_WF.status();
+  absl::StatusOr<RigidTransform> X_WT = RigidTransformFromProto(place.x_wt(), "place.X_WT");
+  if (!X_WT.ok()) return X_WT.status();
+  absl::StatusOr<RigidTransform> X_WT_pre =
+      RigidTransformFromProto(place.x_wt_preplace(), "place.X_WT_preplace");
+  if (!X_WT_pre.ok()) return X_WT_pre.status();
+  const RigidTransform X_WF_pre = *X_WT_pre * (X_WF->inverse() * *X_WT).inverse();
+  absl::Status st = Timed("preplace", report, [&] { return arm.MoveFlangeTo(X_WF_pre); });
+  if (st.ok()) st = Timed("place", report, [&] { return arm.MoveFlangeTo(*X_WF); });
+  if (st.ok()) {
+    st = Timed("release", report, [&] { return arm.OpenGripper(kOpenWidthM).status(); });
+  }
+  if (st.ok()) st = Timed("retreat", report, [&] { return arm.MoveFlangeTo(X_WF_pre); });
+  return st;
 }
 
 std::vector<RigidTransform> ScanFlangeTargets(const std::vector<CameraPose>& views,

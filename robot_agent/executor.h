@@ -8,6 +8,7 @@
 
 #include "absl/status/statusor.h"
 #include "common/geometry/camera_pose.h"
+#include "point2act/v1/grounding.pb.h"
 #include "point2act/v1/types.pb.h"
 #include "robot_agent/arm/arm.h"
 
@@ -46,6 +47,13 @@ struct ExecutionReport {
 // Fails at the first step that fails (e.g. a pose out of reach), naming the step.
 absl::StatusOr<ExecutionReport> ExecuteGrasp(Arm& arm, const GraspTargets& targets,
                                              const ExecuteOptions& options = {});
+
+// After ExecuteGrasp of the task's grasp: the rest of a handover (the flange to the handover
+// pose: step "handover") or of a pick and place with the first place pose ("preplace" above it,
+// "place", "release": the gripper opens fully, "retreat" up again). Steps are
+// appended to `report`; fails at the first step that fails, naming it.
+absl::Status ExecuteTaskMotion(Arm& arm, const point2act::v1::TaskResult& task,
+                               const ExecuteOptions& options, ExecutionReport* report);
 
 // Flange targets that put the camera at each scan pose: X_WF = X_WC * X_FC^-1.
 std::vector<RigidTransform> ScanFlangeTargets(const std::vector<CameraPose>& views,

@@ -150,6 +150,11 @@ p2a_test(metrics_test
   SOURCES service/metrics_test.cc
   LIBS p2a_server_testing p2a_sim PkgConfig::httplib)
 
+# Safe handover and pick and place on the task library, judged by the true geometry.
+p2a_test(tasks_test
+  SOURCES service/tasks_test.cc
+  LIBS p2a_server_testing p2a_task_outcome p2a_sim)
+
 p2a_test(session_pipeline_test
   SOURCES pipeline/session_pipeline_test.cc
   LIBS p2a_pipeline p2a_server_testing p2a_sim)

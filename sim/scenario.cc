@@ -65,7 +65,7 @@ const Prompt* Scenario::FindPrompt(std::string_view id_or_text) const {
 absl::StatusOr<Scenario> ScenarioFromProto(const pb::Scenario& proto) {
   absl::StatusOr<SceneModel> scene = SceneModel::Create(proto.scene());
   if (!scene.ok()) return scene.status();
-  Scenario scenario{*std::move(scene), {}, std::make_shared<const pb::Scenario>(proto)};
+  Scenario scenario{*std::move(scene), {}, std::make_shared<const pb::Scenario>(proto), {}};
   std::set<std::string> ids;
   for (int i = 0; i < proto.prompts_size(); ++i) {
     const pb::Prompt& p = proto.prompts(i);
@@ -114,6 +114,45 @@ absl::StatusOr<Scenario> ScenarioFromProto(const pb::Scenario& proto) {
     prompt.target_labels = *std::move(targets);
     prompt.confuser_labels = *std::move(confusers);
     scenario.prompts.push_back(std::move(prompt));
+  }
+  std::set<std::string> task_ids;
+  for (int i = 0; i < proto.tasks_size(); ++i) {
+    const pb::ScenarioTask& t = proto.tasks(i);
+    const std::string field = absl::StrFormat("tasks[%d]", i);
+    if (t.id().empty() || !task_ids.insert(t.id()).second) {
+      return absl::InvalidArgumentError(
+          absl::StrFormat("%s.id \"%s\" must be non-empty and unique", field, t.id()));
+    }
+    Task task;
+    task.id = t.id();
+    switch (t.kind()) {
+      case pb::ScenarioTask::KIND_HANDOVER:
+        task.kind = Task::Kind::kHandover;
+        if (!t.has_human_p_w()) {
+          return absl::InvalidArgumentError(field + ".human_p_W: a handover needs it");
+        }
+        task.human_W = {t.human_p_w().x(), t.human_p_w().y(), t.human_p_w().z()};
+        break;
+      case pb::ScenarioTask::KIND_PICK_PLACE:
+        task.kind = Task::Kind::kPickPlace;
+        break;
+      default:
+        return absl::InvalidArgumentError(absl::StrFormat(
+            "%s.kind must be KIND_HANDOVER or KIND_PICK_PLACE, got %d", field, t.kind()));
+    }
+    const std::pair<const char*, const std::string*> refs[] = {
+        {"grasp_prompt", &t.grasp_prompt()}, {"second_prompt", &t.second_prompt()}};
+    for (const auto& [name, id] : refs) {
+      auto it = std::find_if(scenario.prompts.begin(), scenario.prompts.end(),
+                             [&](const Prompt& p) { return p.id == *id; });
+      if (it == scenario.prompts.end()) {
+        return absl::InvalidArgumentError(
+            absl::StrFormat("%s.%s \"%s\" is no prompt id of the scenario", field, name, *id));
+      }
+      (std::string_view(name) == "grasp_prompt" ? task.grasp_prompt : task.second_prompt) =
+          static_cast<int>(it - scenario.prompts.begin());
+    }
+    scenario.tasks.push_back(std::move(task));
   }
   return scenario;
 }
@@ -164,14 +203,24 @@ absl::StatusOr<Scenario> LoadBuiltinScenario(std::string_view name) {
       absl::StrFormat("no built-in scenario \"%s\" (built in: %s)", name, known));
 }
 
-absl::StatusOr<std::vector<Scenario>> LoadBuiltinLibrary() {
+namespace {
+
+absl::StatusOr<std::vector<Scenario>> LoadBuiltinScenarios(bool with_tasks) {
   std::vector<Scenario> library;
   for (const std::string& name : BuiltinScenarioNames()) {
     absl::StatusOr<Scenario> s = LoadBuiltinScenario(name);
     if (!s.ok()) return s.status();
-    library.push_back(*std::move(s));
+    if (s->tasks.empty() != with_tasks) library.push_back(*std::move(s));
   }
   return library;
+}
+
+}  // namespace
+
+absl::StatusOr<std::vector<Scenario>> LoadBuiltinLibrary() { return LoadBuiltinScenarios(false); }
+
+absl::StatusOr<std::vector<Scenario>> LoadBuiltinTaskLibrary() {
+  return LoadBuiltinScenarios(true);
 }
 
 absl::StatusOr<Scenario> LoadScenario(std::string_view name_or_path) {

@@ -32,10 +32,21 @@ struct Prompt {
   std::vector<int> confuser_labels;
 };
 
+// A task of the task library: two of the scenario's prompts at once (indices into prompts).
+struct Task {
+  enum class Kind { kHandover, kPickPlace };
+  std::string id;
+  Kind kind = Kind::kHandover;
+  int grasp_prompt = 0;   // handover: where to hold; pick and place: what to pick
+  int second_prompt = 0;  // handover: the dangerous part; pick and place: where to put it
+  Eigen::Vector3d human_W = Eigen::Vector3d::Zero();  // handover: the human's hand
+};
+
 struct Scenario {
   SceneModel scene;
   std::vector<Prompt> prompts;
   std::shared_ptr<const point2act::v1::Scenario> proto;
+  std::vector<Task> tasks;  // non-empty: a scenario of the task library
 
   const std::string& name() const { return scene.name(); }
   // The prompt whose id equals `id_or_text`, else whose text does (ignoring case and surrounding
@@ -52,7 +63,11 @@ absl::StatusOr<Scenario> LoadScenarioFile(const std::filesystem::path& path);
 // The library embedded at build time from sim/scenarios/*.json, sorted by name.
 std::vector<std::string> BuiltinScenarioNames();
 absl::StatusOr<Scenario> LoadBuiltinScenario(std::string_view name);
+// The grounding library: the built-in scenarios without tasks (what the grounding benchmarks
+// run, so that adding task scenes leaves their numbers comparable).
 absl::StatusOr<std::vector<Scenario>> LoadBuiltinLibrary();
+// The task library: the built-in scenarios with tasks (p2a-bench tasks).
+absl::StatusOr<std::vector<Scenario>> LoadBuiltinTaskLibrary();
 // A built-in scenario name, or else a path to a scenario JSON file.
 absl::StatusOr<Scenario> LoadScenario(std::string_view name_or_path);
 

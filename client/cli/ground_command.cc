@@ -67,6 +67,7 @@ void AddOptions(ArgParser* parser) {
   parser->AddFlag("jpeg", "send colour as JPEG instead of PNG (smaller, lossy)");
   parser->AddOption("views", "agent: scan views (default: the agent's, 10)", std::nullopt);
   parser->AddFlag("ground-only", "agent: ground but do not execute the grasp");
+  client::AddTaskOptions(parser);
   parser->AddOption("max-grasps", "ranked grasps the server returns (default 10)", std::nullopt);
   parser->AddOption("max-modes", "relevant points (modes) per prompt (default 3)", std::nullopt);
   parser->AddOption("voxel-size", "RGB-D field voxel edge, metres (default 0.002)", std::nullopt);
@@ -187,6 +188,7 @@ struct Common {
   ProgressStyle progress;
   int top = 5;
   double connect_timeout_s = 10;
+  std::optional<v1::TaskSpec> task;  // --handover-human, --pick-place
 };
 
 absl::StatusOr<Common> ReadCommon(const ArgParser& parser) {
@@ -210,6 +212,9 @@ absl::StatusOr<Common> ReadCommon(const ArgParser& parser) {
   absl::StatusOr<double> timeout = parser.DoubleOption("connect-timeout");
   if (!timeout.ok()) return timeout.status();
   c.connect_timeout_s = *timeout;
+  absl::StatusOr<std::optional<v1::TaskSpec>> task = client::TaskFromOptions(parser);
+  if (!task.ok()) return task.status();
+  c.task = *task;
   return c;
 }
 
@@ -247,6 +252,7 @@ int GroundDatasetCommand(const ArgParser& parser, const std::string& server) {
     config.set_simulated_scene((*scenario)->scene().name());
   }
   *config.mutable_options() = common->options;
+  if (common->task) *config.mutable_task() = *common->task;
   if (std::optional<std::string> id = parser.option("session-id")) config.set_session_id(*id);
 
   client::CaptureOptions capture;
@@ -295,6 +301,7 @@ int GroundDatasetCommand(const ArgParser& parser, const std::string& server) {
                      absl::StrFormat("server %s: %s", server, grounded.status().message())));
   }
   std::printf("%s", FormatResult(grounded->result, common->top).c_str());
+  std::printf("%s", client::DescribeTask(grounded->result).c_str());
   if (!grounded->server_address.empty()) {
     // Behind a list of servers, the calls that name this session must go to this one.
     std::printf("session %s is kept on server %s\n", grounded->result.session_id().c_str(),
@@ -352,6 +359,7 @@ int RunAgentCommand(const ArgParser& parser, const std::string& agent) {
   }
   request.set_ground_only(parser.flag("ground-only"));
   *request.mutable_options() = common->options;
+  if (common->task) *request.mutable_task() = *common->task;
   if (absl::Status s = CreateOutDir(common->out); !s.ok()) return FailWith(s);
 
   GroundProgress progress(common->progress, stderr, views, request.prompts_size(),
@@ -384,6 +392,7 @@ int RunAgentCommand(const ArgParser& parser, const std::string& agent) {
               outcome->frames_sent(), outcome->views_skipped(), outcome->scan_s(),
               outcome->total_s());
   std::printf("%s", FormatResult(outcome->result(), common->top).c_str());
+  std::printf("%s", client::DescribeTask(outcome->result()).c_str());
   if (outcome->steps().empty()) {
     std::printf("nothing executed%s\n", request.ground_only() ? " (--ground-only)" : "");
   }

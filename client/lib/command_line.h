@@ -1,6 +1,10 @@
 // What the command lines of `p2a` and `p2a-agent` share: the options with which a client reaches
-// a server that asks for a token and TLS, and the parsing of --mode and --workspace.
+// a server that asks for a token and TLS, the parsing of --mode and --workspace, and the task
+// options (--handover-human, --pick-place) with the task's printout.
 #pragma once
+
+#include <optional>
+#include <string>
 
 #include "absl/status/statusor.h"
 #include "common/net/access_options.h"
@@ -21,5 +25,15 @@ absl::StatusOr<point2act::v1::GroundingMode> ParseMode(const std::string& mode);
 // --workspace: "xmin,ymin,zmin,xmax,ymax,zmax", six finite numbers in metres in the robot base
 // frame, each max above its min; INVALID_ARGUMENT naming the option otherwise.
 absl::StatusOr<point2act::v1::Workspace> ParseWorkspace(const std::string& text);
+
+// --handover-human X,Y,Z (the human's hand in W, metres: a safe handover) and --pick-place.
+void AddTaskOptions(ArgParser* parser);
+// The task the options ask for; none without either. INVALID_ARGUMENT naming the option for a
+// position that is not three finite numbers, or for both at once. The server checks the rest
+// (two prompts, the position's range).
+absl::StatusOr<std::optional<point2act::v1::TaskSpec>> TaskFromOptions(const ArgParser& parser);
+
+// The planned task in a few lines: the handover's grasp, pose and angle, or the place poses.
+std::string DescribeTask(const point2act::v1::GroundingResult& result);
 
 }  // namespace p2a::client

@@ -1,11 +1,117 @@
 #include "server/pipeline/generator_grasp_planner.h"
 
+#include "absl/strings/str_format.h"
 #include "proto/api_convert.h"
+#include "server/grasp/handover.h"
+#include "server/grasp/pick_place.h"
 
 namespace p2a::server {
 namespace {
 
 namespace v1 = point2act::v1;
+
+v1::Vec3 ToVec3(const Eigen::Vector3d& p) {
+  v1::Vec3 v;
+  v.set_x(p.x());
+  v.set_y(p.y());
+  v.set_z(p.z());
+  return v;
+}
+
+// Each grasp in turn, best first, until one gives a plan: a grasp whose handover is out of reach
+// gives way to the next. The last error when none does.
+template <typename Plan>
+absl::StatusOr<v1::TaskResult> FirstPlan(const TaskQuery& query, const Plan& plan) {
+  if (query.grasps->empty()) {
+    return absl::NotFoundError("config.task: the grasp stage found no grasp on prompts[0]");
+  }
+  absl::Status last;
+  for (size_t i = 0; i < query.grasps->size(); ++i) {
+    const v1::Grasp& g = (*query.grasps)[i];
+    absl::StatusOr<RigidTransform> X_WG = RigidTransformFromProto(g.x_wg(), "grasp.X_WG");
+    if (!X_WG.ok()) return X_WG.status();
+    absl::StatusOr<v1::TaskResult> result = plan(*X_WG, g.depth_m(), static_cast<int>(i));
+    if (result.ok() || result.status().code() != absl::StatusCode::kNotFound) return result;
+    last = result.status();
+  }
+  return last;
+}
+
+absl::StatusOr<v1::TaskResult> PlanHandoverTask(const TaskQuery& query,
+                                                const grasp::GraspOptions& options) {
+  const v1::HandoverSpec& spec = query.task.handover();
+  return FirstPlan(
+      query,
+      [&](const RigidTransform& X_WG, double depth_m, int index) -> absl::StatusOr<v1::TaskResult> {
+        grasp::HandoverRequest request;
+        request.dangerous_channel = query.second_channel;
+        request.workspace_W = query.workspace_W;
+        request.X_WG = X_WG;
+        request.grasp_depth_m = depth_m;
+        request.human_W =
+            Eigen::Vector3d(spec.human_p_w().x(), spec.human_p_w().y(), spec.human_p_w().z());
+        if (spec.lift_m() > 0) request.lift_m = spec.lift_m();
+        grasp::HandoverOptions handover;
+        handover.gripper = options.gripper;
+        handover.pregrasp_distance_m = options.pregrasp_distance_m;
+        absl::StatusOr<grasp::HandoverPlan> plan =
+            grasp::PlanHandover(*query.cloud_W, request, handover);
+        if (!plan.ok()) {
+          if (plan.status().code() != absl::StatusCode::kInvalidArgument) return plan.status();
+          return absl::InvalidArgumentError(
+              absl::StrFormat("config.task.handover.%s", plan.status().message()));
+        }
+        v1::TaskResult result;
+        v1::HandoverResult* out = result.mutable_handover();
+        out->set_grasp_index(index);
+        *out->mutable_held_p_w() = ToVec3(plan->held_W);
+        *out->mutable_dangerous_p_w() = ToVec3(plan->dangerous_W);
+        *out->mutable_x_wg() = RigidTransformToProto(plan->X_WG);
+        *out->mutable_x_wt() = RigidTransformToProto(plan->robot.X_WT);
+        *out->mutable_x_wf() = RigidTransformToProto(plan->robot.X_WF);
+        *out->mutable_handover_p_w() = ToVec3(plan->handover_W);
+        *out->mutable_dangerous_handover_p_w() = ToVec3(plan->dangerous_handover_W);
+        out->set_angle_rad(plan->angle_rad);
+        return result;
+      });
+}
+
+absl::StatusOr<v1::TaskResult> PlanPickPlaceTask(const TaskQuery& query,
+                                                 const grasp::GraspOptions& options) {
+  return FirstPlan(
+      query,
+      [&](const RigidTransform& X_WG, double depth_m, int index) -> absl::StatusOr<v1::TaskResult> {
+        grasp::PickPlaceRequest request;
+        request.place.relevancy_channel = query.second_channel;
+        request.place.workspace_W = query.workspace_W;
+        request.place.table_height_m = query.workspace_W.min().z();
+        request.X_WG = X_WG;
+        request.grasp_depth_m = depth_m;
+        grasp::PickPlaceOptions pick_place;
+        pick_place.place.gripper = options.gripper;
+        absl::StatusOr<grasp::PickPlacePlan> plan =
+            grasp::PlanPickPlace(*query.cloud_W, request, pick_place);
+        if (!plan.ok()) return plan.status();
+        v1::TaskResult result;
+        v1::PickPlaceResult* out = result.mutable_pick_place();
+        out->set_grasp_index(index);
+        out->set_footprint_radius_m(plan->held.footprint_radius_m);
+        out->set_object_height_m(plan->held.height_m);
+        out->set_grasp_height_m(X_WG.translation().z() - plan->held.bottom_W.z());
+        out->set_empty_reason(plan->empty_reason);
+        for (const grasp::PlaceMotion& m : plan->places) {
+          v1::PlaceCandidate* c = out->add_places();
+          *c->mutable_spot_w() = ToVec3(m.spot.spot_W);
+          *c->mutable_normal_w() = ToVec3(m.spot.normal_W);
+          c->set_relevancy(m.spot.relevancy);
+          *c->mutable_x_wg() = RigidTransformToProto(m.X_WG);
+          *c->mutable_x_wt() = RigidTransformToProto(m.robot.X_WT);
+          *c->mutable_x_wf() = RigidTransformToProto(m.robot.X_WF);
+          *c->mutable_x_wt_preplace() = RigidTransformToProto(m.robot.X_WT_pregrasp);
+        }
+        return result;
+      });
+}
 
 class GeneratorGraspPlanner final : public GraspPlanner {
  public:
@@ -27,6 +133,12 @@ class GeneratorGraspPlanner final : public GraspPlanner {
       grasps.push_back(GraspToProto(g, options.pregrasp_distance_m));
     }
     return grasps;
+  }
+
+  absl::StatusOr<v1::TaskResult> PlanTask(const TaskQuery& query) override {
+    if (query.task.has_handover()) return PlanHandoverTask(query, options_);
+    if (query.task.has_pick_place()) return PlanPickPlaceTask(query, options_);
+    return absl::InvalidArgumentError("config.task: set handover or pick_place");
   }
 
  private:

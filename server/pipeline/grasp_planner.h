@@ -9,6 +9,7 @@
 
 #include "absl/status/statusor.h"
 #include "common/geometry/point_cloud.h"
+#include "point2act/v1/grounding.pb.h"
 #include "point2act/v1/types.pb.h"
 
 namespace p2a::server {
@@ -21,12 +22,26 @@ struct GraspQuery {
   int max_grasps = 10;
 };
 
+// A task beyond one grasp (SessionConfig.task) on the session's cloud: prompts[0]'s grasps
+// and the second prompt's channel.
+struct TaskQuery {
+  const PointCloud* cloud_W = nullptr;
+  point2act::v1::TaskSpec task;
+  std::string second_channel;  // prompts[1]'s, "relevancy_1"
+  Eigen::AlignedBox3d workspace_W;
+  const std::vector<point2act::v1::Grasp>* grasps = nullptr;  // prompts[0]'s, best first
+};
+
 class GraspPlanner {
  public:
   virtual ~GraspPlanner() = default;
   // Grasps best first (by relevancy, then quality), at most query.max_grasps; called from one
   // session's pipeline thread at a time, but from several sessions at once.
   virtual absl::StatusOr<std::vector<point2act::v1::Grasp>> Plan(const GraspQuery& query) = 0;
+  // The task's plan, with indices into query.grasps. A planner without tasks is UNIMPLEMENTED.
+  virtual absl::StatusOr<point2act::v1::TaskResult> PlanTask(const TaskQuery& query) {
+    return absl::UnimplementedError("config.task: this server's grasp stage plans no tasks");
+  }
 };
 
 }  // namespace p2a::server

@@ -662,6 +662,31 @@ absl::Status SessionPipeline::PlanGrasps(int prompt, v1::GroundingResult* result
   return absl::OkStatus();
 }
 
+absl::Status SessionPipeline::PlanTask(v1::GroundingResult* result) {
+  if (!settings_.task || grasps_ == nullptr || !cloud_) return absl::OkStatus();
+  TaskQuery query;
+  query.cloud_W = &*cloud_;
+  query.task = *settings_.task;
+  query.second_channel = RelevancyChannelName(1);
+  query.workspace_W = settings_.workspace_W;
+  std::vector<v1::Grasp> grasps;
+  for (int i : result->prompts(0).grasp_indices()) grasps.push_back(result->grasps(i));
+  query.grasps = &grasps;
+  absl::StatusOr<v1::TaskResult> task = grasps_->PlanTask(query);
+  if (!task.ok()) return task.status();
+  // The planner's indices are into prompts[0]'s ranking; the result's into all grasps.
+  const auto& indices = result->prompts(0).grasp_indices();
+  auto to_result = [&](int i) { return i >= 0 && i < indices.size() ? indices[i] : -1; };
+  if (task->has_handover()) {
+    task->mutable_handover()->set_grasp_index(to_result(task->handover().grasp_index()));
+  }
+  if (task->has_pick_place()) {
+    task->mutable_pick_place()->set_grasp_index(to_result(task->pick_place().grasp_index()));
+  }
+  *result->mutable_task() = *std::move(task);
+  return absl::OkStatus();
+}
+
 void SessionPipeline::Finish() {
   finishing_ = true;
   if (frames_.empty()) {
@@ -705,6 +730,7 @@ void SessionPipeline::FinishOnHost(v1::GroundingResult result, double extraction
   for (int p = 0; p < static_cast<int>(answers_.size()); ++p) {
     if (absl::Status st = PlanGrasps(p, &result); !st.ok()) return Fail(st);
   }
+  if (absl::Status st = PlanTask(&result); !st.ok()) return Fail(st);
   const double end = Now();
   {
     absl::MutexLock lock(&mu_);

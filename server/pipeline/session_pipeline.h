@@ -186,6 +186,8 @@ class SessionPipeline : public std::enable_shared_from_this<SessionPipeline> {
                     double extraction_s);
   std::vector<ViewAnswer> Views(int prompt) const;
   absl::StatusOr<point2act::v1::PromptResult> AnswerPrompt(int prompt);
+  // SessionConfig.task from prompts[0]'s grasps and prompts[1]'s channel, when set.
+  absl::Status PlanTask(point2act::v1::GroundingResult* result);
   absl::Status PlanGrasps(int prompt, point2act::v1::GroundingResult* result);
   absl::Status ExtractCloud();
   void StartAddPrompt(std::string prompt);

@@ -121,6 +121,49 @@ std::string FieldOf(const absl::Status& status) {
   return std::string(head);
 }
 
+namespace {
+
+// A task needs two prompts and a field; a handover a human position.
+absl::Status CheckTask(const v1::TaskSpec& task, const SessionSettings& s) {
+  if (task.kind_case() == v1::TaskSpec::KIND_NOT_SET) {
+    return absl::InvalidArgumentError(
+        "config.task: set handover or pick_place, or leave the task unset");
+  }
+  if (s.prompts.size() < 2) {
+    return absl::InvalidArgumentError(absl::StrFormat(
+        "config.task: a %s needs 2 prompts (prompts[0] what to grasp, prompts[1] the %s), got "
+        "%d",
+        task.has_handover() ? "handover" : "pick and place",
+        task.has_handover() ? "dangerous part" : "place region", s.prompts.size()));
+  }
+  if (s.mode == v1::GROUNDING_MODE_SINGLE_VIEW) {
+    return absl::InvalidArgumentError(
+        "config.task: needs a relevancy field (GROUNDING_MODE_RGBD or GROUNDING_MODE_RGB), got "
+        "GROUNDING_MODE_SINGLE_VIEW");
+  }
+  if (!task.has_handover()) return absl::OkStatus();
+  const v1::HandoverSpec& h = task.handover();
+  if (!h.has_human_p_w()) {
+    return absl::InvalidArgumentError(
+        "config.task.handover.human_p_W: required (the human's hand in W, metres)");
+  }
+  const Eigen::Vector3d human(h.human_p_w().x(), h.human_p_w().y(), h.human_p_w().z());
+  constexpr double kMaxHumanDistanceM = 3;
+  if (!human.allFinite() || (human - s.workspace_W.center()).norm() > kMaxHumanDistanceM) {
+    return absl::InvalidArgumentError(absl::StrFormat(
+        "config.task.handover.human_p_W: (%g, %g, %g) must be finite and within %g m of the "
+        "workspace's centre",
+        human.x(), human.y(), human.z(), kMaxHumanDistanceM));
+  }
+  if (!std::isfinite(h.lift_m()) || h.lift_m() < 0 || h.lift_m() > 0.5) {
+    return absl::InvalidArgumentError(absl::StrFormat(
+        "config.task.handover.lift_m: %g, give 0 to 0.5 m (0: the default 0.2)", h.lift_m()));
+  }
+  return absl::OkStatus();
+}
+
+}  // namespace
+
 int MaxFieldPrompts(v1::GroundingMode mode) {
   return mode == v1::GROUNDING_MODE_RGB ? RgbField::kMaxPrompts : RgbdField::kMaxPrompts;
 }
@@ -190,6 +233,10 @@ absl::StatusOr<SessionSettings> SettingsFromConfig(const v1::SessionConfig& conf
         "config.simulated_scene: %d characters, at most 256", config.simulated_scene().size()));
   }
   s.simulated_scene = config.simulated_scene();
+  if (config.has_task()) {
+    if (absl::Status st = CheckTask(config.task(), s); !st.ok()) return st;
+    s.task = config.task();
+  }
   return s;
 }
 

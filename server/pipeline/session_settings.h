@@ -47,6 +47,7 @@ struct SessionSettings {
   Eigen::AlignedBox3d workspace_W;
   point2act::v1::GroundingOptions options;  // defaults filled in
   std::string simulated_scene;
+  std::optional<point2act::v1::TaskSpec> task;  // checked: two prompts, a human position
 };
 
 absl::StatusOr<SessionSettings> SettingsFromConfig(const point2act::v1::SessionConfig& config,

@@ -307,6 +307,37 @@ def hammer(name, xy, yaw):
              0.004, 0.35)])
 
 
+def soldering_iron(name, xy, yaw):
+    r = 0.013
+    return obj(name, "soldering iron", xy, yaw, [
+        part("handle", [cyl(r, 0.11, (-0.055, 0, r), (0, PI / 2, 0))], "blue", "STRIPES", "black",
+             0.008, 0.05),
+        part("barrel", [cyl(0.005, 0.06, (0.03, 0, r), (0, PI / 2, 0))], "silver", "SPECKLE",
+             "grey", 0.002, 0.02),
+        part("tip", [cyl(0.0025, 0.025, (0.0725, 0, r), (0, PI / 2, 0))], "dark_grey", None,
+             mass=0.002)])
+
+
+def packing_crate(name, xy, yaw):
+    """An open crate, half of its floor under a foam cushion (the +x half)."""
+    L, W, H, t = 0.34, 0.26, 0.06, 0.006
+    walls = [box((L, t, H), (0, W / 2 - t / 2, H / 2)), box((L, t, H), (0, -W / 2 + t / 2, H / 2)),
+             box((t, W - 2 * t, H), (L / 2 - t / 2, 0, H / 2)),
+             box((t, W - 2 * t, H), (-L / 2 + t / 2, 0, H / 2))]
+    cl = 0.18
+    return obj(name, "crate", xy, yaw, [
+        part("floor", [box((L - 2 * t, W - 2 * t, t), (0, 0, t / 2))], "cardboard", "SPECKLE",
+             "brown", 0.01, 0.1),
+        part("walls", walls, "cardboard", "PRINT", "brown", 0.008, 0.2),
+        part("cushion", [box((cl, W - 2 * t, 0.012), (L / 2 - t - cl / 2, 0, t + 0.006))],
+             "green", "CLOTH", "dark_grey", 0.003, 0.02)])
+
+
+def coaster(name, xy, r=0.07):
+    return obj(name, "coaster", xy, 0.0, [
+        part("top", [cyl(r, 0.005, (0, 0, 0.0025))], "brown", "CLOTH", "cream", 0.003, 0.02)])
+
+
 def yaw_towards(a, b):
     return math.atan2(b[1] - a[1], b[0] - a[0])
 
@@ -570,6 +601,109 @@ def workbench():
                  objs, table("WOOD", "brown", "coffee", 0.025), light=(0.2, 0.4, 0.89)), prompts
 
 
+# ---- task scenes (p2a-bench tasks): a scenario with tasks is in the task library only -------
+
+def task(tid, kind, grasp_prompt, second_prompt, human=None):
+    t = {"id": tid, "kind": "KIND_" + kind, "grasp_prompt": grasp_prompt,
+         "second_prompt": second_prompt}
+    if human:
+        t["human_p_W"] = vec(*human)
+    return t
+
+
+# Where the human's hand is for the handovers: beside the table on the robot's left, and across
+# the table on its right.
+HUMANS = (("left", (0.55, 0.6, 0.25)), ("across", (1.05, -0.25, 0.3)))
+
+
+def handover_scene(name, tool, tool_name, hold_targets, danger_targets, description,
+                   table_spec=None):
+    objs = [tool, block("wood_block", (0.7, 0.17), 0.4), tape_roll("tape", (0.36, -0.18))]
+    prompts = [
+        prompt("hold", "where should I hold the %s to hand it over?" % tool_name, "context",
+               hold_targets, danger_targets),
+        prompt("dangerous", "which part of the %s is dangerous?" % tool_name, "context",
+               danger_targets, hold_targets)]
+    tasks = [task("handover_" + side, "HANDOVER", "hold", "dangerous", human)
+             for side, human in HUMANS]
+    return scene(name, description, objs, table_spec), prompts, tasks
+
+
+def handover_knife():
+    return handover_scene(
+        "handover_knife", knife("knife", (0.5, -0.02), 0.6), "knife", ["knife/handle"],
+        ["knife/blade"], "Safe handover: a kitchen knife, a block and a tape roll.")
+
+
+def handover_screwdriver():
+    return handover_scene(
+        "handover_screwdriver", screwdriver("screwdriver", (0.55, 0.0), -2.2, "red"),
+        "screwdriver", ["screwdriver/handle"], ["screwdriver/tip", "screwdriver/shaft"],
+        "Safe handover: a screwdriver, a block and a tape roll.",
+        table("WOOD", "cream", "wood", 0.03))
+
+
+def handover_scissors():
+    return handover_scene(
+        "handover_scissors", scissors("scissors", (0.52, 0.02), 2.4, "blue"), "scissors",
+        ["scissors/handles"], ["scissors/blades"],
+        "Safe handover: scissors, a block and a tape roll.",
+        table("CLOTH", "white", "red", 0.012))
+
+
+def handover_soldering_iron():
+    return handover_scene(
+        "handover_soldering_iron", soldering_iron("soldering_iron", (0.55, -0.03), 1.0),
+        "soldering iron", ["soldering_iron/handle"],
+        ["soldering_iron/tip", "soldering_iron/barrel"],
+        "Safe handover: a soldering iron (hot tip and barrel), a block and a tape roll.",
+        table("WOOD", "brown", "coffee", 0.025))
+
+
+def place_mug_crate():
+    m = mug("red_mug", (0.38, 0.14), -2.4, "red", "DOTS")
+    objs = [m, packing_crate("crate", (0.62, -0.03), 0.0), ball("tennis_ball", (0.36, -0.15))]
+    prompts = [
+        prompt("pick_mug", "where should I grasp to pick up the mug?", "context",
+               ["red_mug/handle"], ["red_mug/body"]),
+        prompt("drop_mug", "the best region in the crate to drop a fragile mug", "context",
+               ["crate/cushion"], ["crate/floor", "crate/walls"])]
+    return scene("place_mug_crate", "Pick and place: a mug to put on the cushioned half of a "
+                 "crate.", objs), prompts, [task("place", "PICK_PLACE", "pick_mug", "drop_mug")]
+
+
+def place_cup_coaster():
+    objs = [cup("blue_cup", (0.42, 0.12), 0.0, "blue"), coaster("coaster", (0.64, -0.1)),
+            plate("plate", (0.64, 0.12)), block("wood_block", (0.4, -0.15), 0.3)]
+    prompts = [
+        prompt("pick_cup", "where should I grasp to pick up the cup?", "context",
+               ["blue_cup/body"], ["plate/dish"]),
+        prompt("cup_down", "where can the cup go down without marking the table?", "context",
+               ["coaster/top"], ["plate/dish", "table/top"])]
+    return scene("place_cup_coaster", "Pick and place: a cup to put on a coaster, beside a "
+                 "plate.", objs, table("WOOD", "cream", "wood", 0.03)), prompts, [
+        task("place", "PICK_PLACE", "pick_cup", "cup_down")]
+
+
+def place_apple_plate():
+    objs = [apple("apple", (0.4, -0.12)), plate_large("plate", (0.62, 0.04)),
+            bread("bread", (0.62, 0.115), 0.0, 0.012), bottle("milk_bottle", (0.42, 0.15),
+                                                            "white", "red", "STRIPES")]
+    prompts = [
+        prompt("pick_apple", "where should I grasp to pick up the apple?", "context",
+               ["apple/body"], ["apple/stem"]),
+        prompt("serve_apple", "the free part of the plate to serve the apple on", "context",
+               ["plate/dish"], ["bread/loaf", "table/top"])]
+    return scene("place_apple_plate", "Pick and place: an apple to serve on a plate that bread "
+                 "half covers.", objs, table("CLOTH", "white", "blue", 0.012)), prompts, [
+        task("place", "PICK_PLACE", "pick_apple", "serve_apple")]
+
+
+def plate_large(name, xy):
+    return obj(name, "plate", xy, 0.0, [
+        part("dish", [cyl(0.13, 0.012, (0, 0, 0.006))], "white", "DOTS", "cream", 0.012, 0.4)])
+
+
 def main():
     out_dir = os.path.dirname(os.path.abspath(__file__))
     for build in (desk_markers, kitchen_spill, sharp_tools, monitor_desk, packing_box,
@@ -577,6 +711,12 @@ def main():
         s, prompts = build()
         with open(os.path.join(out_dir, s["name"] + ".json"), "w") as f:
             json.dump({"scene": s, "prompts": prompts}, f, indent=1)
+            f.write("\n")
+    for build in (handover_knife, handover_screwdriver, handover_scissors,
+                  handover_soldering_iron, place_mug_crate, place_cup_coaster, place_apple_plate):
+        s, prompts, tasks = build()
+        with open(os.path.join(out_dir, s["name"] + ".json"), "w") as f:
+            json.dump({"scene": s, "prompts": prompts, "tasks": tasks}, f, indent=1)
             f.write("\n")
 
 

@@ -1,0 +1,16 @@
+// Connected groups of points: two points are linked when they lie within a distance of each
+// other. The task planners use it to find the region of a prompt nearest a held point and the
+// object a grasp holds.
+#pragma once
+
+#include <Eigen/Core>
+#include <vector>
+
+namespace p2a::grasp {
+
+// The connected component of every point (0, 1, ...; in the order their first point appears),
+// for links of at most link_m. Points are hashed into link_m cells, so the cost is about
+// linear in the number of points.
+std::vector<int> ConnectedComponents(const std::vector<Eigen::Vector3d>& points, double link_m);
+
+}  // namespace p2a::grasp

@@ -1,0 +1,98 @@
+#include "server/grasp/pick_place.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+#include "absl/strings/str_format.h"
+#include "server/grasp/clusters.h"
+
+namespace p2a::grasp {
+namespace {
+
+constexpr double kHeldSearchM = 0.02;
+
+}  // namespace
+
+absl::StatusOr<HeldObject> FindHeldObject(const PointCloud& cloud_W,
+                                          const Eigen::AlignedBox3d& workspace_W,
+                                          const Eigen::Vector3d& held_W,
+                                          const HeldObjectOptions& options) {
+  const double table_z = workspace_W.min().z();
+  std::vector<Eigen::Vector3d> points;
+  for (const Eigen::Vector3f& p : cloud_W.points) {
+    const Eigen::Vector3d q = p.cast<double>();
+    if (q.z() > table_z + options.table_band_m && workspace_W.contains(q)) points.push_back(q);
+  }
+  int seed = -1;
+  double nearest = kHeldSearchM;
+  for (size_t i = 0; i < points.size(); ++i) {
+    const double d = (points[i] - held_W).norm();
+    if (d < nearest) std::tie(nearest, seed) = std::tuple(d, static_cast<int>(i));
+  }
+  if (seed < 0) {
+    return absl::NotFoundError(absl::StrFormat(
+        "no cloud point above the table within %g m of the grasp at (%.3f, %.3f, %.3f)",
+        kHeldSearchM, held_W.x(), held_W.y(), held_W.z()));
+  }
+  const std::vector<int> component = ConnectedComponents(points, options.link_m);
+  Eigen::AlignedBox3d box;
+  for (size_t i = 0; i < points.size(); ++i) {
+    if (component[i] == component[seed]) box.extend(points[i]);
+  }
+  HeldObject held;
+  held.bottom_W = Eigen::Vector3d(box.center().x(), box.center().y(), table_z);
+  held.height_m = box.max().z() - table_z;
+  for (size_t i = 0; i < points.size(); ++i) {
+    if (component[i] != component[seed]) continue;
+    ++held.points;
+    held.footprint_radius_m =
+        std::max(held.footprint_radius_m, (points[i].head<2>() - held.bottom_W.head<2>()).norm());
+  }
+  return held;
+}
+
+absl::StatusOr<PickPlacePlan> PlanPickPlace(const PointCloud& cloud_W,
+                                            const PickPlaceRequest& request,
+                                            const PickPlaceOptions& options) {
+  PickPlacePlan plan;
+  const Eigen::Vector3d held_W = request.X_WG.translation();
+  absl::StatusOr<HeldObject> held =
+      FindHeldObject(cloud_W, request.place.workspace_W, held_W, options.held);
+  if (!held.ok()) return held.status();
+  plan.held = *held;
+  PlaceOptions place = options.place;
+  // A footprint of a few points (a flat object) still needs a disk the place check can sample.
+  place.footprint_radius_m = std::max(held->footprint_radius_m, 2.5 * place.voxel_size_m);
+  place.object_height_m = held->height_m;
+  place.grasp_height_m = held_W.z() - held->bottom_W.z();
+  place.grasp_depth_m = request.grasp_depth_m;
+  absl::StatusOr<PlaceResult> spots = FindPlacePoses(cloud_W, request.place, place);
+  if (!spots.ok()) return spots.status();
+  int unreachable = 0;
+  for (const PlacePose& spot : spots->poses) {
+    PlaceMotion m;
+    m.spot = spot;
+    m.X_WG =
+        RigidTransform(request.X_WG.rotation(), held_W + (spot.spot_W - held->bottom_W) +
+                                                    Eigen::Vector3d(0, 0, place.release_gap_m));
+    m.robot = RobotPosesFor(place.gripper, m.X_WG, request.grasp_depth_m, 0);
+    m.robot.X_WT_pregrasp = RigidTransform(
+        m.robot.X_WT.rotation(),
+        m.robot.X_WT.translation() + Eigen::Vector3d(0, 0, place.preplace_distance_m));
+    if ((m.robot.X_WF.translation() - request.place.base_W).norm() > request.place.reach_m) {
+      ++unreachable;
+      continue;
+    }
+    plan.places.push_back(std::move(m));
+  }
+  if (plan.places.empty()) {
+    plan.empty_reason =
+        spots->poses.empty()
+            ? spots->empty_reason
+            : absl::StrFormat("all %d spots put the flange out of reach", unreachable);
+  }
+  return plan;
+}
+
+}  // namespace p2a::grasp

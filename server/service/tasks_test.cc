@@ -1,0 +1,158 @@
+// Safe handover and pick and place (issue #12) end to end: the task library's scenes rendered,
+// grounded with two prompts on the server (oracle MLLM at its default error preset behind the
+// proxy), and the planned handovers and placements judged against the simulator's true geometry
+// (bench/task_outcome.h); and the task's errors at the gRPC edge.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <set>
+
+#include "absl/strings/match.h"
+#include "bench/task_outcome.h"
+#include "server/testing/loopback_stack.h"
+#include "sim/renderer.h"
+#include "sim/scan_planner.h"
+
+namespace p2a::server {
+namespace {
+
+namespace v1 = point2act::v1;
+
+// The scan p2a-bench tasks grounds: 10 views at 640x360 with RealSense-like depth noise.
+std::vector<v1::Frame> Scan(const sim::Scenario& scenario, const PinholeCamera& camera) {
+  sim::ScanOptions scan = sim::ScanOptionsForWorkspace(scenario.scene.workspace_W().min(),
+                                                       scenario.scene.workspace_W().max());
+  scan.num_views = 10;
+  std::vector<v1::Frame> frames;
+  const std::vector<CameraPose> poses = sim::PlanScan(scan).value();
+  for (size_t i = 0; i < poses.size(); ++i) {
+    sim::RenderOptions options;
+    options.depth_noise.enabled = true;
+    options.depth_noise.seed = i;
+    const sim::RenderedView view = sim::Render(scenario.scene, camera, poses[i], options).value();
+    PosedFrame frame{"", view.color, view.depth, camera, poses[i], 0};
+    frames.push_back(testing::FrameToProto(frame, static_cast<int>(i)));
+  }
+  return frames;
+}
+
+class TasksTest : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    testing::LoopbackOptions options;
+    options.oracle = sim::OraclePreset("default").value();
+    options.oracle.latency_s = 0;
+    stack_ = testing::LoopbackStack::Start(std::move(options)).value().release();
+    library_ = new std::vector<sim::Scenario>(sim::LoadBuiltinTaskLibrary().value());
+    camera_ = new PinholeCamera(sim::D435iColorCamera().value());
+  }
+  static void TearDownTestSuite() {
+    delete camera_;
+    delete library_;
+    delete stack_;
+  }
+
+  v1::GroundingResult Run(const sim::Scenario& scenario, const sim::Task& task) {
+    v1::SessionConfig config = testing::SimConfig(scenario, {}, *camera_);
+    bench::SetTask(scenario, task, &config);
+    const testing::GroundRun run =
+        testing::RunGround(stack_->stub(), config, Scan(scenario, *camera_));
+    EXPECT_TRUE(run.status.ok()) << run.status.error_message();
+    return run.result().value_or(v1::GroundingResult());
+  }
+
+  static testing::LoopbackStack* stack_;
+  static std::vector<sim::Scenario>* library_;
+  static PinholeCamera* camera_;
+};
+
+testing::LoopbackStack* TasksTest::stack_ = nullptr;
+std::vector<sim::Scenario>* TasksTest::library_ = nullptr;
+PinholeCamera* TasksTest::camera_ = nullptr;
+
+TEST_F(TasksTest, LibraryHasFourHandoverToolsAndThreePlaceScenes) {
+  std::set<std::string> tools;
+  int place_scenes = 0;
+  for (const sim::Scenario& s : *library_) {
+    for (const sim::Task& t : s.tasks) {
+      if (t.kind == sim::Task::Kind::kHandover) {
+        const int label = s.prompts[t.grasp_prompt].target_labels[0];
+        tools.insert(s.scene.objects()[s.scene.PartOfLabel(label).object_index].category);
+      }
+    }
+    place_scenes += s.tasks[0].kind == sim::Task::Kind::kPickPlace;
+  }
+  EXPECT_GE(tools.size(), 4u);
+  EXPECT_TRUE(tools.count("knife") && tools.count("screwdriver") && tools.count("scissors"));
+  EXPECT_GE(place_scenes, 3);
+  // The grounding library (what p2a-bench localization and grasp run) holds no task scene.
+  for (const sim::Scenario& s : sim::LoadBuiltinLibrary().value()) EXPECT_TRUE(s.tasks.empty());
+}
+
+TEST_F(TasksTest, HandoversHoldTheSafePartAndPointTheDangerousPartAway) {
+  int handovers = 0;
+  for (const sim::Scenario& scenario : *library_) {
+    for (const sim::Task& task : scenario.tasks) {
+      if (task.kind != sim::Task::Kind::kHandover) continue;
+      SCOPED_TRACE(scenario.name() + " " + task.id);
+      ++handovers;
+      const v1::GroundingResult result = Run(scenario, task);
+      absl::StatusOr<bench::HandoverJudgement> j = bench::JudgeHandover(scenario, task, result);
+      ASSERT_TRUE(j.ok()) << j.status();
+      EXPECT_TRUE(j->grasp_on_safe_part) << j->detail;
+      EXPECT_GT(j->angle_rad, M_PI / 2) << j->detail;
+      // The planner's dangerous centroid (from the field) near the true one.
+      const v1::Vec3& d = result.task().handover().dangerous_p_w();
+      EXPECT_LT((Eigen::Vector3d(d.x(), d.y(), d.z()) - j->dangerous_W).norm(), 0.03) << j->detail;
+    }
+  }
+  EXPECT_GE(handovers, 8);
+}
+
+TEST_F(TasksTest, PlacePosesLieInTheTargetRegionFreeOfCollisions) {
+  int tasks = 0;
+  for (const sim::Scenario& scenario : *library_) {
+    for (const sim::Task& task : scenario.tasks) {
+      if (task.kind != sim::Task::Kind::kPickPlace) continue;
+      SCOPED_TRACE(scenario.name() + " " + task.id);
+      ++tasks;
+      const v1::GroundingResult result = Run(scenario, task);
+      absl::StatusOr<bench::PickPlaceJudgement> j = bench::JudgePickPlace(scenario, task, result);
+      ASSERT_TRUE(j.ok()) << j.status();
+      EXPECT_TRUE(j->grasp_on_target) << scenario.scene.LabelName(j->grasp_label);
+      ASSERT_FALSE(j->places.empty()) << result.task().pick_place().empty_reason();
+      for (const bench::PlaceJudgement& p : j->places) {
+        EXPECT_TRUE(p.inside) << p.detail;
+        EXPECT_TRUE(p.collision_free) << p.detail;
+      }
+    }
+  }
+  EXPECT_GE(tasks, 3);
+}
+
+// Bad task input is refused at the edge, before a frame is taken, naming the field and value.
+TEST_F(TasksTest, BadTasksAreInvalidArgumentNamingTheField) {
+  const sim::Scenario& scenario = library_->front();
+  auto refused = [&](const v1::SessionConfig& config) {
+    const testing::GroundRun run = testing::RunGround(stack_->stub(), config, {});
+    EXPECT_EQ(run.status.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+    return run.status.error_message();
+  };
+  v1::SessionConfig config = testing::SimConfig(scenario, {"the handle", "the blade"}, *camera_);
+  config.mutable_task()->mutable_handover();
+  EXPECT_TRUE(absl::StrContains(refused(config), "config.task.handover.human_p_W: required"));
+  v1::Vec3* human = config.mutable_task()->mutable_handover()->mutable_human_p_w();
+  human->set_x(std::nan(""));
+  EXPECT_TRUE(absl::StrContains(refused(config), "config.task.handover.human_p_W: (nan, 0, 0)"));
+  human->set_x(40);
+  EXPECT_TRUE(absl::StrContains(refused(config), "config.task.handover.human_p_W: (40, 0, 0)"));
+  human->set_x(1);
+  config.mutable_task()->mutable_handover()->set_lift_m(-1);
+  EXPECT_TRUE(absl::StrContains(refused(config), "config.task.handover.lift_m: -1"));
+  config = testing::SimConfig(scenario, {"the mug"}, *camera_);
+  config.mutable_task()->mutable_pick_place();
+  EXPECT_TRUE(absl::StrContains(refused(config), "config.task: a pick and place needs 2 prompts"));
+}
+
+}  // namespace
+}  // namespace p2a::server
