@@ -83,7 +83,9 @@ int RunTasksBench(const std::vector<std::string>& args) {
                          absl::InternalError(run.status.error_message()));
         if (j.ok()) {
           handover_ok += j->success;
-          line = absl::StrFormat("%s %s", j->success ? "ok  " : "FAIL", j->detail);
+          const v1::Grasp& g = result->grasps(result->task().handover().grasp_index());
+          line = absl::StrFormat("%s %s, grasp relevancy %.2f", j->success ? "ok  " : "FAIL",
+                                 j->detail, g.relevancy());
           row.update({{"success", j->success},
                       {"grasp_on_safe_part", j->grasp_on_safe_part},
                       {"true_angle_deg", j->angle_rad * 180 / M_PI},

@@ -1,5 +1,6 @@
 #include "server/grasp/clusters.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <unordered_map>
@@ -53,6 +54,35 @@ std::vector<int> ConnectedComponents(const std::vector<Eigen::Vector3d>& points,
     ++next;
   }
   return component;
+}
+
+RelevantRegions FindRelevantRegions(const PointCloud& cloud_W, const std::vector<float>& values,
+                                    const Eigen::AlignedBox3d& workspace_W, double fraction,
+                                    double link_m) {
+  float top = 0;
+  for (size_t i = 0; i < cloud_W.size(); ++i) {
+    if (workspace_W.contains(cloud_W.points[i].cast<double>())) top = std::max(top, values[i]);
+  }
+  RelevantRegions regions;
+  if (!(top > 0)) return regions;
+  std::vector<Eigen::Vector3d> points;
+  for (size_t i = 0; i < cloud_W.size(); ++i) {
+    const Eigen::Vector3d p = cloud_W.points[i].cast<double>();
+    if (values[i] >= fraction * top && workspace_W.contains(p)) {
+      regions.indices.push_back(static_cast<int>(i));
+      points.push_back(p);
+    }
+  }
+  regions.component = ConnectedComponents(points, link_m);
+  for (int c : regions.component) regions.count = std::max(regions.count, c + 1);
+  return regions;
+}
+
+int RelevantRegions::Heaviest(const std::vector<float>& values) const {
+  std::vector<double> mass(count, 0.0);
+  for (size_t i = 0; i < indices.size(); ++i) mass[component[i]] += values[indices[i]];
+  if (mass.empty()) return -1;
+  return static_cast<int>(std::max_element(mass.begin(), mass.end()) - mass.begin());
 }
 
 }  // namespace p2a::grasp

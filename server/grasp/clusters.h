@@ -4,7 +4,10 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <Eigen/Geometry>
 #include <vector>
+
+#include "common/geometry/point_cloud.h"
 
 namespace p2a::grasp {
 
@@ -12,5 +15,18 @@ namespace p2a::grasp {
 // for links of at most link_m. Points are hashed into link_m cells, so the cost is about
 // linear in the number of points.
 std::vector<int> ConnectedComponents(const std::vector<Eigen::Vector3d>& points, double link_m);
+
+// A prompt's relevant region, in connected parts: the cloud points inside the workspace whose
+// value (one per point) is at least `fraction` of the highest value there.
+struct RelevantRegions {
+  std::vector<int> indices;    // into the cloud
+  std::vector<int> component;  // of each of indices, 0 .. count - 1
+  int count = 0;
+  // The part holding the most relevancy (the sum of its values); -1 when there is none.
+  int Heaviest(const std::vector<float>& values) const;
+};
+RelevantRegions FindRelevantRegions(const PointCloud& cloud_W, const std::vector<float>& values,
+                                    const Eigen::AlignedBox3d& workspace_W, double fraction,
+                                    double link_m);
 
 }  // namespace p2a::grasp

@@ -64,41 +64,36 @@ absl::StatusOr<HandoverPlan> PlanHandover(const PointCloud& cloud_W, const Hando
                         to_human.norm(), options.min_human_distance_m));
   }
 
-  // The dangerous region: the channel's relevant points, in connected regions; the region of
-  // the held tool is the one nearest to the held point.
+  // The dangerous region: the channel's relevant points, in connected regions; of those that
+  // come within a tool's length of the held point, the one holding the most relevancy (views
+  // that took the handle for the dangerous part leave a lighter region on the handle itself).
   const std::vector<float>& relevancy = channel->second;
-  float top = 0;
-  for (size_t i = 0; i < cloud_W.size(); ++i) {
-    if (request.workspace_W.contains(cloud_W.points[i].cast<double>())) {
-      top = std::max(top, relevancy[i]);
+  const RelevantRegions regions = FindRelevantRegions(cloud_W, relevancy, request.workspace_W,
+                                                      options.relevant_fraction, options.link_m);
+  std::vector<double> region_mass(regions.count, 0.0);
+  std::vector<bool> in_reach(regions.count, false);
+  for (size_t i = 0; i < regions.indices.size(); ++i) {
+    const int k = regions.indices[i];
+    region_mass[regions.component[i]] += relevancy[k];
+    if ((cloud_W.points[k].cast<double>() - plan.held_W).norm() <= options.tool_length_m) {
+      in_reach[regions.component[i]] = true;
     }
   }
-  std::vector<Eigen::Vector3d> points;
-  std::vector<double> weights;
-  for (size_t i = 0; i < cloud_W.size(); ++i) {
-    const Eigen::Vector3d p = cloud_W.points[i].cast<double>();
-    if (top > 0 && relevancy[i] >= options.relevant_fraction * top &&
-        request.workspace_W.contains(p)) {
-      points.push_back(p);
-      weights.push_back(relevancy[i]);
-    }
+  int nearest = -1;
+  for (int c = 0; c < regions.count; ++c) {
+    if (in_reach[c] && (nearest < 0 || region_mass[c] > region_mass[nearest])) nearest = c;
   }
-  if (points.empty()) {
-    return absl::NotFoundError(absl::StrFormat("channel \"%s\" is zero everywhere in the workspace",
-                                               request.dangerous_channel));
-  }
-  const std::vector<int> component = ConnectedComponents(points, options.link_m);
-  int nearest = 0;
-  double nearest_d = std::numeric_limits<double>::infinity();
-  for (size_t i = 0; i < points.size(); ++i) {
-    const double d = (points[i] - plan.held_W).norm();
-    if (d < nearest_d) std::tie(nearest_d, nearest) = std::tuple(d, component[i]);
+  if (nearest < 0) {
+    return absl::NotFoundError(
+        absl::StrFormat("channel \"%s\" has no relevant region within %g m of the held point",
+                        request.dangerous_channel, options.tool_length_m));
   }
   double mass = 0;
-  for (size_t i = 0; i < points.size(); ++i) {
-    if (component[i] != nearest) continue;
-    plan.dangerous_W += weights[i] * points[i];
-    mass += weights[i];
+  for (size_t i = 0; i < regions.indices.size(); ++i) {
+    if (regions.component[i] != nearest) continue;
+    const int k = regions.indices[i];
+    plan.dangerous_W += relevancy[k] * cloud_W.points[k].cast<double>();
+    mass += relevancy[k];
     ++plan.dangerous_points;
   }
   plan.dangerous_W /= mass;

@@ -1,7 +1,7 @@
 // Safe handover, for any tool: from a held grasp and a "dangerous part" relevancy channel, the
 // pose to hand the tool over in, turned about the held point so that the dangerous part points
 // away from the human's hand. Nothing here knows what the tool is: the dangerous part is the
-// channel's relevant region nearest to the held point.
+// channel's heaviest relevant region within a tool's length of the held point.
 #pragma once
 
 #include <Eigen/Geometry>
@@ -29,6 +29,7 @@ struct HandoverOptions {
   GripperModel gripper = FrankaHand();
   double relevant_fraction = 0.5;  // the dangerous region: relevancy >= this * the maximum
   double link_m = 0.01;            // points this close belong to the same region
+  double tool_length_m = 0.25;     // the dangerous region comes this close to the held point
   int yaw_steps = 72;              // turns about the world vertical through the held point
   int roll_steps = 12;             // and about the gripper's approach axis
   double min_human_distance_m = 0.05;

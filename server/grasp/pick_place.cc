@@ -67,7 +67,27 @@ absl::StatusOr<PickPlacePlan> PlanPickPlace(const PointCloud& cloud_W,
   place.object_height_m = held->height_m;
   place.grasp_height_m = held_W.z() - held->bottom_W.z();
   place.grasp_depth_m = request.grasp_depth_m;
-  absl::StatusOr<PlaceResult> spots = FindPlacePoses(cloud_W, request.place, place);
+  // Only the place prompt's heaviest connected region: views that confused the target with
+  // something else leave relevancy there too, in a region of its own.
+  auto channel = cloud_W.channels.find(request.place.relevancy_channel);
+  if (channel == cloud_W.channels.end() || channel->second.size() != cloud_W.size()) {
+    return absl::InvalidArgumentError(absl::StrFormat(
+        "place.relevancy_channel: the cloud has no channel \"%s\" with one value per point",
+        request.place.relevancy_channel));
+  }
+  const RelevantRegions regions =
+      FindRelevantRegions(cloud_W, channel->second, request.place.workspace_W,
+                          place.relevant_fraction, options.region_link_m);
+  const int heaviest = regions.Heaviest(channel->second);
+  PointCloud region = cloud_W;
+  std::vector<float>& values = region.channels[request.place.relevancy_channel];
+  std::fill(values.begin(), values.end(), 0.f);
+  for (size_t i = 0; i < regions.indices.size(); ++i) {
+    if (regions.component[i] == heaviest) {
+      values[regions.indices[i]] = channel->second[regions.indices[i]];
+    }
+  }
+  absl::StatusOr<PlaceResult> spots = FindPlacePoses(region, request.place, place);
   if (!spots.ok()) return spots.status();
   int unreachable = 0;
   for (const PlacePose& spot : spots->poses) {

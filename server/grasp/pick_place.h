@@ -44,6 +44,8 @@ struct PickPlaceRequest {
 struct PickPlaceOptions {
   HeldObjectOptions held;
   PlaceOptions place;  // its footprint, height and grasp height are the held object's
+  // Spots come from the place channel's heaviest connected region (points this close linked).
+  double region_link_m = 0.01;
 };
 
 struct PlaceMotion {

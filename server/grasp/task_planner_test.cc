@@ -68,11 +68,20 @@ TEST(HandoverTest, TurnsTheDangerousPartAwayFromTheHumanWhereverTheHumanStands) 
   }
 }
 
-TEST(HandoverTest, TheDangerousPartIsTheHeldTools) {
-  // A second tool's blade lights up too (a prompt that means both): the held tool's counts.
+TEST(HandoverTest, TheDangerousPartIsTheHeldToolsHeaviestRegion) {
+  // Another tool's longer blade lights up too, 0.3 m away (a prompt that means both), and a few
+  // views took the held tool's handle for its dangerous part: the held tool's blade counts.
   PointCloud cloud;
   AddTool({0.45, -0.1, 0.01}, {1, 0, 0}, &cloud);
-  AddTool({0.45, 0.15, 0.01}, {0, -1, 0}, &cloud);
+  std::vector<float>& danger = cloud.channels["relevancy_1"];
+  for (size_t i = 0; i < cloud.size(); ++i) {
+    const double x = cloud.points[i].x();
+    if (x > 0.47 && x < 0.49) danger[i] = 0.8f;  // 2 cm of the handle
+  }
+  for (double x = 0.45; x <= 0.75; x += 0.002) {
+    cloud.points.emplace_back(x, 0.2, 0.01);
+    danger.push_back(1.f);
+  }
   HandoverRequest request;
   request.dangerous_channel = "relevancy_1";
   request.workspace_W = kWorkspace;

@@ -86,7 +86,9 @@ TEST_F(TasksTest, LibraryHasFourHandoverToolsAndThreePlaceScenes) {
   EXPECT_TRUE(tools.count("knife") && tools.count("screwdriver") && tools.count("scissors"));
   EXPECT_GE(place_scenes, 3);
   // The grounding library (what p2a-bench localization and grasp run) holds no task scene.
-  for (const sim::Scenario& s : sim::LoadBuiltinLibrary().value()) EXPECT_TRUE(s.tasks.empty());
+  const std::vector<sim::Scenario> grounding = sim::LoadBuiltinLibrary().value();
+  EXPECT_FALSE(grounding.empty());
+  for (const sim::Scenario& s : grounding) EXPECT_TRUE(s.tasks.empty()) << s.name();
 }
 
 TEST_F(TasksTest, HandoversHoldTheSafePartAndPointTheDangerousPartAway) {

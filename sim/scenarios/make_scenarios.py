@@ -126,6 +126,19 @@ def scissors(name, xy, yaw, handle_col):
         part("handles", rings, handle_col, "SPECKLE", None, 0.005, 0.03)])
 
 
+def closed_scissors(name, xy, yaw, handle_col):
+    """Scissors closed to be handed over: the blades together, the handles pressed into one
+    grip. (The open, flat scissors above are 4-7.5 mm tall: the grasp generator finds no grasp
+    on their rings, bench/RESULTS.md.)"""
+    blades = [box((0.09, 0.012, 0.002), (0.06, 0, 0.001)),
+              box((0.09, 0.012, 0.002), (0.06, 0, 0.003))]
+    return obj(name, "scissors", xy, yaw, [
+        part("blades", blades, "silver", "SPECKLE", "grey", 0.003, 0.04),
+        part("pivot", [cyl(0.006, 0.01, (0.012, 0, 0.005))], "dark_grey", None, mass=0.005),
+        part("handles", [box((0.075, 0.026, 0.016), (-0.045, 0, 0.008))], handle_col, "SPECKLE",
+             None, 0.005, 0.04)])
+
+
 def knife(name, xy, yaw, handle_col="black", handle_kind="SPECKLE"):
     return obj(name, "knife", xy, yaw, [
         part("blade", [box((0.12, 0.024, 0.002), (0.06, 0, 0.001)),
@@ -645,9 +658,9 @@ def handover_screwdriver():
 
 def handover_scissors():
     return handover_scene(
-        "handover_scissors", scissors("scissors", (0.52, 0.02), 2.4, "blue"), "scissors",
+        "handover_scissors", closed_scissors("scissors", (0.52, 0.02), 2.4, "blue"), "scissors",
         ["scissors/handles"], ["scissors/blades"],
-        "Safe handover: scissors, a block and a tape roll.",
+        "Safe handover: closed scissors, a block and a tape roll.",
         table("CLOTH", "white", "red", 0.012))
 
 
