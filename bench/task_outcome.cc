@@ -103,19 +103,27 @@ absl::StatusOr<HandoverJudgement> JudgeHandover(const sim::Scenario& scenario,
   }
   j.grasp_on_safe_part = Contains(scenario.prompts[task.grasp_prompt].target_labels, j.grasp_label);
   const int object = scene.PartOfLabel(j.grasp_label).object_index;
-  std::vector<Vector3d> dangerous;
+  // The dangerous parts' surface centroid: each part's sample mean weighted by its area.
+  double area = 0;
   for (int label : scenario.prompts[task.second_prompt].target_labels) {
-    if (scene.PartOfLabel(label).object_index != object) continue;
+    const sim::PartInfo& part = scene.PartOfLabel(label);
+    if (part.object_index != object) continue;
+    double part_area = 0;
+    for (int index : part.primitive_indices) {
+      part_area += sim::SurfaceArea(scene.primitives()[index].shape);
+    }
+    Vector3d mean = Vector3d::Zero();
     const std::vector<Vector3d> s = sim::SamplePartSurface(scene, label, kSamplesPerPart, 0);
-    dangerous.insert(dangerous.end(), s.begin(), s.end());
+    for (const Vector3d& p : s) mean += p / static_cast<double>(s.size());
+    j.dangerous_W += part_area * mean;
+    area += part_area;
   }
-  if (dangerous.empty()) {
+  if (area == 0) {
     j.detail =
         absl::StrFormat("the held object %s has no dangerous part", scene.objects()[object].name);
     return j;
   }
-  for (const Vector3d& p : dangerous) j.dangerous_W += p;
-  j.dangerous_W /= static_cast<double>(dangerous.size());
+  j.dangerous_W /= area;
   // The object turns with the hand about the held point, which moves to the handover point.
   const Eigen::Matrix3d R_turn = FromProto(h.x_wg()).rotation() * X_WG->rotation().transpose();
   const Vector3d handover = FromVec3(h.handover_p_w());

@@ -21,9 +21,9 @@ int NearestPart(const sim::SceneModel& scene, const Eigen::Vector3d& p_W,
 struct HandoverJudgement {
   int grasp_label = -1;             // the part the grasp's centre lies in or at
   bool grasp_on_safe_part = false;  // a target of the task's grasp prompt
-  // The true centroid of the held object's dangerous parts (the second prompt's targets on it),
-  // when grasped, and the true angle at the handover pose between its direction from the held
-  // point and the direction to the human.
+  // The true surface centroid of the held object's dangerous parts (the second prompt's targets
+  // on it; each part's samples weighted by its area), when grasped, and the true angle at the
+  // handover pose between its direction from the held point and the direction to the human.
   Eigen::Vector3d dangerous_W = Eigen::Vector3d::Zero();
   double angle_rad = 0;
   bool success = false;  // on the safe part and angle above 90 degrees

@@ -34,7 +34,7 @@ int RunTasksBench(const std::vector<std::string>& args) {
                    "geometry).");
   parser.AddOption("views", "scan views", "10");
   parser.AddOption("preset", "oracle MLLM error preset", "default");
-  parser.AddOption("seed", "depth noise seed", "0");
+  parser.AddOption("seed", "seed of the depth noise and of the oracle's draws", "0");
   parser.AddOption("scenario", "only this scenario of the task library", std::nullopt);
   parser.AddOption("json", "write the results to this JSON file", std::nullopt);
   int code;
@@ -51,6 +51,7 @@ int RunTasksBench(const std::vector<std::string>& args) {
   server::testing::LoopbackOptions options;
   options.oracle = *oracle;
   options.oracle.latency_s = 0;
+  options.oracle.seed = static_cast<uint64_t>(*seed);
   absl::StatusOr<std::unique_ptr<server::testing::LoopbackStack>> stack =
       server::testing::LoopbackStack::Start(std::move(options));
   if (!stack.ok()) return FailWith(stack.status());
@@ -142,6 +143,7 @@ int RunTasksBench(const std::vector<std::string>& args) {
                                 {"machine", MachineDescription()},
                                 {"views", *views},
                                 {"preset", *parser.option("preset")},
+                                {"seed", *seed},
                                 {"handover_success", Share(handover_ok, handovers)},
                                 {"handovers", handovers},
                                 {"place_success", Share(place_ok, places)},

@@ -77,7 +77,7 @@ absl::StatusOr<PickPlacePlan> PlanPickPlace(const PointCloud& cloud_W,
   }
   const RelevantRegions regions =
       FindRelevantRegions(cloud_W, channel->second, request.place.workspace_W,
-                          place.relevant_fraction, options.region_link_m);
+                          options.region_fraction, options.region_link_m);
   const int heaviest = regions.Heaviest(channel->second);
   PointCloud region = cloud_W;
   std::vector<float>& values = region.channels[request.place.relevancy_channel];

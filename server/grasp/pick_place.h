@@ -44,8 +44,11 @@ struct PickPlaceRequest {
 struct PickPlaceOptions {
   HeldObjectOptions held;
   PlaceOptions place;  // its footprint, height and grasp height are the held object's
-  // Spots come from the place channel's heaviest connected region (points this close linked).
-  double region_link_m = 0.01;
+  // Spots come from the place channel's heaviest connected region: its points of at least
+  // region_fraction of the maximum, linked when this close. Lower and wider than the spots'
+  // own threshold, so that the islands the views' points leave on one surface join up.
+  double region_fraction = 0.25;
+  double region_link_m = 0.02;
 };
 
 struct PlaceMotion {

@@ -119,7 +119,8 @@ TEST(HandoverTest, BadInputNamesTheField) {
 TEST(PickPlaceTest, TheHeldObjectIsThePointsConnectedToTheGrasp) {
   // A 4 cm cylinder, 9 cm tall, at (0.5, 0.1) beside a block; the table's points are left out.
   PointCloud cloud;
-  for (double z = 0; z <= 0.09; z += 0.003) {
+  for (int layer = 0; layer <= 30; ++layer) {
+    const double z = 0.003 * layer;
     for (int k = 0; k < 90; ++k) {
       const double a = 2 * M_PI * k / 90;
       cloud.points.emplace_back(0.5 + 0.04 * std::cos(a), 0.1 + 0.04 * std::sin(a), z);
