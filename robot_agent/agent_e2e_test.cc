@@ -87,5 +87,67 @@ INSTANTIATE_TEST_SUITE_P(Scenarios, AgentEndToEndTest,
                            return info.param.scenario;
                          });
 
+// The tasks of issue #12 through the agent: the task's grasp, then the hand at the handover
+// pose, or put down at the first place pose and backed off above it.
+TEST(AgentTasksTest, HandoverAndPickPlaceRunAfterTheirGrasp) {
+  server::testing::LoopbackOptions options;
+  options.oracle.latency_s = 0.05;
+  absl::StatusOr<std::unique_ptr<server::testing::LoopbackStack>> stack =
+      server::testing::LoopbackStack::Start(std::move(options));
+  ASSERT_TRUE(stack.ok()) << stack.status();
+  for (const char* name : {"handover_knife", "place_cup_coaster"}) {
+    SCOPED_TRACE(name);
+    const sim::Scenario scenario = sim::LoadBuiltinScenario(name).value();
+    const sim::Task& t = scenario.tasks.front();
+    SimArmOptions arm_options;
+    arm_options.time_scale = 0;
+    SimArm arm(arm_options);
+    const RigidTransform X_FC = DefaultHandEye();
+    const PinholeCamera intrinsics = *sim::D435iColorCamera(640, 360);
+    SimCamera camera(&scenario.scene, intrinsics,
+                     [&]() -> absl::StatusOr<CameraPose> {
+                       return CameraPose::FromWorldFromCamera(*arm.FlangePose() * X_FC);
+                     },
+                     {.enabled = true});
+    RobotAgent agent(&camera, &arm, X_FC, (*stack)->channel());
+    TaskSpec task;
+    task.config = server::testing::SimConfig(
+        scenario, {scenario.prompts[t.grasp_prompt].text, scenario.prompts[t.second_prompt].text},
+        intrinsics);
+    if (t.kind == sim::Task::Kind::kHandover) {
+      v1::Vec3* human = task.config.mutable_task()->mutable_handover()->mutable_human_p_w();
+      human->set_x(t.human_W.x());
+      human->set_y(t.human_W.y());
+      human->set_z(t.human_W.z());
+    } else {
+      task.config.mutable_task()->mutable_pick_place();
+    }
+    absl::StatusOr<TaskReport> report = agent.RunTask(task);
+    ASSERT_TRUE(report.ok()) << report.status();
+    ASSERT_TRUE(report->execution.has_value());
+    std::vector<std::string> steps;
+    for (const ExecutionStep& s : report->execution->steps) steps.push_back(s.name);
+    const v1::TaskResult& planned = report->result.task();
+    const RigidTransform X_WF = *arm.FlangePose();
+    if (t.kind == sim::Task::Kind::kHandover) {
+      EXPECT_EQ(report->executed_grasp, planned.handover().grasp_index());
+      EXPECT_EQ(steps.back(), "handover");
+      EXPECT_TRUE(X_WF.translation().isApprox(
+          RigidTransformFromProto(planned.handover().x_wf(), "X_WF")->translation(), 1e-9));
+      EXPECT_GT(planned.handover().angle_rad(), M_PI / 2);
+    } else {
+      EXPECT_EQ(report->executed_grasp, planned.pick_place().grasp_index());
+      ASSERT_GE(steps.size(), 4u);
+      EXPECT_EQ(std::vector<std::string>(steps.end() - 4, steps.end()),
+                (std::vector<std::string>{"preplace", "place", "release", "retreat"}));
+      // Backed off straight up from where it released.
+      const RigidTransform placed =
+          *RigidTransformFromProto(planned.pick_place().places(0).x_wf(), "X_WF");
+      EXPECT_NEAR(X_WF.translation().z() - placed.translation().z(), 0.08, 1e-9);
+      EXPECT_TRUE(X_WF.translation().head<2>().isApprox(placed.translation().head<2>(), 1e-9));
+    }
+  }
+}
+
 }  // namespace
 }  // namespace p2a::agent

@@ -67,6 +67,9 @@ absl::StatusOr<PickPlacePlan> PlanPickPlace(const PointCloud& cloud_W,
   place.object_height_m = held->height_m;
   place.grasp_height_m = held_W.z() - held->bottom_W.z();
   place.grasp_depth_m = request.grasp_depth_m;
+  // Spots anywhere in that region, the most relevant first: its peak may lie at its edge (a
+  // plate's rim, beside the bread on it), where the footprint is not flat.
+  place.relevant_fraction = options.region_fraction;
   // Only the place prompt's heaviest connected region: views that confused the target with
   // something else leave relevancy there too, in a region of its own.
   auto channel = cloud_W.channels.find(request.place.relevancy_channel);

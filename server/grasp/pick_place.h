@@ -45,8 +45,8 @@ struct PickPlaceOptions {
   HeldObjectOptions held;
   PlaceOptions place;  // its footprint, height and grasp height are the held object's
   // Spots come from the place channel's heaviest connected region: its points of at least
-  // region_fraction of the maximum, linked when this close. Lower and wider than the spots'
-  // own threshold, so that the islands the views' points leave on one surface join up.
+  // region_fraction of the maximum (place.relevant_fraction is set to it), linked when this
+  // close, so that the islands the views' points leave on one surface join up.
   double region_fraction = 0.25;
   double region_link_m = 0.02;
 };

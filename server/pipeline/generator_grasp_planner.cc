@@ -18,16 +18,21 @@ v1::Vec3 ToVec3(const Eigen::Vector3d& p) {
   return v;
 }
 
+// A grasp with less relevancy than this is not on prompts[0]'s region (the agent's own
+// threshold, TaskSpec::min_grasp_relevancy): no task is planned on it.
+constexpr double kMinTaskGraspRelevancy = 0.05;
+
 // Each grasp in turn, best first, until one gives a plan: a grasp whose handover is out of reach
 // gives way to the next. The last error when none does.
 template <typename Plan>
 absl::StatusOr<v1::TaskResult> FirstPlan(const TaskQuery& query, const Plan& plan) {
-  if (query.grasps->empty()) {
-    return absl::NotFoundError("config.task: the grasp stage found no grasp on prompts[0]");
-  }
-  absl::Status last;
+  absl::Status last = absl::NotFoundError(absl::StrFormat(
+      "config.task: no grasp with relevancy >= %g on prompts[0] (the best of %d: %g)",
+      kMinTaskGraspRelevancy, query.grasps->size(),
+      query.grasps->empty() ? 0.0 : query.grasps->front().relevancy()));
   for (size_t i = 0; i < query.grasps->size(); ++i) {
     const v1::Grasp& g = (*query.grasps)[i];
+    if (g.relevancy() < kMinTaskGraspRelevancy) continue;
     absl::StatusOr<RigidTransform> X_WG = RigidTransformFromProto(g.x_wg(), "grasp.X_WG");
     if (!X_WG.ok()) return X_WG.status();
     absl::StatusOr<v1::TaskResult> result = plan(*X_WG, g.depth_m(), static_cast<int>(i));
