@@ -105,7 +105,9 @@ int RunTasksBench(const std::vector<std::string>& args) {
           ++places;  // no place pose counts as one failed placement
           const std::string why =
               !j.ok() ? std::string(j.status().message())
-                      : "no place pose: " + result->task().pick_place().empty_reason();
+                      : absl::StrFormat("no place pose for a footprint of radius %.3f m: %s",
+                                        result->task().pick_place().footprint_radius_m(),
+                                        result->task().pick_place().empty_reason());
           line = "FAIL " + why;
           row.update({{"places", 0}, {"error", why}});
         } else {

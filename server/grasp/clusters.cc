@@ -78,11 +78,4 @@ RelevantRegions FindRelevantRegions(const PointCloud& cloud_W, const std::vector
   return regions;
 }
 
-int RelevantRegions::Heaviest(const std::vector<float>& values) const {
-  std::vector<double> mass(count, 0.0);
-  for (size_t i = 0; i < indices.size(); ++i) mass[component[i]] += values[indices[i]];
-  if (mass.empty()) return -1;
-  return static_cast<int>(std::max_element(mass.begin(), mass.end()) - mass.begin());
-}
-
 }  // namespace p2a::grasp

@@ -22,8 +22,6 @@ struct RelevantRegions {
   std::vector<int> indices;    // into the cloud
   std::vector<int> component;  // of each of indices, 0 .. count - 1
   int count = 0;
-  // The part holding the most relevancy (the sum of its values); -1 when there is none.
-  int Heaviest(const std::vector<float>& values) const;
 };
 RelevantRegions FindRelevantRegions(const PointCloud& cloud_W, const std::vector<float>& values,
                                     const Eigen::AlignedBox3d& workspace_W, double fraction,

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <numeric>
 
 #include "absl/strings/str_format.h"
 #include "server/grasp/clusters.h"
@@ -81,17 +82,28 @@ absl::StatusOr<PickPlacePlan> PlanPickPlace(const PointCloud& cloud_W,
   const RelevantRegions regions =
       FindRelevantRegions(cloud_W, channel->second, request.place.workspace_W,
                           options.region_fraction, options.region_link_m);
-  const int heaviest = regions.Heaviest(channel->second);
+  // The regions by the relevancy they hold; spots from the first with room for the object.
+  std::vector<double> mass(regions.count, 0.0);
+  for (size_t i = 0; i < regions.indices.size(); ++i) {
+    mass[regions.component[i]] += channel->second[regions.indices[i]];
+  }
+  std::vector<int> order(regions.count);
+  std::iota(order.begin(), order.end(), 0);
+  std::stable_sort(order.begin(), order.end(), [&](int a, int b) { return mass[a] > mass[b]; });
+  if (static_cast<int>(order.size()) > options.max_regions) order.resize(options.max_regions);
   PointCloud region = cloud_W;
   std::vector<float>& values = region.channels[request.place.relevancy_channel];
-  std::fill(values.begin(), values.end(), 0.f);
-  for (size_t i = 0; i < regions.indices.size(); ++i) {
-    if (regions.component[i] == heaviest) {
-      values[regions.indices[i]] = channel->second[regions.indices[i]];
+  absl::StatusOr<PlaceResult> spots = PlaceResult{{}, "the place channel is zero everywhere"};
+  for (int r : order) {
+    std::fill(values.begin(), values.end(), 0.f);
+    for (size_t i = 0; i < regions.indices.size(); ++i) {
+      if (regions.component[i] == r)
+        values[regions.indices[i]] = channel->second[regions.indices[i]];
     }
+    spots = FindPlacePoses(region, request.place, place);
+    if (!spots.ok()) return spots.status();
+    if (!spots->poses.empty()) break;
   }
-  absl::StatusOr<PlaceResult> spots = FindPlacePoses(region, request.place, place);
-  if (!spots.ok()) return spots.status();
   int unreachable = 0;
   for (const PlacePose& spot : spots->poses) {
     PlaceMotion m;

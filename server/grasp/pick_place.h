@@ -44,11 +44,14 @@ struct PickPlaceRequest {
 struct PickPlaceOptions {
   HeldObjectOptions held;
   PlaceOptions place;  // its footprint, height and grasp height are the held object's
-  // Spots come from the place channel's heaviest connected region: its points of at least
+  // Spots come from one of the place channel's connected regions: their points of at least
   // region_fraction of the maximum (place.relevant_fraction is set to it), linked when this
   // close, so that the islands the views' points leave on one surface join up.
   double region_fraction = 0.25;
   double region_link_m = 0.02;
+  // The regions are tried by the relevancy they hold, at most this many: the first with a
+  // free, flat spot gives the place poses.
+  int max_regions = 3;
 };
 
 struct PlaceMotion {
