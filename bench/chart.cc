@@ -29,13 +29,27 @@ cv::Mat Canvas(const std::string& title, double y_max, const std::string& y_labe
   return image;
 }
 
+// One row of swatches and names, wrapped onto a second row (above) where they overflow.
 void Legend(cv::Mat* image, const std::vector<Series>& series) {
+  auto width = [&](size_t s) { return 30 + 9 * static_cast<int>(series[s].name.size()); };
+  std::vector<int> row(series.size(), 0);
+  int rows = 1;
+  for (size_t s = 0, x = kLeft; s < series.size(); ++s) {
+    if (s > 0 && static_cast<int>(x) + width(s) > kWidth - kRight) {
+      ++rows;
+      x = kLeft;
+    }
+    row[s] = rows - 1;
+    x += width(s);
+  }
   int x = kLeft;
   for (size_t s = 0; s < series.size(); ++s) {
-    cv::rectangle(*image, {x, kHeight - 25, 14, 14}, kColors[s % 6], cv::FILLED);
-    cv::putText(*image, series[s].name, {x + 20, kHeight - 13}, cv::FONT_HERSHEY_SIMPLEX, 0.5,
-                {0, 0, 0}, 1, cv::LINE_AA);
-    x += 30 + 9 * static_cast<int>(series[s].name.size());
+    if (s > 0 && row[s] != row[s - 1]) x = kLeft;
+    const int y = kHeight - 25 - 20 * (rows - 1 - row[s]);
+    cv::rectangle(*image, {x, y, 14, 14}, kColors[s % 6], cv::FILLED);
+    cv::putText(*image, series[s].name, {x + 20, y + 12}, cv::FONT_HERSHEY_SIMPLEX, 0.5, {0, 0, 0},
+                1, cv::LINE_AA);
+    x += width(s);
   }
 }
 
