@@ -403,12 +403,15 @@ std::vector<Grasp> SearchSeed(const GraspCloud& cloud, int seed, const GraspRequ
         // From above, on a part that reaches down into the table band (below the fingertips
         // there is only the band), the pads meet its outline (OutlineAngle): where
         // the cloud's normals fail the test, the outline's may pass. Such a grasp records the
-        // highest coefficient (and so ranks below the grasps its normals confirm): its contact
-        // normals are inferred, not measured.
+        // highest coefficient and half its quality, so that it ranks below every grasp its
+        // normals confirm (a closed scissors' pivot beside its handles): its contact normals
+        // are inferred, not measured.
+        bool outline_pinch = false;
         if (!mu && !hand_frame.rotate && s.z() - lowest_inner_x <= band_top_z + kOutlineReachM &&
             LowestFrictionForAngle(OutlineAngle(inner, y_min, y_max, patch) + margin,
                                    options.friction_coefficients)) {
           mu = options.friction_coefficients.back();
+          outline_pinch = true;
           // The pads meet the outline below the cloud's points: at its lowest seen height.
           for (Eigen::Vector3d& c : contact) c.z() = s.z() - lowest_inner_x;
         }
@@ -435,7 +438,8 @@ std::vector<Grasp> SearchSeed(const GraspCloud& cloud, int seed, const GraspRequ
         grasp.friction_mu = *mu;
         grasp.clearance_m = std::min(y0 - best_lo * kCell, best_hi * kCell - y0);
         const double clearance = std::min(1.0, grasp.clearance_m / options.clearance_scale_m);
-        grasp.quality = std::clamp((1.1 - *mu) * (0.5 + 0.5 * clearance), 0.0, 1.0);
+        grasp.quality = std::clamp((1.1 - *mu) * (0.5 + 0.5 * clearance), 0.0, 1.0) *
+                        (outline_pinch ? 0.5 : 1.0);
         grasp.contacts_W = {contact[0], contact[1]};
         grasp.robot = RobotPosesFor(g, grasp.X_WG, grasp.depth_m, options.pregrasp_distance_m);
         found.push_back(grasp);
