@@ -142,12 +142,13 @@ absl::StatusOr<Scenario> ScenarioFromProto(const pb::Scenario& proto) {
     }
     const std::pair<const char*, const std::string*> refs[] = {
         {"grasp_prompt", &t.grasp_prompt()}, {"second_prompt", &t.second_prompt()}};
-    for (const auto& [name, id] : refs) {
+    for (const auto& [name, id_ptr] : refs) {
+      const std::string& id = *id_ptr;  // a plain reference: clang 14 captures no bindings
       auto it = std::find_if(scenario.prompts.begin(), scenario.prompts.end(),
-                             [&](const Prompt& p) { return p.id == *id; });
+                             [&](const Prompt& p) { return p.id == id; });
       if (it == scenario.prompts.end()) {
         return absl::InvalidArgumentError(
-            absl::StrFormat("%s.%s \"%s\" is no prompt id of the scenario", field, name, *id));
+            absl::StrFormat("%s.%s \"%s\" is no prompt id of the scenario", field, name, id));
       }
       (std::string_view(name) == "grasp_prompt" ? task.grasp_prompt : task.second_prompt) =
           static_cast<int>(it - scenario.prompts.begin());
