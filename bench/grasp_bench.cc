@@ -14,6 +14,9 @@
 #include "server/field/tsdf/rgbd_field.h"
 #include "server/grasp/grasp_generator.h"
 #include "sim/ground_truth.h"
+#ifdef P2A_WITH_PHYSICS
+#include "sim/physics/lift_check.h"
+#endif
 #include "sim/oracle.h"
 #include "sim/scenario.h"
 
@@ -48,12 +51,17 @@ int RunGraspBench(const std::vector<std::string>& args) {
   parser.AddOption("threads", "threads, 0 for all cores", "0");
   parser.AddOption("seed", "grasp search seed", "0");
   parser.AddOption("json", "write the results to this JSON file", std::nullopt);
+  parser.AddOption("list", "print the first N ranked grasps", "0");
+#ifdef P2A_WITH_PHYSICS
+  parser.AddFlag("execute", "execute each listed grasp in the MuJoCo lift check");
+#endif
   int code;
   if (!parser.ParseOrExit(args, &code)) return code;
   absl::StatusOr<int> repeat = parser.IntOption("repeat");
   absl::StatusOr<int> threads = parser.IntOption("threads");
   absl::StatusOr<int> seed = parser.IntOption("seed");
-  for (const absl::Status& st : {repeat.status(), threads.status(), seed.status()}) {
+  absl::StatusOr<int> list = parser.IntOption("list");
+  for (const absl::Status& st : {repeat.status(), threads.status(), seed.status(), list.status()}) {
     if (!st.ok()) return FailWith(st);
   }
   if (*repeat < 1) {
@@ -167,6 +175,28 @@ int RunGraspBench(const std::vector<std::string>& args) {
                      {"width_m", g.width_m},
                      {"nearest_part", part},
                      {"graspnet", grasp::ToGraspnetArray(g)}};
+  }
+  for (int i = 0; i < std::min<int>(*list, result->grasps.size()); ++i) {
+    const grasp::Grasp& g = result->grasps[i];
+    const Eigen::Vector3d a = g.X_WG.rotation().col(0);
+    std::printf(
+        "  #%d relevancy %.2f quality %.2f mu %.1f width %.1f depth %.1f mm approach %.2f %.2f "
+        "%.2f, contacts on %s | %s\n",
+        i, g.relevancy, g.quality, g.friction_mu, g.width_m * 1e3, g.depth_m * 1e3, a.x(), a.y(),
+        a.z(), NearestPart(scenario->scene, g.contacts_W[0]).c_str(),
+        NearestPart(scenario->scene, g.contacts_W[1]).c_str());
+#ifdef P2A_WITH_PHYSICS
+    if (parser.flag("execute")) {
+      absl::StatusOr<sim::LiftChecker> checker = sim::LiftChecker::Create(scenario->scene);
+      if (!checker.ok()) return FailWith(checker.status());
+      // Opened as p2a-agent opens it: 1 cm wider than the grasp.
+      absl::StatusOr<sim::LiftOutcome> outcome =
+          checker->Check({sim::HandPoseForGrasp(g.X_WG, g.depth_m),
+                          std::min(g.width_m + 0.01, sim::kFrankaMaxOpening)});
+      if (!outcome.ok()) return FailWith(outcome.status());
+      std::printf("     lift check: %s\n", outcome->detail.c_str());
+    }
+#endif
   }
   std::printf("peak memory %.0f MiB\n", PeakRssMib());
   if (std::optional<std::string> json = parser.option("json")) {

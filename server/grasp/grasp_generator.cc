@@ -7,6 +7,7 @@
 #include <thread>
 
 #include "absl/strings/str_format.h"
+#include "server/grasp/clusters.h"
 #include "server/grasp/grasp_cloud.h"
 #include "server/grasp/hand_search.h"
 
@@ -81,6 +82,34 @@ std::string RejectSummary(const GraspStats& s) {
       r.palm_or_corridor, r.not_antipodal, r.unstable, r.off_pads);
 }
 
+// Divides each grasp's quality by 1 + d / scale_m, d the horizontal distance from its contacts'
+// centre to the centroid of the cloud's connected points there (the object it holds, as seen).
+void PenalizeDistanceToCentroid(const GraspCloud& cloud, double link_m, double scale_m,
+                                std::vector<Grasp>* grasps) {
+  std::vector<Eigen::Vector3d> points(cloud.size());
+  for (size_t i = 0; i < points.size(); ++i) points[i] = cloud.points()[i].cast<double>();
+  const std::vector<int> component = ConnectedComponents(points, link_m);
+  std::vector<Eigen::Vector3d> sum;
+  std::vector<int> count;
+  for (size_t i = 0; i < points.size(); ++i) {
+    if (component[i] >= static_cast<int>(sum.size())) {
+      sum.resize(component[i] + 1, Eigen::Vector3d::Zero());
+      count.resize(component[i] + 1, 0);
+    }
+    sum[component[i]] += points[i];
+    ++count[component[i]];
+  }
+  std::vector<int> nearest;
+  for (Grasp& g : *grasps) {
+    const Eigen::Vector3d centre = 0.5 * (g.contacts_W[0] + g.contacts_W[1]);
+    cloud.NearestK(centre.cast<float>(), 1, &nearest);
+    if (nearest.empty()) continue;
+    const int k = component[nearest[0]];
+    const double d = (sum[k] / count[k] - centre).head<2>().norm();
+    g.quality /= 1 + d / scale_m;
+  }
+}
+
 }  // namespace
 
 absl::Status GraspOptions::Validate() const {
@@ -147,6 +176,9 @@ absl::Status GraspOptions::Validate() const {
   if (!(nms_angle_rad >= 0)) return bad("nms_angle_rad", nms_angle_rad, "must be >= 0");
   if (selection_k < 1) return bad("selection_k", selection_k, "must be >= 1");
   if (!(relevancy_tie > 0)) return bad("relevancy_tie", relevancy_tie, "must be > 0");
+  if (!(centroid_distance_scale_m >= 0)) {
+    return bad("centroid_distance_scale_m", centroid_distance_scale_m, "must be >= 0");
+  }
   if (max_grasps < 0) return bad("max_grasps", max_grasps, "must be >= 0");
   if (threads < 0) return bad("threads", threads, "must be >= 0");
   return absl::OkStatus();
@@ -219,6 +251,11 @@ absl::StatusOr<GraspResult> GenerateGrasps(const PointCloud& cloud_W, const Gras
   stats.search_ms = MsSince(start);
 
   start = std::chrono::steady_clock::now();
+  if (options.centroid_distance_scale_m > 0) {
+    // Points of one object lie within a voxel diagonal or so of each other after down-sampling.
+    PenalizeDistanceToCentroid(*cloud, 1.6 * options.voxel_size_m,
+                               options.centroid_distance_scale_m, &candidates);
+  }
   std::stable_sort(candidates.begin(), candidates.end(),
                    [](const Grasp& a, const Grasp& b) { return a.quality > b.quality; });
   std::vector<Grasp> kept =

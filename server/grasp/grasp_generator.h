@@ -79,7 +79,12 @@ struct GraspOptions {
   // centre lay 13.5 mm from its surface (the test asks for 1 cm); not yet measured in the bench.
   bool relevancy_at_contacts = false;
   double relevancy_tie = 0.05;  // grasps closer than this in relevancy rank by quality
-  int max_grasps = 50;          // the ranked list is cut here (0: all)
+  // A grasp far from the middle of what it holds lifts it with a torque that turns it between
+  // the pads (a screwdriver held at its tip, a marker at its cap end): before suppression, quality
+  // is divided by 1 + d / this, d the horizontal distance from the contacts' centre to the centroid
+  // of the connected cloud points it holds. 0: off.
+  double centroid_distance_scale_m = 0.1;
+  int max_grasps = 50;  // the ranked list is cut here (0: all)
   uint64_t seed = 0;
   int threads = 0;  // 0: all cores
 

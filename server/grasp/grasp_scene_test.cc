@@ -213,6 +213,30 @@ TEST(GraspSceneTest, RelevancyOnAFlatSpoonHandlePinchesTheHandle) {
   EXPECT_LT(chosen.X_WG.rotation().col(0).z(), -0.99);  // straight down
 }
 
+// The spoon's bowl is a 7 mm disc whose lower 4 mm hide in the table band: the fused cloud is a
+// sheet that would tilt between the pads, and only the disc going on down to the table makes
+// a pinch from above across it stable.
+TEST(GraspSceneTest, AFlatSpoonBowlGetsAPinchAcrossIt) {
+  const ScannedScene& scan = Scan("breakfast_table");
+  PointCloud cloud = scan.cloud;
+  SetRelevancy(scan, "spoon/bowl", &cloud);
+  GraspOptions options;
+  options.max_grasps = 0;
+  absl::StatusOr<GraspResult> result =
+      GenerateGrasps(cloud, RequestFor(scan, "relevancy_0"), options);
+  ASSERT_TRUE(result.ok()) << result.status();
+  int across = 0;
+  for (const Grasp& g : result->grasps) {
+    const bool on_bowl = DistanceTo(scan, "spoon/bowl", g.contacts_W[0]) < 0.004 &&
+                         DistanceTo(scan, "spoon/bowl", g.contacts_W[1]) < 0.004;
+    if (!on_bowl) continue;
+    ++across;
+    EXPECT_NEAR(g.width_m, 0.036, 0.004);             // the bowl's diameter
+    EXPECT_LT(g.X_WG.rotation().col(0).z(), -0.99);  // straight down
+  }
+  EXPECT_GT(across, 0);
+}
+
 TEST(GraspSceneTest, SameSeedSameGrasps) {
   const ScannedScene& scan = Scan("sharp_tools");
   absl::StatusOr<GraspResult> a = GenerateGrasps(scan.cloud, RequestFor(scan, ""), {});

@@ -406,8 +406,10 @@ std::vector<Grasp> SearchSeed(const GraspCloud& cloud, int seed, const GraspRequ
         // highest coefficient and half its quality, so that it ranks below every grasp its
         // normals confirm (a closed scissors' pivot beside its handles): its contact normals
         // are inferred, not measured.
+        const bool reaches_band =
+            !hand_frame.rotate && s.z() - lowest_inner_x <= band_top_z + kOutlineReachM;
         bool outline_pinch = false;
-        if (!mu && !hand_frame.rotate && s.z() - lowest_inner_x <= band_top_z + kOutlineReachM &&
+        if (!mu && reaches_band &&
             LowestFrictionForAngle(OutlineAngle(inner, y_min, y_max, patch) + margin,
                                    options.friction_coefficients)) {
           mu = options.friction_coefficients.back();
@@ -418,6 +420,14 @@ std::vector<Grasp> SearchSeed(const GraspCloud& cloud, int seed, const GraspRequ
         if (!mu) {
           ++rejects->not_antipodal;
           continue;
+        }
+        // Below the band the part goes on down to the table, unseen: a 7 mm spoon bowl of which
+        // the cloud holds the top 3 mm is a disc, not a sheet that tilts between the pads.
+        if (reaches_band) {
+          const size_t seen = inner.size();
+          for (size_t i = 0; i < seen; ++i) {
+            inner.emplace_back(s.z() - request.table_height_m, inner[i].y(), inner[i].z());
+          }
         }
         if (!StableWidth(inner, width)) {
           ++rejects->unstable;

@@ -517,6 +517,22 @@ absl::StatusOr<LiftOutcome> LiftChecker::Check(const GraspPose& grasp) {
   for (int w :
        {mjWARN_BADQACC, mjWARN_BADQVEL, mjWARN_BADQPOS, mjWARN_CONTACTFULL, mjWARN_CNSTRFULL}) {
     if (d->warning[w].number > 0) {
+      if (options_.timestep_s / 2 >= kMinTimestepS) {
+        if (!finer_) {
+          LiftOptions finer = options_;
+          finer.timestep_s /= 2;
+          absl::StatusOr<LiftChecker> checker = Create(scene_, finer);
+          if (!checker.ok()) return checker.status();
+          finer_ = std::make_unique<LiftChecker>(*std::move(checker));
+        }
+        absl::StatusOr<LiftOutcome> again = finer_->Check(grasp);
+        if (again.ok()) {
+          again->detail +=
+              absl::StrFormat(" (simulated at a %g ms step: unstable at %g ms)",
+                              1e3 * options_.timestep_s / 2, 1e3 * options_.timestep_s);
+        }
+        return again;
+      }
       return absl::InternalError(
           absl::StrFormat("MuJoCo warned (warning %d, %d times) while lifting in scene \"%s\": "
                           "the outcome is not trustworthy",

@@ -89,8 +89,11 @@ class LiftChecker {
   ~LiftChecker();
 
   // Deterministic: the same grasp gives the same outcome, bit for bit. INVALID_ARGUMENT naming
-  // the field for a grasp that is not rigid, finite, or within the gripper's opening.
+  // the field for a grasp that is not rigid, finite, or within the gripper's opening. Where
+  // MuJoCo goes unstable (a thin part squeezed at full force), the grasp is simulated again at
+  // half the time step, down to kMinTimestepS; INTERNAL if it is unstable even there.
   absl::StatusOr<LiftOutcome> Check(const GraspPose& grasp);
+  static constexpr double kMinTimestepS = 0.0005;
 
   double compile_s() const { return compile_s_; }  // what Create spent compiling, seconds
 
@@ -102,6 +105,7 @@ class LiftChecker {
   SceneModel scene_;
   LiftOptions options_;
   std::unique_ptr<Mujoco> mujoco_;
+  std::unique_ptr<LiftChecker> finer_;  // at half the time step, made when first needed
   double compile_s_ = 0;
 };
 

@@ -53,6 +53,24 @@ TEST(LiftCheckTest, TopDownGraspLiftsTheBox) {
   EXPECT_GT(outcome->simulated_s, 1.0);
 }
 
+// A hand driven sideways into the pen cup of the demo scene (a grasp the MLLM* baseline once
+// chose) makes MuJoCo unstable at the 2 ms step: the checker simulates it again at a finer step
+// and gives the outcome it finds there instead of failing.
+TEST(LiftCheckTest, AnUnstableSimulationIsRepeatedAtAFinerStep) {
+  absl::StatusOr<Scenario> s = LoadScenario("office_supplies");
+  ASSERT_TRUE(s.ok()) << s.status();
+  Eigen::Matrix3d r;
+  r << -0.8199506402015686, 0.57233309745788574, 0.010760786011815071, -0.5724148154258728,
+      -0.81993287801742554, -0.0071702734567224979, 0.0047193369828164586, -0.012038902379572392,
+      0.9999164342880249;
+  const GraspPose grasp{
+      RigidTransform(r, Vector3d(0.63254541243391482, 0.094613286374031574, 0.15325798463060109)),
+      0.031833519218489523};
+  absl::StatusOr<LiftOutcome> outcome = CheckLift(s->scene, grasp);
+  ASSERT_TRUE(outcome.ok()) << outcome.status();
+  EXPECT_THAT(outcome->detail, HasSubstr("(simulated at a 1 ms step: unstable at 2 ms)"));
+}
+
 // A planned grasp's fingertips reach depth_m beyond its origin: the checked hand's TCP lies
 // depth_m - FingertipsBeyondTcp() along the approach from it, the rotation kept.
 TEST(LiftCheckTest, HandPoseForGraspPutsTheFingertipsAtTheGraspsDepth) {
