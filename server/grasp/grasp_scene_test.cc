@@ -231,7 +231,7 @@ TEST(GraspSceneTest, AFlatSpoonBowlGetsAPinchAcrossIt) {
                          DistanceTo(scan, "spoon/bowl", g.contacts_W[1]) < 0.004;
     if (!on_bowl) continue;
     ++across;
-    EXPECT_NEAR(g.width_m, 0.036, 0.004);             // the bowl's diameter
+    EXPECT_NEAR(g.width_m, 0.036, 0.004);            // the bowl's diameter
     EXPECT_LT(g.X_WG.rotation().col(0).z(), -0.99);  // straight down
   }
   EXPECT_GT(across, 0);
