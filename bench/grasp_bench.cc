@@ -15,6 +15,7 @@
 #include "server/grasp/grasp_generator.h"
 #include "sim/ground_truth.h"
 #ifdef P2A_WITH_PHYSICS
+#include "bench/grasp_outcome.h"
 #include "sim/physics/lift_check.h"
 #endif
 #include "sim/oracle.h"
@@ -176,6 +177,14 @@ int RunGraspBench(const std::vector<std::string>& args) {
                      {"nearest_part", part},
                      {"graspnet", grasp::ToGraspnetArray(g)}};
   }
+#ifdef P2A_WITH_PHYSICS
+  std::optional<sim::LiftChecker> checker;
+  if (parser.flag("execute") && *list > 0) {
+    absl::StatusOr<sim::LiftChecker> created = sim::LiftChecker::Create(scenario->scene);
+    if (!created.ok()) return FailWith(created.status());
+    checker = *std::move(created);
+  }
+#endif
   for (int i = 0; i < std::min<int>(*list, result->grasps.size()); ++i) {
     const grasp::Grasp& g = result->grasps[i];
     const Eigen::Vector3d a = g.X_WG.rotation().col(0);
@@ -186,13 +195,10 @@ int RunGraspBench(const std::vector<std::string>& args) {
         a.z(), NearestPart(scenario->scene, g.contacts_W[0]).c_str(),
         NearestPart(scenario->scene, g.contacts_W[1]).c_str());
 #ifdef P2A_WITH_PHYSICS
-    if (parser.flag("execute")) {
-      absl::StatusOr<sim::LiftChecker> checker = sim::LiftChecker::Create(scenario->scene);
-      if (!checker.ok()) return FailWith(checker.status());
-      // Opened as p2a-agent opens it: 1 cm wider than the grasp.
+    if (checker) {
       absl::StatusOr<sim::LiftOutcome> outcome =
           checker->Check({sim::HandPoseForGrasp(g.X_WG, g.depth_m),
-                          std::min(g.width_m + 0.01, sim::kFrankaMaxOpening)});
+                          std::min(g.width_m + kAgentOpenMarginM, sim::kFrankaMaxOpening)});
       if (!outcome.ok()) return FailWith(outcome.status());
       std::printf("     lift check: %s\n", outcome->detail.c_str());
     }

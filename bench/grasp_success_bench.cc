@@ -47,10 +47,8 @@ double SecondsSince(Clock::time_point start) {
   return std::chrono::duration<double>(Clock::now() - start).count();
 }
 
-// p2a-agent's simulated gripper opens this much wider than the grasp before closing (and never
-// past the hand's 8 cm), and refuses a best grasp with less relevancy than this: the benchmark
-// executes grasps as the agent does.
-constexpr double kOpenMarginM = 0.01;
+// p2a-agent refuses a best grasp with less relevancy than this (it opens kAgentOpenMarginM wider
+// than the grasp): the benchmark executes grasps as the agent does.
 constexpr double kMinGraspRelevancy = 0.05;
 // MLLM*'s seeds: the generator's relevant seeds go near the unprojected point (a Gaussian
 // "relevancy" of this sigma around it), so that the baseline is never short of candidates there.
@@ -227,7 +225,7 @@ absl::Status Execute(sim::LiftChecker& checker, const sim::SceneModel& scene,
                      double depth_m, bool answer_on_target, Trial* trial) {
   absl::StatusOr<sim::LiftOutcome> outcome =
       checker.Check({sim::HandPoseForGrasp(X_WG, depth_m),
-                     std::min(width_m + kOpenMarginM, sim::kFrankaMaxOpening)});
+                     std::min(width_m + kAgentOpenMarginM, sim::kFrankaMaxOpening)});
   if (!outcome.ok()) return outcome.status();
   TrialFacts facts;
   facts.grasp_found = true;
