@@ -169,13 +169,12 @@ int RunGraspBench(const std::vector<std::string>& args) {
   } else {
     const grasp::Grasp& g = result->grasps.front();
     const std::string part = NearestPart(scenario->scene, g.X_WG.translation());
-    std::printf("chosen: relevancy %.2f, quality %.2f, width %.1f mm, centre nearest %s\n",
-                g.relevancy, g.quality, g.width_m * 1e3, part.c_str());
-    doc["chosen"] = {{"relevancy", g.relevancy},
-                     {"quality", g.quality},
-                     {"width_m", g.width_m},
-                     {"nearest_part", part},
-                     {"graspnet", grasp::ToGraspnetArray(g)}};
+    std::printf(
+        "chosen: relevancy %.2f (smoothed %.2f), quality %.2f, width %.1f mm, centre nearest %s\n",
+        g.relevancy, g.smoothed_relevancy, g.quality, g.width_m * 1e3, part.c_str());
+    doc["chosen"] = {{"relevancy", g.relevancy}, {"smoothed_relevancy", g.smoothed_relevancy},
+                     {"quality", g.quality},     {"width_m", g.width_m},
+                     {"nearest_part", part},     {"graspnet", grasp::ToGraspnetArray(g)}};
   }
 #ifdef P2A_WITH_PHYSICS
   std::optional<sim::LiftChecker> checker;
@@ -189,10 +188,10 @@ int RunGraspBench(const std::vector<std::string>& args) {
     const grasp::Grasp& g = result->grasps[i];
     const Eigen::Vector3d a = g.X_WG.rotation().col(0);
     std::printf(
-        "  #%d relevancy %.2f quality %.2f mu %.1f width %.1f depth %.1f mm approach %.2f %.2f "
-        "%.2f, contacts on %s | %s\n",
-        i, g.relevancy, g.quality, g.friction_mu, g.width_m * 1e3, g.depth_m * 1e3, a.x(), a.y(),
-        a.z(), NearestPart(scenario->scene, g.contacts_W[0]).c_str(),
+        "  #%d relevancy %.2f (smoothed %.2f) quality %.2f mu %.1f width %.1f depth %.1f mm "
+        "approach %.2f %.2f %.2f, contacts on %s | %s\n",
+        i, g.relevancy, g.smoothed_relevancy, g.quality, g.friction_mu, g.width_m * 1e3,
+        g.depth_m * 1e3, a.x(), a.y(), a.z(), NearestPart(scenario->scene, g.contacts_W[0]).c_str(),
         NearestPart(scenario->scene, g.contacts_W[1]).c_str());
 #ifdef P2A_WITH_PHYSICS
     if (checker) {

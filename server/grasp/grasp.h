@@ -26,9 +26,11 @@ struct Grasp {
   // cone, reduced by GraspOptions::normal_uncertainty_rad, holds them by the estimated normals).
   double friction_mu = 0;
   double clearance_m = 0;  // how far the hand can slide along y before a finger hits the cloud
-  // GenerateGrasps: the highest relevancy among the k cloud points nearest to the origin, or,
-  // with GraspOptions::relevancy_at_contacts, among the k nearest to either contact.
+  // GenerateGrasps: the highest relevancy among the k cloud points nearest to the origin (the
+  // paper's), and the same of the relevancy averaged over GraspOptions::relevancy_smoothing_m,
+  // by which the grasps rank.
   double relevancy = 0;
+  double smoothed_relevancy = 0;
   std::array<Eigen::Vector3d, 2> contacts_W;  // where the -y and the +y finger touch
   RobotPoses robot;
 };

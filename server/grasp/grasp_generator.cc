@@ -175,7 +175,9 @@ absl::Status GraspOptions::Validate() const {
   if (!(nms_distance_m >= 0)) return bad("nms_distance_m", nms_distance_m, "must be >= 0");
   if (!(nms_angle_rad >= 0)) return bad("nms_angle_rad", nms_angle_rad, "must be >= 0");
   if (selection_k < 1) return bad("selection_k", selection_k, "must be >= 1");
-  if (!(relevancy_tie > 0)) return bad("relevancy_tie", relevancy_tie, "must be > 0");
+  if (!(relevancy_tie_fraction > 0 && relevancy_tie_fraction <= 1)) {
+    return bad("relevancy_tie_fraction", relevancy_tie_fraction, "must be in (0, 1]");
+  }
   if (!(centroid_distance_scale_m >= 0)) {
     return bad("centroid_distance_scale_m", centroid_distance_scale_m, "must be >= 0");
   }
@@ -266,31 +268,30 @@ absl::StatusOr<GraspResult> GenerateGrasps(const PointCloud& cloud_W, const Gras
     stats.select_ms = MsSince(start);
     return result;
   }
-  // The paper's selection: the highest relevancy among the k cloud points nearest to the
-  // contact centre; with relevancy_at_contacts, among the k points nearest to either contact
-  // instead, so that a grasp whose centre lies near the named part but whose fingers close on
-  // its neighbour (a mug's body beside its handle, a screwdriver's handle beside its tip) ranks
-  // low. (The lower of the two contacts' was too strict: the fused relevancy is sparse on the
-  // sides the fingers touch, 0 at both of a stapler's.) Grasps within relevancy_tie of each
-  // other rank by quality.
+  // Ranking: by the relevancy averaged over relevancy_smoothing_m (the measure the relevant seeds
+  // are drawn by), the highest among the selection_k points nearest to the contact centre, in
+  // tiers of relevancy_tie_fraction of the best; within a tier by quality. The fused field is
+  // spiky on thin parts (a voxel seen by one view at its mask's peak): ranked by the raw value, a
+  // spike at a screwdriver shaft's end outranked every grasp across its middle, and a hammer's
+  // handle tied with its head. Grasp::relevancy stays the paper's raw value, which the agent's
+  // refusal threshold reads.
   if (!request.relevancy_channel.empty()) {
     std::vector<int> near;
-    double top = 0;
-    auto highest_near = [&](const Eigen::Vector3d& p_W, int k) {
-      cloud->NearestK(p_W.cast<float>(), k, &near);
+    auto highest_near = [&](const Eigen::Vector3d& p_W, const std::vector<float>& values) {
+      cloud->NearestK(p_W.cast<float>(), options.selection_k, &near);
       float r = 0;
-      for (int i : near) r = std::max(r, cloud->relevancy()[i]);
+      for (int i : near) r = std::max(r, values[i]);
       return static_cast<double>(r);
     };
+    double top = 0;
     for (Grasp& g : kept) {
-      g.relevancy = options.relevancy_at_contacts
-                        ? std::max(highest_near(g.contacts_W[0], options.selection_k),
-                                   highest_near(g.contacts_W[1], options.selection_k))
-                        : highest_near(g.X_WG.translation(), options.selection_k);
-      top = std::max(top, g.relevancy);
+      g.relevancy = highest_near(g.X_WG.translation(), cloud->relevancy());
+      g.smoothed_relevancy = highest_near(g.X_WG.translation(), region);
+      top = std::max(top, g.smoothed_relevancy);
     }
+    const double tie = options.relevancy_tie_fraction * top;
     auto tier = [&](const Grasp& g) {
-      return static_cast<int>(std::floor((top - g.relevancy) / options.relevancy_tie));
+      return tie > 0 ? static_cast<int>(std::floor((top - g.smoothed_relevancy) / tie)) : 0;
     };
     std::stable_sort(kept.begin(), kept.end(), [&](const Grasp& a, const Grasp& b) {
       const int ta = tier(a), tb = tier(b);

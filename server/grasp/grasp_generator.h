@@ -73,12 +73,9 @@ struct GraspOptions {
   double nms_distance_m = 0.01;
   double nms_angle_rad = 30 * M_PI / 180;
   int selection_k = 30;  // nearest cloud points whose highest relevancy a grasp gets
-  // Rank by the relevancy near the contacts (the selection_k points nearest to either) instead
-  // of near the contact centre: the fingers must close on the relevant part, not merely near it.
-  // Off: with it, agent_e2e_test's packing_box "the fruit" chose a grasp across the apple whose
-  // centre lay 13.5 mm from its surface (the test asks for 1 cm); not yet measured in the bench.
-  bool relevancy_at_contacts = false;
-  double relevancy_tie = 0.05;  // grasps closer than this in relevancy rank by quality
+  // Grasps whose smoothed relevancy (Grasp::smoothed_relevancy) lies within this share of the
+  // best rank by quality.
+  double relevancy_tie_fraction = 0.2;
   // A grasp far from the middle of what it holds lifts it with a torque that turns it between
   // the pads (a screwdriver held at its tip, a marker at its cap end): before suppression, quality
   // is divided by 1 + d / this, d the horizontal distance from the contacts' centre to the centroid

@@ -213,6 +213,35 @@ TEST(GraspGeneratorTest, DeterministicForASeedWhateverTheThreads) {
   }
 }
 
+// A fused field is spiky: one voxel at a view's mask peak. Grasps rank by the relevancy
+// averaged over a centimetre, so a box relevant all over beats a box with one relevant spot.
+TEST(GraspGeneratorTest, AnObjectRelevantAllOverOutranksARelevantSpike) {
+  PointCloud cloud;
+  AddTable(&cloud);
+  AddBox(&cloud, kBoxLo, kBoxHi, 0);
+  std::vector<float>& relevancy = cloud.channels["relevancy_0"];
+  int spike_points = 0;
+  for (size_t i = 0; i < cloud.size(); ++i) {
+    // A few millimetres of the box's +y face, halfway along and up: near every grasp across it.
+    const Vector3f& p = cloud.points[i];
+    if (std::abs(p.x() - 0.55f) < 0.003f && p.y() > 0.0149f && std::abs(p.z() - 0.03f) < 0.003f) {
+      relevancy[i] = 1.f;
+      ++spike_points;
+    }
+  }
+  ASSERT_GT(spike_points, 0);
+  const Vector3d lo(0.42, 0.08, 0), hi(0.46, 0.11, 0.05);
+  AddBox(&cloud, lo, hi, 0.5f);
+  absl::StatusOr<GraspResult> result = GenerateGrasps(cloud, Request("relevancy_0"), AllGrasps());
+  ASSERT_TRUE(result.ok()) << result.status();
+  ASSERT_FALSE(result->grasps.empty()) << result->empty_reason;
+  const Grasp& best = result->grasps.front();
+  EXPECT_TRUE(Eigen::AlignedBox3d(lo, hi).contains(best.X_WG.translation()))
+      << best.X_WG.translation().transpose();
+  EXPECT_NEAR(best.relevancy, 0.5, 1e-6);  // the raw value, as the paper reads it
+  EXPECT_NEAR(best.smoothed_relevancy, 0.5, 0.05);
+}
+
 TEST(GraspGeneratorTest, RelevancySeedsAndSelectsTheRelevantObject) {
   PointCloud cloud;
   AddTable(&cloud);
@@ -272,6 +301,10 @@ TEST(GraspGeneratorTest, BadInputNamesTheField) {
   options.normal_uncertainty_rad = std::atan(options.friction_coefficients.back());
   result = GenerateGrasps(cloud, Request(), options);
   EXPECT_NE(result.status().message().find("options.normal_uncertainty_rad"), std::string::npos);
+  options = {};
+  options.relevancy_tie_fraction = 1.5;
+  result = GenerateGrasps(cloud, Request(), options);
+  EXPECT_NE(result.status().message().find("options.relevancy_tie_fraction"), std::string::npos);
   GraspRequest no_workspace = Request();
   no_workspace.workspace_W = Eigen::AlignedBox3d();
   EXPECT_NE(GenerateGrasps(cloud, no_workspace, {}).status().message().find("workspace_W"),

@@ -159,6 +159,7 @@ v1::Grasp GraspToProto(const grasp::Grasp& g, double pregrasp_distance_m) {
   out.set_depth_m(g.depth_m);
   out.set_quality(g.quality);
   out.set_relevancy(g.relevancy);
+  out.set_smoothed_relevancy(g.smoothed_relevancy);
   *out.mutable_x_wt() = RigidTransformToProto(g.robot.X_WT);
   *out.mutable_x_wf() = RigidTransformToProto(g.robot.X_WF);
   *out.mutable_x_wt_pregrasp() = RigidTransformToProto(g.robot.X_WT_pregrasp);

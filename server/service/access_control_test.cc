@@ -12,7 +12,6 @@
 #include "common/net/self_signed.h"
 #include "point2act/v1/pointing.grpc.pb.h"
 #include "server/testing/loopback_stack.h"
-#include "sim/renderer.h"
 #include "sim/scan_planner.h"
 
 namespace p2a::server {
@@ -103,17 +102,7 @@ class AccessControlTest : public ::testing::Test {
   std::string GroundAsRobotA() {
     const sim::Scenario scenario = sim::LoadBuiltinScenario("office_supplies").value();
     const PinholeCamera camera = sim::D435iColorCamera(160, 90).value();
-    sim::ScanOptions scan = sim::ScanOptionsForWorkspace(scenario.scene.workspace_W().min(),
-                                                         scenario.scene.workspace_W().max());
-    scan.num_views = 3;
-    std::vector<v1::Frame> frames;
-    // Kept in a variable: a range-for over PlanScan(...).value() would walk a destroyed vector.
-    const std::vector<CameraPose> poses = sim::PlanScan(scan).value();
-    for (const CameraPose& pose : poses) {
-      const sim::RenderedView view = sim::Render(scenario.scene, camera, pose).value();
-      frames.push_back(testing::FrameToProto({"", view.color, view.depth, camera, pose, 0},
-                                             static_cast<int>(frames.size())));
-    }
+    const std::vector<v1::Frame> frames = testing::ScanFrames(scenario, camera, 3);
     v1::SessionConfig config = testing::SimConfig(scenario, {scenario.prompts[0].text}, camera);
     config.mutable_options()->set_voxel_size_m(0.004);
     const testing::GroundRun run = testing::RunGround(stack_->stub(), config, frames, {});

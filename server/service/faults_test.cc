@@ -23,7 +23,6 @@
 #include "server/service/grounding_server.h"
 #include "server/service/server_config.h"
 #include "server/testing/loopback_stack.h"
-#include "sim/renderer.h"
 #include "sim/scan_planner.h"
 
 namespace p2a::server {
@@ -73,16 +72,7 @@ class FaultsTest : public ::testing::Test {
   static void SetUpTestSuite() {
     scenario_ = new sim::Scenario(sim::LoadBuiltinScenario(kScene).value());
     camera_ = new PinholeCamera(sim::D435iColorCamera(320, 180).value());
-    sim::ScanOptions scan = sim::ScanOptionsForWorkspace(scenario_->scene.workspace_W().min(),
-                                                         scenario_->scene.workspace_W().max());
-    scan.num_views = 4;
-    frames_ = new std::vector<v1::Frame>;
-    const absl::StatusOr<std::vector<CameraPose>> poses = sim::PlanScan(scan);
-    for (const CameraPose& pose : poses.value()) {
-      const sim::RenderedView view = sim::Render(scenario_->scene, *camera_, pose).value();
-      PosedFrame frame{"", view.color, view.depth, *camera_, pose, 0};
-      frames_->push_back(testing::FrameToProto(frame, static_cast<int>(frames_->size())));
-    }
+    frames_ = new std::vector<v1::Frame>(testing::ScanFrames(*scenario_, *camera_, 4));
   }
   static void TearDownTestSuite() {
     delete frames_;

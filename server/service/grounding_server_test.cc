@@ -46,16 +46,7 @@ class GroundingServerTest : public ::testing::Test {
   static void SetUpTestSuite() {
     scenario_ = new sim::Scenario(sim::LoadBuiltinScenario(kScene).value());
     camera_ = new PinholeCamera(sim::D435iColorCamera(320, 180).value());
-    sim::ScanOptions scan = sim::ScanOptionsForWorkspace(scenario_->scene.workspace_W().min(),
-                                                         scenario_->scene.workspace_W().max());
-    scan.num_views = 4;
-    frames_ = new std::vector<v1::Frame>;
-    const absl::StatusOr<std::vector<CameraPose>> poses = sim::PlanScan(scan);
-    for (const CameraPose& pose : poses.value()) {
-      const sim::RenderedView view = sim::Render(scenario_->scene, *camera_, pose).value();
-      PosedFrame frame{"", view.color, view.depth, *camera_, pose, 0};
-      frames_->push_back(testing::FrameToProto(frame, static_cast<int>(frames_->size())));
-    }
+    frames_ = new std::vector<v1::Frame>(testing::ScanFrames(*scenario_, *camera_, 4));
   }
   static void TearDownTestSuite() {
     delete frames_;
@@ -247,11 +238,19 @@ TEST_F(GroundingServerTest, GroundsAScenarioAsTheLibraryDoesInProcess) {
   // API's fields filled from the same grasp.
   ASSERT_GT(result->prompts(0).grasp_indices_size(), 0);
   for (int p = 0; p < 2; ++p) {
-    double last = 2;
+    double best = 0;
     for (int i : result->prompts(p).grasp_indices()) {
       ASSERT_LT(i, result->grasps_size());
-      EXPECT_LE(result->grasps(i).relevancy(), last + 0.05) << "ranked by relevancy first";
-      last = result->grasps(i).relevancy();
+      best = std::max(best, result->grasps(i).smoothed_relevancy());
+    }
+    EXPECT_GT(best, 0);
+    // Ranked in tiers of 20% of the best smoothed relevancy (25% of the best listed: the best of
+    // all may rank below the cut within the first tier, and the listed one is above 80% of it).
+    double last = 2;
+    for (int i : result->prompts(p).grasp_indices()) {
+      EXPECT_LE(result->grasps(i).smoothed_relevancy(), last + 0.25 * best)
+          << "ranked by smoothed relevancy first";
+      last = result->grasps(i).smoothed_relevancy();
     }
   }
   const v1::Grasp& best = result->grasps(result->prompts(0).grasp_indices(0));

@@ -6,7 +6,6 @@
 
 #include "absl/strings/match.h"
 #include "server/testing/loopback_stack.h"
-#include "sim/renderer.h"
 #include "sim/scan_planner.h"
 // Last: it pulls <resolv.h>, whose _res macro breaks Eigen headers included after it.
 #include <httplib.h>
@@ -76,16 +75,7 @@ TEST(ServerMetricsTest, TheEndpointOfALiveServerCountsAGroundedSession) {
 
   const sim::Scenario scenario = sim::LoadBuiltinScenario("office_supplies").value();
   const PinholeCamera camera = sim::D435iColorCamera(320, 180).value();
-  sim::ScanOptions scan = sim::ScanOptionsForWorkspace(scenario.scene.workspace_W().min(),
-                                                       scenario.scene.workspace_W().max());
-  scan.num_views = 4;
-  const std::vector<CameraPose> poses = sim::PlanScan(scan).value();
-  std::vector<v1::Frame> frames;
-  for (const CameraPose& pose : poses) {
-    const sim::RenderedView view = sim::Render(scenario.scene, camera, pose).value();
-    frames.push_back(testing::FrameToProto({"", view.color, view.depth, camera, pose, 0},
-                                           static_cast<int>(frames.size())));
-  }
+  const std::vector<v1::Frame> frames = testing::ScanFrames(scenario, camera, 4);
   v1::SessionConfig config = testing::SimConfig(scenario, {scenario.prompts[0].text}, camera);
   config.mutable_options()->set_voxel_size_m(0.004);
   const testing::GroundRun run = testing::RunGround(stack->stub(), config, frames, {});

@@ -11,31 +11,12 @@
 #include "bench/task_outcome.h"
 #include "server/testing/loopback_stack.h"
 #include "sim/ground_truth.h"
-#include "sim/renderer.h"
 #include "sim/scan_planner.h"
 
 namespace p2a::server {
 namespace {
 
 namespace v1 = point2act::v1;
-
-// The scan p2a-bench tasks grounds: 10 views at 640x360 with RealSense-like depth noise.
-std::vector<v1::Frame> Scan(const sim::Scenario& scenario, const PinholeCamera& camera) {
-  sim::ScanOptions scan = sim::ScanOptionsForWorkspace(scenario.scene.workspace_W().min(),
-                                                       scenario.scene.workspace_W().max());
-  scan.num_views = 10;
-  std::vector<v1::Frame> frames;
-  const std::vector<CameraPose> poses = sim::PlanScan(scan).value();
-  for (size_t i = 0; i < poses.size(); ++i) {
-    sim::RenderOptions options;
-    options.depth_noise.enabled = true;
-    options.depth_noise.seed = i;
-    const sim::RenderedView view = sim::Render(scenario.scene, camera, poses[i], options).value();
-    PosedFrame frame{"", view.color, view.depth, camera, poses[i], 0};
-    frames.push_back(testing::FrameToProto(frame, static_cast<int>(i)));
-  }
-  return frames;
-}
 
 class TasksTest : public ::testing::Test {
  protected:
@@ -57,7 +38,9 @@ class TasksTest : public ::testing::Test {
     v1::SessionConfig config = testing::SimConfig(scenario, {}, *camera_);
     bench::SetTask(scenario, task, &config);
     const testing::GroundRun run =
-        testing::RunGround(stack_->stub(), config, Scan(scenario, *camera_));
+        testing::RunGround(stack_->stub(), config,
+                           // The scan p2a-bench tasks grounds: 10 noisy views.
+                           testing::ScanFrames(scenario, *camera_, 10, /*depth_noise=*/true));
     EXPECT_TRUE(run.status.ok()) << run.status.error_message();
     return run.result().value_or(v1::GroundingResult());
   }

@@ -9,6 +9,8 @@
 #include "proto/api_convert.h"
 #include "server/pipeline/generator_grasp_planner.h"
 #include "server/pipeline/grpc_pointing_client.h"
+#include "sim/renderer.h"
+#include "sim/scan_planner.h"
 
 namespace p2a::server::testing {
 
@@ -87,6 +89,25 @@ v1::Frame FrameToProto(const PosedFrame& frame, int index) {
   *proto.mutable_intrinsics() = CameraToProto(frame.camera);
   proto.set_capture_time_s(frame.timestamp_s);
   return proto;
+}
+
+std::vector<v1::Frame> ScanFrames(const sim::Scenario& scenario, const PinholeCamera& camera,
+                                  int num_views, bool depth_noise) {
+  sim::ScanOptions scan = sim::ScanOptionsForWorkspace(scenario.scene.workspace_W().min(),
+                                                       scenario.scene.workspace_W().max());
+  scan.num_views = num_views;
+  // Kept in a variable: a range-for over PlanScan(...).value() would walk a destroyed vector.
+  const std::vector<CameraPose> poses = sim::PlanScan(scan).value();
+  std::vector<v1::Frame> frames;
+  for (size_t i = 0; i < poses.size(); ++i) {
+    sim::RenderOptions options;
+    options.depth_noise.enabled = depth_noise;
+    options.depth_noise.seed = i;
+    const sim::RenderedView view = sim::Render(scenario.scene, camera, poses[i], options).value();
+    frames.push_back(
+        FrameToProto({"", view.color, view.depth, camera, poses[i], 0}, static_cast<int>(i)));
+  }
+  return frames;
 }
 
 v1::SessionConfig SimConfig(const sim::Scenario& scenario, const std::vector<std::string>& prompts,

@@ -67,6 +67,12 @@ class LoopbackStack {
 // A frame as a robot sends it: PNG colour, 16-bit PNG depth in millimetres, pose, intrinsics.
 point2act::v1::Frame FrameToProto(const PosedFrame& frame, int index);
 
+// The scenario's scan (num_views views planned over its workspace) rendered with `camera`, as a
+// robot sends it; with depth_noise, RealSense-like noise on view i's depth, seeded i.
+std::vector<point2act::v1::Frame> ScanFrames(const sim::Scenario& scenario,
+                                             const PinholeCamera& camera, int num_views,
+                                             bool depth_noise = false);
+
 // A config over the scenario's workspace and scene, with intrinsics of `camera`.
 point2act::v1::SessionConfig SimConfig(
     const sim::Scenario& scenario, const std::vector<std::string>& prompts,

@@ -84,8 +84,10 @@ std::string TrainAndEvaluate(NerfTrainer* trainer, const ViewPack& pack, const S
     }
     for (int c = 0; c < channels; ++c) {
       NerfEvaluation::ChannelFit& f = out->relevancy_fit[c];
-      if (f.positive_pixels > 0) f.positive /= f.positive_pixels;
-      if (f.positive_pixels > 0) f.mask_positive /= f.positive_pixels;
+      if (f.positive_pixels > 0) {
+        f.positive /= f.positive_pixels;
+        f.mask_positive /= f.positive_pixels;
+      }
       if (negatives[c] > 0) f.negative /= negatives[c];
     }
   }
