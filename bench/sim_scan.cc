@@ -1,6 +1,5 @@
 #include "bench/sim_scan.h"
 
-#include "absl/strings/str_format.h"
 #include "sim/renderer.h"
 
 namespace p2a::bench {
@@ -16,25 +15,7 @@ absl::StatusOr<std::vector<PosedFrame>> RenderScan(const sim::Scenario& scenario
                                                    bool depth_noise, uint64_t seed) {
   absl::StatusOr<PinholeCamera> camera = sim::D435iColorCamera();
   if (!camera.ok()) return camera.status();
-  absl::StatusOr<std::vector<CameraPose>> scan = sim::PlanScan(ScanOptionsFor(scenario, views));
-  if (!scan.ok()) return scan.status();
-  std::vector<PosedFrame> frames;
-  for (size_t i = 0; i < scan->size(); ++i) {
-    sim::RenderOptions options;
-    options.depth_noise.enabled = depth_noise;
-    options.depth_noise.seed = seed + i;
-    absl::StatusOr<sim::RenderedView> view =
-        sim::Render(scenario.scene, *camera, (*scan)[i], options);
-    if (!view.ok()) return view.status();
-    PosedFrame frame;
-    frame.id = absl::StrFormat("%s_%02d", scenario.name(), i);
-    frame.color = view->color;
-    frame.depth = view->depth;
-    frame.camera = *camera;
-    frame.pose = (*scan)[i];
-    frames.push_back(std::move(frame));
-  }
-  return frames;
+  return sim::RenderScan(scenario, *camera, views, depth_noise, seed);
 }
 
 nerf::PackedView PackColourView(const cv::Mat& bgr, const PinholeCamera& camera,

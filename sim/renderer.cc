@@ -8,6 +8,7 @@
 #include "sim/parallel.h"
 #include "sim/random.h"
 #include "sim/ray_caster.h"
+#include "sim/scan_planner.h"
 #include "sim/texture.h"
 
 namespace p2a::sim {
@@ -116,6 +117,32 @@ void ApplyDepthNoise(const DepthNoiseOptions& options, double fx, cv::Mat* depth
       out[u] = static_cast<float>(z + rng.Normal() * sigma_per_z2 * z * z);
     }
   }
+}
+
+absl::StatusOr<std::vector<PosedFrame>> RenderScan(const Scenario& scenario,
+                                                   const PinholeCamera& camera, int views,
+                                                   bool depth_noise, uint64_t seed) {
+  ScanOptions scan = ScanOptionsForWorkspace(scenario.scene.workspace_W().min(),
+                                             scenario.scene.workspace_W().max());
+  scan.num_views = views;
+  absl::StatusOr<std::vector<CameraPose>> poses = PlanScan(scan);
+  if (!poses.ok()) return poses.status();
+  std::vector<PosedFrame> frames;
+  for (size_t i = 0; i < poses->size(); ++i) {
+    RenderOptions options;
+    options.depth_noise.enabled = depth_noise;
+    options.depth_noise.seed = seed + i;
+    absl::StatusOr<RenderedView> view = Render(scenario.scene, camera, (*poses)[i], options);
+    if (!view.ok()) return view.status();
+    PosedFrame frame;
+    frame.id = absl::StrFormat("%s_%02d", scenario.name(), i);
+    frame.color = view->color;
+    frame.depth = view->depth;
+    frame.camera = camera;
+    frame.pose = (*poses)[i];
+    frames.push_back(std::move(frame));
+  }
+  return frames;
 }
 
 }  // namespace p2a::sim

@@ -4,10 +4,13 @@
 
 #include <cstdint>
 #include <opencv2/core/mat.hpp>
+#include <vector>
 
 #include "absl/status/statusor.h"
 #include "common/geometry/camera_pose.h"
 #include "common/geometry/pinhole_camera.h"
+#include "common/io/posed_frame.h"
+#include "sim/scenario.h"
 #include "sim/scene_model.h"
 
 namespace p2a::sim {
@@ -39,6 +42,13 @@ struct RenderedView {
 
 absl::StatusOr<RenderedView> Render(const SceneModel& scene, const PinholeCamera& camera,
                                     const CameraPose& pose, const RenderOptions& options = {});
+
+// The scenario's scan: `views` views planned over its workspace (ScanOptionsForWorkspace),
+// rendered with `camera` as frames "<scenario>_NN"; with depth_noise, view i's noise is seeded
+// seed + i.
+absl::StatusOr<std::vector<PosedFrame>> RenderScan(const Scenario& scenario,
+                                                   const PinholeCamera& camera, int views,
+                                                   bool depth_noise, uint64_t seed);
 
 // Applies the depth error model to a CV_32FC1 depth image in place; fx is the focal length in
 // pixels. Seeded per pixel, so the result does not depend on threads.

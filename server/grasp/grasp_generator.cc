@@ -277,16 +277,16 @@ absl::StatusOr<GraspResult> GenerateGrasps(const PointCloud& cloud_W, const Gras
   // refusal threshold reads.
   if (!request.relevancy_channel.empty()) {
     std::vector<int> near;
-    auto highest_near = [&](const Eigen::Vector3d& p_W, const std::vector<float>& values) {
-      cloud->NearestK(p_W.cast<float>(), options.selection_k, &near);
-      float r = 0;
-      for (int i : near) r = std::max(r, values[i]);
-      return static_cast<double>(r);
-    };
     double top = 0;
     for (Grasp& g : kept) {
-      g.relevancy = highest_near(g.X_WG.translation(), cloud->relevancy());
-      g.smoothed_relevancy = highest_near(g.X_WG.translation(), region);
+      cloud->NearestK(g.X_WG.translation().cast<float>(), options.selection_k, &near);
+      float raw = 0, smoothed = 0;
+      for (int i : near) {
+        raw = std::max(raw, cloud->relevancy()[i]);
+        smoothed = std::max(smoothed, region[i]);
+      }
+      g.relevancy = raw;
+      g.smoothed_relevancy = smoothed;
       top = std::max(top, g.smoothed_relevancy);
     }
     const double tie = options.relevancy_tie_fraction * top;

@@ -10,7 +10,6 @@
 #include "server/pipeline/generator_grasp_planner.h"
 #include "server/pipeline/grpc_pointing_client.h"
 #include "sim/renderer.h"
-#include "sim/scan_planner.h"
 
 namespace p2a::server::testing {
 
@@ -93,19 +92,12 @@ v1::Frame FrameToProto(const PosedFrame& frame, int index) {
 
 std::vector<v1::Frame> ScanFrames(const sim::Scenario& scenario, const PinholeCamera& camera,
                                   int num_views, bool depth_noise) {
-  sim::ScanOptions scan = sim::ScanOptionsForWorkspace(scenario.scene.workspace_W().min(),
-                                                       scenario.scene.workspace_W().max());
-  scan.num_views = num_views;
-  // Kept in a variable: a range-for over PlanScan(...).value() would walk a destroyed vector.
-  const std::vector<CameraPose> poses = sim::PlanScan(scan).value();
+  // Kept in a variable: a range-for over RenderScan(...).value() would walk a destroyed vector.
+  const std::vector<PosedFrame> scan =
+      sim::RenderScan(scenario, camera, num_views, depth_noise, 0).value();
   std::vector<v1::Frame> frames;
-  for (size_t i = 0; i < poses.size(); ++i) {
-    sim::RenderOptions options;
-    options.depth_noise.enabled = depth_noise;
-    options.depth_noise.seed = i;
-    const sim::RenderedView view = sim::Render(scenario.scene, camera, poses[i], options).value();
-    frames.push_back(
-        FrameToProto({"", view.color, view.depth, camera, poses[i], 0}, static_cast<int>(i)));
+  for (const PosedFrame& frame : scan) {
+    frames.push_back(FrameToProto(frame, static_cast<int>(frames.size())));
   }
   return frames;
 }
