@@ -252,12 +252,13 @@ std::string GraspSummary(const RigidTransform& X_WG, const v1::Grasp& g) {
 absl::Status ExecuteBest(sim::LiftChecker& checker, const sim::SceneModel& scene,
                          const sim::Prompt& prompt, const v1::Grasp* best, bool answer_on_target,
                          Trial* trial) {
-  if (best == nullptr || best->relevancy() < kMinGraspRelevancy) {
+  if (best == nullptr || !GraspOnPrompt(*best, kMinGraspRelevancy)) {
     trial->score = ScoreTrial(scene, prompt.target_labels, {});
-    trial->detail =
-        best == nullptr
-            ? "the grasp stage found no grasp"
-            : absl::StrFormat("the best grasp's relevancy %.2f is below the agent's %.2f",
+    trial->detail = best == nullptr
+                        ? "the grasp stage found no grasp"
+                        : absl::StrFormat(
+                              "the best grasp's relevancy %.2f is below the agent's %.2f and it "
+                              "does not hold the answer",
                               best->relevancy(), kMinGraspRelevancy);
     return absl::OkStatus();
   }

@@ -11,6 +11,7 @@
 #include <opencv2/imgcodecs.hpp>
 #include <sstream>
 
+#include "absl/strings/match.h"
 #include "absl/strings/str_format.h"
 #include "client/cli/ground_command.h"
 #include "client/cli/ground_outputs.h"
@@ -244,6 +245,12 @@ TEST_F(ClientTest, CliGroundsADataSetAndWritesResultCloudAndContactSheet) {
   ASSERT_FALSE(result.prompts(0).modes().empty());
   EXPECT_LT(DistanceToTarget(result.prompts(0).modes(0).p_w()), 0.01);
   EXPECT_NE(ReadFile(out / "result.json").find("\"X_WG\""), std::string::npos);
+  // The printed best grasp says whether it holds the answer, as result.json does.
+  const size_t row = run.out.find("\n     1 ");
+  ASSERT_NE(row, std::string::npos) << run.out;
+  const std::string line = run.out.substr(row + 1, run.out.find('\n', row + 1) - row - 1);
+  const bool holds = result.grasps(result.prompts(0).grasp_indices(0)).holds_answer();
+  EXPECT_TRUE(absl::EndsWith(line, holds ? "  yes" : "  -")) << line;
 
   absl::StatusOr<PointCloud> cloud = ReadPly(out / "cloud.ply");
   ASSERT_TRUE(cloud.ok()) << cloud.status();

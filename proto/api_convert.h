@@ -21,4 +21,11 @@ absl::StatusOr<PinholeCamera> CameraFromProto(const point2act::v1::CameraIntrins
                                               std::string_view field);
 point2act::v1::CameraIntrinsics CameraToProto(const PinholeCamera& camera);
 
+// The rule every executor of a prompt's grasp applies (the agent, the task planner, the grasp
+// benchmark): a grasp is on the prompt when it holds the field's answer or its relevancy
+// reaches min_relevancy; below both, nothing the prompt names was graspable.
+inline bool GraspOnPrompt(const point2act::v1::Grasp& grasp, double min_relevancy) {
+  return grasp.holds_answer() || grasp.relevancy() >= min_relevancy;
+}
+
 }  // namespace p2a

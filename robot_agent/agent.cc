@@ -84,11 +84,12 @@ absl::StatusOr<TaskReport> RobotAgent::RunTask(const TaskSpec& task,
                                                  task.config.prompts(0)));
     }
     const point2act::v1::Grasp& grasp_proto = report.result.grasps(chosen);
-    const double relevancy = grasp_proto.relevancy();
-    if (relevancy < task.min_grasp_relevancy) {
+    if (!GraspOnPrompt(grasp_proto, task.min_grasp_relevancy)) {
       return absl::NotFoundError(absl::StrFormat(
-          "session %s: the best grasp has relevancy %.2f (< %.2f): nothing graspable on '%s'",
-          report.result.session_id(), relevancy, task.min_grasp_relevancy, task.config.prompts(0)));
+          "session %s: the best grasp has relevancy %.2f (< %.2f) and does not hold the field's "
+          "answer: nothing graspable on '%s'",
+          report.result.session_id(), grasp_proto.relevancy(), task.min_grasp_relevancy,
+          task.config.prompts(0)));
     }
     absl::StatusOr<GraspTargets> grasp = GraspTargetsFromProto(grasp_proto);
     if (!grasp.ok()) return grasp.status();

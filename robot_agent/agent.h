@@ -27,8 +27,9 @@ struct TaskSpec {
   // Run the best grasp of config.prompts[0]; with config.task, the task's grasp and then the
   // handover or the placement.
   bool execute = true;
-  // A best grasp with less relevancy than this is not on what was asked for (e.g. the part is
-  // too flat to grasp): the task fails instead of grasping something else.
+  // A best grasp with less relevancy than this that does not hold the field's answer is not on
+  // what was asked for (e.g. the part is too flat to grasp): the task fails instead of grasping
+  // something else.
   double min_grasp_relevancy = 0.05;
   ExecuteOptions execute_options;
 };

@@ -79,12 +79,13 @@ std::string FormatResult(const v1::GroundingResult& result, int top_grasps) {
       out += "  no grasp\n";
       continue;
     }
-    out += "  rank  quality  relevancy  contact centre (m)        width (m)\n";
+    out += "  rank  quality  relevancy  contact centre (m)        width (m)  holds answer\n";
     for (int r = 0; r < std::min<int>(top_grasps, ranking.size()); ++r) {
       if (ranking[r] < 0 || ranking[r] >= result.grasps_size()) continue;
       const v1::Grasp& g = result.grasps(ranking[r]);
-      out += absl::StrFormat("  %4d  %7.2f  %9.2f  %s  %8.3f\n", r + 1, g.quality(), g.relevancy(),
-                             Vec(g.x_wg().translation()), g.width_m());
+      out +=
+          absl::StrFormat("  %4d  %7.2f  %9.2f  %s  %8.3f  %s\n", r + 1, g.quality(), g.relevancy(),
+                          Vec(g.x_wg().translation()), g.width_m(), g.holds_answer() ? "yes" : "-");
     }
     if (static_cast<int>(ranking.size()) > top_grasps) {
       out += absl::StrFormat("  ... %d more in result.json\n", ranking.size() - top_grasps);

@@ -31,6 +31,10 @@ struct Grasp {
   // by which the grasps rank.
   double relevancy = 0;
   double smoothed_relevancy = 0;
+  // GenerateGrasps: the field's answer (GraspRequest::answer_W) lies between the fingers. Such
+  // grasps rank first (unless of poor quality, GraspOptions::answer_min_quality_fraction): the
+  // field's spikes and smears do not move the point its views agree on.
+  bool holds_answer = false;
   std::array<Eigen::Vector3d, 2> contacts_W;  // where the -y and the +y finger touch
   RobotPoses robot;
 };

@@ -178,6 +178,12 @@ absl::Status GraspOptions::Validate() const {
   if (!(relevancy_tie_fraction > 0 && relevancy_tie_fraction <= 1)) {
     return bad("relevancy_tie_fraction", relevancy_tie_fraction, "must be in (0, 1]");
   }
+  if (!(answer_tolerance_m >= 0)) {
+    return bad("answer_tolerance_m", answer_tolerance_m, "must be >= 0");
+  }
+  if (!(answer_min_quality_fraction >= 0 && answer_min_quality_fraction <= 1)) {
+    return bad("answer_min_quality_fraction", answer_min_quality_fraction, "must be in [0, 1]");
+  }
   if (!(centroid_distance_scale_m >= 0)) {
     return bad("centroid_distance_scale_m", centroid_distance_scale_m, "must be >= 0");
   }
@@ -191,6 +197,11 @@ absl::StatusOr<GraspResult> GenerateGrasps(const PointCloud& cloud_W, const Gras
   if (absl::Status s = options.Validate(); !s.ok()) return s;
   if (request.workspace_W.isEmpty()) {
     return absl::InvalidArgumentError("request.workspace_W is empty");
+  }
+  if (request.answer_W && !request.answer_W->allFinite()) {
+    return absl::InvalidArgumentError(
+        absl::StrFormat("request.answer_W must be finite, got (%g, %g, %g)", request.answer_W->x(),
+                        request.answer_W->y(), request.answer_W->z()));
   }
   GraspResult result;
   GraspStats& stats = result.stats;
@@ -268,16 +279,29 @@ absl::StatusOr<GraspResult> GenerateGrasps(const PointCloud& cloud_W, const Gras
     stats.select_ms = MsSince(start);
     return result;
   }
-  // Ranking: by the relevancy averaged over relevancy_smoothing_m (the measure the relevant seeds
-  // are drawn by), the highest among the selection_k points nearest to the contact centre, in
-  // tiers of relevancy_tie_fraction of the best; within a tier by quality. The fused field is
-  // spiky on thin parts (a voxel seen by one view at its mask's peak): ranked by the raw value, a
-  // spike at a screwdriver shaft's end outranked every grasp across its middle, and a hammer's
-  // handle tied with its head. Grasp::relevancy stays the paper's raw value, which the agent's
-  // refusal threshold reads.
+  // Ranking: first the grasps that hold the field's answer between the fingers, unless their
+  // quality is under answer_min_quality_fraction of the best (such pinches across a hammer's
+  // head slid, one across a soldering iron's barrel took the handover's dangerous part); then by
+  // the relevancy averaged over relevancy_smoothing_m (the measure the relevant seeds are drawn
+  // by), the highest among the selection_k points nearest to the contact centre, in tiers of
+  // relevancy_tie_fraction of the best; within a tier by quality. The fused field is spiky on
+  // thin parts (a voxel seen by one view at its mask's peak): ranked by the raw value, a spike at
+  // a screwdriver shaft's end outranked every grasp across its middle, and a hammer's handle tied
+  // with its head. Grasp::relevancy stays the paper's raw value, which the agent's refusal reads.
+  if (request.answer_W) {
+    const GripperModel& hand = options.gripper;
+    const double tol = options.answer_tolerance_m;
+    for (Grasp& g : kept) {
+      const Eigen::Vector3d a_G = g.X_WG.inverse() * *request.answer_W;
+      g.holds_answer = std::abs(a_G.y()) <= g.width_m / 2 + tol &&
+                       std::abs(a_G.z()) <= hand.finger_height_m / 2 + tol &&
+                       a_G.x() <= g.depth_m + tol &&
+                       a_G.x() >= g.depth_m - hand.finger_length_m - tol;
+    }
+  }
+  double top = 0;
   if (!request.relevancy_channel.empty()) {
     std::vector<int> near;
-    double top = 0;
     for (Grasp& g : kept) {
       cloud->NearestK(g.X_WG.translation().cast<float>(), options.selection_k, &near);
       float raw = 0, smoothed = 0;
@@ -289,15 +313,21 @@ absl::StatusOr<GraspResult> GenerateGrasps(const PointCloud& cloud_W, const Gras
       g.smoothed_relevancy = smoothed;
       top = std::max(top, g.smoothed_relevancy);
     }
-    const double tie = options.relevancy_tie_fraction * top;
-    auto tier = [&](const Grasp& g) {
-      return tie > 0 ? static_cast<int>(std::floor((top - g.smoothed_relevancy) / tie)) : 0;
-    };
-    std::stable_sort(kept.begin(), kept.end(), [&](const Grasp& a, const Grasp& b) {
-      const int ta = tier(a), tb = tier(b);
-      return ta != tb ? ta < tb : a.quality > b.quality;
-    });
   }
+  const double tie = options.relevancy_tie_fraction * top;
+  auto tier = [&](const Grasp& g) {
+    return tie > 0 ? static_cast<int>(std::floor((top - g.smoothed_relevancy) / tie)) : 0;
+  };
+  double best_quality = 0;
+  for (const Grasp& g : kept) best_quality = std::max(best_quality, g.quality);
+  auto answer_first = [&](const Grasp& g) {
+    return g.holds_answer && g.quality >= options.answer_min_quality_fraction * best_quality;
+  };
+  std::stable_sort(kept.begin(), kept.end(), [&](const Grasp& a, const Grasp& b) {
+    if (answer_first(a) != answer_first(b)) return answer_first(a);
+    const int ta = tier(a), tb = tier(b);
+    return ta != tb ? ta < tb : a.quality > b.quality;
+  });
   if (options.max_grasps > 0 && kept.size() > static_cast<size_t>(options.max_grasps)) {
     kept.resize(options.max_grasps);
   }

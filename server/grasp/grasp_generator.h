@@ -7,6 +7,7 @@
 
 #include <Eigen/Geometry>
 #include <cstdint>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -26,6 +27,9 @@ struct GraspRequest {
   std::vector<Eigen::Vector3d> viewpoints_W;
   Eigen::AlignedBox3d workspace_W;  // only points inside are used
   double table_height_m = 0;        // the table plane z = this; no hand reaches below it
+  // The point the views agree the prompt names (the field's answer, PromptResult.modes[0]'s
+  // surface point): grasps that hold it between the fingers rank first (Grasp::holds_answer).
+  std::optional<Eigen::Vector3d> answer_W;
 };
 
 // The channel of a cloud without normals that holds each point's camera (index into
@@ -76,6 +80,13 @@ struct GraspOptions {
   // Grasps whose smoothed relevancy (Grasp::smoothed_relevancy) lies within this share of the
   // best rank by quality.
   double relevancy_tie_fraction = 0.2;
+  // A grasp holds GraspRequest::answer_W when the point lies within this of the space the
+  // closed fingers enclose (the object's width between them, their height and length): the
+  // answer is a surface point, which the down-sampled contacts miss by a voxel or so.
+  double answer_tolerance_m = 0.005;
+  // Grasps holding the answer rank first only with at least this share of the best grasp's
+  // quality: a pinch at the edge of its friction cone slips however well it is placed.
+  double answer_min_quality_fraction = 0.1;
   // A grasp far from the middle of what it holds lifts it with a torque that turns it between
   // the pads (a screwdriver held at its tip, a marker at its cap end): before suppression, quality
   // is divided by 1 + d / this, d the horizontal distance from the contacts' centre to the centroid

@@ -242,6 +242,63 @@ TEST(GraspGeneratorTest, AnObjectRelevantAllOverOutranksARelevantSpike) {
   EXPECT_NEAR(best.smoothed_relevancy, 0.5, 0.05);
 }
 
+// The field's answer is the point the views agree on; its relevancy may be lower than a
+// neighbour's (a cup's grasps at 0.08 below a mug handle's 0.12 while the answer lay on the cup).
+// Grasps that hold it between the fingers rank first, whatever their relevancy.
+TEST(GraspGeneratorTest, GraspsHoldingTheAnswerRankFirst) {
+  PointCloud cloud;
+  AddTable(&cloud);
+  AddBox(&cloud, kBoxLo, kBoxHi, 0.02f);
+  const Vector3d lo(0.42, 0.08, 0), hi(0.46, 0.11, 0.05);
+  AddBox(&cloud, lo, hi, 0.5f);
+  GraspRequest request = Request("relevancy_0");
+  request.answer_W = Vector3d(0.55, kBoxHi.y(), 0.03);  // on the low box's +y face
+  absl::StatusOr<GraspResult> result = GenerateGrasps(cloud, request, AllGrasps());
+  ASSERT_TRUE(result.ok()) << result.status();
+  ASSERT_FALSE(result->grasps.empty()) << result->empty_reason;
+  const Grasp& best = result->grasps.front();
+  ASSERT_TRUE(best.holds_answer);
+  EXPECT_TRUE(Eigen::AlignedBox3d(kBoxLo, kBoxHi).contains(best.X_WG.translation()))
+      << best.X_WG.translation().transpose();
+  EXPECT_NEAR(best.relevancy, 0.02, 1e-6);
+  // The answer lies between the fingers: across the closing direction within the width, and
+  // beside the fingers' contact centre.
+  const Vector3d a_G = best.X_WG.inverse() * *request.answer_W;
+  EXPECT_LE(std::abs(a_G.y()), best.width_m / 2 + 0.005) << a_G.transpose();
+  EXPECT_LE(std::abs(a_G.z()), AllGrasps().gripper.finger_height_m / 2 + 0.005) << a_G.transpose();
+  // The holding grasps of at least a tenth of the best quality precede every other, and the
+  // others still rank the relevant box first.
+  double best_quality = 0;
+  for (const Grasp& g : result->grasps) best_quality = std::max(best_quality, g.quality);
+  auto promoted = [&](const Grasp& g) { return g.holds_answer && g.quality >= 0.1 * best_quality; };
+  size_t first = 0;
+  while (first < result->grasps.size() && promoted(result->grasps[first])) ++first;
+  ASSERT_LT(first, result->grasps.size());
+  for (size_t i = first; i < result->grasps.size(); ++i) {
+    ASSERT_FALSE(promoted(result->grasps[i])) << i;
+  }
+  EXPECT_TRUE(Eigen::AlignedBox3d(lo, hi).contains(result->grasps[first].X_WG.translation()));
+  // Demanding the best quality of a holder: the relevant box first again, unless the best grasp
+  // of all holds the answer.
+  GraspOptions demanding = AllGrasps();
+  demanding.answer_min_quality_fraction = 1;
+  result = GenerateGrasps(cloud, request, demanding);
+  ASSERT_TRUE(result.ok()) << result.status();
+  ASSERT_FALSE(result->grasps.empty());
+  if (!result->grasps.front().holds_answer) {
+    EXPECT_TRUE(Eigen::AlignedBox3d(lo, hi).contains(result->grasps.front().X_WG.translation()));
+  } else {
+    EXPECT_DOUBLE_EQ(result->grasps.front().quality, best_quality);
+  }
+  // An answer nothing holds (in the air above the boxes) changes nothing.
+  request.answer_W = Vector3d(0.5, 0, 0.25);
+  result = GenerateGrasps(cloud, request, AllGrasps());
+  ASSERT_TRUE(result.ok()) << result.status();
+  ASSERT_FALSE(result->grasps.empty());
+  for (const Grasp& g : result->grasps) ASSERT_FALSE(g.holds_answer);
+  EXPECT_TRUE(Eigen::AlignedBox3d(lo, hi).contains(result->grasps.front().X_WG.translation()));
+}
+
 TEST(GraspGeneratorTest, RelevancySeedsAndSelectsTheRelevantObject) {
   PointCloud cloud;
   AddTable(&cloud);
@@ -305,6 +362,20 @@ TEST(GraspGeneratorTest, BadInputNamesTheField) {
   options.relevancy_tie_fraction = 1.5;
   result = GenerateGrasps(cloud, Request(), options);
   EXPECT_NE(result.status().message().find("options.relevancy_tie_fraction"), std::string::npos);
+  options = {};
+  options.answer_tolerance_m = -0.001;
+  result = GenerateGrasps(cloud, Request(), options);
+  EXPECT_NE(result.status().message().find("options.answer_tolerance_m"), std::string::npos);
+  options = {};
+  options.answer_min_quality_fraction = 1.5;
+  result = GenerateGrasps(cloud, Request(), options);
+  EXPECT_NE(result.status().message().find("options.answer_min_quality_fraction"),
+            std::string::npos);
+  GraspRequest no_answer = Request();
+  no_answer.answer_W = Vector3d(0.5, std::nan(""), 0);
+  result = GenerateGrasps(cloud, no_answer, {});
+  EXPECT_EQ(result.status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_NE(result.status().message().find("request.answer_W"), std::string::npos);
   GraspRequest no_workspace = Request();
   no_workspace.workspace_W = Eigen::AlignedBox3d();
   EXPECT_NE(GenerateGrasps(cloud, no_workspace, {}).status().message().find("workspace_W"),

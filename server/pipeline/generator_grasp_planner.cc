@@ -18,8 +18,9 @@ v1::Vec3 ToVec3(const Eigen::Vector3d& p) {
   return v;
 }
 
-// A grasp with less relevancy than this is not on prompts[0]'s region (the agent's own
-// threshold, TaskSpec::min_grasp_relevancy): no task is planned on it.
+// A grasp with less relevancy than this that does not hold the field's answer is not on
+// prompts[0]'s region (the agent's own rule, GraspOnPrompt with TaskSpec::min_grasp_relevancy):
+// no task is planned on it.
 constexpr double kMinTaskGraspRelevancy = 0.05;
 
 // Each grasp in turn, best first, until one gives a plan: a grasp whose handover is out of reach
@@ -27,12 +28,13 @@ constexpr double kMinTaskGraspRelevancy = 0.05;
 template <typename Plan>
 absl::StatusOr<v1::TaskResult> FirstPlan(const TaskQuery& query, const Plan& plan) {
   absl::Status last = absl::NotFoundError(absl::StrFormat(
-      "config.task: no grasp with relevancy >= %g on prompts[0] (the best of %d: %g)",
+      "config.task: no grasp on prompts[0] holds the field's answer or has relevancy >= %g (the "
+      "best of %d: %g)",
       kMinTaskGraspRelevancy, query.grasps->size(),
       query.grasps->empty() ? 0.0 : query.grasps->front().relevancy()));
   for (size_t i = 0; i < query.grasps->size(); ++i) {
     const v1::Grasp& g = (*query.grasps)[i];
-    if (g.relevancy() < kMinTaskGraspRelevancy) continue;
+    if (!GraspOnPrompt(g, kMinTaskGraspRelevancy)) continue;
     absl::StatusOr<RigidTransform> X_WG = RigidTransformFromProto(g.x_wg(), "grasp.X_WG");
     if (!X_WG.ok()) return X_WG.status();
     absl::StatusOr<v1::TaskResult> result = plan(*X_WG, g.depth_m(), static_cast<int>(i));
@@ -128,6 +130,7 @@ class GeneratorGraspPlanner final : public GraspPlanner {
     request.viewpoints_W = query.viewpoints_W;
     request.workspace_W = query.workspace_W;
     request.table_height_m = query.workspace_W.min().z();
+    request.answer_W = query.answer_W;
     grasp::GraspOptions options = options_;
     options.max_grasps = query.max_grasps;
     absl::StatusOr<grasp::GraspResult> result =
@@ -160,6 +163,7 @@ v1::Grasp GraspToProto(const grasp::Grasp& g, double pregrasp_distance_m) {
   out.set_quality(g.quality);
   out.set_relevancy(g.relevancy);
   out.set_smoothed_relevancy(g.smoothed_relevancy);
+  out.set_holds_answer(g.holds_answer);
   *out.mutable_x_wt() = RigidTransformToProto(g.robot.X_WT);
   *out.mutable_x_wf() = RigidTransformToProto(g.robot.X_WF);
   *out.mutable_x_wt_pregrasp() = RigidTransformToProto(g.robot.X_WT_pregrasp);

@@ -4,6 +4,7 @@
 #pragma once
 
 #include <Eigen/Geometry>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -20,6 +21,7 @@ struct GraspQuery {
   Eigen::AlignedBox3d workspace_W;            // its floor is the table plane
   std::vector<Eigen::Vector3d> viewpoints_W;  // the cameras' positions
   int max_grasps = 10;
+  std::optional<Eigen::Vector3d> answer_W;  // the field's answer: grasps holding it rank first
 };
 
 // A task beyond one grasp (SessionConfig.task) on the session's cloud: prompts[0]'s grasps

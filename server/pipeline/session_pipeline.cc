@@ -652,9 +652,13 @@ absl::Status SessionPipeline::PlanGrasps(int prompt, v1::GroundingResult* result
     query.viewpoints_W.push_back(f.checked.frame.pose.X_WC().translation());
   }
   query.max_grasps = settings_.options.max_grasps();
+  v1::PromptResult* prompt_result = result->mutable_prompts(prompt);
+  if (prompt_result->modes_size() > 0) {
+    const v1::Vec3& answer = prompt_result->modes(0).surface_p_w();
+    query.answer_W = Eigen::Vector3d(answer.x(), answer.y(), answer.z());
+  }
   absl::StatusOr<std::vector<v1::Grasp>> grasps = grasps_->Plan(query);
   if (!grasps.ok()) return grasps.status();
-  v1::PromptResult* prompt_result = result->mutable_prompts(prompt);
   for (v1::Grasp& g : *grasps) {
     prompt_result->add_grasp_indices(result->grasps_size());
     *result->add_grasps() = std::move(g);

@@ -244,13 +244,27 @@ TEST_F(GroundingServerTest, GroundsAScenarioAsTheLibraryDoesInProcess) {
       best = std::max(best, result->grasps(i).smoothed_relevancy());
     }
     EXPECT_GT(best, 0);
-    // Ranked in tiers of 20% of the best smoothed relevancy (25% of the best listed: the best of
-    // all may rank below the cut within the first tier, and the listed one is above 80% of it).
+    // Those holding the field's answer first (unless of poor quality: those rank with the rest),
+    // each group in tiers of 20% of the best smoothed relevancy (25% of the best listed: the best
+    // of all may rank below the cut within the first tier, and the listed one is above 80% of
+    // it). A grasp holding the answer holds it across its closing direction.
+    const v1::Vec3& answer = result->prompts(p).modes(0).surface_p_w();
+    const Eigen::Vector3d answer_W(answer.x(), answer.y(), answer.z());
     double last = 2;
+    bool holding = true;
     for (int i : result->prompts(p).grasp_indices()) {
-      EXPECT_LE(result->grasps(i).smoothed_relevancy(), last + 0.25 * best)
-          << "ranked by smoothed relevancy first";
-      last = result->grasps(i).smoothed_relevancy();
+      const v1::Grasp& g = result->grasps(i);
+      if (g.holds_answer()) {
+        absl::StatusOr<RigidTransform> X_WG = RigidTransformFromProto(g.x_wg(), "X_WG");
+        ASSERT_TRUE(X_WG.ok());
+        EXPECT_LE(std::abs((X_WG->inverse() * answer_W).y()), g.width_m() / 2 + 0.0051);
+      }
+      if (!g.holds_answer() && holding) {
+        holding = false;
+        last = 2;
+      }
+      EXPECT_LE(g.smoothed_relevancy(), last + 0.25 * best) << "ranked by smoothed relevancy";
+      last = g.smoothed_relevancy();
     }
   }
   const v1::Grasp& best = result->grasps(result->prompts(0).grasp_indices(0));
