@@ -47,8 +47,9 @@ double SecondsSince(Clock::time_point start) {
   return std::chrono::duration<double>(Clock::now() - start).count();
 }
 
-// p2a-agent refuses a best grasp with less relevancy than this (it opens kAgentOpenMarginM wider
-// than the grasp): the benchmark executes grasps as the agent does.
+// p2a-agent refuses a best grasp with less relevancy than this that does not hold the field's
+// answer (GraspOnPrompt; it opens kAgentOpenMarginM wider than the grasp): the benchmark executes
+// grasps as the agent does.
 constexpr double kMinGraspRelevancy = 0.05;
 // MLLM*'s seeds: the generator's relevant seeds go near the unprojected point (a Gaussian
 // "relevancy" of this sigma around it), so that the baseline is never short of candidates there.
@@ -239,16 +240,18 @@ absl::Status Execute(sim::LiftChecker& checker, const sim::SceneModel& scene,
   return absl::OkStatus();
 }
 
-// The executed grasp in a few words: relevancy, approach direction, opening and depth.
+// The executed grasp in a few words: relevancy (and whether it holds the answer), approach
+// direction, opening and depth.
 std::string GraspSummary(const RigidTransform& X_WG, const v1::Grasp& g) {
   const Eigen::Vector3d a = X_WG.rotation().col(0);
-  return absl::StrFormat(" (relevancy %.2f; approach %.2f %.2f %.2f, width %.1f mm, depth %.1f mm)",
-                         g.relevancy(), a.x(), a.y(), a.z(), 1000 * g.width_m(),
-                         1000 * g.depth_m());
+  return absl::StrFormat(
+      " (relevancy %.2f%s; approach %.2f %.2f %.2f, width %.1f mm, depth %.1f mm)", g.relevancy(),
+      g.holds_answer() ? ", holds the answer" : "", a.x(), a.y(), a.z(), 1000 * g.width_m(),
+      1000 * g.depth_m());
 }
 
-// A method's best grasp (nullptr: none), executed as p2a-agent would: refused below the agent's
-// relevancy, else executed and described.
+// A method's best grasp (nullptr: none), executed as p2a-agent would: refused by the agent's rule
+// (GraspOnPrompt), else executed and described.
 absl::Status ExecuteBest(sim::LiftChecker& checker, const sim::SceneModel& scene,
                          const sim::Prompt& prompt, const v1::Grasp* best, bool answer_on_target,
                          Trial* trial) {
