@@ -113,6 +113,19 @@ GraspOptions AllGrasps() {
 }
 
 const Vector3d kBoxLo(0.525, -0.015, 0), kBoxHi(0.575, 0.015, 0.06);
+// A second, smaller box beside it: the relevant one in the selection tests.
+const Vector3d kRelevantLo(0.42, 0.08, 0), kRelevantHi(0.46, 0.11, 0.05);
+const Eigen::AlignedBox3d kRelevantBox(kRelevantLo, kRelevantHi);
+
+// The table, the box at `box_relevancy` and the relevant box at `relevant_relevancy`
+// (channel "relevancy_0").
+PointCloud TwoBoxes(float box_relevancy, float relevant_relevancy) {
+  PointCloud cloud;
+  AddTable(&cloud);
+  AddBox(&cloud, kBoxLo, kBoxHi, box_relevancy);
+  AddBox(&cloud, kRelevantLo, kRelevantHi, relevant_relevancy);
+  return cloud;
+}
 
 TEST(GraspGeneratorTest, BoxGraspsAreCollisionFreeWithinTheOpeningAndAntipodal) {
   PointCloud cloud;
@@ -216,9 +229,7 @@ TEST(GraspGeneratorTest, DeterministicForASeedWhateverTheThreads) {
 // A fused field is spiky: one voxel at a view's mask peak. Grasps rank by the relevancy
 // averaged over a centimetre, so a box relevant all over beats a box with one relevant spot.
 TEST(GraspGeneratorTest, AnObjectRelevantAllOverOutranksARelevantSpike) {
-  PointCloud cloud;
-  AddTable(&cloud);
-  AddBox(&cloud, kBoxLo, kBoxHi, 0);
+  PointCloud cloud = TwoBoxes(0, 0.5f);
   std::vector<float>& relevancy = cloud.channels["relevancy_0"];
   int spike_points = 0;
   for (size_t i = 0; i < cloud.size(); ++i) {
@@ -230,13 +241,11 @@ TEST(GraspGeneratorTest, AnObjectRelevantAllOverOutranksARelevantSpike) {
     }
   }
   ASSERT_GT(spike_points, 0);
-  const Vector3d lo(0.42, 0.08, 0), hi(0.46, 0.11, 0.05);
-  AddBox(&cloud, lo, hi, 0.5f);
   absl::StatusOr<GraspResult> result = GenerateGrasps(cloud, Request("relevancy_0"), AllGrasps());
   ASSERT_TRUE(result.ok()) << result.status();
   ASSERT_FALSE(result->grasps.empty()) << result->empty_reason;
   const Grasp& best = result->grasps.front();
-  EXPECT_TRUE(Eigen::AlignedBox3d(lo, hi).contains(best.X_WG.translation()))
+  EXPECT_TRUE(kRelevantBox.contains(best.X_WG.translation()))
       << best.X_WG.translation().transpose();
   EXPECT_NEAR(best.relevancy, 0.5, 1e-6);  // the raw value, as the paper reads it
   EXPECT_NEAR(best.smoothed_relevancy, 0.5, 0.05);
@@ -246,11 +255,7 @@ TEST(GraspGeneratorTest, AnObjectRelevantAllOverOutranksARelevantSpike) {
 // neighbour's (a cup's grasps at 0.08 below a mug handle's 0.12 while the answer lay on the cup).
 // Grasps that hold it between the fingers rank first, whatever their relevancy.
 TEST(GraspGeneratorTest, GraspsHoldingTheAnswerRankFirst) {
-  PointCloud cloud;
-  AddTable(&cloud);
-  AddBox(&cloud, kBoxLo, kBoxHi, 0.02f);
-  const Vector3d lo(0.42, 0.08, 0), hi(0.46, 0.11, 0.05);
-  AddBox(&cloud, lo, hi, 0.5f);
+  const PointCloud cloud = TwoBoxes(0.02f, 0.5f);
   GraspRequest request = Request("relevancy_0");
   request.answer_W = Vector3d(0.55, kBoxHi.y(), 0.03);  // on the low box's +y face
   absl::StatusOr<GraspResult> result = GenerateGrasps(cloud, request, AllGrasps());
@@ -277,7 +282,7 @@ TEST(GraspGeneratorTest, GraspsHoldingTheAnswerRankFirst) {
   for (size_t i = first; i < result->grasps.size(); ++i) {
     ASSERT_FALSE(promoted(result->grasps[i])) << i;
   }
-  EXPECT_TRUE(Eigen::AlignedBox3d(lo, hi).contains(result->grasps[first].X_WG.translation()));
+  EXPECT_TRUE(kRelevantBox.contains(result->grasps[first].X_WG.translation()));
   // Demanding the best quality of a holder: the relevant box first again, unless the best grasp
   // of all holds the answer.
   GraspOptions demanding = AllGrasps();
@@ -286,7 +291,7 @@ TEST(GraspGeneratorTest, GraspsHoldingTheAnswerRankFirst) {
   ASSERT_TRUE(result.ok()) << result.status();
   ASSERT_FALSE(result->grasps.empty());
   if (!result->grasps.front().holds_answer) {
-    EXPECT_TRUE(Eigen::AlignedBox3d(lo, hi).contains(result->grasps.front().X_WG.translation()));
+    EXPECT_TRUE(kRelevantBox.contains(result->grasps.front().X_WG.translation()));
   } else {
     EXPECT_DOUBLE_EQ(result->grasps.front().quality, best_quality);
   }
@@ -296,21 +301,16 @@ TEST(GraspGeneratorTest, GraspsHoldingTheAnswerRankFirst) {
   ASSERT_TRUE(result.ok()) << result.status();
   ASSERT_FALSE(result->grasps.empty());
   for (const Grasp& g : result->grasps) ASSERT_FALSE(g.holds_answer);
-  EXPECT_TRUE(Eigen::AlignedBox3d(lo, hi).contains(result->grasps.front().X_WG.translation()));
+  EXPECT_TRUE(kRelevantBox.contains(result->grasps.front().X_WG.translation()));
 }
 
 TEST(GraspGeneratorTest, RelevancySeedsAndSelectsTheRelevantObject) {
-  PointCloud cloud;
-  AddTable(&cloud);
-  AddBox(&cloud, kBoxLo, kBoxHi, 0);
-  const Vector3d lo(0.42, 0.08, 0), hi(0.46, 0.11, 0.05);
-  AddBox(&cloud, lo, hi, 1.f);
+  const PointCloud cloud = TwoBoxes(0, 1.f);
   GraspOptions options = AllGrasps();
   absl::StatusOr<GraspResult> result = GenerateGrasps(cloud, Request("relevancy_0"), options);
   ASSERT_TRUE(result.ok()) << result.status();
   ASSERT_FALSE(result->grasps.empty()) << result->empty_reason;
-  const Eigen::AlignedBox3d relevant(lo, hi);
-  EXPECT_TRUE(relevant.contains(result->grasps.front().X_WG.translation()));
+  EXPECT_TRUE(kRelevantBox.contains(result->grasps.front().X_WG.translation()));
   EXPECT_FLOAT_EQ(result->grasps.front().relevancy, 1.f);
   // Seeds only in the relevant region: every grasp is on it.
   options.num_seeds = 0;
@@ -318,8 +318,9 @@ TEST(GraspGeneratorTest, RelevancySeedsAndSelectsTheRelevantObject) {
   ASSERT_TRUE(result.ok()) << result.status();
   ASSERT_FALSE(result->grasps.empty()) << result->empty_reason;
   // Down-sampled points lie up to kTouch off the faces: a centre that near is on the box.
-  Eigen::AlignedBox3d near_relevant = relevant;
-  near_relevant.extend(lo - Vector3d::Constant(kTouch)).extend(hi + Vector3d::Constant(kTouch));
+  Eigen::AlignedBox3d near_relevant = kRelevantBox;
+  near_relevant.extend(kRelevantLo - Vector3d::Constant(kTouch))
+      .extend(kRelevantHi + Vector3d::Constant(kTouch));
   for (const Grasp& g : result->grasps) {
     EXPECT_TRUE(near_relevant.contains(g.X_WG.translation())) << g.X_WG.translation().transpose();
   }
