@@ -130,15 +130,18 @@ class ResultWaiter {
 struct Trial {
   TrialScore score;
   bool liftable = true;
+  bool graspable = true;  // the prompt has no sim::Prompt::not_graspable reason
   double runtime_s = 0;
   std::string detail;  // the lift check's words, or why there was no grasp
   std::vector<int> touched;
 };
 
-// Scores of one method over many trials; Lift is also kept over the liftable prompts only.
+// Scores of one method over many trials; Lift is also kept over the liftable prompts only, and
+// all three over the graspable prompts only.
 struct Tally {
   int trials = 0, object = 0, part = 0, lift = 0;
   int liftable_trials = 0, liftable_lift = 0;
+  int graspable_trials = 0, graspable_object = 0, graspable_part = 0, graspable_lift = 0;
   std::map<std::string, int> failures;
   std::vector<double> runtime_s;
 
@@ -150,6 +153,12 @@ struct Tally {
     if (t.liftable) {
       ++liftable_trials;
       liftable_lift += t.score.lift;
+    }
+    if (t.graspable) {
+      ++graspable_trials;
+      graspable_object += t.score.object;
+      graspable_part += t.score.part;
+      graspable_lift += t.score.lift;
     }
     if (t.score.failure != GraspFailure::kNone)
       ++failures[std::string(GraspFailureName(t.score.failure))];
@@ -171,6 +180,11 @@ struct Tally {
             {"lift_liftable", Share(liftable_lift, liftable_trials)},
             {"trials", trials},
             {"liftable_trials", liftable_trials},
+            {"graspable",
+             {{"object", Share(graspable_object, graspable_trials)},
+              {"part", Share(graspable_part, graspable_trials)},
+              {"lift", Share(graspable_lift, graspable_trials)},
+              {"trials", graspable_trials}}},
             {"failures", f},
             {"median_runtime_s", MedianRuntime()}};
   }
@@ -458,9 +472,11 @@ absl::StatusOr<PresetResult> RunPreset(const std::vector<PreparedScenario>& prep
     for (size_t p = 0; p < s.scenario->prompts.size(); ++p) {
       const sim::Prompt& prompt = s.scenario->prompts[p];
       const bool liftable = PromptLiftable(scene, prompt);
+      const bool graspable = prompt.not_graspable.empty();
       absl::StatusOr<Trial> fused = RunPoint2Act(s, prompt, &pointing, planner.get(), *checker);
       if (!fused.ok()) return fused.status();
       fused->liftable = liftable;
+      fused->graspable = graspable;
       out.point2act.Add(*fused);
       std::optional<Trial> rgb;
       if (rgb_cloud) {
@@ -469,6 +485,7 @@ absl::StatusOr<PresetResult> RunPreset(const std::vector<PreparedScenario>& prep
         if (!trial.ok()) return trial.status();
         rgb = *trial;
         rgb->liftable = liftable;
+        rgb->graspable = graspable;
         out.point2act_rgb.Add(*rgb);
       }
       absl::StatusOr<std::vector<Trial>> single =
@@ -478,12 +495,14 @@ absl::StatusOr<PresetResult> RunPreset(const std::vector<PreparedScenario>& prep
       Tally prompt_single;
       for (Trial& t : *single) {
         t.liftable = liftable;
+        t.graspable = graspable;
         out.single_view.Add(t);
         prompt_single.Add(t);
       }
       nlohmann::json row = {{"scenario", s.scenario->name()},
                             {"prompt", prompt.text},
                             {"liftable", liftable},
+                            {"not_graspable", prompt.not_graspable},
                             {"point2act_rgbd",
                              {{"object", fused->score.object},
                               {"part", fused->score.part},
@@ -507,12 +526,15 @@ absl::StatusOr<PresetResult> RunPreset(const std::vector<PreparedScenario>& prep
         for (const auto& [name, n] : prompt_single.failures) {
           single_failures += absl::StrFormat(" %s %d", name, n);
         }
-        std::printf(
-            "  %-15s %-44.44s %s%s %-12s touched %-28.28s %s | MLLM* O%2d P%2d L%2d/%d%s\n",
-            s.scenario->name().c_str(), prompt.text.c_str(), Flags(fused->score).c_str(),
-            liftable ? " " : "*", std::string(GraspFailureName(fused->score.failure)).c_str(),
-            Labels(scene, fused->touched).c_str(), fused->detail.c_str(), prompt_single.object,
-            prompt_single.part, prompt_single.lift, prompt_single.trials, single_failures.c_str());
+        std::printf("  %-15s %-44.44s %s%s %-12s touched %-28.28s %s | MLLM* O%2d P%2d L%2d/%d%s\n",
+                    s.scenario->name().c_str(), prompt.text.c_str(), Flags(fused->score).c_str(),
+                    !graspable ? "#"
+                    : liftable ? " "
+                               : "*",
+                    std::string(GraspFailureName(fused->score.failure)).c_str(),
+                    Labels(scene, fused->touched).c_str(), fused->detail.c_str(),
+                    prompt_single.object, prompt_single.part, prompt_single.lift,
+                    prompt_single.trials, single_failures.c_str());
         if (rgb) {
           std::printf("  %-15s %-44s %s  %-12s touched %-28.28s %s (RGB)\n", "", "",
                       Flags(rgb->score).c_str(),
@@ -541,7 +563,9 @@ int RunGraspSuccessBench(const std::vector<std::string>& args) {
       "session pipeline in-process) and MLLM* (each view's answer unprojected, the nearest\n"
       "grasp candidate). Point2Act RGB (with --rgb-clouds): the RGB field's clouds trained on a\n"
       "GPU machine from the same scans (p2a-bench localization --rgb-export, p2a-nerf-bench),\n"
-      "the answer and the grasp stage as an RGB session runs them.");
+      "the answer and the grasp stage as an RGB session runs them. Each method also over the\n"
+      "graspable prompts: those whose scene file gives no reason why a parallel gripper cannot\n"
+      "hold the target (not_graspable: a sheet flat on the table, a floor inside walls).");
   parser.AddOption("preset", "oracle preset: easy, default, hard, or all", "default");
   parser.AddOption("scenario", "only this scenario of the library (default: all)", std::nullopt);
   parser.AddOption("views", "scan views per scenario", "10");
@@ -616,7 +640,10 @@ int RunGraspSuccessBench(const std::vector<std::string>& args) {
     config.oracle = *oracle;
     config.oracle.seed = static_cast<uint64_t>(*seed);
     if (config.verbose)
-      std::printf("preset %s (* after the flags: not liftable by construction)\n", preset.c_str());
+      std::printf(
+          "preset %s (after the flags, #: not graspable by a parallel gripper, the scene file's "
+          "reason; *: not liftable by construction)\n",
+          preset.c_str());
     absl::StatusOr<PresetResult> result = RunPreset(prepared, config);
     if (!result.ok()) return FailWith(result.status());
     for (auto [key, name, tally] :
@@ -635,6 +662,17 @@ int RunGraspSuccessBench(const std::vector<std::string>& args) {
     if (!rgb) {
       std::printf("%-8s %-16s %s\n", preset.c_str(), "Point2Act RGB",
                   "not measured: give --rgb-clouds");
+    }
+    // The same over the prompts a parallel gripper can serve (no not_graspable reason).
+    for (auto [name, tally] : {std::pair{"RGB-D graspable", &result->point2act},
+                               std::pair{"RGB graspable", &result->point2act_rgb},
+                               std::pair{"MLLM* graspable", &result->single_view}}) {
+      if (tally->trials == 0) continue;
+      std::printf("%-8s %-16s %6.1f%% %6.1f%% %6.1f%% %13s %8d\n", preset.c_str(), name,
+                  100 * Tally::Share(tally->graspable_object, tally->graspable_trials),
+                  100 * Tally::Share(tally->graspable_part, tally->graspable_trials),
+                  100 * Tally::Share(tally->graspable_lift, tally->graspable_trials), "",
+                  tally->graspable_trials);
     }
     doc["prompts"][preset] = result->prompts;
     if (preset == presets.front()) {

@@ -2,8 +2,11 @@
 // oracle's single-view accuracy lies where a real MLLM's does.
 #include <gtest/gtest.h>
 
+#include <string>
+
 #include "sim/oracle_eval.h"
 #include "sim/scan_planner.h"
+#include "sim/scenario.h"
 
 namespace p2a::sim {
 namespace {
@@ -32,6 +35,28 @@ TEST(LibraryTest, EveryTargetIsVisibleInAtLeastThreeDefaultScanViews) {
         }
       }
       EXPECT_GE(seen, 3) << s.name() << "/" << p.id << ": \"" << p.text << "\"";
+    }
+  }
+}
+
+// A prompt whose target no parallel gripper can hold says why (the grasp benchmark's graspable
+// rows leave it out): 8 of the grounding library's prompts; every task's grasp prompt can be held.
+TEST(LibraryTest, PromptsNoGripperCanServeSayWhy) {
+  int not_graspable = 0, prompts = 0;
+  for (const Scenario& s : LoadBuiltinLibrary().value()) {
+    for (const Prompt& p : s.prompts) {
+      ++prompts;
+      not_graspable += !p.not_graspable.empty();
+      if (p.text == "the spilled coffee")
+        EXPECT_NE(p.not_graspable.find("flat"), std::string::npos);
+      if (p.text == "the handle of the red mug") EXPECT_EQ(p.not_graspable, "");
+    }
+  }
+  EXPECT_EQ(prompts, 64);
+  EXPECT_EQ(not_graspable, 8);
+  for (const Scenario& s : LoadBuiltinTaskLibrary().value()) {
+    for (const Task& t : s.tasks) {
+      EXPECT_EQ(s.prompts[t.grasp_prompt].not_graspable, "") << s.name() << "/" << t.id;
     }
   }
 }

@@ -111,6 +111,7 @@ absl::StatusOr<Scenario> ScenarioFromProto(const pb::Scenario& proto) {
     }
     prompt.targets.assign(p.targets().begin(), p.targets().end());
     prompt.confusers.assign(p.confusers().begin(), p.confusers().end());
+    prompt.not_graspable = p.not_graspable();
     prompt.target_labels = *std::move(targets);
     prompt.confuser_labels = *std::move(confusers);
     scenario.prompts.push_back(std::move(prompt));

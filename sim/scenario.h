@@ -30,6 +30,7 @@ struct Prompt {
   std::vector<std::string> confusers;
   std::vector<int> target_labels;  // the same parts as label ids of the scene
   std::vector<int> confuser_labels;
+  std::string not_graspable;  // why no parallel gripper can hold the target; empty: it can
 };
 
 // A task of the task library: two of the scenario's prompts at once (indices into prompts).

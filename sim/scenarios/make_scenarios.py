@@ -12,6 +12,8 @@ import math
 import os
 
 PI = math.pi
+# Why the open box's floor is no grasp target (two prompts name it).
+FLOOR = "a 6 mm floor inside 8 cm walls: the 5.4 cm fingers do not reach it past the walls"
 
 
 def vec(x, y, z):
@@ -372,11 +374,16 @@ def scene(name, description, objects, table_spec=None, light=(-0.35, 0.3, 0.89))
             "background": {"r": 0.55, "g": 0.57, "b": 0.6}}
 
 
-def prompt(pid, text, category, targets, confusers):
-    return {"id": pid, "text": text,
-            "category": "PROMPT_CATEGORY_" + ("PART_LEVEL" if category == "part" else
-                                              "CONTEXT_LEVEL"),
-            "targets": targets, "confusers": confusers}
+def prompt(pid, text, category, targets, confusers, not_graspable=None):
+    """not_graspable: why no parallel-jaw gripper (an 8 cm opening, 5.4 cm fingers) can hold the
+    target; p2a-bench grasp also reports the prompts without such a reason."""
+    p = {"id": pid, "text": text,
+         "category": "PROMPT_CATEGORY_" + ("PART_LEVEL" if category == "part" else
+                                           "CONTEXT_LEVEL"),
+         "targets": targets, "confusers": confusers}
+    if not_graspable:
+        p["not_graspable"] = not_graspable
+    return p
 
 
 def all_parts(o):
@@ -400,7 +407,8 @@ def desk_markers():
         prompt("tissue", "the tissue sticking out of the tissue box", "part",
                ["tissue_box/tissue"], ["tissue_box/box"]),
         prompt("blue_mug_body", "the body of the blue mug", "part", ["blue_mug/body"],
-               ["red_mug/body", "blue_mug/handle"]),
+               ["red_mug/body", "blue_mug/handle"],
+               not_graspable="8.0 cm across: the opening itself"),
         prompt("cap_outside_paper", "the cap of the black marker outside the paper", "context",
                ["black_marker_table/cap"],
                ["black_marker_paper/cap", "black_marker_table/body"]),
@@ -411,7 +419,8 @@ def desk_markers():
                ["black_marker_paper/body", "black_marker_paper/cap"],
                ["black_marker_table/body", "black_marker_table/cap"]),
         prompt("write_on", "something I can write on", "context", ["paper/sheet"],
-               ["tissue_box/box", "tissue_box/tissue"])]
+               ["tissue_box/box", "tissue_box/tissue"],
+               not_graspable="a sheet of paper flat on the table: nothing to pinch, not liftable")]
     return scene("desk_markers", "Markers on and off a sheet of paper, two mugs, one holding a "
                  "marker behind a tissue box.", objs), prompts
 
@@ -436,7 +445,8 @@ def kitchen_spill():
                ["sponge/foam", "sponge/scrubber", "paper_towel/roll"],
                ["coffee_spill/puddle", "white_cup/body"]),
         prompt("the_spill", "the spilled coffee", "context", ["coffee_spill/puddle"],
-               ["tipped_cup/body", "white_cup/lid"]),
+               ["tipped_cup/body", "white_cup/lid"],
+               not_graspable="a puddle flat on the table: nothing to pinch, not liftable"),
         prompt("knocked_over", "the cup that was knocked over", "context",
                ["tipped_cup/body", "tipped_cup/lid"], ["white_cup/body", "white_cup/lid"]),
         prompt("pour_water", "something to pour hot water with", "context", all_parts(k),
@@ -484,12 +494,15 @@ def monitor_desk():
             marker_lying("blue_marker", (0.52, -0.19), 0.2, "blue", "blue")]
     prompts = [
         prompt("stand_base", "the base of the monitor stand", "part", ["monitor_stand/base"],
-               ["monitor_stand/post", "keyboard/frame"]),
+               ["monitor_stand/post", "keyboard/frame"],
+               not_graspable="an 18 x 14 x 1.2 cm plate on the table: no section narrower than "
+               "the 8 cm opening, and no finger gets under it"),
         prompt("stand_mount", "the mounting plate of the monitor stand", "part",
                ["monitor_stand/mount"], ["monitor_stand/post"]),
         prompt("bottle_cap", "the cap of the water bottle", "part", ["water_bottle/cap"],
                ["water_bottle/neck", "water_bottle/body"]),
-        prompt("keys", "the keys of the keyboard", "part", ["keyboard/keys"], ["keyboard/frame"]),
+        prompt("keys", "the keys of the keyboard", "part", ["keyboard/keys"], ["keyboard/frame"],
+               not_graspable="an 8.5 x 26.5 cm block: wider than the 8 cm opening every way"),
         prompt("stand_centre", "the centre of the monitor stand", "context",
                ["monitor_stand/post"], ["monitor_stand/base", "monitor_stand/mount"]),
         prompt("drink_from", "something to drink from", "context", all_parts(m) + all_parts(b),
@@ -509,14 +522,14 @@ def packing_box():
             cup("blue_cup", (0.5, 0.02), 0.0, "blue")]
     prompts = [
         prompt("box_floor", "the floor of the open box", "part", ["open_box/floor"],
-               ["open_box/walls"]),
+               ["open_box/walls"], not_graspable=FLOOR),
         prompt("box_walls", "the walls of the open box", "part", ["open_box/walls"],
                ["open_box/floor"]),
         prompt("apple_stem", "the stem of the apple", "part", ["apple/stem"], ["apple/body"]),
         prompt("green_cap", "the cap of the green marker", "part", ["green_marker/cap"],
                ["green_marker/body"]),
         prompt("place_ball", "the spot inside the box where I should put the ball", "context",
-               ["open_box/floor"], ["open_box/walls", "tennis_ball/ball"]),
+               ["open_box/floor"], ["open_box/walls", "tennis_ball/ball"], not_graspable=FLOOR),
         prompt("fruit", "the fruit", "context", ["apple/body", "apple/stem"],
                ["tennis_ball/ball"]),
         prompt("fetch", "a toy to play fetch with", "context", ["tennis_ball/ball"],
@@ -573,7 +586,8 @@ def office_supplies():
         prompt("blades", "the blades of the scissors", "part", ["scissors/blades"],
                ["scissors/handles", "scissors/pivot"]),
         prompt("scissors_point_at", "the object the blue scissors are pointing at", "context",
-               ["tape/roll", "tape/core"], ["stapler/top", "pen_cup/cup"]),
+               ["tape/roll", "tape/core"], ["stapler/top", "pen_cup/cup"],
+               not_graspable="an 8 cm roll: the opening itself; its core is inside it"),
         prompt("markers_in_cup", "the markers in the pen cup", "context",
                ["red_marker/body", "red_marker/cap", "black_marker/body", "black_marker/cap"],
                ["pen_cup/cup"]),
