@@ -351,6 +351,7 @@ absl::StatusOr<Trial> RunPoint2ActRgb(const PreparedScenario& s, const PointClou
   query.relevancy_channel = channel;
   query.workspace_W = s.scenario->scene.workspace_W();
   for (const PosedFrame& f : s.scan) query.viewpoints_W.push_back(f.pose.position_W());
+  query.answer_W = answer->surface_W.cast<double>();  // as SessionPipeline::PlanGrasps passes it
   absl::StatusOr<std::vector<v1::Grasp>> grasps = planner->Plan(query);
   if (!grasps.ok()) return grasps.status();
   trial.runtime_s = SecondsSince(start);
