@@ -264,15 +264,15 @@ std::string GraspSummary(const RigidTransform& X_WG, const v1::Grasp& g) {
       1000 * g.depth_m());
 }
 
-// A method's best grasp (nullptr: none), executed as p2a-agent would: refused by the agent's rule
-// (GraspOnPrompt), else executed and described.
+// A method's best grasp (nullptr: none, for `empty_reason`), executed as p2a-agent would:
+// refused by the agent's rule (GraspOnPrompt), else executed and described.
 absl::Status ExecuteBest(sim::LiftChecker& checker, const sim::SceneModel& scene,
-                         const sim::Prompt& prompt, const v1::Grasp* best, bool answer_on_target,
-                         Trial* trial) {
+                         const sim::Prompt& prompt, const v1::Grasp* best,
+                         const std::string& empty_reason, bool answer_on_target, Trial* trial) {
   if (best == nullptr || !GraspOnPrompt(*best, kMinGraspRelevancy)) {
     trial->score = ScoreTrial(scene, prompt.target_labels, {});
     trial->detail = best == nullptr
-                        ? "the grasp stage found no grasp"
+                        ? "the grasp stage found no grasp: " + empty_reason
                         : absl::StrFormat(
                               "the best grasp's relevancy %.2f is below the agent's %.2f and it "
                               "does not hold the answer",
@@ -321,8 +321,8 @@ absl::StatusOr<Trial> RunPoint2Act(const PreparedScenario& s, const sim::Prompt&
   }
   const v1::Grasp* best =
       answer.grasp_indices_size() > 0 ? &result->grasps(answer.grasp_indices(0)) : nullptr;
-  if (absl::Status st =
-          ExecuteBest(checker, s.scenario->scene, prompt, best, answer_on_target, &trial);
+  if (absl::Status st = ExecuteBest(checker, s.scenario->scene, prompt, best,
+                                    answer.no_grasp_reason(), answer_on_target, &trial);
       !st.ok()) {
     return st;
   }
@@ -352,12 +352,12 @@ absl::StatusOr<Trial> RunPoint2ActRgb(const PreparedScenario& s, const PointClou
   query.workspace_W = s.scenario->scene.workspace_W();
   for (const PosedFrame& f : s.scan) query.viewpoints_W.push_back(f.pose.position_W());
   query.answer_W = answer->surface_W.cast<double>();  // as SessionPipeline::PlanGrasps passes it
-  absl::StatusOr<std::vector<v1::Grasp>> grasps = planner->Plan(query);
-  if (!grasps.ok()) return grasps.status();
+  absl::StatusOr<server::GraspPlan> plan = planner->Plan(query);
+  if (!plan.ok()) return plan.status();
   trial.runtime_s = SecondsSince(start);
-  if (absl::Status st =
-          ExecuteBest(checker, s.scenario->scene, prompt,
-                      grasps->empty() ? nullptr : &grasps->front(), answer_on_target, &trial);
+  if (absl::Status st = ExecuteBest(checker, s.scenario->scene, prompt,
+                                    plan->grasps.empty() ? nullptr : &plan->grasps.front(),
+                                    plan->empty_reason, answer_on_target, &trial);
       !st.ok()) {
     return st;
   }

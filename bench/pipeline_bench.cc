@@ -97,8 +97,8 @@ absl::StatusOr<double> Sequential(const sim::Scenario& scenario, const v1::Sessi
   query.relevancy_channel = RelevancyChannelName(0);
   query.workspace_W = scenario.scene.workspace_W();
   for (const ViewAnswer& view : views) query.viewpoints_W.push_back(view.pose.position_W());
-  absl::StatusOr<std::vector<v1::Grasp>> grasps = server::MakeGeneratorGraspPlanner()->Plan(query);
-  if (!grasps.ok()) return grasps.status();
+  absl::StatusOr<server::GraspPlan> plan = server::MakeGeneratorGraspPlanner()->Plan(query);
+  if (!plan.ok()) return plan.status();
   return SecondsSince(start);
 }
 

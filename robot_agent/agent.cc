@@ -79,9 +79,11 @@ absl::StatusOr<TaskReport> RobotAgent::RunTask(const TaskSpec& task,
       chosen = report.result.task().pick_place().grasp_index();
     }
     if (report.result.grasps().empty() || chosen < 0 || chosen >= report.result.grasps_size()) {
-      return absl::NotFoundError(absl::StrFormat("session %s: the server found no grasp for '%s'",
-                                                 report.result.session_id(),
-                                                 task.config.prompts(0)));
+      const std::string& why =
+          report.result.prompts().empty() ? "" : report.result.prompts(0).no_grasp_reason();
+      return absl::NotFoundError(absl::StrFormat("session %s: the server found no grasp for '%s'%s",
+                                                 report.result.session_id(), task.config.prompts(0),
+                                                 why.empty() ? "" : ": " + why));
     }
     const point2act::v1::Grasp& grasp_proto = report.result.grasps(chosen);
     if (!GraspOnPrompt(grasp_proto, task.min_grasp_relevancy)) {

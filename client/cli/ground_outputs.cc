@@ -76,7 +76,8 @@ std::string FormatResult(const v1::GroundingResult& result, int top_grasps) {
     }
     const std::vector<int> ranking = Ranking(result, p);
     if (ranking.empty()) {
-      out += "  no grasp\n";
+      out += p.no_grasp_reason().empty() ? "  no grasp\n"
+                                         : absl::StrFormat("  no grasp: %s\n", p.no_grasp_reason());
       continue;
     }
     out += "  rank  quality  relevancy  contact centre (m)        width (m)  holds answer\n";

@@ -124,7 +124,7 @@ class GeneratorGraspPlanner final : public GraspPlanner {
  public:
   explicit GeneratorGraspPlanner(const grasp::GraspOptions& options) : options_(options) {}
 
-  absl::StatusOr<std::vector<v1::Grasp>> Plan(const GraspQuery& query) override {
+  absl::StatusOr<GraspPlan> Plan(const GraspQuery& query) override {
     grasp::GraspRequest request;
     request.relevancy_channel = query.relevancy_channel;
     request.viewpoints_W = query.viewpoints_W;
@@ -136,11 +136,12 @@ class GeneratorGraspPlanner final : public GraspPlanner {
     absl::StatusOr<grasp::GraspResult> result =
         grasp::GenerateGrasps(*query.cloud_W, request, options);
     if (!result.ok()) return result.status();
-    std::vector<v1::Grasp> grasps;
+    GraspPlan plan;
     for (const grasp::Grasp& g : result->grasps) {
-      grasps.push_back(GraspToProto(g, options.pregrasp_distance_m));
+      plan.grasps.push_back(GraspToProto(g, options.pregrasp_distance_m));
     }
-    return grasps;
+    plan.empty_reason = result->empty_reason;
+    return plan;
   }
 
   absl::StatusOr<v1::TaskResult> PlanTask(const TaskQuery& query) override {

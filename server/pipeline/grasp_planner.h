@@ -34,12 +34,17 @@ struct TaskQuery {
   const std::vector<point2act::v1::Grasp>* grasps = nullptr;  // prompts[0]'s, best first
 };
 
+struct GraspPlan {
+  std::vector<point2act::v1::Grasp> grasps;  // best first
+  std::string empty_reason;                  // set when grasps is empty: why
+};
+
 class GraspPlanner {
  public:
   virtual ~GraspPlanner() = default;
   // Grasps best first (by relevancy, then quality), at most query.max_grasps; called from one
   // session's pipeline thread at a time, but from several sessions at once.
-  virtual absl::StatusOr<std::vector<point2act::v1::Grasp>> Plan(const GraspQuery& query) = 0;
+  virtual absl::StatusOr<GraspPlan> Plan(const GraspQuery& query) = 0;
   // The task's plan, with indices into query.grasps. A planner without tasks is UNIMPLEMENTED.
   virtual absl::StatusOr<point2act::v1::TaskResult> PlanTask(const TaskQuery& query) {
     return absl::UnimplementedError("config.task: this server's grasp stage plans no tasks");

@@ -657,12 +657,13 @@ absl::Status SessionPipeline::PlanGrasps(int prompt, v1::GroundingResult* result
     const v1::Vec3& answer = prompt_result->modes(0).surface_p_w();
     query.answer_W = Eigen::Vector3d(answer.x(), answer.y(), answer.z());
   }
-  absl::StatusOr<std::vector<v1::Grasp>> grasps = grasps_->Plan(query);
-  if (!grasps.ok()) return grasps.status();
-  for (v1::Grasp& g : *grasps) {
+  absl::StatusOr<GraspPlan> plan = grasps_->Plan(query);
+  if (!plan.ok()) return plan.status();
+  for (v1::Grasp& g : plan->grasps) {
     prompt_result->add_grasp_indices(result->grasps_size());
     *result->add_grasps() = std::move(g);
   }
+  if (plan->grasps.empty()) prompt_result->set_no_grasp_reason(plan->empty_reason);
   return absl::OkStatus();
 }
 

@@ -60,15 +60,24 @@ class ScriptedPointing final : public PointingClient {
 
 class FixedGrasps final : public GraspPlanner {
  public:
-  absl::StatusOr<std::vector<v1::Grasp>> Plan(const GraspQuery& query) override {
+  absl::StatusOr<GraspPlan> Plan(const GraspQuery& query) override {
     EXPECT_NE(query.cloud_W, nullptr);
     EXPECT_TRUE(query.cloud_W->channels.contains(query.relevancy_channel));
     EXPECT_EQ(query.viewpoints_W.size(), 3u);
-    std::vector<v1::Grasp> grasps(2);
-    grasps[0].set_quality(0.9);
-    grasps[1].set_quality(0.5);
-    grasps[0].set_relevancy(query.relevancy_channel == "relevancy_0" ? 1 : 0.5);
-    return grasps;
+    GraspPlan plan;
+    plan.grasps.resize(2);
+    plan.grasps[0].set_quality(0.9);
+    plan.grasps[1].set_quality(0.5);
+    plan.grasps[0].set_relevancy(query.relevancy_channel == "relevancy_0" ? 1 : 0.5);
+    return plan;
+  }
+};
+
+// A grasp stage that finds nothing, and says why.
+class NoGrasps final : public GraspPlanner {
+ public:
+  absl::StatusOr<GraspPlan> Plan(const GraspQuery& query) override {
+    return GraspPlan{{}, "no hand fits at any of 300 seeds"};
   }
 };
 
@@ -251,6 +260,21 @@ TEST_F(SessionPipelineTest, TheGraspStagesGraspsReachTheResultPerPrompt) {
   EXPECT_EQ(std::vector<int>(result.prompts(1).grasp_indices().begin(),
                              result.prompts(1).grasp_indices().end()),
             (std::vector<int>{2, 3}));
+  EXPECT_EQ(result.prompts(0).no_grasp_reason(), "");
+}
+
+TEST_F(SessionPipelineTest, APromptWithoutGraspsSaysWhy) {
+  NoGrasps planner;
+  Events events;
+  std::shared_ptr<SessionPipeline> pipeline = Make(1, &planner);
+  Stream(pipeline.get(), &events);
+  pointing_.AwaitQuestions(3);
+  for (int i = 0; i < 3; ++i) pointing_.Answer(i, ScriptedPointing::Centre(0));
+  const std::vector<v1::GroundEvent> got = events.AwaitEnd();
+  ASSERT_TRUE(got.back().has_result());
+  const v1::GroundingResult& result = got.back().result();
+  EXPECT_EQ(result.grasps_size(), 0);
+  EXPECT_EQ(result.prompts(0).no_grasp_reason(), "no hand fits at any of 300 seeds");
 }
 
 TEST_F(SessionPipelineTest, ADroppedSessionAnswersItsPendingAddPromptWithCancelled) {
