@@ -271,12 +271,13 @@ absl::Status ExecuteBest(sim::LiftChecker& checker, const sim::SceneModel& scene
                          const std::string& empty_reason, bool answer_on_target, Trial* trial) {
   if (best == nullptr || !GraspOnPrompt(*best, kMinGraspRelevancy)) {
     trial->score = ScoreTrial(scene, prompt.target_labels, {});
-    trial->detail = best == nullptr
-                        ? "the grasp stage found no grasp: " + empty_reason
-                        : absl::StrFormat(
-                              "the best grasp's relevancy %.2f is below the agent's %.2f and it "
-                              "does not hold the answer",
-                              best->relevancy(), kMinGraspRelevancy);
+    trial->detail =
+        best == nullptr
+            ? "the grasp stage found no grasp" + (empty_reason.empty() ? "" : ": " + empty_reason)
+            : absl::StrFormat(
+                  "the best grasp's relevancy %.2f is below the agent's %.2f and it "
+                  "does not hold the answer",
+                  best->relevancy(), kMinGraspRelevancy);
     return absl::OkStatus();
   }
   absl::StatusOr<RigidTransform> X_WG = RigidTransformFromProto(best->x_wg(), "grasp.X_WG");

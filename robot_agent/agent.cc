@@ -79,7 +79,7 @@ absl::StatusOr<TaskReport> RobotAgent::RunTask(const TaskSpec& task,
       chosen = report.result.task().pick_place().grasp_index();
     }
     if (report.result.grasps().empty() || chosen < 0 || chosen >= report.result.grasps_size()) {
-      const std::string& why =
+      const std::string why =
           report.result.prompts().empty() ? "" : report.result.prompts(0).no_grasp_reason();
       return absl::NotFoundError(absl::StrFormat("session %s: the server found no grasp for '%s'%s",
                                                  report.result.session_id(), task.config.prompts(0),
