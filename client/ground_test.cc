@@ -225,6 +225,20 @@ TEST_F(ClientTest, LibraryRefusesFramesWithoutDepthInRgbdModeBeforeConnecting) {
   EXPECT_NE(grounded.status().message().find("frames[1]"), std::string::npos) << grounded.status();
 }
 
+// The server cannot parse a message holding such a string, and once said only "the stream
+// ended before a SessionConfig".
+TEST_F(ClientTest, LibraryRefusesAPromptThatIsNotUtf8NamingIt) {
+  v1::SessionConfig config = Config(*scenario_);
+  config.add_prompts("the caf\xE9 mug");
+  absl::StatusOr<GroundedCapture> grounded =
+      GroundFrames(stack_->channel(), config, *frames_, nullptr);
+  EXPECT_EQ(grounded.status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_TRUE(absl::StrContains(
+      grounded.status().message(),
+      absl::StrFormat("config.prompts[%d]: not valid UTF-8 (byte 0xE9", config.prompts_size() - 1)))
+      << grounded.status();
+}
+
 TEST_F(ClientTest, CliGroundsADataSetAndWritesResultCloudAndContactSheet) {
   const fs::path out = *dir_ / "out";
   const CliRun run = P2aGround({"--server", ServerAddress(), "--dataset", (*dir_ / "scan").string(),

@@ -19,6 +19,7 @@ add_library(p2a_common
   util/logging.cc
   util/stop_signals.cc
   util/text_numbers.cc
+  util/utf8.cc
   util/work_queue.cc
 )
 target_include_directories(p2a_common PUBLIC ${PROJECT_SOURCE_DIR})
@@ -48,5 +49,5 @@ p2a_test(common_test
   SOURCES geometry/rigid_transform_test.cc geometry/pinhole_camera_test.cc
           geometry/pose_conventions_test.cc io/image_codec_test.cc io/ply_test.cc
           io/dataset_test.cc pointing/point_parsing_test.cc pointing/relevancy_mask_test.cc
-          util/arg_parser_test.cc util/host_port_test.cc
+          util/arg_parser_test.cc util/host_port_test.cc util/utf8_test.cc
   LIBS p2a_common p2a_test_support opencv_imgcodecs)

@@ -73,4 +73,5 @@ ENV P2A_HEALTH_ADDRESS=127.0.0.1:50071
 HEALTHCHECK --interval=10s --timeout=5s --start-period=5s --retries=3 \
   CMD p2a-health "$P2A_HEALTH_ADDRESS"
 ENTRYPOINT ["p2a-agent"]
-CMD ["--serve", "0.0.0.0:50071", "--server", "server:50051"]
+# The simulated robot serves anyone its network reaches; a real one passes --tokens FILE instead.
+CMD ["--serve", "0.0.0.0:50071", "--allow-anonymous-remote", "--server", "server:50051"]

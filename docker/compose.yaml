@@ -26,9 +26,11 @@ services:
               "--session-dir", "/var/lib/p2a/sessions", "--metrics-listen", "0.0.0.0:9090",
               "--advertise-address",
               "${P2A_SERVER_ADDRESS:?set P2A_SERVER_ADDRESS to the host:port robots reach this server at, e.g. gpu1:50051}"]
+    # The metrics have no token of their own: published on the host's loopback only (inside
+    # the container the server listens on all its addresses, so that the port is reachable).
     ports:
       - "50051:50051"
-      - "9090:9090"
+      - "127.0.0.1:9090:9090"
     volumes:
       - sessions:/var/lib/p2a/sessions
     deploy:

@@ -20,3 +20,9 @@ p2a_fuzzer(point_parsing_fuzzer LIBS p2a_common)
 p2a_fuzzer(openai_reply_fuzzer LIBS p2a_openai_backend)
 p2a_fuzzer(image_codec_fuzzer LIBS p2a_common opencv_core)
 p2a_fuzzer(config_fuzzer LIBS p2a_server_config p2a_proxy_config)
+
+# The robot agent's RunTask request checks. robot_agent/ is not part of the fuzz build, so the one
+# file they live in is compiled here, with the messages and p2a_common only.
+add_library(p2a_agent_request_fuzz ${PROJECT_SOURCE_DIR}/robot_agent/task_request.cc)
+target_link_libraries(p2a_agent_request_fuzz PUBLIC p2a_common p2a_proto)
+p2a_fuzzer(agent_request_fuzzer LIBS p2a_agent_request_fuzz)

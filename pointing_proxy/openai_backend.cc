@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cctype>
+#include <cstdint>
 #include <mutex>
 #include <nlohmann/json.hpp>
 #include <opencv2/imgproc.hpp>
@@ -15,6 +16,7 @@
 #include "absl/strings/str_format.h"
 #include "absl/strings/str_replace.h"
 #include "common/io/image_codec.h"
+#include "pointing_proxy/pointing_core.h"
 
 namespace p2a::proxy {
 namespace {
@@ -28,25 +30,41 @@ std::string Lower(std::string_view s) {
   return out;
 }
 
-// The start of a reply body for messages.
-std::string Excerpt(std::string_view body) {
-  constexpr size_t kMax = 200;
-  return std::string(body.substr(0, kMax)) + (body.size() > kMax ? "..." : "");
+// The start of the host's text for messages: short, and valid UTF-8 whatever the host sent (a
+// Latin-1 error page would make the status unreadable to clients).
+std::string Excerpt(std::string_view text) {
+  return SafeText(absl::string_view(text.data(), text.size()), 200);
 }
 
 std::string MimeType(std::string_view bytes) {
   return bytes.substr(0, 4) == "\x89PNG" ? "image/png" : "image/jpeg";
 }
 
-size_t AppendBody(char* data, size_t size, size_t count, void* body) {
-  static_cast<std::string*>(body)->append(data, size * count);
-  return size * count;
+// The reply as read, up to a limit.
+struct ReplySink {
+  std::string body;
+  int64_t limit = 0;
+  bool over_limit = false;
+};
+
+// Returning less than given makes curl abort the transfer (CURLE_WRITE_ERROR).
+size_t AppendBody(char* data, size_t size, size_t count, void* out) {
+  auto* sink = static_cast<ReplySink*>(out);
+  const size_t n = size * count;
+  if (static_cast<int64_t>(sink->body.size() + n) > sink->limit) {
+    sink->over_limit = true;
+    return 0;
+  }
+  sink->body.append(data, n);
+  return n;
 }
 
 // The image as sent: shrunk to max_side (aspect kept) as JPEG when larger, else as received.
 absl::StatusOr<std::string> ImageToSend(const PointingQuery& query, int max_side) {
   if (max_side <= 0 || std::max(query.width, query.height) <= max_side) return query.image;
-  absl::StatusOr<cv::Mat> image = DecodeColor(query.image);
+  // The proxy's edge decoded it within its own limits, which may exceed the decoder's defaults.
+  absl::StatusOr<cv::Mat> image =
+      DecodeColor(query.image, std::max(query.width, query.height), INT64_MAX);
   if (!image.ok()) return image.status();
   const double scale = static_cast<double>(max_side) / std::max(query.width, query.height);
   cv::Mat small;
@@ -87,9 +105,9 @@ absl::Status HttpErrorStatus(long status, std::string_view body) {
   if (reply.is_object() && reply.contains("error")) {
     const json& error = reply["error"];
     if (error.is_object() && error.contains("message") && error["message"].is_string()) {
-      detail = error["message"].get<std::string>();
+      detail = Excerpt(error["message"].get<std::string>());
     } else if (error.is_string()) {
-      detail = error.get<std::string>();
+      detail = Excerpt(error.get<std::string>());
     }
   }
   const std::string message = absl::StrFormat("HTTP %d from the MLLM host: %s", status, detail);
@@ -112,7 +130,7 @@ absl::StatusOr<std::string> ChatCompletionAnswer(std::string_view body) {
   const json& message = choice["message"];
   if (message.contains("refusal") && message["refusal"].is_string()) {
     return absl::FailedPreconditionError(
-        absl::StrFormat("the model refused: %s", message["refusal"].get<std::string>()));
+        absl::StrFormat("the model refused: %s", Excerpt(message["refusal"].get<std::string>())));
   }
   if (choice.contains("finish_reason") && choice["finish_reason"] == "content_filter") {
     return absl::FailedPreconditionError("the model refused: its content filter stopped it");
@@ -198,8 +216,12 @@ absl::StatusOr<std::string> HostOfUrl(std::string_view base_url) {
 }
 
 absl::StatusOr<std::unique_ptr<OpenAiBackend>> OpenAiBackend::Create(
-    std::vector<OpenAiModel> models) {
+    std::vector<OpenAiModel> models, OpenAiOptions options) {
   if (models.empty()) return absl::InvalidArgumentError("models: the openai backend needs one");
+  if (options.max_reply_bytes < 1) {
+    return absl::InvalidArgumentError(
+        absl::StrFormat("max_reply_bytes: %d must be positive", options.max_reply_bytes));
+  }
   std::vector<ModelInfo> infos;
   for (size_t i = 0; i < models.size(); ++i) {
     OpenAiModel& m = models[i];
@@ -219,11 +241,13 @@ absl::StatusOr<std::unique_ptr<OpenAiBackend>> OpenAiBackend::Create(
     infos.push_back(ModelInfo{m.name, m.format, *host});
   }
   InitCurlOnce();
-  return std::unique_ptr<OpenAiBackend>(new OpenAiBackend(std::move(models), std::move(infos)));
+  return std::unique_ptr<OpenAiBackend>(
+      new OpenAiBackend(std::move(models), std::move(infos), options));
 }
 
-OpenAiBackend::OpenAiBackend(std::vector<OpenAiModel> models, std::vector<ModelInfo> infos)
-    : models_(std::move(models)), infos_(std::move(infos)) {}
+OpenAiBackend::OpenAiBackend(std::vector<OpenAiModel> models, std::vector<ModelInfo> infos,
+                             OpenAiOptions options)
+    : models_(std::move(models)), infos_(std::move(infos)), options_(options) {}
 
 const OpenAiModel& OpenAiBackend::ModelNamed(const std::string& name) const {
   for (const OpenAiModel& m : models_) {
@@ -249,7 +273,8 @@ absl::StatusOr<std::string> OpenAiBackend::Ask(const PointingQuery& query, absl:
     headers = curl_slist_append(headers, ("Authorization: Bearer " + model.api_key).c_str());
   }
   const std::string url = model.base_url + "/v1/chat/completions";
-  std::string reply;
+  ReplySink reply;
+  reply.limit = options_.max_reply_bytes;
   char error[CURL_ERROR_SIZE] = "";
   curl_easy_setopt(curl, CURLOPT_URL, url.c_str());
   curl_easy_setopt(curl, CURLOPT_HTTPHEADER, headers);
@@ -259,6 +284,8 @@ absl::StatusOr<std::string> OpenAiBackend::Ask(const PointingQuery& query, absl:
   curl_easy_setopt(curl, CURLOPT_NOSIGNAL, 1L);  // timeouts without SIGALRM: many threads call
   curl_easy_setopt(curl, CURLOPT_WRITEFUNCTION, AppendBody);
   curl_easy_setopt(curl, CURLOPT_WRITEDATA, &reply);
+  // A Content-Length beyond the limit is refused before the body comes.
+  curl_easy_setopt(curl, CURLOPT_MAXFILESIZE_LARGE, static_cast<curl_off_t>(reply.limit));
   curl_easy_setopt(curl, CURLOPT_ERRORBUFFER, error);
   const CURLcode code = curl_easy_perform(curl);
   long http_status = 0;
@@ -270,12 +297,17 @@ absl::StatusOr<std::string> OpenAiBackend::Ask(const PointingQuery& query, absl:
     return absl::DeadlineExceededError(
         absl::StrFormat("no answer from %s within %d ms", url, timeout_ms));
   }
+  if (code == CURLE_FILESIZE_EXCEEDED || reply.over_limit) {
+    return absl::ResourceExhaustedError(
+        absl::StrFormat("the reply to POST %s exceeds max_reply_bytes (%d bytes); transfer aborted",
+                        url, reply.limit));
+  }
   if (code != CURLE_OK) {
     return absl::UnavailableError(absl::StrFormat(
-        "POST %s failed: %s", url, error[0] != '\0' ? error : curl_easy_strerror(code)));
+        "POST %s failed: %s", url, Excerpt(error[0] != '\0' ? error : curl_easy_strerror(code))));
   }
-  if (http_status != 200) return HttpErrorStatus(http_status, reply);
-  return ChatCompletionAnswer(reply);
+  if (http_status != 200) return HttpErrorStatus(http_status, reply.body);
+  return ChatCompletionAnswer(reply.body);
 }
 
 }  // namespace p2a::proxy

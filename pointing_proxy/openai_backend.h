@@ -5,6 +5,7 @@
 // format.
 #pragma once
 
+#include <cstdint>
 #include <memory>
 #include <string>
 #include <string_view>
@@ -25,6 +26,13 @@ struct OpenAiModel {
   int max_image_side = 0;  // > 0: larger images are shrunk to it (as JPEG) before sending
 };
 
+// What the backend allows an MLLM host, the same for every model.
+struct OpenAiOptions {
+  // The most of one HTTP reply read (body, error pages included); beyond it the transfer is
+  // aborted: a host that streams gigabytes must not take the proxy's memory.
+  int64_t max_reply_bytes = int64_t{8} << 20;
+};
+
 // The point format a model's name suggests ("Molmo2-8B" -> molmo2, "robopoint-v1-vicuna" ->
 // robopoint, "gemini-2.5-flash" -> gemini), else Molmo v1.
 PointFormat GuessPointFormat(std::string_view model_name);
@@ -39,6 +47,7 @@ absl::StatusOr<std::string> HostOfUrl(std::string_view base_url);
 // The answer text of a chat completion reply body: FAILED_PRECONDITION for a refusal, INTERNAL
 // for a body that is not a chat completion or has no answer text.
 absl::StatusOr<std::string> ChatCompletionAnswer(std::string_view body);
+// Errors quote at most a few hundred bytes of the host's text, as valid UTF-8 (see SafeText).
 // A failed call's HTTP status (not 200) and body as an error, quoting the host's message: what a
 // retry may cure is UNAVAILABLE (5xx), RESOURCE_EXHAUSTED (429, the host's own rate limit) or
 // DEADLINE_EXCEEDED (408); anything else is FAILED_PRECONDITION.
@@ -46,22 +55,26 @@ absl::Status HttpErrorStatus(long status, std::string_view body);
 
 class OpenAiBackend : public PointingBackend {
  public:
-  // Errors name the model and the field (empty name or template, bad URL).
-  static absl::StatusOr<std::unique_ptr<OpenAiBackend>> Create(std::vector<OpenAiModel> models);
+  // Errors name the model and the field (empty name or template, bad URL), or the option.
+  static absl::StatusOr<std::unique_ptr<OpenAiBackend>> Create(std::vector<OpenAiModel> models,
+                                                               OpenAiOptions options = {});
 
   std::string_view name() const override { return "openai"; }
   const std::vector<ModelInfo>& models() const override { return infos_; }
   // UNAVAILABLE / RESOURCE_EXHAUSTED (HTTP 429) / DEADLINE_EXCEEDED for what a retry may cure;
   // FAILED_PRECONDITION for a refusal or a request the host rejects (4xx); INTERNAL for a reply
-  // that is not a chat completion or has no answer text.
+  // that is not a chat completion or has no answer text; RESOURCE_EXHAUSTED for a reply beyond
+  // max_reply_bytes.
   absl::StatusOr<std::string> Ask(const PointingQuery& query, absl::Time deadline) override;
 
  private:
-  OpenAiBackend(std::vector<OpenAiModel> models, std::vector<ModelInfo> infos);
+  OpenAiBackend(std::vector<OpenAiModel> models, std::vector<ModelInfo> infos,
+                OpenAiOptions options);
   const OpenAiModel& ModelNamed(const std::string& name) const;
 
   const std::vector<OpenAiModel> models_;
   const std::vector<ModelInfo> infos_;
+  const OpenAiOptions options_;
 };
 
 }  // namespace p2a::proxy

@@ -11,6 +11,7 @@
 #include "absl/strings/match.h"
 #include "absl/synchronization/mutex.h"
 #include "common/io/image_codec.h"
+#include "common/util/utf8.h"
 #include "pointing_proxy/pointing_core.h"
 #include "pointing_proxy/testing/loopback_http_server.h"
 
@@ -89,6 +90,19 @@ class FakeOpenAiHost {
       return {200, Completion(R"(<point x="10" y="20" alt="a">a</point>)").dump()};
     }
     if (model == "broken") return {500, R"({"error": {"message": "CUDA out of memory"}})"};
+    if (model == "latin1-502") {  // a gateway's error page in Latin-1
+      return {502, "<html><body><h1>502 Bad Gateway</h1>caf\xe9 ferm\xe9</body></html>",
+              "text/html; charset=iso-8859-1"};
+    }
+    if (model == "latin1-200") return {200, "r\xe9ponse \xff\xfe"};
+    if (model == "long-error") {
+      return {500, json{{"error", {{"message", std::string(100000, 'x')}}}}.dump()};
+    }
+    if (model == "flood" || model == "flood-streamed") {  // 3 MiB, with and without a length
+      testing::HttpResponse flood{200, Completion(std::string(3 << 20, 'a')).dump()};
+      flood.content_length = model == "flood";
+      return flood;
+    }
     if (model == "rate-limited") return {429, R"({"error": {"message": "slow down"}})"};
     return {404, R"({"error": {"message": "The model does not exist."}})"};
   }
@@ -120,7 +134,8 @@ class OpenAiBackendTest : public ::testing::Test {
   // A core over one backend serving `models` of the fake host, formats guessed from the names.
   std::unique_ptr<PointingCore> MakeCore(const std::vector<std::string>& models,
                                          CoreOptions options = FastOptions(),
-                                         int max_image_side = 0) {
+                                         int max_image_side = 0,
+                                         OpenAiOptions backend_options = {}) {
     std::vector<OpenAiModel> configs;
     for (const std::string& name : models) {
       OpenAiModel m;
@@ -132,7 +147,8 @@ class OpenAiBackendTest : public ::testing::Test {
       m.max_image_side = max_image_side;
       configs.push_back(m);
     }
-    return std::make_unique<PointingCore>(OpenAiBackend::Create(configs).value(), options);
+    return std::make_unique<PointingCore>(OpenAiBackend::Create(configs, backend_options).value(),
+                                          options);
   }
   static CoreOptions FastOptions() {
     CoreOptions o;
@@ -233,6 +249,56 @@ TEST_F(OpenAiBackendTest, PersistentErrorsEndWithTheHostsMessage) {
   EXPECT_EQ(r.status().code(), absl::StatusCode::kFailedPrecondition);
   EXPECT_TRUE(absl::StrContains(r.status().message(), "The model does not exist.")) << r.status();
   EXPECT_EQ(host_.requests(), 7);
+}
+
+// Status messages end up in gRPC statuses and proto strings: what the host sends must arrive as
+// valid UTF-8, and only its first few hundred bytes.
+TEST_F(OpenAiBackendTest, HostTextIsQuotedShortAndAsValidUtf8) {
+  CoreOptions o = FastOptions();
+  o.retries = 0;
+  auto core = MakeCore({"latin1-502", "latin1-200", "long-error"}, o);
+  absl::StatusOr<PointResult> r = Ask(*core, Query("latin1-502"));
+  EXPECT_EQ(r.status().code(), absl::StatusCode::kUnavailable);
+  EXPECT_TRUE(absl::StrContains(r.status().message(), "HTTP 502")) << r.status();
+  EXPECT_TRUE(absl::StrContains(r.status().message(), "caf\uFFFD ferm\uFFFD")) << r.status();
+  EXPECT_EQ(FirstInvalidUtf8(r.status().message()), std::nullopt) << r.status();
+
+  r = Ask(*core, Query("latin1-200"));
+  EXPECT_EQ(r.status().code(), absl::StatusCode::kInternal);
+  EXPECT_TRUE(absl::StrContains(r.status().message(), "r\uFFFDponse")) << r.status();
+  EXPECT_EQ(FirstInvalidUtf8(r.status().message()), std::nullopt) << r.status();
+
+  r = Ask(*core, Query("long-error"));
+  EXPECT_EQ(r.status().code(), absl::StatusCode::kUnavailable);
+  EXPECT_LT(r.status().message().size(), 400u) << r.status().message().size();
+  EXPECT_TRUE(absl::EndsWith(r.status().message(), "xxx...")) << r.status();
+}
+
+// A host whose reply never ends must not take the proxy's memory: the transfer stops at the
+// limit, whether the host announces its length or just streams.
+TEST_F(OpenAiBackendTest, RepliesBeyondTheLimitAreAbortedNamingTheUrlAndTheLimit) {
+  CoreOptions o = FastOptions();
+  o.retries = 0;
+  OpenAiOptions limits;
+  limits.max_reply_bytes = 1 << 20;
+  auto core = MakeCore({"flood", "flood-streamed", "molmo-7b"}, o, 0, limits);
+  for (const std::string model : {"flood", "flood-streamed"}) {
+    const absl::StatusOr<PointResult> r = Ask(*core, Query(model));
+    EXPECT_EQ(r.status().code(), absl::StatusCode::kResourceExhausted) << model << r.status();
+    EXPECT_TRUE(absl::StrContains(r.status().message(), host_.url() + "/v1/chat/completions"))
+        << r.status();
+    EXPECT_TRUE(absl::StrContains(r.status().message(), "max_reply_bytes (1048576 bytes)"))
+        << r.status();
+  }
+  EXPECT_TRUE(Ask(*core, Query("molmo-7b")).ok());  // small replies pass
+
+  OpenAiModel m;
+  m.name = "molmo";
+  m.base_url = host_.url();
+  m.prompt_template = "{prompt}";
+  limits.max_reply_bytes = 0;
+  const absl::Status zero = OpenAiBackend::Create({m}, limits).status();
+  EXPECT_TRUE(absl::StartsWith(zero.message(), "max_reply_bytes: 0")) << zero;
 }
 
 TEST_F(OpenAiBackendTest, ASlowHostTimesOut) {

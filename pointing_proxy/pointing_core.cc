@@ -5,6 +5,7 @@
 
 #include "absl/strings/str_format.h"
 #include "absl/strings/str_join.h"
+#include "common/util/utf8.h"
 
 namespace p2a::proxy {
 namespace {
@@ -18,10 +19,28 @@ absl::Status WithContext(const absl::Status& status, const ModelInfo& model, int
                          int attempts) {
   return absl::Status(
       status.code(), absl::StrFormat("model %s at %s, attempt %d of %d: %s", model.name, model.host,
-                                     attempt, attempts, status.message()));
+                                     attempt, attempts, SanitizeUtf8(status.message())));
+}
+
+// The end of the longest prefix of `text` (valid UTF-8) within max_bytes that ends between
+// characters.
+size_t CharBoundary(std::string_view text, size_t max_bytes) {
+  if (text.size() <= max_bytes) return text.size();
+  size_t cut = max_bytes;
+  while (cut > 0 && (static_cast<unsigned char>(text[cut]) & 0xC0) == 0x80) --cut;
+  return cut;
 }
 
 }  // namespace
+
+std::string SafeText(absl::string_view text, size_t max_bytes) {
+  // Three bytes more finish the last character kept, without sanitising all of a long text.
+  const size_t take = max_bytes >= text.size() ? text.size() : std::min(text.size(), max_bytes + 3);
+  std::string safe = SanitizeUtf8(text.substr(0, take));
+  if (text.size() <= max_bytes && safe.size() <= max_bytes) return safe;
+  safe.resize(CharBoundary(safe, max_bytes));
+  return safe + "...";
+}
 
 PointingCore::PointingCore(std::unique_ptr<PointingBackend> backend, const CoreOptions& options)
     : backend_(std::move(backend)),
@@ -65,6 +84,8 @@ absl::StatusOr<PointResult> PointingCore::Point(const PointingQuery& query, absl
     const absl::Time start = absl::Now();
     absl::StatusOr<std::string> text =
         backend_->Ask(query, std::min(deadline, start + options_.timeout));
+    // The answer goes into PointResponse.raw_text, a proto `string`.
+    if (text.ok()) *text = SanitizeUtf8(*text);
     const double latency_s = absl::ToDoubleSeconds(absl::Now() - start);
     limiter_.Release((*model)->host);
 

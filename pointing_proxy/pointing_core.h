@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "absl/status/statusor.h"
+#include "absl/strings/string_view.h"
 #include "absl/time/time.h"
 #include "pointing_proxy/answer_cache.h"
 #include "pointing_proxy/host_limiter.h"
@@ -33,6 +34,11 @@ struct PointResult {
   std::string model;
   int attempts = 0;
 };
+
+// `text` from outside the proxy (an MLLM host's reply, a backend's error) made fit for a proto
+// `string` field and a status message: invalid UTF-8 replaced, at most `max_bytes` kept (cut
+// between characters, then "...").
+std::string SafeText(absl::string_view text, size_t max_bytes);
 
 class PointingCore {
  public:

@@ -8,6 +8,7 @@
 #include <thread>
 #include <vector>
 
+#include "absl/strings/match.h"
 #include "absl/strings/str_cat.h"
 #include "absl/synchronization/mutex.h"
 
@@ -307,6 +308,29 @@ TEST(AnswerCache, KeysHashTheImageAndKeepFieldsApart) {
   PointingQuery big = Query();
   big.image = std::string(1 << 20, 'x');
   EXPECT_LT(CacheKey(big).size(), 200u);
+}
+
+// What a backend returns, text or error, reaches proto `string` fields: it must be valid UTF-8.
+TEST(PointingCore, TheBackendsTextAndErrorsBecomeValidUtf8) {
+  Core answer(Always(std::string("\xff<point x=\"25\" y=\"75\" alt=\"mug\">mug</point>")));
+  absl::StatusOr<PointResult> r = answer.Point(Query());
+  ASSERT_TRUE(r.ok()) << r.status();
+  EXPECT_EQ(r->raw_text, "\uFFFD<point x=\"25\" y=\"75\" alt=\"mug\">mug</point>");
+
+  Core error(Always(absl::FailedPreconditionError("refus\xe9")));
+  const absl::Status status = error.Point(Query()).status();
+  EXPECT_EQ(status.code(), absl::StatusCode::kFailedPrecondition);
+  EXPECT_TRUE(absl::EndsWith(status.message(), "refus\uFFFD")) << status;
+}
+
+TEST(SafeText, ReplacesInvalidBytesAndCutsBetweenCharacters) {
+  EXPECT_EQ(SafeText("ok", 10), "ok");
+  EXPECT_EQ(SafeText("caf\xe9", 10), "caf\uFFFD");
+  EXPECT_EQ(SafeText("abcdef", 3), "abc...");
+  // "é" is two bytes: a cut after its first would leave half a character.
+  EXPECT_EQ(SafeText("ab\u00e9cd", 3), "ab...");
+  EXPECT_EQ(SafeText("\xff\xff\xff", 4), "\uFFFD...");  // 9 bytes once replaced
+  EXPECT_EQ(SafeText(std::string(1 << 20, 'x'), 100).size(), 103u);
 }
 
 }  // namespace

@@ -62,6 +62,17 @@ absl::StatusOr<std::unique_ptr<PointingBackend>> MakeOracle(const v1::OracleBack
   return std::unique_ptr<PointingBackend>(*std::move(backend));
 }
 
+// A byte limit: unset (0) is `fallback`; otherwise in [1, max].
+absl::StatusOr<int64_t> Bytes(int64_t value, int64_t fallback, int64_t max,
+                              std::string_view field) {
+  if (value == 0) value = fallback;
+  if (value < 1 || value > max) {
+    return absl::InvalidArgumentError(
+        absl::StrFormat("%s: %d is outside [1, %d]", field, value, max));
+  }
+  return value;
+}
+
 absl::StatusOr<std::unique_ptr<PointingBackend>> MakeOpenAi(const v1::PointingProxyConfig& c) {
   if (c.models().empty()) {
     return absl::InvalidArgumentError(
@@ -103,7 +114,12 @@ absl::StatusOr<std::unique_ptr<PointingBackend>> MakeOpenAi(const v1::PointingPr
     model.max_image_side = m.max_image_side();
     models.push_back(std::move(model));
   }
-  absl::StatusOr<std::unique_ptr<OpenAiBackend>> backend = OpenAiBackend::Create(models);
+  OpenAiOptions options;
+  absl::StatusOr<int64_t> reply_bytes =
+      Bytes(c.max_reply_bytes(), options.max_reply_bytes, int64_t{1} << 32, "max_reply_bytes");
+  if (!reply_bytes.ok()) return reply_bytes.status();
+  options.max_reply_bytes = *reply_bytes;
+  absl::StatusOr<std::unique_ptr<OpenAiBackend>> backend = OpenAiBackend::Create(models, options);
   if (!backend.ok()) return backend.status();
   return std::unique_ptr<PointingBackend>(*std::move(backend));
 }
@@ -178,6 +194,10 @@ absl::StatusOr<ProxySetup> MakeProxySetup(const v1::PointingProxyConfig& config)
         absl::StrFormat("max_image_bytes: %d is outside [1, %d]", image_bytes, 1 << 30));
   }
   setup.server.max_image_bytes = image_bytes;
+  absl::StatusOr<int64_t> decoded_bytes = Bytes(config.max_decoded_image_bytes(), kMaxDecodedBytes,
+                                                int64_t{1} << 32, "max_decoded_image_bytes");
+  if (!decoded_bytes.ok()) return decoded_bytes.status();
+  setup.server.max_decoded_image_bytes = *decoded_bytes;
   if (!config.tokens_file().empty()) {
     absl::StatusOr<net::TokenTable> tokens = net::TokenTable::Load(config.tokens_file());
     if (!tokens.ok()) {

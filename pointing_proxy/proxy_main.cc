@@ -1,9 +1,11 @@
 // p2a-proxy: the pointing proxy's server process (see README.md for every flag).
+#include <cstdint>
 #include <cstdio>
 #include <string>
 #include <thread>
 #include <vector>
 
+#include "absl/strings/numbers.h"
 #include "absl/strings/str_format.h"
 #include "common/util/arg_parser.h"
 #include "common/util/logging.h"
@@ -33,6 +35,10 @@ void AddFlags(ArgParser* p) {
   p->AddOption("max-tokens", "openai: most tokens to generate (default 256)", std::nullopt);
   p->AddOption("max-image-side", "openai: shrink larger images to this many pixels (default 0: no)",
                std::nullopt);
+  p->AddOption("max-reply-bytes",
+               "openai: most bytes of one host reply read; longer ones are aborted (default "
+               "8388608)",
+               std::nullopt);
   p->AddOption("oracle-preset", "oracle: easy, default or hard", std::nullopt);
   p->AddOption("oracle-seed", "oracle: seed of its error model (default 0)", std::nullopt);
   p->AddOption("oracle-latency", "oracle: seconds per answer (default: the preset's, 1.5)",
@@ -46,6 +52,10 @@ void AddFlags(ArgParser* p) {
   p->AddFlag("no-cache", "ask the MLLM every time");
   p->AddOption("max-prompt-chars", "longest prompt accepted (default 1000)", std::nullopt);
   p->AddOption("max-image-bytes", "largest encoded image accepted (default 20971520)",
+               std::nullopt);
+  p->AddOption("max-decoded-image-bytes",
+               "most bytes one image may take decoded, read from its header before decoding "
+               "(default 67108864)",
                std::nullopt);
   p->AddOption("workers", "requests served at once (default 32)", std::nullopt);
   p->AddOption("max-queue", "requests waiting for a worker before RESOURCE_EXHAUSTED (default 256)",
@@ -75,6 +85,17 @@ absl::StatusOr<v1::PointingProxyConfig> ConfigFromFlags(const ArgParser& p) {
     absl::StatusOr<int> v = p.IntOption(flag);
     if (v.ok()) setter(*v);
     status.Update(v.status());
+  };
+  // Byte counts may pass 2^31.
+  auto integer64 = [&](const char* flag, auto setter) {
+    if (!status.ok() || !p.option(flag)) return;
+    int64_t v = 0;
+    if (absl::SimpleAtoi(*p.option(flag), &v)) {
+      setter(v);
+    } else {
+      status = absl::InvalidArgumentError(
+          absl::StrFormat("--%s must be an integer, got '%s'", flag, *p.option(flag)));
+    }
   };
   auto real = [&](const char* flag, auto setter) {
     if (!status.ok() || !p.option(flag)) return;
@@ -107,6 +128,8 @@ absl::StatusOr<v1::PointingProxyConfig> ConfigFromFlags(const ArgParser& p) {
   if (p.flag("no-cache")) config.set_disable_cache(true);
   integer("max-prompt-chars", [&](int v) { config.set_max_prompt_chars(v); });
   integer("max-image-bytes", [&](int v) { config.set_max_image_bytes(v); });
+  integer64("max-reply-bytes", [&](int64_t v) { config.set_max_reply_bytes(v); });
+  integer64("max-decoded-image-bytes", [&](int64_t v) { config.set_max_decoded_image_bytes(v); });
   integer("workers", [&](int v) { config.set_workers(v); });
   integer("max-queue", [&](int v) { config.set_max_queue(v); });
   text("tokens", [&](const std::string& v) { config.set_tokens_file(v); });

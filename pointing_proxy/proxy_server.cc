@@ -12,6 +12,7 @@
 #include "common/io/image_codec.h"
 #include "common/net/access.h"
 #include "common/util/logging.h"
+#include "common/util/utf8.h"
 #include "common/util/work_queue.h"
 #include "point2act/v1/pointing.grpc.pb.h"
 #include "proto/api_convert.h"
@@ -21,9 +22,14 @@ namespace {
 
 namespace v1 = point2act::v1;
 
-// absl and gRPC number their status codes alike.
+// Longer status messages are cut: they travel in a trailer, which clients limit in size.
+constexpr size_t kMaxStatusMessageBytes = 1024;
+
+// absl and gRPC number their status codes alike. Messages may quote the MLLM host, whose bytes
+// must not make the status unreadable (clients expect UTF-8).
 grpc::Status ToGrpc(const absl::Status& status) {
-  return grpc::Status(static_cast<grpc::StatusCode>(status.code()), std::string(status.message()));
+  return grpc::Status(static_cast<grpc::StatusCode>(status.code()),
+                      SafeText(status.message(), kMaxStatusMessageBytes));
 }
 
 // Characters of UTF-8 text (bytes that do not continue a character).
@@ -42,11 +48,11 @@ absl::StatusOr<PointingQuery> MakeQuery(const v1::PointRequest& request,
     return absl::InvalidArgumentError(absl::StrFormat("image: %d bytes, at most %d accepted",
                                                       image.size(), options.max_image_bytes));
   }
-  absl::StatusOr<cv::Mat> decoded = DecodeColor(image);
+  absl::StatusOr<cv::Mat> decoded =
+      DecodeColor(image, kMaxDecodedSide, options.max_decoded_image_bytes);
   if (!decoded.ok()) {
     return absl::InvalidArgumentError(
-        absl::StrFormat("image: %d bytes that do not decode as JPEG or PNG (%s)", image.size(),
-                        decoded.status().message()));
+        absl::StrFormat("image: %d bytes refused (%s)", image.size(), decoded.status().message()));
   }
   query.image = image;
   query.width = decoded->cols;
@@ -146,13 +152,14 @@ class PointingService final : public v1::Pointing::CallbackService {
     if (context.IsCancelled()) return absl::CancelledError("the client cancelled the call");
     absl::StatusOr<PointingQuery> query = MakeQuery(request, options_, *core_);
     if (!query.ok()) {
-      spdlog::warn("pointing request rejected: {}", query.status().ToString());
+      spdlog::warn("pointing request rejected: {}", LogSafe(query.status().ToString(), 400));
       return query.status();
     }
     absl::StatusOr<PointResult> result =
         core_->Point(*query, DeadlineOf(context), request.skip_cache());
     if (!result.ok()) {
-      spdlog::warn("pointing \"{}\" failed: {}", query->prompt, result.status().ToString());
+      spdlog::warn("pointing \"{}\" failed: {}", LogSafe(query->prompt),
+                   LogSafe(result.status().ToString(), 400));
       return result.status();
     }
     for (const Eigen::Vector2d& p : result->points) {
@@ -160,7 +167,7 @@ class PointingService final : public v1::Pointing::CallbackService {
       point->set_x(p.x());
       point->set_y(p.y());
     }
-    response->set_raw_text(result->raw_text);
+    response->set_raw_text(SanitizeUtf8(result->raw_text));  // for any backend
     response->set_latency_s(result->latency_s);
     response->set_cached(result->cached);
     response->set_model(result->model);
@@ -205,14 +212,17 @@ absl::StatusOr<std::unique_ptr<ProxyServer>> ProxyServer::Start(
   absl::StatusOr<std::shared_ptr<grpc::ServerCredentials>> credentials =
       net::MakeServerCredentials(options.tls);
   if (!credentials.ok()) return credentials.status();
+  // gRPC's default SO_REUSEPORT would let a second proxy share the port, and clients would
+  // reach either one at random.
+  builder.AddChannelArgument(GRPC_ARG_ALLOW_REUSEPORT, 0);
   builder.AddListeningPort(options.listen, *credentials, &impl->port);
   builder.RegisterService(&impl->service);
   // Room for the largest image accepted and the rest of the request.
   builder.SetMaxReceiveMessageSize(static_cast<int>(options.max_image_bytes + (1 << 20)));
   impl->server = builder.BuildAndStart();
   if (impl->server == nullptr || impl->port == 0) {
-    return absl::UnavailableError(
-        absl::StrFormat("listen: cannot serve on \"%s\"", options.listen));
+    return absl::UnavailableError(absl::StrFormat(
+        "listen: cannot serve on \"%s\" (in use, or not an address here)", options.listen));
   }
   return std::unique_ptr<ProxyServer>(new ProxyServer(std::move(impl)));
 }

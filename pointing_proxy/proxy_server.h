@@ -9,6 +9,7 @@
 #include <string>
 
 #include "absl/status/statusor.h"
+#include "common/io/image_codec.h"
 #include "common/net/access_options.h"
 #include "pointing_proxy/pointing_core.h"
 
@@ -20,6 +21,9 @@ struct ServerOptions {
   int max_queue = 256;                   // requests waiting for a worker
   int max_prompt_chars = 1000;
   int64_t max_image_bytes = 20 << 20;
+  // The most one image may take decoded (width x height x channels x bytes per sample, read
+  // from its header before decoding).
+  int64_t max_decoded_image_bytes = kMaxDecodedBytes;
   // With a token table every call must carry a client's token; null: none asked for.
   std::shared_ptr<const net::TokenTable> tokens;
   net::ServerTls tls;
@@ -27,7 +31,8 @@ struct ServerOptions {
 
 class ProxyServer {
  public:
-  // Listens and serves until Shutdown() or destruction. UNAVAILABLE when it cannot listen.
+  // Listens and serves until Shutdown() or destruction. UNAVAILABLE, naming the address, when it
+  // cannot listen, a port that another process serves on included (no SO_REUSEPORT).
   static absl::StatusOr<std::unique_ptr<ProxyServer>> Start(const ServerOptions& options,
                                                             std::unique_ptr<PointingCore> core);
   ~ProxyServer();

@@ -296,5 +296,41 @@ TEST(ProxyConfig, DefaultsAndErrorsThatNameTheField) {
   EXPECT_TRUE(absl::StartsWith(MakeProxySetup(config).status().message(), "oracle.preset"));
 }
 
+TEST(ProxyConfig, ByteLimitsHaveDefaultsAndRanges) {
+  v1::PointingProxyConfig config;
+  EXPECT_EQ(MakeProxySetup(config).value().server.max_decoded_image_bytes, 64 << 20);
+  config.set_max_decoded_image_bytes(1000);
+  EXPECT_EQ(MakeProxySetup(config).value().server.max_decoded_image_bytes, 1000);
+  config.set_max_decoded_image_bytes(-1);
+  EXPECT_TRUE(
+      absl::StartsWith(MakeProxySetup(config).status().message(), "max_decoded_image_bytes: -1"));
+  config = v1::PointingProxyConfig();
+  config.set_backend("openai");
+  v1::PointingModelConfig* model = config.add_models();
+  model->set_name("molmo");
+  model->set_base_url("http://127.0.0.1:1");
+  EXPECT_TRUE(MakeProxySetup(config).ok());
+  config.set_max_reply_bytes(-5);
+  EXPECT_TRUE(absl::StartsWith(MakeProxySetup(config).status().message(), "max_reply_bytes: -5"));
+}
+
+// gRPC's default SO_REUSEPORT let a second proxy share a port, and clients reached either.
+TEST(ProxyServer, ASecondProxyOnTheSamePortFailsNamingTheAddress) {
+  auto oracle_core = [] {
+    return std::make_unique<PointingCore>(OracleBackend::Create(sim::OracleOptions()).value(),
+                                          CoreOptions());
+  };
+  ServerOptions options;
+  options.listen = "127.0.0.1:0";
+  options.workers = 1;
+  std::unique_ptr<ProxyServer> first = ProxyServer::Start(options, oracle_core()).value();
+  options.listen = "127.0.0.1:" + std::to_string(first->port());
+  const absl::StatusOr<std::unique_ptr<ProxyServer>> second =
+      ProxyServer::Start(options, oracle_core());
+  ASSERT_FALSE(second.ok()) << "a second proxy serves on " << options.listen;
+  EXPECT_EQ(second.status().code(), absl::StatusCode::kUnavailable);
+  EXPECT_TRUE(absl::StrContains(second.status().message(), options.listen)) << second.status();
+}
+
 }  // namespace
 }  // namespace p2a::proxy

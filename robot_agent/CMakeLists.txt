@@ -25,11 +25,18 @@ else()
   message(STATUS "libfranka not found: the Franka Panda arm backend is not built")
 endif()
 
+# The checks of an Agent.RunTask request: messages and p2a_common only, for the fuzz build too
+# (fuzz/CMakeLists.txt compiles task_request.cc itself there).
+add_library(p2a_agent_request task_request.cc)
+target_link_libraries(p2a_agent_request PUBLIC p2a_common p2a_proto)
+
 # The agent: scan, stream to the grounding server, execute.
 add_library(p2a_agent agent.cc agent_service.cc)
-target_link_libraries(p2a_agent PUBLIC p2a_agent_hw p2a_client p2a_scan_planner)
+target_link_libraries(p2a_agent PUBLIC p2a_agent_hw p2a_client p2a_scan_planner p2a_agent_request
+                                       p2a_net p2a_grpc)
 
 p2a_test(agent_test SOURCES agent_hw_test.cc LIBS p2a_agent_hw)
+p2a_test(agent_service_test SOURCES agent_service_test.cc LIBS p2a_agent p2a_net)
 
 add_executable(p2a-agent agent_main.cc)
 target_link_libraries(p2a-agent PRIVATE p2a_agent)

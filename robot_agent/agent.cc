@@ -26,6 +26,7 @@ absl::StatusOr<TaskReport> RobotAgent::RunTask(const TaskSpec& task,
   auto progress = [&](const std::string& line) {
     if (callbacks.on_progress) callbacks.on_progress(line);
   };
+  auto cancelled = [&] { return callbacks.cancelled && callbacks.cancelled(); };
   const auto& ws = task.config.workspace();
   sim::ScanOptions scan_options = sim::ScanOptionsForWorkspace(
       {ws.min().x(), ws.min().y(), ws.min().z()}, {ws.max().x(), ws.max().y(), ws.max().z()});
@@ -42,6 +43,11 @@ absl::StatusOr<TaskReport> RobotAgent::RunTask(const TaskSpec& task,
   TaskReport report;
   const std::vector<RigidTransform> targets = ScanFlangeTargets(*views, X_FC_);
   for (size_t i = 0; i < targets.size(); ++i) {
+    if (cancelled()) {
+      // The scan poses keep clear of the scene: the arm stays where it is.
+      return StopAfterCancel(*arm_, nullptr,
+                             absl::StrFormat("task cancelled before scan view %d", i + 1));
+    }
     progress(absl::StrFormat("scan %d/%d", i + 1, targets.size()));
     if (absl::Status moved = arm_->MoveFlangeTo(targets[i]); !moved.ok()) {
       progress(absl::StrFormat("scan view %d skipped: %s", i, moved.message()));
@@ -65,6 +71,7 @@ absl::StatusOr<TaskReport> RobotAgent::RunTask(const TaskSpec& task,
   absl::StatusOr<point2act::v1::GroundingResult> result = (*session)->Finish();
   if (!result.ok()) return result.status();
   report.result = std::move(*result);
+  if (cancelled()) return StopAfterCancel(*arm_, nullptr, "task cancelled before the grasp");
 
   if (task.execute) {
     if (report.result.has_task() && !report.result.task().empty_reason().empty()) {
@@ -98,15 +105,15 @@ absl::StatusOr<TaskReport> RobotAgent::RunTask(const TaskSpec& task,
     progress("grasp: executing the best grasp");
     if (execute_observer_) execute_observer_(grasp_proto);
     if (callbacks.on_execute) callbacks.on_execute(grasp_proto);
-    absl::StatusOr<ExecutionReport> executed = ExecuteGrasp(*arm_, *grasp, task.execute_options);
+    ExecuteOptions execute_options = task.execute_options;
+    if (callbacks.cancelled) execute_options.cancelled = callbacks.cancelled;
+    absl::StatusOr<ExecutionReport> executed = ExecuteGrasp(*arm_, *grasp, execute_options);
     if (!executed.ok()) return executed.status();
     if (report.result.has_task()) {
       progress(report.result.task().has_handover() ? "task: handover" : "task: place");
-      if (absl::Status st =
-              ExecuteTaskMotion(*arm_, report.result.task(), task.execute_options, &*executed);
-          !st.ok()) {
-        return st;
-      }
+      absl::Status st = ExecuteTaskMotion(*arm_, report.result.task(), execute_options, &*executed);
+      if (absl::IsCancelled(st)) return StopAfterCancel(*arm_, &*grasp, std::string(st.message()));
+      if (!st.ok()) return st;
     }
     report.execution = std::move(*executed);
     report.executed_grasp = chosen;

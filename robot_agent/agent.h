@@ -50,6 +50,9 @@ struct TaskCallbacks {
   std::function<void(const point2act::v1::GroundEvent&)> on_event;
   // The grasp about to be executed.
   std::function<void(const point2act::v1::Grasp&)> on_execute;
+  // Asked between scan views and motion steps; true: the task is cancelled, the arm stops
+  // safely (StopAfterCancel) and RunTask returns CANCELLED. Unset: never cancelled.
+  std::function<bool()> cancelled;
 };
 
 class RobotAgent {

@@ -178,6 +178,56 @@ TEST(ExecutorTest, OpensApproachesClosesAndLifts) {
   EXPECT_NE(failed.status().message().find("pregrasp"), std::string::npos) << failed.status();
 }
 
+bool Same(const RigidTransform& a, const RigidTransform& b) {
+  return (a.matrix() - b.matrix()).norm() < 1e-9;
+}
+
+// A cancel seen once the arm has closed in: no further step runs, the gripper opens fully and the
+// flange backs off along the approach to the pre-grasp pose, and nothing moves after that.
+TEST(ExecutorTest, CancelAfterTheApproachOpensAndRetreats) {
+  absl::StatusOr<GraspTargets> targets = GraspTargetsFromProto(DownGrasp({0.55, 0.05, 0.03}, 0.03));
+  ASSERT_TRUE(targets.ok()) << targets.status();
+  SimArm arm(Instant());
+  bool closed = false;
+  arm.SetGraspObserver([&](const RigidTransform&, double) -> absl::StatusOr<bool> {
+    closed = true;
+    return true;
+  });
+  ExecuteOptions options;
+  size_t poses_when_cancelled = 0;
+  options.cancelled = [&] {
+    if (poses_when_cancelled == 0 && Same(*arm.FlangePose(), targets->X_WF)) {
+      poses_when_cancelled = arm.trajectory().size();
+    }
+    return poses_when_cancelled > 0;
+  };
+  absl::StatusOr<ExecutionReport> report = ExecuteGrasp(arm, *targets, options);
+  EXPECT_EQ(report.status().code(), absl::StatusCode::kCancelled);
+  EXPECT_NE(report.status().message().find("before step 'close'"), std::string::npos)
+      << report.status();
+  EXPECT_FALSE(closed) << "the gripper closed after the cancel";
+  EXPECT_DOUBLE_EQ(arm.gripper_width_m(), 0.08);
+  const std::vector<RigidTransform> path = arm.trajectory();
+  ASSERT_EQ(path.size(), poses_when_cancelled + 1) << "one retreat move, nothing else";
+  EXPECT_TRUE(Same(path.back(), targets->X_WF_pregrasp));
+}
+
+// A cancel before the approach: the arm is clear of the object, so it only opens and stays.
+TEST(ExecutorTest, CancelBeforeTheApproachStaysAndOpens) {
+  absl::StatusOr<GraspTargets> targets = GraspTargetsFromProto(DownGrasp({0.55, 0.05, 0.03}, 0.03));
+  ASSERT_TRUE(targets.ok()) << targets.status();
+  SimArm arm(Instant());
+  ExecuteOptions options;
+  options.cancelled = [&] { return arm.trajectory().size() == 2; };  // at the pre-grasp pose
+  absl::StatusOr<ExecutionReport> report = ExecuteGrasp(arm, *targets, options);
+  EXPECT_EQ(report.status().code(), absl::StatusCode::kCancelled);
+  EXPECT_NE(report.status().message().find("before step 'approach'"), std::string::npos)
+      << report.status();
+  EXPECT_DOUBLE_EQ(arm.gripper_width_m(), 0.08);
+  ASSERT_EQ(arm.trajectory().size(), 2u);
+  EXPECT_TRUE(Same(*arm.FlangePose(), targets->X_WF_pregrasp));
+}
+
 TEST(ExecutorTest, BadGraspAndHandEyeFilesNameTheField) {
   point2act::v1::Grasp grasp = DownGrasp({0.5, 0, 0.03}, 0.03);
   grasp.mutable_x_wf()->mutable_rotation()->set_w(0.2);

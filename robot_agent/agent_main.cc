@@ -11,6 +11,7 @@
 
 #include "absl/strings/str_format.h"
 #include "client/lib/grounding_client.h"
+#include "common/net/access.h"
 #include "common/util/arg_parser.h"
 #include "common/util/logging.h"
 #include "common/util/stop_signals.h"
@@ -115,6 +116,29 @@ absl::StatusOr<std::unique_ptr<Camera>> MakeCamera(const ArgParser& parser, Arm*
       absl::StrFormat("--camera: '%s' is not one of sim, realsense", kind));
 }
 
+// The access control of --serve.
+absl::StatusOr<AgentServerOptions> ServeOptions(const ArgParser& parser) {
+  AgentServerOptions options;
+  if (std::optional<std::string> path = parser.option("tokens")) {
+    absl::StatusOr<net::TokenTable> tokens = net::TokenTable::Load(*path);
+    if (!tokens.ok()) {
+      return absl::Status(tokens.status().code(),
+                          absl::StrFormat("--tokens: %s", tokens.status().message()));
+    }
+    options.tokens = std::make_shared<const net::TokenTable>(*std::move(tokens));
+  }
+  options.tls = {parser.option("tls-cert").value_or(""), parser.option("tls-key").value_or("")};
+  options.allow_anonymous_remote = parser.flag("allow-anonymous-remote");
+  absl::StatusOr<int> priority = parser.IntOption("default-max-priority");
+  if (!priority.ok()) return priority.status();
+  if (*priority < 0 || *priority > 100) {
+    return absl::InvalidArgumentError(
+        absl::StrFormat("--default-max-priority: %d is not in [0, 100]", *priority));
+  }
+  options.default_max_priority = *priority;
+  return options;
+}
+
 void PrintReport(const TaskReport& report) {
   const v1::GroundingResult& r = report.result;
   std::printf("session %s: %d frames sent (%d views out of reach), scan %.2f s\n",
@@ -186,6 +210,21 @@ int Run(const std::vector<std::string>& args) {
   parser.AddOption("json", "write the grounding result here (JSON)", std::nullopt);
   parser.AddOption("serve", "serve the Agent gRPC service on this address instead of one task",
                    std::nullopt);
+  parser.AddOption("tokens",
+                   "with --serve: callers' tokens file, \"<caller_id> <token> [max_priority=N]\" "
+                   "per line: every call must carry one; without it only a loopback --serve "
+                   "address is served",
+                   std::nullopt);
+  parser.AddOption("tls-cert", "with --serve: PEM certificate chain: serve TLS (with --tls-key)",
+                   std::nullopt);
+  parser.AddOption("tls-key", "with --serve: PEM private key of --tls-cert", std::nullopt);
+  parser.AddFlag("allow-anonymous-remote",
+                 "with --serve and no --tokens: serve a non-loopback address anyway (anyone who "
+                 "reaches it can move the arm)");
+  parser.AddOption("default-max-priority",
+                   "with --serve: highest options.priority of a caller whose token line has no "
+                   "max_priority=N (of every caller without --tokens), 0 to 100",
+                   "0");
   parser.AddFlag("no-execute", "ground only; do not move to the grasp");
   parser.AddFlag("require-hold",
                  "exit with code 3 unless the gripper holds the object after the lift (a test's "
@@ -289,7 +328,10 @@ int Run(const std::vector<std::string>& args) {
   });
 #endif
   if (serve) {
-    absl::StatusOr<std::unique_ptr<AgentServer>> server = AgentServer::Start(*serve, &agent, task);
+    absl::StatusOr<AgentServerOptions> serve_options = ServeOptions(parser);
+    if (!serve_options.ok()) return FailWith(serve_options.status());
+    absl::StatusOr<std::unique_ptr<AgentServer>> server =
+        AgentServer::Start(*serve, &agent, task, *std::move(serve_options));
     if (!server.ok()) return FailWith(server.status());
     std::printf("agent: serving point2act.v1.Agent on port %d (Ctrl-C stops)\n", (*server)->port());
     std::fflush(stdout);

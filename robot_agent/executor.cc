@@ -22,6 +22,12 @@ absl::Status StepFailed(const std::string& step, const absl::Status& status) {
                       absl::StrFormat("grasp step '%s': %s", step, std::string(status.message())));
 }
 
+bool Cancelled(const ExecuteOptions& options) { return options.cancelled && options.cancelled(); }
+
+std::string CancelledBefore(const std::string& step) {
+  return absl::StrFormat("task cancelled before step '%s'", step);
+}
+
 }  // namespace
 
 absl::StatusOr<GraspTargets> GraspTargetsFromProto(const point2act::v1::Grasp& grasp) {
@@ -52,16 +58,22 @@ absl::Status Timed(const std::string& name, ExecutionReport* report, Action&& ac
 absl::StatusOr<ExecutionReport> ExecuteGrasp(Arm& arm, const GraspTargets& targets,
                                              const ExecuteOptions& options) {
   ExecutionReport report;
-  auto timed = [&](const std::string& name, auto&& action) {
+  bool approached = false;  // from the approach on, a stop backs off along it
+  // Runs the step unless the task was cancelled; then stops safely instead.
+  auto step = [&](const std::string& name, auto&& action) -> absl::Status {
+    if (Cancelled(options)) {
+      return StopAfterCancel(arm, approached ? &targets : nullptr, CancelledBefore(name));
+    }
+    if (name == "approach") approached = true;
     return Timed(name, &report, std::forward<decltype(action)>(action));
   };
   const double opening = targets.width_m + options.open_margin_m;
   absl::Status st =
-      timed("open", [&] { return arm.OpenGripper(std::min(opening, kOpenWidthM)).status(); });
-  if (st.ok()) st = timed("pregrasp", [&] { return arm.MoveFlangeTo(targets.X_WF_pregrasp); });
-  if (st.ok()) st = timed("approach", [&] { return arm.MoveFlangeTo(targets.X_WF); });
+      step("open", [&] { return arm.OpenGripper(std::min(opening, kOpenWidthM)).status(); });
+  if (st.ok()) st = step("pregrasp", [&] { return arm.MoveFlangeTo(targets.X_WF_pregrasp); });
+  if (st.ok()) st = step("approach", [&] { return arm.MoveFlangeTo(targets.X_WF); });
   if (st.ok()) {
-    st = timed("close", [&] {
+    st = step("close", [&] {
       absl::StatusOr<GripperResult> closed =
           arm.Grasp(targets.width_m, options.grasp_speed_mps, options.grasp_force_n);
       if (closed.ok()) report.holding = closed->holding;
@@ -71,7 +83,7 @@ absl::StatusOr<ExecutionReport> ExecuteGrasp(Arm& arm, const GraspTargets& targe
   if (st.ok()) {
     RigidTransform lifted = targets.X_WF;
     lifted = RigidTransform::FromTranslation({0, 0, options.lift_m}) * lifted;
-    st = timed("lift", [&] { return arm.MoveFlangeTo(lifted); });
+    st = step("lift", [&] { return arm.MoveFlangeTo(lifted); });
   }
   if (!st.ok()) return st;
   return report;
@@ -83,6 +95,7 @@ absl::Status ExecuteTaskMotion(Arm& arm, const point2act::v1::TaskResult& task,
     absl::StatusOr<RigidTransform> X_WF =
         RigidTransformFromProto(task.handover().x_wf(), "task.handover.X_WF");
     if (!X_WF.ok()) return X_WF.status();
+    if (Cancelled(options)) return absl::CancelledError(CancelledBefore("handover"));
     return Timed("handover", report, [&] { return arm.MoveFlangeTo(*X_WF); });
   }
   if (!task.has_pick_place()) return absl::OkStatus();
@@ -99,13 +112,40 @@ absl::Status ExecuteTaskMotion(Arm& arm, const point2act::v1::TaskResult& task,
       RigidTransformFromProto(place.x_wt_preplace(), "place.X_WT_preplace");
   if (!X_WT_pre.ok()) return X_WT_pre.status();
   const RigidTransform X_WF_pre = *X_WT_pre * (X_WF->inverse() * *X_WT).inverse();
-  absl::Status st = Timed("preplace", report, [&] { return arm.MoveFlangeTo(X_WF_pre); });
-  if (st.ok()) st = Timed("place", report, [&] { return arm.MoveFlangeTo(*X_WF); });
+  auto step = [&](const std::string& name, auto&& action) -> absl::Status {
+    if (Cancelled(options)) return absl::CancelledError(CancelledBefore(name));
+    return Timed(name, report, std::forward<decltype(action)>(action));
+  };
+  absl::Status st = step("preplace", [&] { return arm.MoveFlangeTo(X_WF_pre); });
+  if (st.ok()) st = step("place", [&] { return arm.MoveFlangeTo(*X_WF); });
   if (st.ok()) {
-    st = Timed("release", report, [&] { return arm.OpenGripper(kOpenWidthM).status(); });
+    st = step("release", [&] { return arm.OpenGripper(kOpenWidthM).status(); });
   }
-  if (st.ok()) st = Timed("retreat", report, [&] { return arm.MoveFlangeTo(X_WF_pre); });
+  if (st.ok()) st = step("retreat", [&] { return arm.MoveFlangeTo(X_WF_pre); });
   return st;
+}
+
+absl::Status StopAfterCancel(Arm& arm, const GraspTargets* grasp, const std::string& why) {
+  if (absl::StatusOr<GripperResult> opened = arm.OpenGripper(kOpenWidthM); !opened.ok()) {
+    return absl::CancelledError(
+        absl::StrFormat("%s; opening the gripper failed: %s", why, opened.status().message()));
+  }
+  if (grasp == nullptr) {
+    return absl::CancelledError(absl::StrFormat("%s: the gripper opened, the arm stopped", why));
+  }
+  absl::StatusOr<RigidTransform> X_WF = arm.FlangePose();
+  if (!X_WF.ok()) {
+    return absl::CancelledError(absl::StrFormat(
+        "%s; the gripper opened, the arm's pose is unknown: %s", why, X_WF.status().message()));
+  }
+  // The pre-grasp pose in the closing flange's frame: the way back out along the approach.
+  const RigidTransform X_FF_back = grasp->X_WF.inverse() * grasp->X_WF_pregrasp;
+  if (absl::Status moved = arm.MoveFlangeTo(*X_WF * X_FF_back); !moved.ok()) {
+    return absl::CancelledError(
+        absl::StrFormat("%s; the gripper opened, the retreat failed: %s", why, moved.message()));
+  }
+  return absl::CancelledError(
+      absl::StrFormat("%s: the gripper opened, the arm retreated along the approach", why));
 }
 
 std::vector<RigidTransform> ScanFlangeTargets(const std::vector<CameraPose>& views,

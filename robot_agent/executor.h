@@ -2,6 +2,7 @@
 // scan camera poses into flange targets through the hand-eye transform X_FC.
 #pragma once
 
+#include <functional>
 #include <optional>
 #include <string>
 #include <vector>
@@ -30,6 +31,9 @@ struct ExecuteOptions {
   double open_margin_m = 0.01;  // opening beyond the object's width before approaching
   double grasp_speed_mps = 0.05;
   double grasp_force_n = 40;
+  // Asked before every step; true: the task was cancelled, no step starts any more (see
+  // StopAfterCancel). Unset: never cancelled.
+  std::function<bool()> cancelled;
 };
 
 struct ExecutionStep {
@@ -44,16 +48,25 @@ struct ExecutionReport {
   std::optional<bool> holding;
 };
 
-// Fails at the first step that fails (e.g. a pose out of reach), naming the step.
+// Fails at the first step that fails (e.g. a pose out of reach), naming the step. Cancelled
+// (options.cancelled) before a step: stops safely (StopAfterCancel, retreating once the approach
+// has begun) and returns CANCELLED naming the step that did not start.
 absl::StatusOr<ExecutionReport> ExecuteGrasp(Arm& arm, const GraspTargets& targets,
                                              const ExecuteOptions& options = {});
 
 // After ExecuteGrasp of the task's grasp: the rest of a handover (the flange to the handover
 // pose: step "handover") or of a pick and place with the first place pose ("preplace" above it,
 // "place", "release": the gripper opens fully, "retreat" up again). Steps are
-// appended to `report`; fails at the first step that fails, naming it.
+// appended to `report`; fails at the first step that fails, naming it. Cancelled before a step:
+// CANCELLED naming it, without moving (the caller stops safely with StopAfterCancel).
 absl::Status ExecuteTaskMotion(Arm& arm, const point2act::v1::TaskResult& task,
                                const ExecuteOptions& options, ExecutionReport* report);
+
+// The safe stop of a cancelled task: opens the gripper fully and, with `grasp` (whose approach
+// has begun), backs the flange off along its own approach axis by the grasp's pre-grasp distance
+// (from the closing pose that is the pre-grasp pose). `why` starts the returned CANCELLED status,
+// which says what the arm did, or the step of the stop that failed.
+absl::Status StopAfterCancel(Arm& arm, const GraspTargets* grasp, const std::string& why);
 
 // Flange targets that put the camera at each scan pose: X_WF = X_WC * X_FC^-1.
 std::vector<RigidTransform> ScanFlangeTargets(const std::vector<CameraPose>& views,

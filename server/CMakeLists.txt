@@ -159,6 +159,7 @@ p2a_test(session_pipeline_test
   SOURCES pipeline/session_pipeline_test.cc
   LIBS p2a_pipeline p2a_server_testing p2a_sim)
 p2a_test(session_store_test SOURCES session/session_store_test.cc LIBS p2a_session_store)
+p2a_test(pointing_client_test SOURCES pipeline/pointing_client_test.cc LIBS p2a_pipeline)
 p2a_test(session_dir_test
   SOURCES session/session_dir_test.cc
   LIBS p2a_session_dir p2a_session_store p2a_server_testing p2a_common p2a_sim)

@@ -3,6 +3,8 @@
 #include <thread>
 #include <vector>
 
+#include "absl/strings/ascii.h"
+#include "absl/strings/str_split.h"
 #include "common/util/arg_parser.h"
 #include "common/util/logging.h"
 #include "common/util/stop_signals.h"
@@ -19,7 +21,9 @@ namespace v1 = point2act::v1;
 void AddFlags(ArgParser* p) {
   p->AddOption("config", "GroundingServerConfig JSON file; the flags below override it",
                std::nullopt);
-  p->AddOption("listen", "address to serve on (default 0.0.0.0:50051)", std::nullopt);
+  p->AddOption("listen",
+               "address to serve on (default 0.0.0.0:50051); one already served fails the start",
+               std::nullopt);
   p->AddOption("pointing-proxy", "p2a-proxy's address (default 127.0.0.1:50061)", std::nullopt);
   p->AddOption("pointing-timeout", "seconds one pointing call may take (default 30)", std::nullopt);
   p->AddOption("max-pointing-in-flight", "pointing calls in flight over all sessions (default 16)",
@@ -50,12 +54,20 @@ void AddFlags(ArgParser* p) {
                std::nullopt);
   p->AddOption("rgb-rays", "GROUNDING_MODE_RGB rays per training batch (default 4096)",
                std::nullopt);
-  p->AddOption("metrics-listen", "HOST:PORT of a Prometheus metrics endpoint (GET /metrics)",
+  p->AddOption("metrics-listen",
+               "HOST:PORT of a Prometheus metrics endpoint (GET /metrics); a PORT alone is on "
+               "127.0.0.1. Another host is warned about and, with --tokens, asks for a robot's "
+               "token (default: none)",
                std::nullopt);
   p->AddOption("viewer-listen",
                "HOST:PORT of the browser viewer: a page of the sessions, each shown live (views "
                "with the MLLM's points, the cloud, the grasps); with --tokens it asks for a token "
                "(default: none)",
+               std::nullopt);
+  p->AddOption("viewer-allowed-hosts",
+               "comma-separated NAME or NAME:PORT the viewer also answers to (e.g. a reverse "
+               "proxy's); other than these, only localhost, an IP address or this machine's name "
+               "with its port (default: none)",
                std::nullopt);
   p->AddOption("cpu-workers",
                "threads running sessions' CPU work (fusion on the cpu device, answers, grasps; "
@@ -73,6 +85,12 @@ void AddFlags(ArgParser* p) {
   p->AddOption("max-running-sessions",
                "sessions running at once per device (the CPU, each CUDA device); more are "
                "refused as above (default 8)",
+               std::nullopt);
+  p->AddOption("max-running-sessions-per-robot",
+               "sessions one robot (token) may run at once per device (default 2)", std::nullopt);
+  p->AddOption("stream-idle-timeout",
+               "seconds a Ground stream may send nothing before its end of capture; then it "
+               "ends with DEADLINE_EXCEEDED and its session is freed (default 30, at most a week)",
                std::nullopt);
   p->AddOption("max-priority", "highest options.priority a session may ask for (default 9)",
                std::nullopt);
@@ -129,6 +147,12 @@ absl::StatusOr<v1::GroundingServerConfig> ConfigFromFlags(const ArgParser& p) {
   text("tokens", [&](const std::string& v) { config.set_tokens_file(v); });
   text("metrics-listen", [&](const std::string& v) { config.set_metrics_listen(v); });
   text("viewer-listen", [&](const std::string& v) { config.set_viewer_listen(v); });
+  text("viewer-allowed-hosts", [&](const std::string& v) {
+    config.clear_viewer_allowed_hosts();
+    for (absl::string_view host : absl::StrSplit(v, ',', absl::SkipWhitespace())) {
+      config.add_viewer_allowed_hosts(std::string(absl::StripAsciiWhitespace(host)));
+    }
+  });
   integer("min-answered-views", [&](int v) { config.set_min_answered_views(v); });
   integer("rgb-rays", [&](int v) { config.set_rgb_rays_per_batch(v); });
   integer("cpu-workers", [&](int v) { config.set_cpu_workers(v); });
@@ -136,6 +160,9 @@ absl::StatusOr<v1::GroundingServerConfig> ConfigFromFlags(const ArgParser& p) {
   integer("host-memory-budget-mb", [&](int v) { config.set_host_memory_budget_mb(v); });
   integer("gpu-memory-budget-mb", [&](int v) { config.set_gpu_memory_budget_mb(v); });
   integer("max-running-sessions", [&](int v) { config.set_max_running_sessions(v); });
+  integer("max-running-sessions-per-robot",
+          [&](int v) { config.set_max_running_sessions_per_robot(v); });
+  real("stream-idle-timeout", [&](double v) { config.set_stream_idle_timeout_s(v); });
   integer("max-priority", [&](int v) { config.set_max_priority(v); });
   text("session-dir", [&](const std::string& v) { config.set_session_dir(v); });
   text("advertise-address", [&](const std::string& v) { config.set_advertise_address(v); });

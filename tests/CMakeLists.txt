@@ -1,5 +1,6 @@
 # Project-wide tests that are not unit tests of one component.
 add_test(NAME clang_format COMMAND ${PROJECT_SOURCE_DIR}/scripts/check-format)
+add_subdirectory(adversarial)
 
 # Debian's Python (/usr/bin/python3), where python3-grpcio and python3-protobuf are installed,
 # before any other python3 on the PATH.
@@ -47,3 +48,11 @@ add_test(NAME health_probe
          COMMAND ${P2A_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/deployment/health_probe_test.py
                  ${CMAKE_BINARY_DIR}/bin)
 set_tests_properties(health_probe PROPERTIES TIMEOUT 120)
+
+# scripts/container-prereqs (checked by `make container-test` before its image builds) against
+# folders of stub commands: without iptables it fails naming the package iptables, with every
+# command it passes, and scripts/setup --containers installs each package it names (no podman,
+# nothing installed).
+add_test(NAME container_prereqs
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/deployment/container_prereqs_test ${PROJECT_SOURCE_DIR})
+set_tests_properties(container_prereqs PROPERTIES TIMEOUT 60)

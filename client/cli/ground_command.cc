@@ -87,6 +87,10 @@ void AddOptions(ArgParser* parser) {
   parser->AddOption("cell-width", "contact sheet: thumbnail width in pixels", "240");
   parser->AddOption("sheet-columns", "contact sheet: views per row", "10");
   parser->AddOption("connect-timeout", "seconds to wait for the server or agent", "10");
+  parser->AddOption("timeout",
+                    "seconds the whole grounding call may take before it ends with "
+                    "DEADLINE_EXCEEDED",
+                    "600");
   client::AddAccessOptions(parser);
 }
 
@@ -188,6 +192,7 @@ struct Common {
   ProgressStyle progress;
   int top = 5;
   double connect_timeout_s = 10;
+  double call_timeout_s = 600;
   std::optional<v1::TaskSpec> task;  // --handover-human, --pick-place
 };
 
@@ -212,6 +217,13 @@ absl::StatusOr<Common> ReadCommon(const ArgParser& parser) {
   absl::StatusOr<double> timeout = parser.DoubleOption("connect-timeout");
   if (!timeout.ok()) return timeout.status();
   c.connect_timeout_s = *timeout;
+  absl::StatusOr<double> call_timeout = parser.DoubleOption("timeout");
+  if (!call_timeout.ok()) return call_timeout.status();
+  if (!(*call_timeout > 0)) {
+    return absl::InvalidArgumentError(
+        absl::StrFormat("--timeout: %g is not a positive number of seconds", *call_timeout));
+  }
+  c.call_timeout_s = *call_timeout;
   absl::StatusOr<std::optional<v1::TaskSpec>> task = client::TaskFromOptions(parser);
   if (!task.ok()) return task.status();
   c.task = *task;
@@ -278,6 +290,7 @@ int GroundDatasetCommand(const ArgParser& parser, const std::string& server) {
   }
   capture.frame_interval_s = *interval;
   capture.connect_timeout_s = common->connect_timeout_s;
+  capture.call_timeout_s = common->call_timeout_s;
   capture.jpeg = parser.flag("jpeg");
   if (absl::Status s = CreateOutDir(common->out); !s.ok()) return FailWith(s);
 

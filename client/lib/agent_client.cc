@@ -24,6 +24,8 @@ absl::StatusOr<v1::TaskOutcome> RunAgentTask(std::shared_ptr<grpc::Channel> chan
   }
   std::unique_ptr<v1::Agent::Stub> stub = v1::Agent::NewStub(channel);
   grpc::ClientContext context;
+  // A task is a scan and a grasp: minutes at most; past that something is stuck.
+  context.set_deadline(std::chrono::system_clock::now() + std::chrono::minutes(15));
   std::unique_ptr<grpc::ClientReader<v1::TaskEvent>> reader = stub->RunTask(&context, request);
   v1::TaskEvent event;
   std::optional<v1::TaskOutcome> outcome;

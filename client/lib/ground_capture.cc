@@ -42,8 +42,8 @@ absl::StatusOr<GroundedCapture> Stream(std::shared_ptr<grpc::Channel> channel,
     }
     if (on_event) on_event(event);
   };
-  absl::StatusOr<std::unique_ptr<GroundingSession>> session =
-      GroundingSession::Start(std::move(channel), config, gather, options.connect_timeout_s);
+  absl::StatusOr<std::unique_ptr<GroundingSession>> session = GroundingSession::Start(
+      std::move(channel), config, gather, options.connect_timeout_s, options.call_timeout_s);
   if (!session.ok()) return session.status();
 
   const bool send_depth = NeedsDepth(config.mode());

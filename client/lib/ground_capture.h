@@ -24,6 +24,7 @@ struct CaptureOptions {
   // Pause between frames, seconds: a live scan's pace (0: as fast as the stream takes them).
   double frame_interval_s = 0;
   double connect_timeout_s = 10;
+  double call_timeout_s = GroundingSession::kDefaultCallTimeoutS;  // the whole Ground call
   bool jpeg = false;  // colour as JPEG (smaller, lossy) instead of PNG
   // Data sets: the frames to send, indices into Dataset::frames(), in this order; empty: all.
   std::vector<size_t> frame_indices;

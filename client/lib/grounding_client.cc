@@ -10,6 +10,7 @@
 #include "client/lib/server_target.h"
 #include "common/io/image_codec.h"
 #include "common/net/access.h"
+#include "common/util/utf8.h"
 #include "point2act/v1/grounding.grpc.pb.h"
 #include "proto/api_convert.h"
 
@@ -27,6 +28,22 @@ constexpr int kMaxReceiveBytes = 64 << 20;
 
 absl::Status FromGrpc(const grpc::Status& s) {
   return absl::Status(static_cast<absl::StatusCode>(s.error_code()), s.error_message());
+}
+
+// The server cannot parse a message with a string that is not UTF-8: say which one, here.
+absl::Status CheckStrings(const v1::SessionConfig& config) {
+  for (int i = 0; i < config.prompts_size(); ++i) {
+    if (const std::optional<size_t> at = FirstInvalidUtf8(config.prompts(i))) {
+      return absl::InvalidArgumentError(absl::StrFormat(
+          "config.prompts[%d]: not valid UTF-8 (byte 0x%02X at offset %d): \"%s\"", i,
+          static_cast<unsigned char>(config.prompts(i)[*at]), *at, LogSafe(config.prompts(i))));
+    }
+  }
+  if (FirstInvalidUtf8(config.session_id())) {
+    return absl::InvalidArgumentError(absl::StrFormat("config.session_id: not valid UTF-8: \"%s\"",
+                                                      LogSafe(config.session_id())));
+  }
+  return absl::OkStatus();
 }
 }  // namespace
 
@@ -91,14 +108,18 @@ GroundingSession::~GroundingSession() {
 
 absl::StatusOr<std::unique_ptr<GroundingSession>> GroundingSession::Start(
     std::shared_ptr<grpc::Channel> channel, const v1::SessionConfig& config, EventCallback on_event,
-    double connect_timeout_s) {
-  const auto deadline = std::chrono::system_clock::now() +
-                        std::chrono::milliseconds(static_cast<int64_t>(connect_timeout_s * 1e3));
+    double connect_timeout_s, double call_timeout_s) {
+  if (absl::Status st = CheckStrings(config); !st.ok()) return st;
+  const auto now = std::chrono::system_clock::now();
+  const auto deadline =
+      now + std::chrono::milliseconds(static_cast<int64_t>(connect_timeout_s * 1e3));
   if (!channel->WaitForConnected(deadline)) {
     return absl::UnavailableError(
         absl::StrFormat("grounding server not reachable within %.1f s", connect_timeout_s));
   }
   auto state = std::make_unique<State>();
+  state->context.set_deadline(
+      now + std::chrono::milliseconds(static_cast<int64_t>(call_timeout_s * 1e3)));
   state->stub = v1::Grounding::NewStub(channel);
   state->on_event = std::move(on_event);
   state->stream = state->stub->Ground(&state->context);

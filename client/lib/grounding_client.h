@@ -40,10 +40,13 @@ class GroundingSession {
  public:
   // Opens the stream and sends the config; fails when the server is unreachable within
   // connect_timeout_s. A config the server refuses ends the stream: SendFrame then fails and
-  // Finish returns the server's error, which names the field.
+  // Finish returns the server's error, which names the field. The whole call ends with
+  // DEADLINE_EXCEEDED after call_timeout_s, whatever the server does (no client waits forever).
   static absl::StatusOr<std::unique_ptr<GroundingSession>> Start(
       std::shared_ptr<grpc::Channel> channel, const point2act::v1::SessionConfig& config,
-      EventCallback on_event, double connect_timeout_s = 10);
+      EventCallback on_event, double connect_timeout_s = 10,
+      double call_timeout_s = kDefaultCallTimeoutS);
+  static constexpr double kDefaultCallTimeoutS = 600;
   ~GroundingSession();  // cancels the call if Finish was not reached
 
   // Sends one frame; fails once the stream is broken (then Finish tells why).

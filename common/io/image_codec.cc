@@ -5,6 +5,7 @@
 #include <fstream>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
+#include <tuple>
 #include <vector>
 
 #include "absl/strings/str_format.h"
@@ -27,22 +28,78 @@ bool IsPng(std::string_view b) {
   return b.substr(0, 8) == std::string_view("\x89PNG\r\n\x1a\n", 8);
 }
 
-// The header's size when the decoders may go ahead: only JPEG and PNG reach imdecode (it would
-// hand other bytes to every decoder OpenCV has, OpenEXR and TIFF among them), and only up to
-// max_side, checked before decoding allocates anything. fuzz/image_codec_fuzzer found both:
-// 75 bytes that OpenEXR took over 10 s to refuse, and a 118-byte JPEG of 1 GB.
-absl::Status CheckHeader(std::string_view bytes, int max_side, std::string_view what) {
-  const std::optional<std::pair<int, int>> size = ImageSizeFromHeader(bytes);
-  if (!size) {
+// The header's geometry when the decoders may go ahead: only JPEG and PNG reach imdecode (it
+// would hand other bytes to every decoder OpenCV has, OpenEXR and TIFF among them), and only up
+// to max_side and max_bytes, checked before decoding allocates anything. fuzz/image_codec_fuzzer
+// found both: 75 bytes that OpenEXR took over 10 s to refuse, and a 118-byte JPEG of 1 GB.
+absl::StatusOr<ImageGeometry> CheckHeader(std::string_view bytes, int max_side, int64_t max_bytes,
+                                          std::string_view what) {
+  const std::optional<ImageGeometry> geometry = ImageGeometryFromHeader(bytes);
+  if (!geometry) {
     return absl::InvalidArgumentError(
         absl::StrFormat("%s: %d bytes do not begin as a JPEG or PNG", what, bytes.size()));
   }
-  const auto [width, height] = *size;
-  if (width < 1 || height < 1 || width > max_side || height > max_side) {
+  const ImageGeometry& g = *geometry;
+  if (g.width < 1 || g.height < 1 || g.width > max_side || g.height > max_side) {
     return absl::InvalidArgumentError(absl::StrFormat("%s: declares %dx%d, beyond 1 to %d a side",
-                                                      what, width, height, max_side));
+                                                      what, g.width, g.height, max_side));
   }
-  return absl::OkStatus();
+  if (g.DecodedBytes() > max_bytes) {
+    return absl::InvalidArgumentError(
+        absl::StrFormat("%s: declares %dx%d %s, %d bytes decoded, beyond the budget of %d bytes",
+                        what, g.width, g.height, g.kind, g.DecodedBytes(), max_bytes));
+  }
+  return g;
+}
+
+// A PNG colour type's name and channels as OpenCV decodes it (palette and grey+alpha as BGRA);
+// none for a bit depth that PNG does not define for the colour type.
+std::optional<std::pair<const char*, int>> PngColour(int colour_type, int bit_depth) {
+  const bool up_to_8 = bit_depth == 1 || bit_depth == 2 || bit_depth == 4 || bit_depth == 8;
+  const bool eight_or_16 = bit_depth == 8 || bit_depth == 16;
+  switch (colour_type) {
+    case 0:
+      if (up_to_8 || bit_depth == 16) return std::make_pair("grey", 1);
+      break;
+    case 2:
+      if (eight_or_16) return std::make_pair("RGB", 3);
+      break;
+    case 3:
+      if (up_to_8) return std::make_pair("palette", 4);
+      break;
+    case 4:
+      if (eight_or_16) return std::make_pair("grey+alpha", 4);
+      break;
+    case 6:
+      if (eight_or_16) return std::make_pair("RGBA", 4);
+      break;
+  }
+  return std::nullopt;
+}
+
+// The offset of a JPEG's start-of-frame marker (SOF0..SOF15 but DHT, JPG and DAC), found through
+// the segments after SOI, with the frame header's first 10 bytes present.
+std::optional<size_t> FindJpegFrame(std::string_view b) {
+  if (b.size() < 4 || static_cast<uint8_t>(b[0]) != 0xFF || static_cast<uint8_t>(b[1]) != 0xD8) {
+    return std::nullopt;
+  }
+  size_t at = 2;
+  while (at + 4 <= b.size()) {
+    if (static_cast<uint8_t>(b[at]) != 0xFF) return std::nullopt;
+    const uint8_t marker = static_cast<uint8_t>(b[at + 1]);
+    if (marker == 0xFF) {  // fill byte
+      ++at;
+      continue;
+    }
+    const uint32_t length = BigEndian(b, at + 2, 2);
+    if (marker >= 0xC0 && marker <= 0xCF && marker != 0xC4 && marker != 0xC8 && marker != 0xCC) {
+      if (at + 10 > b.size()) return std::nullopt;
+      return at;
+    }
+    if (length < 2) return std::nullopt;
+    at += 2 + length;
+  }
+  return std::nullopt;
 }
 
 std::string BufferToString(const std::vector<uchar>& buffer) {
@@ -62,6 +119,37 @@ cv::Mat CompositeOnWhite(const cv::Mat& bgra) {
 
 }  // namespace
 
+int64_t ImageGeometry::DecodedBytes() const {
+  const int64_t row = int64_t{width} * channels * bytes_per_sample;
+  if (row <= 0 || height <= 0) return 0;
+  return height > INT64_MAX / row ? INT64_MAX : row * height;
+}
+
+std::optional<ImageGeometry> ImageGeometryFromHeader(std::string_view b) {
+  std::optional<std::pair<int, int>> size = ImageSizeFromHeader(b);
+  if (!size) return std::nullopt;
+  ImageGeometry g;
+  std::tie(g.width, g.height) = *size;
+  if (IsPng(b)) {
+    if (b.size() < 26) return std::nullopt;
+    const int bit_depth = static_cast<uint8_t>(b[24]);
+    const int colour_type = static_cast<uint8_t>(b[25]);
+    const std::optional<std::pair<const char*, int>> colour = PngColour(colour_type, bit_depth);
+    if (!colour) return std::nullopt;
+    g.channels = colour->second;
+    g.bytes_per_sample = bit_depth == 16 ? 2 : 1;  // OpenCV widens 1 to 4 bits to 8
+    g.grey = colour_type == 0;
+    g.kind = absl::StrFormat("%d-bit %s", bit_depth, colour->first);
+    return g;
+  }
+  const size_t frame = FindJpegFrame(b).value();  // ImageSizeFromHeader found it
+  const int precision = static_cast<uint8_t>(b[frame + 4]);
+  g.channels = static_cast<uint8_t>(b[frame + 9]);
+  g.bytes_per_sample = precision > 8 ? 2 : 1;
+  g.kind = absl::StrFormat("%d-bit %d-component JPEG", precision, g.channels);
+  return g;
+}
+
 std::optional<std::pair<int, int>> ImageSizeFromHeader(std::string_view b) {
   const auto size = [](uint32_t width, uint32_t height) -> std::optional<std::pair<int, int>> {
     if (width > INT32_MAX || height > INT32_MAX) return std::nullopt;
@@ -71,27 +159,9 @@ std::optional<std::pair<int, int>> ImageSizeFromHeader(std::string_view b) {
   if (b.size() >= 24 && IsPng(b) && b.substr(12, 4) == "IHDR") {
     return size(BigEndian(b, 16, 4), BigEndian(b, 20, 4));
   }
-  // JPEG: segments after SOI up to a start-of-frame marker (SOF0..SOF15 but DHT, JPG and DAC).
-  if (b.size() < 4 || static_cast<uint8_t>(b[0]) != 0xFF || static_cast<uint8_t>(b[1]) != 0xD8) {
-    return std::nullopt;
-  }
-  size_t at = 2;
-  while (at + 4 <= b.size()) {
-    if (static_cast<uint8_t>(b[at]) != 0xFF) return std::nullopt;
-    const uint8_t marker = static_cast<uint8_t>(b[at + 1]);
-    if (marker == 0xFF) {  // fill byte
-      ++at;
-      continue;
-    }
-    const uint32_t length = BigEndian(b, at + 2, 2);
-    if (marker >= 0xC0 && marker <= 0xCF && marker != 0xC4 && marker != 0xC8 && marker != 0xCC) {
-      if (at + 9 > b.size()) return std::nullopt;
-      return size(BigEndian(b, at + 7, 2), BigEndian(b, at + 5, 2));
-    }
-    if (length < 2) return std::nullopt;
-    at += 2 + length;
-  }
-  return std::nullopt;
+  const std::optional<size_t> frame = FindJpegFrame(b);
+  if (!frame) return std::nullopt;
+  return size(BigEndian(b, *frame + 7, 2), BigEndian(b, *frame + 5, 2));
 }
 
 absl::StatusOr<std::string> EncodeColor(const cv::Mat& image, ImageFormat format,
@@ -114,9 +184,12 @@ absl::StatusOr<std::string> EncodeColor(const cv::Mat& image, ImageFormat format
   return BufferToString(buffer);
 }
 
-absl::StatusOr<cv::Mat> DecodeColor(std::string_view bytes, int max_side) {
+absl::StatusOr<cv::Mat> DecodeColor(std::string_view bytes, int max_side,
+                                    int64_t max_decoded_bytes) {
   if (bytes.empty()) return absl::InvalidArgumentError("colour image bytes are empty");
-  if (absl::Status s = CheckHeader(bytes, max_side, "colour image"); !s.ok()) return s;
+  absl::StatusOr<ImageGeometry> geometry =
+      CheckHeader(bytes, max_side, max_decoded_bytes, "colour image");
+  if (!geometry.ok()) return geometry.status();
   cv::Mat image = cv::imdecode(BytesAsMat(bytes), cv::IMREAD_UNCHANGED);
   if (image.empty()) {
     return absl::InvalidArgumentError(
@@ -164,8 +237,8 @@ absl::StatusOr<std::string> EncodeDepthPng(const cv::Mat& depth_m, double metres
   return BufferToString(buffer);
 }
 
-absl::StatusOr<cv::Mat> DecodeDepthPng(std::string_view bytes, double metres_per_unit,
-                                       int max_side) {
+absl::StatusOr<cv::Mat> DecodeDepthPng(std::string_view bytes, double metres_per_unit, int max_side,
+                                       int64_t max_decoded_bytes) {
   if (!(metres_per_unit > 0) || !std::isfinite(metres_per_unit)) {
     return absl::InvalidArgumentError(
         absl::StrFormat("depth metres_per_unit must be positive, got %g", metres_per_unit));
@@ -175,7 +248,16 @@ absl::StatusOr<cv::Mat> DecodeDepthPng(std::string_view bytes, double metres_per
     return absl::InvalidArgumentError(
         absl::StrFormat("depth image: %d bytes are not a 16-bit single-channel PNG", bytes.size()));
   }
-  if (absl::Status s = CheckHeader(bytes, max_side, "depth image"); !s.ok()) return s;
+  absl::StatusOr<ImageGeometry> geometry =
+      CheckHeader(bytes, max_side, max_decoded_bytes, "depth image");
+  if (!geometry.ok()) return geometry.status();
+  // IMREAD_ANYDEPTH would turn a 16-bit RGB PNG into grey "depth" without a word.
+  if (!geometry->grey || geometry->bytes_per_sample != 2) {
+    return absl::InvalidArgumentError(
+        absl::StrFormat("depth image: declares %dx%d %s; depth must be a 16-bit single-channel "
+                        "(grey) PNG",
+                        geometry->width, geometry->height, geometry->kind));
+  }
   const cv::Mat units = cv::imdecode(BytesAsMat(bytes), cv::IMREAD_ANYDEPTH);
   if (units.empty() || units.type() != CV_16UC1) {
     return absl::InvalidArgumentError(

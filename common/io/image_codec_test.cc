@@ -119,5 +119,81 @@ TEST(ImageCodecTest, DeclaredSizesBeyondTheLimitAreRefusedBeforeDecoding) {
   EXPECT_EQ(DecodeDepthPng(depth, 1e-3, 63).status().code(), absl::StatusCode::kInvalidArgument);
 }
 
+TEST(ImageCodecTest, HeadersDeclareTheDecodedGeometry) {
+  const std::string png = EncodeColor(Pattern(), ImageFormat::kPng).value();
+  const ImageGeometry rgb = ImageGeometryFromHeader(png).value();
+  EXPECT_EQ(rgb.width, 64);
+  EXPECT_EQ(rgb.height, 40);
+  EXPECT_EQ(rgb.channels, 3);
+  EXPECT_EQ(rgb.bytes_per_sample, 1);
+  EXPECT_EQ(rgb.kind, "8-bit RGB");
+  EXPECT_EQ(rgb.DecodedBytes(), 64 * 40 * 3);
+
+  cv::Mat wide(40, 64, CV_16UC3, cv::Scalar(1000, 2000, 3000));
+  std::vector<uchar> wide_png;
+  ASSERT_TRUE(cv::imencode(".png", wide, wide_png));
+  const ImageGeometry rgb16 =
+      ImageGeometryFromHeader(std::string(wide_png.begin(), wide_png.end())).value();
+  EXPECT_EQ(rgb16.kind, "16-bit RGB");
+  EXPECT_EQ(rgb16.DecodedBytes(), 64 * 40 * 3 * 2);
+
+  const std::string jpeg = EncodeColor(Pattern(), ImageFormat::kJpeg).value();
+  EXPECT_EQ(ImageGeometryFromHeader(jpeg).value().kind, "8-bit 3-component JPEG");
+  cv::Mat grey(40, 64, CV_8UC1, cv::Scalar(90));
+  const std::string grey_jpeg = EncodeColor(grey, ImageFormat::kJpeg).value();
+  EXPECT_EQ(ImageGeometryFromHeader(grey_jpeg).value().channels, 1);
+
+  std::string palette16 = png;
+  palette16[24] = 16;  // bit depth 16 with colour type 3: no such PNG
+  palette16[25] = 3;
+  EXPECT_FALSE(ImageGeometryFromHeader(palette16).has_value());
+  EXPECT_EQ(DecodeColor(palette16).status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_FALSE(ImageGeometryFromHeader("not an image").has_value());
+}
+
+// A PNG whose IHDR declares 8192x8192 at 16 bits (400 MB decoded; the real one was 522 KB) is
+// refused from its header, so the decoder never sees its data (here: far too short to decode).
+TEST(ImageCodecTest, DecodedSizesBeyondTheBudgetAreRefusedBeforeDecoding) {
+  const std::string png = EncodeColor(Pattern(), ImageFormat::kPng).value();
+  EXPECT_TRUE(DecodeColor(png, kMaxDecodedSide, 64 * 40 * 3).ok());
+  const absl::Status tight = DecodeColor(png, kMaxDecodedSide, 64 * 40 * 3 - 1).status();
+  EXPECT_EQ(tight.code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_NE(tight.message().find("colour image: declares 64x40 8-bit RGB, 7680 bytes decoded, "
+                                 "beyond the budget of 7679 bytes"),
+            std::string::npos)
+      << tight;
+
+  std::string bomb = png;
+  bomb.replace(16, 10, std::string("\0\0\x20\0\0\0\x20\0\x10\x02", 10));
+  const absl::Status refused = DecodeColor(bomb).status();
+  EXPECT_EQ(refused.code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_NE(refused.message().find("declares 8192x8192 16-bit RGB, 402653184 bytes decoded, "
+                                   "beyond the budget of 67108864 bytes"),
+            std::string::npos)
+      << refused;
+
+  const std::string depth = EncodeDepthPng(cv::Mat(40, 64, CV_32FC1, cv::Scalar(1.f))).value();
+  EXPECT_TRUE(DecodeDepthPng(depth, 1e-3, kMaxDecodedSide, 64 * 40 * 2).ok());
+  EXPECT_EQ(DecodeDepthPng(depth, 1e-3, kMaxDecodedSide, 64 * 40 * 2 - 1).status().code(),
+            absl::StatusCode::kInvalidArgument);
+}
+
+// IMREAD_ANYDEPTH reads a 16-bit RGB PNG as grey: it must not pass for depth.
+TEST(ImageCodecTest, DepthMustBeASingleChannelSixteenBitPng) {
+  cv::Mat rgb(40, 64, CV_16UC3, cv::Scalar(1000, 2000, 3000));
+  std::vector<uchar> rgb_png;
+  ASSERT_TRUE(cv::imencode(".png", rgb, rgb_png));
+  const absl::Status colour = DecodeDepthPng(std::string(rgb_png.begin(), rgb_png.end())).status();
+  EXPECT_EQ(colour.code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_NE(colour.message().find("declares 64x40 16-bit RGB"), std::string::npos) << colour;
+
+  cv::Mat grey8(40, 64, CV_8UC1, cv::Scalar(7));
+  std::vector<uchar> grey8_png;
+  ASSERT_TRUE(cv::imencode(".png", grey8, grey8_png));
+  const absl::Status narrow =
+      DecodeDepthPng(std::string(grey8_png.begin(), grey8_png.end())).status();
+  EXPECT_NE(narrow.message().find("8-bit grey"), std::string::npos) << narrow;
+}
+
 }  // namespace
 }  // namespace p2a

@@ -10,6 +10,8 @@
 #include <vector>
 
 #include "absl/strings/ascii.h"
+#include "absl/strings/escaping.h"
+#include "absl/strings/numbers.h"
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
 #include "absl/strings/str_split.h"
@@ -19,6 +21,7 @@ namespace p2a::net {
 namespace {
 
 constexpr size_t kMinTokenChars = 16;
+constexpr int kMaxGrantedPriority = 100;  // the grounding server's own ceiling
 
 std::string Digest(absl::string_view token) {
   unsigned char digest[SHA256_DIGEST_LENGTH];
@@ -86,8 +89,21 @@ absl::StatusOr<TokenTable> TokenTable::Parse(absl::string_view text, absl::strin
     auto fail = [&](const std::string& why) {
       return absl::InvalidArgumentError(absl::StrFormat("%s:%d: %s", source, line_number, why));
     };
-    if (fields.size() != 2) return fail("expected \"<robot_id> <token>\"");
+    if (fields.size() != 2 && fields.size() != 3) {
+      return fail("expected \"<robot_id> <token> [max_priority=N]\"");
+    }
     const std::string robot(fields[0]);
+    Caller caller{robot, std::nullopt};
+    if (fields.size() == 3) {
+      absl::string_view grant = fields[2];
+      int priority = -1;
+      if (!absl::ConsumePrefix(&grant, "max_priority=") || !absl::SimpleAtoi(grant, &priority) ||
+          priority < 0 || priority > kMaxGrantedPriority) {
+        return fail(absl::StrFormat("robot '%s': \"%s\" is not max_priority=N with N in [0, %d]",
+                                    robot, absl::CHexEscape(fields[2]), kMaxGrantedPriority));
+      }
+      caller.max_priority = priority;
+    }
     if (fields[1].size() < kMinTokenChars) {
       return fail(absl::StrFormat("the token of robot '%s' has %d characters, at least %d needed",
                                   robot, fields[1].size(), kMinTokenChars));
@@ -97,17 +113,24 @@ absl::StatusOr<TokenTable> TokenTable::Parse(absl::string_view text, absl::strin
           absl::StrFormat("robot '%s' is listed again (first on line %d)", robot, it->second));
     }
     line_of_robot[robot] = line_number;
-    if (!table.robot_by_digest_.emplace(Digest(fields[1]), robot).second) {
+    if (!table.caller_by_digest_.emplace(Digest(fields[1]), std::move(caller)).second) {
       return fail(absl::StrFormat("robot '%s' reuses another robot's token", robot));
     }
   }
-  if (table.robot_by_digest_.empty()) {
+  if (table.caller_by_digest_.empty()) {
     return absl::InvalidArgumentError(absl::StrFormat("%s: no robots listed", source));
   }
   return table;
 }
 
 absl::StatusOr<std::string> TokenTable::Authenticate(
+    const std::multimap<grpc::string_ref, grpc::string_ref>& metadata) const {
+  absl::StatusOr<Caller> caller = AuthenticateCaller(metadata);
+  if (!caller.ok()) return caller.status();
+  return std::move(caller->id);
+}
+
+absl::StatusOr<Caller> TokenTable::AuthenticateCaller(
     const std::multimap<grpc::string_ref, grpc::string_ref>& metadata) const {
   const auto it = metadata.find(kAuthorizationKey);
   if (it == metadata.end()) {
@@ -119,11 +142,11 @@ absl::StatusOr<std::string> TokenTable::Authenticate(
   if (!absl::ConsumePrefix(&token, "Bearer ") || token.empty()) {
     return absl::UnauthenticatedError("authorization: not of the form \"Bearer <token>\"");
   }
-  const auto robot = robot_by_digest_.find(Digest(token));
-  if (robot == robot_by_digest_.end()) {
+  const auto caller = caller_by_digest_.find(Digest(token));
+  if (caller == caller_by_digest_.end()) {
     return absl::UnauthenticatedError("authorization: the token is not one of this server's");
   }
-  return robot->second;
+  return caller->second;
 }
 
 absl::StatusOr<std::shared_ptr<grpc::ServerCredentials>> MakeServerCredentials(

@@ -10,6 +10,7 @@
 
 #include <map>
 #include <memory>
+#include <optional>
 #include <string>
 
 #include "absl/container/flat_hash_map.h"
@@ -23,8 +24,17 @@ namespace p2a::net {
 inline constexpr char kAuthorizationKey[] = "authorization";
 std::string BearerValue(absl::string_view token);
 
-// A server's robots and their tokens. The file has one "<robot_id> <token>" per line; blank lines
-// and lines starting with '#' are skipped. Tokens are kept as SHA-256 digests only.
+// A caller that a token authenticates, and what its line grants.
+struct Caller {
+  std::string id;
+  // The highest GroundingOptions.priority the caller may ask for (the line's "max_priority=N");
+  // nullopt where the line grants none, and the service's default cap applies.
+  std::optional<int> max_priority;
+};
+
+// A server's robots and their tokens. The file has one "<robot_id> <token>" per line, optionally
+// followed by "max_priority=N" (N in [0, 100]); blank lines and lines starting with '#' are
+// skipped. Tokens are kept as SHA-256 digests only.
 class TokenTable {
  public:
   // INVALID_ARGUMENT naming the file and line for a malformed line, a repeated robot or token,
@@ -36,10 +46,13 @@ class TokenTable {
   // never echoing the token) for a missing, malformed or unknown one.
   absl::StatusOr<std::string> Authenticate(
       const std::multimap<grpc::string_ref, grpc::string_ref>& metadata) const;
-  size_t size() const { return robot_by_digest_.size(); }
+  // As Authenticate, with the caller's grant.
+  absl::StatusOr<Caller> AuthenticateCaller(
+      const std::multimap<grpc::string_ref, grpc::string_ref>& metadata) const;
+  size_t size() const { return caller_by_digest_.size(); }
 
  private:
-  absl::flat_hash_map<std::string, std::string> robot_by_digest_;
+  absl::flat_hash_map<std::string, Caller> caller_by_digest_;
 };
 
 absl::StatusOr<std::shared_ptr<grpc::ServerCredentials>> MakeServerCredentials(

@@ -24,6 +24,11 @@ bool WorkQueue::TrySubmit(std::function<void()> task) {
   return true;
 }
 
+void WorkQueue::Submit(std::function<void()> task) {
+  absl::MutexLock lock(&mu_);
+  if (!stopping_) tasks_.push_back(std::move(task));
+}
+
 void WorkQueue::Work() {
   while (true) {
     std::function<void()> task;

@@ -21,6 +21,9 @@ class WorkQueue {
 
   // Queues `task`, or returns false when max_queued tasks already wait.
   bool TrySubmit(std::function<void()> task);
+  // Queues `task` even past max_queued: for the few tasks that must not be lost (a stream's
+  // end), never for what a client may send without bound.
+  void Submit(std::function<void()> task);
 
  private:
   void Work();

@@ -116,10 +116,13 @@ void LoopbackHttpServer::Serve(int fd) {
   HttpRequest request;
   if (ReadRequest(fd, &request)) {
     const HttpResponse response = handler_(request);
-    SendAll(fd, absl::StrFormat("HTTP/1.1 %d Status\r\nContent-Type: %s\r\nContent-Length: "
-                                "%d\r\nConnection: close\r\n\r\n%s",
-                                response.status, response.content_type, response.body.size(),
-                                response.body));
+    const std::string length = response.content_length
+                                   ? absl::StrFormat("Content-Length: %d\r\n", response.body.size())
+                                   : "";
+    SendAll(fd, absl::StrFormat("HTTP/1.1 %d Status\r\nContent-Type: %s\r\n%sConnection: "
+                                "close\r\n\r\n",
+                                response.status, response.content_type, length));
+    SendAll(fd, response.body);
   }
   close(fd);
 }

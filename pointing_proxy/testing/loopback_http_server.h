@@ -25,6 +25,8 @@ struct HttpResponse {
   int status = 200;
   std::string body;
   std::string content_type = "application/json";
+  // false: no Content-Length, the body ends when the connection closes (as a streaming host's).
+  bool content_length = true;
 };
 
 class LoopbackHttpServer {

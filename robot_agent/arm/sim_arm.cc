@@ -102,6 +102,11 @@ std::vector<RigidTransform> SimArm::trajectory() const {
   return trajectory_;
 }
 
+double SimArm::gripper_width_m() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return width_m_;
+}
+
 void SimArm::Spend(double seconds) {
   {
     std::lock_guard<std::mutex> lock(mutex_);

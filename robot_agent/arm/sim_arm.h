@@ -41,6 +41,7 @@ class SimArm final : public Arm {
   double elapsed_s() const;
   // Every flange pose reached, in order, for tests and the viewer.
   std::vector<RigidTransform> trajectory() const;
+  double gripper_width_m() const;  // the fingers' opening now
 
  private:
   void Spend(double seconds);

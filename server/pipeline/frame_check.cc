@@ -1,5 +1,6 @@
 #include "server/pipeline/frame_check.h"
 
+#include <cmath>
 #include <cstdint>
 
 #include "absl/strings/str_format.h"
@@ -13,6 +14,23 @@ namespace v1 = point2act::v1;
 
 bool NeedsDepth(v1::GroundingMode mode) {
   return mode == v1::GROUNDING_MODE_RGBD || mode == v1::GROUNDING_MODE_SINGLE_VIEW;
+}
+
+// A frame no larger than its session was admitted for: a frame's own intrinsics must not carry
+// it past the memory the scheduler reserved from the config's.
+absl::Status CheckAdmittedSize(int width, int height, const SessionSettings& settings,
+                               const ServerLimits& limits) {
+  const int64_t admitted = AdmittedFramePixels(settings, limits);
+  if (int64_t{width} * height <= admitted) return absl::OkStatus();
+  const std::string admitted_as =
+      settings.camera ? absl::StrFormat("config.intrinsics' %dx%d", settings.camera->width(),
+                                        settings.camera->height())
+                      : absl::StrFormat("the server's largest image, %dx%d", limits.max_image_width,
+                                        limits.max_image_height);
+  return absl::InvalidArgumentError(absl::StrFormat(
+      "frame.color: %dx%d is %d pixels, more than the %d (%s) the session was admitted for; "
+      "set config.intrinsics to the largest camera",
+      width, height, int64_t{width} * height, admitted, admitted_as));
 }
 
 }  // namespace
@@ -41,6 +59,7 @@ absl::StatusOr<CheckedFrame> CheckFrame(const v1::Frame& frame, const SessionSet
         absl::StrFormat("frame.color: %dx%d, the server takes 1x1 to %dx%d", width, height,
                         limits.max_image_width, limits.max_image_height));
   }
+  if (absl::Status st = CheckAdmittedSize(width, height, settings, limits); !st.ok()) return st;
 
   if (frame.has_intrinsics()) {
     absl::StatusOr<PinholeCamera> camera = CameraFromProto(frame.intrinsics(), "frame.intrinsics");
@@ -61,7 +80,7 @@ absl::StatusOr<CheckedFrame> CheckFrame(const v1::Frame& frame, const SessionSet
   }
 
   if (!frame.has_x_wc()) return absl::InvalidArgumentError("frame.X_WC: unset; the camera's pose");
-  absl::StatusOr<RigidTransform> X_WC = RigidTransformFromProto(frame.x_wc(), "frame.X_WC");
+  absl::StatusOr<RigidTransform> X_WC = PoseFromProto(frame.x_wc(), "frame.X_WC");
   if (!X_WC.ok()) return X_WC.status();
   out.frame.pose = CameraPose::FromWorldFromCamera(*X_WC);
 

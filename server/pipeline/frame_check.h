@@ -1,7 +1,9 @@
 // A Frame from the wire checked and decoded for the pipeline: the image's size is read from its
-// header before it is decoded (a small PNG can expand to gigabytes), then colour, depth, camera
-// and pose are checked against each other and the server's limits. Errors are INVALID_ARGUMENT
-// with a message that starts with the field, e.g. "frame.depth.metres_per_unit: 0 ...".
+// header before it is decoded (a small PNG can expand to gigabytes) and must fit the size the
+// session was admitted for, then colour, depth, camera and pose are checked against each other
+// and the server's limits (a camera within kMaxDistanceFromBaseM of W's origin). Errors are
+// INVALID_ARGUMENT with a message that starts with the field, e.g.
+// "frame.depth.metres_per_unit: 0 ...".
 #pragma once
 
 #include <optional>

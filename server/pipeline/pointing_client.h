@@ -26,6 +26,11 @@ struct PointingQuestion {
   absl::Time deadline = absl::InfiniteFuture();
   // Set when the asking session has ended: a question still waiting in line is not sent.
   std::shared_ptr<const std::atomic<bool>> abandoned;
+  // Whose question, for a fair share of the MLLM: the robot (empty: anonymous, then each
+  // session counts as a robot of its own) and the session's scheduling priority.
+  std::string robot;
+  std::string session_id;
+  int priority = 0;
 };
 
 struct PointingAnswer {
@@ -52,8 +57,11 @@ class PointingClient {
   virtual PointingLoad load() const { return {}; }
 };
 
-// At most max_in_flight questions to `inner` at once; the others wait in order. A question whose
-// session was abandoned while it waited is answered CANCELLED without being sent.
+// At most max_in_flight questions to `inner` at once; the others wait. The next one sent is of
+// the highest priority waiting, and among those of the robot after the one served last (round
+// robin), in the order that robot asked: a robot asking hundreds of questions delays another's
+// by at most one question per robot ahead of it. A question whose session was abandoned while
+// it waited is answered CANCELLED without being sent.
 std::unique_ptr<PointingClient> LimitConcurrency(std::unique_ptr<PointingClient> inner,
                                                  int max_in_flight);
 

@@ -37,10 +37,7 @@ SessionMemory EstimateSessionMemory(const SessionSettings& settings, const Serve
   SessionMemory memory;
   if (settings.mode == v1::GROUNDING_MODE_RGBD) memory.field_bytes = RgbdFieldBytes(settings);
   if (settings.mode == v1::GROUNDING_MODE_RGB) memory.field_bytes = RgbFieldBytes();
-  const int64_t pixels = settings.camera
-                             ? int64_t{settings.camera->width()} * settings.camera->height()
-                             : int64_t{limits.max_image_width} * limits.max_image_height;
-  memory.host_bytes = pixels * 11 * limits.max_frames;
+  memory.host_bytes = AdmittedFramePixels(settings, limits) * 11 * limits.max_frames;
   return memory;
 }
 

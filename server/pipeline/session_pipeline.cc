@@ -7,12 +7,15 @@
 #include <random>
 #include <utility>
 
+#include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
+#include "absl/synchronization/notification.h"
 #include "common/io/image_codec.h"
 #include "common/io/nerfstudio.h"
 #include "common/io/ply.h"
 #include "common/pointing/relevancy_mask.h"
 #include "common/util/logging.h"
+#include "common/util/utf8.h"
 #include "proto/api_convert.h"
 #include "server/field/nerf/rgb_field.h"
 #include "server/field/single_view.h"
@@ -167,7 +170,7 @@ void SessionPipeline::RecordState() {
   // The result first: a summary that says DONE always finds it.
   absl::Status status = result ? recorder_->WriteResult(*result) : absl::OkStatus();
   status.Update(recorder_->WriteSummary(Summary()));
-  if (!status.ok()) spdlog::error("session {}: {}", id_, status.ToString());
+  if (!status.ok()) spdlog::error("session {}: {}", id_, LogSafe(status.ToString(), 1000));
 }
 
 SessionPipeline::~SessionPipeline() {
@@ -193,21 +196,53 @@ void SessionPipeline::Emit(v1::GroundEvent event) {
   {
     // Journalled under the sink's lock, so in the order the stream sends them.
     absl::MutexLock journal(&viewer_mu_);
-    if (event.has_progress() && !journal_.empty() && journal_.back().event.has_progress() &&
-        journal_.back().event.progress().stage() == event.progress().stage()) {
-      journal_.pop_back();
-    }
-    journal_.push_back({++last_seq_, event});
-    if (event.has_cloud_ready()) journal_.back().event.mutable_cloud_ready()->clear_ply();
+    JournalEvent(event);
   }
   if (sink_) sink_(event);
+}
+
+void SessionPipeline::JournalEvent(const v1::GroundEvent& event) {
+  if (event.has_progress() && !journal_.empty() && journal_.back().event.has_progress() &&
+      journal_.back().event.progress().stage() == event.progress().stage()) {
+    journal_counts_.bytes -= journal_.back().event.ByteSizeLong();
+    journal_.pop_back();
+  }
+  const bool error = event.has_error() && !event.error().fatal();
+  if (error) {
+    ++journal_counts_.errors;
+    // A flood of refused frames keeps the last few, so the viewer still shows why.
+    if (journal_error_seqs_.size() >= static_cast<size_t>(kJournalErrorsKept)) {
+      const int64_t oldest = journal_error_seqs_.front();
+      DropJournalEntry(
+          std::lower_bound(journal_.begin(), journal_.end(), oldest,
+                           [](const JournalEntry& entry, int64_t seq) { return entry.seq < seq; }));
+    }
+  }
+  journal_.push_back({++last_seq_, event});
+  if (error) journal_error_seqs_.push_back(last_seq_);
+  if (event.has_cloud_ready()) journal_.back().event.mutable_cloud_ready()->clear_ply();
+  journal_counts_.bytes += journal_.back().event.ByteSizeLong();
+  while (journal_counts_.bytes > kJournalMaxBytes && journal_.size() > 1) {
+    DropJournalEntry(journal_.begin());
+  }
+  journal_counts_.entries = journal_.size();
+}
+
+void SessionPipeline::DropJournalEntry(std::vector<JournalEntry>::iterator entry) {
+  if (entry == journal_.end()) return;
+  if (!journal_error_seqs_.empty() && journal_error_seqs_.front() == entry->seq) {
+    journal_error_seqs_.pop_front();
+  }
+  journal_counts_.bytes -= entry->event.ByteSizeLong();
+  ++journal_counts_.dropped;
+  journal_.erase(entry);
 }
 
 void SessionPipeline::EmitError(const absl::Status& status, int frame_index, bool fatal) {
   v1::GroundEvent event;
   v1::GroundingError* error = event.mutable_error();
   error->set_code(static_cast<int>(status.code()));
-  error->set_message(std::string(status.message()));
+  error->set_message(SanitizeUtf8(status.message()));
   error->set_field(FieldOf(status));
   error->set_frame_index(frame_index);
   error->set_fatal(fatal);
@@ -274,7 +309,8 @@ void SessionPipeline::AddFrame(v1::Frame frame) {
 }
 
 void SessionPipeline::EndCapture() {
-  intake_->TrySubmit([this] {
+  // After the frames still waiting, however many; a full queue must not lose the end.
+  intake_->Submit([this] {
     if (abandoned()) return;
     const int frames = positions_;
     const double end = Now();
@@ -361,6 +397,11 @@ std::vector<JournalEntry> SessionPipeline::EventsAfter(int64_t seq) const {
   return std::vector<JournalEntry>(first, journal_.end());
 }
 
+JournalCounts SessionPipeline::Journal() const {
+  absl::MutexLock lock(&viewer_mu_);
+  return journal_counts_;
+}
+
 std::vector<ViewerFrame> SessionPipeline::ViewerFrames() const {
   absl::MutexLock lock(&viewer_mu_);
   return viewer_frames_;
@@ -406,6 +447,9 @@ void SessionPipeline::Ask(int prompt, int position, const CheckedFrame& frame,
   question.simulated_scene = settings_.simulated_scene;
   question.deadline = deadline;
   question.abandoned = abandoned_;
+  question.robot = owner_;
+  question.session_id = id_;
+  question.priority = settings_.options.priority();
   const double sent = Now();
   const int index = frame.index;
   std::string text = question.prompt;
@@ -467,12 +511,12 @@ void SessionPipeline::OnAnswer(int prompt, int position, int frame_index,
       point->set_x(p.x());
       point->set_y(p.y());
     }
-    points.set_raw_text(answer->raw_text);
+    points.set_raw_text(SanitizeUtf8(answer->raw_text));
     points.set_mllm_latency_s(answer->latency_s);
     points.set_cached(answer->cached);
     if (recorder_) {
       if (absl::Status st = recorder_->WritePoints(points); !st.ok()) {
-        spdlog::error("session {}: {}", id_, st.ToString());
+        spdlog::error("session {}: {}", id_, LogSafe(st.ToString(), 1000));
       }
     }
     points_.push_back(points);
@@ -540,7 +584,7 @@ void SessionPipeline::Fail(const absl::Status& status) {
   }
   abandoned_->store(true);
   main_->Release();
-  spdlog::warn("session {} failed: {}", id_, status.ToString());
+  spdlog::warn("session {} failed: {}", id_, LogSafe(status.ToString(), 1000));
   RecordState();
   EmitError(status, -1, true);
 }
@@ -652,6 +696,11 @@ absl::Status SessionPipeline::PlanGrasps(int prompt, v1::GroundingResult* result
     query.viewpoints_W.push_back(f.checked.frame.pose.X_WC().translation());
   }
   query.max_grasps = settings_.options.max_grasps();
+  if (prompt < 0 || prompt >= result->prompts_size()) {
+    return absl::InternalError(
+        absl::StrFormat("prompts[%d]: the result holds %d prompts; no grasps planned", prompt,
+                        result->prompts_size()));
+  }
   v1::PromptResult* prompt_result = result->mutable_prompts(prompt);
   if (prompt_result->modes_size() > 0) {
     const v1::Vec3& answer = prompt_result->modes(0).surface_p_w();
@@ -762,7 +811,7 @@ void SessionPipeline::FinishOnHost(v1::GroundingResult result, double extraction
     finished_ = absl::Now();
     result_ = result;
   }
-  main_->Release();
+  main_->KeepMemory();  // the field stays for AddPrompt and export, counted in the budget
   RecordState();
   v1::GroundEvent event;
   *event.mutable_result() = std::move(result);
@@ -820,6 +869,12 @@ void SessionPipeline::AddPrompt(std::string prompt, absl::Time deadline, AddProm
           "gone; export it and ground it again with the prompt",
           id_)));
     }
+    if (field_released_) {
+      return done(absl::FailedPreconditionError(absl::StrFormat(
+          "session_id: session %s let go of its field to make room for newer sessions (the "
+          "server's memory budget); ground it again with the prompt",
+          id_)));
+    }
     if (adding_prompt_) {
       return done(absl::FailedPreconditionError(
           absl::StrFormat("session_id: session %s is already adding a prompt", id_)));
@@ -875,6 +930,7 @@ void SessionPipeline::MaybeFinishAddPrompt() {
   if (!AllMasksIn(prompt)) return;
   PendingAddPrompt pending = *std::exchange(pending_add_, std::nullopt);
   auto finish = [&](absl::StatusOr<v1::AddPromptResponse> response) {
+    if (!response.ok()) RecordUnansweredPrompt(prompt, response.status());
     {
       absl::MutexLock lock(&mu_);
       adding_prompt_ = false;
@@ -921,6 +977,20 @@ void SessionPipeline::MaybeFinishAddPrompt() {
   finish(std::move(response));
 }
 
+void SessionPipeline::RecordUnansweredPrompt(int prompt, const absl::Status& why) {
+  {
+    absl::MutexLock lock(&mu_);
+    // The prompt stays in the session (its field channel and its answers are there), so the
+    // result holds it too: every later prompt's index then points at its own PromptResult.
+    if (!result_ || result_->prompts_size() != prompt) return;
+    v1::PromptResult& out = *result_->add_prompts();
+    out.set_prompt_index(prompt);
+    out.set_prompt(prompts_[prompt]);
+    out.set_no_grasp_reason(SanitizeUtf8(absl::StrCat("no answer: ", why.message())));
+  }
+  RecordState();
+}
+
 void SessionPipeline::Export(const v1::ExportSessionRequest& request, ExportDone done) {
   if (state() != v1::SESSION_STATE_DONE && !restored_) {
     return done(absl::FailedPreconditionError(
@@ -929,10 +999,51 @@ void SessionPipeline::Export(const v1::ExportSessionRequest& request, ExportDone
   }
   // A restored session that never finished exports the frames it had accepted.
   if (restored_) {
-    Post([this, request, done = std::move(done)] { done(BuildStoredExport(request)); });
+    Post([this, request, done = std::move(done)] { done(BuildStoredExport(request, *restored_)); });
     return;
   }
-  Post([this, request, done = std::move(done)] { done(BuildExport(request)); });
+  Post([this, request, done = std::move(done)] {
+    bool released;
+    {
+      absl::MutexLock lock(&mu_);
+      released = field_released_;
+    }
+    if (!released) return done(BuildExport(request));
+    if (recorder_) return done(BuildStoredExport(request, recorder_->dir()));
+    done(absl::FailedPreconditionError(absl::StrFormat(
+        "session_id: session %s let go of its frames to make room for newer sessions (the "
+        "server's memory budget); a server with --session-dir exports them from there",
+        id_)));
+  });
+}
+
+bool SessionPipeline::HoldsField() const {
+  absl::MutexLock lock(&mu_);
+  return state_ == v1::SESSION_STATE_DONE && !restored_ && !field_released_;
+}
+
+bool SessionPipeline::ReleaseField() {
+  {
+    absl::MutexLock lock(&mu_);
+    if (state_ != v1::SESSION_STATE_DONE || restored_ || field_released_ || adding_prompt_) {
+      return false;
+    }
+    field_released_ = true;
+  }
+  auto released = std::make_shared<absl::Notification>();
+  // On the session's queue, after any export that reads the frames.
+  const bool posted = Post([this, released] {
+    field_.reset();
+    for (StoredFrame& f : frames_) {
+      f.checked.color_bytes = std::string();
+      f.checked.frame.color = cv::Mat();
+      f.checked.frame.depth = cv::Mat();
+    }
+    view_depth_.clear();
+    main_->ReleaseMemory();
+    released->Notify();
+  });
+  return posted && released->WaitForNotificationWithTimeout(absl::Seconds(5));
 }
 
 absl::StatusOr<std::vector<ExportedFile>> SessionPipeline::BuildExport(
@@ -951,8 +1062,8 @@ absl::StatusOr<std::vector<ExportedFile>> SessionPipeline::BuildExport(
 }
 
 absl::StatusOr<std::vector<ExportedFile>> SessionPipeline::BuildStoredExport(
-    const v1::ExportSessionRequest& request) const {
-  absl::StatusOr<StoredSession> stored = ReadStoredSession(*restored_);
+    const v1::ExportSessionRequest& request, const std::filesystem::path& dir) const {
+  absl::StatusOr<StoredSession> stored = ReadStoredSession(dir);
   if (!stored.ok()) return stored.status();
   std::vector<PosedFrame> frames;
   std::map<int, size_t> position;  // of a frame index
@@ -961,7 +1072,7 @@ absl::StatusOr<std::vector<ExportedFile>> SessionPipeline::BuildStoredExport(
     if (!checked.ok()) {
       return absl::Status(checked.status().code(),
                           absl::StrFormat("session_dir: frame %d of '%s': %s", f.index(),
-                                          restored_->string(), checked.status().message()));
+                                          dir.string(), checked.status().message()));
     }
     position[f.index()] = frames.size();
     frames.push_back(std::move(checked->frame));

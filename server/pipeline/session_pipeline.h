@@ -14,6 +14,7 @@
 #pragma once
 
 #include <atomic>
+#include <deque>
 #include <filesystem>
 #include <functional>
 #include <memory>
@@ -56,6 +57,19 @@ inline constexpr int kViewerThumbnailWidth = 320;
 struct JournalEntry {
   int64_t seq = 0;
   point2act::v1::GroundEvent event;
+};
+
+// The viewer's journal of a session is bounded: of its non-fatal errors (refused frames, failed
+// MLLM calls) only the last kJournalErrorsKept are kept, and past kJournalMaxBytes (the events'
+// encoded size) the oldest entries go. What went is counted (JournalCounts).
+inline constexpr int kJournalErrorsKept = 16;
+inline constexpr size_t kJournalMaxBytes = size_t{4} << 20;
+
+struct JournalCounts {
+  int64_t errors = 0;   // non-fatal error events emitted, kept or not
+  int64_t dropped = 0;  // entries not kept: errors past the last few, the oldest past the bytes
+  size_t entries = 0;   // entries kept
+  size_t bytes = 0;     // their encoded size
 };
 
 // The most tasks a session may have waiting on the scheduler (SchedulingOptions).
@@ -124,11 +138,21 @@ class SessionPipeline : public std::enable_shared_from_this<SessionPipeline> {
   // not, exports from its files (no point_cloud.ply: the field is gone).
   void Export(const point2act::v1::ExportSessionRequest& request, ExportDone done);
 
+  // A done session kept with its field (and frames) counts them in the server's memory budget.
+  // ReleaseField lets go of both to make room for a new session: the result stays (GetResult,
+  // the viewer), AddPrompt is refused, and export reads the session directory where the server
+  // keeps one. Waits (up to a few seconds) until the memory is free; false when the session
+  // holds no field or is adding a prompt.
+  bool ReleaseField();
+  bool HoldsField() const;
+
   // What the browser viewer reads. Every event the session has emitted, also those of AddPrompt
   // after its Ground call ended, is journalled as it was sent, except that a cloud's PLY bytes
-  // are left out (CloudPly has them) and a progress event replaces the previous one when that
-  // was the last entry and of the same stage. Events after `seq`, in order:
+  // are left out (CloudPly has them), a progress event replaces the previous one when that
+  // was the last entry and of the same stage, and the journal's bounds (kJournalErrorsKept,
+  // kJournalMaxBytes) drop entries. Events after `seq`, in order:
   std::vector<JournalEntry> EventsAfter(int64_t seq) const;
+  JournalCounts Journal() const;
   // The accepted frames so far, in order (none for a restored session).
   std::vector<ViewerFrame> ViewerFrames() const;
   // The field's point cloud as ExportSession's point_cloud.ply (PointCloudReady's PLY bytes: x y
@@ -169,6 +193,11 @@ class SessionPipeline : public std::enable_shared_from_this<SessionPipeline> {
   // Intake thread.
   void Intake(const point2act::v1::Frame& frame);
   void KeepViewerFrame(const CheckedFrame& frame, double capture_time_s);
+  // Appends to the viewer's journal within its bounds.
+  void JournalEvent(const point2act::v1::GroundEvent& event)
+      ABSL_EXCLUSIVE_LOCKS_REQUIRED(viewer_mu_);
+  void DropJournalEntry(std::vector<JournalEntry>::iterator entry)
+      ABSL_EXCLUSIVE_LOCKS_REQUIRED(viewer_mu_);
   // Any thread: one question about the frame at `position` for `prompt`, answered on main.
   void Ask(int prompt, int position, const CheckedFrame& frame, absl::Time deadline);
   // Main thread.
@@ -192,6 +221,8 @@ class SessionPipeline : public std::enable_shared_from_this<SessionPipeline> {
   absl::Status ExtractCloud();
   void StartAddPrompt(std::string prompt);
   void MaybeFinishAddPrompt();
+  // A prompt added but not answered: its PromptResult says why (no modes, no grasps).
+  void RecordUnansweredPrompt(int prompt, const absl::Status& why);
   absl::StatusOr<std::vector<ExportedFile>> BuildExport(
       const point2act::v1::ExportSessionRequest& request) const;
   // The files of an export: the frames, the MLLM's points per [prompt][frame] (null: no
@@ -202,7 +233,7 @@ class SessionPipeline : public std::enable_shared_from_this<SessionPipeline> {
       const PointCloud* cloud, const point2act::v1::ExportSessionRequest& request) const;
   // A restored session's export, from its files.
   absl::StatusOr<std::vector<ExportedFile>> BuildStoredExport(
-      const point2act::v1::ExportSessionRequest& request) const;
+      const point2act::v1::ExportSessionRequest& request, const std::filesystem::path& dir) const;
   // The summary (and the result, once there is one) to the session's folder, if it has one.
   void RecordState();
 
@@ -225,6 +256,8 @@ class SessionPipeline : public std::enable_shared_from_this<SessionPipeline> {
   mutable absl::Mutex viewer_mu_ ABSL_ACQUIRED_AFTER(sink_mu_);
   std::vector<JournalEntry> journal_ ABSL_GUARDED_BY(viewer_mu_);
   int64_t last_seq_ ABSL_GUARDED_BY(viewer_mu_) = 0;
+  JournalCounts journal_counts_ ABSL_GUARDED_BY(viewer_mu_);
+  std::deque<int64_t> journal_error_seqs_ ABSL_GUARDED_BY(viewer_mu_);  // kept errors, oldest first
   std::vector<ViewerFrame> viewer_frames_ ABSL_GUARDED_BY(viewer_mu_);
 
   mutable absl::Mutex mu_;
@@ -235,6 +268,7 @@ class SessionPipeline : public std::enable_shared_from_this<SessionPipeline> {
   std::vector<std::string> prompts_ ABSL_GUARDED_BY(mu_);
   int frames_accepted_ ABSL_GUARDED_BY(mu_) = 0;
   bool adding_prompt_ ABSL_GUARDED_BY(mu_) = false;
+  bool field_released_ ABSL_GUARDED_BY(mu_) = false;  // ReleaseField
   absl::Time deadline_ ABSL_GUARDED_BY(mu_) = absl::InfiniteFuture();
   StageClock decode_ ABSL_GUARDED_BY(mu_);
 

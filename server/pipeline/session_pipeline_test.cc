@@ -9,10 +9,12 @@
 #include <deque>
 
 #include "absl/strings/match.h"
+#include "absl/strings/str_format.h"
 #include "absl/synchronization/mutex.h"
 #include "absl/synchronization/notification.h"
 #include "common/io/image_codec.h"
 #include "common/io/ply.h"
+#include "server/pipeline/frame_check.h"
 #include "server/testing/loopback_stack.h"
 #include "sim/renderer.h"
 #include "sim/scan_planner.h"
@@ -427,6 +429,67 @@ TEST_F(SessionPipelineTest, RgbModeRefusesMorePromptsThanItsChannels) {
   ASSERT_FALSE(settings.ok());
   EXPECT_EQ(settings.status().code(), absl::StatusCode::kInvalidArgument);
   EXPECT_THAT(std::string(settings.status().message()), ::testing::HasSubstr("give 1 to 8"));
+}
+
+// A camera far from the robot's base (1e300 m passed the finiteness check) is refused, naming
+// the field and the value; one within the bound is taken.
+TEST_F(SessionPipelineTest, CheckFrameRefusesACameraFarFromTheBase) {
+  const v1::SessionConfig config = testing::SimConfig(*scenario_, {"the mug"}, *camera_);
+  const SessionSettings settings = SettingsFromConfig(config, limits_).value();
+  for (const double x : {1e300, 1e200, 100.5, -kMaxDistanceFromBaseM - 1}) {
+    v1::Frame frame = (*frames_)[0];
+    frame.mutable_x_wc()->mutable_translation()->set_x(x);
+    const absl::Status status = CheckFrame(frame, settings, limits_).status();
+    EXPECT_EQ(status.code(), absl::StatusCode::kInvalidArgument) << x;
+    EXPECT_EQ(FieldOf(status), "frame.X_WC.translation") << status;
+    EXPECT_THAT(std::string(status.message()), ::testing::HasSubstr(absl::StrFormat("(%g,", x)));
+    EXPECT_THAT(std::string(status.message()), ::testing::HasSubstr("at most 100 m"));
+  }
+  v1::Frame near = (*frames_)[0];
+  near.mutable_x_wc()->mutable_translation()->set_x(99);
+  EXPECT_TRUE(CheckFrame(near, settings, limits_).ok());
+}
+
+// A frame's own intrinsics cannot take it past the size its session was admitted for.
+TEST_F(SessionPipelineTest, CheckFrameRefusesAFrameLargerThanTheSessionWasAdmittedFor) {
+  const PinholeCamera tiny = sim::D435iColorCamera(16, 12).value();
+  const SessionSettings small =
+      SettingsFromConfig(testing::SimConfig(*scenario_, {"the mug"}, tiny), limits_).value();
+  const absl::Status status = CheckFrame((*frames_)[0], small, limits_).status();
+  EXPECT_EQ(status.code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_EQ(FieldOf(status), "frame.color") << status;
+  EXPECT_THAT(std::string(status.message()), ::testing::HasSubstr("160x90 is 14400 pixels"));
+  EXPECT_THAT(std::string(status.message()),
+              ::testing::HasSubstr("192 (config.intrinsics' 16x12)"));
+  // Without config intrinsics a session is admitted for the server's largest image.
+  v1::SessionConfig open = testing::SimConfig(*scenario_, {"the mug"}, tiny);
+  open.clear_intrinsics();
+  EXPECT_TRUE(CheckFrame((*frames_)[0], SettingsFromConfig(open, limits_).value(), limits_).ok());
+}
+
+TEST_F(SessionPipelineTest, SettingsRefuseAWorkspaceFarFromTheBase) {
+  v1::SessionConfig config = testing::SimConfig(*scenario_, {"the mug"}, *camera_);
+  v1::Workspace* ws = config.mutable_workspace();
+  ws->mutable_min()->set_y(1e6);
+  ws->mutable_max()->set_y(1e6 + 0.5);
+  const absl::Status status = SettingsFromConfig(config, limits_).status();
+  EXPECT_EQ(status.code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_EQ(FieldOf(status), "config.workspace") << status;
+  EXPECT_THAT(std::string(status.message()), ::testing::HasSubstr("1e+06"));
+}
+
+// An id with a newline is refused, and the message quotes it on one line.
+TEST(SessionIdTest, RefusesUnsafeCharactersAndQuotesThemEscaped) {
+  EXPECT_TRUE(CheckSessionId("robot-1_scan-0042", "config.session_id").ok());
+  for (const std::string& id : {std::string("ok\nFORGED log line"), std::string("a/b"),
+                                std::string(65, 'a'), std::string()}) {
+    const absl::Status status = CheckSessionId(id, "session_id");
+    EXPECT_EQ(status.code(), absl::StatusCode::kInvalidArgument) << id;
+    EXPECT_EQ(FieldOf(status), "session_id");
+    EXPECT_EQ(status.message().find('\n'), std::string::npos) << status;
+  }
+  EXPECT_THAT(std::string(CheckSessionId("ok\nFORGED", "session_id").message()),
+              ::testing::HasSubstr("ok\\x0AFORGED"));
 }
 
 }  // namespace

@@ -5,6 +5,7 @@
 
 #include "absl/strings/ascii.h"
 #include "absl/strings/str_format.h"
+#include "common/util/utf8.h"
 #include "proto/api_convert.h"
 #include "server/field/nerf/rgb_field.h"
 #include "server/field/tsdf/rgbd_field.h"
@@ -35,6 +36,14 @@ absl::StatusOr<Eigen::AlignedBox3d> WorkspaceFromProto(const v1::SessionConfig& 
         "config.workspace: min (%g, %g, %g) to max (%g, %g, %g) must be finite, with max above "
         "min on every axis by at most 10 m",
         min.x(), min.y(), min.z(), max.x(), max.y(), max.z()));
+  }
+  for (const Eigen::Vector3d& corner : {min, max}) {
+    if (!(corner.stableNorm() <= kMaxDistanceFromBaseM)) {
+      return absl::InvalidArgumentError(absl::StrFormat(
+          "config.workspace: corner (%g, %g, %g) is %g m from W's origin (the robot's base), at "
+          "most %g m",
+          corner.x(), corner.y(), corner.z(), corner.stableNorm(), kMaxDistanceFromBaseM));
+    }
   }
   return Eigen::AlignedBox3d(min, max);
 }
@@ -99,13 +108,33 @@ absl::StatusOr<std::string> CheckPrompt(std::string_view prompt, std::string_vie
   return trimmed;
 }
 
+absl::StatusOr<RigidTransform> PoseFromProto(const v1::RigidTransform& proto,
+                                             std::string_view field) {
+  absl::StatusOr<RigidTransform> pose = RigidTransformFromProto(proto, field);
+  if (!pose.ok()) return pose.status();
+  const Eigen::Vector3d t = pose->translation();
+  // stableNorm: 1e300 squared would overflow to inf and print as such.
+  if (!(t.stableNorm() <= kMaxDistanceFromBaseM)) {
+    return absl::InvalidArgumentError(absl::StrFormat(
+        "%s.translation: (%g, %g, %g) is %g m from W's origin (the robot's base), at most %g m",
+        field, t.x(), t.y(), t.z(), t.stableNorm(), kMaxDistanceFromBaseM));
+  }
+  return pose;
+}
+
+int64_t AdmittedFramePixels(const SessionSettings& settings, const ServerLimits& limits) {
+  if (settings.camera) return int64_t{settings.camera->width()} * settings.camera->height();
+  return int64_t{limits.max_image_width} * limits.max_image_height;
+}
+
 absl::Status CheckSessionId(std::string_view id, std::string_view field) {
   bool ok = !id.empty() && id.size() <= 64;
   for (char c : id) ok &= absl::ascii_isalnum(c) || c == '-' || c == '_';
   if (!ok) {
+    // LogSafe: the message is logged and shown, and the id may hold a newline.
     return absl::InvalidArgumentError(
         absl::StrFormat("%s: \"%s\" must be 1 to 64 letters, digits, '-' or '_'", field,
-                        id.substr(0, std::min<size_t>(id.size(), 80))));
+                        LogSafe(absl::string_view(id.data(), id.size()), 80)));
   }
   return absl::OkStatus();
 }

@@ -5,6 +5,7 @@
 #pragma once
 
 #include <Eigen/Geometry>
+#include <cstdint>
 #include <optional>
 #include <string>
 #include <string_view>
@@ -13,6 +14,7 @@
 #include "absl/status/statusor.h"
 #include "absl/time/time.h"
 #include "common/geometry/pinhole_camera.h"
+#include "common/geometry/rigid_transform.h"
 #include "common/util/compute_device.h"
 #include "point2act/v1/grounding.pb.h"
 
@@ -36,6 +38,10 @@ struct ServerLimits {
   int max_priority = 9;  // highest options.priority a session may ask for
 };
 
+// How far from W's origin (the robot's base) a camera or a workspace corner may be: farther is
+// a unit or frame mistake that a robot's reach cannot hold, and breaks the field's float maths.
+inline constexpr double kMaxDistanceFromBaseM = 100;
+
 // The most prompts a session's field holds in `mode` (AddPrompt stops there).
 int MaxFieldPrompts(point2act::v1::GroundingMode mode);
 
@@ -57,6 +63,15 @@ absl::StatusOr<SessionSettings> SettingsFromConfig(const point2act::v1::SessionC
 // errors ("config.prompts[0]", "prompt").
 absl::StatusOr<std::string> CheckPrompt(std::string_view prompt, std::string_view field,
                                         const ServerLimits& limits);
+
+// A pose X_W* from the wire: RigidTransformFromProto's checks, and a translation within
+// kMaxDistanceFromBaseM of W's origin. `field` names it in errors ("frame.X_WC").
+absl::StatusOr<RigidTransform> PoseFromProto(const point2act::v1::RigidTransform& proto,
+                                             std::string_view field);
+
+// The most pixels a frame of the session may have: what its admission estimated the stored
+// frames at (EstimateSessionMemory), the config's intrinsics or else the server's largest image.
+int64_t AdmittedFramePixels(const SessionSettings& settings, const ServerLimits& limits);
 
 // A session id: letters, digits, '-' and '_', 1 to 64 characters.
 absl::Status CheckSessionId(std::string_view id, std::string_view field);

@@ -15,6 +15,7 @@
 #include "common/kernels/cuda_device.h"
 #include "common/kernels/depth_unprojection.h"
 #include "common/util/logging.h"
+#include "common/util/utf8.h"
 
 namespace p2a::server {
 
@@ -31,11 +32,12 @@ struct Strand {
   int64_t device_bytes = 0, host_bytes = 0;
   absl::Time admitted;
   std::deque<Task> tasks;
-  bool running = false;   // a worker runs its front task
-  bool ready = false;     // in a device's ready list
-  bool released = false;  // its memory and place given back
-  bool closed = false;    // its slot is going: nothing more is posted
-  int64_t ready_seq = 0;  // when it joined its ready list
+  bool running = false;          // a worker runs its front task
+  bool ready = false;            // in a device's ready list
+  bool released = false;         // its running place given back
+  bool memory_released = false;  // its memory given back
+  bool closed = false;           // its slot is going: nothing more is posted
+  int64_t ready_seq = 0;         // when it joined its ready list
 };
 
 namespace {
@@ -53,6 +55,10 @@ absl::Status Refusal(const std::string& message, absl::Duration retry) {
 }
 
 }  // namespace
+
+bool MemoryShort(const absl::Status& status) {
+  return status.GetPayload(kMemoryShortPayload).has_value();
+}
 
 std::optional<absl::Duration> RetryAfter(const absl::Status& status) {
   const auto payload = status.GetPayload(kRetryAfterMsPayload);
@@ -75,6 +81,7 @@ absl::StatusOr<std::vector<DeviceSpec>> MakeDeviceSpecs(const SchedulingOptions&
     cpu.memory_budget_bytes = physical / 4 * 3;
   }
   cpu.max_sessions = options.max_running_sessions;
+  cpu.max_sessions_per_robot = options.max_running_sessions_per_robot;
   devices.push_back(cpu);
   if (device != ComputeDevice::kCuda) return devices;
   for (int d = 0; d < kernels::CudaDeviceCount(); ++d) {
@@ -88,6 +95,7 @@ absl::StatusOr<std::vector<DeviceSpec>> MakeDeviceSpecs(const SchedulingOptions&
       gpu.memory_budget_bytes = static_cast<int64_t>(total / 10 * 9);
     }
     gpu.max_sessions = options.max_running_sessions;
+    gpu.max_sessions_per_robot = options.max_running_sessions_per_robot;
     devices.push_back(gpu);
   }
   if (devices.size() == 1) {
@@ -102,7 +110,8 @@ struct Scheduler::Impl {
     std::vector<std::shared_ptr<Strand>> ready;
     std::vector<const Strand*> admitted;  // not yet released
     std::string last_robot;               // served last, for the round-robin
-    int64_t memory_bytes = 0;
+    int64_t memory_bytes = 0;             // of running and kept sessions
+    int64_t kept_bytes = 0;               // of kept sessions, which may let go of it to make room
     int queued = 0, running = 0;
     double mean_session_s = -1;  // running mean of admission-to-release times; -1: none yet
     absl::CondVar work;
@@ -210,14 +219,33 @@ struct Scheduler::Impl {
   }
 
   void ReleaseLocked(Strand& strand) ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu) {
+    ReleasePlaceLocked(strand);
+    ReleaseMemoryLocked(strand);
+  }
+
+  void ReleasePlaceLocked(Strand& strand) ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu) {
     if (strand.released) return;
     strand.released = true;
     Device& device = devices[strand.device];
-    device.memory_bytes -= strand.device_bytes;
-    devices[0].memory_bytes -= strand.host_bytes;
     std::erase(device.admitted, &strand);
+    if (!strand.memory_released) {
+      device.kept_bytes += strand.device_bytes;
+      devices[0].kept_bytes += strand.host_bytes;
+    }
     const double s = absl::ToDoubleSeconds(absl::Now() - strand.admitted);
     device.mean_session_s = device.mean_session_s < 0 ? s : 0.7 * device.mean_session_s + 0.3 * s;
+  }
+
+  void ReleaseMemoryLocked(Strand& strand) ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu) {
+    if (strand.memory_released) return;
+    strand.memory_released = true;
+    Device& device = devices[strand.device];
+    device.memory_bytes -= strand.device_bytes;
+    devices[0].memory_bytes -= strand.host_bytes;
+    if (strand.released) {
+      device.kept_bytes -= strand.device_bytes;
+      devices[0].kept_bytes -= strand.host_bytes;
+    }
   }
 
   // When a running session of the device may end: the mean session's length less the age of
@@ -244,11 +272,12 @@ absl::StatusOr<std::unique_ptr<Scheduler>> Scheduler::Create(std::vector<DeviceS
     return absl::InvalidArgumentError("devices: the first must be the CPU (cuda_index -1)");
   }
   for (const DeviceSpec& d : devices) {
-    if (d.workers < 1 || d.max_sessions < 1 || d.memory_budget_bytes <= 0) {
+    if (d.workers < 1 || d.max_sessions < 1 || d.max_sessions_per_robot < 1 ||
+        d.memory_budget_bytes <= 0) {
       return absl::InvalidArgumentError(absl::StrFormat(
-          "devices: %s has %d workers, %d sessions and a budget of %d bytes; each must be "
-          "positive",
-          d.name, d.workers, d.max_sessions, d.memory_budget_bytes));
+          "devices: %s has %d workers, %d sessions (%d per robot) and a budget of %d bytes; each "
+          "must be positive",
+          d.name, d.workers, d.max_sessions, d.max_sessions_per_robot, d.memory_budget_bytes));
     }
   }
   auto impl = std::make_unique<Impl>(std::move(devices), std::max(1, max_tasks_per_session));
@@ -276,6 +305,7 @@ absl::StatusOr<std::unique_ptr<SessionSlot>> Scheduler::Admit(const SessionDeman
   int best = -1;
   std::string why;
   absl::Duration retry = absl::InfiniteDuration();
+  bool reclaimable = false;  // a device short of memory that kept sessions could make room on
   for (int d : candidates) {
     Impl::Device& device = s.devices[d];
     const int64_t budget = device.spec.memory_budget_bytes;
@@ -290,18 +320,33 @@ absl::StatusOr<std::unique_ptr<SessionSlot>> Scheduler::Admit(const SessionDeman
       continue;
     }
     std::string full;
+    const int robot_sessions =
+        demand.robot.empty() ? 0
+                             : static_cast<int>(std::count_if(
+                                   device.admitted.begin(), device.admitted.end(),
+                                   [&](const Strand* t) { return t->robot == demand.robot; }));
     if (static_cast<int>(device.admitted.size()) >= device.spec.max_sessions) {
       full = absl::StrFormat("device %s runs %d sessions, its max_running_sessions",
                              device.spec.name, device.admitted.size());
+    } else if (robot_sessions >= device.spec.max_sessions_per_robot) {
+      full = absl::StrFormat(
+          "device %s runs %d sessions of robot '%s', its max_running_sessions_per_robot",
+          device.spec.name, robot_sessions, LogSafe(demand.robot));
     } else if (device.memory_bytes + need(d) > budget) {
       full = absl::StrFormat(
-          "device %s: its running sessions hold %s of its memory budget of %s, and this one "
-          "needs %s",
-          device.spec.name, Mib(device.memory_bytes), Mib(budget), Mib(need(d)));
+          "device %s: its sessions hold %s (%s of it kept by finished ones) of its memory budget "
+          "of %s, and this one needs %s",
+          device.spec.name, Mib(device.memory_bytes), Mib(device.kept_bytes), Mib(budget),
+          Mib(need(d)));
+      reclaimable |= device.memory_bytes - device.kept_bytes + need(d) <= budget;
     } else if (d != 0 && cpu.memory_bytes + demand.host_bytes > cpu.spec.memory_budget_bytes) {
       full = absl::StrFormat(
-          "host memory: running sessions hold %s of the budget of %s, and this one needs %s",
-          Mib(cpu.memory_bytes), Mib(cpu.spec.memory_budget_bytes), Mib(demand.host_bytes));
+          "host memory: sessions hold %s (%s of it kept by finished ones) of the budget of %s, "
+          "and this one needs %s",
+          Mib(cpu.memory_bytes), Mib(cpu.kept_bytes), Mib(cpu.spec.memory_budget_bytes),
+          Mib(demand.host_bytes));
+      reclaimable |=
+          cpu.memory_bytes - cpu.kept_bytes + demand.host_bytes <= cpu.spec.memory_budget_bytes;
     }
     if (!full.empty()) {
       const absl::Duration hint = s.RetryHintLocked(device);
@@ -313,7 +358,9 @@ absl::StatusOr<std::unique_ptr<SessionSlot>> Scheduler::Admit(const SessionDeman
   }
   if (best < 0) {
     if (retry == absl::InfiniteDuration()) return absl::ResourceExhaustedError(why);
-    return Refusal(why, retry);
+    absl::Status refusal = Refusal(why, retry);
+    if (reclaimable) refusal.SetPayload(kMemoryShortPayload, absl::Cord("1"));
+    return refusal;
   }
   auto strand = std::make_shared<Strand>();
   strand->robot = demand.robot;
@@ -334,7 +381,7 @@ std::vector<Scheduler::DeviceLoad> Scheduler::Load() const {
   std::vector<DeviceLoad> load;
   for (const Impl::Device& d : impl_->devices) {
     load.push_back({d.spec.name, static_cast<int>(d.admitted.size()), d.queued, d.running,
-                    d.memory_bytes, d.spec.memory_budget_bytes});
+                    d.memory_bytes, d.kept_bytes, d.spec.memory_budget_bytes});
   }
   return load;
 }
@@ -378,6 +425,16 @@ bool SessionSlot::PostHost(std::function<void()> task) {
 void SessionSlot::Release() {
   absl::MutexLock lock(&scheduler_->impl_->mu);
   scheduler_->impl_->ReleaseLocked(*strand_);
+}
+
+void SessionSlot::KeepMemory() {
+  absl::MutexLock lock(&scheduler_->impl_->mu);
+  scheduler_->impl_->ReleasePlaceLocked(*strand_);
+}
+
+void SessionSlot::ReleaseMemory() {
+  absl::MutexLock lock(&scheduler_->impl_->mu);
+  scheduler_->impl_->ReleaseMemoryLocked(*strand_);
 }
 
 }  // namespace p2a::server

@@ -21,11 +21,12 @@ namespace p2a::server {
 
 // The server's scheduling settings (its config file's and flags'); 0 picks the default.
 struct SchedulingOptions {
-  int cpu_workers = 0;                   // threads running CPU tasks; 0: the machine's cores
-  int gpu_workers = 2;                   // threads per CUDA device
-  int64_t host_memory_budget_bytes = 0;  // for all sessions; 0: 3/4 of the machine's memory
-  int64_t gpu_memory_budget_bytes = 0;   // per CUDA device; 0: 90% of the device's memory
-  int max_running_sessions = 8;          // per device
+  int cpu_workers = 0;                     // threads running CPU tasks; 0: the machine's cores
+  int gpu_workers = 2;                     // threads per CUDA device
+  int64_t host_memory_budget_bytes = 0;    // for all sessions; 0: 3/4 of the machine's memory
+  int64_t gpu_memory_budget_bytes = 0;     // per CUDA device; 0: 90% of the device's memory
+  int max_running_sessions = 8;            // per device
+  int max_running_sessions_per_robot = 2;  // per device, for a named robot
 };
 
 struct DeviceSpec {
@@ -34,6 +35,7 @@ struct DeviceSpec {
   int workers = 1;
   int64_t memory_budget_bytes = 0;  // held by its running sessions at most
   int max_sessions = 8;             // running at once
+  int max_sessions_per_robot = 2;   // running at once of one named robot
 };
 
 // The devices for a server whose fields run on `device`: the CPU first, then every CUDA device
@@ -54,6 +56,10 @@ struct SessionDemand {
 // milliseconds as text); the gRPC edge sends it as trailing metadata "retry-after-ms".
 inline constexpr char kRetryAfterMsPayload[] = "type.googleapis.com/point2act.RetryAfterMs";
 std::optional<absl::Duration> RetryAfter(const absl::Status& status);
+// A refusal for memory alone (the budget is held by running and kept sessions): releasing a
+// kept session's memory may make room. Set as a payload on the status.
+inline constexpr char kMemoryShortPayload[] = "type.googleapis.com/point2act.MemoryShort";
+bool MemoryShort(const absl::Status& status);
 
 class Scheduler;
 struct Strand;
@@ -75,6 +81,10 @@ class SessionSlot {
   // The session has ended: its memory and its place are free for new sessions. Tasks posted
   // later still run (a done session's AddPrompt), at the session's priority. Idempotent.
   void Release();
+  // The session is done and is kept with its field (for AddPrompt and export): its running place
+  // is free, but its memory stays counted in the budget until ReleaseMemory() or Close().
+  void KeepMemory();
+  void ReleaseMemory();  // a kept session has let go of its field; idempotent
   // Release(), refuse further tasks (Post is false), and wait until the tasks posted have run.
   // The slot stays usable meanwhile, for the tasks that still run. Idempotent.
   void Close();
@@ -105,7 +115,8 @@ class Scheduler {
     int sessions = 0;      // admitted and not yet released
     int queued_tasks = 0;  // waiting for a worker
     int running_tasks = 0;
-    int64_t memory_bytes = 0;  // held by its sessions
+    int64_t memory_bytes = 0;  // held by its sessions, running and kept
+    int64_t kept_bytes = 0;    // of which by kept (finished) sessions
     int64_t memory_budget_bytes = 0;
   };
   std::vector<DeviceLoad> Load() const;

@@ -13,8 +13,9 @@
 namespace p2a::server {
 namespace {
 
-DeviceSpec Cpu(int workers = 1, int64_t budget = 1 << 30, int sessions = 16) {
-  return {"cpu", -1, workers, budget, sessions};
+DeviceSpec Cpu(int workers = 1, int64_t budget = 1 << 30, int sessions = 16,
+               int sessions_per_robot = 16) {
+  return {"cpu", -1, workers, budget, sessions, sessions_per_robot};
 }
 
 // A demand of an anonymous robot.
@@ -121,6 +122,43 @@ TEST(SchedulerTest, HigherPriorityRunsFirstAndEqualPrioritiesShare) {
   }
   EXPECT_EQ(log.entries(),
             (std::vector<std::string>{"A1", "C1", "A2", "C2", "a1", "b1", "a2", "b2"}));
+}
+
+TEST(SchedulerTest, ARobotRunsAtMostItsShareOfSessionsWhileOthersStillGetIn) {
+  std::unique_ptr<Scheduler> scheduler = Scheduler::Create({Cpu(1, 1 << 30, 4, 2)}).value();
+  std::unique_ptr<SessionSlot> a = scheduler->Admit({.robot = "greedy"}).value();
+  std::unique_ptr<SessionSlot> b = scheduler->Admit({.robot = "greedy"}).value();
+  const absl::Status third = scheduler->Admit({.robot = "greedy"}).status();
+  EXPECT_EQ(third.code(), absl::StatusCode::kResourceExhausted);
+  EXPECT_NE(third.message().find("runs 2 sessions of robot 'greedy'"), std::string::npos) << third;
+  EXPECT_TRUE(RetryAfter(third).has_value());
+  EXPECT_TRUE(scheduler->Admit({.robot = "honest"}).ok());
+  // Anonymous callers (no tokens) are one shared robot and not capped.
+  std::vector<std::unique_ptr<SessionSlot>> anonymous;
+  anonymous.push_back(scheduler->Admit({}).value());
+  a->Release();  // a finished session gives its place back
+  EXPECT_TRUE(scheduler->Admit({.robot = "greedy"}).ok());
+}
+
+TEST(SchedulerTest, KeptSessionsHoldTheirMemoryUntilTheyLetGo) {
+  std::unique_ptr<Scheduler> scheduler = Scheduler::Create({Cpu(1, 100, 4)}).value();
+  std::unique_ptr<SessionSlot> kept = scheduler->Admit(Bytes(60)).value();
+  kept->KeepMemory();  // done, kept with its field: its place is free, its memory is not
+  EXPECT_EQ(scheduler->Load()[0].sessions, 0);
+  EXPECT_EQ(scheduler->Load()[0].memory_bytes, 60);
+  EXPECT_EQ(scheduler->Load()[0].kept_bytes, 60);
+  const absl::Status refused = scheduler->Admit(Bytes(50)).status();
+  EXPECT_EQ(refused.code(), absl::StatusCode::kResourceExhausted);
+  EXPECT_TRUE(MemoryShort(refused)) << refused;  // letting go of the kept field would do
+  std::unique_ptr<SessionSlot> running = scheduler->Admit(Bytes(30)).value();
+  // 60 kept + 30 running: letting go of the kept memory cannot make room for 80.
+  EXPECT_FALSE(MemoryShort(scheduler->Admit(Bytes(80)).status()));
+  kept->ReleaseMemory();
+  EXPECT_EQ(scheduler->Load()[0].memory_bytes, 30);
+  EXPECT_EQ(scheduler->Load()[0].kept_bytes, 0);
+  EXPECT_TRUE(scheduler->Admit(Bytes(50)).ok());
+  kept.reset();  // closing a slot that let go already changes nothing
+  EXPECT_EQ(scheduler->Load()[0].memory_bytes, 30);
 }
 
 TEST(SchedulerTest, ASessionsTasksRunOneAtATimeInOrder) {

@@ -154,9 +154,13 @@ TEST_F(AccessControlTest, RobotsNeedTheirTokenAndSeeOnlyTheirOwnSessions) {
     EXPECT_EQ(stream->Finish().error_code(), grpc::StatusCode::UNAUTHENTICATED);
   }
 
-  // Robot B: A's session exists for it only as PERMISSION_DENIED, and is not listed.
+  // Robot B: A's session does not exist for it (NOT_FOUND, the words of an unknown id, so that
+  // B cannot probe for ids), and is not listed.
   std::unique_ptr<v1::Grounding::Stub> b = Stub({cert_, "localhost", kTokenB});
-  EXPECT_EQ(get(*b).error_code(), grpc::StatusCode::PERMISSION_DENIED);
+  const grpc::Status others = get(*b);
+  EXPECT_EQ(others.error_code(), grpc::StatusCode::NOT_FOUND);
+  EXPECT_EQ(others.error_message(),
+            "session_id: no session \"" + session + "\" on this server (unknown or expired)");
   v1::ListSessionsResponse b_listed;
   ASSERT_TRUE(list(*b, &b_listed).ok());
   EXPECT_EQ(b_listed.sessions_size(), 0);
@@ -166,8 +170,7 @@ TEST_F(AccessControlTest, RobotsNeedTheirTokenAndSeeOnlyTheirOwnSessions) {
     request.set_session_id(session);
     request.set_prompt("the red marker");
     v1::AddPromptResponse response;
-    EXPECT_EQ(b->AddPrompt(&context, request, &response).error_code(),
-              grpc::StatusCode::PERMISSION_DENIED);
+    EXPECT_EQ(b->AddPrompt(&context, request, &response).error_code(), grpc::StatusCode::NOT_FOUND);
   }
   {
     grpc::ClientContext context;
@@ -176,7 +179,7 @@ TEST_F(AccessControlTest, RobotsNeedTheirTokenAndSeeOnlyTheirOwnSessions) {
     auto reader = b->ExportSession(&context, request);
     v1::DatasetFileChunk chunk;
     EXPECT_FALSE(reader->Read(&chunk));
-    EXPECT_EQ(reader->Finish().error_code(), grpc::StatusCode::PERMISSION_DENIED);
+    EXPECT_EQ(reader->Finish().error_code(), grpc::StatusCode::NOT_FOUND);
   }
   {
     grpc::ClientContext context;
@@ -184,7 +187,7 @@ TEST_F(AccessControlTest, RobotsNeedTheirTokenAndSeeOnlyTheirOwnSessions) {
     request.set_session_id(session);
     v1::CancelSessionResponse response;
     EXPECT_EQ(b->CancelSession(&context, request, &response).error_code(),
-              grpc::StatusCode::PERMISSION_DENIED);
+              grpc::StatusCode::NOT_FOUND);
   }
   EXPECT_TRUE(get(*a).ok()) << "B's cancel must not have touched A's session";
 

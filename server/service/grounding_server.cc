@@ -1,5 +1,6 @@
 #include "server/service/grounding_server.h"
 
+#include <grpcpp/alarm.h>
 #include <grpcpp/ext/proto_server_reflection_plugin.h>
 #include <grpcpp/grpcpp.h>
 #include <grpcpp/health_check_service_interface.h>
@@ -20,6 +21,7 @@
 #include "common/net/access.h"
 #include "common/util/host_port.h"
 #include "common/util/logging.h"
+#include "common/util/utf8.h"
 #include "point2act/v1/grounding.grpc.pb.h"
 #include "server/pipeline/session_memory.h"
 #include "server/service/metrics.h"
@@ -85,15 +87,17 @@ struct Shared final : ViewerCalls {
     if (authorization != nullptr) metadata.emplace(net::kAuthorizationKey, *authorization);
     return options.tokens->Authenticate(metadata);
   }
-  // The caller's session by id: UNAUTHENTICATED, NOT_FOUND or PERMISSION_DENIED otherwise.
+  // The caller's session by id: UNAUTHENTICATED, INVALID_ARGUMENT for an id no session can
+  // have, NOT_FOUND otherwise (another robot's session included).
   absl::StatusOr<std::shared_ptr<SessionPipeline>> Session(
       const grpc::CallbackServerContext& context, const std::string& id) {
     absl::StatusOr<std::string> caller = Caller(context);
     if (!caller.ok()) return caller.status();
-    return store.Get(id, *caller);
+    return Session(*caller, id);
   }
   absl::StatusOr<std::shared_ptr<SessionPipeline>> Session(const std::string& caller,
                                                            const std::string& id) override {
+    if (absl::Status st = CheckSessionId(id, "session_id"); !st.ok()) return st;
     return store.Get(id, caller);
   }
   std::vector<std::shared_ptr<SessionPipeline>> ListSessions(const std::string& caller) override {
@@ -128,9 +132,16 @@ class GroundReactor final : public grpc::ServerBidiReactor<v1::GroundRequest, v1
       return;
     }
     StartRead(&request_);
+    absl::MutexLock lock(&mu_);
+    last_message_ = absl::Now();
+    ArmIdleAlarmLocked(last_message_ + shared_->options.stream_idle_timeout);
   }
 
   void OnReadDone(bool ok) override {
+    {
+      absl::MutexLock lock(&mu_);
+      last_message_ = absl::Now();
+    }
     if (!ok) {
       // The client closed its side (or the call broke): without EndOfCapture that ends the scan.
       if (session_ == nullptr) {
@@ -141,9 +152,11 @@ class GroundReactor final : public grpc::ServerBidiReactor<v1::GroundRequest, v1
         ended_ = true;
         session_->EndCapture();
       }
+      StopIdleWatch();
       return;
     }
     Handle(request_);
+    if (ended_) StopIdleWatch();
     bool finishing;
     {
       absl::MutexLock lock(&mu_);
@@ -201,6 +214,15 @@ class GroundReactor final : public grpc::ServerBidiReactor<v1::GroundRequest, v1
     }
     // Waits for an event being handed over; none comes after it.
     if (session != nullptr) session->DetachSink();
+    {
+      absl::MutexLock lock(&mu_);
+      done_ = true;
+      session_.reset();
+      if (alarm_busy_) {
+        idle_alarm_.Cancel();  // its callback, on another thread, deletes the reactor
+        return;
+      }
+    }
     delete this;
   }
 
@@ -214,7 +236,7 @@ class GroundReactor final : public grpc::ServerBidiReactor<v1::GroundRequest, v1
     if (session == nullptr || session->finished()) return;
     session->Stop(why);
     shared_->store.Remove(session->id());
-    spdlog::info("session {}: {}; freed", session->id(), std::string(why.message()));
+    spdlog::info("session {}: {}; freed", LogSafe(session->id()), LogSafe(why.message()));
   }
 
   void Handle(const v1::GroundRequest& request) {
@@ -253,14 +275,18 @@ class GroundReactor final : public grpc::ServerBidiReactor<v1::GroundRequest, v1
     const ServerLimits& limits = shared_->options.limits;
     absl::StatusOr<SessionSettings> settings = SettingsFromConfig(config, limits);
     if (!settings.ok()) return FailCall(settings.status());
-    // Admission: a device with room for the session's memory, or RESOURCE_EXHAUSTED.
+    // Admission: a device with room for the session's memory, or RESOURCE_EXHAUSTED. Finished
+    // sessions kept with their fields give theirs up first, oldest first.
     const SessionMemory memory = EstimateSessionMemory(*settings, limits);
-    absl::StatusOr<std::unique_ptr<SessionSlot>> slot =
-        shared_->scheduler->Admit({.robot = robot_,
-                                   .priority = settings->options.priority(),
-                                   .cuda = limits.device == ComputeDevice::kCuda,
-                                   .device_bytes = memory.field_bytes,
-                                   .host_bytes = memory.host_bytes});
+    const SessionDemand demand{.robot = robot_,
+                               .priority = settings->options.priority(),
+                               .cuda = limits.device == ComputeDevice::kCuda,
+                               .device_bytes = memory.field_bytes,
+                               .host_bytes = memory.host_bytes};
+    absl::StatusOr<std::unique_ptr<SessionSlot>> slot = shared_->scheduler->Admit(demand);
+    while (!slot.ok() && MemoryShort(slot.status()) && shared_->store.ReleaseOldestKeptField()) {
+      slot = shared_->scheduler->Admit(demand);
+    }
     if (!slot.ok()) return FailCall(slot.status());
     const std::string device = (*slot)->device();
     const std::string requested = settings->requested_id;
@@ -285,9 +311,10 @@ class GroundReactor final : public grpc::ServerBidiReactor<v1::GroundRequest, v1
       session_ = *session;
     }
     if (robot_.empty()) {
-      spdlog::info("session {} started on {}", session_->id(), device);
+      spdlog::info("session {} started on {}", LogSafe(session_->id()), device);
     } else {
-      spdlog::info("session {} started by robot {} on {}", session_->id(), robot_, device);
+      spdlog::info("session {} started by robot {} on {}", LogSafe(session_->id()), LogSafe(robot_),
+                   device);
     }
     session_->Start(
         [this](v1::GroundEvent event) {
@@ -331,7 +358,7 @@ class GroundReactor final : public grpc::ServerBidiReactor<v1::GroundRequest, v1
     event.set_session_id(session_ != nullptr ? session_->id() : "");
     v1::GroundingError* error = event.mutable_error();
     error->set_code(static_cast<int>(status.code()));
-    error->set_message(std::string(status.message()));
+    error->set_message(SanitizeUtf8(status.message()));
     error->set_field(FieldOf(status));
     error->set_frame_index(frame_index);
     error->set_fatal(false);
@@ -340,24 +367,67 @@ class GroundReactor final : public grpc::ServerBidiReactor<v1::GroundRequest, v1
 
   // A problem with the call itself: a fatal error event, then the call ends with its code.
   void FailCall(const absl::Status& status) {
-    spdlog::warn("Ground call rejected: {}", status.ToString());
+    spdlog::warn("Ground call rejected: {}", LogSafe(status.ToString(), 1000));
     if (const std::optional<absl::Duration> retry = RetryAfter(status)) {
       context_->AddTrailingMetadata("retry-after-ms",
                                     absl::StrCat(absl::ToInt64Milliseconds(*retry)));
     }
-    if (session_ != nullptr) {
-      session_->Stop(status);  // its fatal event finishes the call
-      shared_->store.Remove(session_->id());
+    std::shared_ptr<SessionPipeline> session;
+    {
+      absl::MutexLock lock(&mu_);  // the idle alarm's thread calls this too
+      session = session_;
+    }
+    if (session != nullptr) {
+      session->Stop(status);  // its fatal event finishes the call
+      shared_->store.Remove(session->id());
       return;
     }
     v1::GroundEvent event;
     v1::GroundingError* error = event.mutable_error();
     error->set_code(static_cast<int>(status.code()));
-    error->set_message(std::string(status.message()));
+    error->set_message(SanitizeUtf8(status.message()));
     error->set_field(FieldOf(status));
     error->set_frame_index(-1);
     error->set_fatal(true);
     Send(event);
+  }
+
+  // A stream that sends nothing before its end of capture holds a session and a running place
+  // for nothing: the alarm ends it once stream_idle_timeout has passed since its last message.
+  void ArmIdleAlarmLocked(absl::Time due) ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_) {
+    alarm_busy_ = true;
+    idle_alarm_.Set(absl::ToChronoTime(due), [this](bool fired) { OnIdleAlarm(fired); });
+  }
+
+  void OnIdleAlarm(bool fired) {
+    bool idle = false;
+    {
+      absl::MutexLock lock(&mu_);
+      if (!done_ && fired && watching_idle_ && !final_queued_) {
+        const absl::Time due = last_message_ + shared_->options.stream_idle_timeout;
+        if (absl::Now() < due) return ArmIdleAlarmLocked(due);
+        idle = true;
+      }
+    }
+    // The reactor stays alive meanwhile: OnDone leaves its deletion to this callback.
+    if (idle) {
+      FailCall(absl::DeadlineExceededError(
+          absl::StrFormat("stream: no message for %s before the end of capture (the server's "
+                          "stream_idle_timeout); the session is freed",
+                          absl::FormatDuration(shared_->options.stream_idle_timeout))));
+    }
+    bool done;
+    {
+      absl::MutexLock lock(&mu_);
+      alarm_busy_ = false;
+      done = done_;
+    }
+    if (done) delete this;
+  }
+
+  void StopIdleWatch() {
+    absl::MutexLock lock(&mu_);
+    watching_idle_ = false;
   }
 
   // The status to finish with, the first time only; Finish itself is called outside the lock.
@@ -384,6 +454,11 @@ class GroundReactor final : public grpc::ServerBidiReactor<v1::GroundRequest, v1
   bool final_queued_ ABSL_GUARDED_BY(mu_) = false;
   bool finished_ ABSL_GUARDED_BY(mu_) = false;
   grpc::Status final_status_ ABSL_GUARDED_BY(mu_);
+  grpc::Alarm idle_alarm_;
+  absl::Time last_message_ ABSL_GUARDED_BY(mu_);
+  bool watching_idle_ ABSL_GUARDED_BY(mu_) = true;  // until the end of capture
+  bool alarm_busy_ ABSL_GUARDED_BY(mu_) = false;    // its callback is pending or running
+  bool done_ ABSL_GUARDED_BY(mu_) = false;          // OnDone has run
 };
 
 // ExportSession: the data set's files in chunks of at most 1 MB, one write at a time.
@@ -560,12 +635,31 @@ struct GroundingServer::Impl {
   }
 
   absl::Status StartMetrics(const std::string& listen) {
-    absl::StatusOr<HostPort> address = ParseHostPort("metrics_listen", listen);
+    absl::StatusOr<HostPort> address = MetricsListenAddress(listen);
     if (!address.ok()) return address.status();
     const std::string host = address->BareHost();
     const int port = address->port;
-    metrics_http.Get("/metrics", [this](const httplib::Request&, httplib::Response& response) {
-      response.set_content(RenderMetrics(), "text/plain; version=0.0.4");
+    // Off loopback the sessions' counts reach the network: with tokens, only a robot's scrape.
+    const bool guarded = !IsLoopbackHost(host) && shared.options.tokens != nullptr;
+    if (!IsLoopbackHost(host)) {
+      spdlog::warn(
+          "metrics_listen \"{}\" is not a loopback address: the metrics are open to "
+          "the network{}",
+          listen, guarded ? ", to scrapes that carry a robot's token" : "");
+    }
+    metrics_http.Get(
+        "/metrics", [this, guarded](const httplib::Request& request, httplib::Response& response) {
+          if (absl::Status st = guarded ? ScrapeAllowed(request) : absl::OkStatus(); !st.ok()) {
+            response.status = 401;
+            response.set_header("WWW-Authenticate", "Bearer");
+            return response.set_content(absl::StrCat(st.message(), "\n"), "text/plain");
+          }
+          response.set_content(RenderMetrics(), "text/plain; version=0.0.4");
+        });
+    // httplib's default adds SO_REUSEPORT, with which a second server's endpoint shares the port.
+    metrics_http.set_socket_options([](socket_t sock) {
+      const int yes = 1;
+      setsockopt(sock, SOL_SOCKET, SO_REUSEADDR, &yes, sizeof(yes));
     });
     metrics_port = port == 0 ? metrics_http.bind_to_any_port(host) : port;
     if (metrics_port <= 0 || (port != 0 && !metrics_http.bind_to_port(host, port))) {
@@ -575,6 +669,16 @@ struct GroundingServer::Impl {
     }
     metrics_thread = std::thread([this] { metrics_http.listen_after_bind(); });
     return absl::OkStatus();
+  }
+
+  // A scrape of a guarded endpoint: a robot's token in "Authorization: Bearer <token>".
+  absl::Status ScrapeAllowed(const httplib::Request& request) const {
+    if (!request.has_header("Authorization")) {
+      return absl::UnauthenticatedError(
+          "Authorization: missing; these metrics ask for a robot's token (Bearer <token>)");
+    }
+    const std::string authorization = request.get_header_value("Authorization");
+    return shared.Authenticate(&authorization).status();
   }
 
   // Shutdown's first part: no new sessions, health NOT_SERVING (clients that check health pick
@@ -592,7 +696,7 @@ struct GroundingServer::Impl {
     const absl::Time until = absl::Now() + shared.options.drain_timeout;
     while (!running().empty() && absl::Now() < until) absl::SleepFor(absl::Milliseconds(20));
     for (const std::shared_ptr<SessionPipeline>& s : running()) {
-      spdlog::warn("session {}: still running at the end of the drain; ended", s->id());
+      spdlog::warn("session {}: still running at the end of the drain; ended", LogSafe(s->id()));
       s->Stop(absl::UnavailableError(
           "the server is shutting down and the session did not finish within its drain "
           "timeout; ground it again on another server"));
@@ -642,6 +746,8 @@ absl::StatusOr<std::unique_ptr<GroundingServer>> GroundingServer::Start(
   builder.AddListeningPort(options.listen, *credentials, &impl->port);
   builder.RegisterService(&impl->service);
   builder.SetMaxReceiveMessageSize(static_cast<int>(options.max_message_bytes));
+  // A second server on the port must fail, not share it and answer for the first at random.
+  builder.AddChannelArgument(GRPC_ARG_ALLOW_REUSEPORT, 0);
   impl->server = builder.BuildAndStart();
   if (impl->server == nullptr || impl->port == 0) {
     return absl::UnavailableError(
@@ -658,6 +764,7 @@ absl::StatusOr<std::unique_ptr<GroundingServer>> GroundingServer::Start(
   if (!options.viewer_listen.empty()) {
     ViewerOptions viewer;
     viewer.listen = options.viewer_listen;
+    viewer.allowed_hosts = options.viewer_allowed_hosts;
     viewer.tls_cert_file = options.tls.cert_file;
     viewer.tls_key_file = options.tls.key_file;
     // A prompt added from the page has the MLLM calls' time, as a gRPC client without a

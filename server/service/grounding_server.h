@@ -8,6 +8,7 @@
 #include <cstdint>
 #include <memory>
 #include <string>
+#include <vector>
 
 #include "absl/status/statusor.h"
 #include "absl/time/time.h"
@@ -23,13 +24,17 @@ namespace p2a::server {
 struct GroundingServerOptions {
   std::string listen = "0.0.0.0:50051";  // "127.0.0.1:0" picks a free port
   // With a token table every call must carry a robot's token, and a robot sees only its own
-  // sessions (PERMISSION_DENIED otherwise); null: no tokens asked for.
+  // sessions (others' are NOT_FOUND, as unknown ones); null: no tokens asked for.
   std::shared_ptr<const net::TokenTable> tokens;
   net::ServerTls tls;
-  // "host:port" of the Prometheus metrics endpoint (HTTP GET /metrics); empty: none.
+  // "host:port" of the Prometheus metrics endpoint (HTTP GET /metrics), or a port alone on
+  // loopback (MetricsListenAddress); empty: none. Another host is warned about and, with a
+  // token table, a scrape must carry a robot's token.
   std::string metrics_listen;
   // "host:port" of the browser viewer (server/viewer); empty: none. It asks for the same tokens.
   std::string viewer_listen;
+  // Host names the viewer answers to besides its own (ViewerOptions::allowed_hosts).
+  std::vector<std::string> viewer_allowed_hosts;
   // Largest request: a 1280x720 PNG colour image (at most 2.8 MB), its 16-bit depth (1.8 MB)
   // and the rest of the frame.
   int64_t max_message_bytes = 8 << 20;
@@ -46,6 +51,9 @@ struct GroundingServerOptions {
   std::string advertise_address;
   // How long Shutdown waits for running sessions before it ends them with UNAVAILABLE.
   absl::Duration drain_timeout = absl::Seconds(30);
+  // How long a Ground stream may send nothing before its end of capture: then it ends with
+  // DEADLINE_EXCEEDED and its session (and running place) is freed.
+  absl::Duration stream_idle_timeout = absl::Seconds(30);
 };
 
 // `advertise` when set, else `listen`'s host (this machine's host name in place of a wildcard

@@ -1,7 +1,13 @@
 #include "server/service/metrics.h"
 
-#include <algorithm>
+#include <arpa/inet.h>
 
+#include <algorithm>
+#include <string>
+
+#include "absl/strings/ascii.h"
+#include "absl/strings/numbers.h"
+#include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
 
 namespace p2a::server {
@@ -20,6 +26,26 @@ std::string Label(const std::string& value) {
 }
 
 }  // namespace
+
+absl::StatusOr<HostPort> MetricsListenAddress(std::string_view listen) {
+  const std::string text(listen);
+  int port = 0;
+  if (absl::SimpleAtoi(text, &port) && !text.empty() && absl::ascii_isdigit(text[0])) {
+    return ParseHostPort("metrics_listen", absl::StrCat("127.0.0.1:", text));
+  }
+  absl::StatusOr<HostPort> address = ParseHostPort("metrics_listen", listen);
+  if (address.ok() && address->host.empty()) address->host = "127.0.0.1";
+  return address;
+}
+
+bool IsLoopbackHost(std::string_view host) {
+  const std::string text(host);
+  in_addr v4;
+  in6_addr v6;
+  if (inet_pton(AF_INET, text.c_str(), &v4) == 1) return (ntohl(v4.s_addr) >> 24) == 127;
+  if (inet_pton(AF_INET6, text.c_str(), &v6) == 1) return IN6_IS_ADDR_LOOPBACK(&v6);
+  return absl::AsciiStrToLower(text) == "localhost";
+}
 
 const std::vector<double>& ServerMetrics::Buckets() {
   static const std::vector<double> buckets = {0.005, 0.01, 0.025, 0.05, 0.1, 0.25, 0.5,
@@ -129,8 +155,12 @@ std::string ServerMetrics::Render(const Gauges& gauges) const {
        [](const Load& d) -> int64_t { return d.queued_tasks; }},
       {"p2a_scheduler_running_tasks", "Session tasks running on each device's workers.",
        [](const Load& d) -> int64_t { return d.running_tasks; }},
-      {"p2a_scheduler_memory_bytes", "Memory budgeted to the running sessions of each device.",
+      {"p2a_scheduler_memory_bytes",
+       "Memory budgeted to the sessions of each device, running and kept.",
        [](const Load& d) { return d.memory_bytes; }},
+      {"p2a_scheduler_kept_memory_bytes",
+       "Of it, memory held by finished sessions kept with their fields.",
+       [](const Load& d) { return d.kept_bytes; }},
       {"p2a_scheduler_memory_budget_bytes", "Each device's memory budget for sessions.",
        [](const Load& d) { return d.memory_budget_bytes; }},
   };

@@ -4,13 +4,25 @@
 
 #include <map>
 #include <string>
+#include <string_view>
 #include <vector>
 
+#include "absl/status/statusor.h"
 #include "absl/synchronization/mutex.h"
+#include "common/util/host_port.h"
 #include "point2act/v1/grounding.pb.h"
 #include "server/scheduler/scheduler.h"
 
 namespace p2a::server {
+
+// metrics_listen's address: "host:port", or a port alone ("9090", ":9090") on loopback
+// (127.0.0.1), since the endpoint has no token of its own. INVALID_ARGUMENT naming
+// metrics_listen and the text otherwise.
+absl::StatusOr<HostPort> MetricsListenAddress(std::string_view listen);
+
+// Whether a bare host (HostPort::BareHost) reaches this machine only: localhost, 127.0.0.0/8,
+// ::1.
+bool IsLoopbackHost(std::string_view host);
 
 class ServerMetrics {
  public:

@@ -64,6 +64,25 @@ TEST(ServerMetricsTest, CountsEventsAndBucketsLatencies) {
   }
 }
 
+// The endpoint has no token of its own: a port alone stays on this machine.
+TEST(MetricsListenTest, APortAloneIsOnLoopback) {
+  for (const char* listen : {"9090", ":9090"}) {
+    const absl::StatusOr<HostPort> address = MetricsListenAddress(listen);
+    ASSERT_TRUE(address.ok()) << address.status();
+    EXPECT_EQ(address->host, "127.0.0.1") << listen;
+    EXPECT_EQ(address->port, 9090);
+  }
+  EXPECT_EQ(MetricsListenAddress("0.0.0.0:9090")->host, "0.0.0.0");
+  EXPECT_EQ(MetricsListenAddress("-1").status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_EQ(MetricsListenAddress("host").status().code(), absl::StatusCode::kInvalidArgument);
+  for (const char* host : {"127.0.0.1", "127.1.2.3", "::1", "localhost", "LocalHost"}) {
+    EXPECT_TRUE(IsLoopbackHost(host)) << host;
+  }
+  for (const char* host : {"0.0.0.0", "", "::", "10.0.0.1", "128.0.0.1", "localhost.evil"}) {
+    EXPECT_FALSE(IsLoopbackHost(host)) << host;
+  }
+}
+
 TEST(ServerMetricsTest, TheEndpointOfALiveServerCountsAGroundedSession) {
   testing::LoopbackOptions options;
   options.oracle.latency_s = 0.02;

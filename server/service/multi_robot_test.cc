@@ -115,11 +115,13 @@ TEST(MultiRobotTest, EightRobotsAtOnceAllFinishOnTheTarget) {
     ASSERT_EQ(list.sessions_size(), 1);
     EXPECT_EQ(list.sessions(0).session_id(), runs[i].run.session_id());
   }
-  // Every session has ended: their budgets and places are back.
+  // Every session has ended: their places are back, and their memory is what the done sessions
+  // keep with their fields (for AddPrompt), still counted in the budget.
   for (const Scheduler::DeviceLoad& d : stack->server().scheduler().Load()) {
     EXPECT_EQ(d.sessions, 0) << d.name;
-    EXPECT_EQ(d.memory_bytes, 0) << d.name;
+    EXPECT_EQ(d.memory_bytes, d.kept_bytes) << d.name;
   }
+  EXPECT_GT(stack->server().scheduler().Load()[0].kept_bytes, 0);
 }
 
 // A robot's session that stays open (its capture not ended) until Finish().

@@ -92,6 +92,8 @@ absl::StatusOr<ServerSetup> MakeServerSetup(const v1::GroundingServerConfig& con
           [&](absl::Duration d) { setup.server.store.session_ttl = d; });
   seconds(config.drain_timeout_s(), 30, "drain_timeout_s",
           [&](absl::Duration d) { setup.server.drain_timeout = d; });
+  seconds(config.stream_idle_timeout_s(), 30, "stream_idle_timeout_s",
+          [&](absl::Duration d) { setup.server.stream_idle_timeout = d; });
   count(config.max_frames(), 64, 1, 1000, "max_frames",
         [&](int64_t v) { limits.max_frames = static_cast<int>(v); });
   count(config.min_answered_views(), 1, 1, 1000, "min_answered_views",
@@ -120,6 +122,8 @@ absl::StatusOr<ServerSetup> MakeServerSetup(const v1::GroundingServerConfig& con
         [&](int64_t v) { scheduling.gpu_memory_budget_bytes = v << 20; });
   count(config.max_running_sessions(), 8, 1, 4096, "max_running_sessions",
         [&](int64_t v) { scheduling.max_running_sessions = static_cast<int>(v); });
+  count(config.max_running_sessions_per_robot(), 2, 1, 4096, "max_running_sessions_per_robot",
+        [&](int64_t v) { scheduling.max_running_sessions_per_robot = static_cast<int>(v); });
   count(config.max_priority(), 9, 1, 100, "max_priority",
         [&](int64_t v) { limits.max_priority = static_cast<int>(v); });
   if (!status.ok()) return status;
@@ -140,6 +144,8 @@ absl::StatusOr<ServerSetup> MakeServerSetup(const v1::GroundingServerConfig& con
   setup.server.tls = {config.tls_cert_file(), config.tls_key_file()};
   setup.server.metrics_listen = config.metrics_listen();
   setup.server.viewer_listen = config.viewer_listen();
+  setup.server.viewer_allowed_hosts.assign(config.viewer_allowed_hosts().begin(),
+                                           config.viewer_allowed_hosts().end());
   setup.server.session_dir = config.session_dir();
   setup.server.advertise_address = config.advertise_address();
   if (!setup.server.advertise_address.empty()) {

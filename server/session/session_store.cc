@@ -1,10 +1,12 @@
 #include "server/session/session_store.h"
 
 #include <algorithm>
+#include <map>
 #include <random>
 
 #include "absl/strings/str_format.h"
 #include "common/util/logging.h"
+#include "common/util/utf8.h"
 #include "server/session/session_dir.h"
 
 namespace p2a::server {
@@ -46,34 +48,39 @@ absl::StatusOr<std::shared_ptr<SessionPipeline>> SessionStore::Create(
       return absl::AlreadyExistsError(
           absl::StrFormat("config.session_id: \"%s\" is in use on this server", requested_id));
     }
-    // Room is made by dropping the oldest finished session: the robot's own when the robot is at
-    // its share, anyone's when the server is full.
+    std::map<std::string, int> held;  // sessions per owner
+    for (const auto& [id, entry] : sessions_) ++held[entry.owner];
+    // Room is made by dropping the oldest finished session of the owner who holds the most, and
+    // never one of an owner who holds fewer than `owner` will: one robot's new sessions cannot
+    // push out the others' results, only its own or those of a robot holding more.
     auto make_room = [&](bool own) -> bool {
-      auto oldest = sessions_.end();
+      auto victim = sessions_.end();
       for (auto it = sessions_.begin(); it != sessions_.end(); ++it) {
-        if ((!own || it->second.owner == owner) && it->second.session->finished() &&
-            (oldest == sessions_.end() || it->second.order < oldest->second.order)) {
-          oldest = it;
-        }
+        const Entry& e = it->second;
+        if (!e.session->finished() || (own && e.owner != owner)) continue;
+        if (e.owner != owner && held[e.owner] <= held[owner]) continue;
+        const bool better =
+            victim == sessions_.end() || held[e.owner] > held[victim->second.owner] ||
+            (held[e.owner] == held[victim->second.owner] && e.order < victim->second.order);
+        if (better) victim = it;
       }
-      if (oldest == sessions_.end()) return false;
-      dropped.push_back(std::move(oldest->second.session));
-      sessions_.erase(oldest);
+      if (victim == sessions_.end()) return false;
+      --held[victim->second.owner];
+      dropped.push_back(std::move(victim->second.session));
+      sessions_.erase(victim);
       return true;
     };
-    if (!owner.empty()) {
-      const int owned =
-          static_cast<int>(std::count_if(sessions_.begin(), sessions_.end(),
-                                         [&](const auto& e) { return e.second.owner == owner; }));
-      if (owned >= options_.max_sessions_per_robot && !make_room(true)) {
-        return absl::ResourceExhaustedError(absl::StrFormat(
-            "robot '%s' runs %d sessions, its limit; retry when one has finished", owner, owned));
-      }
+    if (!owner.empty() && held[owner] >= options_.max_sessions_per_robot && !make_room(true)) {
+      return absl::ResourceExhaustedError(
+          absl::StrFormat("robot '%s' runs %d sessions, its limit; retry when one has finished",
+                          LogSafe(owner), held[owner]));
     }
     if (static_cast<int>(sessions_.size()) >= options_.max_sessions && !make_room(false)) {
-      return absl::ResourceExhaustedError(
-          absl::StrFormat("the server runs %d sessions, its limit; retry when one has finished",
-                          options_.max_sessions));
+      return absl::ResourceExhaustedError(absl::StrFormat(
+          "the server holds %d sessions, its limit, and none finished that may make room (only "
+          "a robot holding more sessions than this one loses its oldest result); retry when one "
+          "has finished",
+          options_.max_sessions));
     }
     const std::string id = requested_id.empty() ? MakeIdLocked() : requested_id;
     std::shared_ptr<SessionPipeline> session = make(id);
@@ -89,14 +96,15 @@ absl::StatusOr<std::shared_ptr<SessionPipeline>> SessionStore::Get(const std::st
   absl::MutexLock lock(&mu_);
   ExpireLocked(&dropped);
   const auto it = sessions_.find(id);
-  if (it == sessions_.end()) {
-    return absl::NotFoundError(
-        absl::StrFormat("session_id: no session \"%s\" on this server (unknown or expired)",
-                        id.substr(0, std::min<size_t>(id.size(), 80))));
+  // Another robot's session is answered as a missing one, so that no caller can probe for ids.
+  const bool others = it != sessions_.end() && !caller.empty() && it->second.owner != caller;
+  if (others) {
+    spdlog::warn("session {}: robot {} asked for it, but it is robot {}'s; answered NOT_FOUND",
+                 LogSafe(id), LogSafe(caller), LogSafe(it->second.owner));
   }
-  if (!caller.empty() && it->second.owner != caller) {
-    return absl::PermissionDeniedError(
-        absl::StrFormat("session_id: session \"%s\" belongs to another robot", id));
+  if (it == sessions_.end() || others) {
+    return absl::NotFoundError(absl::StrFormat(
+        "session_id: no session \"%s\" on this server (unknown or expired)", LogSafe(id, 80)));
   }
   return it->second.session;
 }
@@ -116,6 +124,29 @@ std::vector<std::shared_ptr<SessionPipeline>> SessionStore::List(const std::stri
   std::vector<std::shared_ptr<SessionPipeline>> out;
   for (Entry& e : entries) out.push_back(std::move(e.session));
   return out;
+}
+
+bool SessionStore::ReleaseOldestKeptField() {
+  std::vector<std::shared_ptr<SessionPipeline>> kept;  // oldest first
+  {
+    absl::MutexLock lock(&mu_);
+    std::vector<const Entry*> entries;
+    for (const auto& [id, entry] : sessions_) entries.push_back(&entry);
+    std::sort(entries.begin(), entries.end(),
+              [](const Entry* a, const Entry* b) { return a->order < b->order; });
+    for (const Entry* e : entries) {
+      if (e->session->HoldsField()) kept.push_back(e->session);
+    }
+  }
+  // Outside the lock: releasing waits for the session's queue.
+  for (const std::shared_ptr<SessionPipeline>& session : kept) {
+    if (session->ReleaseField()) {
+      spdlog::info("session {} let go of its field to make room in the memory budget",
+                   session->id());
+      return true;
+    }
+  }
+  return false;
 }
 
 bool SessionStore::Remove(const std::string& id) {
@@ -148,7 +179,7 @@ absl::StatusOr<int> RestoreSessions(const std::filesystem::path& root, const Ser
     if (s.ok()) {
       stored.push_back(*std::move(s));
     } else {
-      spdlog::warn("session directory: skipped {}", s.status().ToString());
+      spdlog::warn("session directory: skipped {}", LogSafe(s.status().ToString(), 1000));
     }
   }
   std::stable_sort(stored.begin(), stored.end(),
@@ -168,7 +199,7 @@ absl::StatusOr<int> RestoreSessions(const std::filesystem::path& root, const Ser
     if (session.ok()) {
       ++restored;
     } else {
-      spdlog::warn("session directory: skipped {}", session.status().ToString());
+      spdlog::warn("session directory: skipped {}", LogSafe(session.status().ToString(), 1000));
     }
   }
   return restored;

@@ -35,14 +35,17 @@ class SessionStore {
   absl::StatusOr<std::shared_ptr<SessionPipeline>> Create(const std::string& requested_id,
                                                           const Factory& make,
                                                           const std::string& owner = {});
-  // NOT_FOUND (naming the field session_id) for an unknown or expired id; PERMISSION_DENIED
-  // where `caller` is set and is not the session's owner (an empty caller is the server itself).
+  // NOT_FOUND (naming the field session_id) for an unknown or expired id, and alike where
+  // `caller` is set and is not the session's owner (an empty caller is the server itself).
   absl::StatusOr<std::shared_ptr<SessionPipeline>> Get(const std::string& id,
                                                        const std::string& caller = {});
   // Newest first; only the caller's own where a caller is set.
   std::vector<std::shared_ptr<SessionPipeline>> List(const std::string& caller = {});
   // Drops the session; false if it was not there. The pipeline lives on while others hold it.
   bool Remove(const std::string& id);
+  // The oldest finished session still holding its field lets go of it (and of its frames) to
+  // make room in the memory budget; its result stays. False when none holds one.
+  bool ReleaseOldestKeptField();
   size_t size();
 
  private:

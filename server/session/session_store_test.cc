@@ -8,6 +8,7 @@
 #include <thread>
 
 #include "absl/strings/match.h"
+#include "absl/strings/str_replace.h"
 
 namespace p2a::server {
 namespace {
@@ -105,7 +106,12 @@ TEST_F(SessionStoreTest, EachRobotHasItsShareAndSeesOnlyItsOwnSessions) {
   EXPECT_EQ(store.Get(a1).status().code(), absl::StatusCode::kNotFound);
   EXPECT_TRUE(store.Get(b1, "robot-b").ok());
 
-  EXPECT_EQ(store.Get(a2, "robot-b").status().code(), absl::StatusCode::kPermissionDenied);
+  // Another robot's session is as missing to B as an unknown one: same code, same message.
+  const absl::Status others = store.Get(a2, "robot-b").status();
+  EXPECT_EQ(others.code(), absl::StatusCode::kNotFound);
+  EXPECT_EQ(
+      others.message(),
+      absl::StrReplaceAll(store.Get("s-nobody", "robot-b").status().message(), {{"s-nobody", a2}}));
   EXPECT_TRUE(store.Get(a2, "robot-a").ok());
   EXPECT_TRUE(store.Get(a2).ok());  // the server itself
   std::vector<std::string> listed;
@@ -113,6 +119,43 @@ TEST_F(SessionStoreTest, EachRobotHasItsShareAndSeesOnlyItsOwnSessions) {
   EXPECT_EQ(listed, (std::vector<std::string>{a3, a2}));
   EXPECT_EQ(store.List("robot-b").size(), 1u);
   EXPECT_EQ(store.List().size(), 3u);
+}
+
+TEST_F(SessionStoreTest, ARobotsNewSessionsNeverPushOutAnotherRobotsResults) {
+  SessionStore store({.max_sessions = 5});
+  std::vector<std::string> honest;
+  for (int i = 0; i < 2; ++i) {
+    std::shared_ptr<SessionPipeline> s = store.Create("", Factory(), "honest").value();
+    Finish(s.get());
+    honest.push_back(s->id());
+  }
+  // The greedy robot fills the rest and then goes on: only its own results make room.
+  for (int i = 0; i < 10; ++i) {
+    absl::StatusOr<std::shared_ptr<SessionPipeline>> s = store.Create("", Factory(), "greedy");
+    ASSERT_TRUE(s.ok()) << s.status();
+    Finish(s->get());
+  }
+  for (const std::string& id : honest) EXPECT_TRUE(store.Get(id, "honest").ok()) << id;
+  EXPECT_EQ(store.List("greedy").size(), 3u);
+  // A robot holding fewer than the greedy one takes its room from the greedy one's oldest.
+  const std::vector<std::shared_ptr<SessionPipeline>> greedy = store.List("greedy");
+  ASSERT_TRUE(store.Create("", Factory(), "third").ok());
+  EXPECT_EQ(store.List("greedy").size(), 2u);
+  EXPECT_EQ(store.Get(greedy[2]->id()).status().code(), absl::StatusCode::kNotFound);
+  EXPECT_EQ(store.List("honest").size(), 2u);
+}
+
+TEST_F(SessionStoreTest, AFullStoreAtParityRefusesARobotWithNothingOfItsOwnFinished) {
+  SessionStore store({.max_sessions = 2});
+  std::shared_ptr<SessionPipeline> running = store.Create("", Factory(), "a").value();
+  std::shared_ptr<SessionPipeline> done = store.Create("", Factory(), "b").value();
+  Finish(done.get());
+  const absl::Status refused = store.Create("", Factory(), "a").status();
+  EXPECT_EQ(refused.code(), absl::StatusCode::kResourceExhausted) << refused;
+  EXPECT_TRUE(store.Get(done->id(), "b").ok());
+  // b may replace its own result.
+  EXPECT_TRUE(store.Create("", Factory(), "b").ok());
+  EXPECT_EQ(store.Get(done->id()).status().code(), absl::StatusCode::kNotFound);
 }
 
 }  // namespace

@@ -1,11 +1,18 @@
 #include "server/viewer/viewer_server.h"
 
+#include <arpa/inet.h>
 #include <google/protobuf/util/json_util.h>
+#include <unistd.h>
 
+#include <algorithm>
 #include <nlohmann/json.hpp>
+#include <optional>
+#include <random>
 #include <thread>
 #include <utility>
 
+#include "absl/strings/ascii.h"
+#include "absl/strings/match.h"
 #include "absl/strings/numbers.h"
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
@@ -13,6 +20,7 @@
 #include "absl/synchronization/notification.h"
 #include "common/util/host_port.h"
 #include "common/util/logging.h"
+#include "common/util/utf8.h"
 // Last: it pulls <resolv.h>, whose _res macro breaks Eigen headers included after it.
 #include <httplib.h>
 
@@ -103,6 +111,81 @@ const ViewerAsset* FindAsset(std::string_view path) {
   return nullptr;
 }
 
+// A Host header's host, lowercased ("[::1]" bracketed), and its port (0: none given).
+struct HostName {
+  std::string host;
+  int port = 0;
+};
+
+std::optional<HostName> ParseHostName(absl::string_view text) {
+  HostName out;
+  absl::string_view rest;
+  if (absl::StartsWith(text, "[")) {
+    const size_t close = text.find(']');
+    if (close == absl::string_view::npos) return std::nullopt;
+    out.host = std::string(text.substr(0, close + 1));
+    rest = text.substr(close + 1);
+  } else {
+    const size_t colon = text.find(':');
+    out.host = std::string(text.substr(0, colon));
+    rest = colon == absl::string_view::npos ? "" : text.substr(colon);
+  }
+  if (out.host.empty() || out.host == "[]") return std::nullopt;
+  for (char c : out.host) {
+    const bool ok = absl::ascii_isalnum(c) || c == '.' || c == '-' || c == '_' || c == ':' ||
+                    c == '[' || c == ']';
+    if (!ok) return std::nullopt;
+  }
+  if (!rest.empty()) {
+    const absl::string_view digits = rest.substr(1);
+    if (rest[0] != ':' || digits.empty() || digits.size() > 5 ||
+        !std::all_of(digits.begin(), digits.end(), absl::ascii_isdigit) ||
+        !absl::SimpleAtoi(digits, &out.port) || out.port == 0 || out.port > 65535) {
+      return std::nullopt;
+    }
+  }
+  absl::AsciiStrToLower(&out.host);
+  return out;
+}
+
+// An IP address cannot be rebound to another machine, unlike a DNS name.
+bool IsIpAddress(const std::string& host) {
+  in6_addr v6;
+  in_addr v4;
+  if (host.size() > 2 && host.front() == '[' && host.back() == ']') {
+    return inet_pton(AF_INET6, host.substr(1, host.size() - 2).c_str(), &v6) == 1;
+  }
+  return inet_pton(AF_INET, host.c_str(), &v4) == 1;
+}
+
+// The name the server prints the viewer's address with when it listens on a wildcard host.
+std::string MachineName() {
+  char name[256] = {};
+  if (gethostname(name, sizeof(name) - 1) != 0) return "";
+  return absl::AsciiStrToLower(name);
+}
+
+std::string RandomToken() {
+  std::random_device random;
+  std::string out;
+  for (int i = 0; i < 8; ++i) absl::StrAppendFormat(&out, "%08x", random());
+  return out;
+}
+
+// Compares in time that does not depend on where the texts differ.
+bool SameSecret(std::string_view a, std::string_view b) {
+  if (a.size() != b.size()) return false;
+  unsigned char diff = 0;
+  for (size_t i = 0; i < a.size(); ++i) diff |= static_cast<unsigned char>(a[i] ^ b[i]);
+  return diff == 0;
+}
+
+bool IsRead(const std::string& method) {
+  return method == "GET" || method == "HEAD" || method == "OPTIONS";
+}
+
+constexpr char kWriteTokenMeta[] = "<meta name=\"p2a-write-token\" content=\"\">";
+
 // The value an async call hands over, waited for by the HTTP thread.
 template <typename T>
 struct Pending {
@@ -118,6 +201,67 @@ struct ViewerServer::Impl {
       http->stop();
       thread.join();
     }
+  }
+
+  // Only the viewer's own addresses and the allowed names: another name's page could read the
+  // viewer after its DNS name was rebound to this machine.
+  absl::Status CheckHost(const httplib::Request& request) const {
+    const std::string value = request.get_header_value("Host");
+    const std::optional<HostName> name = ParseHostName(value);
+    if (name && AllowedHost(*name)) return absl::OkStatus();
+    return absl::PermissionDeniedError(absl::StrFormat(
+        "Host: '%s' is not this viewer's address (localhost, an IP address or %s, with port %d) "
+        "nor one of --viewer-allowed-hosts",
+        LogSafe(value), machine_name.empty() ? "this machine's name" : machine_name, port));
+  }
+
+  bool AllowedHost(const HostName& name) const {
+    for (const HostName& allowed : allowed_hosts) {
+      if (allowed.host == name.host && (allowed.port == 0 || allowed.port == name.port)) {
+        return true;
+      }
+    }
+    const int sent_port = name.port != 0 ? name.port : (https ? 443 : 80);
+    if (sent_port != port) return false;
+    return name.host == "localhost" || IsIpAddress(name.host) ||
+           (!machine_name.empty() && name.host == machine_name);
+  }
+
+  // A write comes from the viewer's own page: its Origin (or, without one, a content type that a
+  // plain form cannot send) and a token another site's page cannot know.
+  absl::Status CheckWrite(const httplib::Request& request) const {
+    if (request.has_header("Origin")) {
+      const std::string origin = request.get_header_value("Origin");
+      const std::string own =
+          absl::StrCat(https ? "https://" : "http://", request.get_header_value("Host"));
+      if (!absl::EqualsIgnoreCase(origin, own)) {
+        return absl::PermissionDeniedError(
+            absl::StrFormat("Origin: '%s' is not this viewer's ('%s'); a write from another "
+                            "site's page is refused",
+                            LogSafe(origin), LogSafe(own)));
+      }
+    } else if (const std::string type = request.get_header_value("Content-Type");
+               !absl::StartsWithIgnoreCase(type, "application/json")) {
+      return absl::PermissionDeniedError(absl::StrFormat(
+          "Content-Type: '%s' in a write without an Origin header; send application/json",
+          LogSafe(type)));
+    }
+    if (tokens_required) return absl::OkStatus();  // the route asks for a robot's token
+    const std::string sent = request.get_header_value(kViewerWriteTokenHeader);
+    if (SameSecret(sent, write_token)) return absl::OkStatus();
+    return absl::PermissionDeniedError(
+        absl::StrFormat("%s: '%s' is not this viewer's write token (its page carries it)",
+                        kViewerWriteTokenHeader, LogSafe(sent, 80)));
+  }
+
+  // Every request passes here before its route; a refusal is a 403 that says why.
+  httplib::Server::HandlerResponse Guard(const httplib::Request& request,
+                                         httplib::Response& response) const {
+    absl::Status status = CheckHost(request);
+    if (status.ok() && !IsRead(request.method)) status = CheckWrite(request);
+    if (status.ok()) return httplib::Server::HandlerResponse::Unhandled;
+    ReplyError(status, response);
+    return httplib::Server::HandlerResponse::Handled;
   }
 
   // The caller, from the Authorization header (as a gRPC call's metadata) or else the `token`
@@ -158,7 +302,11 @@ struct ViewerServer::Impl {
       return;
     }
     const ViewerAsset* page = FindAsset("/index.html");
-    response.set_content(page->bytes.data(), page->bytes.size(), page->content_type);
+    const std::string meta = absl::StrFormat("<meta name=\"p2a-write-token\" content=\"%s\">",
+                                             tokens_required ? "" : write_token);
+    response.set_header("Cache-Control", "no-store");  // the token is this process's
+    const absl::string_view html(page->bytes.data(), page->bytes.size());
+    response.set_content(absl::StrReplaceAll(html, {{kWriteTokenMeta, meta}}), page->content_type);
   }
 
   void Asset(const httplib::Request& request, httplib::Response& response) {
@@ -182,8 +330,9 @@ struct ViewerServer::Impl {
   }
 
   // {"summary": SessionSummary, "frames": [Frame], "events": [{"seq": N, "event": GroundEvent}],
-  //  "last_seq": N, "result": GroundingResult} with "result_status" (the error GetResult gives)
-  // in place of "result" while there is none. `after` leaves out the events up to that seq.
+  //  "last_seq": N, "journal": {"errors", "dropped", "entries", "bytes"} (JournalCounts),
+  //  "result": GroundingResult} with "result_status" (the error GetResult gives) in place of
+  //  "result" while there is none. `after` leaves out the events up to that seq.
   void Snapshot(const httplib::Request& request, httplib::Response& response) {
     int64_t after = 0;
     if (request.has_param("after")) {
@@ -208,6 +357,10 @@ struct ViewerServer::Impl {
                       ",\"event\":", ToJson(events[i].event), "}");
     }
     absl::StrAppend(&out, "],\"last_seq\":", events.empty() ? after : events.back().seq);
+    const JournalCounts journal = session->Journal();
+    absl::StrAppend(&out, ",\"journal\":{\"errors\":", journal.errors,
+                    ",\"dropped\":", journal.dropped, ",\"entries\":", journal.entries,
+                    ",\"bytes\":", journal.bytes, "}");
     absl::StatusOr<v1::GroundingResult> result = session->Result();
     if (result.ok()) {
       absl::StrAppend(&out, ",\"result\":", ToJson(*result), "}");
@@ -292,10 +445,28 @@ struct ViewerServer::Impl {
     response.set_content(ToJson(*pending->value), "application/json");
   }
 
+  absl::Status ReadAllowedHosts() {
+    for (size_t i = 0; i < options.allowed_hosts.size(); ++i) {
+      const std::string& entry = options.allowed_hosts[i];
+      std::optional<HostName> name = ParseHostName(entry);
+      if (!name) {
+        return absl::InvalidArgumentError(absl::StrFormat(
+            "viewer_allowed_hosts[%d]: '%s' is not a host name or name:port", i, LogSafe(entry)));
+      }
+      allowed_hosts.push_back(*std::move(name));
+    }
+    return absl::OkStatus();
+  }
+
   absl::Status Listen() {
     const std::string& listen = options.listen;
     absl::StatusOr<HostPort> address = ParseHostPort("viewer_listen", listen);
     if (!address.ok()) return address.status();
+    if (absl::Status st = ReadAllowedHosts(); !st.ok()) return st;
+    https = !options.tls_cert_file.empty();
+    machine_name = MachineName();
+    write_token = RandomToken();
+    tokens_required = !calls->Authenticate(nullptr).ok();
     if (options.tls_cert_file.empty() != options.tls_key_file.empty()) {
       return absl::InvalidArgumentError(
           absl::StrFormat("tls_cert_file and tls_key_file: both or neither, got '%s' and '%s'",
@@ -320,6 +491,8 @@ struct ViewerServer::Impl {
         (this->*method)(q, r);
       };
     };
+    http->set_pre_routing_handler(
+        [this](const httplib::Request& q, httplib::Response& r) { return Guard(q, r); });
     http->Get("/", bind(&Impl::Page));
     http->Get("/index.html", bind(&Impl::Page));
     http->Get("/assets/.*", bind(&Impl::Asset));
@@ -350,6 +523,11 @@ struct ViewerServer::Impl {
   std::unique_ptr<httplib::Server> http;  // an SSLServer with TLS
   std::thread thread;
   int port = 0;
+  bool https = false;
+  std::vector<HostName> allowed_hosts;
+  std::string machine_name;
+  std::string write_token;       // without a token table: what a write must carry
+  bool tokens_required = false;  // the server has a token table
 };
 
 absl::StatusOr<std::unique_ptr<ViewerServer>> ViewerServer::Start(const ViewerOptions& options,

@@ -26,8 +26,8 @@ class ViewerCalls {
   virtual absl::StatusOr<std::string> Authenticate(const std::string* authorization) const = 0;
   // ListSessions: the caller's sessions, newest first.
   virtual std::vector<std::shared_ptr<SessionPipeline>> ListSessions(const std::string& caller) = 0;
-  // The lookup of GetResult and the other calls that name a session: NOT_FOUND,
-  // PERMISSION_DENIED.
+  // The lookup of GetResult and the other calls that name a session: INVALID_ARGUMENT for a
+  // malformed id, NOT_FOUND (another robot's session too).
   virtual absl::StatusOr<std::shared_ptr<SessionPipeline>> Session(const std::string& caller,
                                                                    const std::string& id) = 0;
   // AddPrompt, with its checks; `done` is called once, on any thread.
@@ -43,7 +43,15 @@ struct ViewerOptions {
   std::string tls_key_file;
   // How long a POST of a prompt waits for its answer (the MLLM calls' deadline, then the refit).
   absl::Duration add_prompt_timeout = absl::Seconds(60);
+  // Host names the viewer answers to besides its own: "name" (any port) or "name:port", e.g. a
+  // reverse proxy's. Its own are localhost, an IP address and this machine's name, each with the
+  // viewer's port; a request with any other Host header is refused (DNS rebinding).
+  std::vector<std::string> allowed_hosts;
 };
+
+// The header of a write (POST) without a token table: the per-process token that the viewer's
+// page carries in <meta name="p2a-write-token">, which another site's page cannot read.
+inline constexpr char kViewerWriteTokenHeader[] = "X-P2A-Write-Token";
 
 // A file the viewer serves, embedded into the binary at build time (viewer_assets.cc).
 struct ViewerAsset {
@@ -56,8 +64,8 @@ const std::vector<ViewerAsset>& ViewerAssets();
 class ViewerServer {
  public:
   // Listens and serves on its own threads until destroyed. INVALID_ARGUMENT for a listen address
-  // that is not host:port or a certificate or key that does not load, UNAVAILABLE when it cannot
-  // listen. `calls` outlives the server.
+  // that is not host:port, an allowed host that is not a name or name:port, or a certificate or
+  // key that does not load, UNAVAILABLE when it cannot listen. `calls` outlives the server.
   static absl::StatusOr<std::unique_ptr<ViewerServer>> Start(const ViewerOptions& options,
                                                              ViewerCalls* calls);
   ~ViewerServer();  // stops listening and waits for the requests being served

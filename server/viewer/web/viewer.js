@@ -7,6 +7,8 @@ import * as THREE from 'three';
 import {OrbitControls} from 'three/addons/controls/OrbitControls.js';
 
 const token = new URLSearchParams(location.search).get('token');
+// The server's token for this page's writes, without --tokens (another site's page cannot read it).
+const writeToken = document.querySelector('meta[name="p2a-write-token"]')?.content || '';
 const $ = (id) => document.getElementById(id);
 
 // What the page has read of the selected session; window.p2aViewer for tests and the console.
@@ -35,6 +37,9 @@ function withToken(url) {
 async function api(path, options = {}) {
   const headers = Object.assign({}, options.headers || {});
   if (token) headers['Authorization'] = `Bearer ${token}`;
+  if (writeToken && options.method && options.method !== 'GET') {
+    headers['X-P2A-Write-Token'] = writeToken;
+  }
   const response = await fetch(path, Object.assign({}, options, {headers}));
   if (!response.ok) {
     let message = `${response.status} ${response.statusText}`;
@@ -576,6 +581,9 @@ function applySnapshot(snapshot) {
     }
   }
   state.lastSeq = snapshot.last_seq;
+  const j = snapshot.journal;
+  $('session-journal').textContent = j && (j.errors > 0 || j.dropped > 0) ?
+      `${j.errors} errors (refused frames, failed MLLM calls), ${j.dropped} events not kept` : '';
   const json = snapshot.result ? JSON.stringify(snapshot.result) : '';
   const changed = json !== state.resultJson;
   if (changed) {

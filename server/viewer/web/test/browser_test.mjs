@@ -392,13 +392,20 @@ async function checkErrors(viewer) {
   const unknownBody = await unknown.json();
   check(unknown.status === 404 && unknownBody.status === 'NOT_FOUND',
         `an unknown session is 404 NOT_FOUND (${unknownBody.message})`);
-  const bad = await fetch(`${viewer}api/sessions/rgbd/prompts`, {method: 'POST', body: '{"prompt": 3'});
+  // Writes carry the token the page holds, as the page's own script sends it.
+  const page = await (await fetch(viewer)).text();
+  const writeToken = (page.match(/<meta name="p2a-write-token" content="([0-9a-f]+)">/) || [])[1];
+  check(Boolean(writeToken), 'the page carries a write token');
+  const post = (body, headers = {'X-P2A-Write-Token': writeToken}) =>
+    fetch(`${viewer}api/sessions/rgbd/prompts`, {
+      method: 'POST', body, headers: Object.assign({'Content-Type': 'application/json'}, headers)});
+  const unsigned = await post(JSON.stringify({prompt: spoon}), {});
+  check(unsigned.status === 403, `a write without the page's token is 403 (${(await unsigned.json()).message})`);
+  const bad = await post('{"prompt": 3');
   check(bad.status === 400, `a body that is not JSON is 400 (${(await bad.json()).message})`);
-  const empty = await fetch(`${viewer}api/sessions/rgbd/prompts`,
-                            {method: 'POST', body: JSON.stringify({prompt: ''})});
+  const empty = await post(JSON.stringify({prompt: ''}));
   check(empty.status === 400, `an empty prompt is 400 (${(await empty.json()).message})`);
-  const other = await fetch(`${viewer}api/sessions/rgbd/prompts`, {
-    method: 'POST', body: JSON.stringify({session_id: 'two-prompts', prompt: spoon})});
+  const other = await post(JSON.stringify({session_id: 'two-prompts', prompt: spoon}));
   check(other.status === 400, `a body naming another session is 400 (${(await other.json()).message})`);
   const single = await fetch(`${viewer}api/sessions/single-view/cloud.ply`);
   check(single.status === 409, `a single-view session has no cloud: 409 (${(await single.json()).message})`);
