@@ -4,15 +4,19 @@
 // scene's ground truth; the end-to-end latency (config sent to result received) is reported as
 // p50 and p95, for one robot alone first, then for N at once.
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <map>
 #include <nlohmann/json.hpp>
+#include <thread>
 
 #include "absl/strings/str_format.h"
+#include "absl/synchronization/mutex.h"
 #include "bench/bench_util.h"
 #include "bench/benchmarks.h"
 #include "bench/sim_scan.h"
+#include "common/net/access.h"
 #include "server/testing/fleet.h"
 #include "sim/ground_truth.h"
 
@@ -85,6 +89,85 @@ double StageP50(const Round& r, const std::string& stage) {
   return it == r.stages_s.end() ? NAN : Percentile(it->second, 0.5);
 }
 
+// What a hostile robot (a robot of the fleet with a valid token) does while the honest ones
+// run: the largest session it may ask for (every prompt of the scene at once over max_frames
+// frames), a flood of garbage frames, and streams that send a config and then nothing.
+struct HostileReport {
+  std::vector<std::string> outcomes;  // one line per call: what the server answered
+};
+
+class HostileRobot {
+ public:
+  HostileRobot(const std::string& target, const std::string& token, const v1::SessionConfig& config,
+               const std::vector<std::string>& all_prompts, const std::vector<v1::Frame>& frames,
+               int max_frames, double timeout_s) {
+    net::ClientAccess access;
+    access.token = token;
+    grpc::ChannelArguments args;
+    args.SetMaxReceiveMessageSize(64 << 20);
+    channel_ = net::MakeChannel(target, access, args).value();
+    stub_ = v1::Grounding::NewStub(channel_);
+    big_config_ = config;
+    big_config_.clear_prompts();
+    for (size_t i = 0; i < all_prompts.size() && i < 8; ++i)
+      big_config_.add_prompts(all_prompts[i]);
+    for (int i = 0; i < max_frames; ++i) {
+      big_frames_.push_back(frames[i % frames.size()]);
+      big_frames_.back().set_index(i);
+    }
+    garbage_config_ = config;
+    for (int i = 0; i < 500; ++i) {
+      v1::Frame& f = garbage_frames_.emplace_back(frames[0]);
+      f.set_index(i);
+      f.set_color(std::string(2000, static_cast<char>(i)));  // not an image
+    }
+    idle_config_ = config;
+    timeout_s_ = timeout_s;
+  }
+
+  // The largest session first, then the flood, then the idle streams (which the per-robot cap
+  // should refuse once the other two run), a moment apart so that the order holds.
+  void Start() {
+    threads_.emplace_back([this] { Record("huge prompt set", Run(big_config_, big_frames_)); });
+    std::this_thread::sleep_for(std::chrono::milliseconds(300));
+    threads_.emplace_back(
+        [this] { Record("garbage frames", Run(garbage_config_, garbage_frames_)); });
+    std::this_thread::sleep_for(std::chrono::milliseconds(300));
+    for (int i = 0; i < 4; ++i) {
+      threads_.emplace_back([this] {
+        server::testing::RunOptions idle{.send_end = false, .deadline_s = timeout_s_};
+        Record("idle stream", server::testing::RunGround(*stub_, idle_config_, {}, idle).status);
+      });
+    }
+  }
+  HostileReport Join() {
+    for (std::thread& t : threads_) t.join();
+    absl::MutexLock lock(&mu_);
+    return report_;
+  }
+
+ private:
+  grpc::Status Run(const v1::SessionConfig& config, const std::vector<v1::Frame>& frames) {
+    return server::testing::RunGround(*stub_, config, frames, {.deadline_s = timeout_s_}).status;
+  }
+  void Record(const std::string& what, const grpc::Status& status) {
+    absl::MutexLock lock(&mu_);
+    report_.outcomes.push_back(absl::StrFormat(
+        "%s: %s %s", what,
+        absl::StatusCodeToString(static_cast<absl::StatusCode>(status.error_code())),
+        status.error_message().substr(0, 120)));
+  }
+
+  std::shared_ptr<grpc::Channel> channel_;
+  std::unique_ptr<v1::Grounding::Stub> stub_;
+  v1::SessionConfig big_config_, garbage_config_, idle_config_;
+  std::vector<v1::Frame> big_frames_, garbage_frames_;
+  double timeout_s_ = 180;
+  std::vector<std::thread> threads_;
+  absl::Mutex mu_;
+  HostileReport report_ ABSL_GUARDED_BY(mu_);
+};
+
 }  // namespace
 
 int RunLoadBench(const std::vector<std::string>& args) {
@@ -106,6 +189,11 @@ int RunLoadBench(const std::vector<std::string>& args) {
   parser.AddOption("cpu-workers", "the server's CPU workers (0: the machine's cores)", "0");
   parser.AddOption("timeout", "seconds each session may take (the Ground call's deadline)", "180");
   parser.AddOption("json", "write the results to this JSON file", std::nullopt);
+  parser.AddFlag("hostile",
+                 "then run the fleet again beside one more robot, a hostile one with a valid "
+                 "token: every prompt of the scene at once over max_frames frames, 500 garbage "
+                 "frames, 4 streams that send a config and nothing; the honest robots' p95 is "
+                 "compared with the run without it");
   int code;
   if (!parser.ParseOrExit(args, &code)) return code;
   absl::StatusOr<int> robots = parser.IntOption("robots");
@@ -151,12 +239,17 @@ int RunLoadBench(const std::vector<std::string>& args) {
   options.oracle.latency_s = *latency;
   options.proxy_cache = false;  // every robot's question reaches the MLLM
   options.proxy_concurrency = *concurrency;
-  options.server.tokens = server::testing::FleetTokens(*robots);
+  const bool hostile = parser.flag("hostile");
+  // The hostile robot is robot `robots`; its share of running places is the per-robot cap.
+  options.server.tokens = server::testing::FleetTokens(*robots + (hostile ? 1 : 0));
   options.server.scheduling.cpu_workers = *cpu_workers;
-  options.server.scheduling.max_running_sessions = std::max(8, *robots);
-  options.server.store.max_sessions = *robots + *single_runs;
+  options.server.scheduling.max_running_sessions =
+      std::max(8, *robots) +
+      (hostile ? options.server.scheduling.max_running_sessions_per_robot : 0);
+  options.server.store.max_sessions = 2 * *robots + *single_runs + (hostile ? 8 : 0);
   options.max_pointing_in_flight = std::max(16, *concurrency);
   options.client_access.token = server::testing::FleetToken(0);
+  const int max_frames = options.server.limits.max_frames;
   absl::StatusOr<std::unique_ptr<server::testing::LoopbackStack>> stack =
       server::testing::LoopbackStack::Start(std::move(options));
   if (!stack.ok()) return FailWith(stack.status());
@@ -190,6 +283,23 @@ int RunLoadBench(const std::vector<std::string>& args) {
   Judge(server::testing::RunFleet(target, *robots, true, config, frames, run_options), *scenario,
         prompt, &fleet);
   print(absl::StrFormat("%d robots", *robots), *robots, fleet);
+  Round attacked;
+  HostileReport hostile_report;
+  if (hostile) {
+    std::vector<std::string> prompts;
+    for (const sim::Prompt& p : scenario->prompts) prompts.push_back(p.text);
+    HostileRobot attacker(target, server::testing::FleetToken(*robots), config, prompts, frames,
+                          max_frames, *timeout);
+    attacker.Start();
+    Judge(server::testing::RunFleet(target, *robots, true, config, frames, run_options), *scenario,
+          prompt, &attacked);
+    hostile_report = attacker.Join();
+    print(absl::StrFormat("%d+hostile", *robots), *robots, attacked);
+    for (const std::string& line : hostile_report.outcomes)
+      std::printf("  hostile %s\n", line.c_str());
+    std::printf("honest p95 beside the hostile robot / without it: %.2f\n",
+                Percentile(attacked.latencies_s, 0.95) / Percentile(fleet.latencies_s, 0.95));
+  }
   std::printf("peak memory %.0f MiB\n", PeakRssMib());
 
   nlohmann::json doc = {{"benchmark", "load"},
@@ -212,10 +322,17 @@ int RunLoadBench(const std::vector<std::string>& args) {
                         {"fleet", Summary(fleet)},
                         {"single", Summary(single)},
                         {"peak_rss_mib", PeakRssMib()}};
+  if (hostile) {
+    doc["hostile"] = Summary(attacked);
+    doc["hostile"]["attacks"] = hostile_report.outcomes;
+    doc["hostile_p95_ratio"] =
+        Percentile(attacked.latencies_s, 0.95) / Percentile(fleet.latencies_s, 0.95);
+  }
   if (std::optional<std::string> json = parser.option("json")) {
     if (absl::Status st = WriteText(*json, doc.dump(2) + "\n"); !st.ok()) return FailWith(st);
   }
-  return fleet.ok_sessions == *robots && single.ok_sessions == *single_runs ? 0 : 1;
+  const bool attacked_ok = !hostile || attacked.ok_sessions == *robots;
+  return fleet.ok_sessions == *robots && single.ok_sessions == *single_runs && attacked_ok ? 0 : 1;
 }
 
 }  // namespace p2a::bench

@@ -26,3 +26,66 @@ p2a_fuzzer(config_fuzzer LIBS p2a_server_config p2a_proxy_config)
 add_library(p2a_agent_request_fuzz ${PROJECT_SOURCE_DIR}/robot_agent/task_request.cc)
 target_link_libraries(p2a_agent_request_fuzz PUBLIC p2a_common p2a_proto)
 p2a_fuzzer(agent_request_fuzzer LIBS p2a_agent_request_fuzz)
+
+# The Ground stream against a whole p2a-server in-process. The fuzz build's server/ and proto/
+# stop at the config parsers, so the server's libraries (and the gRPC stubs of grounding.proto)
+# are compiled here, instrumented like the rest. The viewer's page is not embedded: the target
+# starts no viewer, so its asset table is empty.
+set(p2a_fuzz_grpc_out ${CMAKE_CURRENT_BINARY_DIR}/grpc)
+set(p2a_fuzz_grpc_stem ${p2a_fuzz_grpc_out}/point2act/v1/grounding.grpc.pb)
+add_custom_command(
+  OUTPUT ${p2a_fuzz_grpc_stem}.h ${p2a_fuzz_grpc_stem}.cc
+  COMMAND ${CMAKE_COMMAND} -E make_directory ${p2a_fuzz_grpc_out}
+  COMMAND protobuf::protoc -I ${PROJECT_SOURCE_DIR}/proto --grpc_out=${p2a_fuzz_grpc_out}
+          --plugin=protoc-gen-grpc=$<TARGET_FILE:gRPC::grpc_cpp_plugin>
+          ${PROJECT_SOURCE_DIR}/proto/point2act/v1/grounding.proto
+  DEPENDS ${PROJECT_SOURCE_DIR}/proto/point2act/v1/grounding.proto
+  VERBATIM)
+add_library(p2a_ground_fuzz_grpc ${p2a_fuzz_grpc_stem}.cc)
+target_link_libraries(p2a_ground_fuzz_grpc PUBLIC p2a_proto gRPC::grpc++)
+target_include_directories(p2a_ground_fuzz_grpc PUBLIC ${p2a_fuzz_grpc_out})
+target_compile_options(p2a_ground_fuzz_grpc PRIVATE -w)
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(httplib REQUIRED IMPORTED_TARGET cpp-httplib)
+set(p2a_no_viewer_assets ${CMAKE_CURRENT_BINARY_DIR}/no_viewer_assets.cc)
+file(GENERATE OUTPUT ${p2a_no_viewer_assets} CONTENT
+"#include \"server/viewer/viewer_server.h\"
+namespace p2a::server {
+const std::vector<ViewerAsset>& ViewerAssets() {
+  static const std::vector<ViewerAsset> assets;
+  return assets;
+}
+}  // namespace p2a::server
+")
+set(p2a_src ${PROJECT_SOURCE_DIR})
+add_library(p2a_ground_fuzz_server
+  ${p2a_src}/proto/api_convert.cc
+  ${p2a_src}/server/field/answer.cc
+  ${p2a_src}/server/field/single_view.cc
+  ${p2a_src}/server/field/tsdf/frame_pack.cc
+  ${p2a_src}/server/field/tsdf/rgbd_field.cc
+  ${p2a_src}/server/field/tsdf/surface_extraction.cc
+  ${p2a_src}/server/field/tsdf/tsdf_fusion_cpu.cc
+  ${p2a_src}/server/field/nerf/field_training.cc
+  ${p2a_src}/server/field/nerf/nerf_cpu.cc
+  ${p2a_src}/server/field/nerf/nerf_eval.cc
+  ${p2a_src}/server/field/nerf/nerf_setup.cc
+  ${p2a_src}/server/field/nerf/rgb_field.cc
+  ${p2a_src}/server/field/nerf/view_pack.cc
+  ${p2a_src}/server/pipeline/frame_check.cc
+  ${p2a_src}/server/pipeline/pointing_client.cc
+  ${p2a_src}/server/pipeline/session_memory.cc
+  ${p2a_src}/server/pipeline/session_pipeline.cc
+  ${p2a_src}/server/pipeline/session_settings.cc
+  ${p2a_src}/server/scheduler/scheduler.cc
+  ${p2a_src}/server/service/grounding_server.cc
+  ${p2a_src}/server/service/metrics.cc
+  ${p2a_src}/server/session/session_dir.cc
+  ${p2a_src}/server/session/session_store.cc
+  ${p2a_src}/server/viewer/viewer_server.cc
+  ${p2a_no_viewer_assets})
+target_link_libraries(p2a_ground_fuzz_server
+  PUBLIC p2a_ground_fuzz_grpc p2a_proto p2a_common p2a_net gRPC::grpc++_reflection
+         absl::synchronization absl::time
+  PRIVATE opencv_imgproc nlohmann_json::nlohmann_json PkgConfig::httplib)
+p2a_fuzzer(ground_stream_fuzzer LIBS p2a_ground_fuzz_server p2a_common)

@@ -10,8 +10,7 @@ namespace {
 namespace v1 = point2act::v1;
 
 int64_t RgbdFieldBytes(const SessionSettings& settings) {
-  RgbdFieldOptions options;
-  options.voxel_size_m = settings.options.voxel_size_m();
+  const RgbdFieldOptions options = RgbdFieldOptions::ForVoxel(settings.options.voxel_size_m());
   const int prompts = static_cast<int>(settings.prompts.size());
   absl::StatusOr<tsdf::VolumeSpec> spec = RgbdVolumeSpec(settings.workspace_W, prompts, options);
   // A workspace the field refuses fails the session at once: it holds nothing.

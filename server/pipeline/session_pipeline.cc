@@ -270,6 +270,11 @@ void SessionPipeline::Start(EventSink sink, absl::Time deadline) {
     absl::MutexLock lock(&mu_);
     deadline_ = deadline;
   }
+  // Before the field is made: a field that cannot be made fails the session after it started.
+  v1::GroundEvent event;
+  event.mutable_started()->set_session_id(id_);
+  *event.mutable_started()->mutable_options() = settings_.options;
+  Emit(std::move(event));
   if (settings_.mode != v1::GROUNDING_MODE_SINGLE_VIEW) {
     // Made on the main thread: allocating the volume or the model takes a while.
     Post([this] {
@@ -282,8 +287,7 @@ void SessionPipeline::Start(EventSink sink, absl::Time deadline) {
         options.device = limits_.device;
         field = RgbField::Create(settings_.workspace_W, prompts, options);
       } else {
-        RgbdFieldOptions options;
-        options.voxel_size_m = settings_.options.voxel_size_m();
+        RgbdFieldOptions options = RgbdFieldOptions::ForVoxel(settings_.options.voxel_size_m());
         options.device = limits_.device;
         field = RgbdField::Create(settings_.workspace_W, prompts, options);
       }
@@ -291,10 +295,6 @@ void SessionPipeline::Start(EventSink sink, absl::Time deadline) {
       field_ = *std::move(field);
     });
   }
-  v1::GroundEvent event;
-  event.mutable_started()->set_session_id(id_);
-  *event.mutable_started()->mutable_options() = settings_.options;
-  Emit(std::move(event));
 }
 
 void SessionPipeline::AddFrame(v1::Frame frame) {
@@ -425,8 +425,10 @@ void SessionPipeline::CloudPly(CloudDone done) {
   auto shared = std::make_shared<CloudDone>(std::move(done));
   const bool posted = Post([this, shared] {
     if (!cloud_) {
-      return (*shared)(absl::FailedPreconditionError(
-          absl::StrFormat("session_id: session %s has no point cloud", id_)));
+      return (*shared)(absl::FailedPreconditionError(absl::StrFormat(
+          "session_id: session %s has no point cloud (a finished session lets go of it when "
+          "newer sessions need the server's memory budget)",
+          id_)));
     }
     (*shared)(EncodePly(*cloud_));
   });
@@ -1034,6 +1036,7 @@ bool SessionPipeline::ReleaseField() {
   // On the session's queue, after any export that reads the frames.
   const bool posted = Post([this, released] {
     field_.reset();
+    cloud_.reset();
     for (StoredFrame& f : frames_) {
       f.checked.color_bytes = std::string();
       f.checked.frame.color = cv::Mat();

@@ -289,5 +289,23 @@ TEST_F(ServerAttacksTest, KeptSessionsCountInTheBudgetAndTheOldestLetsGoOfItsFie
   }
 }
 
+// Found with the Ground stream fuzzer's seeds: every RGB-D voxel above the TSDF band's 8 mm
+// (the API allows up to 5 cm) failed after SessionStarted, and a field that could not be made
+// could fail the session before its SessionStarted was sent.
+TEST_F(ServerAttacksTest, ACoarseVoxelSessionGroundsAndEverySessionStartsFirst) {
+  GroundingServerOptions options;
+  options.listen = "127.0.0.1:0";
+  auto server = GroundingServer::Start(options, std::make_unique<Latin1Pointing>(), nullptr);
+  ASSERT_TRUE(server.ok()) << server.status();
+  auto stub = v1::Grounding::NewStub(grpc::CreateChannel(
+      absl::StrFormat("127.0.0.1:%d", (*server)->port()), grpc::InsecureChannelCredentials()));
+  v1::SessionConfig config = Config({"answered"});
+  config.mutable_options()->set_voxel_size_m(0.02);
+  const GroundRun run = RunGround(*stub, config, *frames_, {.deadline_s = 60});
+  EXPECT_TRUE(run.result().has_value()) << run.status.error_message();
+  ASSERT_FALSE(run.events.empty());
+  EXPECT_TRUE(run.events.front().has_started());
+}
+
 }  // namespace
 }  // namespace p2a::server

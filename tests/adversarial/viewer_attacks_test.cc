@@ -188,16 +188,20 @@ TEST(ViewerAttacksTest, RefusedFramesAreCountedNotKeptInTheJournal) {
   EXPECT_EQ(json["journal"]["errors"], kGarbage);
   EXPECT_GE(json["journal"]["dropped"], kGarbage - kJournalErrorsKept);
   EXPECT_LE(json["journal"]["bytes"], kJournalMaxBytes);
-  int kept_errors = 0;
+  // The last refusals the stream sent are the ones kept (the journal is written in the stream's
+  // order), so the page still says why frames are refused.
+  std::vector<int> sent_last;
+  for (const v1::GroundEvent& e : run.events) {
+    if (e.has_error() && !e.error().fatal()) sent_last.push_back(e.error().frame_index());
+  }
+  sent_last.erase(sent_last.begin(), sent_last.end() - kJournalErrorsKept);
+  std::vector<int> kept;
   for (const nlohmann::json& entry : json["events"]) {
     const nlohmann::json& event = entry["event"];
     if (!event.contains("error") || event["error"].value("fatal", false)) continue;
-    ++kept_errors;
-    // The last refusals are kept (intake's queue of 64 may reorder them a little), so the page
-    // still says why frames are refused.
-    EXPECT_GT(event["error"].value("frame_index", 0), kGarbage - 200) << event.dump();
+    kept.push_back(event["error"].value("frame_index", 0));
   }
-  EXPECT_EQ(kept_errors, kJournalErrorsKept);
+  EXPECT_EQ(kept, sent_last);
   EXPECT_LT(snapshot->body.size(), 64u << 10);
   EXPECT_TRUE(json.contains("result")) << snapshot->body.substr(0, 2000);
   bool accepted = false;

@@ -288,7 +288,8 @@ const sleep = (ms) => new Promise((resolve) => setTimeout(resolve, ms));
 // {result, serverAddress, framesSent, points, frameErrors, cloudPoints, cloudPly}; rejects with
 // InputError before anything is sent, or GroundingError with the server's code and message.
 async function groundCapture(client, config, capture,
-                             {frameIndices, intervalS = 0, connectTimeoutS = 10, onEvent} = {}) {
+                             {frameIndices, intervalS = 0, connectTimeoutS = 10, timeoutS = 600,
+                              onEvent} = {}) {
   const indices = frameIndices ? [...frameIndices] : capture.frames.map((_, i) => i);
   if (indices.length === 0) throw new InputError(`${capture.directory}: no frames to send`);
   const needsDepth = config.mode === 'GROUNDING_MODE_RGBD' || config.mode === 'GROUNDING_MODE_SINGLE_VIEW';
@@ -317,7 +318,8 @@ async function groundCapture(client, config, capture,
 
   const out = {result: null, serverAddress: '', framesSent: 0, points: [], frameErrors: [],
                cloudPoints: -1, cloudPly: null};
-  const call = client.Ground();
+  // The whole call ends with DEADLINE_EXCEEDED after timeoutS, whatever the server does.
+  const call = client.Ground({deadline: Date.now() + timeoutS * 1000});
   let fatal = null;
   const finished = new Promise((resolve, reject) => {
     call.on('data', (event) => {
@@ -374,7 +376,8 @@ async function groundCapture(client, config, capture,
 
 // The one-call helper: opens the folder, connects, grounds `prompts`, resolves to the result
 // (see groundCapture). opts: split, skipMissing (the folder); mode, workspace, simulatedScene,
-// options, sessionId (the config); frameIndices, intervalS, connectTimeoutS, onEvent.
+// options, sessionId (the config); frameIndices, intervalS, connectTimeoutS, timeoutS (default
+// 600 s, the whole call), onEvent.
 async function groundDataset(address, directory, prompts, opts = {}) {
   const capture = openCapture(directory, opts);
   const config = sessionConfig(capture, prompts, opts);

@@ -137,12 +137,13 @@ def session_config(capture: Capture, prompts: Sequence[str], mode: Optional[str]
 
 def ground_capture(channel: grpc.Channel, config: grounding_pb2.SessionConfig, capture: Capture,
                    frame_indices: Optional[Sequence[int]] = None, interval_s: float = 0.0,
-                   connect_timeout_s: float = 10.0, timeout_s: Optional[float] = None,
+                   connect_timeout_s: float = 10.0, timeout_s: Optional[float] = 600.0,
                    on_event: Optional[Callable[[grounding_pb2.GroundEvent], None]] = None
                    ) -> GroundedCapture:
     """Streams the capture's frames (all, or `frame_indices` in that order) on one session and
     returns what it produced. Raises ValueError for bad input before anything is sent, and
-    GroundingError with the server's code and message when the session fails."""
+    GroundingError with the server's code and message when the session fails. The whole call
+    ends with DEADLINE_EXCEEDED after timeout_s (None: never), whatever the server does."""
     indices = list(range(len(capture.frames))) if frame_indices is None else list(frame_indices)
     if not indices:
         raise ValueError(f"{capture.directory}: no frames to send")

@@ -7,6 +7,13 @@
 
 namespace p2a {
 
+RgbdFieldOptions RgbdFieldOptions::ForVoxel(double voxel_size_m) {
+  RgbdFieldOptions options;
+  options.voxel_size_m = voxel_size_m;
+  if (voxel_size_m > options.truncation_m) options.truncation_m = 2 * voxel_size_m;
+  return options;
+}
+
 absl::StatusOr<tsdf::VolumeSpec> RgbdVolumeSpec(const Eigen::AlignedBox3d& workspace_W, int prompts,
                                                 const RgbdFieldOptions& options) {
   if (workspace_W.isEmpty() || (workspace_W.sizes().array() <= 0).any()) {

@@ -20,6 +20,10 @@
 namespace p2a {
 
 struct RgbdFieldOptions {
+  // A session's field at voxel_size_m: the default band, or two voxels where voxels are larger
+  // than it (a band narrower than a voxel is refused).
+  static RgbdFieldOptions ForVoxel(double voxel_size_m);
+
   double voxel_size_m = 0.002;
   double truncation_m = 0.008;
   double max_depth_m = 2.0;
