@@ -146,7 +146,8 @@ class GroundReactor final : public grpc::ServerBidiReactor<v1::GroundRequest, v1
       // The client closed its side (or the call broke): without EndOfCapture that ends the scan.
       if (session_ == nullptr) {
         return FailCall(absl::InvalidArgumentError(
-            "config: the stream ended before a SessionConfig; send it first"));
+            "config: the stream ended before a SessionConfig (or its first message did not "
+            "parse: every string must be valid UTF-8); send it first"));
       }
       if (!ended_) {
         ended_ = true;

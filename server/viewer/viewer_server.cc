@@ -507,6 +507,11 @@ struct ViewerServer::Impl {
     // requests that wait for an AddPrompt hold theirs, so threads to spare and short keep-alives.
     http->new_task_queue = [] { return new httplib::ThreadPool(32); };
     http->set_keep_alive_timeout(1);
+    // httplib's default adds SO_REUSEPORT, with which a second server's viewer shares the port.
+    http->set_socket_options([](socket_t sock) {
+      const int yes = 1;
+      setsockopt(sock, SOL_SOCKET, SO_REUSEADDR, &yes, sizeof(yes));
+    });
     port = wanted == 0 ? http->bind_to_any_port(host)
                        : (http->bind_to_port(host, wanted) ? wanted : -1);
     if (port <= 0) {

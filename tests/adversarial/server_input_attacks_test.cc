@@ -54,6 +54,7 @@ class ServerInputAttacksTest : public ::testing::Test {
         net::TokenTable::Parse(absl::StrFormat("robot-a %s\nrobot-b %s\n", kTokenA, kTokenB), "t")
             .value());
     options.server.metrics_listen = "127.0.0.1:0";
+    options.server.viewer_listen = "127.0.0.1:0";
     options.client_access.token = kTokenA;
     stack_ = testing::LoopbackStack::Start(std::move(options)).value();
     const std::string target = absl::StrFormat("127.0.0.1:%d", stack_->server().port());
@@ -252,6 +253,13 @@ TEST_F(ServerInputAttacksTest, ASecondServerOnAPortInUseFailsToStart) {
       GroundingServer::Start(options, std::make_unique<NoPointing>(), nullptr).status();
   EXPECT_EQ(metrics_port.code(), absl::StatusCode::kUnavailable) << metrics_port;
   EXPECT_TRUE(absl::StrContains(metrics_port.message(), options.metrics_listen)) << metrics_port;
+
+  options.metrics_listen.clear();
+  options.viewer_listen = absl::StrFormat("127.0.0.1:%d", stack_->server().viewer_port());
+  const absl::Status viewer_port =
+      GroundingServer::Start(options, std::make_unique<NoPointing>(), nullptr).status();
+  EXPECT_EQ(viewer_port.code(), absl::StatusCode::kUnavailable) << viewer_port;
+  EXPECT_TRUE(absl::StrContains(viewer_port.message(), options.viewer_listen)) << viewer_port;
 
   const GroundRun run = RunGround(stack_->stub(), Config(camera_), frames_, Bounded());
   EXPECT_TRUE(run.status.ok()) << run.status.error_message();
