@@ -5,6 +5,7 @@
 #include <cstdlib>
 
 #include "absl/strings/str_format.h"
+#include "absl/strings/str_replace.h"
 
 namespace p2a {
 
@@ -16,16 +17,18 @@ void ArgParser::AddPositional(std::string name, std::string help) {
 }
 
 void ArgParser::AddOption(std::string name, std::string help,
-                          std::optional<std::string> default_value) {
-  options_.push_back({std::move(name), std::move(help), false, std::move(default_value)});
+                          std::optional<std::string> default_value, std::string value_name) {
+  options_.push_back({std::move(name), std::move(help), false, std::move(default_value), false,
+                      std::move(value_name)});
 }
 
 void ArgParser::AddFlag(std::string name, std::string help) {
   options_.push_back({std::move(name), std::move(help), true, std::nullopt});
 }
 
-void ArgParser::AddRepeatedOption(std::string name, std::string help) {
-  options_.push_back({std::move(name), std::move(help), false, std::nullopt, true});
+void ArgParser::AddRepeatedOption(std::string name, std::string help, std::string value_name) {
+  options_.push_back(
+      {std::move(name), std::move(help), false, std::nullopt, true, std::move(value_name)});
 }
 
 absl::Status ArgParser::Parse(const std::vector<std::string>& args) {
@@ -61,6 +64,8 @@ absl::Status ArgParser::Parse(const std::vector<std::string>& args) {
       }
       value = "true";
     } else if (!inline_value) {
+      // The next argument whatever it looks like, so that negative numbers and lists of them
+      // need no '=' (the Python and Node example clients parse the same way).
       if (i + 1 >= args.size()) {
         return absl::InvalidArgumentError(absl::StrFormat("--%s needs a value", name));
       }
@@ -96,19 +101,33 @@ int FailWith(const absl::Status& status) {
   return 1;
 }
 
+namespace {
+
+// One line of the help: the name in a column of 22, or on a line of its own where longer.
+std::string HelpLine(const std::string& name, const std::string& help) {
+  if (name.size() > 22) return absl::StrFormat("  %s\n  %-22s %s\n", name, "", help);
+  return absl::StrFormat("  %-22s %s\n", name, help);
+}
+
+}  // namespace
+
 std::string ArgParser::Help() const {
   std::string text = absl::StrFormat("usage: %s\n\n%s\n", usage_, summary_);
   if (!positionals_.empty()) text += "\narguments:\n";
-  for (const Spec& s : positionals_) text += absl::StrFormat("  %-22s %s\n", s.name, s.help);
+  for (const Spec& s : positionals_) text += HelpLine(s.name, s.help);
   text += "\noptions:\n";
   for (const Spec& s : options_) {
-    const std::string name = s.is_flag ? "--" + s.name : "--" + s.name + " V";
+    const std::string name = s.is_flag ? "--" + s.name : "--" + s.name + " " + s.value_name;
     std::string help = s.help;
+    // Many options state a default they compute in their help text, "(default 16)"; written as
+    // the parser writes the declared ones, so that the help has one format. Not in a flag's
+    // text, which has no default and where "(default preset)" means something else.
+    if (!s.is_flag) help = absl::StrReplaceAll(help, {{"(default ", "(default: "}});
     if (s.repeated) help += " (repeatable)";
     if (s.default_value) help += absl::StrFormat(" (default: %s)", *s.default_value);
-    text += absl::StrFormat("  %-22s %s\n", name, help);
+    text += HelpLine(name, help);
   }
-  text += absl::StrFormat("  %-22s %s\n", "--help", "print this help");
+  text += HelpLine("--help", "print this help");
   return text;
 }
 

@@ -16,13 +16,17 @@ class ArgParser {
   ArgParser(std::string usage, std::string summary);
 
   // Declare before Parse(). A flag takes no value; an option takes one (with a default or none).
+  // value_name is what the help calls the value (--voxel-size METRES); V where not named.
   void AddPositional(std::string name, std::string help);
-  void AddOption(std::string name, std::string help, std::optional<std::string> default_value);
+  void AddOption(std::string name, std::string help, std::optional<std::string> default_value,
+                 std::string value_name = "V");
   void AddFlag(std::string name, std::string help);
   // An option that may be given several times (--prompt A --prompt B); read with options().
-  void AddRepeatedOption(std::string name, std::string help);
+  void AddRepeatedOption(std::string name, std::string help, std::string value_name = "V");
 
   // Parses args (without the program and command names). --help anywhere sets help_requested().
+  // An option that takes a value takes the next argument as it is, even one that starts with '-'
+  // (--workspace -0.3,-0.3,0.2,0.3,0.3,0.8, --offset -1); --name=value works as well.
   absl::Status Parse(const std::vector<std::string>& args);
   // Parse() for a command's main: on --help prints the help and sets *exit_code to 0, on bad
   // arguments prints the error and the help and sets it to 2. Returns whether to go on.
@@ -44,6 +48,7 @@ class ArgParser {
     bool is_flag = false;
     std::optional<std::string> default_value;
     bool repeated = false;
+    std::string value_name = "V";
   };
   std::string usage_, summary_;
   std::vector<Spec> positionals_, options_;

@@ -20,19 +20,19 @@ options:
   --dataset DIR           the capture folder, nerfstudio transforms.json (required)
   --prompt TEXT           what to ground; repeat for up to 8 prompts (required)
   --mode M                rgbd, rgb or single-view (default: rgbd where every frame has depth)
-  --workspace X0,Y0,Z0,X1,Y1,Z1
+  --workspace xmin,ymin,zmin,xmax,ymax,zmax
                           the box to reconstruct, metres in W (default: DIR/scenario.json's)
   --simulated-scene NAME  the simulated scene for the oracle MLLM (default: DIR/scenario.json's)
-  --out DIR               where result.json goes, created (default out/ground-node)
-  --interval S            seconds between frames, a live scan's pace (default 0)
-  --stride K              send every K-th frame (default 1)
+  --out DIR               where result.json goes, created (default: out/ground-node)
+  --interval S            seconds between frames, a live scan's pace (default: 0)
+  --stride K              send every K-th frame (default: 1)
   --max-frames N          send at most N frames
-  --split S               Blender folders: transforms_<S>.json (default train)
-  --max-grasps N          ranked grasps (server default 10)
-  --max-modes N           relevant points per prompt (server default 3)
-  --voxel-size M          RGB-D voxel edge, metres (server default 0.002)
-  --top N                 grasps printed per prompt (default 5)
-  --connect-timeout S     seconds to wait for the server (default 10)
+  --split S               Blender folders: transforms_<S>.json (default: train)
+  --max-grasps N          ranked grasps (default: the server's, 10)
+  --max-modes N           relevant points per prompt (default: the server's, 3)
+  --voxel-size M          RGB-D voxel edge, metres (default: the server's, 0.002)
+  --top N                 grasps printed per prompt (default: 5)
+  --connect-timeout S     seconds to wait for the server (default: 10)
   -h, --help              this help`;
 
 function usageError(message) {
@@ -48,20 +48,41 @@ function positive(name, text, integer) {
   return v;
 }
 
+const OPTIONS = {
+  'server': {type: 'string'}, 'dataset': {type: 'string'},
+  'prompt': {type: 'string', multiple: true}, 'mode': {type: 'string'},
+  'workspace': {type: 'string'}, 'simulated-scene': {type: 'string'},
+  'out': {type: 'string', default: 'out/ground-node'}, 'interval': {type: 'string'},
+  'stride': {type: 'string'}, 'max-frames': {type: 'string'}, 'split': {type: 'string'},
+  'max-grasps': {type: 'string'}, 'max-modes': {type: 'string'},
+  'voxel-size': {type: 'string'}, 'top': {type: 'string'},
+  'connect-timeout': {type: 'string'}, 'help': {type: 'boolean', short: 'h'},
+};
+
+// argv with every `--opt VALUE` of an option that takes a value written `--opt=VALUE`, so that
+// such an option takes the next argument whatever it starts with, as p2a's C++ parser and the
+// Python example do: parseArgs alone refuses a value that starts with '-', such as the README's
+// `-0.3,-0.3,0.2,0.3,0.3,0.8`, as "ambiguous".
+function joinValues(argv) {
+  const joined = [];
+  for (let i = 0; i < argv.length; ++i) {
+    const name = argv[i].startsWith('--') ? argv[i].slice(2) : null;
+    if (name && OPTIONS[name]?.type === 'string' && i + 1 < argv.length) {
+      joined.push(`${argv[i]}=${argv[++i]}`);
+    } else {
+      joined.push(argv[i]);
+    }
+  }
+  return joined;
+}
+
+// The options of argv (process.argv.slice(2)); on --help prints the help and exits with 0, on
+// bad arguments prints the error and the help and exits with 2.
 function parse(argv) {
   let parsed;
   try {
     parsed = parseArgs({
-      args: argv, strict: true, allowPositionals: false, options: {
-        'server': {type: 'string'}, 'dataset': {type: 'string'},
-        'prompt': {type: 'string', multiple: true}, 'mode': {type: 'string'},
-        'workspace': {type: 'string'}, 'simulated-scene': {type: 'string'},
-        'out': {type: 'string', default: 'out/ground-node'}, 'interval': {type: 'string'},
-        'stride': {type: 'string'}, 'max-frames': {type: 'string'}, 'split': {type: 'string'},
-        'max-grasps': {type: 'string'}, 'max-modes': {type: 'string'},
-        'voxel-size': {type: 'string'}, 'top': {type: 'string'},
-        'connect-timeout': {type: 'string'}, 'help': {type: 'boolean', short: 'h'},
-      },
+      args: joinValues(argv), strict: true, allowPositionals: false, options: OPTIONS,
     }).values;
   } catch (e) {
     usageError(e.message);
@@ -151,7 +172,12 @@ async function main() {
   return 0;
 }
 
-main().then((code) => { process.exitCode = code; }, (e) => {
-  process.stderr.write(`error: ${e.stack || e}\n`);
-  process.exitCode = 1;
-});
+// Run as a program; required (by the tests), it only exports its parser.
+if (require.main === module) {
+  main().then((code) => { process.exitCode = code; }, (e) => {
+    process.stderr.write(`error: ${e.stack || e}\n`);
+    process.exitCode = 1;
+  });
+}
+
+module.exports = {parse, USAGE};

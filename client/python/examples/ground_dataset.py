@@ -14,35 +14,75 @@ PACKAGE_DIR = os.path.dirname(HERE)  # client/python
 DEFAULT_STUBS = os.path.join(os.path.dirname(os.path.dirname(PACKAGE_DIR)), "build", "python")
 
 
+class ArgumentParser(argparse.ArgumentParser):
+    """argparse whose options that take a value take the next argument whatever it starts with,
+    as p2a's C++ parser and the Node example do: argparse alone reads a value such as the
+    README's `-0.3,-0.3,0.2,0.3,0.3,0.8` as an option and fails with "expected one argument".
+    No abbreviations (--work for --workspace), which neither of those takes either."""
+
+    def __init__(self, **kwargs):
+        super().__init__(allow_abbrev=False, **kwargs)
+        self.value_options = set()
+
+    def add_argument(self, *names, **kwargs):
+        action = super().add_argument(*names, **kwargs)
+        if action.nargs != 0:
+            self.value_options.update(action.option_strings)
+        return action
+
+    def parse_known_args(self, args=None, namespace=None):
+        # `--opt VALUE` as `--opt=VALUE`, which argparse never reads as an option.
+        args = list(sys.argv[1:] if args is None else args)
+        joined, i = [], 0
+        while i < len(args):
+            if args[i] in self.value_options and i + 1 < len(args):
+                joined.append(f"{args[i]}={args[i + 1]}")
+                i += 2
+            else:
+                joined.append(args[i])
+                i += 1
+        return super().parse_known_args(joined, namespace)
+
+
 def parse_args(argv):
-    p = argparse.ArgumentParser(
+    p = ArgumentParser(
         prog="ground_dataset.py", description=__doc__,
         formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--server", required=True, help="the grounding server, HOST:PORT")
-    p.add_argument("--dataset", required=True, help="the capture folder (nerfstudio)")
-    p.add_argument("--prompt", action="append", required=True,
+    # Value names as in the README's table and the Node example's help.
+    p.add_argument("--server", required=True, metavar="HOST:PORT", help="the grounding server")
+    p.add_argument("--dataset", required=True, metavar="DIR",
+                   help="the capture folder (nerfstudio)")
+    p.add_argument("--prompt", action="append", required=True, metavar="TEXT",
                    help="what to ground; repeat for up to 8 prompts")
-    p.add_argument("--mode", choices=["rgbd", "rgb", "single-view"],
-                   help="default: rgbd where every frame has depth, else rgb")
-    p.add_argument("--workspace", help="xmin,ymin,zmin,xmax,ymax,zmax metres in W "
-                   "(default: from DIR/scenario.json)")
-    p.add_argument("--simulated-scene", help="the simulated scene for the oracle MLLM "
-                   "(default: from DIR/scenario.json)")
-    p.add_argument("--out", default="out/ground-python", help="where result.json goes (created)")
-    p.add_argument("--interval", type=float, default=0.0,
-                   help="seconds between frames, a live scan's pace (default 0)")
-    p.add_argument("--stride", type=int, default=1, help="send every K-th frame (default 1)")
-    p.add_argument("--max-frames", type=int, help="send at most N frames")
-    p.add_argument("--split", default="train", help="Blender: transforms_<split>.json")
-    p.add_argument("--max-grasps", type=int, help="ranked grasps (server default 10)")
-    p.add_argument("--max-modes", type=int, help="relevant points per prompt (server default 3)")
-    p.add_argument("--voxel-size", type=float, help="RGB-D voxel edge, metres (default 0.002)")
-    p.add_argument("--top", type=int, default=5, help="grasps printed per prompt (default 5)")
-    p.add_argument("--connect-timeout", type=float, default=10.0,
-                   help="seconds to wait for the server (default 10)")
+    p.add_argument("--mode", choices=["rgbd", "rgb", "single-view"], metavar="M",
+                   help="rgbd, rgb or single-view (default: rgbd where every frame has depth, "
+                   "else rgb)")
+    p.add_argument("--workspace", metavar="xmin,ymin,zmin,xmax,ymax,zmax",
+                   help="the box to reconstruct, metres in W (default: from DIR/scenario.json)")
+    p.add_argument("--simulated-scene", metavar="NAME", help="the simulated scene for the oracle "
+                   "MLLM (default: from DIR/scenario.json)")
+    p.add_argument("--out", default="out/ground-python", metavar="DIR",
+                   help="where result.json goes, created (default: out/ground-python)")
+    p.add_argument("--interval", type=float, default=0.0, metavar="S",
+                   help="seconds between frames, a live scan's pace (default: 0)")
+    p.add_argument("--stride", type=int, default=1, metavar="K",
+                   help="send every K-th frame (default: 1)")
+    p.add_argument("--max-frames", type=int, metavar="N", help="send at most N frames")
+    p.add_argument("--split", default="train", metavar="S",
+                   help="Blender folders: transforms_<S>.json (default: train)")
+    p.add_argument("--max-grasps", type=int, metavar="N",
+                   help="ranked grasps (default: the server's, 10)")
+    p.add_argument("--max-modes", type=int, metavar="N",
+                   help="relevant points per prompt (default: the server's, 3)")
+    p.add_argument("--voxel-size", type=float, metavar="M",
+                   help="RGB-D voxel edge, metres (default: the server's, 0.002)")
+    p.add_argument("--top", type=int, default=5, metavar="N",
+                   help="grasps printed per prompt (default: 5)")
+    p.add_argument("--connect-timeout", type=float, default=10.0, metavar="S",
+                   help="seconds to wait for the server (default: 10)")
     p.add_argument("--stubs", default=os.environ.get("P2A_PYTHON_STUBS", DEFAULT_STUBS),
-                   help="folder of the stubs generated from proto/ (default $P2A_PYTHON_STUBS, "
-                   "else build/python)")
+                   metavar="DIR", help="folder of the stubs generated from proto/ "
+                   "(default: $P2A_PYTHON_STUBS, else build/python)")
     args = p.parse_args(argv)
     if args.stride < 1:
         p.error(f"--stride: {args.stride} is not a positive integer")
