@@ -35,8 +35,10 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     P2A_FUZZ_CHECK(answer->find_first_not_of(" \t\r\n") != std::string::npos, "blank answer");
     for (const p2a::PointFormat format :
          {p2a::PointFormat::kMolmo, p2a::PointFormat::kMolmo2, p2a::PointFormat::kRoboPoint,
-          p2a::PointFormat::kGemini}) {
-      const absl::StatusOr<std::vector<Eigen::Vector2d>> points = p2a::ParsePoints(*answer, format);
+          p2a::PointFormat::kGemini, p2a::PointFormat::kQwen25Vl}) {
+      // A Qwen2.5-VL model's view of a 640x480 image.
+      const absl::StatusOr<std::vector<Eigen::Vector2d>> points =
+          p2a::ParsePoints(*answer, format, p2a::ImageSize{644, 476});
       if (!points.ok()) continue;
       for (const Eigen::Vector2d& p : *points) {
         P2A_FUZZ_CHECK(p.allFinite() && p.minCoeff() >= 0 && p.maxCoeff() <= 1,

@@ -14,6 +14,9 @@ namespace {
 
 using p2a::PointFormat;
 
+// The size a Qwen2.5-VL model saw of a 640x480 image (its processor's resize).
+constexpr p2a::ImageSize kModelImage{644, 476};
+
 absl::StatusOr<std::vector<Eigen::Vector2d>> ParseDirectly(std::string_view text,
                                                            PointFormat format) {
   switch (format) {
@@ -25,6 +28,8 @@ absl::StatusOr<std::vector<Eigen::Vector2d>> ParseDirectly(std::string_view text
       return p2a::ParseRoboPointPoints(text);
     case PointFormat::kGemini:
       return p2a::ParseGeminiPoints(text);
+    case PointFormat::kQwen25Vl:
+      return p2a::ParseQwen25VlPoints(text, kModelImage);
   }
   std::abort();
 }
@@ -34,9 +39,11 @@ absl::StatusOr<std::vector<Eigen::Vector2d>> ParseDirectly(std::string_view text
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   const std::string_view text(reinterpret_cast<const char*>(data), size);
   for (const PointFormat format :
-       {PointFormat::kMolmo, PointFormat::kMolmo2, PointFormat::kRoboPoint, PointFormat::kGemini}) {
+       {PointFormat::kMolmo, PointFormat::kMolmo2, PointFormat::kRoboPoint, PointFormat::kGemini,
+        PointFormat::kQwen25Vl}) {
     const std::string name(p2a::PointFormatName(format));
-    const absl::StatusOr<std::vector<Eigen::Vector2d>> points = p2a::ParsePoints(text, format);
+    const absl::StatusOr<std::vector<Eigen::Vector2d>> points =
+        p2a::ParsePoints(text, format, kModelImage);
     const absl::StatusOr<std::vector<Eigen::Vector2d>> direct = ParseDirectly(text, format);
     P2A_FUZZ_CHECK(points.ok() == direct.ok(), name);
     if (!points.ok()) {

@@ -59,20 +59,22 @@ size_t AppendBody(char* data, size_t size, size_t count, void* out) {
   return n;
 }
 
-// The image as sent: shrunk to max_side (aspect kept) as JPEG when larger, else as received.
+// The image as sent: shrunk to SentImageSize as JPEG when larger, else as received.
 absl::StatusOr<std::string> ImageToSend(const PointingQuery& query, int max_side) {
-  if (max_side <= 0 || std::max(query.width, query.height) <= max_side) return query.image;
+  const ImageSize sent = SentImageSize(query.width, query.height, max_side);
+  if (sent.width == query.width && sent.height == query.height) return query.image;
   // The proxy's edge decoded it within its own limits, which may exceed the decoder's defaults.
   absl::StatusOr<cv::Mat> image =
       DecodeColor(query.image, std::max(query.width, query.height), INT64_MAX);
   if (!image.ok()) return image.status();
-  const double scale = static_cast<double>(max_side) / std::max(query.width, query.height);
   cv::Mat small;
-  cv::resize(*image, small,
-             cv::Size(std::max(1, static_cast<int>(query.width * scale + 0.5)),
-                      std::max(1, static_cast<int>(query.height * scale + 0.5))),
-             0, 0, cv::INTER_AREA);
+  cv::resize(*image, small, cv::Size(sent.width, sent.height), 0, 0, cv::INTER_AREA);
   return EncodeColor(small, ImageFormat::kJpeg, 90);
+}
+
+// `status` with "POST <url>: " before its message: which endpoint failed, whatever failed.
+absl::Status AtUrl(const absl::Status& status, std::string_view url) {
+  return absl::Status(status.code(), absl::StrFormat("POST %s: %s", url, status.message()));
 }
 
 std::string RequestBody(const OpenAiModel& model, const std::string& prompt,
@@ -100,6 +102,10 @@ void InitCurlOnce() {
 }  // namespace
 
 absl::Status HttpErrorStatus(long status, std::string_view body) {
+  return HttpErrorStatus(status, body, "");
+}
+
+absl::Status HttpErrorStatus(long status, std::string_view body, std::string_view url) {
   std::string detail = Excerpt(body);
   const json reply = json::parse(body, nullptr, /*allow_exceptions=*/false);
   if (reply.is_object() && reply.contains("error")) {
@@ -110,7 +116,9 @@ absl::Status HttpErrorStatus(long status, std::string_view body) {
       detail = Excerpt(error.get<std::string>());
     }
   }
-  const std::string message = absl::StrFormat("HTTP %d from the MLLM host: %s", status, detail);
+  const std::string message = absl::StrFormat(
+      "HTTP %d from %s: %s", status,
+      url.empty() ? std::string("the MLLM host") : "POST " + std::string(url), detail);
   if (status == 429) return absl::ResourceExhaustedError(message);
   if (status == 408) return absl::DeadlineExceededError(message);
   if (status >= 500) return absl::UnavailableError(message);
@@ -158,6 +166,9 @@ PointFormat GuessPointFormat(std::string_view model_name) {
   if (absl::StrContains(name, "molmo2")) return PointFormat::kMolmo2;
   if (absl::StrContains(name, "robopoint")) return PointFormat::kRoboPoint;
   if (absl::StrContains(name, "gemini")) return PointFormat::kGemini;
+  if (absl::StrContains(name, "qwen2.5-vl") || absl::StrContains(name, "qwen2_5_vl")) {
+    return PointFormat::kQwen25Vl;
+  }
   return PointFormat::kMolmo;
 }
 
@@ -175,6 +186,10 @@ std::string DefaultPromptTemplate(PointFormat format) {
       return "Point to {prompt} in the image. Answer with JSON only, in the format "
              "[{\"point\": [y, x], \"label\": \"<label>\"}, ...], the points in [y, x] order "
              "normalized to 0-1000. Answer [] if it is not in the image.";
+    case PointFormat::kQwen25Vl:
+      return "Point to {prompt} in the image. Answer with JSON only, in the format "
+             "[{\"point_2d\": [x, y], \"label\": \"<label>\"}, ...], x and y in pixels. "
+             "Answer [] if it is not in the image.";
   }
   return "{prompt}";
 }
@@ -215,6 +230,29 @@ absl::StatusOr<std::string> HostOfUrl(std::string_view base_url) {
                          has_port ? "" : (scheme == "https" ? ":443" : ":80"));
 }
 
+std::string ChatCompletionsUrl(std::string_view base_url) {
+  std::string_view base = base_url;
+  while (!base.empty() && base.back() == '/') base.remove_suffix(1);
+  // The OpenAI SDK's and vLLM's base URLs end in /v1; this proxy's end before it. Only in the
+  // path: "http://v1" is a host called v1.
+  const size_t scheme_end = base.find("://");
+  const size_t path_start =
+      base.find('/', scheme_end == std::string_view::npos ? 0 : scheme_end + 3);
+  if (path_start != std::string_view::npos && base.size() >= path_start + 3 &&
+      base.substr(base.size() - 3) == "/v1") {
+    base.remove_suffix(3);
+  }
+  while (!base.empty() && base.back() == '/') base.remove_suffix(1);
+  return std::string(base) + "/v1/chat/completions";
+}
+
+ImageSize SentImageSize(int width, int height, int max_side) {
+  if (max_side <= 0 || std::max(width, height) <= max_side) return {width, height};
+  const double scale = static_cast<double>(max_side) / std::max(width, height);
+  return {std::max(1, static_cast<int>(width * scale + 0.5)),
+          std::max(1, static_cast<int>(height * scale + 0.5))};
+}
+
 absl::StatusOr<std::unique_ptr<OpenAiBackend>> OpenAiBackend::Create(
     std::vector<OpenAiModel> models, OpenAiOptions options) {
   if (models.empty()) return absl::InvalidArgumentError("models: the openai backend needs one");
@@ -237,7 +275,6 @@ absl::StatusOr<std::unique_ptr<OpenAiBackend>> OpenAiBackend::Create(
       return absl::InvalidArgumentError(absl::StrFormat(
           "models[%d] (%s).prompt_template: \"%s\" has no {prompt}", i, m.name, m.prompt_template));
     }
-    while (!m.base_url.empty() && m.base_url.back() == '/') m.base_url.pop_back();
     infos.push_back(ModelInfo{m.name, m.format, *host});
   }
   InitCurlOnce();
@@ -256,6 +293,12 @@ const OpenAiModel& OpenAiBackend::ModelNamed(const std::string& name) const {
   return models_.front();  // the core resolved the name: not reached
 }
 
+ImageSize OpenAiBackend::ModelImageSize(const PointingQuery& query) const {
+  const OpenAiModel& model = ModelNamed(query.model);
+  const ImageSize sent = SentImageSize(query.width, query.height, model.max_image_side);
+  return model.format == PointFormat::kQwen25Vl ? Qwen25VlInputSize(sent) : sent;
+}
+
 absl::StatusOr<std::string> OpenAiBackend::Ask(const PointingQuery& query, absl::Time deadline) {
   const OpenAiModel& model = ModelNamed(query.model);
   absl::StatusOr<std::string> image = ImageToSend(query, model.max_image_side);
@@ -272,7 +315,7 @@ absl::StatusOr<std::string> OpenAiBackend::Ask(const PointingQuery& query, absl:
   if (!model.api_key.empty()) {
     headers = curl_slist_append(headers, ("Authorization: Bearer " + model.api_key).c_str());
   }
-  const std::string url = model.base_url + "/v1/chat/completions";
+  const std::string url = ChatCompletionsUrl(model.base_url);
   ReplySink reply;
   reply.limit = options_.max_reply_bytes;
   char error[CURL_ERROR_SIZE] = "";
@@ -306,8 +349,10 @@ absl::StatusOr<std::string> OpenAiBackend::Ask(const PointingQuery& query, absl:
     return absl::UnavailableError(absl::StrFormat(
         "POST %s failed: %s", url, Excerpt(error[0] != '\0' ? error : curl_easy_strerror(code))));
   }
-  if (http_status != 200) return HttpErrorStatus(http_status, reply.body);
-  return ChatCompletionAnswer(reply.body);
+  if (http_status != 200) return HttpErrorStatus(http_status, reply.body, url);
+  absl::StatusOr<std::string> answer = ChatCompletionAnswer(reply.body);
+  if (!answer.ok()) return AtUrl(answer.status(), url);
+  return answer;
 }
 
 }  // namespace p2a::proxy

@@ -44,9 +44,18 @@ class FakeOpenAiHost {
     absl::MutexLock lock(&mu_);
     return last_authorization_;
   }
+  // The path of the last request, whatever it was.
+  std::string last_path() const {
+    absl::MutexLock lock(&mu_);
+    return last_path_;
+  }
 
  private:
   testing::HttpResponse Handle(const testing::HttpRequest& req) {
+    {
+      absl::MutexLock lock(&mu_);
+      last_path_ = req.path;
+    }
     if (req.method != "POST" || req.path != "/v1/chat/completions") {
       return {404, R"({"error": {"message": "no such endpoint"}})"};
     }
@@ -72,6 +81,12 @@ class FakeOpenAiHost {
                                              "```json\n[{\"point\": [470, 615], "
                                              "\"label\": \"mug\"}]\n```"}}}))
                        .dump()};
+    }
+    if (model == "Qwen/Qwen2.5-VL-7B-Instruct") {  // pixels of the image after its resize
+      return {200,
+              Completion("```json\n[\n\t{\"point_2d\": [77, 189], \"label\": \"the red mug\"}\n]"
+                         "\n```")
+                  .dump()};
     }
     if (model == "malformed") return {200, "{\"choices\": ["};
     if (model == "garbled-points") return {200, Completion(R"(<point x="61.5" y=)").dump()};
@@ -111,6 +126,7 @@ class FakeOpenAiHost {
   mutable absl::Mutex mu_;
   json last_body_;
   std::string last_authorization_;
+  std::string last_path_;
   testing::LoopbackHttpServer server_;  // last: it stops before the state its handler uses
 };
 
@@ -149,6 +165,14 @@ class OpenAiBackendTest : public ::testing::Test {
     }
     return std::make_unique<PointingCore>(OpenAiBackend::Create(configs, backend_options).value(),
                                           options);
+  }
+  static OpenAiModel Model(const std::string& name, const std::string& base_url) {
+    OpenAiModel m;
+    m.name = name;
+    m.base_url = base_url;
+    m.format = GuessPointFormat(name);
+    m.prompt_template = DefaultPromptTemplate(m.format);
+    return m;
   }
   static CoreOptions FastOptions() {
     CoreOptions o;
@@ -342,6 +366,96 @@ TEST_F(OpenAiBackendTest, ShrinksLargeImagesBeforeSending) {
   EXPECT_EQ(sent.rows, 45);
 }
 
+// The base URL with or without the trailing /v1 of the OpenAI SDK's and vLLM's convention, and
+// with or without a trailing slash: one /v1/chat/completions, at the host's own path.
+TEST_F(OpenAiBackendTest, PostsToOneV1ChatCompletionsWithOrWithoutV1AndSlash) {
+  for (const std::string suffix : {"", "/", "/v1", "/v1/"}) {
+    PointingCore core(OpenAiBackend::Create({Model("molmo-7b", host_.url() + suffix)}).value(),
+                      FastOptions());
+    const absl::StatusOr<PointResult> r = Ask(core, Query("molmo-7b"));
+    EXPECT_TRUE(r.ok()) << suffix << ": " << r.status();
+    EXPECT_EQ(host_.last_path(), "/v1/chat/completions") << suffix;
+  }
+}
+
+// Whatever fails (the connection, the time, the HTTP status, the body), the message names the
+// whole URL posted to, path included, so that a wrong base URL shows.
+TEST_F(OpenAiBackendTest, EveryHttpErrorNamesTheFullUrl) {
+  CoreOptions o = FastOptions();
+  o.retries = 0;
+  o.timeout = absl::Milliseconds(200);
+  const std::string url = host_.url() + "/v1/chat/completions";
+  for (const std::string model : {"broken", "missing-model", "malformed", "empty", "slow"}) {
+    PointingCore core(OpenAiBackend::Create({Model(model, host_.url() + "/v1/")}).value(), o);
+    const absl::StatusOr<PointResult> r = Ask(core, Query(model));
+    ASSERT_FALSE(r.ok()) << model;
+    EXPECT_TRUE(absl::StrContains(r.status().message(), url)) << model << ": " << r.status();
+  }
+  std::string gone_url;
+  OpenAiModel m = Model("molmo-7b", "");
+  {
+    FakeOpenAiHost gone;  // a port that was just free, and is closed again
+    m.base_url = gone.url() + "/v1";
+    gone_url = gone.url() + "/v1/chat/completions";
+  }
+  PointingCore core(OpenAiBackend::Create({m}).value(), o);
+  const absl::StatusOr<PointResult> r = Ask(core, Query("molmo-7b"));
+  EXPECT_EQ(r.status().code(), absl::StatusCode::kUnavailable) << r.status();
+  EXPECT_TRUE(absl::StrContains(r.status().message(), gone_url)) << r.status();
+}
+
+// Qwen2.5-VL answers in pixels of the image its processor made of the one sent (here shrunk by
+// max_image_side): ModelImageSize is that size, and with it the answer parses to the points.
+TEST_F(OpenAiBackendTest, QwenPixelsAreInTheSizeOfTheImageTheModelSaw) {
+  OpenAiModel m = Model("Qwen/Qwen2.5-VL-7B-Instruct", host_.url() + "/v1");
+  m.max_image_side = 320;
+  std::unique_ptr<OpenAiBackend> backend = OpenAiBackend::Create({m}).value();
+  const PointingQuery q = Query(m.name, 640, 480);
+  const absl::StatusOr<std::string> answer = backend->Ask(q, absl::Now() + absl::Seconds(5));
+  ASSERT_TRUE(answer.ok()) << answer.status();
+  EXPECT_TRUE(absl::StrContains(
+      host_.last_body()["messages"][0]["content"][0]["text"].get<std::string>(), "point_2d"));
+
+  const std::string url = host_.last_body()["messages"][0]["content"][1]["image_url"]["url"];
+  std::string decoded;
+  ASSERT_TRUE(absl::Base64Unescape(url.substr(url.find(',') + 1), &decoded));
+  const cv::Mat sent = DecodeColor(decoded).value();
+  EXPECT_EQ(sent.cols, 320);
+  EXPECT_EQ(sent.rows, 240);
+  const ImageSize seen = backend->ModelImageSize(q);
+  EXPECT_EQ(seen.width, 308);   // 320 / 28 = 11.4 -> 11 x 28
+  EXPECT_EQ(seen.height, 252);  // 240 / 28 = 8.6 -> 9 x 28
+  const absl::StatusOr<std::vector<Eigen::Vector2d>> points = ParsePoints(*answer, m.format, seen);
+  ASSERT_TRUE(points.ok()) << points.status();
+  ASSERT_EQ(points->size(), 1u);
+  EXPECT_NEAR(points->at(0).x(), 0.25, 1e-12);
+  EXPECT_NEAR(points->at(0).y(), 0.75, 1e-12);
+
+  // Other formats are normalised already: their size is the one sent.
+  OpenAiModel molmo = Model("molmo-7b", host_.url());
+  molmo.max_image_side = 320;
+  const ImageSize molmo_seen =
+      OpenAiBackend::Create({molmo}).value()->ModelImageSize(Query("molmo-7b", 640, 480));
+  EXPECT_EQ(molmo_seen.width, 320);
+  EXPECT_EQ(molmo_seen.height, 240);
+}
+
+TEST(OpenAiConfig, ChatCompletionsUrlHasOneV1) {
+  for (const char* base : {"http://gpu1:8000", "http://gpu1:8000/", "http://gpu1:8000/v1",
+                           "http://gpu1:8000/v1/", "http://gpu1:8000//v1//"}) {
+    EXPECT_EQ(ChatCompletionsUrl(base), "http://gpu1:8000/v1/chat/completions") << base;
+  }
+  // A gateway's prefix stays.
+  EXPECT_EQ(ChatCompletionsUrl("https://gw.example.com/openai"),
+            "https://gw.example.com/openai/v1/chat/completions");
+  EXPECT_EQ(ChatCompletionsUrl("https://gw.example.com/openai/v1/"),
+            "https://gw.example.com/openai/v1/chat/completions");
+  // Only a whole trailing "v1" segment of the path is the version.
+  EXPECT_EQ(ChatCompletionsUrl("http://v1"), "http://v1/v1/chat/completions");
+  EXPECT_EQ(ChatCompletionsUrl("http://gpu1:8000/apiv1"),
+            "http://gpu1:8000/apiv1/v1/chat/completions");
+}
+
 TEST(OpenAiConfig, HostsFormatsTemplatesAndBadModels) {
   EXPECT_EQ(HostOfUrl("http://GPU1:8000/prefix").value(), "http://gpu1:8000");
   EXPECT_EQ(HostOfUrl("https://api.example.com").value(), "https://api.example.com:443");
@@ -361,6 +475,9 @@ TEST(OpenAiConfig, HostsFormatsTemplatesAndBadModels) {
   EXPECT_EQ(GuessPointFormat("allenai/Molmo2-8B"), PointFormat::kMolmo2);
   EXPECT_EQ(GuessPointFormat("wentao-yuan/robopoint-v1-vicuna-v1.5-13b"), PointFormat::kRoboPoint);
   EXPECT_EQ(GuessPointFormat("gemini-2.5-flash"), PointFormat::kGemini);
+  EXPECT_EQ(GuessPointFormat("Qwen/Qwen2.5-VL-7B-Instruct"), PointFormat::kQwen25Vl);
+  EXPECT_EQ(GuessPointFormat("qwen2_5_vl_3b"), PointFormat::kQwen25Vl);
+  EXPECT_EQ(GuessPointFormat("Qwen/Qwen2.5-7B-Instruct"), PointFormat::kMolmo);  // no VL
   EXPECT_EQ(RenderPrompt("Point to {prompt}. ({prompt})", "the cap"),
             "Point to the cap. (the cap)");
 
@@ -394,6 +511,8 @@ TEST(OpenAiReplies, AnswersRefusalsAndErrors) {
   const absl::Status error = HttpErrorStatus(503, R"({"error": {"message": "loading the model"}})");
   EXPECT_EQ(error.code(), absl::StatusCode::kUnavailable);
   EXPECT_EQ(error.message(), "HTTP 503 from the MLLM host: loading the model");
+  EXPECT_EQ(HttpErrorStatus(503, "busy", "http://gpu1:8000/v1/chat/completions").message(),
+            "HTTP 503 from POST http://gpu1:8000/v1/chat/completions: busy");
   EXPECT_EQ(HttpErrorStatus(429, "slow down").code(), absl::StatusCode::kResourceExhausted);
   EXPECT_EQ(HttpErrorStatus(408, "").code(), absl::StatusCode::kDeadlineExceeded);
   EXPECT_EQ(HttpErrorStatus(404, "not found").code(), absl::StatusCode::kFailedPrecondition);

@@ -54,6 +54,12 @@ class PointingBackend {
   // RESOURCE_EXHAUSTED and DEADLINE_EXCEEDED; others (e.g. FAILED_PRECONDITION for a refusal)
   // are final. Called from many threads at once.
   virtual absl::StatusOr<std::string> Ask(const PointingQuery& query, absl::Time deadline) = 0;
+
+  // The image in whose pixels the query's model answers, for formats in pixels: the query's
+  // own, unless the backend resizes it on the way (the host's processor may too).
+  virtual ImageSize ModelImageSize(const PointingQuery& query) const {
+    return {query.width, query.height};
+  }
 };
 
 }  // namespace p2a::proxy

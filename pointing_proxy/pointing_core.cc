@@ -90,7 +90,8 @@ absl::StatusOr<PointResult> PointingCore::Point(const PointingQuery& query, absl
     limiter_.Release((*model)->host);
 
     if (text.ok()) {
-      absl::StatusOr<std::vector<Eigen::Vector2d>> points = ParsePoints(*text, (*model)->format);
+      absl::StatusOr<std::vector<Eigen::Vector2d>> points =
+          ParsePoints(*text, (*model)->format, backend_->ModelImageSize(query));
       if (!points.ok()) {
         return absl::InternalError(absl::StrFormat(
             "model %s answered in a way that is not its %s point format: %s", (*model)->name,

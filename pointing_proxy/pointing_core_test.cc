@@ -33,6 +33,11 @@ class FakeBackend : public PointingBackend {
     return reply_(call, deadline);
   }
 
+  // As a backend that resizes the image on the way: half the query's size.
+  ImageSize ModelImageSize(const PointingQuery& query) const override {
+    return {query.width / 2, query.height / 2};
+  }
+
   int calls() const { return calls_; }
   std::vector<absl::Duration> deadlines_left() const {
     absl::MutexLock lock(&mu_);
@@ -42,6 +47,7 @@ class FakeBackend : public PointingBackend {
  private:
   const std::vector<ModelInfo> models_ = {{"fake", PointFormat::kMolmo, "http://a:80"},
                                           {"fake-robo", PointFormat::kRoboPoint, "http://a:80"},
+                                          {"fake-qwen", PointFormat::kQwen25Vl, "http://a:80"},
                                           {"other", PointFormat::kMolmo, "http://b:80"}};
   Reply reply_;
   std::atomic<int> calls_ = 0;
@@ -93,6 +99,14 @@ TEST(PointingCore, ParsesTheAnswerInTheModelsFormat) {
   EXPECT_EQ(r->attempts, 1);
   EXPECT_FALSE(r->cached);
   EXPECT_EQ(r->model, "fake");
+
+  // Pixels of the image the backend says the model saw (320x180 of the 640x360 sent).
+  Core qwen(Always(std::string(R"([{"point_2d": [80, 135], "label": "mug"}])")));
+  r = qwen.Point(Query("the mug", "fake-qwen"));
+  ASSERT_TRUE(r.ok()) << r.status();
+  ASSERT_EQ(r->points.size(), 1u);
+  EXPECT_DOUBLE_EQ(r->points[0].x(), 0.25);
+  EXPECT_DOUBLE_EQ(r->points[0].y(), 0.75);
 
   Core robo(Always(std::string("[(0.1, 0.2)]")));
   r = robo.Point(Query("the mug", "fake-robo"));

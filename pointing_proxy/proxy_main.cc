@@ -25,10 +25,13 @@ void AddFlags(ArgParser* p) {
   p->AddOption("backend", "oracle (simulated MLLM, default) or openai", std::nullopt);
   p->AddOption("model", "openai: the model name sent to the host (the first configured model)",
                std::nullopt);
-  p->AddOption("base-url", "openai: the host, e.g. http://gpu1:8000 (POST .../v1/chat/completions)",
+  p->AddOption("base-url",
+               "openai: the host, e.g. http://gpu1:8000 or http://gpu1:8000/v1 (either way POST "
+               ".../v1/chat/completions)",
                std::nullopt);
   p->AddOption("point-format",
-               "openai: molmo, molmo2, robopoint or gemini (default: from the name)", std::nullopt);
+               "openai: molmo, molmo2, robopoint, gemini or qwen2.5-vl (default: from the name)",
+               std::nullopt);
   p->AddOption("prompt-template", "openai: text sent with the image, {prompt} replaced",
                std::nullopt);
   p->AddOption("api-key-env", "openai: environment variable holding the API key", std::nullopt);

@@ -1,5 +1,6 @@
 #include "common/pointing/point_parsing.h"
 
+#include <algorithm>
 #include <cctype>
 #include <charconv>
 #include <cmath>
@@ -180,11 +181,15 @@ std::vector<std::string_view> SplitBlanks(std::string_view s) {
   return tokens;
 }
 
+// Molmo2 separates the groups of several images (or video frames) by one of these; the tab is its
+// default, ';' that of its newer format.
+bool IsCoordsGroupSeparator(char c) { return c == ';' || c == '\t' || c == ':' || c == ','; }
+
 absl::Status AppendMolmo2Coords(std::string_view coords, std::string_view text, Points* points) {
   size_t start = 0;
   while (start <= coords.size()) {
-    size_t end = coords.find(';', start);
-    if (end == std::string_view::npos) end = coords.size();
+    size_t end = start;
+    while (end < coords.size() && !IsCoordsGroupSeparator(coords[end])) ++end;
     const std::string_view group = coords.substr(start, end - start);
     const std::vector<std::string_view> tokens = SplitBlanks(group);
     start = end + 1;
@@ -217,6 +222,10 @@ absl::StatusOr<std::string_view> BracketedList(std::string_view text, std::strin
   return text.substr(open, close - open + 1);
 }
 
+constexpr PointFormat kFormats[] = {PointFormat::kMolmo, PointFormat::kMolmo2,
+                                    PointFormat::kRoboPoint, PointFormat::kGemini,
+                                    PointFormat::kQwen25Vl};
+
 }  // namespace
 
 std::string_view PointFormatName(PointFormat format) {
@@ -229,22 +238,28 @@ std::string_view PointFormatName(PointFormat format) {
       return "robopoint";
     case PointFormat::kGemini:
       return "gemini";
+    case PointFormat::kQwen25Vl:
+      return "qwen2.5-vl";
   }
   return "";
 }
 
-std::vector<std::string> PointFormatNames() { return {"molmo", "molmo2", "robopoint", "gemini"}; }
+std::vector<std::string> PointFormatNames() {
+  std::vector<std::string> names;
+  for (PointFormat f : kFormats) names.emplace_back(PointFormatName(f));
+  return names;
+}
 
 absl::StatusOr<PointFormat> PointFormatFromName(std::string_view name) {
-  for (PointFormat f :
-       {PointFormat::kMolmo, PointFormat::kMolmo2, PointFormat::kRoboPoint, PointFormat::kGemini}) {
+  for (PointFormat f : kFormats) {
     if (name == PointFormatName(f)) return f;
   }
   return absl::InvalidArgumentError(absl::StrFormat("point format must be one of %s, got \"%s\"",
                                                     absl::StrJoin(PointFormatNames(), ", "), name));
 }
 
-absl::StatusOr<Points> ParsePoints(std::string_view text, PointFormat format) {
+absl::StatusOr<Points> ParsePoints(std::string_view text, PointFormat format,
+                                   ImageSize model_image) {
   switch (format) {
     case PointFormat::kMolmo:
       return ParseMolmoPoints(text);
@@ -254,6 +269,8 @@ absl::StatusOr<Points> ParsePoints(std::string_view text, PointFormat format) {
       return ParseRoboPointPoints(text);
     case PointFormat::kGemini:
       return ParseGeminiPoints(text);
+    case PointFormat::kQwen25Vl:
+      return ParseQwen25VlPoints(text, model_image);
   }
   return absl::InvalidArgumentError("unknown point format");
 }
@@ -351,6 +368,70 @@ absl::StatusOr<Points> ParseGeminiPoints(std::string_view text) {
     points.emplace_back(x / 1000, y / 1000);
   }
   return points;
+}
+
+absl::StatusOr<Points> ParseQwen25VlPoints(std::string_view text, ImageSize model_image) {
+  if (model_image.width <= 0 || model_image.height <= 0) {
+    return absl::InvalidArgumentError(absl::StrFormat(
+        "Qwen2.5-VL answers are in pixels, but the size of the image the model saw is not known "
+        "(%dx%d): %s",
+        model_image.width, model_image.height, Quote(text)));
+  }
+  absl::StatusOr<std::string_view> list = BracketedList(text, "Qwen2.5-VL");
+  if (!list.ok()) return list.status();
+  const nlohmann::json json = nlohmann::json::parse(*list, nullptr, /*allow_exceptions=*/false);
+  if (json.is_discarded() || !json.is_array()) {
+    return absl::InvalidArgumentError(
+        absl::StrFormat("Qwen2.5-VL answer is not a JSON array: %s", Quote(text)));
+  }
+  Points points;
+  for (size_t i = 0; i < json.size(); ++i) {
+    const nlohmann::json& item = json[i];
+    const std::string where = absl::StrFormat("[%d].point_2d", i);
+    if (!item.is_object() || !item.contains("point_2d") || !item["point_2d"].is_array() ||
+        item["point_2d"].size() != 2 || !item["point_2d"][0].is_number() ||
+        !item["point_2d"][1].is_number()) {
+      return absl::InvalidArgumentError(absl::StrFormat(
+          "Qwen2.5-VL answer's %s is not an [x, y] pair of numbers: %s", where, Quote(text)));
+    }
+    const double x = item["point_2d"][0].get<double>(), y = item["point_2d"][1].get<double>();
+    if (!(x >= 0 && x <= model_image.width)) {
+      return absl::InvalidArgumentError(absl::StrFormat(
+          "Qwen2.5-VL answer's %s x %g is outside [0, %d], the width of the image the model saw: "
+          "%s",
+          where, x, model_image.width, Quote(text)));
+    }
+    if (!(y >= 0 && y <= model_image.height)) {
+      return absl::InvalidArgumentError(absl::StrFormat(
+          "Qwen2.5-VL answer's %s y %g is outside [0, %d], the height of the image the model "
+          "saw: %s",
+          where, y, model_image.height, Quote(text)));
+    }
+    points.emplace_back(x / model_image.width, y / model_image.height);
+  }
+  return points;
+}
+
+ImageSize Qwen25VlInputSize(ImageSize sent) {
+  if (sent.width <= 0 || sent.height <= 0) return {};
+  // The vision encoder takes 14-pixel patches merged 2 x 2: each side a multiple of 28.
+  constexpr double kFactor = 28;
+  constexpr double kMinPixels = 4 * 28 * 28;
+  constexpr double kMaxPixels = 16384 * 28 * 28;
+  const double w = sent.width, h = sent.height;
+  // The processor rounds with Python's round(), half to even, as nearbyint does by default.
+  double w_bar = std::max(kFactor, std::nearbyint(w / kFactor) * kFactor);
+  double h_bar = std::max(kFactor, std::nearbyint(h / kFactor) * kFactor);
+  if (w_bar * h_bar > kMaxPixels) {
+    const double beta = std::sqrt(w * h / kMaxPixels);
+    w_bar = std::max(kFactor, std::floor(w / beta / kFactor) * kFactor);
+    h_bar = std::max(kFactor, std::floor(h / beta / kFactor) * kFactor);
+  } else if (w_bar * h_bar < kMinPixels) {
+    const double beta = std::sqrt(kMinPixels / (w * h));
+    w_bar = std::ceil(w * beta / kFactor) * kFactor;
+    h_bar = std::ceil(h * beta / kFactor) * kFactor;
+  }
+  return {static_cast<int>(w_bar), static_cast<int>(h_bar)};
 }
 
 }  // namespace p2a

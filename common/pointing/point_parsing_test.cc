@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <string>
+#include <utility>
 #include <vector>
 
 namespace p2a {
@@ -71,6 +72,21 @@ TEST(Molmo2Points, CoordsInThousandths) {
   ExpectPoints(ParseMolmo2Points("I cannot see it."), {});
 }
 
+// Answers as Molmo2 writes them (its model card's point formatter): the coords attribute after
+// alt, x and y zero-padded to 3 digits, the tag inside a counting sentence, and for several
+// images groups separated by a tab (its default) or ';'.
+TEST(Molmo2Points, AnswersAsMolmo2WritesThem) {
+  ExpectPoints(ParseMolmo2Points(R"(Counting the <points alt="mugs" coords="1 1 098 629 2 162 )"
+                                 R"(640">mugs</points> shows a total of 2.)"),
+               {{0.098, 0.629}, {0.162, 0.64}});
+  ExpectPoints(ParseMolmo2Points(R"(<points coords="1 1 512 640">the red mug</points>)"),
+               {{0.512, 0.64}});
+  ExpectPoints(ParseMolmo2Points(R"(<point coords="1 1 050 007">cap</point>)"), {{0.05, 0.007}});
+  ExpectPoints(ParseMolmo2Points("<points coords=\"1 1 100 200\t2 3 300 400\">x</points>"),
+               {{0.1, 0.2}, {0.3, 0.4}});
+  ExpectPoints(ParseMolmo2Points("There are none."), {});
+}
+
 TEST(Molmo2Points, MalformedCoordsAreErrors) {
   ExpectError(ParseMolmo2Points(R"(<points coords="1 1 900">)"), "triplets");
   ExpectError(ParseMolmo2Points(R"(<points coords="1 1 900 700 2 950">)"), "triplets");
@@ -112,6 +128,67 @@ TEST(GeminiPoints, MalformedJsonIsAnError) {
   ExpectError(ParseGeminiPoints("[{\"point\": [1001, 2]}]"), "[0].point y 1001 is outside");
 }
 
+// Qwen2.5-VL's answers, written here after its documented grounding format (a JSON list of
+// {"point_2d": [x, y], "label": ...}, x first, in pixels of the image as the model saw it,
+// usually inside a ```json fence).
+TEST(Qwen25VlPoints, PixelsOfTheImageTheModelSawInsideAFence) {
+  const ImageSize seen{644, 476};
+  ExpectPoints(ParseQwen25VlPoints("```json\n[\n\t{\"point_2d\": [322, 119], \"label\": \"the red "
+                                   "mug\"}\n]\n```",
+                                   seen),
+               {{0.5, 0.25}});
+}
+
+TEST(Qwen25VlPoints, UnfencedSeveralPointsAndNone) {
+  const ImageSize seen{644, 476};
+  ExpectPoints(ParseQwen25VlPoints(R"([{"point_2d": [161, 357], "label": "mug 1"}, )"
+                                   R"({"point_2d": [644, 0], "label": "mug 2"}, )"
+                                   R"({"point_2d": [0.5, 476], "label": "mug 3"}])",
+                                   seen),
+               {{0.25, 0.75}, {1.0, 0.0}, {0.5 / 644, 1.0}});
+  ExpectPoints(ParseQwen25VlPoints("```json\n[]\n```", seen), {});
+  ExpectPoints(ParseQwen25VlPoints("[]", seen), {});
+}
+
+TEST(Qwen25VlPoints, MalformedAnswersAreErrorsNamingWhatIsWrong) {
+  const ImageSize seen{644, 476};
+  ExpectError(ParseQwen25VlPoints("The mug is on the table.", seen), "Qwen2.5-VL answer has no [");
+  ExpectError(ParseQwen25VlPoints("```json\n[{\"point_2d\": [322, 119]\n```", seen),
+              "not a JSON array");
+  ExpectError(ParseQwen25VlPoints(R"([{"point_2d": [322]}])", seen),
+              "[0].point_2d is not an [x, y] pair");
+  ExpectError(ParseQwen25VlPoints(R"([{"point_2d": [1, 2]}, {"bbox_2d": [1, 2, 3, 4]}])", seen),
+              "[1].point_2d is not an [x, y] pair");
+  ExpectError(ParseQwen25VlPoints(R"([{"point_2d": ["322", 119]}])", seen),
+              "[0].point_2d is not an [x, y] pair");
+  ExpectError(ParseQwen25VlPoints(R"([[322, 119]])", seen), "[0].point_2d is not");
+  ExpectError(ParseQwen25VlPoints(R"([{"point_2d": [700, 119]}])", seen),
+              "[0].point_2d x 700 is outside [0, 644], the width");
+  ExpectError(ParseQwen25VlPoints(R"([{"point_2d": [1, -3]}])", seen),
+              "[0].point_2d y -3 is outside [0, 476], the height");
+  // Pixels without the size they are in cannot be normalised.
+  ExpectError(ParseQwen25VlPoints(R"([{"point_2d": [1, 3]}])", {}),
+              "size of the image the model saw is not known");
+  ExpectError(ParsePoints(R"([{"point_2d": [1, 3]}])", PointFormat::kQwen25Vl),
+              "size of the image the model saw is not known");
+}
+
+// Qwen2.5-VL's processor: sides to multiples of 28 (Python's round, half to even), the area
+// within [3136, 12845056] pixels.
+TEST(Qwen25VlPoints, InputSizeIsTheProcessorsResize) {
+  const auto size = [](int w, int h) {
+    const ImageSize s = Qwen25VlInputSize({w, h});
+    return std::pair(s.width, s.height);
+  };
+  EXPECT_EQ(size(640, 480), std::pair(644, 476));
+  EXPECT_EQ(size(644, 476), std::pair(644, 476));  // already multiples: kept
+  EXPECT_EQ(size(70, 42), std::pair(56, 56));      // 2.5 and 1.5 round to even: 2 and 2
+  EXPECT_EQ(size(1920, 1080), std::pair(1932, 1092));
+  EXPECT_EQ(size(8000, 6000), std::pair(4116, 3080));  // above max_pixels: scaled down, floored
+  EXPECT_EQ(size(20, 20), std::pair(56, 56));          // below min_pixels: scaled up, ceiled
+  EXPECT_EQ(size(0, 10), std::pair(0, 0));
+}
+
 TEST(PointFormat, NamesRoundTripAndDispatch) {
   for (const std::string& name : PointFormatNames()) {
     absl::StatusOr<PointFormat> format = PointFormatFromName(name);
@@ -124,6 +201,9 @@ TEST(PointFormat, NamesRoundTripAndDispatch) {
   EXPECT_NE(std::string(bad.status().message()).find("robopoint"), std::string::npos);
   ExpectPoints(ParsePoints("[(0.25, 0.75)]", PointFormat::kRoboPoint), {{0.25, 0.75}});
   ExpectPoints(ParsePoints("[{\"point\": [750, 250]}]", PointFormat::kGemini), {{0.25, 0.75}});
+  EXPECT_EQ(PointFormatFromName("qwen2.5-vl").value(), PointFormat::kQwen25Vl);
+  ExpectPoints(ParsePoints("[{\"point_2d\": [25, 150]}]", PointFormat::kQwen25Vl, {100, 200}),
+               {{0.25, 0.75}});
 }
 
 }  // namespace
