@@ -178,7 +178,8 @@ int RunLoadBench(const std::vector<std::string>& args) {
                    "(config sent to result received) of each, every answer checked against the "
                    "scene's ground truth (within 1 cm of a target part).");
   parser.AddOption("robots", "robots streaming at once", "8");
-  parser.AddOption("scenario", "scenario of the library", "office_supplies");
+  parser.AddOption("scenario", "a scenario of the library by name, or a scenario JSON file",
+                   "office_supplies");
   parser.AddOption("prompt", "index of the scenario's prompt every robot grounds", "0");
   parser.AddOption("views", "frames per scan", "10");
   parser.AddOption("interval", "seconds between a robot's frames", "0.5");
@@ -220,7 +221,7 @@ int RunLoadBench(const std::vector<std::string>& args) {
     return FailWith(absl::InvalidArgumentError(
         absl::StrFormat("--views %d and --single-runs %d must be positive", *views, *single_runs)));
   }
-  absl::StatusOr<sim::Scenario> scenario = sim::LoadBuiltinScenario(*parser.option("scenario"));
+  absl::StatusOr<sim::Scenario> scenario = sim::LoadScenario(*parser.option("scenario"));
   if (!scenario.ok()) return FailWith(scenario.status());
   if (*prompt_index < 0 || *prompt_index >= static_cast<int>(scenario->prompts.size())) {
     return FailWith(absl::InvalidArgumentError(absl::StrFormat(

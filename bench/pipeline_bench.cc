@@ -110,7 +110,8 @@ int RunPipelineBench(const std::vector<std::string>& args) {
                    "MLLM behind the pointing proxy) at a camera's pace, and reports the time from "
                    "the end of capture to the result (RGB-D), the sequential time of the same "
                    "work, and the time to add a prompt to the finished session.");
-  parser.AddOption("scenario", "scenario of the library", "office_supplies");
+  parser.AddOption("scenario", "a scenario of the library by name, or a scenario JSON file",
+                   "office_supplies");
   parser.AddOption("views", "frames streamed", "10");
   parser.AddOption("interval", "seconds between frames", "0.5");
   parser.AddOption("latency", "seconds each MLLM answer takes", "1.5");
@@ -129,7 +130,7 @@ int RunPipelineBench(const std::vector<std::string>& args) {
        {views.status(), repeats.status(), interval.status(), latency.status(), voxel.status()}) {
     if (!st.ok()) return FailWith(st);
   }
-  absl::StatusOr<sim::Scenario> scenario = sim::LoadBuiltinScenario(*parser.option("scenario"));
+  absl::StatusOr<sim::Scenario> scenario = sim::LoadScenario(*parser.option("scenario"));
   if (!scenario.ok()) return FailWith(scenario.status());
   absl::StatusOr<std::vector<PosedFrame>> scan = RenderScan(*scenario, *views, true, 0);
   if (!scan.ok()) return FailWith(scan.status());

@@ -24,6 +24,15 @@ int64_t Utf8Length(std::string_view text) {
   return n;
 }
 
+// `what` then " (x, y, z) is D m from W's origin ...": a point a robot base frame can hold.
+absl::Status CheckNearBase(const Eigen::Vector3d& p, std::string_view what) {
+  // stableNorm: 1e300 squared would overflow to inf and print as such.
+  if (p.stableNorm() <= kMaxDistanceFromBaseM) return absl::OkStatus();
+  return absl::InvalidArgumentError(
+      absl::StrFormat("%s (%g, %g, %g) is %g m from W's origin (the robot's base), at most %g m",
+                      what, p.x(), p.y(), p.z(), p.stableNorm(), kMaxDistanceFromBaseM));
+}
+
 absl::StatusOr<Eigen::AlignedBox3d> WorkspaceFromProto(const v1::SessionConfig& config) {
   if (!config.has_workspace()) {
     return absl::InvalidArgumentError("config.workspace: unset; the box to reconstruct, in W");
@@ -38,12 +47,7 @@ absl::StatusOr<Eigen::AlignedBox3d> WorkspaceFromProto(const v1::SessionConfig& 
         min.x(), min.y(), min.z(), max.x(), max.y(), max.z()));
   }
   for (const Eigen::Vector3d& corner : {min, max}) {
-    if (!(corner.stableNorm() <= kMaxDistanceFromBaseM)) {
-      return absl::InvalidArgumentError(absl::StrFormat(
-          "config.workspace: corner (%g, %g, %g) is %g m from W's origin (the robot's base), at "
-          "most %g m",
-          corner.x(), corner.y(), corner.z(), corner.stableNorm(), kMaxDistanceFromBaseM));
-    }
+    if (absl::Status st = CheckNearBase(corner, "config.workspace: corner"); !st.ok()) return st;
   }
   return Eigen::AlignedBox3d(min, max);
 }
@@ -112,12 +116,9 @@ absl::StatusOr<RigidTransform> PoseFromProto(const v1::RigidTransform& proto,
                                              std::string_view field) {
   absl::StatusOr<RigidTransform> pose = RigidTransformFromProto(proto, field);
   if (!pose.ok()) return pose.status();
-  const Eigen::Vector3d t = pose->translation();
-  // stableNorm: 1e300 squared would overflow to inf and print as such.
-  if (!(t.stableNorm() <= kMaxDistanceFromBaseM)) {
-    return absl::InvalidArgumentError(absl::StrFormat(
-        "%s.translation: (%g, %g, %g) is %g m from W's origin (the robot's base), at most %g m",
-        field, t.x(), t.y(), t.z(), t.stableNorm(), kMaxDistanceFromBaseM));
+  if (absl::Status st = CheckNearBase(pose->translation(), std::string(field) + ".translation:");
+      !st.ok()) {
+    return st;
   }
   return pose;
 }
