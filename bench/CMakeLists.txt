@@ -1,6 +1,7 @@
 # p2a-bench: the project's benchmarks as subcommands; bench/RESULTS.md records their numbers.
 add_executable(p2a-bench p2a_bench_main.cc render_bench.cc oracle_bench.cc localization_bench.cc
-               fusion_bench.cc nerf_bench.cc grasp_bench.cc pipeline_bench.cc load_bench.cc tasks_bench.cc sim_scan.cc chart.cc bench_util.cc)
+               fusion_bench.cc nerf_bench.cc grasp_bench.cc pipeline_bench.cc load_bench.cc tasks_bench.cc sim_scan.cc chart.cc bench_util.cc
+               world_options.cc)
 target_link_libraries(p2a-bench PRIVATE p2a_sim p2a_field_rgbd p2a_field_rgb p2a_grasp p2a_server_testing
                                         p2a_grasp_planner p2a_grpc
                                         p2a_api_convert p2a_task_outcome nlohmann_json::nlohmann_json

@@ -26,7 +26,7 @@ namespace fs = std::filesystem;
 
 absl::StatusOr<tsdf::FramePack> RenderPack(const sim::Scenario& scenario, int views,
                                            const RgbdFieldOptions& field_options) {
-  absl::StatusOr<std::vector<PosedFrame>> scan = RenderScan(scenario, views, true, 0);
+  absl::StatusOr<sim::SimulatedScan> scan = RenderScan(scenario, views, BenchScanNoise(), 0);
   if (!scan.ok()) return scan.status();
   absl::StatusOr<tsdf::VolumeSpec> spec =
       RgbdVolumeSpec(scenario.scene.workspace_W(), 1, field_options);
@@ -34,9 +34,11 @@ absl::StatusOr<tsdf::FramePack> RenderPack(const sim::Scenario& scenario, int vi
   tsdf::FramePack pack;
   pack.spec = *spec;
   const sim::Oracle oracle(scenario.scene, *sim::OraclePreset("default"));
-  for (const PosedFrame& view : *scan) {
+  for (size_t i = 0; i < scan->frames.size(); ++i) {
+    const PosedFrame& view = scan->frames[i];
+    // The oracle sees the image, which was taken at the true pose.
     absl::StatusOr<sim::OracleAnswer> answer =
-        oracle.Answer(scenario.prompts.front(), view.camera, view.pose);
+        oracle.Answer(scenario.prompts.front(), view.camera, scan->true_poses[i]);
     if (!answer.ok()) return answer.status();
     tsdf::PackedFrame frame;
     frame.camera = view.camera.intrinsics();

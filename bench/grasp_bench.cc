@@ -79,7 +79,7 @@ int RunGraspBench(const std::vector<std::string>& args) {
     }
   }
 
-  absl::StatusOr<std::vector<PosedFrame>> scan = RenderScan(*scenario, 10, true, 0);
+  absl::StatusOr<sim::SimulatedScan> scan = RenderScan(*scenario, 10, BenchScanNoise(), 0);
   if (!scan.ok()) return FailWith(scan.status());
   absl::StatusOr<std::unique_ptr<RgbdField>> field =
       RgbdField::Create(scenario->scene.workspace_W(), 1);
@@ -88,10 +88,13 @@ int RunGraspBench(const std::vector<std::string>& args) {
   grasp::GraspRequest request;
   request.relevancy_channel = RelevancyChannelName(0);
   request.workspace_W = scenario->scene.workspace_W();
-  for (const PosedFrame& frame : *scan) {
+  for (size_t i = 0; i < scan->frames.size(); ++i) {
+    const PosedFrame& frame = scan->frames[i];
     absl::StatusOr<int> index = (*field)->AddFrame(frame);
     if (!index.ok()) return FailWith(index.status());
-    absl::StatusOr<sim::OracleAnswer> answer = oracle.Answer(*prompt, frame.camera, frame.pose);
+    // The oracle sees the image, which was taken at the true pose.
+    absl::StatusOr<sim::OracleAnswer> answer =
+        oracle.Answer(*prompt, frame.camera, scan->true_poses[i]);
     if (!answer.ok()) return FailWith(answer.status());
     const std::vector<float> mask =
         RelevancyMask(answer->points, frame.camera.width(), frame.camera.height(),

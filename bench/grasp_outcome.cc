@@ -71,8 +71,13 @@ bool PointOnTarget(const sim::SceneModel& scene, const std::vector<int>& target_
 
 bool LiftableByConstruction(const sim::SceneModel& scene, int object_index) {
   if (object_index <= 0 || object_index >= static_cast<int>(scene.objects().size())) return false;
-  const double table_top = scene.objects()[0].bounds_W.max().z();
-  return scene.objects()[object_index].bounds_W.max().z() - table_top > kMaxFlatObjectHeightM;
+  double top = -INFINITY;  // above the table along its normal, which may be tilted
+  for (int part : scene.objects()[object_index].part_indices) {
+    for (const Eigen::Vector3d& p : sim::SamplePartSurface(scene, part + 1, 400, 0)) {
+      top = std::max(top, scene.table_plane().Height(p));
+    }
+  }
+  return top > kMaxFlatObjectHeightM;
 }
 
 std::optional<size_t> NearestIndex(const std::vector<Eigen::Vector3d>& centres_W,

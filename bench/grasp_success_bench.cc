@@ -22,6 +22,7 @@
 #include "bench/chart.h"
 #include "bench/grasp_outcome.h"
 #include "bench/sim_scan.h"
+#include "bench/world_options.h"
 #include "proto/api_convert.h"
 #include "server/field/answer.h"
 #include "server/field/nerf/field_training.h"
@@ -29,6 +30,7 @@
 #include "server/field/single_view.h"
 #include "server/field/tsdf/rgbd_field.h"
 #include "server/grasp/grasp_generator.h"
+#include "server/grasp/support_plane.h"
 #include "server/pipeline/generator_grasp_planner.h"
 #include "server/pipeline/session_pipeline.h"
 #include "server/testing/loopback_stack.h"
@@ -203,16 +205,18 @@ struct Config {
   int rgb_iterations = 300;
 };
 
-absl::StatusOr<PreparedScenario> Prepare(const sim::Scenario& scenario, int views, uint64_t seed) {
+absl::StatusOr<PreparedScenario> Prepare(const sim::Scenario& scenario, int views,
+                                         const sim::ScanNoiseOptions& noise, uint64_t seed) {
   PreparedScenario p;
   p.scenario = &scenario;
-  absl::StatusOr<std::vector<PosedFrame>> scan = RenderScan(scenario, views, true, seed);
+  absl::StatusOr<sim::SimulatedScan> scan = RenderScan(scenario, views, noise, seed);
   if (!scan.ok()) return scan.status();
-  p.scan = *std::move(scan);
+  p.scan = std::move(scan->frames);
   for (size_t i = 0; i < p.scan.size(); ++i) {
     const PosedFrame& f = p.scan[i];
+    // Ground truth of what the camera saw, at its true pose; the frames carry the reported one.
     absl::StatusOr<sim::ViewGroundTruth> truth =
-        sim::ViewGroundTruth::Compute(scenario.scene, f.camera, f.pose);
+        sim::ViewGroundTruth::Compute(scenario.scene, f.camera, scan->true_poses[i]);
     if (!truth.ok()) return truth.status();
     p.truth.push_back(*std::move(truth));
     p.frames.push_back(server::testing::FrameToProto(f, static_cast<int>(i)));
@@ -375,8 +379,12 @@ absl::StatusOr<std::vector<Trial>> RunSingleView(const PreparedScenario& s,
   grasp::GraspRequest request;
   request.relevancy_channel = kSingleViewChannel;
   request.workspace_W = s.scenario->scene.workspace_W();
-  request.table_height_m = request.workspace_W.min().z();
   for (const PosedFrame& f : s.scan) request.viewpoints_W.push_back(f.pose.position_W());
+  // The table as the server finds it (SessionPipeline), on the same cloud.
+  grasp::SupportPlaneRequest support;
+  support.workspace_W = request.workspace_W;
+  support.viewpoints_W = request.viewpoints_W;
+  request.support = grasp::EstimateSupportPlane(cloud, support).plane;
   grasp::GraspOptions options = config.grasp;
   options.max_grasps = 0;  // every candidate: the nearest one is chosen below
   for (size_t v = 0; v < s.scan.size(); ++v) {
@@ -569,9 +577,13 @@ int RunGraspSuccessBench(const std::vector<std::string>& args) {
       "graspable prompts: those whose scene file gives no reason why a parallel gripper cannot\n"
       "hold the target (not_graspable: a sheet flat on the table, a floor inside walls).");
   parser.AddOption("preset", "oracle preset: easy, default, hard, or all", "default");
-  parser.AddOption("scenario", "only this scenario of the library (default: all)", std::nullopt);
+  parser.AddOption("scenario",
+                   "only this scenario of the library, or a scenario JSON file (default: all)",
+                   std::nullopt);
   parser.AddOption("views", "scan views per scenario", "10");
-  parser.AddOption("seed", "oracle, depth-noise and grasp search seed", "0");
+  parser.AddOption("seed",
+                   "seed of the world (oracle, depth and pose noise, table) and grasp search", "0");
+  AddWorldOptions(&parser);
   parser.AddFlag("verbose", "one line per prompt: its outcome, what the fingers touched, why");
   parser.AddFlag("no-mllm-star", "skip MLLM* (Point2Act RGB-D only: faster, for iterating)");
   parser.AddOption("rgb-clouds",
@@ -593,20 +605,20 @@ int RunGraspSuccessBench(const std::vector<std::string>& args) {
   std::vector<std::string> presets = sim::OraclePresetNames();
   if (*parser.option("preset") != "all") presets = {*parser.option("preset")};
 
-  absl::StatusOr<std::vector<sim::Scenario>> library = sim::LoadBuiltinLibrary();
+  absl::StatusOr<BenchWorld> world = WorldFromArgs(parser, static_cast<uint64_t>(*seed));
+  if (!world.ok()) return FailWith(world.status());
+  absl::StatusOr<std::vector<sim::Scenario>> builtin = sim::LoadBuiltinLibrary();
+  if (!builtin.ok()) return FailWith(builtin.status());
+  absl::StatusOr<std::vector<sim::Scenario>> library =
+      world->Scenes(*std::move(builtin), parser.option("scenario"));
   if (!library.ok()) return FailWith(library.status());
   const Clock::time_point start = Clock::now();
   std::vector<PreparedScenario> prepared;
-  const std::optional<std::string> only = parser.option("scenario");
   for (const sim::Scenario& scenario : *library) {
-    if (only && scenario.name() != *only) continue;
-    absl::StatusOr<PreparedScenario> p = Prepare(scenario, *views, static_cast<uint64_t>(*seed));
+    absl::StatusOr<PreparedScenario> p =
+        Prepare(scenario, *views, world->noise, static_cast<uint64_t>(*seed));
     if (!p.ok()) return FailWith(p.status());
     prepared.push_back(*std::move(p));
-  }
-  if (prepared.empty()) {
-    return FailWith(absl::InvalidArgumentError(
-        absl::StrFormat("--scenario: no scenario named '%s' (p2a-sim list shows them)", *only)));
   }
 
   Config base;
@@ -632,15 +644,16 @@ int RunGraspSuccessBench(const std::vector<std::string>& args) {
   }
   std::vector<Series> bars = {{"Point2Act RGB-D (sim)", {}}, {"MLLM* (sim)", {}}};
   if (rgb) bars.insert(bars.begin() + 1, {"Point2Act RGB (sim)", {}});
-  std::printf("%-8s %-16s %7s %7s %7s %13s %8s %10s  failures\n", "preset", "method", "object",
-              "part", "lift", "lift liftable", "trials", "runtime");
   for (const std::string& preset : presets) {
-    absl::StatusOr<sim::OracleOptions> oracle = sim::OraclePreset(preset);
+    absl::StatusOr<sim::OracleOptions> oracle = world->Oracle(preset);
     if (!oracle.ok()) return FailWith(oracle.status());
     Config config = base;
     config.preset = preset;
     config.oracle = *oracle;
-    config.oracle.seed = static_cast<uint64_t>(*seed);
+    std::printf("%s", world->Describe(preset).c_str());
+    doc["world"][preset] = world->Json(preset);
+    std::printf("%-8s %-16s %7s %7s %7s %13s %8s %10s  failures\n", "preset", "method", "object",
+                "part", "lift", "lift liftable", "trials", "runtime");
     if (config.verbose)
       std::printf(
           "preset %s (after the flags, #: not graspable by a parallel gripper, the scene file's "

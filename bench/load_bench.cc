@@ -228,10 +228,10 @@ int RunLoadBench(const std::vector<std::string>& args) {
         "--prompt: %d is outside [0, %d)", *prompt_index, scenario->prompts.size())));
   }
   const sim::Prompt& prompt = scenario->prompts[*prompt_index];
-  absl::StatusOr<std::vector<PosedFrame>> scan = RenderScan(*scenario, *views, true, 0);
+  absl::StatusOr<sim::SimulatedScan> scan = RenderScan(*scenario, *views, BenchScanNoise(), 0);
   if (!scan.ok()) return FailWith(scan.status());
   std::vector<v1::Frame> frames;
-  for (const PosedFrame& f : *scan) {
+  for (const PosedFrame& f : scan->frames) {
     frames.push_back(server::testing::FrameToProto(f, static_cast<int>(frames.size())));
   }
 
@@ -256,7 +256,7 @@ int RunLoadBench(const std::vector<std::string>& args) {
   if (!stack.ok()) return FailWith(stack.status());
   const std::string target = absl::StrFormat("127.0.0.1:%d", (*stack)->server().port());
   v1::SessionConfig config =
-      server::testing::SimConfig(*scenario, {prompt.text}, scan->front().camera);
+      server::testing::SimConfig(*scenario, {prompt.text}, scan->frames.front().camera);
   config.mutable_options()->set_voxel_size_m(*voxel);
   const server::testing::RunOptions run_options{.frame_interval_s = *interval,
                                                 .deadline_s = *timeout};
@@ -308,7 +308,7 @@ int RunLoadBench(const std::vector<std::string>& args) {
                         {"scenario", scenario->name()},
                         {"prompt", prompt.text},
                         {"views", *views},
-                        {"width", scan->front().camera.width()},
+                        {"width", scan->frames.front().camera.width()},
                         {"interval_s", *interval},
                         {"mllm_latency_s", *latency},
                         {"mllm_concurrency", *concurrency},

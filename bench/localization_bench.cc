@@ -21,6 +21,7 @@
 #include "bench/benchmarks.h"
 #include "bench/chart.h"
 #include "bench/sim_scan.h"
+#include "bench/world_options.h"
 #include "common/pointing/relevancy_mask.h"
 #include "server/field/nerf/rgb_field.h"
 #include "server/field/single_view.h"
@@ -36,7 +37,8 @@ namespace {
 // views.
 struct PreparedScenario {
   const sim::Scenario* scenario = nullptr;
-  std::vector<PosedFrame> scan;
+  std::vector<PosedFrame> scan;        // poses as the robot reports them
+  std::vector<CameraPose> true_poses;  // of the scan views
   std::vector<sim::ViewGroundTruth> scan_truth;
   std::vector<sim::ViewGroundTruth> eval_truth;
 };
@@ -65,6 +67,8 @@ struct Scores {
   std::vector<double> accuracy;  // one per trial: share of judging views hit
   std::vector<double> distance;  // one per trial that produced a point
   int trials_without_point = 0;
+  // Trials under 50% accuracy by what most of their views' answers were (FailureKind).
+  std::map<std::string, int> failures;
 
   double MeanAccuracy() const {
     double sum = 0;
@@ -81,24 +85,26 @@ struct Scores {
     accuracy.insert(accuracy.end(), o.accuracy.begin(), o.accuracy.end());
     distance.insert(distance.end(), o.distance.begin(), o.distance.end());
     trials_without_point += o.trials_without_point;
+    for (const auto& [kind, n] : o.failures) failures[kind] += n;
   }
 };
 
 using MethodScores = std::map<std::string, std::map<std::string, Scores>>;  // method, category
 
-absl::StatusOr<PreparedScenario> Prepare(const sim::Scenario& scenario, int views, bool noise,
-                                         uint64_t seed) {
+absl::StatusOr<PreparedScenario> Prepare(const sim::Scenario& scenario, int views,
+                                         const sim::ScanNoiseOptions& noise, uint64_t seed) {
   PreparedScenario prepared;
   prepared.scenario = &scenario;
-  absl::StatusOr<std::vector<PosedFrame>> scan = RenderScan(scenario, views, noise, seed);
+  absl::StatusOr<sim::SimulatedScan> scan = RenderScan(scenario, views, noise, seed);
   if (!scan.ok()) return scan.status();
-  prepared.scan = std::move(*scan);
+  prepared.scan = std::move(scan->frames);
+  prepared.true_poses = std::move(scan->true_poses);
   absl::StatusOr<std::vector<CameraPose>> eval =
       sim::PlanEvaluationViews(ScanOptionsFor(scenario, views));
   if (!eval.ok()) return eval.status();
   const PinholeCamera& camera = prepared.scan.front().camera;
-  std::vector<CameraPose> truth_poses;
-  for (const PosedFrame& frame : prepared.scan) truth_poses.push_back(frame.pose);
+  // The scan views' truth at the poses the camera truly had; fusion uses the reported ones.
+  std::vector<CameraPose> truth_poses = prepared.true_poses;
   truth_poses.insert(truth_poses.end(), eval->begin(), eval->end());
   for (size_t i = 0; i < truth_poses.size(); ++i) {
     absl::StatusOr<sim::ViewGroundTruth> truth =
@@ -108,6 +114,21 @@ absl::StatusOr<PreparedScenario> Prepare(const sim::Scenario& scenario, int view
         .push_back(std::move(*truth));
   }
   return prepared;
+}
+
+// Why a fused answer failed, from its views' answers: the answer kind most views gave when it was
+// not "target" in at least half of them (the MLLM misled the field), else "fusion" (most views
+// were right and the field still missed).
+std::string FailureKind(const std::vector<sim::OracleAnswer>& answers) {
+  std::map<sim::OracleAnswer::Kind, int> count;
+  for (const sim::OracleAnswer& a : answers) ++count[a.kind];
+  if (2 * count[sim::OracleAnswer::Kind::kTarget] >= static_cast<int>(answers.size())) {
+    return "fusion";
+  }
+  count.erase(sim::OracleAnswer::Kind::kTarget);
+  auto most = std::max_element(count.begin(), count.end(),
+                               [](const auto& a, const auto& b) { return a.second < b.second; });
+  return std::string(sim::AnswerKindName(most->first));
 }
 
 // Projection accuracy of p_W over the held-out views that could show a target, and its distance.
@@ -239,6 +260,7 @@ void JudgeField(const PreparedScenario& s, const Config& config, const PointClou
     } else {
       Judge(s, prompts[p], answer->best_W.cast<double>(), &fused);
     }
+    if (fused.accuracy.back() < 0.5) ++fused.failures[FailureKind(answers[p])];
     if (config.verbose && answer.ok()) {
       std::printf("%s ", method.c_str());
       PrintPromptDetail(s, prompts[p], answers[p], *answer, cloud, cloud.channels.at(channel),
@@ -385,7 +407,14 @@ nlohmann::json ScoresJson(const Scores& s) {
   return {{"projection_accuracy", s.MeanAccuracy()},
           {"median_distance_error_m", s.MedianDistance()},
           {"trials", s.accuracy.size()},
-          {"trials_without_point", s.trials_without_point}};
+          {"trials_without_point", s.trials_without_point},
+          {"failures", s.failures}};
+}
+
+std::string FailureList(const Scores& s) {
+  std::string out;
+  for (const auto& [kind, n] : s.failures) out += absl::StrFormat(" %s %d", kind, n);
+  return out.empty() ? "" : " failures:" + out;
 }
 
 }  // namespace
@@ -400,10 +429,13 @@ int RunLocalizationBench(const std::vector<std::string>& args) {
       "another machine, --rgb-export writes the RGB field's inputs for p2a-nerf-bench there and\n"
       "--rgb-clouds scores the clouds it wrote.");
   parser.AddOption("preset", "oracle preset: easy, default, hard, or all", "all");
-  parser.AddOption("scenario", "only this scenario of the library (default: all)", std::nullopt);
+  parser.AddOption("scenario",
+                   "only this scenario of the library, or a scenario JSON file (default: all)",
+                   std::nullopt);
   parser.AddOption("views", "scan views per scenario", "10");
   parser.AddOption("voxel", "field voxel size in metres", "0.002");
-  parser.AddOption("seed", "oracle and depth-noise seed", "0");
+  parser.AddOption("seed", "seed of the world: oracle, depth and pose noise, table", "0");
+  AddWorldOptions(&parser);
   parser.AddOption("sigma", "relevancy mask sigma in pixels at 640x360", "4");
   parser.AddOption("smoothing", "answer smoothing radius in metres", "0.02");
   parser.AddOption("device", "field backend (fusion and RGB training): cpu or cuda", "cpu");
@@ -427,7 +459,6 @@ int RunLocalizationBench(const std::vector<std::string>& args) {
                    std::nullopt);
   parser.AddOption("rgb-chart", "with --rgb: write accuracy over RGB iterations as a PNG",
                    std::nullopt);
-  parser.AddFlag("clean-depth", "render depth without the RealSense-like noise and dropout");
   parser.AddFlag("sweep",
                  "also sweep the mask sigma and the image downsample ratio (default preset)");
   parser.AddFlag("verbose", "print each prompt's oracle answers and where its answer landed");
@@ -471,15 +502,18 @@ int RunLocalizationBench(const std::vector<std::string>& args) {
   std::vector<std::string> presets = sim::OraclePresetNames();
   if (*parser.option("preset") != "all") presets = {*parser.option("preset")};
 
-  absl::StatusOr<std::vector<sim::Scenario>> library = sim::LoadBuiltinLibrary();
+  absl::StatusOr<BenchWorld> world = WorldFromArgs(parser, static_cast<uint64_t>(*seed));
+  if (!world.ok()) return FailWith(world.status());
+  absl::StatusOr<std::vector<sim::Scenario>> builtin = sim::LoadBuiltinLibrary();
+  if (!builtin.ok()) return FailWith(builtin.status());
+  absl::StatusOr<std::vector<sim::Scenario>> library =
+      world->Scenes(*std::move(builtin), parser.option("scenario"));
   if (!library.ok()) return FailWith(library.status());
   const auto start = std::chrono::steady_clock::now();
   std::vector<PreparedScenario> prepared;
-  const std::optional<std::string> only = parser.option("scenario");
   for (const sim::Scenario& scenario : *library) {
-    if (only && scenario.name() != *only) continue;
     absl::StatusOr<PreparedScenario> p =
-        Prepare(scenario, *views, !parser.flag("clean-depth"), static_cast<uint64_t>(*seed));
+        Prepare(scenario, *views, world->noise, static_cast<uint64_t>(*seed));
     if (!p.ok()) return FailWith(p.status());
     prepared.push_back(std::move(*p));
     if (isatty(STDERR_FILENO)) {
@@ -487,10 +521,6 @@ int RunLocalizationBench(const std::vector<std::string>& args) {
     }
   }
   if (isatty(STDERR_FILENO)) std::fprintf(stderr, "\n");
-  if (prepared.empty()) {
-    return FailWith(absl::InvalidArgumentError(
-        absl::StrFormat("--scenario: no scenario named '%s' (p2a-sim list shows them)", *only)));
-  }
 
   Config base;
   base.field.voxel_size_m = *voxel;
@@ -516,30 +546,30 @@ int RunLocalizationBench(const std::vector<std::string>& args) {
   nlohmann::json doc = {{"benchmark", "localization"},
                         {"views", *views},
                         {"voxel_m", *voxel},
-                        {"depth_noise", !parser.flag("clean-depth")},
                         {"scenarios", library->size()},
                         {"machine", MachineDescription()}};
   std::vector<Series> bars = {{"Point2Act RGB-D", {}}, {"MLLM*", {}}};
   const bool score_rgb = !rgb_iterations.empty() && !rgb_export;
   if (score_rgb) bars.push_back({"Point2Act RGB", {}});
   std::vector<Series> rgb_curve;  // one per preset
-  std::printf("%-8s %-17s %-14s %10s %12s %8s\n", "preset", "method", "category", "proj. acc.",
-              "median dist", "trials");
   for (const std::string& preset : presets) {
-    absl::StatusOr<sim::OracleOptions> oracle = sim::OraclePreset(preset);
+    absl::StatusOr<sim::OracleOptions> oracle = world->Oracle(preset);
     if (!oracle.ok()) return FailWith(oracle.status());
     Config config = base;
     config.oracle = *oracle;
-    config.oracle.seed = static_cast<uint64_t>(*seed);
     config.preset = preset;
+    std::printf("%s", world->Describe(preset).c_str());
+    doc["world"][preset] = world->Json(preset);
+    std::printf("%-8s %-17s %-14s %10s %12s %8s\n", "preset", "method", "category", "proj. acc.",
+                "median dist", "trials");
     absl::StatusOr<MethodScores> scores = EvaluateAll(prepared, config);
     if (!scores.ok()) return FailWith(scores.status());
     for (const auto& [method, categories] : *scores) {
       for (const auto& [category, s] : categories) {
         doc[method][preset][category == "overall" ? "overall" : category] = ScoresJson(s);
-        std::printf("%-8s %-17s %-14s %9.1f%% %10.1f mm %8zu\n", preset.c_str(), method.c_str(),
+        std::printf("%-8s %-17s %-14s %9.1f%% %10.1f mm %8zu%s\n", preset.c_str(), method.c_str(),
                     category.c_str(), 100 * s.MeanAccuracy(), 1e3 * s.MedianDistance(),
-                    s.accuracy.size());
+                    s.accuracy.size(), FailureList(s).c_str());
       }
       // The headline numbers sit at the top of each method and preset.
       doc[method][preset]["projection_accuracy"] = categories.at("overall").MeanAccuracy();
@@ -572,7 +602,7 @@ int RunLocalizationBench(const std::vector<std::string>& args) {
   }
 
   if (parser.flag("sweep")) {
-    absl::StatusOr<sim::OracleOptions> oracle = sim::OraclePreset("default");
+    absl::StatusOr<sim::OracleOptions> oracle = world->Oracle("default");
     if (!oracle.ok()) return FailWith(oracle.status());
     const std::vector<double> sigmas = {1, 2, 4, 8, 16}, ratios = {1, 2, 4, 8};
     Series by_sigma{"accuracy vs sigma (px at 640)", {}}, by_ratio{"accuracy vs downsample", {}};

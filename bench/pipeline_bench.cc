@@ -132,10 +132,10 @@ int RunPipelineBench(const std::vector<std::string>& args) {
   }
   absl::StatusOr<sim::Scenario> scenario = sim::LoadScenario(*parser.option("scenario"));
   if (!scenario.ok()) return FailWith(scenario.status());
-  absl::StatusOr<std::vector<PosedFrame>> scan = RenderScan(*scenario, *views, true, 0);
+  absl::StatusOr<sim::SimulatedScan> scan = RenderScan(*scenario, *views, BenchScanNoise(), 0);
   if (!scan.ok()) return FailWith(scan.status());
   std::vector<v1::Frame> frames;
-  for (const PosedFrame& f : *scan) {
+  for (const PosedFrame& f : scan->frames) {
     frames.push_back(server::testing::FrameToProto(f, static_cast<int>(frames.size())));
   }
 
@@ -148,8 +148,8 @@ int RunPipelineBench(const std::vector<std::string>& args) {
   absl::StatusOr<std::unique_ptr<server::testing::LoopbackStack>> stack =
       server::testing::LoopbackStack::Start(std::move(options));
   if (!stack.ok()) return FailWith(stack.status());
-  v1::SessionConfig config =
-      server::testing::SimConfig(*scenario, {scenario->prompts[0].text}, scan->front().camera);
+  v1::SessionConfig config = server::testing::SimConfig(*scenario, {scenario->prompts[0].text},
+                                                        scan->frames.front().camera);
   config.mutable_options()->set_voxel_size_m(*voxel);
 
   std::vector<double> after_capture, server_after_capture, total;

@@ -11,11 +11,17 @@ sim::ScanOptions ScanOptionsFor(const sim::Scenario& scenario, int views) {
   return options;
 }
 
-absl::StatusOr<std::vector<PosedFrame>> RenderScan(const sim::Scenario& scenario, int views,
-                                                   bool depth_noise, uint64_t seed) {
+sim::ScanNoiseOptions BenchScanNoise(bool depth_noise) {
+  sim::ScanNoiseOptions noise;
+  noise.depth.enabled = depth_noise;
+  return noise;
+}
+
+absl::StatusOr<sim::SimulatedScan> RenderScan(const sim::Scenario& scenario, int views,
+                                              const sim::ScanNoiseOptions& noise, uint64_t seed) {
   absl::StatusOr<PinholeCamera> camera = sim::D435iColorCamera();
   if (!camera.ok()) return camera.status();
-  return sim::RenderScan(scenario, *camera, views, depth_noise, seed);
+  return sim::RenderScan(scenario, *camera, views, noise, seed);
 }
 
 nerf::PackedView PackColourView(const cv::Mat& bgr, const PinholeCamera& camera,

@@ -157,7 +157,6 @@ absl::StatusOr<PickPlaceJudgement> JudgePickPlace(const sim::Scenario& scenario,
   const std::vector<Vector3d> held_surface =
       held > 0 ? ObjectSurface(scene, held) : std::vector<Vector3d>{};
   const std::vector<int>& targets = scenario.prompts[task.second_prompt].target_labels;
-  const double table_z = scene.workspace_W().min().z();
   for (const v1::PlaceCandidate& c : pp.places()) {
     PlaceJudgement pj;
     const Vector3d spot = FromVec3(c.spot_w());
@@ -176,7 +175,7 @@ absl::StatusOr<PickPlaceJudgement> JudgePickPlace(const sim::Scenario& scenario,
     std::string hit;
     for (const Vector3d& p : held_surface) {
       const Vector3d q = X_move * p;
-      if (q.z() < table_z - kPenetrationToleranceM) {
+      if (scene.table_plane().Height(q) < -kPenetrationToleranceM) {
         hit = "the table";
         break;
       }
@@ -198,6 +197,15 @@ absl::StatusOr<PickPlaceJudgement> JudgePickPlace(const sim::Scenario& scenario,
     j.places.push_back(pj);
   }
   return j;
+}
+
+SupportPlaneError JudgeSupportPlane(const sim::SceneModel& scene, const v1::SupportPlane& plane) {
+  const Plane& truth = scene.table_plane();
+  const Plane found{FromVec3(plane.normal_w()).normalized(), plane.offset_m()};
+  const Vector3d on_truth = truth.Project(scene.workspace_W().center());
+  // The found plane's point above or below on_truth along the true normal.
+  const double t = -found.Height(on_truth) / found.normal.dot(truth.normal);
+  return {std::acos(std::clamp(found.normal.dot(truth.normal), -1.0, 1.0)) * 180 / M_PI, t};
 }
 
 }  // namespace p2a::bench

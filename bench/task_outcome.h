@@ -57,4 +57,13 @@ absl::StatusOr<PickPlaceJudgement> JudgePickPlace(const sim::Scenario& scenario,
                                                   const sim::Task& task,
                                                   const point2act::v1::GroundingResult& result);
 
+// How far the server's support plane is from the scene's true table top: the angle between their
+// normals and their height difference at the workspace centre.
+struct SupportPlaneError {
+  double angle_deg = 0;
+  double height_m = 0;  // the server's plane minus the true one, along the true normal
+};
+SupportPlaneError JudgeSupportPlane(const sim::SceneModel& scene,
+                                    const point2act::v1::SupportPlane& plane);
+
 }  // namespace p2a::bench

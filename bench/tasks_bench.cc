@@ -12,6 +12,7 @@
 #include "bench/benchmarks.h"
 #include "bench/sim_scan.h"
 #include "bench/task_outcome.h"
+#include "bench/world_options.h"
 #include "server/testing/loopback_stack.h"
 #include "sim/oracle.h"
 #include "sim/scenario.h"
@@ -34,8 +35,10 @@ int RunTasksBench(const std::vector<std::string>& args) {
                    "geometry).");
   parser.AddOption("views", "scan views", "10");
   parser.AddOption("preset", "oracle MLLM error preset", "default");
-  parser.AddOption("seed", "seed of the depth noise and of the oracle's draws", "0");
-  parser.AddOption("scenario", "only this scenario of the task library", std::nullopt);
+  parser.AddOption("seed", "seed of the world: oracle, depth and pose noise, table", "0");
+  parser.AddOption("scenario", "only this scenario of the task library, or a scenario JSON file",
+                   std::nullopt);
+  AddWorldOptions(&parser);
   parser.AddOption("json", "write the results to this JSON file", std::nullopt);
   int code;
   if (!parser.ParseOrExit(args, &code)) return code;
@@ -43,33 +46,42 @@ int RunTasksBench(const std::vector<std::string>& args) {
   absl::StatusOr<int> seed = parser.IntOption("seed");
   if (!views.ok()) return FailWith(views.status());
   if (!seed.ok()) return FailWith(seed.status());
-  absl::StatusOr<sim::OracleOptions> oracle = sim::OraclePreset(*parser.option("preset"));
+  absl::StatusOr<BenchWorld> world = WorldFromArgs(parser, static_cast<uint64_t>(*seed));
+  if (!world.ok()) return FailWith(world.status());
+  const std::string preset = *parser.option("preset");
+  absl::StatusOr<sim::OracleOptions> oracle = world->Oracle(preset);
   if (!oracle.ok()) return FailWith(oracle.status());
-  absl::StatusOr<std::vector<sim::Scenario>> library = sim::LoadBuiltinTaskLibrary();
+  absl::StatusOr<std::vector<sim::Scenario>> builtin = sim::LoadBuiltinTaskLibrary();
+  if (!builtin.ok()) return FailWith(builtin.status());
+  absl::StatusOr<std::vector<sim::Scenario>> library =
+      world->Scenes(*std::move(builtin), parser.option("scenario"));
   if (!library.ok()) return FailWith(library.status());
+  std::printf("%s", world->Describe(preset).c_str());
 
   server::testing::LoopbackOptions options;
   options.oracle = *oracle;
   options.oracle.latency_s = 0;
-  options.oracle.seed = static_cast<uint64_t>(*seed);
+  // The proxy's oracle answers for the scenes as this world rendered them.
+  options.oracle_scenes = *library;
   absl::StatusOr<std::unique_ptr<server::testing::LoopbackStack>> stack =
       server::testing::LoopbackStack::Start(std::move(options));
   if (!stack.ok()) return FailWith(stack.status());
 
   int handovers = 0, handover_ok = 0, places = 0, place_ok = 0, place_tasks = 0;
+  double worst_plane_angle_deg = 0, worst_plane_height_m = 0;
   nlohmann::json rows = nlohmann::json::array();
   std::printf("%-26s %-16s %s\n", "scenario", "task", "outcome");
   for (const sim::Scenario& scenario : *library) {
-    if (parser.option("scenario") && *parser.option("scenario") != scenario.name()) continue;
-    absl::StatusOr<std::vector<PosedFrame>> scan =
-        RenderScan(scenario, *views, true, static_cast<uint64_t>(*seed));
+    absl::StatusOr<sim::SimulatedScan> scan =
+        RenderScan(scenario, *views, world->noise, static_cast<uint64_t>(*seed));
     if (!scan.ok()) return FailWith(scan.status());
     std::vector<v1::Frame> frames;
-    for (const PosedFrame& f : *scan) {
+    for (const PosedFrame& f : scan->frames) {
       frames.push_back(server::testing::FrameToProto(f, static_cast<int>(frames.size())));
     }
     for (const sim::Task& task : scenario.tasks) {
-      v1::SessionConfig config = server::testing::SimConfig(scenario, {}, scan->front().camera);
+      v1::SessionConfig config =
+          server::testing::SimConfig(scenario, {}, scan->frames.front().camera);
       SetTask(scenario, task, &config);
       const server::testing::GroundRun run =
           server::testing::RunGround((*stack)->stub(), config, frames);
@@ -131,7 +143,13 @@ int RunTasksBench(const std::vector<std::string>& args) {
                       {"judged", judged}});
         }
       }
-      if (result) row["total_s"] = result->total_s();
+      if (result) {
+        row["total_s"] = result->total_s();
+        const SupportPlaneError e = JudgeSupportPlane(scenario.scene, result->support_plane());
+        row["support_plane"] = {{"angle_error_deg", e.angle_deg}, {"height_error_m", e.height_m}};
+        worst_plane_angle_deg = std::max(worst_plane_angle_deg, e.angle_deg);
+        worst_plane_height_m = std::max(worst_plane_height_m, std::abs(e.height_m));
+      }
       rows.push_back(row);
       std::printf("%-26s %-16s %s\n", scenario.name().c_str(), task.id.c_str(), line.c_str());
       std::fflush(stdout);
@@ -140,12 +158,17 @@ int RunTasksBench(const std::vector<std::string>& args) {
   std::printf("\nhandovers: %d/%d (%.1f%%)   place poses: %d/%d (%.1f%%) over %d tasks\n",
               handover_ok, handovers, 100 * Share(handover_ok, handovers), place_ok, places,
               100 * Share(place_ok, places), place_tasks);
+  std::printf("support plane against the true table: worst normal %.2f deg, worst height %.1f mm\n",
+              worst_plane_angle_deg, 1e3 * worst_plane_height_m);
   if (std::optional<std::string> path = parser.option("json")) {
     const nlohmann::json out = {{"benchmark", "tasks"},
                                 {"machine", MachineDescription()},
                                 {"views", *views},
-                                {"preset", *parser.option("preset")},
+                                {"preset", preset},
                                 {"seed", *seed},
+                                {"world", world->Json(preset)},
+                                {"support_plane_worst_angle_deg", worst_plane_angle_deg},
+                                {"support_plane_worst_height_m", worst_plane_height_m},
                                 {"handover_success", Share(handover_ok, handovers)},
                                 {"handovers", handovers},
                                 {"place_success", Share(place_ok, places)},

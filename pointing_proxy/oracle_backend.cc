@@ -8,13 +8,22 @@
 namespace p2a::proxy {
 
 absl::StatusOr<std::unique_ptr<OracleBackend>> OracleBackend::Create(
-    const sim::OracleOptions& options) {
+    const sim::OracleOptions& options, const sim::SupportRandomization& support) {
   std::map<std::string, sim::Scenario> scenarios;
   for (const std::string& name : sim::BuiltinScenarioNames()) {
     absl::StatusOr<sim::Scenario> scenario = sim::LoadBuiltinScenario(name);
     if (!scenario.ok()) return scenario.status();
-    scenarios.emplace(name, *std::move(scenario));
+    absl::StatusOr<sim::Scenario> moved = sim::RandomizeSupport(*scenario, support);
+    if (!moved.ok()) return moved.status();
+    scenarios.emplace(name, *std::move(moved));
   }
+  return std::unique_ptr<OracleBackend>(new OracleBackend(std::move(scenarios), options));
+}
+
+std::unique_ptr<OracleBackend> OracleBackend::Create(const sim::OracleOptions& options,
+                                                     std::vector<sim::Scenario> scenes) {
+  std::map<std::string, sim::Scenario> scenarios;
+  for (sim::Scenario& scene : scenes) scenarios.emplace(scene.name(), std::move(scene));
   return std::unique_ptr<OracleBackend>(new OracleBackend(std::move(scenarios), options));
 }
 
@@ -34,7 +43,7 @@ absl::Status OracleBackend::Check(const PointingQuery& query) const {
     std::vector<std::string> names;
     for (const auto& [name, scenario] : scenarios_) names.push_back(name);
     return absl::InvalidArgumentError(
-        absl::StrFormat("simulated_scene: \"%s\" is not a built-in scene; scenes: %s",
+        absl::StrFormat("simulated_scene: \"%s\" is not a scene the oracle knows; scenes: %s",
                         query.simulated_scene, absl::StrJoin(names, ", ")));
   }
   if (!query.pose) {

@@ -12,13 +12,19 @@
 #include "pointing_proxy/pointing_backend.h"
 #include "sim/oracle.h"
 #include "sim/scenario.h"
+#include "sim/world.h"
 
 namespace p2a::proxy {
 
 class OracleBackend : public PointingBackend {
  public:
-  // The oracle of the given options over the built-in scenario library.
-  static absl::StatusOr<std::unique_ptr<OracleBackend>> Create(const sim::OracleOptions& options);
+  // The oracle of the given options over the built-in scenario library, each scene's table moved
+  // by `support` (as the simulated robot that renders the views moves it).
+  static absl::StatusOr<std::unique_ptr<OracleBackend>> Create(
+      const sim::OracleOptions& options, const sim::SupportRandomization& support = {});
+  // The oracle over these scenes (the benchmarks' own, moved or read from files), by name.
+  static std::unique_ptr<OracleBackend> Create(const sim::OracleOptions& options,
+                                               std::vector<sim::Scenario> scenes);
 
   std::string_view name() const override { return "oracle"; }
   const std::vector<ModelInfo>& models() const override { return models_; }

@@ -57,7 +57,10 @@ absl::StatusOr<std::unique_ptr<PointingBackend>> MakeOracle(const v1::OracleBack
     }
     options->latency_s = c.latency_s();
   }
-  absl::StatusOr<std::unique_ptr<OracleBackend>> backend = OracleBackend::Create(*options);
+  sim::SupportRandomization support;
+  support.enabled = c.randomize_table();
+  support.seed = c.table_seed();
+  absl::StatusOr<std::unique_ptr<OracleBackend>> backend = OracleBackend::Create(*options, support);
   if (!backend.ok()) return backend.status();
   return std::unique_ptr<PointingBackend>(*std::move(backend));
 }

@@ -46,6 +46,10 @@ void AddFlags(ArgParser* p) {
   p->AddOption("oracle-seed", "oracle: seed of its error model (default 0)", std::nullopt);
   p->AddOption("oracle-latency", "oracle: seconds per answer (default: the preset's, 1.5)",
                std::nullopt);
+  p->AddOption("oracle-table-seed",
+               "oracle: the scenes' tables at a random height and tilt, seeded N, as the "
+               "simulated robot's scenes (default: as in the scene files)",
+               std::nullopt);
   p->AddOption("timeout", "seconds one MLLM call may take (default 30)", std::nullopt);
   p->AddOption("retries", "further attempts after a failed call (default 2)", std::nullopt);
   p->AddOption("backoff", "seconds before the first retry, doubling (default 0.2)", std::nullopt);
@@ -122,6 +126,10 @@ absl::StatusOr<v1::PointingProxyConfig> ConfigFromFlags(const ArgParser& p) {
   text("oracle-preset", [&](const std::string& v) { config.mutable_oracle()->set_preset(v); });
   integer("oracle-seed", [&](int v) { config.mutable_oracle()->set_seed(v); });
   real("oracle-latency", [&](double v) { config.mutable_oracle()->set_latency_s(v); });
+  integer("oracle-table-seed", [&](int v) {
+    config.mutable_oracle()->set_randomize_table(true);
+    config.mutable_oracle()->set_table_seed(v);
+  });
   real("timeout", [&](double v) { config.set_timeout_s(v); });
   integer("retries", [&](int v) { config.set_retries(v); });
   real("backoff", [&](double v) { config.set_backoff_s(v); });

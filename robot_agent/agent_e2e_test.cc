@@ -140,11 +140,15 @@ TEST(AgentTasksTest, HandoverAndPickPlaceRunAfterTheirGrasp) {
       ASSERT_GE(steps.size(), 4u);
       EXPECT_EQ(std::vector<std::string>(steps.end() - 4, steps.end()),
                 (std::vector<std::string>{"preplace", "place", "release", "retreat"}));
-      // Backed off straight up from where it released.
+      // Backed off from where it released, 8 cm up along the table's normal as the server
+      // found it.
       const RigidTransform placed =
           *RigidTransformFromProto(planned.pick_place().places(0).x_wf(), "X_WF");
-      EXPECT_NEAR(X_WF.translation().z() - placed.translation().z(), 0.08, 1e-9);
-      EXPECT_TRUE(X_WF.translation().head<2>().isApprox(placed.translation().head<2>(), 1e-9));
+      const v1::Vec3& n = report->result.support_plane().normal_w();
+      const Eigen::Vector3d up(n.x(), n.y(), n.z());
+      EXPECT_NEAR(up.norm(), 1, 1e-9);
+      EXPECT_GT(up.z(), std::cos(2 * M_PI / 180));  // the simulated table is level
+      EXPECT_LT((X_WF.translation() - placed.translation() - 0.08 * up).norm(), 1e-9);
     }
   }
 }

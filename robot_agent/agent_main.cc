@@ -30,6 +30,8 @@
 #include "robot_agent/camera/realsense_camera.h"
 #endif
 #include "client/lib/command_line.h"
+#include "sim/pose_noise.h"
+#include "sim/random.h"
 #include "sim/scan_planner.h"
 #include "sim/scenario.h"
 
@@ -38,14 +40,27 @@ namespace {
 
 namespace v1 = point2act::v1;
 
+// The simulated robot's pose errors: on unless --no-sim-pose-noise, seeded by --sim-seed.
+absl::StatusOr<sim::PoseNoiseOptions> SimPoseNoise(const ArgParser& parser) {
+  absl::StatusOr<int> seed = parser.IntOption("sim-seed");
+  if (!seed.ok()) return seed.status();
+  sim::PoseNoiseOptions noise;
+  noise.enabled = !parser.flag("no-sim-pose-noise");
+  noise.seed = static_cast<uint64_t>(*seed);
+  return noise;
+}
+
 // The arm the options ask for; *sim is set where it is the simulated one.
-absl::StatusOr<std::unique_ptr<Arm>> MakeArm(const ArgParser& parser, SimArm** sim) {
+absl::StatusOr<std::unique_ptr<Arm>> MakeArm(const ArgParser& parser,
+                                             const sim::PoseNoiseOptions& pose_noise,
+                                             SimArm** sim) {
   const std::string kind = *parser.option("arm");
   if (kind == "sim") {
     absl::StatusOr<double> time_scale = parser.DoubleOption("time-scale");
     if (!time_scale.ok()) return time_scale.status();
     SimArmOptions options;
     options.time_scale = *time_scale;
+    options.pose_noise = pose_noise;
     auto arm = std::make_unique<SimArm>(options);
     *sim = arm.get();
     return arm;
@@ -74,9 +89,12 @@ absl::StatusOr<std::unique_ptr<Arm>> MakeArm(const ArgParser& parser, SimArm** s
 }
 
 // The camera the options ask for; the simulated one renders `scene` from the arm's flange
-// through the hand-eye transform.
+// through the hand-eye transform: on the simulated arm, from where the camera truly is (the
+// true flange pose and X_FC with the calibration's error).
 absl::StatusOr<std::unique_ptr<Camera>> MakeCamera(const ArgParser& parser, Arm* arm,
+                                                   const SimArm* sim_arm,
                                                    const RigidTransform& X_FC,
+                                                   const sim::PoseNoiseOptions& pose_noise,
                                                    const sim::SceneModel* scene) {
   const std::string kind = *parser.option("camera");
   absl::StatusOr<int> width = parser.IntOption("width");
@@ -84,8 +102,19 @@ absl::StatusOr<std::unique_ptr<Camera>> MakeCamera(const ArgParser& parser, Arm*
   if (kind == "sim") {
     absl::StatusOr<PinholeCamera> intrinsics = sim::D435iColorCamera(*width, *width * 9 / 16);
     if (!intrinsics.ok()) return intrinsics.status();
-    sim::DepthNoiseOptions noise;
+    const std::string model = *parser.option("sim-depth-model");
+    if (model != "d435" && model != "basic") {
+      return absl::InvalidArgumentError(
+          absl::StrFormat("--sim-depth-model: '%s' is not one of d435, basic", model));
+    }
+    sim::DepthNoiseOptions noise =
+        model == "d435" ? sim::DepthNoiseOptions::D435() : sim::DepthNoiseOptions();
     noise.enabled = !parser.flag("clean-depth");
+    noise.seed = sim::HashCombine(pose_noise.seed, 0x5e4500ULL);  // a draw apart from the poses'
+    if (sim_arm != nullptr) {
+      return std::make_unique<SimCamera>(
+          scene, *intrinsics, TrueCameraPose(sim_arm, X_FC * sim::HandEyeError(pose_noise)), noise);
+    }
     return std::make_unique<SimCamera>(
         scene, *intrinsics,
         [arm, X_FC]() -> absl::StatusOr<CameraPose> {
@@ -231,6 +260,17 @@ int Run(const std::vector<std::string>& args) {
                  "verdict; the simulated arm's physics check or the real gripper's reading)");
   client::AddAccessOptions(&parser);
   parser.AddFlag("clean-depth", "simulated camera without RealSense-like depth noise");
+  parser.AddOption("sim-depth-model",
+                   "sim camera: depth error model, d435 (z^2 stereo error, a correlated error, "
+                   "flying pixels at edges, holes on dark and shiny parts) or basic (z^2 stereo "
+                   "error and dropout only)",
+                   "d435", "MODEL");
+  parser.AddFlag("no-sim-pose-noise",
+                 "sim arm: report exact poses; without it the simulated robot has a lab's errors, "
+                 "a hand-eye calibration 2 mm / 0.3 deg off and joint-reading jitter of 0.5 mm / "
+                 "0.1 deg per reading");
+  parser.AddOption("sim-seed", "sim: seed of the simulated hand-eye error, jitter and depth noise",
+                   "0", "N");
   int code;
   if (!parser.ParseOrExit(args, &code)) return code;
   const std::optional<std::string> serve = parser.option("serve");
@@ -269,12 +309,14 @@ int Run(const std::vector<std::string>& args) {
     workspace.mutable_max()->set_y(ws.max().y());
     workspace.mutable_max()->set_z(ws.max().z());
   }
+  absl::StatusOr<sim::PoseNoiseOptions> pose_noise = SimPoseNoise(parser);
+  if (!pose_noise.ok()) return FailWith(pose_noise.status());
   SimArm* sim_arm = nullptr;
-  absl::StatusOr<std::unique_ptr<Arm>> made_arm = MakeArm(parser, &sim_arm);
+  absl::StatusOr<std::unique_ptr<Arm>> made_arm = MakeArm(parser, *pose_noise, &sim_arm);
   if (!made_arm.ok()) return FailWith(made_arm.status());
   Arm& arm = **made_arm;
   absl::StatusOr<std::unique_ptr<Camera>> made_camera =
-      MakeCamera(parser, &arm, X_FC, &scenario->scene);
+      MakeCamera(parser, &arm, sim_arm, X_FC, *pose_noise, &scenario->scene);
   if (!made_camera.ok()) return FailWith(made_camera.status());
   Camera& camera = **made_camera;
 

@@ -18,12 +18,14 @@ add_library(p2a_sim
   ground_truth.cc
   oracle.cc
   oracle_eval.cc
+  pose_noise.cc
   primitives.cc
   ray_caster.cc
   renderer.cc
   scenario.cc
   scene_model.cc
   texture.cc
+  world.cc
   ${p2a_embedded_scenarios}
 )
 target_link_libraries(p2a_sim PUBLIC p2a_common p2a_proto p2a_scan_planner opencv_core)
@@ -45,6 +47,6 @@ endif()
 
 p2a_test(sim_test
   SOURCES primitives_test.cc renderer_test.cc scene_test.cc scan_planner_test.cc
-          ground_truth_test.cc
-          oracle_test.cc library_test.cc
+          ground_truth_test.cc pose_noise_test.cc
+          oracle_test.cc library_test.cc world_test.cc
   LIBS p2a_sim GTest::gmock)

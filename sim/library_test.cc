@@ -68,7 +68,7 @@ TEST(LibraryTest, DefaultOracleSingleViewAccuracyIsLikeARealMllm) {
   const OracleEvalResult result = EvaluateOracle(LoadBuiltinLibrary().value(), options).value();
   EXPECT_GE(result.all.answers, 600);
   EXPECT_GE(result.all.accuracy(), 0.65);
-  EXPECT_LE(result.all.accuracy(), 0.85);
+  EXPECT_LE(result.all.accuracy(), 0.80);
 }
 
 }  // namespace

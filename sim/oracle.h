@@ -1,12 +1,16 @@
 // The oracle MLLM: answers a pointing prompt for one view from the scene's ground truth, with the
-// error model of a real pointing MLLM (Molmo): pixel noise on the point, a confusion rate (points
-// at a confuser part instead of the target), and, when the target is hidden in the view, a point
-// on a visible confuser or "not in image". Seeded: the same seed, view and prompt give the same
+// error model of a real pointing MLLM (Molmo). Errors are correlated across views: a prompt may be
+// misread once (with probability `correlation`), and the misread answer then repeats in every view
+// that shows the wrong part. On top of that, per view: pixel noise, confusion with a listed
+// confuser, slips from a small part to its whole object, points just off a thin part, an extra
+// wrong point, "not in image" for a small target, and, when the target is hidden, a point on a
+// visible confuser or "not in image". Seeded: the same seed, scene, view and prompt give the same
 // answer. Latency is a setting the caller sleeps for.
 #pragma once
 
 #include <Eigen/Core>
 #include <cstdint>
+#include <optional>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -19,8 +23,12 @@
 
 namespace p2a::sim {
 
+// The field defaults are the independent-error model (no misreading, none of the per-view effects
+// after hidden_confuser_probability), so that a struct built by hand has only the errors it sets;
+// the calibrated worlds are the presets.
 struct OracleOptions {
-  // Pixel sizes below are given for a 640 px wide image and scale with the image width.
+  // Pixel sizes below are given for a 640 px wide image and scale with the image width; pixel
+  // counts are given at 640x360 and scale with the image area.
   // Standard deviation of each point's position.
   double pixel_noise_px = 2.5;
   // Points aim at pixels at least this far inside the part's visible region (where there are
@@ -34,20 +42,54 @@ struct OracleOptions {
   int min_visible_pixels = 25;
   // With no target visible: probability of pointing at a visible confuser, else "not in image".
   double hidden_confuser_probability = 0.6;
+
+  // rho: probability that a prompt is misread, drawn once per (seed, scene, prompt); a misread
+  // prompt points at one fixed wrong part in every view that shows it.
+  double correlation = 0;
+  // Part-to-object slip: with a target visible, probability slip_max_probability * (1 - visible
+  // target pixels / slip_full_pixels), clamped to [0, 1], of pointing at the target object's
+  // other parts instead of the named part.
+  double slip_max_probability = 0;
+  double slip_full_pixels = 2000;
+  // A target part narrower than thin_width_px in the image: probability of a point landing
+  // thin_offset_px past its rim along a random direction, on whatever lies there.
+  double thin_miss_probability = 0;
+  double thin_width_px = 6;
+  double thin_offset_px = 3;
+  // Probability of one extra point on a wrong part: for one-point answers, and for answers of
+  // several points (plural answers, where real models add a stray one more often).
+  double extra_point_probability = 0;
+  double plural_wrong_probability = 0;
+  // "Not in image" although a target is visible: probability small_miss_max_probability * (1 -
+  // visible target pixels / small_full_pixels), clamped to [0, 1].
+  double small_miss_max_probability = 0;
+  double small_full_pixels = 300;
+
   double latency_s = 1.5;  // what one answer costs a real MLLM; the caller does the waiting
   uint64_t seed = 0;
+
+  // One line for benchmark logs: "oracle: rho 0.25, confusion 0.02, noise 1.5 px, ...".
+  std::string Describe() const;
 };
 
-// "easy", "default" or "hard"; errors list the names.
+// "easy", "default" or "hard" (the calibrated worlds), or "v1-easy", "v1-default", "v1-hard": the
+// independent-error model at that difficulty (rho 0; slips, thin misses, extra points and small
+// misses off). Errors list the names.
 absl::StatusOr<OracleOptions> OraclePreset(std::string_view name);
+// The calibrated worlds that benchmarks loop over: easy, default, hard.
 std::vector<std::string> OraclePresetNames();
 
 struct OracleAnswer {
   enum class Kind {
-    kTarget,          // points at the visible targets (noise may still move them off)
-    kConfused,        // points at a confuser although a target is visible
-    kHiddenConfuser,  // no target visible; points at a confuser
-    kNotInImage,      // no target visible; says so
+    kTarget,           // points at the visible targets (noise may still move them off)
+    kConfused,         // points at a confuser although a target is visible
+    kHiddenConfuser,   // no target visible; points at a confuser
+    kNotInImage,       // no target visible; says so
+    kMisread,          // the prompt is misread: points at its fixed wrong part (see Misreading)
+    kObjectSlip,       // a target is visible; points at its object's other parts instead
+    kBehindThinPart,   // a target is visible but thin; a point lands just off it
+    kExtraWrongPoint,  // the targets' points plus one on a wrong part
+    kSmallMissed,      // a target is visible but small; says "not in image"
   };
   Kind kind = Kind::kNotInImage;
   std::vector<Eigen::Vector2d> points;  // wire coordinates in [0, 1], x right, y down
@@ -56,7 +98,36 @@ struct OracleAnswer {
   std::vector<Eigen::Vector2d> aimed_pixels;
 };
 
+inline constexpr int kNumAnswerKinds = 9;
+static_assert(static_cast<int>(OracleAnswer::Kind::kSmallMissed) + 1 == kNumAnswerKinds);
+
+// Names with distinct first letters, so that one letter per view can stand for a kind.
 std::string_view AnswerKindName(OracleAnswer::Kind kind);
+
+// A prompt's latent misreading: the wrong part(s) the MLLM prefers in every view for it.
+struct Misreading {
+  enum class Source {
+    kConfuser,       // one of the prompt's listed confusers
+    kWholeObject,    // the target's object instead of the named part: its other parts
+    kSalientObject,  // the most salient object near the target (never the table)
+  };
+  Source source = Source::kConfuser;
+  // The wrong parts; a view aims at the one of them with the most visible pixels.
+  std::vector<int> labels;
+};
+
+std::string_view MisreadingSourceName(Misreading::Source source);
+
+// Every way the prompt could be misread in this scene (empty: it cannot be).
+std::vector<Misreading> MisreadingCandidates(const SceneModel& scene, const Prompt& prompt);
+// The prompt's misreading under these options (their seed and correlation), or none. Whether a
+// prompt is misread is a uniform draw below rho, so raising rho only adds misread prompts.
+std::optional<Misreading> OracleMisreading(const SceneModel& scene, const Prompt& prompt,
+                                           const OracleOptions& options);
+// Whether the view shows the misreading's wrong part (a confuser's visibility rule: enough
+// pixels, however much of it is hidden).
+bool MisreadingVisible(const ViewGroundTruth& view, const Misreading& misreading,
+                       const OracleOptions& options);
 
 // Whether a part counts as visible in a view under the options' thresholds.
 bool PartVisible(const ViewGroundTruth& view, int label, const OracleOptions& options);

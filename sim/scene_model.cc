@@ -233,8 +233,23 @@ absl::StatusOr<SceneModel> SceneModel::Create(const pb::Scene& scene) {
     part.friction = table.friction();
     model.parts_.push_back(part);
     model.objects_[0].part_indices.push_back(0);
-    const Vector3d center = ToVector(table.top_center()) - Vector3d(0, 0, 0.5 * table.size().z());
-    add_primitive(Shape::Box(ToVector(table.size())), RigidTransform::FromTranslation(center), 0);
+    Vector3d normal = Vector3d::UnitZ();
+    if (table.has_normal()) {
+      if (absl::Status s = CheckFinite("scene.table.normal", table.normal()); !s.ok()) return s;
+      normal = ToVector(table.normal());
+      if (!(normal.norm() > 0) || normal.normalized().z() < std::cos(30 * M_PI / 180)) {
+        return FieldError("scene.table.normal",
+                          absl::StrFormat("must be within 30 degrees of +z, got (%g, %g, %g)",
+                                          normal.x(), normal.y(), normal.z()));
+      }
+      normal.normalize();
+    }
+    const Vector3d top = ToVector(table.top_center());
+    model.table_plane_ = Plane::Through(top, normal);
+    const Eigen::Matrix3d R =
+        Eigen::Quaterniond::FromTwoVectors(Vector3d::UnitZ(), normal).toRotationMatrix();
+    add_primitive(Shape::Box(ToVector(table.size())),
+                  RigidTransform(R, top - 0.5 * table.size().z() * normal), 0);
   }
 
   std::set<std::string> object_names = {std::string(kTableName)};

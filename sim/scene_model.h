@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "absl/status/statusor.h"
+#include "common/geometry/plane.h"
 #include "common/geometry/rigid_transform.h"
 #include "sim/primitives.h"
 
@@ -82,6 +83,8 @@ class SceneModel {
   const LightInfo& light() const { return light_; }
   const Eigen::Vector3d& background() const { return background_; }
   const Eigen::AlignedBox3d& workspace_W() const { return workspace_W_; }
+  // The table's top face, the true support plane (normal up).
+  const Plane& table_plane() const { return table_plane_; }
   const point2act::v1::Scene& proto() const { return *proto_; }
 
   // Label ids: 0 is background, part i carries label i + 1 (the table top is 1). They follow the
@@ -100,6 +103,7 @@ class SceneModel {
   LightInfo light_;
   Eigen::Vector3d background_ = Eigen::Vector3d(0.55, 0.57, 0.6);
   Eigen::AlignedBox3d workspace_W_;
+  Plane table_plane_;
   std::shared_ptr<const point2act::v1::Scene> proto_;
 };
 

@@ -61,6 +61,14 @@ std::string FormatResult(const v1::GroundingResult& result, int top_grasps) {
       absl::StrFormat("session %s: %d frames used, %s, %.2f s from the first frame to the result\n",
                       result.session_id(), result.frames_used(),
                       v1::GroundingMode_Name(result.mode()), result.total_s());
+  if (result.has_support_plane()) {
+    const v1::SupportPlane& s = result.support_plane();
+    out += absl::StrFormat(
+        "support plane: normal (%.3f, %.3f, %.3f), height %.3f m at the workspace centre, tilt "
+        "%.1f deg, %d inliers, rms %.1f mm (%s)\n",
+        s.normal_w().x(), s.normal_w().y(), s.normal_w().z(), s.point_w().z(), s.tilt_deg(),
+        s.inliers(), s.rms_m() * 1e3, s.source());
+  }
   for (const v1::PromptResult& p : result.prompts()) {
     out += absl::StrFormat("prompt %d \"%s\"\n", p.prompt_index(), p.prompt());
     if (p.modes().empty()) {

@@ -10,7 +10,7 @@ namespace p2a {
 
 struct Plane {
   Eigen::Vector3d normal = Eigen::Vector3d::UnitZ();  // unit, pointing to the side objects are on
-  double offset = 0;                                   // d: the plane holds every p with n.p = -d
+  double offset = 0;                                  // d: the plane holds every p with n.p = -d
 
   // The plane through `point` with (normalised) `normal`.
   static Plane Through(const Eigen::Vector3d& point, const Eigen::Vector3d& normal) {

@@ -22,6 +22,12 @@ SimArm::SimArm(SimArmOptions options) : options_(options), width_m_(options.max_
 
 absl::StatusOr<RigidTransform> SimArm::FlangePose() {
   std::lock_guard<std::mutex> lock(mutex_);
+  if (!options_.pose_noise.enabled) return X_WF_;
+  return sim::ReadingJitter(options_.pose_noise, readings_++).Apply(X_WF_);
+}
+
+RigidTransform SimArm::TrueFlangePose() const {
+  std::lock_guard<std::mutex> lock(mutex_);
   return X_WF_;
 }
 
@@ -83,8 +89,13 @@ absl::StatusOr<GripperResult> SimArm::Grasp(double width_m, double speed_mps, do
 }
 
 std::string SimArm::Describe() const {
-  return absl::StrFormat("simulated Panda (%.2f m/s, time scale %g)",
-                         options_.motion.linear_speed_mps, options_.time_scale);
+  return absl::StrFormat("simulated Panda (%.2f m/s, time scale %g, %s)",
+                         options_.motion.linear_speed_mps, options_.time_scale,
+                         options_.pose_noise.enabled
+                             ? absl::StrFormat("joint-reading jitter %.2f mm / %.2f deg",
+                                               1e3 * options_.pose_noise.jitter_translation_m,
+                                               options_.pose_noise.jitter_rotation_deg)
+                             : "exact joint readings");
 }
 
 void SimArm::SetGraspObserver(GraspObserver observer) {

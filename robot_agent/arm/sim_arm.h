@@ -9,6 +9,7 @@
 
 #include "robot_agent/arm/arm.h"
 #include "robot_agent/arm/cartesian_motion.h"
+#include "sim/pose_noise.h"
 
 namespace p2a::agent {
 
@@ -21,6 +22,9 @@ struct SimArmOptions {
   // Real seconds slept per simulated second: 1 runs in real time, 0 returns at once (tests).
   double time_scale = 1.0;
   RigidTransform X_WF_home;  // set by the constructor when left at identity
+  // Joint-reading jitter on the flange poses the arm reports (its hand-eye part is the
+  // camera's: sim::HandEyeError); off: FlangePose() is the true pose.
+  sim::PoseNoiseOptions pose_noise;
 };
 
 class SimArm final : public Arm {
@@ -30,7 +34,11 @@ class SimArm final : public Arm {
 
   explicit SimArm(SimArmOptions options = {});
 
+  // The flange pose as the joint readings give it: the true pose with a new jitter per reading
+  // where pose noise is on.
   absl::StatusOr<RigidTransform> FlangePose() override;
+  // Where the flange truly is, for the simulated camera and the physics check.
+  RigidTransform TrueFlangePose() const;
   absl::Status MoveFlangeTo(const RigidTransform& X_WF) override;
   absl::StatusOr<GripperResult> OpenGripper(double width_m) override;
   absl::StatusOr<GripperResult> Grasp(double width_m, double speed_mps, double force_n) override;
@@ -51,6 +59,7 @@ class SimArm final : public Arm {
   RigidTransform X_WF_;
   double width_m_;
   double elapsed_s_ = 0;
+  uint64_t readings_ = 0;  // FlangePose() calls so far, each with its own jitter
   std::vector<RigidTransform> trajectory_;
   GraspObserver observer_;
 };

@@ -24,8 +24,14 @@ absl::StatusOr<CameraCapture> SimCamera::Capture() {
 }
 
 std::string SimCamera::Describe() const {
-  return absl::StrFormat("simulated camera %dx%d%s", camera_.width(), camera_.height(),
-                         noise_.enabled ? " with depth noise" : "");
+  return absl::StrFormat("simulated camera %dx%d (%s)", camera_.width(), camera_.height(),
+                         noise_.Describe());
+}
+
+SimCamera::PoseSource TrueCameraPose(const SimArm* arm, const RigidTransform& X_FC_true) {
+  return [arm, X_FC_true]() -> absl::StatusOr<CameraPose> {
+    return CameraPose::FromWorldFromCamera(arm->TrueFlangePose() * X_FC_true);
+  };
 }
 
 }  // namespace p2a::agent

@@ -6,6 +6,7 @@
 #include <memory>
 
 #include "common/geometry/camera_pose.h"
+#include "robot_agent/arm/sim_arm.h"
 #include "robot_agent/camera/camera.h"
 #include "sim/renderer.h"
 #include "sim/scene_model.h"
@@ -30,5 +31,10 @@ class SimCamera final : public Camera {
   sim::DepthNoiseOptions noise_;
   int captures_ = 0;
 };
+
+// The pose source of a camera on a simulated arm: where the camera truly is, the arm's true
+// flange pose times the true hand-eye transform X_FC_true (the agent's calibrated X_FC times
+// sim::HandEyeError). `arm` must outlive the source.
+SimCamera::PoseSource TrueCameraPose(const SimArm* arm, const RigidTransform& X_FC_true);
 
 }  // namespace p2a::agent

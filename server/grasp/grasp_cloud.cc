@@ -85,11 +85,10 @@ absl::StatusOr<GraspCloud> GraspCloud::Build(const PointCloud& cloud_W, const Gr
   // along in its normal fields and is averaged per voxel: the input normal (a TSDF's gradient
   // points toward the cameras that integrated it), else the direction to the point's camera.
   PclCloud::Ptr cropped(new PclCloud);
-  const float min_z = static_cast<float>(request.table_height_m + options.table_band_m);
   const Eigen::AlignedBox3f box = request.workspace_W.cast<float>();
   for (size_t i = 0; i < cloud_W.size(); ++i) {
     const Eigen::Vector3f& p = cloud_W.points[i];
-    if (p.z() <= min_z || !box.contains(p)) continue;
+    if (request.support.Height(p) <= options.table_band_m || !box.contains(p)) continue;
     PclPoint q;
     q.x = p.x();
     q.y = p.y();

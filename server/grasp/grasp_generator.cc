@@ -82,10 +82,11 @@ std::string RejectSummary(const GraspStats& s) {
       r.palm_or_corridor, r.not_antipodal, r.unstable, r.off_pads);
 }
 
-// Divides each grasp's quality by 1 + d / scale_m, d the horizontal distance from its contacts'
-// centre to the centroid of the cloud's connected points there (the object it holds, as seen).
-void PenalizeDistanceToCentroid(const GraspCloud& cloud, double link_m, double scale_m,
-                                std::vector<Grasp>* grasps) {
+// Divides each grasp's quality by 1 + d / scale_m, d the distance along the table from its
+// contacts' centre to the centroid of the cloud's connected points there (the object it holds,
+// as seen).
+void PenalizeDistanceToCentroid(const GraspCloud& cloud, const Eigen::Vector3d& up, double link_m,
+                                double scale_m, std::vector<Grasp>* grasps) {
   std::vector<Eigen::Vector3d> points(cloud.size());
   for (size_t i = 0; i < points.size(); ++i) points[i] = cloud.points()[i].cast<double>();
   const std::vector<int> component = ConnectedComponents(points, link_m);
@@ -105,7 +106,8 @@ void PenalizeDistanceToCentroid(const GraspCloud& cloud, double link_m, double s
     cloud.NearestK(centre.cast<float>(), 1, &nearest);
     if (nearest.empty()) continue;
     const int k = component[nearest[0]];
-    const double d = (sum[k] / count[k] - centre).head<2>().norm();
+    const Eigen::Vector3d offset = sum[k] / count[k] - centre;
+    const double d = (offset - offset.dot(up) * up).norm();
     g.quality /= 1 + d / scale_m;
   }
 }
@@ -198,6 +200,13 @@ absl::StatusOr<GraspResult> GenerateGrasps(const PointCloud& cloud_W, const Gras
   if (request.workspace_W.isEmpty()) {
     return absl::InvalidArgumentError("request.workspace_W is empty");
   }
+  if (!request.support.normal.allFinite() || !std::isfinite(request.support.offset) ||
+      std::abs(request.support.normal.norm() - 1) > 1e-6) {
+    return absl::InvalidArgumentError(absl::StrFormat(
+        "request.support must have a finite unit normal and offset, got (%g, %g, %g) and %g",
+        request.support.normal.x(), request.support.normal.y(), request.support.normal.z(),
+        request.support.offset));
+  }
   if (request.answer_W && !request.answer_W->allFinite()) {
     return absl::InvalidArgumentError(
         absl::StrFormat("request.answer_W must be finite, got (%g, %g, %g)", request.answer_W->x(),
@@ -212,9 +221,10 @@ absl::StatusOr<GraspResult> GenerateGrasps(const PointCloud& cloud_W, const Gras
   stats.cloud_points = cloud->size();
   stats.prepare_ms = MsSince(start);
   if (cloud->size() == 0) {
-    result.empty_reason =
-        absl::StrFormat("no cloud points above the table band (z > %.3f m) inside the workspace",
-                        request.table_height_m + options.table_band_m);
+    result.empty_reason = absl::StrFormat(
+        "no cloud points above the table band (%.3f m above the support plane) "
+        "inside the workspace",
+        options.table_band_m);
     return result;
   }
 
@@ -266,7 +276,7 @@ absl::StatusOr<GraspResult> GenerateGrasps(const PointCloud& cloud_W, const Gras
   start = std::chrono::steady_clock::now();
   if (options.centroid_distance_scale_m > 0) {
     // Points of one object lie within a voxel diagonal or so of each other after down-sampling.
-    PenalizeDistanceToCentroid(*cloud, 1.6 * options.voxel_size_m,
+    PenalizeDistanceToCentroid(*cloud, request.support.normal, 1.6 * options.voxel_size_m,
                                options.centroid_distance_scale_m, &candidates);
   }
   std::stable_sort(candidates.begin(), candidates.end(),

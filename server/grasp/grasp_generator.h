@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "absl/status/statusor.h"
+#include "common/geometry/plane.h"
 #include "common/geometry/point_cloud.h"
 #include "server/grasp/grasp.h"
 #include "server/grasp/gripper.h"
@@ -26,7 +27,9 @@ struct GraspRequest {
   // (unprojected views) names each point's camera in its kViewChannel, an index into these.
   std::vector<Eigen::Vector3d> viewpoints_W;
   Eigen::AlignedBox3d workspace_W;  // only points inside are used
-  double table_height_m = 0;        // the table plane z = this; no hand reaches below it
+  // The table (EstimateSupportPlane's): heights are measured from it along its normal, and no
+  // hand reaches below it; "from above" is along its normal.
+  Plane support;
   // The point the views agree the prompt names (the field's answer, PromptResult.modes[0]'s
   // surface point): grasps that hold it between the fingers rank first (Grasp::holds_answer).
   std::optional<Eigen::Vector3d> answer_W;

@@ -136,7 +136,7 @@ TEST(GraspGeneratorTest, BoxGraspsAreCollisionFreeWithinTheOpeningAndAntipodal) 
   ASSERT_TRUE(result.ok()) << result.status();
   ASSERT_GE(result->grasps.size(), 5u) << result->empty_reason;
   for (const Grasp& g : result->grasps) {
-    EXPECT_TRUE(testing::IsCollisionFree(g, cloud, options, 0, options.voxel_size_m / 2));
+    EXPECT_TRUE(testing::IsCollisionFree(g, cloud, options, Plane(), options.voxel_size_m / 2));
     EXPECT_TRUE(testing::IsAntipodal(
         g, [](const Vector3d& p) { return BoxNormals(kBoxLo, kBoxHi, p); }, options));
     // It closes on the box: at least its thinnest side, at most the opening.
@@ -163,7 +163,7 @@ TEST(GraspGeneratorTest, CylinderGraspsAreCollisionFreeWithinTheOpeningAndAntipo
   ASSERT_TRUE(result.ok()) << result.status();
   ASSERT_GE(result->grasps.size(), 5u) << result->empty_reason;
   for (const Grasp& g : result->grasps) {
-    EXPECT_TRUE(testing::IsCollisionFree(g, cloud, options, 0, options.voxel_size_m / 2));
+    EXPECT_TRUE(testing::IsCollisionFree(g, cloud, options, Plane(), options.voxel_size_m / 2));
     EXPECT_TRUE(testing::IsAntipodal(
         g, [&](const Vector3d& p) { return CylinderNormals(c, r, h, p); }, options));
     EXPECT_GE(g.width_m, 2 * r - 0.004);

@@ -20,42 +20,8 @@ namespace p2a::grasp {
 namespace {
 
 using Eigen::Vector3d;
-
-// A library scene scanned with 10 noisy views and fused, once per test program.
-struct ScannedScene {
-  sim::Scenario scenario;
-  PointCloud cloud;
-  std::vector<Vector3d> viewpoints_W;
-};
-
-const ScannedScene& Scan(const std::string& name) {
-  static std::map<std::string, std::unique_ptr<ScannedScene>> scans;
-  std::unique_ptr<ScannedScene>& scan = scans[name];
-  if (scan) return *scan;
-  absl::StatusOr<sim::Scenario> scenario = sim::LoadBuiltinScenario(name);
-  EXPECT_TRUE(scenario.ok()) << scenario.status();
-  const sim::SceneModel& scene = scenario->scene;
-  const absl::StatusOr<PinholeCamera> camera = sim::D435iColorCamera();
-  const absl::StatusOr<std::vector<CameraPose>> poses = sim::PlanScan(
-      sim::ScanOptionsForWorkspace(scene.workspace_W().min(), scene.workspace_W().max()));
-  absl::StatusOr<std::unique_ptr<RgbdField>> field = RgbdField::Create(scene.workspace_W(), 1);
-  EXPECT_TRUE(camera.ok() && poses.ok() && field.ok());
-  scan = std::make_unique<ScannedScene>(ScannedScene{*scenario, {}, {}});
-  for (size_t i = 0; i < poses->size(); ++i) {
-    sim::RenderOptions options;
-    options.depth_noise.enabled = true;
-    options.depth_noise.seed = i;
-    absl::StatusOr<sim::RenderedView> view = sim::Render(scene, *camera, (*poses)[i], options);
-    EXPECT_TRUE(view.ok()) << view.status();
-    PosedFrame frame{"view", view->color, view->depth, *camera, (*poses)[i]};
-    EXPECT_TRUE((*field)->AddFrame(frame).ok());
-    scan->viewpoints_W.push_back((*poses)[i].position_W());
-  }
-  absl::StatusOr<PointCloud> cloud = (*field)->ExtractCloud();
-  EXPECT_TRUE(cloud.ok()) << cloud.status();
-  scan->cloud = std::move(*cloud);
-  return *scan;
-}
+using testing::Scan;
+using testing::ScannedScene;
 
 // Relevancy from the ground truth: 1 on the part, falling off over about a centimetre, as a
 // fused MLLM field spreads a little beyond the part.
@@ -129,7 +95,8 @@ TEST(GraspSceneTest, EveryGraspIsCollisionFreeAndAntipodal) {
     ASSERT_TRUE(result.ok()) << result.status();
     ASSERT_GE(result->grasps.size(), 10u) << name << ": " << result->empty_reason;
     for (const Grasp& g : result->grasps) {
-      EXPECT_TRUE(testing::IsCollisionFree(g, scan.cloud, options, 0, options.voxel_size_m / 2))
+      EXPECT_TRUE(
+          testing::IsCollisionFree(g, scan.cloud, options, Plane(), options.voxel_size_m / 2))
           << name;
       // A contact in the table band (a pinch from above on a part lying flat) is where the cloud
       // sees nothing: there the pad's true contact is where its closing line meets the scene.

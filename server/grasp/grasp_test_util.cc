@@ -1,8 +1,43 @@
 #include "server/grasp/grasp_test_util.h"
 
+#include <map>
+#include <memory>
+
 #include "absl/strings/str_format.h"
+#include "server/field/tsdf/rgbd_field.h"
+#include "sim/renderer.h"
+#include "sim/scan_planner.h"
 
 namespace p2a::grasp::testing {
+
+const ScannedScene& Scan(const std::string& name) {
+  static std::map<std::string, std::unique_ptr<ScannedScene>> scans;
+  std::unique_ptr<ScannedScene>& scan = scans[name];
+  if (scan) return *scan;
+  absl::StatusOr<sim::Scenario> scenario = sim::LoadBuiltinScenario(name);
+  EXPECT_TRUE(scenario.ok()) << scenario.status();
+  const sim::SceneModel& scene = scenario->scene;
+  const absl::StatusOr<PinholeCamera> camera = sim::D435iColorCamera();
+  const absl::StatusOr<std::vector<CameraPose>> poses = sim::PlanScan(
+      sim::ScanOptionsForWorkspace(scene.workspace_W().min(), scene.workspace_W().max()));
+  absl::StatusOr<std::unique_ptr<RgbdField>> field = RgbdField::Create(scene.workspace_W(), 1);
+  EXPECT_TRUE(camera.ok() && poses.ok() && field.ok());
+  scan = std::make_unique<ScannedScene>(ScannedScene{*scenario, {}, {}});
+  for (size_t i = 0; i < poses->size(); ++i) {
+    sim::RenderOptions options;
+    options.depth_noise.enabled = true;
+    options.depth_noise.seed = i;
+    absl::StatusOr<sim::RenderedView> view = sim::Render(scene, *camera, (*poses)[i], options);
+    EXPECT_TRUE(view.ok()) << view.status();
+    PosedFrame frame{"view", view->color, view->depth, *camera, (*poses)[i]};
+    EXPECT_TRUE((*field)->AddFrame(frame).ok());
+    scan->viewpoints_W.push_back((*poses)[i].position_W());
+  }
+  absl::StatusOr<PointCloud> cloud = (*field)->ExtractCloud();
+  EXPECT_TRUE(cloud.ok()) << cloud.status();
+  scan->cloud = std::move(*cloud);
+  return *scan;
+}
 
 std::vector<HandBox> HandBoxes(const Grasp& grasp, const GraspOptions& options) {
   const GripperModel& g = options.gripper;
@@ -15,7 +50,7 @@ std::vector<HandBox> HandBoxes(const Grasp& grasp, const GraspOptions& options) 
 }
 
 ::testing::AssertionResult IsCollisionFree(const Grasp& grasp, const PointCloud& cloud_W,
-                                           const GraspOptions& options, double table_height_m,
+                                           const GraspOptions& options, const Plane& support,
                                            double tolerance_m) {
   if (!(grasp.width_m > 0 && grasp.width_m <= options.gripper.max_opening_m)) {
     return ::testing::AssertionFailure() << "width " << grasp.width_m << " outside the opening";
@@ -27,15 +62,16 @@ std::vector<HandBox> HandBoxes(const Grasp& grasp, const GraspOptions& options) 
     double lowest = INFINITY;
     for (int corner = 0; corner < 8; ++corner) {
       const Eigen::Vector3d s(corner & 1 ? 1 : -1, corner & 2 ? 1 : -1, corner & 4 ? 1 : -1);
-      lowest = std::min(lowest, (grasp.X_WG * (box.center_G + s.cwiseProduct(box.half))).z());
+      lowest =
+          std::min(lowest, support.Height(grasp.X_WG * (box.center_G + s.cwiseProduct(box.half))));
     }
-    if (lowest < table_height_m) {
+    if (lowest < 0) {
       return ::testing::AssertionFailure()
-             << absl::StrFormat("hand reaches z = %.4f, below the table", lowest);
+             << absl::StrFormat("hand reaches %.4f m below the table", -lowest);
     }
   }
   for (const Eigen::Vector3f& p : cloud_W.points) {
-    if (p.z() <= table_height_m + options.table_band_m) continue;
+    if (support.Height(p) <= options.table_band_m) continue;
     const Eigen::Vector3d p_G = X_GW * p.cast<double>();
     for (size_t b = 0; b < boxes.size(); ++b) {
       if (((p_G - boxes[b].center_G).cwiseAbs() - boxes[b].half).maxCoeff() < -tolerance_m) {

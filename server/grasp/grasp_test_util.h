@@ -6,12 +6,24 @@
 
 #include <Eigen/Core>
 #include <functional>
+#include <string>
+#include <vector>
 
+#include "common/geometry/plane.h"
 #include "common/geometry/point_cloud.h"
 #include "server/grasp/grasp.h"
 #include "server/grasp/grasp_generator.h"
+#include "sim/scenario.h"
 
 namespace p2a::grasp::testing {
+
+// A library scene scanned with 10 noisy views and fused, once per test program.
+struct ScannedScene {
+  sim::Scenario scenario;
+  PointCloud cloud;
+  std::vector<Eigen::Vector3d> viewpoints_W;
+};
+const ScannedScene& Scan(const std::string& name);
 
 // Where the open hand of `grasp` is: the two fingers, and the palm with its approach corridor
 // (the palm swept back by the pre-grasp distance), as boxes in G.
@@ -21,10 +33,10 @@ struct HandBox {
 std::vector<HandBox> HandBoxes(const Grasp& grasp, const GraspOptions& options);
 
 // The grasp is collision-free with the cloud's points above the table band (boxes shrunk by
-// tolerance_m, the down-sampling error), its hand stays above the table, and its width is
-// within the opening.
+// tolerance_m, the down-sampling error), its hand stays above the table (`support`), and its
+// width is within the opening.
 ::testing::AssertionResult IsCollisionFree(const Grasp& grasp, const PointCloud& cloud_W,
-                                           const GraspOptions& options, double table_height_m,
+                                           const GraspOptions& options, const Plane& support,
                                            double tolerance_m);
 
 // The true surface's outward normals at a point: one on a face; at an edge or a corner those of

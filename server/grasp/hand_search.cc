@@ -76,10 +76,10 @@ LocalFrame FrameAt(const GraspCloud& cloud, int seed, double radius_m) {
   return f;
 }
 
-// The lowest world z of a box with centre c_W, axes R_WB and half sizes `half`.
-double LowestZ(const Eigen::Matrix3d& R_WB, const Eigen::Vector3d& c_W,
-               const Eigen::Vector3d& half) {
-  return c_W.z() - R_WB.row(2).cwiseAbs().dot(half);
+// The lowest height above `plane` of a box with centre c_W, axes R_WB and half sizes `half`.
+double LowestHeight(const Plane& plane, const Eigen::Matrix3d& R_WB, const Eigen::Vector3d& c_W,
+                    const Eigen::Vector3d& half) {
+  return plane.Height(c_W) - (R_WB.transpose() * plane.normal).cwiseAbs().dot(half);
 }
 
 struct BandPoint {
@@ -189,10 +189,11 @@ std::vector<Grasp> SearchSeed(const GraspCloud& cloud, int seed, const GraspRequ
         {hand_axis == 0 ? local : LocalFrame{local.normal, local.binormal, -local.axis}, true});
   }
   if (options.top_down_grasps) {
-    const Eigen::Vector3f up = Eigen::Vector3f::UnitZ();
+    // "Above" is the table's side: along its normal, tilted or not.
+    const Eigen::Vector3f up = request.support.normal.cast<float>();
     for (int hand_axis = 0; hand_axis < options.hand_axes; ++hand_axis) {
       Eigen::Vector3f axis = hand_axis == 0 ? local.axis : local.binormal;
-      axis.z() = 0;
+      axis -= axis.dot(up) * up;
       // A nearly vertical axis has no horizontal direction to keep.
       if (axis.norm() < 0.3f) continue;
       axis.normalize();
@@ -229,16 +230,19 @@ std::vector<Grasp> SearchSeed(const GraspCloud& cloud, int seed, const GraspRequ
       // Returned as the height above the lowest each may reach: the fingers may come down to
       // fingertip_clearance_m above the table (a pinch on a part lying flat), the palm and the
       // corridor to table_clearance_m; negative is too low.
-      const double finger_floor_z = request.table_height_m + options.fingertip_clearance_m;
-      const double palm_floor_z = request.table_height_m + options.table_clearance_m;
+      const Plane& table = request.support;
+      const double finger_floor = options.fingertip_clearance_m;
+      const double palm_floor = options.table_clearance_m;
       auto lowest_at = [&](double tip, double y) {
         const Eigen::Vector3d hand_W = s.cast<double>() + tip * R_WG.col(0) + y * R_WG.col(1);
         return std::min(
-            LowestZ(R_WG, hand_W - (L / 2) * R_WG.col(0), finger_half) - finger_floor_z,
-            LowestZ(R_WG, hand_W - (L + palm_half.x()) * R_WG.col(0), palm_half) - palm_floor_z);
+            LowestHeight(table, R_WG, hand_W - (L / 2) * R_WG.col(0), finger_half) - finger_floor,
+            LowestHeight(table, R_WG, hand_W - (L + palm_half.x()) * R_WG.col(0), palm_half) -
+                palm_floor);
       };
       const double floor_z = 0;
-      const double band_top_z = request.table_height_m + options.table_band_m;
+      const double band_top = options.table_band_m;
+      const double seed_height = table.Height(s);
       // Hands from above try fingertip depths in finer steps, from closer to the seed: on a part
       // that lies flat (scissors 4-7.5 mm tall) the fingertips must stop between the table's
       // fingertip clearance and the seed, a window of a few millimetres.
@@ -407,7 +411,7 @@ std::vector<Grasp> SearchSeed(const GraspCloud& cloud, int seed, const GraspRequ
         // normals confirm (a closed scissors' pivot beside its handles): its contact normals
         // are inferred, not measured.
         const bool reaches_band =
-            !hand_frame.rotate && s.z() - lowest_inner_x <= band_top_z + kOutlineReachM;
+            !hand_frame.rotate && seed_height - lowest_inner_x <= band_top + kOutlineReachM;
         bool outline_pinch = false;
         if (!mu && reaches_band &&
             LowestFrictionForAngle(OutlineAngle(inner, y_min, y_max, patch) + margin,
@@ -415,7 +419,9 @@ std::vector<Grasp> SearchSeed(const GraspCloud& cloud, int seed, const GraspRequ
           mu = options.friction_coefficients.back();
           outline_pinch = true;
           // The pads meet the outline below the cloud's points: at its lowest seen height.
-          for (Eigen::Vector3d& c : contact) c.z() = s.z() - lowest_inner_x;
+          for (Eigen::Vector3d& c : contact) {
+            c -= (table.Height(c) - (seed_height - lowest_inner_x)) * table.normal;
+          }
         }
         if (!mu) {
           ++rejects->not_antipodal;
@@ -426,7 +432,7 @@ std::vector<Grasp> SearchSeed(const GraspCloud& cloud, int seed, const GraspRequ
         if (reaches_band) {
           const size_t seen = inner.size();
           for (size_t i = 0; i < seen; ++i) {
-            inner.emplace_back(s.z() - request.table_height_m, inner[i].y(), inner[i].z());
+            inner.emplace_back(seed_height, inner[i].y(), inner[i].z());
           }
         }
         if (!StableWidth(inner, width)) {

@@ -121,7 +121,7 @@ absl::StatusOr<HandoverPlan> PlanHandover(const PointCloud& cloud_W, const Hando
                               request.grasp_depth_m, options.pregrasp_distance_m);
       const Eigen::Vector3d flange = t.robot.X_WF.translation();
       if ((flange - request.base_W).norm() > request.reach_m ||
-          flange.z() < request.workspace_W.min().z() + options.min_flange_height_m) {
+          request.support.Height(flange) < options.min_flange_height_m) {
         ++unreachable;
         continue;
       }
@@ -132,9 +132,10 @@ absl::StatusOr<HandoverPlan> PlanHandover(const PointCloud& cloud_W, const Hando
     }
   }
   if (turns.empty()) {
-    return absl::NotFoundError(absl::StrFormat(
-        "no reachable handover pose: all %d turns put the flange out of reach or below %g m",
-        unreachable, options.min_flange_height_m));
+    return absl::NotFoundError(
+        absl::StrFormat("no reachable handover pose: all %d turns put the flange out of reach or "
+                        "lower than %g m above the table",
+                        unreachable, options.min_flange_height_m));
   }
   const Turn* chosen = nullptr;
   for (const Turn& t : turns) {

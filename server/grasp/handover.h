@@ -8,6 +8,7 @@
 #include <string>
 
 #include "absl/status/statusor.h"
+#include "common/geometry/plane.h"
 #include "common/geometry/point_cloud.h"
 #include "common/geometry/rigid_transform.h"
 #include "server/grasp/gripper.h"
@@ -17,6 +18,7 @@ namespace p2a::grasp {
 struct HandoverRequest {
   std::string dangerous_channel;    // the dangerous part's prompt, e.g. "relevancy_1"
   Eigen::AlignedBox3d workspace_W;  // only points inside are used
+  Plane support;                    // the table: the flange keeps min_flange_height_m above it
   RigidTransform X_WG;              // the held grasp (graspnet frame, origin at the contacts)
   double grasp_depth_m = 0;         // its fingertips' reach beyond the origin
   Eigen::Vector3d human_W = Eigen::Vector3d::Zero();  // the human's hand

@@ -17,13 +17,12 @@ constexpr double kHeldSearchM = 0.02;
 
 absl::StatusOr<HeldObject> FindHeldObject(const PointCloud& cloud_W,
                                           const Eigen::AlignedBox3d& workspace_W,
-                                          const Eigen::Vector3d& held_W,
+                                          const Plane& support, const Eigen::Vector3d& held_W,
                                           const HeldObjectOptions& options) {
-  const double table_z = workspace_W.min().z();
   std::vector<Eigen::Vector3d> points;
   for (const Eigen::Vector3f& p : cloud_W.points) {
     const Eigen::Vector3d q = p.cast<double>();
-    if (q.z() > table_z + options.table_band_m && workspace_W.contains(q)) points.push_back(q);
+    if (support.Height(q) > options.table_band_m && workspace_W.contains(q)) points.push_back(q);
   }
   int seed = -1;
   double nearest = kHeldSearchM;
@@ -37,18 +36,23 @@ absl::StatusOr<HeldObject> FindHeldObject(const PointCloud& cloud_W,
         kHeldSearchM, held_W.x(), held_W.y(), held_W.z()));
   }
   const std::vector<int> component = ConnectedComponents(points, options.link_m);
-  Eigen::AlignedBox3d box;
-  for (size_t i = 0; i < points.size(); ++i) {
-    if (component[i] == component[seed]) box.extend(points[i]);
-  }
+  // Its extent in the table's frame: along two in-plane axes and the normal.
+  const Eigen::Vector3d& n = support.normal;
+  const Eigen::Vector3d u = n.unitOrthogonal(), v = n.cross(u);
+  Eigen::AlignedBox2d footprint;
   HeldObject held;
-  held.bottom_W = Eigen::Vector3d(box.center().x(), box.center().y(), table_z);
-  held.height_m = box.max().z() - table_z;
+  for (size_t i = 0; i < points.size(); ++i) {
+    if (component[i] != component[seed]) continue;
+    footprint.extend(Eigen::Vector2d(u.dot(points[i]), v.dot(points[i])));
+    held.height_m = std::max(held.height_m, support.Height(points[i]));
+  }
+  const Eigen::Vector2d centre = footprint.center();
+  held.bottom_W = support.Project(centre.x() * u + centre.y() * v);
   for (size_t i = 0; i < points.size(); ++i) {
     if (component[i] != component[seed]) continue;
     ++held.points;
-    held.footprint_radius_m =
-        std::max(held.footprint_radius_m, (points[i].head<2>() - held.bottom_W.head<2>()).norm());
+    const Eigen::Vector3d d = points[i] - held.bottom_W;
+    held.footprint_radius_m = std::max(held.footprint_radius_m, (d - d.dot(n) * n).norm());
   }
   return held;
 }
@@ -58,15 +62,15 @@ absl::StatusOr<PickPlacePlan> PlanPickPlace(const PointCloud& cloud_W,
                                             const PickPlaceOptions& options) {
   PickPlacePlan plan;
   const Eigen::Vector3d held_W = request.X_WG.translation();
-  absl::StatusOr<HeldObject> held =
-      FindHeldObject(cloud_W, request.place.workspace_W, held_W, options.held);
+  absl::StatusOr<HeldObject> held = FindHeldObject(cloud_W, request.place.workspace_W,
+                                                   request.place.support, held_W, options.held);
   if (!held.ok()) return held.status();
   plan.held = *held;
   PlaceOptions place = options.place;
   // A footprint of a few points (a flat object) still needs a disk the place check can sample.
   place.footprint_radius_m = std::max(held->footprint_radius_m, 2.5 * place.voxel_size_m);
   place.object_height_m = held->height_m;
-  place.grasp_height_m = held_W.z() - held->bottom_W.z();
+  place.grasp_height_m = request.place.support.Height(held_W);
   place.grasp_depth_m = request.grasp_depth_m;
   // Spots anywhere in that region, the most relevant first: its peak may lie at its edge (a
   // plate's rim, beside the bread on it), where the footprint is not flat.
@@ -108,13 +112,12 @@ absl::StatusOr<PickPlacePlan> PlanPickPlace(const PointCloud& cloud_W,
   for (const PlacePose& spot : spots->poses) {
     PlaceMotion m;
     m.spot = spot;
-    m.X_WG =
-        RigidTransform(request.X_WG.rotation(), held_W + (spot.spot_W - held->bottom_W) +
-                                                    Eigen::Vector3d(0, 0, place.release_gap_m));
+    const Eigen::Vector3d& up = request.place.support.normal;
+    m.X_WG = RigidTransform(request.X_WG.rotation(),
+                            held_W + (spot.spot_W - held->bottom_W) + place.release_gap_m * up);
     m.robot = RobotPosesFor(place.gripper, m.X_WG, request.grasp_depth_m, 0);
     m.robot.X_WT_pregrasp = RigidTransform(
-        m.robot.X_WT.rotation(),
-        m.robot.X_WT.translation() + Eigen::Vector3d(0, 0, place.preplace_distance_m));
+        m.robot.X_WT.rotation(), m.robot.X_WT.translation() + place.preplace_distance_m * up);
     if ((m.robot.X_WF.translation() - request.place.base_W).norm() > request.place.reach_m) {
       ++unreachable;
       continue;

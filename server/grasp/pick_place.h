@@ -19,8 +19,9 @@ namespace p2a::grasp {
 // The held object as the cloud shows it: the points above the table connected to the grasp.
 struct HeldObject {
   Eigen::Vector3d bottom_W = Eigen::Vector3d::Zero();  // its footprint's centre, on the table
-  double footprint_radius_m = 0;  // of the circle about bottom_W that holds it, seen from above
-  double height_m = 0;
+  // Of the circle about bottom_W that holds it, seen from above (along the table's normal).
+  double footprint_radius_m = 0;
+  double height_m = 0;  // above the table
   int points = 0;
 };
 
@@ -29,10 +30,11 @@ struct HeldObjectOptions {
   double link_m = 0.006;        // points this close belong to the same object
 };
 
-// NOT_FOUND when no cloud point above the table lies within 2 cm of the grasp's origin.
+// NOT_FOUND when no cloud point above the table (`support`) lies within 2 cm of the grasp's
+// origin.
 absl::StatusOr<HeldObject> FindHeldObject(const PointCloud& cloud_W,
                                           const Eigen::AlignedBox3d& workspace_W,
-                                          const Eigen::Vector3d& held_W,
+                                          const Plane& support, const Eigen::Vector3d& held_W,
                                           const HeldObjectOptions& options = {});
 
 struct PickPlaceRequest {
@@ -57,7 +59,7 @@ struct PickPlaceOptions {
 struct PlaceMotion {
   PlacePose spot;       // FindPlacePoses' spot (its own release pose is for a hand from above)
   RigidTransform X_WG;  // the pick grasp translated so that the object sits on the spot
-  RobotPoses robot;     // X_WT_pregrasp: the pre-place pose, straight above
+  RobotPoses robot;     // X_WT_pregrasp: the pre-place pose, above along the table's normal
 };
 
 struct PickPlacePlan {

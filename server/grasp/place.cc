@@ -64,11 +64,11 @@ absl::StatusOr<PlaceResult> FindPlacePoses(const PointCloud& cloud_W, const Plac
   // The table stays in: it is the surface most things are put down on.
   PclCloud::Ptr cropped(new PclCloud);
   const Eigen::AlignedBox3f box = request.workspace_W.cast<float>();
-  const float floor_z = static_cast<float>(request.table_height_m - options.max_roughness_m);
+  const Plane& support = request.support;
   for (size_t i = 0; i < cloud_W.size(); ++i) {
     const Eigen::Vector3f& p = cloud_W.points[i];
     const Eigen::Vector3f q(p.x(), p.y(), std::max(p.z(), box.min().z()));
-    if (p.z() < floor_z || !box.contains(q)) continue;
+    if (support.Height(p) < -options.max_roughness_m || !box.contains(q)) continue;
     pcl::PointXYZI v;
     v.x = p.x();
     v.y = p.y();
@@ -121,7 +121,7 @@ absl::StatusOr<PlaceResult> FindPlacePoses(const PointCloud& cloud_W, const Plac
       ++unreachable;
       continue;
     }
-    // Flat: the footprint's points fit a level plane closely and cover most of it.
+    // Flat: the footprint's points fit a plane near the table's tilt closely and cover most of it.
     tree.radiusSearch((*cloud)[candidate], r, near, distances);
     Eigen::Vector3d mean = Eigen::Vector3d::Zero();
     for (int i : near) mean += (*cloud)[i].getVector3fMap().cast<double>();
@@ -133,8 +133,8 @@ absl::StatusOr<PlaceResult> FindPlacePoses(const PointCloud& cloud_W, const Plac
     }
     const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eigen(scatter / near.size());
     Eigen::Vector3d n = eigen.eigenvectors().col(0);
-    if (n.z() < 0) n = -n;
-    const double tilt = std::acos(std::clamp(n.z(), -1.0, 1.0));
+    if (n.dot(support.normal) < 0) n = -n;
+    const double tilt = std::acos(std::clamp(n.dot(support.normal), -1.0, 1.0));
     const double roughness = std::sqrt(std::max(0.0, eigen.eigenvalues()(0)));
     if (near.size() < options.min_support * expected || tilt > options.max_tilt_rad ||
         roughness > options.max_roughness_m) {

@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "absl/status/statusor.h"
+#include "common/geometry/plane.h"
 #include "common/geometry/point_cloud.h"
 #include "server/grasp/gripper.h"
 
@@ -16,7 +17,7 @@ namespace p2a::grasp {
 struct PlaceRequest {
   std::string relevancy_channel;    // the place prompt's channel, e.g. "relevancy_1"
   Eigen::AlignedBox3d workspace_W;  // only points inside are used
-  double table_height_m = 0;
+  Plane support;  // the table: spots lie on or above it; tilts are from its normal
   Eigen::Vector3d base_W = Eigen::Vector3d::Zero();  // the robot base
   double reach_m = 0.855;                            // the Panda's reach from its base
 };

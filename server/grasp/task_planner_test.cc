@@ -130,12 +130,13 @@ TEST(PickPlaceTest, TheHeldObjectIsThePointsConnectedToTheGrasp) {
     for (double z = 0; z <= 0.05; z += 0.003) cloud.points.emplace_back(x, 0.1, z);
   }
   for (double x = 0.3; x <= 0.8; x += 0.004) cloud.points.emplace_back(x, -0.1, 0.0);
-  absl::StatusOr<HeldObject> held = FindHeldObject(cloud, kWorkspace, Vector3d(0.5, 0.14, 0.05));
+  absl::StatusOr<HeldObject> held =
+      FindHeldObject(cloud, kWorkspace, Plane(), Vector3d(0.5, 0.14, 0.05));
   ASSERT_TRUE(held.ok()) << held.status();
   EXPECT_LT((held->bottom_W - Vector3d(0.5, 0.1, 0)).norm(), 0.002);
   EXPECT_NEAR(held->footprint_radius_m, 0.04, 0.002);
   EXPECT_NEAR(held->height_m, 0.09, 0.003);
-  EXPECT_EQ(FindHeldObject(cloud, kWorkspace, Vector3d(0.4, -0.2, 0.1)).status().code(),
+  EXPECT_EQ(FindHeldObject(cloud, kWorkspace, Plane(), Vector3d(0.4, -0.2, 0.1)).status().code(),
             absl::StatusCode::kNotFound);
 }
 

@@ -4,6 +4,7 @@
 #include "proto/api_convert.h"
 #include "server/grasp/handover.h"
 #include "server/grasp/pick_place.h"
+#include "server/grasp/support_plane.h"
 
 namespace p2a::server {
 namespace {
@@ -16,6 +17,17 @@ v1::Vec3 ToVec3(const Eigen::Vector3d& p) {
   v.set_y(p.y());
   v.set_z(p.z());
   return v;
+}
+
+// The query's table, else one estimated on its cloud (a caller that did not estimate it).
+Plane SupportOf(const std::optional<Plane>& support, const PointCloud& cloud_W,
+                const Eigen::AlignedBox3d& workspace_W,
+                const std::vector<Eigen::Vector3d>& viewpoints_W) {
+  if (support) return *support;
+  grasp::SupportPlaneRequest request;
+  request.workspace_W = workspace_W;
+  request.viewpoints_W = viewpoints_W;
+  return grasp::EstimateSupportPlane(cloud_W, request).plane;
 }
 
 // A grasp with less relevancy than this that does not hold the field's answer is not on
@@ -47,12 +59,14 @@ absl::StatusOr<v1::TaskResult> FirstPlan(const TaskQuery& query, const Plan& pla
 absl::StatusOr<v1::TaskResult> PlanHandoverTask(const TaskQuery& query,
                                                 const grasp::GraspOptions& options) {
   const v1::HandoverSpec& spec = query.task.handover();
+  const Plane support = SupportOf(query.support, *query.cloud_W, query.workspace_W, {});
   return FirstPlan(
       query,
       [&](const RigidTransform& X_WG, double depth_m, int index) -> absl::StatusOr<v1::TaskResult> {
         grasp::HandoverRequest request;
         request.dangerous_channel = query.second_channel;
         request.workspace_W = query.workspace_W;
+        request.support = support;
         request.X_WG = X_WG;
         request.grasp_depth_m = depth_m;
         request.human_W =
@@ -85,13 +99,14 @@ absl::StatusOr<v1::TaskResult> PlanHandoverTask(const TaskQuery& query,
 
 absl::StatusOr<v1::TaskResult> PlanPickPlaceTask(const TaskQuery& query,
                                                  const grasp::GraspOptions& options) {
+  const Plane support = SupportOf(query.support, *query.cloud_W, query.workspace_W, {});
   return FirstPlan(
       query,
       [&](const RigidTransform& X_WG, double depth_m, int index) -> absl::StatusOr<v1::TaskResult> {
         grasp::PickPlaceRequest request;
         request.place.relevancy_channel = query.second_channel;
         request.place.workspace_W = query.workspace_W;
-        request.place.table_height_m = query.workspace_W.min().z();
+        request.place.support = support;
         request.X_WG = X_WG;
         request.grasp_depth_m = depth_m;
         grasp::PickPlaceOptions pick_place;
@@ -104,7 +119,7 @@ absl::StatusOr<v1::TaskResult> PlanPickPlaceTask(const TaskQuery& query,
         out->set_grasp_index(index);
         out->set_footprint_radius_m(plan->held.footprint_radius_m);
         out->set_object_height_m(plan->held.height_m);
-        out->set_grasp_height_m(X_WG.translation().z() - plan->held.bottom_W.z());
+        out->set_grasp_height_m(support.Height(X_WG.translation()));
         out->set_empty_reason(plan->empty_reason);
         for (const grasp::PlaceMotion& m : plan->places) {
           v1::PlaceCandidate* c = out->add_places();
@@ -129,7 +144,8 @@ class GeneratorGraspPlanner final : public GraspPlanner {
     request.relevancy_channel = query.relevancy_channel;
     request.viewpoints_W = query.viewpoints_W;
     request.workspace_W = query.workspace_W;
-    request.table_height_m = query.workspace_W.min().z();
+    request.support =
+        SupportOf(query.support, *query.cloud_W, query.workspace_W, query.viewpoints_W);
     request.answer_W = query.answer_W;
     grasp::GraspOptions options = options_;
     options.max_grasps = query.max_grasps;

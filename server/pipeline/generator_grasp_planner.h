@@ -11,7 +11,7 @@
 
 namespace p2a::server {
 
-// The table plane is the workspace's floor (z = workspace_W.min().z()).
+// The table is the query's support plane (estimated on the cloud when the query has none).
 std::unique_ptr<GraspPlanner> MakeGeneratorGraspPlanner(const grasp::GraspOptions& options = {});
 
 // One generated grasp as the API reports it.

@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "absl/status/statusor.h"
+#include "common/geometry/plane.h"
 #include "common/geometry/point_cloud.h"
 #include "point2act/v1/grounding.pb.h"
 #include "point2act/v1/types.pb.h"
@@ -16,10 +17,12 @@
 namespace p2a::server {
 
 struct GraspQuery {
-  const PointCloud* cloud_W = nullptr;        // with normals and relevancy channels
-  std::string relevancy_channel;              // the prompt's, e.g. "relevancy_0"
-  Eigen::AlignedBox3d workspace_W;            // its floor is the table plane
+  const PointCloud* cloud_W = nullptr;  // with normals and relevancy channels
+  std::string relevancy_channel;        // the prompt's, e.g. "relevancy_0"
+  Eigen::AlignedBox3d workspace_W;
   std::vector<Eigen::Vector3d> viewpoints_W;  // the cameras' positions
+  // The table (the session's EstimateSupportPlane); unset: the planner estimates it on cloud_W.
+  std::optional<Plane> support;
   int max_grasps = 10;
   std::optional<Eigen::Vector3d> answer_W;  // the field's answer: grasps holding it rank first
 };
@@ -31,6 +34,7 @@ struct TaskQuery {
   point2act::v1::TaskSpec task;
   std::string second_channel;  // prompts[1]'s, "relevancy_1"
   Eigen::AlignedBox3d workspace_W;
+  std::optional<Plane> support;                               // as GraspQuery's
   const std::vector<point2act::v1::Grasp>* grasps = nullptr;  // prompts[0]'s, best first
 };
 

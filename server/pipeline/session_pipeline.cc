@@ -20,6 +20,7 @@
 #include "server/field/nerf/rgb_field.h"
 #include "server/field/single_view.h"
 #include "server/field/tsdf/rgbd_field.h"
+#include "server/grasp/support_plane.h"
 
 namespace p2a::server {
 namespace {
@@ -38,6 +39,35 @@ v1::Vec3 ToVec3(const Eigen::Vector3f& p) {
   v.set_y(p.y());
   v.set_z(p.z());
   return v;
+}
+
+v1::Vec3 ToVec3d(const Eigen::Vector3d& p) {
+  v1::Vec3 v;
+  v.set_x(p.x());
+  v.set_y(p.y());
+  v.set_z(p.z());
+  return v;
+}
+
+v1::SupportPlane SupportPlaneToProto(const grasp::SupportPlane& s,
+                                     const Eigen::AlignedBox3d& workspace_W) {
+  v1::SupportPlane out;
+  *out.mutable_normal_w() = ToVec3d(s.plane.normal);
+  out.set_offset_m(s.plane.offset);
+  *out.mutable_point_w() = ToVec3d(s.plane.Project(workspace_W.center()));
+  out.set_inliers(s.inliers);
+  out.set_rms_m(s.rms_m);
+  out.set_tilt_deg(s.plane.TiltRad() * 180 / M_PI);
+  out.set_source(s.source);
+  return out;
+}
+
+// The result's support plane, estimated once per session in FinishOnHost.
+std::optional<Plane> SupportPlaneOf(const v1::GroundingResult& result) {
+  if (!result.has_support_plane()) return std::nullopt;
+  const v1::Vec3& n = result.support_plane().normal_w();
+  const Eigen::Vector3d normal(n.x(), n.y(), n.z());
+  return Plane{normal.normalized(), result.support_plane().offset_m() / normal.norm()};
 }
 
 void AddTiming(const std::string& stage, double start_s, double duration_s,
@@ -697,6 +727,7 @@ absl::Status SessionPipeline::PlanGrasps(int prompt, v1::GroundingResult* result
   for (const StoredFrame& f : frames_) {
     query.viewpoints_W.push_back(f.checked.frame.pose.X_WC().translation());
   }
+  query.support = SupportPlaneOf(*result);
   query.max_grasps = settings_.options.max_grasps();
   if (prompt < 0 || prompt >= result->prompts_size()) {
     return absl::InternalError(
@@ -725,6 +756,7 @@ absl::Status SessionPipeline::PlanTask(v1::GroundingResult* result) {
   query.task = *settings_.task;
   query.second_channel = RelevancyChannelName(1);
   query.workspace_W = settings_.workspace_W;
+  query.support = SupportPlaneOf(*result);
   std::vector<v1::Grasp> grasps;
   for (int i : result->prompts(0).grasp_indices()) grasps.push_back(result->grasps(i));
   query.grasps = &grasps;
@@ -788,6 +820,17 @@ void SessionPipeline::FinishOnHost(v1::GroundingResult result, double extraction
     *result.add_prompts() = *std::move(prompt);
   }
   const double grasp_start = Now();
+  if (cloud_) {
+    // The table, once per session: the result carries it to every later prompt's grasps.
+    grasp::SupportPlaneRequest request;
+    request.workspace_W = settings_.workspace_W;
+    for (const StoredFrame& f : frames_) {
+      request.viewpoints_W.push_back(f.checked.frame.pose.X_WC().translation());
+    }
+    const grasp::SupportPlane support = grasp::EstimateSupportPlane(*cloud_, request);
+    if (support.fallback) spdlog::warn("session {}: support plane: {}", id_, support.source);
+    *result.mutable_support_plane() = SupportPlaneToProto(support, settings_.workspace_W);
+  }
   for (int p = 0; p < static_cast<int>(answers_.size()); ++p) {
     if (absl::Status st = PlanGrasps(p, &result); !st.ok()) return Fail(st);
   }

@@ -23,6 +23,8 @@ class TasksTest : public ::testing::Test {
   static void SetUpTestSuite() {
     testing::LoopbackOptions options;
     options.oracle = sim::OraclePreset("default").value();
+    // The task stage under test, not the MLLM's misreadings (p2a-bench tasks measures those).
+    options.oracle.correlation = 0;
     options.oracle.latency_s = 0;
     stack_ = testing::LoopbackStack::Start(std::move(options)).value().release();
     library_ = new std::vector<sim::Scenario>(sim::LoadBuiltinTaskLibrary().value());

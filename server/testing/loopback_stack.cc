@@ -17,7 +17,9 @@ namespace v1 = point2act::v1;
 
 absl::Status LoopbackStack::StartProxyOn(int port) {
   absl::StatusOr<std::unique_ptr<proxy::OracleBackend>> oracle =
-      proxy::OracleBackend::Create(options_.oracle);
+      options_.oracle_scenes.empty()
+          ? proxy::OracleBackend::Create(options_.oracle)
+          : proxy::OracleBackend::Create(options_.oracle, options_.oracle_scenes);
   if (!oracle.ok()) return oracle.status();
   proxy::CoreOptions core;
   core.retries = 0;
@@ -92,11 +94,18 @@ v1::Frame FrameToProto(const PosedFrame& frame, int index) {
 
 std::vector<v1::Frame> ScanFrames(const sim::Scenario& scenario, const PinholeCamera& camera,
                                   int num_views, bool depth_noise) {
+  sim::ScanNoiseOptions noise;
+  noise.depth.enabled = depth_noise;
+  return ScanFrames(scenario, camera, num_views, noise, 0);
+}
+
+std::vector<v1::Frame> ScanFrames(const sim::Scenario& scenario, const PinholeCamera& camera,
+                                  int num_views, const sim::ScanNoiseOptions& noise,
+                                  uint64_t seed) {
   // Kept in a variable: a range-for over RenderScan(...).value() would walk a destroyed vector.
-  const std::vector<PosedFrame> scan =
-      sim::RenderScan(scenario, camera, num_views, depth_noise, 0).value();
+  const sim::SimulatedScan scan = sim::RenderScan(scenario, camera, num_views, noise, seed).value();
   std::vector<v1::Frame> frames;
-  for (const PosedFrame& frame : scan) {
+  for (const PosedFrame& frame : scan.frames) {
     frames.push_back(FrameToProto(frame, static_cast<int>(frames.size())));
   }
   return frames;

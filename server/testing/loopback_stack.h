@@ -5,6 +5,7 @@
 
 #include <grpcpp/grpcpp.h>
 
+#include <cstdint>
 #include <memory>
 #include <optional>
 #include <string>
@@ -17,12 +18,16 @@
 #include "pointing_proxy/proxy_server.h"
 #include "server/service/grounding_server.h"
 #include "sim/oracle.h"
+#include "sim/renderer.h"
 #include "sim/scenario.h"
 
 namespace p2a::server::testing {
 
 struct LoopbackOptions {
   sim::OracleOptions oracle;
+  // The scenes the oracle answers for, as the scans were rendered from them (tables moved, or
+  // read from files); empty: the built-in library as its files have it.
+  std::vector<sim::Scenario> oracle_scenes;
   int proxy_concurrency = 16;  // MLLM calls in flight at once, per host
   bool proxy_cache = true;     // off: every question reaches the oracle (and its latency)
   GroundingServerOptions server;
@@ -72,6 +77,10 @@ point2act::v1::Frame FrameToProto(const PosedFrame& frame, int index);
 std::vector<point2act::v1::Frame> ScanFrames(const sim::Scenario& scenario,
                                              const PinholeCamera& camera, int num_views,
                                              bool depth_noise = false);
+// The same with sensor and pose noise (sim::RenderScan): the frames carry the reported poses.
+std::vector<point2act::v1::Frame> ScanFrames(const sim::Scenario& scenario,
+                                             const PinholeCamera& camera, int num_views,
+                                             const sim::ScanNoiseOptions& noise, uint64_t seed);
 
 // A config over the scenario's workspace and scene, with intrinsics of `camera`.
 point2act::v1::SessionConfig SimConfig(

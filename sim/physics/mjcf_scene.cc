@@ -154,15 +154,15 @@ std::string BuildLiftMjcf(const SceneModel& scene, const LiftOptions& options,
   // The plane is unbounded, which only matters for objects pushed off the table's edge.
   const PartInfo& table = scene.parts()[0];
   const PlacedPrimitive& top = scene.primitives()[table.primitive_indices[0]];
-  const Vector3d top_center = top.X_WP.translation() + Vector3d(0, 0, top.shape.half_size.z());
+  const Vector3d top_center = top.X_WP * Vector3d(0, 0, top.shape.half_size.z());
   // The table's friction wins in contacts with objects (priority 2 over their 1).
-  absl::StrAppendFormat(
-      &xml,
-      R"(<geom name="%s" type="plane" pos="%s" size="%s %s 0.01" friction="%s %s %s" )"
-      R"(priority="2" %s/>)",
-      kTableGeom, Vec(top_center), Num(top.shape.half_size.x()), Num(top.shape.half_size.y()),
-      Num(table.friction > 0 ? table.friction : kDefaultTableFriction), Num(kTorsionalFriction),
-      Num(kRollingFriction), kSceneCollision);
+  absl::StrAppendFormat(&xml,
+                        R"(<geom name="%s" type="plane" pos="%s" zaxis="%s" size="%s %s 0.01" )"
+                        R"(friction="%s %s %s" priority="2" %s/>)",
+                        kTableGeom, Vec(top_center), Vec(scene.table_plane().normal),
+                        Num(top.shape.half_size.x()), Num(top.shape.half_size.y()),
+                        Num(table.friction > 0 ? table.friction : kDefaultTableFriction),
+                        Num(kTorsionalFriction), Num(kRollingFriction), kSceneCollision);
 
   // Objects: free bodies at X_WO, one geom per primitive. A part's mass is shared among its
   // primitives by volume; the part's friction wins in contacts with the fingers (priority 1 over

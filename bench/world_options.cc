@@ -1,0 +1,117 @@
+#include "bench/world_options.h"
+
+#include "absl/strings/numbers.h"
+#include "absl/strings/str_format.h"
+
+namespace p2a::bench {
+namespace {
+
+absl::StatusOr<std::vector<sim::Scenario>> SelectScenarios(std::vector<sim::Scenario> library,
+                                                           const std::optional<std::string>& only) {
+  if (!only) return library;
+  for (sim::Scenario& scenario : library) {
+    if (scenario.name() == *only) return std::vector<sim::Scenario>{std::move(scenario)};
+  }
+  absl::StatusOr<sim::Scenario> file = sim::LoadScenario(*only);
+  if (!file.ok()) {
+    return absl::InvalidArgumentError(absl::StrFormat(
+        "--scenario: '%s' is neither a scenario of the library (p2a-sim list shows them) nor a "
+        "readable scenario file: %s",
+        *only, file.status().message()));
+  }
+  return std::vector<sim::Scenario>{*std::move(file)};
+}
+
+}  // namespace
+
+absl::StatusOr<sim::OracleOptions> BenchWorld::Oracle(const std::string& preset) const {
+  absl::StatusOr<sim::OracleOptions> oracle = sim::OraclePreset(old ? "v1-" + preset : preset);
+  if (!oracle.ok()) return oracle.status();
+  if (correlation) oracle->correlation = *correlation;
+  oracle->seed = seed;
+  return oracle;
+}
+
+absl::StatusOr<std::vector<sim::Scenario>> BenchWorld::Scenes(
+    std::vector<sim::Scenario> library, const std::optional<std::string>& only) const {
+  absl::StatusOr<std::vector<sim::Scenario>> selected = SelectScenarios(std::move(library), only);
+  if (!selected.ok()) return selected.status();
+  std::vector<sim::Scenario> moved;
+  for (const sim::Scenario& scenario : *selected) {
+    absl::StatusOr<sim::Scenario> s = sim::RandomizeSupport(scenario, support);
+    if (!s.ok()) return s.status();
+    moved.push_back(*std::move(s));
+  }
+  return moved;
+}
+
+std::string BenchWorld::Describe(const std::string& preset) const {
+  absl::StatusOr<sim::OracleOptions> oracle = Oracle(preset);
+  return absl::StrFormat(
+      "world: %s, seed %d\n  preset %s, %s\n  depth: %s\n  poses: %s\n  %s\n",
+      old ? "old (independent MLLM errors, basic depth noise, exact poses, flat table)" : "new",
+      seed, preset, oracle.ok() ? oracle->Describe() : std::string(oracle.status().message()),
+      noise.depth.enabled ? noise.depth.Describe() : "exact", noise.pose.Describe(),
+      support.Describe());
+}
+
+nlohmann::json BenchWorld::Json(const std::string& preset) const {
+  absl::StatusOr<sim::OracleOptions> oracle = Oracle(preset);
+  return {{"world", old ? "old" : "new"},
+          {"seed", seed},
+          {"oracle_preset", preset},
+          {"oracle", oracle.ok() ? oracle->Describe() : ""},
+          {"correlation", oracle.ok() ? oracle->correlation : 0},
+          {"depth", noise.depth.Describe()},
+          {"poses", noise.pose.Describe()},
+          {"table", support.Describe()}};
+}
+
+void AddWorldOptions(ArgParser* parser) {
+  parser->AddOption("world",
+                    "new: correlated MLLM mistakes, the D435 depth model, pose errors and a "
+                    "random table; old: the world before (independent mistakes, basic depth "
+                    "noise, exact poses, table at z = 0)",
+                    "new", "new|old");
+  parser->AddOption("correlation",
+                    "oracle: probability rho that a prompt is misread the same way in every view "
+                    "(default: the preset's; 0.25 at default)",
+                    std::nullopt, "RHO");
+  parser->AddFlag("clean-depth", "render depth without any sensor noise");
+  parser->AddFlag("basic-depth",
+                  "the basic depth noise only (z^2 error and dropout: no correlated error, flying "
+                  "pixels or holes on dark and shiny parts)");
+  parser->AddFlag("exact-poses",
+                  "the robot reports the camera's true poses (no hand-eye error or "
+                  "joint jitter)");
+  parser->AddFlag("flat-table", "keep every table at its scene file's height and level");
+}
+
+absl::StatusOr<BenchWorld> WorldFromArgs(const ArgParser& parser, uint64_t seed) {
+  BenchWorld world;
+  world.seed = seed;
+  const std::string name = *parser.option("world");
+  if (name != "new" && name != "old") {
+    return absl::InvalidArgumentError(
+        absl::StrFormat("--world must be new or old, got \"%s\"", name));
+  }
+  world.old = name == "old";
+  if (std::optional<std::string> rho = parser.option("correlation")) {
+    double value = 0;
+    if (!absl::SimpleAtod(*rho, &value) || !(value >= 0 && value <= 1)) {
+      return absl::InvalidArgumentError(
+          absl::StrFormat("--correlation must be a number in [0, 1], got \"%s\"", *rho));
+    }
+    world.correlation = value;
+  }
+  const bool old = world.old;
+  world.noise.depth =
+      old || parser.flag("basic-depth") ? sim::DepthNoiseOptions{} : sim::DepthNoiseOptions::D435();
+  world.noise.depth.enabled = !parser.flag("clean-depth");
+  world.noise.pose.enabled = !old && !parser.flag("exact-poses");
+  world.support.enabled = !old && !parser.flag("flat-table");
+  world.support.seed = seed;
+  return world;
+}
+
+}  // namespace p2a::bench
