@@ -34,6 +34,7 @@
 #include "sim/random.h"
 #include "sim/scan_planner.h"
 #include "sim/scenario.h"
+#include "sim/world.h"
 
 namespace p2a::agent {
 namespace {
@@ -271,6 +272,11 @@ int Run(const std::vector<std::string>& args) {
                  "0.1 deg per reading");
   parser.AddOption("sim-seed", "sim: seed of the simulated hand-eye error, jitter and depth noise",
                    "0", "N");
+  parser.AddOption("sim-table-seed",
+                   "sim: the scene's table (with everything on it) at a random height (+-5 cm) and "
+                   "tilt (up to 2 deg), seeded N; give p2a-proxy the same --oracle-table-seed "
+                   "(default: the table as in the scene file)",
+                   std::nullopt, "N");
   int code;
   if (!parser.ParseOrExit(args, &code)) return code;
   const std::optional<std::string> serve = parser.option("serve");
@@ -285,6 +291,15 @@ int Run(const std::vector<std::string>& args) {
   }
   absl::StatusOr<sim::Scenario> scenario = sim::LoadBuiltinScenario(*parser.option("scenario"));
   if (!scenario.ok()) return FailWith(scenario.status());
+  if (parser.option("sim-table-seed")) {
+    absl::StatusOr<int> table_seed = parser.IntOption("sim-table-seed");
+    if (!table_seed.ok()) return FailWith(table_seed.status());
+    sim::SupportRandomization support;
+    support.enabled = true;
+    support.seed = static_cast<uint64_t>(*table_seed);
+    scenario = sim::RandomizeSupport(*scenario, support);
+    if (!scenario.ok()) return FailWith(scenario.status());
+  }
   RigidTransform X_FC = DefaultHandEye();
   if (std::optional<std::string> path = parser.option("hand-eye")) {
     absl::StatusOr<RigidTransform> loaded = LoadHandEye(*path);

@@ -16,13 +16,18 @@ const ScannedScene& Scan(const std::string& name) {
   if (scan) return *scan;
   absl::StatusOr<sim::Scenario> scenario = sim::LoadBuiltinScenario(name);
   EXPECT_TRUE(scenario.ok()) << scenario.status();
-  const sim::SceneModel& scene = scenario->scene;
+  scan = std::make_unique<ScannedScene>(ScanScenario(*scenario));
+  return *scan;
+}
+
+ScannedScene ScanScenario(const sim::Scenario& scenario) {
+  const sim::SceneModel& scene = scenario.scene;
   const absl::StatusOr<PinholeCamera> camera = sim::D435iColorCamera();
   const absl::StatusOr<std::vector<CameraPose>> poses = sim::PlanScan(
       sim::ScanOptionsForWorkspace(scene.workspace_W().min(), scene.workspace_W().max()));
   absl::StatusOr<std::unique_ptr<RgbdField>> field = RgbdField::Create(scene.workspace_W(), 1);
   EXPECT_TRUE(camera.ok() && poses.ok() && field.ok());
-  scan = std::make_unique<ScannedScene>(ScannedScene{*scenario, {}, {}});
+  ScannedScene scan{scenario, {}, {}};
   for (size_t i = 0; i < poses->size(); ++i) {
     sim::RenderOptions options;
     options.depth_noise.enabled = true;
@@ -31,12 +36,12 @@ const ScannedScene& Scan(const std::string& name) {
     EXPECT_TRUE(view.ok()) << view.status();
     PosedFrame frame{"view", view->color, view->depth, *camera, (*poses)[i]};
     EXPECT_TRUE((*field)->AddFrame(frame).ok());
-    scan->viewpoints_W.push_back((*poses)[i].position_W());
+    scan.viewpoints_W.push_back((*poses)[i].position_W());
   }
   absl::StatusOr<PointCloud> cloud = (*field)->ExtractCloud();
   EXPECT_TRUE(cloud.ok()) << cloud.status();
-  scan->cloud = std::move(*cloud);
-  return *scan;
+  scan.cloud = std::move(*cloud);
+  return scan;
 }
 
 std::vector<HandBox> HandBoxes(const Grasp& grasp, const GraspOptions& options) {

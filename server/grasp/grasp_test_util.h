@@ -24,6 +24,8 @@ struct ScannedScene {
   std::vector<Eigen::Vector3d> viewpoints_W;
 };
 const ScannedScene& Scan(const std::string& name);
+// The same for any scenario, uncached.
+ScannedScene ScanScenario(const sim::Scenario& scenario);
 
 // Where the open hand of `grasp` is: the two fingers, and the palm with its approach corridor
 // (the palm swept back by the pre-grasp distance), as boxes in G.

@@ -24,6 +24,7 @@
 #include "sim/renderer.h"
 #include "sim/scan_planner.h"
 #include "sim/scenario.h"
+#include "sim/world.h"
 
 namespace p2a::grasp {
 namespace {
@@ -33,6 +34,7 @@ using Eigen::Vector3d;
 constexpr double kDeg = M_PI / 180;
 using testing::Scan;
 using testing::ScannedScene;
+using testing::ScanScenario;
 
 // A scan moved rigidly by X (cloud, normals, cameras), its true table with it, and a loose
 // workspace: the moved box grown by 6 cm on every side, so its floor is no table.
@@ -102,6 +104,34 @@ TEST(SupportPlaneTest, FindsATiltedRaisedTableUnderItsObjects) {
     EXPECT_EQ(again.plane.normal, s.plane.normal);
     EXPECT_EQ(again.plane.offset, s.plane.offset);
   }
+}
+
+// The simulator's own tilted, raised table (sim::RandomizeSupport, as the benchmarks' world has
+// it): rendered, fused and found.
+TEST(SupportPlaneTest, FindsTheSimulatorsRandomizedTable) {
+  const sim::Scenario original = sim::LoadBuiltinScenario("breakfast_table").value();
+  int tested = 0;
+  for (uint64_t seed = 0; seed < 20 && tested < 3; ++seed) {
+    sim::SupportRandomization support;
+    support.enabled = true;
+    support.seed = seed;
+    const sim::Scenario moved = sim::RandomizeSupport(original, support).value();
+    const Plane& truth = moved.scene.table_plane();
+    if (truth.TiltRad() < 1 * kDeg) continue;  // the tilted ones, which a level fit would miss
+    ++tested;
+    const ScannedScene scan = ScanScenario(moved);
+    SupportPlaneRequest request;
+    request.workspace_W = moved.scene.workspace_W();
+    request.viewpoints_W = scan.viewpoints_W;
+    const SupportPlane s = EstimateSupportPlane(scan.cloud, request);
+    EXPECT_EQ(s.source, "ransac") << seed;
+    EXPECT_LT(AngleDeg(s.plane.normal, truth.normal), 0.5) << seed;
+    const Vector3d c = request.workspace_W.center();
+    EXPECT_NEAR(s.plane.ZAt(c.x(), c.y()), truth.ZAt(c.x(), c.y()), 0.003) << seed;
+    // The loose workspace's floor is centimetres off the table: the estimate did not take it.
+    EXPECT_GT(std::abs(truth.ZAt(c.x(), c.y()) - request.workspace_W.min().z()), 0.009);
+  }
+  EXPECT_EQ(tested, 3);
 }
 
 TEST(SupportPlaneTest, FindsTheTableInACameraFrame) {
