@@ -12,6 +12,7 @@
 #include "bench/bench_util.h"
 #include "bench/benchmarks.h"
 #include "bench/sim_scan.h"
+#include "bench/world_options.h"
 #include "common/io/image_codec.h"
 #include "common/pointing/relevancy_mask.h"
 #include "server/field/tsdf/frame_pack.h"
@@ -25,15 +26,18 @@ namespace {
 namespace fs = std::filesystem;
 
 absl::StatusOr<tsdf::FramePack> RenderPack(const sim::Scenario& scenario, int views,
-                                           const RgbdFieldOptions& field_options) {
-  absl::StatusOr<sim::SimulatedScan> scan = RenderScan(scenario, views, BenchScanNoise(), 0);
+                                           const RgbdFieldOptions& field_options,
+                                           const BenchWorld& world) {
+  absl::StatusOr<sim::SimulatedScan> scan = RenderScan(scenario, views, world.noise, 0);
   if (!scan.ok()) return scan.status();
   absl::StatusOr<tsdf::VolumeSpec> spec =
       RgbdVolumeSpec(scenario.scene.workspace_W(), 1, field_options);
   if (!spec.ok()) return spec.status();
   tsdf::FramePack pack;
   pack.spec = *spec;
-  const sim::Oracle oracle(scenario.scene, *sim::OraclePreset("default"));
+  absl::StatusOr<sim::OracleOptions> oracle_options = world.Oracle("default");
+  if (!oracle_options.ok()) return oracle_options.status();
+  const sim::Oracle oracle(scenario.scene, *oracle_options);
   for (size_t i = 0; i < scan->frames.size(); ++i) {
     const PosedFrame& view = scan->frames[i];
     // The oracle sees the image, which was taken at the true pose.
@@ -141,7 +145,9 @@ int RunFusionBench(const std::vector<std::string>& args) {
       "TSDF + relevancy fusion of 10 simulated RGB-D frames at 640x360 into the workspace at\n"
       "2 mm: this project's CPU backend against Open3D's ScalableTSDFVolume (geometry and\n"
       "colour only, so Open3D does less work) on the same frames, in one run.");
-  parser.AddOption("scenario", "built-in scenario to render", "office_supplies");
+  parser.AddOption("scenario", "built-in scenario name or scenario JSON file to render",
+                   "office_supplies");
+  AddWorldOptions(&parser);
   parser.AddOption("views", "frames", "10");
   parser.AddOption("voxel", "voxel size in metres", "0.002");
   parser.AddOption("repeats", "timed repeats (median reported)", "5");
@@ -160,11 +166,14 @@ int RunFusionBench(const std::vector<std::string>& args) {
   if (*views < 1 || *repeats < 1) {
     return FailWith(absl::InvalidArgumentError("--views and --repeats must be >= 1"));
   }
-  absl::StatusOr<sim::Scenario> scenario = sim::LoadScenario(*parser.option("scenario"));
+  absl::StatusOr<BenchWorld> world = WorldFromArgs(parser, 0);
+  if (!world.ok()) return FailWith(world.status());
+  absl::StatusOr<sim::Scenario> scenario = world->Scene(*parser.option("scenario"));
   if (!scenario.ok()) return FailWith(scenario.status());
+  std::printf("%s", world->Describe("default").c_str());
   RgbdFieldOptions field_options;
   field_options.voxel_size_m = *voxel;
-  absl::StatusOr<tsdf::FramePack> pack = RenderPack(*scenario, *views, field_options);
+  absl::StatusOr<tsdf::FramePack> pack = RenderPack(*scenario, *views, field_options, *world);
   if (!pack.ok()) return FailWith(pack.status());
   if (std::optional<std::string> path = parser.option("pack")) {
     if (std::string error = tsdf::WriteFramePack(*pack, *path); !error.empty()) {

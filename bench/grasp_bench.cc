@@ -10,6 +10,7 @@
 #include "bench/bench_util.h"
 #include "bench/benchmarks.h"
 #include "bench/sim_scan.h"
+#include "bench/world_options.h"
 #include "common/pointing/relevancy_mask.h"
 #include "server/field/tsdf/rgbd_field.h"
 #include "server/grasp/grasp_generator.h"
@@ -53,6 +54,7 @@ int RunGraspBench(const std::vector<std::string>& args) {
   parser.AddOption("seed", "grasp search seed", "0");
   parser.AddOption("json", "write the results to this JSON file", std::nullopt);
   parser.AddOption("list", "print the first N ranked grasps", "0");
+  AddWorldOptions(&parser);
 #ifdef P2A_WITH_PHYSICS
   parser.AddFlag("execute", "execute each listed grasp in the MuJoCo lift check");
 #endif
@@ -69,8 +71,13 @@ int RunGraspBench(const std::vector<std::string>& args) {
     return FailWith(
         absl::InvalidArgumentError(absl::StrFormat("--repeat must be >= 1, got %d", *repeat)));
   }
-  absl::StatusOr<sim::Scenario> scenario = sim::LoadScenario(*parser.option("scenario"));
+  absl::StatusOr<BenchWorld> world = WorldFromArgs(parser, 0);
+  if (!world.ok()) return FailWith(world.status());
+  absl::StatusOr<sim::Scenario> scenario = world->Scene(*parser.option("scenario"));
   if (!scenario.ok()) return FailWith(scenario.status());
+  absl::StatusOr<sim::OracleOptions> oracle_options = world->Oracle("default");
+  if (!oracle_options.ok()) return FailWith(oracle_options.status());
+  std::printf("%s", world->Describe("default").c_str());
   const sim::Prompt* prompt = &scenario->prompts.front();
   if (std::optional<std::string> p = parser.option("prompt")) {
     prompt = scenario->FindPrompt(*p);
@@ -79,12 +86,12 @@ int RunGraspBench(const std::vector<std::string>& args) {
     }
   }
 
-  absl::StatusOr<sim::SimulatedScan> scan = RenderScan(*scenario, 10, BenchScanNoise(), 0);
+  absl::StatusOr<sim::SimulatedScan> scan = RenderScan(*scenario, 10, world->noise, 0);
   if (!scan.ok()) return FailWith(scan.status());
   absl::StatusOr<std::unique_ptr<RgbdField>> field =
       RgbdField::Create(scenario->scene.workspace_W(), 1);
   if (!field.ok()) return FailWith(field.status());
-  const sim::Oracle oracle(scenario->scene, *sim::OraclePreset("default"));
+  const sim::Oracle oracle(scenario->scene, *oracle_options);
   grasp::GraspRequest request;
   request.relevancy_channel = RelevancyChannelName(0);
   request.workspace_W = scenario->scene.workspace_W();

@@ -16,6 +16,7 @@
 #include "bench/bench_util.h"
 #include "bench/benchmarks.h"
 #include "bench/sim_scan.h"
+#include "bench/world_options.h"
 #include "common/net/access.h"
 #include "server/testing/fleet.h"
 #include "sim/ground_truth.h"
@@ -190,6 +191,7 @@ int RunLoadBench(const std::vector<std::string>& args) {
   parser.AddOption("cpu-workers", "the server's CPU workers (0: the machine's cores)", "0");
   parser.AddOption("timeout", "seconds each session may take (the Ground call's deadline)", "180");
   parser.AddOption("json", "write the results to this JSON file", std::nullopt);
+  AddWorldOptions(&parser);
   parser.AddFlag("hostile",
                  "then run the fleet again beside one more robot, a hostile one with a valid "
                  "token: every prompt of the scene at once over max_frames frames, 500 garbage "
@@ -221,14 +223,19 @@ int RunLoadBench(const std::vector<std::string>& args) {
     return FailWith(absl::InvalidArgumentError(
         absl::StrFormat("--views %d and --single-runs %d must be positive", *views, *single_runs)));
   }
-  absl::StatusOr<sim::Scenario> scenario = sim::LoadScenario(*parser.option("scenario"));
+  absl::StatusOr<BenchWorld> world = WorldFromArgs(parser, 0);
+  if (!world.ok()) return FailWith(world.status());
+  absl::StatusOr<sim::Scenario> scenario = world->Scene(*parser.option("scenario"));
   if (!scenario.ok()) return FailWith(scenario.status());
+  absl::StatusOr<sim::OracleOptions> oracle = world->Oracle("default");
+  if (!oracle.ok()) return FailWith(oracle.status());
+  std::printf("%s", world->Describe("default").c_str());
   if (*prompt_index < 0 || *prompt_index >= static_cast<int>(scenario->prompts.size())) {
     return FailWith(absl::InvalidArgumentError(absl::StrFormat(
         "--prompt: %d is outside [0, %d)", *prompt_index, scenario->prompts.size())));
   }
   const sim::Prompt& prompt = scenario->prompts[*prompt_index];
-  absl::StatusOr<sim::SimulatedScan> scan = RenderScan(*scenario, *views, BenchScanNoise(), 0);
+  absl::StatusOr<sim::SimulatedScan> scan = RenderScan(*scenario, *views, world->noise, 0);
   if (!scan.ok()) return FailWith(scan.status());
   std::vector<v1::Frame> frames;
   for (const PosedFrame& f : scan->frames) {
@@ -236,8 +243,9 @@ int RunLoadBench(const std::vector<std::string>& args) {
   }
 
   server::testing::LoopbackOptions options;
-  options.oracle = *sim::OraclePreset("default");
+  options.oracle = *oracle;
   options.oracle.latency_s = *latency;
+  options.oracle_scenes = {*scenario};
   options.proxy_cache = false;  // every robot's question reaches the MLLM
   options.proxy_concurrency = *concurrency;
   const bool hostile = parser.flag("hostile");

@@ -14,6 +14,7 @@
 #include "bench/bench_util.h"
 #include "bench/benchmarks.h"
 #include "bench/sim_scan.h"
+#include "bench/world_options.h"
 #include "common/io/image_codec.h"
 #include "common/pointing/relevancy_mask.h"
 #include "point2act/v1/pointing.grpc.pb.h"
@@ -119,6 +120,7 @@ int RunPipelineBench(const std::vector<std::string>& args) {
   parser.AddOption("repeats", "pipelined sessions (the median is reported)", "3");
   parser.AddFlag("no-sequential", "skip the sequential run");
   parser.AddOption("json", "write the results to this JSON file", std::nullopt);
+  AddWorldOptions(&parser);
   int code;
   if (!parser.ParseOrExit(args, &code)) return code;
   absl::StatusOr<int> views = parser.IntOption("views");
@@ -130,9 +132,14 @@ int RunPipelineBench(const std::vector<std::string>& args) {
        {views.status(), repeats.status(), interval.status(), latency.status(), voxel.status()}) {
     if (!st.ok()) return FailWith(st);
   }
-  absl::StatusOr<sim::Scenario> scenario = sim::LoadScenario(*parser.option("scenario"));
+  absl::StatusOr<BenchWorld> world = WorldFromArgs(parser, 0);
+  if (!world.ok()) return FailWith(world.status());
+  absl::StatusOr<sim::Scenario> scenario = world->Scene(*parser.option("scenario"));
   if (!scenario.ok()) return FailWith(scenario.status());
-  absl::StatusOr<sim::SimulatedScan> scan = RenderScan(*scenario, *views, BenchScanNoise(), 0);
+  absl::StatusOr<sim::OracleOptions> oracle = world->Oracle("default");
+  if (!oracle.ok()) return FailWith(oracle.status());
+  std::printf("%s", world->Describe("default").c_str());
+  absl::StatusOr<sim::SimulatedScan> scan = RenderScan(*scenario, *views, world->noise, 0);
   if (!scan.ok()) return FailWith(scan.status());
   std::vector<v1::Frame> frames;
   for (const PosedFrame& f : scan->frames) {
@@ -140,8 +147,9 @@ int RunPipelineBench(const std::vector<std::string>& args) {
   }
 
   server::testing::LoopbackOptions options;
-  options.oracle = *sim::OraclePreset("default");
+  options.oracle = *oracle;
   options.oracle.latency_s = *latency;
+  options.oracle_scenes = {*scenario};
   options.proxy_cache = false;
   // A host that batches: every view of an added prompt is asked at once.
   options.proxy_concurrency = 16;

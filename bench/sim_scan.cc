@@ -11,12 +11,6 @@ sim::ScanOptions ScanOptionsFor(const sim::Scenario& scenario, int views) {
   return options;
 }
 
-sim::ScanNoiseOptions BenchScanNoise(bool depth_noise) {
-  sim::ScanNoiseOptions noise;
-  noise.depth.enabled = depth_noise;
-  return noise;
-}
-
 absl::StatusOr<sim::SimulatedScan> RenderScan(const sim::Scenario& scenario, int views,
                                               const sim::ScanNoiseOptions& noise, uint64_t seed) {
   absl::StatusOr<PinholeCamera> camera = sim::D435iColorCamera();

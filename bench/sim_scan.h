@@ -18,9 +18,6 @@ namespace p2a::bench {
 // The scan options for the scenario's workspace with `views` views.
 sim::ScanOptions ScanOptionsFor(const sim::Scenario& scenario, int views);
 
-// The benchmarks' sensor noise: depth noise (the basic model) or none; no pose noise.
-sim::ScanNoiseOptions BenchScanNoise(bool depth_noise = true);
-
 // Frames "<scenario>_NN" with colour, depth (noise seeded by seed + view index), camera and the
 // pose the robot reports, and the true poses (sim::RenderScan).
 absl::StatusOr<sim::SimulatedScan> RenderScan(const sim::Scenario& scenario, int views,

@@ -45,6 +45,12 @@ absl::StatusOr<std::vector<sim::Scenario>> BenchWorld::Scenes(
   return moved;
 }
 
+absl::StatusOr<sim::Scenario> BenchWorld::Scene(const std::string& name_or_path) const {
+  absl::StatusOr<sim::Scenario> scenario = sim::LoadScenario(name_or_path);
+  if (!scenario.ok()) return scenario.status();
+  return sim::RandomizeSupport(*scenario, support);
+}
+
 std::string BenchWorld::Describe(const std::string& preset) const {
   absl::StatusOr<sim::OracleOptions> oracle = Oracle(preset);
   return absl::StrFormat(
@@ -109,6 +115,9 @@ absl::StatusOr<BenchWorld> WorldFromArgs(const ArgParser& parser, uint64_t seed)
       old || parser.flag("basic-depth") ? sim::DepthNoiseOptions{} : sim::DepthNoiseOptions::D435();
   world.noise.depth.enabled = !parser.flag("clean-depth");
   world.noise.pose.enabled = !old && !parser.flag("exact-poses");
+  // RenderScan seeds both from the scan's seed; set here so that Describe() says so.
+  world.noise.depth.seed = seed;
+  world.noise.pose.seed = seed;
   world.support.enabled = !old && !parser.flag("flat-table");
   world.support.seed = seed;
   return world;

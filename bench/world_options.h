@@ -32,6 +32,8 @@ struct BenchWorld {
   // at that path) with their tables moved as this world moves them; errors name the value.
   absl::StatusOr<std::vector<sim::Scenario>> Scenes(std::vector<sim::Scenario> library,
                                                     const std::optional<std::string>& only) const;
+  // One scenario, a built-in name or a scenario JSON file, its table moved as this world moves it.
+  absl::StatusOr<sim::Scenario> Scene(const std::string& name_or_path) const;
   // Lines that say which world this is, for the benchmark's log, and the same as JSON.
   std::string Describe(const std::string& preset) const;
   nlohmann::json Json(const std::string& preset) const;
