@@ -26,7 +26,7 @@ add_library(p2a_pipeline
 target_link_libraries(p2a_pipeline
   PUBLIC p2a_scheduler p2a_field_rgbd p2a_field_rgb p2a_field p2a_proto p2a_common p2a_session_dir
          absl::synchronization absl::time
-  PRIVATE p2a_api_convert p2a_grasp opencv_imgproc)
+  PRIVATE p2a_api_convert opencv_imgproc)
 
 # The pointing client that talks to p2a-proxy.
 add_library(p2a_grpc_pointing_client pipeline/grpc_pointing_client.cc)

@@ -19,6 +19,20 @@ v1::Vec3 ToVec3(const Eigen::Vector3d& p) {
   return v;
 }
 
+// The estimate as the API reports it, with the plane's point nearest the workspace's centre.
+v1::SupportPlane SupportPlaneToProto(const grasp::SupportPlane& s,
+                                     const Eigen::AlignedBox3d& workspace_W) {
+  v1::SupportPlane out;
+  *out.mutable_normal_w() = ToVec3(s.plane.normal);
+  out.set_offset_m(s.plane.offset);
+  *out.mutable_point_w() = ToVec3(s.plane.Project(workspace_W.center()));
+  out.set_inliers(s.inliers);
+  out.set_rms_m(s.rms_m);
+  out.set_tilt_deg(s.plane.TiltRad() * 180 / M_PI);
+  out.set_source(s.source);
+  return out;
+}
+
 // The query's table, else one estimated on its cloud (a caller that did not estimate it).
 Plane SupportOf(const std::optional<Plane>& support, const PointCloud& cloud_W,
                 const Eigen::AlignedBox3d& workspace_W,
@@ -158,6 +172,15 @@ class GeneratorGraspPlanner final : public GraspPlanner {
     }
     plan.empty_reason = result->empty_reason;
     return plan;
+  }
+
+  std::optional<v1::SupportPlane> FindSupport(
+      const PointCloud& cloud_W, const Eigen::AlignedBox3d& workspace_W,
+      const std::vector<Eigen::Vector3d>& viewpoints_W) override {
+    grasp::SupportPlaneRequest request;
+    request.workspace_W = workspace_W;
+    request.viewpoints_W = viewpoints_W;
+    return SupportPlaneToProto(grasp::EstimateSupportPlane(cloud_W, request), workspace_W);
   }
 
   absl::StatusOr<v1::TaskResult> PlanTask(const TaskQuery& query) override {

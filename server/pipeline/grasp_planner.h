@@ -49,6 +49,14 @@ class GraspPlanner {
   // Grasps best first (by relevancy, then quality), at most query.max_grasps; called from one
   // session's pipeline thread at a time, but from several sessions at once.
   virtual absl::StatusOr<GraspPlan> Plan(const GraspQuery& query) = 0;
+  // The support plane (the table) of the session's cloud, estimated once per session and passed
+  // back in GraspQuery::support and TaskQuery::support; nullopt: a planner that finds none, and
+  // the result has no support_plane.
+  virtual std::optional<point2act::v1::SupportPlane> FindSupport(
+      const PointCloud& cloud_W, const Eigen::AlignedBox3d& workspace_W,
+      const std::vector<Eigen::Vector3d>& viewpoints_W) {
+    return std::nullopt;
+  }
   // The task's plan, with indices into query.grasps. A planner without tasks is UNIMPLEMENTED.
   virtual absl::StatusOr<point2act::v1::TaskResult> PlanTask(const TaskQuery& query) {
     return absl::UnimplementedError("config.task: this server's grasp stage plans no tasks");

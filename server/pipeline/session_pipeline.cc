@@ -7,6 +7,7 @@
 #include <random>
 #include <utility>
 
+#include "absl/strings/match.h"
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
 #include "absl/synchronization/notification.h"
@@ -20,7 +21,6 @@
 #include "server/field/nerf/rgb_field.h"
 #include "server/field/single_view.h"
 #include "server/field/tsdf/rgbd_field.h"
-#include "server/grasp/support_plane.h"
 
 namespace p2a::server {
 namespace {
@@ -39,27 +39,6 @@ v1::Vec3 ToVec3(const Eigen::Vector3f& p) {
   v.set_y(p.y());
   v.set_z(p.z());
   return v;
-}
-
-v1::Vec3 ToVec3d(const Eigen::Vector3d& p) {
-  v1::Vec3 v;
-  v.set_x(p.x());
-  v.set_y(p.y());
-  v.set_z(p.z());
-  return v;
-}
-
-v1::SupportPlane SupportPlaneToProto(const grasp::SupportPlane& s,
-                                     const Eigen::AlignedBox3d& workspace_W) {
-  v1::SupportPlane out;
-  *out.mutable_normal_w() = ToVec3d(s.plane.normal);
-  out.set_offset_m(s.plane.offset);
-  *out.mutable_point_w() = ToVec3d(s.plane.Project(workspace_W.center()));
-  out.set_inliers(s.inliers);
-  out.set_rms_m(s.rms_m);
-  out.set_tilt_deg(s.plane.TiltRad() * 180 / M_PI);
-  out.set_source(s.source);
-  return out;
 }
 
 // The result's support plane, estimated once per session in FinishOnHost.
@@ -822,14 +801,18 @@ void SessionPipeline::FinishOnHost(v1::GroundingResult result, double extraction
   const double grasp_start = Now();
   if (cloud_) {
     // The table, once per session: the result carries it to every later prompt's grasps.
-    grasp::SupportPlaneRequest request;
-    request.workspace_W = settings_.workspace_W;
+    std::vector<Eigen::Vector3d> viewpoints_W;
     for (const StoredFrame& f : frames_) {
-      request.viewpoints_W.push_back(f.checked.frame.pose.X_WC().translation());
+      viewpoints_W.push_back(f.checked.frame.pose.X_WC().translation());
     }
-    const grasp::SupportPlane support = grasp::EstimateSupportPlane(*cloud_, request);
-    if (support.fallback) spdlog::warn("session {}: support plane: {}", id_, support.source);
-    *result.mutable_support_plane() = SupportPlaneToProto(support, settings_.workspace_W);
+    std::optional<v1::SupportPlane> support =
+        grasps_ ? grasps_->FindSupport(*cloud_, settings_.workspace_W, viewpoints_W) : std::nullopt;
+    if (support) {
+      if (absl::StartsWith(support->source(), "workspace-floor")) {
+        spdlog::warn("session {}: support plane: {}", id_, support->source());
+      }
+      *result.mutable_support_plane() = *std::move(support);
+    }
   }
   for (int p = 0; p < static_cast<int>(answers_.size()); ++p) {
     if (absl::Status st = PlanGrasps(p, &result); !st.ok()) return Fail(st);
