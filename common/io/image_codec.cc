@@ -78,19 +78,24 @@ std::optional<std::pair<const char*, int>> PngColour(int colour_type, int bit_de
 }
 
 // The offset of a JPEG's start-of-frame marker (SOF0..SOF15 but DHT, JPG and DAC), found through
-// the segments after SOI, with the frame header's first 10 bytes present.
+// the segments after SOI as libjpeg finds it (so that the size read here is the size it decodes):
+// bytes up to the next 0xFF are skipped, 0xFF fill bytes too, 0xFF 0x00 is no marker, and TEM and
+// RST0..7 carry no length. The frame header's first 10 bytes must be present.
 std::optional<size_t> FindJpegFrame(std::string_view b) {
   if (b.size() < 4 || static_cast<uint8_t>(b[0]) != 0xFF || static_cast<uint8_t>(b[1]) != 0xD8) {
     return std::nullopt;
   }
   size_t at = 2;
-  while (at + 4 <= b.size()) {
-    if (static_cast<uint8_t>(b[at]) != 0xFF) return std::nullopt;
+  for (;;) {
+    while (at < b.size() && static_cast<uint8_t>(b[at]) != 0xFF) ++at;
+    while (at + 1 < b.size() && static_cast<uint8_t>(b[at + 1]) == 0xFF) ++at;
+    if (at + 1 >= b.size()) return std::nullopt;
     const uint8_t marker = static_cast<uint8_t>(b[at + 1]);
-    if (marker == 0xFF) {  // fill byte
-      ++at;
+    if (marker == 0x00 || marker == 0x01 || (marker >= 0xD0 && marker <= 0xD7)) {
+      at += 2;
       continue;
     }
+    if (at + 4 > b.size()) return std::nullopt;
     const uint32_t length = BigEndian(b, at + 2, 2);
     if (marker >= 0xC0 && marker <= 0xCF && marker != 0xC4 && marker != 0xC8 && marker != 0xCC) {
       if (at + 10 > b.size()) return std::nullopt;
@@ -99,7 +104,6 @@ std::optional<size_t> FindJpegFrame(std::string_view b) {
     if (length < 2) return std::nullopt;
     at += 2 + length;
   }
-  return std::nullopt;
 }
 
 std::string BufferToString(const std::vector<uchar>& buffer) {

@@ -119,6 +119,23 @@ TEST(ImageCodecTest, DeclaredSizesBeyondTheLimitAreRefusedBeforeDecoding) {
   EXPECT_EQ(DecodeDepthPng(depth, 1e-3, 63).status().code(), absl::StatusCode::kInvalidArgument);
 }
 
+// Regression (fuzz/image_codec_fuzzer): a JPEG with stray bytes between its segments, which
+// libjpeg skips (0xFF 0x00 is no marker), decoded to a size other than the header reader found.
+TEST(ImageCodecTest, StrayBytesBetweenJpegSegmentsAreSkippedAsTheDecoderSkipsThem) {
+  const std::string jpeg = EncodeColor(Pattern(), ImageFormat::kJpeg).value();
+  // 0xFF 0x00 followed by what a reader that took it for a marker reads as a 64-byte length,
+  // which lands it inside the next segments and off the frame header.
+  std::string stray = jpeg.substr(0, 2) + std::string("\xFF\x00\x00\x40", 4) +
+                      std::string("\xFF\x00", 2) + jpeg.substr(2);
+  const absl::StatusOr<cv::Mat> decoded = DecodeColor(stray);
+  ASSERT_TRUE(decoded.ok()) << decoded.status();
+  EXPECT_EQ(ImageSizeFromHeader(stray), std::make_pair(decoded->cols, decoded->rows));
+  EXPECT_EQ(ImageSizeFromHeader(stray), std::make_pair(64, 40));
+  // Restart and TEM markers carry no length.
+  const std::string tem = jpeg.substr(0, 2) + std::string("\xFF\x01\xFF\xD3", 4) + jpeg.substr(2);
+  EXPECT_EQ(ImageSizeFromHeader(tem), std::make_pair(64, 40));
+}
+
 TEST(ImageCodecTest, HeadersDeclareTheDecodedGeometry) {
   const std::string png = EncodeColor(Pattern(), ImageFormat::kPng).value();
   const ImageGeometry rgb = ImageGeometryFromHeader(png).value();
