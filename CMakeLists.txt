@@ -29,6 +29,10 @@ option(P2A_KERNELS_ONLY "Build only the CUDA/CPU kernel libraries and their test
 # Only the libFuzzer targets of fuzz/ and the libraries they need, instrumented with ASan and
 # UBSan; for a separate build directory configured with clang (docs/FUZZING.md).
 option(P2A_FUZZ "Build only the libFuzzer targets (clang)" OFF)
+# The simulated camera and arm of p2a-agent (--camera sim, --arm sim) and the oracle backend of
+# p2a-proxy. OFF: those two binaries are built without them and, like p2a-server, link no p2a_sim
+# (tests still build on p2a_sim).
+option(P2A_SIM_BACKENDS "Build the simulated backends into p2a-agent and p2a-proxy" ON)
 if(P2A_FUZZ)
   if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
     message(FATAL_ERROR "P2A_FUZZ needs clang: configure with CC=clang CXX=clang++")

@@ -2,8 +2,9 @@
 add_executable(p2a-bench p2a_bench_main.cc render_bench.cc oracle_bench.cc localization_bench.cc
                fusion_bench.cc nerf_bench.cc grasp_bench.cc pipeline_bench.cc load_bench.cc tasks_bench.cc sim_scan.cc chart.cc bench_util.cc)
 target_link_libraries(p2a-bench PRIVATE p2a_bench_world p2a_sim p2a_field_rgbd p2a_field_rgb p2a_grasp p2a_server_testing
+                                        p2a_offline_grounding
                                         p2a_grasp_planner p2a_grpc
-                                        p2a_api_convert p2a_task_outcome nlohmann_json::nlohmann_json
+                                        p2a_api_convert nlohmann_json::nlohmann_json
                                         opencv_imgproc opencv_imgcodecs)
 target_compile_definitions(p2a-bench PRIVATE P2A_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 
@@ -17,10 +18,6 @@ target_compile_definitions(world_options_test PRIVATE P2A_SOURCE_DIR="${PROJECT_
 add_library(p2a_grasp_outcome grasp_outcome.cc)
 target_link_libraries(p2a_grasp_outcome PUBLIC p2a_sim)
 p2a_test(grasp_outcome_test SOURCES grasp_outcome_test.cc LIBS p2a_grasp_outcome)
-
-# How the task benchmark and tests judge a handover or a placement (true geometry).
-add_library(p2a_task_outcome task_outcome.cc)
-target_link_libraries(p2a_task_outcome PUBLIC p2a_sim p2a_proto)
 
 # The grasp benchmark executes grasps in the MuJoCo lift check, which is optional.
 if(TARGET p2a_physics)

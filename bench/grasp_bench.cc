@@ -11,9 +11,11 @@
 #include "bench/benchmarks.h"
 #include "bench/sim_scan.h"
 #include "bench/world_options.h"
-#include "common/pointing/relevancy_mask.h"
-#include "server/field/tsdf/rgbd_field.h"
+#include "server/field/relevancy_field.h"
 #include "server/grasp/grasp_generator.h"
+#include "server/pipeline/session_settings.h"
+#include "server/session/offline_grounding.h"
+#include "server/testing/loopback_stack.h"
 #include "sim/ground_truth.h"
 #ifdef P2A_WITH_PHYSICS
 #include "bench/grasp_outcome.h"
@@ -88,29 +90,32 @@ int RunGraspBench(const std::vector<std::string>& args) {
 
   absl::StatusOr<sim::SimulatedScan> scan = RenderScan(*scenario, 10, world->noise, 0);
   if (!scan.ok()) return FailWith(scan.status());
-  absl::StatusOr<std::unique_ptr<RgbdField>> field =
-      RgbdField::Create(scenario->scene.workspace_W(), 1);
-  if (!field.ok()) return FailWith(field.status());
   const sim::Oracle oracle(scenario->scene, *oracle_options);
   grasp::GraspRequest request;
   request.relevancy_channel = RelevancyChannelName(0);
   request.workspace_W = scenario->scene.workspace_W();
+  server::RecordedAnswers answers(1);
   for (size_t i = 0; i < scan->frames.size(); ++i) {
     const PosedFrame& frame = scan->frames[i];
-    absl::StatusOr<int> index = (*field)->AddFrame(frame);
-    if (!index.ok()) return FailWith(index.status());
     // The oracle sees the image, which was taken at the true pose.
     absl::StatusOr<sim::OracleAnswer> answer =
         oracle.Answer(*prompt, frame.camera, scan->true_poses[i]);
     if (!answer.ok()) return FailWith(answer.status());
-    const std::vector<float> mask =
-        RelevancyMask(answer->points, frame.camera.width(), frame.camera.height(),
-                      MaskSigmaPx(frame.camera.width()));
-    if (absl::Status st = (*field)->AddMask(*index, 0, mask); !st.ok()) return FailWith(st);
+    answers[0].push_back(answer->points);
     request.viewpoints_W.push_back(frame.pose.position_W());
   }
-  absl::StatusOr<PointCloud> cloud = (*field)->ExtractCloud();
-  if (!cloud.ok()) return FailWith(cloud.status());
+  // The fused cloud as a session builds it, without its grasp stage: that is what is timed here.
+  server::OfflineSession session;
+  session.frames = scan->frames;
+  session.answers = &answers;
+  absl::StatusOr<server::SessionSettings> settings = server::SettingsFromConfig(
+      server::testing::SimConfig(*scenario, {prompt->text}, scan->frames.front().camera),
+      session.limits);
+  if (!settings.ok()) return FailWith(settings.status());
+  session.settings = *std::move(settings);
+  absl::StatusOr<server::OfflineGrounding> grounded = server::GroundOffline(session);
+  if (!grounded.ok()) return FailWith(grounded.status());
+  const std::optional<PointCloud>& cloud = grounded->cloud;
 
   grasp::GraspOptions options;
   options.threads = *threads;

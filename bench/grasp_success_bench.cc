@@ -16,7 +16,6 @@
 
 #include "absl/strings/str_format.h"
 #include "absl/strings/str_join.h"
-#include "absl/synchronization/mutex.h"
 #include "bench/bench_util.h"
 #include "bench/benchmarks.h"
 #include "bench/chart.h"
@@ -32,7 +31,8 @@
 #include "server/grasp/grasp_generator.h"
 #include "server/grasp/support_plane.h"
 #include "server/pipeline/generator_grasp_planner.h"
-#include "server/pipeline/session_pipeline.h"
+#include "server/pipeline/session_settings.h"
+#include "server/session/offline_grounding.h"
 #include "server/testing/loopback_stack.h"
 #include "sim/ground_truth.h"
 #include "sim/oracle.h"
@@ -67,65 +67,6 @@ struct PreparedScenario {
   std::vector<v1::Frame> frames;
   PointCloud geometry;
   double geometry_s = 0;  // fusing the scan and extracting its cloud
-};
-
-// The oracle MLLM answering the pipeline's questions in-process and at once (its latency is not
-// simulated), from the ground truth of the scan view the question's pose belongs to: the same
-// answers the oracle gives for those views anywhere else in the benchmark.
-class OraclePointing final : public server::PointingClient {
- public:
-  void Use(const PreparedScenario* scenario, const sim::Oracle* oracle) {
-    scenario_ = scenario;
-    oracle_ = oracle;
-  }
-
-  void Ask(server::PointingQuestion question, server::PointingCallback done) override {
-    const sim::Prompt* prompt = scenario_->scenario->FindPrompt(question.prompt);
-    if (prompt == nullptr) {
-      return done(absl::NotFoundError(absl::StrFormat("no prompt '%s'", question.prompt)));
-    }
-    size_t view = 0;
-    double nearest = INFINITY;
-    for (size_t i = 0; i < scenario_->scan.size(); ++i) {
-      const double d = (scenario_->scan[i].pose.position_W() - question.pose.position_W()).norm();
-      if (d < nearest) std::tie(nearest, view) = std::tuple(d, i);
-    }
-    if (nearest > 1e-6) return done(absl::NotFoundError("a question about no scan view"));
-    server::PointingAnswer answer;
-    answer.points = oracle_->Answer(*prompt, scenario_->truth[view]).points;
-    answer.raw_text = "oracle";
-    done(std::move(answer));
-  }
-
- private:
-  const PreparedScenario* scenario_ = nullptr;
-  const sim::Oracle* oracle_ = nullptr;
-};
-
-// Events of one session until its result or a fatal error.
-class ResultWaiter {
- public:
-  server::SessionPipeline::EventSink Sink() {
-    return [this](const v1::GroundEvent& e) {
-      absl::MutexLock lock(&mu_);
-      if (e.has_result()) result_ = e.result();
-      if (e.has_error() && e.error().fatal()) {
-        error_ = absl::InternalError(absl::StrFormat("session failed: %s", e.error().message()));
-      }
-    };
-  }
-  absl::StatusOr<v1::GroundingResult> Await() {
-    absl::MutexLock lock(&mu_);
-    mu_.Await(absl::Condition(
-        +[](ResultWaiter* w) { return w->result_.has_value() || !w->error_.ok(); }, this));
-    if (!error_.ok()) return error_;
-    return *result_;
-  }
-
- private:
-  absl::Mutex mu_;
-  std::optional<v1::GroundingResult> result_ ABSL_GUARDED_BY(mu_);
-  absl::Status error_ ABSL_GUARDED_BY(mu_);
 };
 
 // One executed (or not) grasp and its judgement.
@@ -297,23 +238,25 @@ absl::Status ExecuteBest(sim::LiftChecker& checker, const sim::SceneModel& scene
 
 // Point2Act RGB-D: one server session for the prompt, its best grasp executed.
 absl::StatusOr<Trial> RunPoint2Act(const PreparedScenario& s, const sim::Prompt& prompt,
-                                   OraclePointing* pointing, server::GraspPlanner* planner,
+                                   const sim::Oracle& oracle, server::GraspPlanner* planner,
                                    sim::LiftChecker& checker) {
   const server::ServerLimits limits;
   absl::StatusOr<server::SessionSettings> settings = server::SettingsFromConfig(
       server::testing::SimConfig(*s.scenario, {prompt.text}, s.scan.front().camera), limits);
   if (!settings.ok()) return settings.status();
-  ResultWaiter waiter;
-  std::shared_ptr<server::SessionPipeline> session =
-      server::SessionPipeline::Create(absl::StrFormat("%s_%s", s.scenario->name(), prompt.id),
-                                      *std::move(settings), limits, pointing, planner);
-  session->Start(waiter.Sink(), absl::InfiniteFuture());
-  for (const v1::Frame& f : s.frames) session->AddFrame(f);
-  session->EndCapture();
-  absl::StatusOr<v1::GroundingResult> result = waiter.Await();
-  session->DetachSink();
-  session.reset();
-  if (!result.ok()) return result.status();
+  // The oracle's answers for the scan views, from the ground truth at their true poses.
+  server::RecordedAnswers answers(1);
+  for (const sim::ViewGroundTruth& truth : s.truth) {
+    answers[0].push_back(oracle.Answer(prompt, truth).points);
+  }
+  server::OfflineSession session{.settings = *std::move(settings),
+                                 .limits = limits,
+                                 .wire_frames = s.frames,
+                                 .answers = &answers,
+                                 .grasps = planner};
+  absl::StatusOr<server::OfflineGrounding> grounded = server::GroundOffline(session);
+  if (!grounded.ok()) return grounded.status();
+  const v1::GroundingResult* result = &grounded->result;
 
   Trial trial;
   trial.runtime_s = result->total_s();
@@ -459,12 +402,10 @@ struct PresetResult {
 absl::StatusOr<PresetResult> RunPreset(const std::vector<PreparedScenario>& prepared,
                                        const Config& config) {
   PresetResult out;
-  OraclePointing pointing;
   std::unique_ptr<server::GraspPlanner> planner = server::MakeGeneratorGraspPlanner(config.grasp);
   for (const PreparedScenario& s : prepared) {
     const sim::SceneModel& scene = s.scenario->scene;
     const sim::Oracle oracle(scene, config.oracle);
-    pointing.Use(&s, &oracle);
     absl::StatusOr<sim::LiftChecker> checker = sim::LiftChecker::Create(scene);
     if (!checker.ok()) return checker.status();
     std::optional<PointCloud> rgb_cloud;
@@ -483,7 +424,7 @@ absl::StatusOr<PresetResult> RunPreset(const std::vector<PreparedScenario>& prep
       const sim::Prompt& prompt = s.scenario->prompts[p];
       const bool liftable = PromptLiftable(scene, prompt);
       const bool graspable = prompt.not_graspable.empty();
-      absl::StatusOr<Trial> fused = RunPoint2Act(s, prompt, &pointing, planner.get(), *checker);
+      absl::StatusOr<Trial> fused = RunPoint2Act(s, prompt, oracle, planner.get(), *checker);
       if (!fused.ok()) return fused.status();
       fused->liftable = liftable;
       fused->graspable = graspable;

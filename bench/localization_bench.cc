@@ -26,12 +26,17 @@
 #include "server/field/nerf/rgb_field.h"
 #include "server/field/single_view.h"
 #include "server/field/tsdf/rgbd_field.h"
+#include "server/pipeline/session_settings.h"
+#include "server/session/offline_grounding.h"
+#include "server/testing/loopback_stack.h"
 #include "sim/ground_truth.h"
 #include "sim/oracle.h"
 #include "sim/scenario.h"
 
 namespace p2a::bench {
 namespace {
+
+namespace v1 = point2act::v1;
 
 // A scenario rendered once: scan frames with (noisy) depth, ground truth of scan and held-out
 // views.
@@ -100,7 +105,7 @@ absl::StatusOr<PreparedScenario> Prepare(const sim::Scenario& scenario, int view
   prepared.scan = std::move(scan->frames);
   prepared.true_poses = std::move(scan->true_poses);
   absl::StatusOr<std::vector<CameraPose>> eval =
-      sim::PlanEvaluationViews(ScanOptionsFor(scenario, views));
+      PlanEvaluationViews(ScanOptionsFor(scenario, views));
   if (!eval.ok()) return eval.status();
   const PinholeCamera& camera = prepared.scan.front().camera;
   // The scan views' truth at the poses the camera truly had; fusion uses the reported ones.
@@ -206,8 +211,15 @@ std::string PartRelevancy(const sim::SceneModel& scene, const sim::Prompt& promp
                          scene.LabelName(other_label));
 }
 
+// A field's answer to a prompt as the benchmark prints it.
+struct AnswerSummary {
+  Eigen::Vector3f best_W;
+  float relevancy = 0;
+  size_t modes = 0;
+};
+
 void PrintPromptDetail(const PreparedScenario& s, const sim::Prompt& prompt,
-                       const std::vector<sim::OracleAnswer>& answers, const FieldAnswer& answer,
+                       const std::vector<sim::OracleAnswer>& answers, const AnswerSummary& answer,
                        const PointCloud& cloud, const std::vector<float>& relevancy,
                        const Scores& scores) {
   std::string kinds;
@@ -217,8 +229,8 @@ void PrintPromptDetail(const PreparedScenario& s, const sim::Prompt& prompt,
       "modes; %s\n",
       s.scenario->name().c_str(), prompt.text.c_str(), 100 * scores.accuracy.back(), kinds.c_str(),
       answer.best_W.x(), answer.best_W.y(), answer.best_W.z(),
-      NearestPart(s.scenario->scene, answer.best_W.cast<double>()).c_str(), answer.best_relevancy,
-      answer.modes.size(), PartRelevancy(s.scenario->scene, prompt, cloud, relevancy).c_str());
+      NearestPart(s.scenario->scene, answer.best_W.cast<double>()).c_str(), answer.relevancy,
+      answer.modes, PartRelevancy(s.scenario->scene, prompt, cloud, relevancy).c_str());
 }
 
 PosedFrame Downsampled(const PosedFrame& frame, int ratio) {
@@ -231,18 +243,16 @@ PosedFrame Downsampled(const PosedFrame& frame, int ratio) {
   return out;
 }
 
-// The field's answer for each prompt, judged under `method`. RGB: the scan's depth stays unused;
+// The RGB field's answer for each prompt, judged under `method`. The scan's depth stays unused:
 // the views' occlusion test reads the depth of the field's own cloud, as an RGB session does.
-void JudgeField(const PreparedScenario& s, const Config& config, const PointCloud& cloud,
-                const std::vector<std::vector<sim::OracleAnswer>>& answers, bool sensor_depth,
-                const std::string& method, MethodScores* scores) {
+void JudgeRgbField(const PreparedScenario& s, const Config& config, const PointCloud& cloud,
+                   const std::vector<std::vector<sim::OracleAnswer>>& answers,
+                   const std::string& method, MethodScores* scores) {
   const std::vector<sim::Prompt>& prompts = s.scenario->prompts;
   std::vector<cv::Mat> depth;
   for (size_t v = 0; v < s.scan.size(); ++v) {
-    depth.push_back(sensor_depth
-                        ? s.scan[v].depth
-                        : RgbField::RenderedDepth(cloud, static_cast<int>(v), s.scan[v].camera,
-                                                  s.scan[v].pose, nerf::SurfaceOptions{}.stride));
+    depth.push_back(RgbField::RenderedDepth(cloud, static_cast<int>(v), s.scan[v].camera,
+                                            s.scan[v].pose, nerf::SurfaceOptions{}.stride));
   }
   for (size_t p = 0; p < prompts.size(); ++p) {
     std::vector<ViewAnswer> views;
@@ -251,7 +261,7 @@ void JudgeField(const PreparedScenario& s, const Config& config, const PointClou
     }
     const std::string channel = RelevancyChannelName(static_cast<int>(p));
     AnswerOptions options = config.answer;
-    if (!sensor_depth) options.sparse_fill = config.rgb_sparse_fill;
+    options.sparse_fill = config.rgb_sparse_fill;
     absl::StatusOr<FieldAnswer> answer = FindAnswer(cloud, channel, options, views);
     Scores& fused = (*scores)[method][std::string(sim::CategoryName(prompts[p].category))];
     if (!answer.ok() || answer->best_relevancy <= 0) {
@@ -263,8 +273,9 @@ void JudgeField(const PreparedScenario& s, const Config& config, const PointClou
     if (fused.accuracy.back() < 0.5) ++fused.failures[FailureKind(answers[p])];
     if (config.verbose && answer.ok()) {
       std::printf("%s ", method.c_str());
-      PrintPromptDetail(s, prompts[p], answers[p], *answer, cloud, cloud.channels.at(channel),
-                        fused);
+      PrintPromptDetail(s, prompts[p], answers[p],
+                        {answer->best_W, answer->best_relevancy, answer->modes.size()}, cloud,
+                        cloud.channels.at(channel), fused);
     }
   }
 }
@@ -324,40 +335,76 @@ absl::StatusOr<PointCloud> RgbCloud(const PreparedScenario& s, const Config& con
   return cloud;
 }
 
+// Point2Act RGB-D as a robot's session gets it: the scan's frames and the oracle's answers through
+// the server's pipeline (GroundOffline), each prompt's answer judged.
+absl::Status JudgeSession(const PreparedScenario& s, const Config& config,
+                          const std::vector<std::vector<sim::OracleAnswer>>& answers,
+                          MethodScores* scores) {
+  const std::vector<sim::Prompt>& prompts = s.scenario->prompts;
+  server::OfflineSession session;
+  for (const PosedFrame& frame : s.scan) {
+    session.frames.push_back(Downsampled(frame, config.downsample));
+  }
+  std::vector<std::string> texts;
+  for (const sim::Prompt& prompt : prompts) texts.push_back(prompt.text);
+  v1::SessionConfig session_config =
+      server::testing::SimConfig(*s.scenario, texts, session.frames.front().camera);
+  session_config.mutable_options()->set_mask_sigma_px(config.sigma_at_640);
+  session_config.mutable_options()->set_voxel_size_m(config.field.voxel_size_m);
+  session.limits.device = config.field.device;
+  absl::StatusOr<server::SessionSettings> settings =
+      server::SettingsFromConfig(session_config, session.limits);
+  if (!settings.ok()) return settings.status();
+  session.settings = *std::move(settings);
+  server::RecordedAnswers recorded(prompts.size());
+  for (size_t p = 0; p < prompts.size(); ++p) {
+    for (const sim::OracleAnswer& answer : answers[p]) recorded[p].push_back(answer.points);
+  }
+  session.answers = &recorded;
+  absl::StatusOr<server::OfflineGrounding> grounded = server::GroundOffline(session);
+  if (!grounded.ok()) return grounded.status();
+  for (size_t p = 0; p < prompts.size(); ++p) {
+    const v1::PromptResult& result = grounded->result.prompts(static_cast<int>(p));
+    Scores& fused =
+        (*scores)["point2act_rgbd"][std::string(sim::CategoryName(prompts[p].category))];
+    if (result.modes_size() == 0) {
+      fused.accuracy.push_back(0);
+      ++fused.trials_without_point;
+    } else {
+      const v1::Vec3& q = result.modes(0).p_w();
+      Judge(s, prompts[p], Eigen::Vector3d(q.x(), q.y(), q.z()), &fused);
+    }
+    if (fused.accuracy.back() < 0.5) ++fused.failures[FailureKind(answers[p])];
+    if (config.verbose && result.modes_size() > 0) {
+      const v1::RelevantPoint& best = result.modes(0);
+      const std::string channel = RelevancyChannelName(static_cast<int>(p));
+      std::printf("point2act_rgbd ");
+      PrintPromptDetail(s, prompts[p], answers[p],
+                        {Eigen::Vector3f(best.p_w().x(), best.p_w().y(), best.p_w().z()),
+                         best.relevancy(), static_cast<size_t>(result.modes_size())},
+                        *grounded->cloud, grounded->cloud->channels.at(channel), fused);
+    }
+  }
+  return absl::OkStatus();
+}
+
 // Runs both methods on one scenario under one configuration.
 absl::Status Evaluate(const PreparedScenario& s, const Config& config, MethodScores* scores) {
   const std::vector<sim::Prompt>& prompts = s.scenario->prompts;
-  absl::StatusOr<std::unique_ptr<RgbdField>> field = RgbdField::Create(
-      s.scenario->scene.workspace_W(), static_cast<int>(prompts.size()), config.field);
-  if (!field.ok()) return field.status();
   const sim::Oracle oracle(s.scenario->scene, config.oracle);
   std::vector<std::vector<sim::OracleAnswer>> answers(prompts.size());
   std::vector<std::vector<float>> full_masks;  // view-major: the RGB field's, at full resolution
   for (size_t v = 0; v < s.scan.size(); ++v) {
-    const PosedFrame frame = Downsampled(s.scan[v], config.downsample);
-    absl::StatusOr<int> index = (*field)->AddFrame(frame);
-    if (!index.ok()) return index.status();
-    const double sigma = MaskSigmaPx(frame.camera.width(), config.sigma_at_640);
     const PinholeCamera& full = s.scan[v].camera;
     for (size_t p = 0; p < prompts.size(); ++p) {
       answers[p].push_back(oracle.Answer(prompts[p], s.scan_truth[v]));
-      const std::vector<float> mask = RelevancyMask(answers[p].back().points, frame.camera.width(),
-                                                    frame.camera.height(), sigma);
-      if (absl::Status st = (*field)->AddMask(*index, static_cast<int>(p), mask); !st.ok()) {
-        return st;
-      }
       if (!config.rgb_iterations.empty()) {
-        full_masks.push_back(config.downsample == 1
-                                 ? mask
-                                 : RelevancyMask(answers[p].back().points, full.width(),
-                                                 full.height(),
-                                                 MaskSigmaPx(full.width(), config.sigma_at_640)));
+        full_masks.push_back(RelevancyMask(answers[p].back().points, full.width(), full.height(),
+                                           MaskSigmaPx(full.width(), config.sigma_at_640)));
       }
     }
   }
-  absl::StatusOr<PointCloud> cloud = (*field)->ExtractCloud();
-  if (!cloud.ok()) return cloud.status();
-  JudgeField(s, config, *cloud, answers, true, "point2act_rgbd", scores);
+  if (absl::Status st = JudgeSession(s, config, answers, scores); !st.ok()) return st;
   for (size_t p = 0; p < prompts.size(); ++p) {
     Scores& single = (*scores)["mllm_star"][std::string(sim::CategoryName(prompts[p].category))];
     for (size_t v = 0; v < s.scan.size(); ++v) {
@@ -384,7 +431,7 @@ absl::Status Evaluate(const PreparedScenario& s, const Config& config, MethodSco
   for (const int iterations : config.rgb_iterations) {
     absl::StatusOr<PointCloud> rgb = RgbCloud(s, config, full_masks, iterations);
     if (!rgb.ok()) return rgb.status();
-    JudgeField(s, config, *rgb, answers, false, RgbMethod(iterations), scores);
+    JudgeRgbField(s, config, *rgb, answers, RgbMethod(iterations), scores);
   }
   return absl::OkStatus();
 }

@@ -22,11 +22,11 @@ namespace {
 // the true surface lies in the workspace (the table beyond it is outside the field's box).
 absl::StatusOr<nerf::ViewPack> RenderViewPack(const sim::Scenario& scenario, int views, int width,
                                               int height) {
-  absl::StatusOr<PinholeCamera> camera = sim::D435iColorCamera(width, height);
+  absl::StatusOr<PinholeCamera> camera = D435iColorCamera(width, height);
   if (!camera.ok()) return camera.status();
-  const sim::ScanOptions scan = ScanOptionsFor(scenario, views);
-  absl::StatusOr<std::vector<CameraPose>> train = sim::PlanScan(scan);
-  absl::StatusOr<std::vector<CameraPose>> held_out = sim::PlanEvaluationViews(scan);
+  const ScanOptions scan = ScanOptionsFor(scenario, views);
+  absl::StatusOr<std::vector<CameraPose>> train = PlanScan(scan);
+  absl::StatusOr<std::vector<CameraPose>> held_out = PlanEvaluationViews(scan);
   if (!train.ok()) return train.status();
   if (!held_out.ok()) return held_out.status();
   const Eigen::AlignedBox3d ws = scenario.scene.workspace_W();

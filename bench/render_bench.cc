@@ -7,8 +7,8 @@
 #include "absl/strings/str_format.h"
 #include "bench/bench_util.h"
 #include "bench/benchmarks.h"
+#include "common/geometry/scan_planner.h"
 #include "sim/renderer.h"
-#include "sim/scan_planner.h"
 #include "sim/scenario.h"
 
 namespace p2a::bench {
@@ -42,12 +42,12 @@ int RunRenderBench(const std::vector<std::string>& args) {
   }
   const auto [views, width, height, repeat, threads] =
       std::tuple{values[0], values[1], values[2], values[3], values[4]};
-  absl::StatusOr<PinholeCamera> camera = sim::D435iColorCamera(width, height);
+  absl::StatusOr<PinholeCamera> camera = D435iColorCamera(width, height);
   if (!camera.ok()) return FailWith(camera.status());
-  sim::ScanOptions scan = sim::ScanOptionsForWorkspace(scenario->scene.workspace_W().min(),
-                                                       scenario->scene.workspace_W().max());
+  ScanOptions scan = ScanOptionsForWorkspace(scenario->scene.workspace_W().min(),
+                                             scenario->scene.workspace_W().max());
   scan.num_views = views;
-  absl::StatusOr<std::vector<CameraPose>> poses = sim::PlanScan(scan);
+  absl::StatusOr<std::vector<CameraPose>> poses = PlanScan(scan);
   if (!poses.ok()) return FailWith(poses.status());
   sim::RenderOptions options;
   options.threads = threads;

@@ -4,16 +4,16 @@
 
 namespace p2a::bench {
 
-sim::ScanOptions ScanOptionsFor(const sim::Scenario& scenario, int views) {
-  sim::ScanOptions options = sim::ScanOptionsForWorkspace(scenario.scene.workspace_W().min(),
-                                                          scenario.scene.workspace_W().max());
+ScanOptions ScanOptionsFor(const sim::Scenario& scenario, int views) {
+  ScanOptions options = ScanOptionsForWorkspace(scenario.scene.workspace_W().min(),
+                                                scenario.scene.workspace_W().max());
   options.num_views = views;
   return options;
 }
 
 absl::StatusOr<sim::SimulatedScan> RenderScan(const sim::Scenario& scenario, int views,
                                               const sim::ScanNoiseOptions& noise, uint64_t seed) {
-  absl::StatusOr<PinholeCamera> camera = sim::D435iColorCamera();
+  absl::StatusOr<PinholeCamera> camera = D435iColorCamera();
   if (!camera.ok()) return camera.status();
   return sim::RenderScan(scenario, *camera, views, noise, seed);
 }

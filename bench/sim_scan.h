@@ -7,16 +7,16 @@
 #include <vector>
 
 #include "absl/status/statusor.h"
+#include "common/geometry/scan_planner.h"
 #include "common/io/posed_frame.h"
 #include "server/field/nerf/view_pack.h"
 #include "sim/renderer.h"
-#include "sim/scan_planner.h"
 #include "sim/scenario.h"
 
 namespace p2a::bench {
 
 // The scan options for the scenario's workspace with `views` views.
-sim::ScanOptions ScanOptionsFor(const sim::Scenario& scenario, int views);
+ScanOptions ScanOptionsFor(const sim::Scenario& scenario, int views);
 
 // Frames "<scenario>_NN" with colour, depth (noise seeded by seed + view index), camera and the
 // pose the robot reports, and the true poses (sim::RenderScan).

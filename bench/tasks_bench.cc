@@ -1,7 +1,7 @@
-// Task benchmark (issue #12): for every task of the task library (sim/scenarios with tasks), a
+// Task benchmark: for every task of the task library (sim/scenarios with tasks), a
 // rendered scan goes through the grounding server on loopback (the oracle MLLM behind the
 // pointing proxy) with the task's two prompts, and the planned handover or placements are
-// judged against the simulator's true geometry (bench/task_outcome.h): a handover succeeds when
+// judged against the simulator's true geometry (sim/task_judge.h): a handover succeeds when
 // its grasp is on the safe part and the dangerous part points more than 90 degrees away from the
 // human; a place pose when it lies in the target region and the moved object overlaps nothing.
 #include <cstdio>
@@ -11,11 +11,11 @@
 #include "bench/bench_util.h"
 #include "bench/benchmarks.h"
 #include "bench/sim_scan.h"
-#include "bench/task_outcome.h"
 #include "bench/world_options.h"
 #include "server/testing/loopback_stack.h"
 #include "sim/oracle.h"
 #include "sim/scenario.h"
+#include "sim/task_judge.h"
 
 namespace p2a::bench {
 namespace {
@@ -82,7 +82,7 @@ int RunTasksBench(const std::vector<std::string>& args) {
     for (const sim::Task& task : scenario.tasks) {
       v1::SessionConfig config =
           server::testing::SimConfig(scenario, {}, scan->frames.front().camera);
-      SetTask(scenario, task, &config);
+      sim::SetTask(scenario, task, &config);
       const server::testing::GroundRun run =
           server::testing::RunGround((*stack)->stub(), config, frames);
       nlohmann::json row = {{"scenario", scenario.name()}, {"task", task.id}};
@@ -90,9 +90,9 @@ int RunTasksBench(const std::vector<std::string>& args) {
       const std::optional<v1::GroundingResult> result = run.result();
       if (task.kind == sim::Task::Kind::kHandover) {
         ++handovers;
-        absl::StatusOr<HandoverJudgement> j =
-            result ? JudgeHandover(scenario, task, *result)
-                   : absl::StatusOr<HandoverJudgement>(
+        absl::StatusOr<sim::HandoverJudgement> j =
+            result ? sim::JudgeHandover(scenario, task, *result)
+                   : absl::StatusOr<sim::HandoverJudgement>(
                          absl::InternalError(run.status.error_message()));
         if (j.ok()) {
           handover_ok += j->success;
@@ -109,9 +109,9 @@ int RunTasksBench(const std::vector<std::string>& args) {
         }
       } else {
         ++place_tasks;
-        absl::StatusOr<PickPlaceJudgement> j =
-            result ? JudgePickPlace(scenario, task, *result)
-                   : absl::StatusOr<PickPlaceJudgement>(
+        absl::StatusOr<sim::PickPlaceJudgement> j =
+            result ? sim::JudgePickPlace(scenario, task, *result)
+                   : absl::StatusOr<sim::PickPlaceJudgement>(
                          absl::InternalError(run.status.error_message()));
         if (!j.ok() || j->places.empty()) {
           ++places;  // no place pose counts as one failed placement
@@ -125,7 +125,7 @@ int RunTasksBench(const std::vector<std::string>& args) {
         } else {
           int ok = 0;
           nlohmann::json judged = nlohmann::json::array();
-          for (const PlaceJudgement& p : j->places) {
+          for (const sim::PlaceJudgement& p : j->places) {
             ok += p.success;
             judged.push_back(
                 {{"inside", p.inside}, {"collision_free", p.collision_free}, {"detail", p.detail}});
@@ -134,7 +134,7 @@ int RunTasksBench(const std::vector<std::string>& args) {
           place_ok += ok;
           line = absl::StrFormat("%d/%d place poses ok, grasp on %s", ok, j->places.size(),
                                  scenario.scene.LabelName(j->grasp_label));
-          for (const PlaceJudgement& p : j->places) {
+          for (const sim::PlaceJudgement& p : j->places) {
             if (!p.success) line += "; " + p.detail;
           }
           row.update({{"places", j->places.size()},
@@ -145,7 +145,8 @@ int RunTasksBench(const std::vector<std::string>& args) {
       }
       if (result) {
         row["total_s"] = result->total_s();
-        const SupportPlaneError e = JudgeSupportPlane(scenario.scene, result->support_plane());
+        const sim::SupportPlaneError e =
+            sim::JudgeSupportPlane(scenario.scene, result->support_plane());
         row["support_plane"] = {{"angle_error_deg", e.angle_deg}, {"height_error_m", e.height_m}};
         worst_plane_angle_deg = std::max(worst_plane_angle_deg, e.angle_deg);
         worst_plane_height_m = std::max(worst_plane_height_m, std::abs(e.height_m));

@@ -17,8 +17,8 @@ target_link_libraries(p2a PRIVATE p2a_cli_commands)
 # simulated data set; an agent served in-process for `p2a ground --agent`.
 p2a_test(client_test
   SOURCES ground_test.cc
-  LIBS p2a_client p2a_cli_commands p2a_server_testing p2a_agent p2a_sim p2a_api_convert
-       opencv_imgcodecs)
+  LIBS p2a_client p2a_cli_commands p2a_server_testing p2a_agent p2a_agent_sim p2a_sim
+       p2a_api_convert opencv_imgcodecs)
 
 # p2a-health: a grpc.health.v1 check of a server, the health check of the container images.
 add_executable(p2a-health health/health_main.cc)

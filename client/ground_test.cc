@@ -17,6 +17,7 @@
 #include "client/cli/ground_outputs.h"
 #include "client/cli/progress.h"
 #include "client/lib/ground_capture.h"
+#include "common/geometry/scan_planner.h"
 #include "common/io/nerfstudio.h"
 #include "common/io/ply.h"
 #include "robot_agent/agent.h"
@@ -26,7 +27,6 @@
 #include "server/testing/loopback_stack.h"
 #include "sim/ground_truth.h"
 #include "sim/renderer.h"
-#include "sim/scan_planner.h"
 #include "sim/scenario.h"
 
 namespace p2a::client {
@@ -75,10 +75,10 @@ class ClientTest : public ::testing::Test {
     ASSERT_TRUE(stack.ok()) << stack.status();
     stack_ = stack->release();
 
-    const PinholeCamera camera = *sim::D435iColorCamera(640, 360);
-    sim::ScanOptions scan = sim::ScanOptionsForWorkspace(scenario_->scene.workspace_W().min(),
-                                                         scenario_->scene.workspace_W().max());
-    absl::StatusOr<std::vector<CameraPose>> poses = sim::PlanScan(scan);
+    const PinholeCamera camera = *D435iColorCamera(640, 360);
+    ScanOptions scan = ScanOptionsForWorkspace(scenario_->scene.workspace_W().min(),
+                                               scenario_->scene.workspace_W().max());
+    absl::StatusOr<std::vector<CameraPose>> poses = PlanScan(scan);
     ASSERT_TRUE(poses.ok()) << poses.status();
     frames_ = new std::vector<PosedFrame>;
     labels_ = new std::vector<cv::Mat>;
@@ -361,7 +361,7 @@ TEST_F(ClientTest, CliDrivesAnAgentsTask) {
   arm_options.time_scale = 0;
   agent::SimArm arm(arm_options);
   const RigidTransform X_FC = agent::DefaultHandEye();
-  const PinholeCamera camera = *sim::D435iColorCamera(640, 360);
+  const PinholeCamera camera = *D435iColorCamera(640, 360);
   agent::SimCamera sim_camera(&scenario_->scene, camera,
                               [&]() -> absl::StatusOr<CameraPose> {
                                 return CameraPose::FromWorldFromCamera(*arm.FlangePose() * X_FC);

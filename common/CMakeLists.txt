@@ -7,6 +7,7 @@ add_library(p2a_common
   geometry/point_grid.cc
   geometry/pose_conventions.cc
   geometry/rigid_transform.cc
+  geometry/scan_planner.cc
   io/dataset.cc
   io/image_codec.cc
   io/nerfstudio.cc
@@ -47,7 +48,8 @@ target_compile_definitions(p2a_test_support PRIVATE P2A_DEFAULT_DATA_DIR="${P2A_
 
 p2a_test(common_test
   SOURCES geometry/rigid_transform_test.cc geometry/pinhole_camera_test.cc
-          geometry/pose_conventions_test.cc io/image_codec_test.cc io/ply_test.cc
+          geometry/pose_conventions_test.cc geometry/scan_planner_test.cc io/image_codec_test.cc
+          io/ply_test.cc
           io/dataset_test.cc pointing/point_parsing_test.cc pointing/relevancy_mask_test.cc
           util/arg_parser_test.cc util/host_port_test.cc util/utf8_test.cc
   LIBS p2a_common p2a_test_support opencv_imgcodecs)

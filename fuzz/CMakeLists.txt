@@ -69,17 +69,21 @@ add_library(p2a_ground_fuzz_server
   ${p2a_src}/server/field/nerf/field_training.cc
   ${p2a_src}/server/field/nerf/nerf_cpu.cc
   ${p2a_src}/server/field/nerf/nerf_eval.cc
+  ${p2a_src}/server/field/nerf/nerf_host.cc
   ${p2a_src}/server/field/nerf/nerf_setup.cc
   ${p2a_src}/server/field/nerf/rgb_field.cc
   ${p2a_src}/server/field/nerf/view_pack.cc
   ${p2a_src}/server/pipeline/frame_check.cc
   ${p2a_src}/server/pipeline/pointing_client.cc
   ${p2a_src}/server/pipeline/session_memory.cc
+  ${p2a_src}/server/pipeline/session_export.cc
+  ${p2a_src}/server/pipeline/session_journal.cc
   ${p2a_src}/server/pipeline/session_pipeline.cc
   ${p2a_src}/server/pipeline/session_settings.cc
   ${p2a_src}/server/scheduler/scheduler.cc
   ${p2a_src}/server/service/grounding_server.cc
-  ${p2a_src}/server/service/metrics.cc
+  ${p2a_src}/server/session/grounding_core.cc
+  ${p2a_src}/server/session/metrics.cc
   ${p2a_src}/server/session/session_dir.cc
   ${p2a_src}/server/session/session_store.cc
   ${p2a_src}/server/viewer/viewer_server.cc

@@ -14,12 +14,23 @@ target_link_libraries(p2a_openai_backend
   PUBLIC p2a_pointing_core
   PRIVATE CURL::libcurl nlohmann_json::nlohmann_json opencv_imgproc)
 
+# The config's oracle backend (oracle_factory.h): made on the simulator, or refused where the
+# simulated backends are not built, so that p2a-proxy then links no p2a_sim.
+if(P2A_SIM_BACKENDS)
+  add_library(p2a_proxy_oracle oracle_factory.cc)
+  target_link_libraries(p2a_proxy_oracle
+    PUBLIC p2a_pointing_core p2a_proto PRIVATE p2a_oracle_backend)
+else()
+  add_library(p2a_proxy_oracle no_oracle_factory.cc)
+  target_link_libraries(p2a_proxy_oracle PUBLIC p2a_pointing_core p2a_proto)
+endif()
+
 # The config uses only proxy_server.h's ServerOptions (a plain struct), so it does not link the
 # server: the fuzz build parses configs without gRPC's generated stubs.
 add_library(p2a_proxy_config proxy_config.cc)
 target_link_libraries(p2a_proxy_config
   PUBLIC p2a_pointing_core p2a_net p2a_proto
-  PRIVATE p2a_oracle_backend p2a_openai_backend)
+  PRIVATE p2a_proxy_oracle p2a_openai_backend)
 if(P2A_FUZZ)
   return()
 endif()

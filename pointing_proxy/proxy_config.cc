@@ -8,8 +8,7 @@
 #include "common/io/image_codec.h"
 #include "common/net/access.h"
 #include "pointing_proxy/openai_backend.h"
-#include "pointing_proxy/oracle_backend.h"
-#include "sim/oracle.h"
+#include "pointing_proxy/oracle_factory.h"
 
 namespace p2a::proxy {
 namespace {
@@ -40,29 +39,6 @@ absl::StatusOr<int> Count(int64_t value, int64_t fallback, int64_t min, int64_t 
         absl::StrFormat("%s: %d is outside [%d, %d]", field, value, min, max));
   }
   return static_cast<int>(value);
-}
-
-absl::StatusOr<std::unique_ptr<PointingBackend>> MakeOracle(const v1::OracleBackendConfig& c) {
-  absl::StatusOr<sim::OracleOptions> options =
-      sim::OraclePreset(c.preset().empty() ? "default" : c.preset());
-  if (!options.ok()) {
-    return absl::InvalidArgumentError(
-        absl::StrFormat("oracle.preset: %s", options.status().message()));
-  }
-  options->seed = c.seed();
-  if (c.has_latency_s()) {
-    if (!(c.latency_s() >= 0) || c.latency_s() > 3600) {
-      return absl::InvalidArgumentError(
-          absl::StrFormat("oracle.latency_s: %g must be in [0, 3600]", c.latency_s()));
-    }
-    options->latency_s = c.latency_s();
-  }
-  sim::SupportRandomization support;
-  support.enabled = c.randomize_table();
-  support.seed = c.table_seed();
-  absl::StatusOr<std::unique_ptr<OracleBackend>> backend = OracleBackend::Create(*options, support);
-  if (!backend.ok()) return backend.status();
-  return std::unique_ptr<PointingBackend>(*std::move(backend));
 }
 
 // A byte limit: unset (0) is `fallback`; otherwise in [1, max].
@@ -213,7 +189,7 @@ absl::StatusOr<ProxySetup> MakeProxySetup(const v1::PointingProxyConfig& config)
 
   const std::string backend = config.backend().empty() ? "oracle" : config.backend();
   absl::StatusOr<std::unique_ptr<PointingBackend>> made =
-      backend == "oracle"   ? MakeOracle(config.oracle())
+      backend == "oracle"   ? MakeOracleBackend(config.oracle())
       : backend == "openai" ? MakeOpenAi(config)
                             : absl::InvalidArgumentError(absl::StrFormat(
                                   "backend: must be oracle or openai, got \"%s\"", backend));

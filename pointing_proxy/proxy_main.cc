@@ -22,7 +22,10 @@ void AddFlags(ArgParser* p) {
   p->AddOption("config", "PointingProxyConfig JSON file; the flags below override it",
                std::nullopt);
   p->AddOption("listen", "address to serve on (default 0.0.0.0:50061)", std::nullopt);
-  p->AddOption("backend", "oracle (simulated MLLM, default) or openai", std::nullopt);
+  p->AddOption("backend",
+               "oracle (simulated MLLM, default; where the simulated backends are built) or "
+               "openai",
+               std::nullopt);
   p->AddOption("model", "openai: the model name sent to the host (the first configured model)",
                std::nullopt);
   p->AddOption("base-url",

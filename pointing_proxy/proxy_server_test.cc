@@ -9,6 +9,7 @@
 #include <future>
 
 #include "absl/strings/match.h"
+#include "common/geometry/scan_planner.h"
 #include "common/io/image_codec.h"
 #include "point2act/v1/pointing.grpc.pb.h"
 #include "pointing_proxy/oracle_backend.h"
@@ -16,7 +17,6 @@
 #include "proto/api_convert.h"
 #include "sim/ground_truth.h"
 #include "sim/renderer.h"
-#include "sim/scan_planner.h"
 
 namespace p2a::proxy {
 namespace {
@@ -35,13 +35,13 @@ class ProxyServerTest : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
     scenario_ = new sim::Scenario(sim::LoadBuiltinScenario(kScene).value());
-    const PinholeCamera camera = sim::D435iColorCamera(320, 180).value();
-    sim::ScanOptions scan = sim::ScanOptionsForWorkspace(scenario_->scene.workspace_W().min(),
-                                                         scenario_->scene.workspace_W().max());
+    const PinholeCamera camera = D435iColorCamera(320, 180).value();
+    ScanOptions scan = ScanOptionsForWorkspace(scenario_->scene.workspace_W().min(),
+                                               scenario_->scene.workspace_W().max());
     scan.num_views = 4;
     views_ = new std::vector<View>;
     // The StatusOr is kept: a range-for over a temporary's value() would dangle.
-    const absl::StatusOr<std::vector<CameraPose>> poses = sim::PlanScan(scan);
+    const absl::StatusOr<std::vector<CameraPose>> poses = PlanScan(scan);
     for (const CameraPose& pose : poses.value()) {
       const sim::RenderedView view = sim::Render(scenario_->scene, camera, pose).value();
       views_->push_back({camera, pose, EncodeColor(view.color, ImageFormat::kPng).value()});

@@ -4,8 +4,8 @@
 
 #include "absl/strings/str_format.h"
 #include "client/lib/grounding_client.h"
+#include "common/geometry/scan_planner.h"
 #include "proto/api_convert.h"
-#include "sim/scan_planner.h"
 
 namespace p2a::agent {
 namespace {
@@ -28,10 +28,10 @@ absl::StatusOr<TaskReport> RobotAgent::RunTask(const TaskSpec& task,
   };
   auto cancelled = [&] { return callbacks.cancelled && callbacks.cancelled(); };
   const auto& ws = task.config.workspace();
-  sim::ScanOptions scan_options = sim::ScanOptionsForWorkspace(
-      {ws.min().x(), ws.min().y(), ws.min().z()}, {ws.max().x(), ws.max().y(), ws.max().z()});
+  ScanOptions scan_options = ScanOptionsForWorkspace({ws.min().x(), ws.min().y(), ws.min().z()},
+                                                     {ws.max().x(), ws.max().y(), ws.max().z()});
   scan_options.num_views = task.views;
-  absl::StatusOr<std::vector<CameraPose>> views = sim::PlanScan(scan_options);
+  absl::StatusOr<std::vector<CameraPose>> views = PlanScan(scan_options);
   if (!views.ok()) return views.status();
 
   point2act::v1::SessionConfig config = task.config;

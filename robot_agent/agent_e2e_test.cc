@@ -6,13 +6,13 @@
 
 #include <algorithm>
 
+#include "common/geometry/scan_planner.h"
 #include "proto/api_convert.h"
 #include "robot_agent/agent.h"
 #include "robot_agent/arm/sim_arm.h"
 #include "robot_agent/camera/sim_camera.h"
 #include "server/testing/loopback_stack.h"
 #include "sim/ground_truth.h"
-#include "sim/scan_planner.h"
 #include "sim/scenario.h"
 
 namespace p2a::agent {
@@ -45,7 +45,7 @@ TEST_P(AgentEndToEndTest, ExecutedGraspClosesOnTheTargetPart) {
   arm_options.time_scale = 0;
   SimArm arm(arm_options);
   const RigidTransform X_FC = DefaultHandEye();
-  const PinholeCamera intrinsics = *sim::D435iColorCamera(640, 360);
+  const PinholeCamera intrinsics = *D435iColorCamera(640, 360);
   SimCamera camera(&scenario->scene, intrinsics,
                    [&]() -> absl::StatusOr<CameraPose> {
                      return CameraPose::FromWorldFromCamera(*arm.FlangePose() * X_FC);
@@ -87,8 +87,8 @@ INSTANTIATE_TEST_SUITE_P(Scenarios, AgentEndToEndTest,
                            return info.param.scenario;
                          });
 
-// The tasks of issue #12 through the agent: the task's grasp, then the hand at the handover
-// pose, or put down at the first place pose and backed off above it.
+// The task library's handover and pick and place through the agent: the task's grasp, then the
+// hand at the handover pose, or put down at the first place pose and backed off above it.
 TEST(AgentTasksTest, HandoverAndPickPlaceRunAfterTheirGrasp) {
   server::testing::LoopbackOptions options;
   options.oracle.latency_s = 0.05;
@@ -103,7 +103,7 @@ TEST(AgentTasksTest, HandoverAndPickPlaceRunAfterTheirGrasp) {
     arm_options.time_scale = 0;
     SimArm arm(arm_options);
     const RigidTransform X_FC = DefaultHandEye();
-    const PinholeCamera intrinsics = *sim::D435iColorCamera(640, 360);
+    const PinholeCamera intrinsics = *D435iColorCamera(640, 360);
     SimCamera camera(&scenario.scene, intrinsics,
                      [&]() -> absl::StatusOr<CameraPose> {
                        return CameraPose::FromWorldFromCamera(*arm.FlangePose() * X_FC);

@@ -5,13 +5,13 @@
 #include <fstream>
 #include <opencv2/core.hpp>
 
+#include "common/geometry/scan_planner.h"
 #include "proto/api_convert.h"
 #include "robot_agent/arm/cartesian_motion.h"
 #include "robot_agent/arm/sim_arm.h"
 #include "robot_agent/camera/sim_camera.h"
 #include "robot_agent/executor.h"
 #include "sim/ground_truth.h"
-#include "sim/scan_planner.h"
 #include "sim/scenario.h"
 
 namespace p2a::agent {
@@ -105,10 +105,10 @@ TEST(SimCameraTest, RendersFromTheArmThroughTheHandEye) {
   ASSERT_TRUE(scenario.ok()) << scenario.status();
   SimArm arm(Instant());
   const RigidTransform X_FC = DefaultHandEye();
-  absl::StatusOr<std::vector<CameraPose>> views = sim::PlanScan(sim::ScanOptionsForWorkspace(
+  absl::StatusOr<std::vector<CameraPose>> views = PlanScan(ScanOptionsForWorkspace(
       scenario->scene.workspace_W().min(), scenario->scene.workspace_W().max()));
   ASSERT_TRUE(views.ok());
-  SimCamera camera(&scenario->scene, *sim::D435iColorCamera(320, 180),
+  SimCamera camera(&scenario->scene, *D435iColorCamera(320, 180),
                    [&]() -> absl::StatusOr<CameraPose> {
                      absl::StatusOr<RigidTransform> X_WF = arm.FlangePose();
                      if (!X_WF.ok()) return X_WF.status();

@@ -10,62 +10,31 @@
 #include <vector>
 
 #include "absl/strings/str_format.h"
+#include "client/lib/command_line.h"
 #include "client/lib/grounding_client.h"
 #include "common/net/access.h"
 #include "common/util/arg_parser.h"
 #include "common/util/logging.h"
 #include "common/util/stop_signals.h"
-#include "proto/api_convert.h"
 #include "robot_agent/agent.h"
 #include "robot_agent/agent_service.h"
-#if defined(P2A_WITH_PHYSICS)
-#include "sim/physics/lift_check.h"
-#endif
-#include "robot_agent/arm/sim_arm.h"
-#include "robot_agent/camera/sim_camera.h"
+#include "robot_agent/sim_backends.h"
 #if defined(P2A_WITH_FRANKA)
 #include "robot_agent/arm/franka_arm.h"
 #endif
 #if defined(P2A_WITH_REALSENSE)
 #include "robot_agent/camera/realsense_camera.h"
 #endif
-#include "client/lib/command_line.h"
-#include "sim/pose_noise.h"
-#include "sim/random.h"
-#include "sim/scan_planner.h"
-#include "sim/scenario.h"
-#include "sim/world.h"
 
 namespace p2a::agent {
 namespace {
 
 namespace v1 = point2act::v1;
 
-// The simulated robot's pose errors: on unless --no-sim-pose-noise, seeded by --sim-seed.
-absl::StatusOr<sim::PoseNoiseOptions> SimPoseNoise(const ArgParser& parser) {
-  absl::StatusOr<int> seed = parser.IntOption("sim-seed");
-  if (!seed.ok()) return seed.status();
-  sim::PoseNoiseOptions noise;
-  noise.enabled = !parser.flag("no-sim-pose-noise");
-  noise.seed = static_cast<uint64_t>(*seed);
-  return noise;
-}
-
-// The arm the options ask for; *sim is set where it is the simulated one.
-absl::StatusOr<std::unique_ptr<Arm>> MakeArm(const ArgParser& parser,
-                                             const sim::PoseNoiseOptions& pose_noise,
-                                             SimArm** sim) {
+// The arm the options ask for; `sim` is the simulated robot where one was asked for.
+absl::StatusOr<std::unique_ptr<Arm>> MakeArm(const ArgParser& parser, SimBackends* sim) {
   const std::string kind = *parser.option("arm");
-  if (kind == "sim") {
-    absl::StatusOr<double> time_scale = parser.DoubleOption("time-scale");
-    if (!time_scale.ok()) return time_scale.status();
-    SimArmOptions options;
-    options.time_scale = *time_scale;
-    options.pose_noise = pose_noise;
-    auto arm = std::make_unique<SimArm>(options);
-    *sim = arm.get();
-    return arm;
-  }
+  if (kind == "sim") return sim->MakeArm();
   if (kind == "franka") {
 #if defined(P2A_WITH_FRANKA)
     FrankaArmOptions options;
@@ -89,42 +58,13 @@ absl::StatusOr<std::unique_ptr<Arm>> MakeArm(const ArgParser& parser,
   return absl::InvalidArgumentError(absl::StrFormat("--arm: '%s' is not one of sim, franka", kind));
 }
 
-// The camera the options ask for; the simulated one renders `scene` from the arm's flange
-// through the hand-eye transform: on the simulated arm, from where the camera truly is (the
-// true flange pose and X_FC with the calibration's error).
+// The camera the options ask for, at X_FC on `arm`'s flange; `sim` as for MakeArm.
 absl::StatusOr<std::unique_ptr<Camera>> MakeCamera(const ArgParser& parser, Arm* arm,
-                                                   const SimArm* sim_arm,
-                                                   const RigidTransform& X_FC,
-                                                   const sim::PoseNoiseOptions& pose_noise,
-                                                   const sim::SceneModel* scene) {
+                                                   const RigidTransform& X_FC, SimBackends* sim) {
   const std::string kind = *parser.option("camera");
   absl::StatusOr<int> width = parser.IntOption("width");
   if (!width.ok()) return width.status();
-  if (kind == "sim") {
-    absl::StatusOr<PinholeCamera> intrinsics = sim::D435iColorCamera(*width, *width * 9 / 16);
-    if (!intrinsics.ok()) return intrinsics.status();
-    const std::string model = *parser.option("sim-depth-model");
-    if (model != "d435" && model != "basic") {
-      return absl::InvalidArgumentError(
-          absl::StrFormat("--sim-depth-model: '%s' is not one of d435, basic", model));
-    }
-    sim::DepthNoiseOptions noise =
-        model == "d435" ? sim::DepthNoiseOptions::D435() : sim::DepthNoiseOptions();
-    noise.enabled = !parser.flag("clean-depth");
-    noise.seed = sim::HashCombine(pose_noise.seed, 0x5e4500ULL);  // a draw apart from the poses'
-    if (sim_arm != nullptr) {
-      return std::make_unique<SimCamera>(
-          scene, *intrinsics, TrueCameraPose(sim_arm, X_FC * sim::HandEyeError(pose_noise)), noise);
-    }
-    return std::make_unique<SimCamera>(
-        scene, *intrinsics,
-        [arm, X_FC]() -> absl::StatusOr<CameraPose> {
-          absl::StatusOr<RigidTransform> X_WF = arm->FlangePose();
-          if (!X_WF.ok()) return X_WF.status();
-          return CameraPose::FromWorldFromCamera(*X_WF * X_FC);
-        },
-        noise);
-  }
+  if (kind == "sim") return sim->MakeCamera(arm, X_FC, *width);
   if (kind == "realsense") {
 #if defined(P2A_WITH_REALSENSE)
     RealSenseOptions options;
@@ -207,7 +147,8 @@ int Run(const std::vector<std::string>& args) {
       "p2a-agent --server HOST:PORT --prompt TEXT [options]",
       "Scans the scene with the wrist camera, streams every view to the grounding server as it\n"
       "is captured, prints the ranked grasps and per-stage timings, and executes the best grasp\n"
-      "(pre-grasp, approach, close, lift 10 cm). Simulated camera and arm by default.");
+      "(pre-grasp, approach, close, lift 10 cm). Simulated camera and arm by default, where the\n"
+      "simulated backends are built (-DP2A_SIM_BACKENDS=ON).");
   parser.AddOption("server",
                    "grounding server HOST:PORT, a list HOST:PORT,HOST:PORT or dns:///NAME:PORT "
                    "(sessions spread over them)",
@@ -218,12 +159,16 @@ int Run(const std::vector<std::string>& args) {
                    "of a pick and place)",
                    std::nullopt);
   client::AddTaskOptions(&parser);
-  parser.AddOption("scenario", "simulated scene (p2a-sim list shows them)", "office_supplies");
   parser.AddOption("views", "scan views", "10");
   parser.AddOption("mode", "rgbd, rgb or single-view", "rgbd");
-  parser.AddOption("camera", "camera backend: sim or realsense (where librealsense2 is built)",
+  parser.AddOption("camera",
+                   "camera backend: sim (where the simulated backends are built) or realsense "
+                   "(where librealsense2 is built)",
                    "sim");
-  parser.AddOption("arm", "arm backend: sim or franka (where libfranka is built)", "sim");
+  parser.AddOption("arm",
+                   "arm backend: sim (where the simulated backends are built) or franka (where "
+                   "libfranka is built)",
+                   "sim");
   parser.AddOption("workspace",
                    "x0,y0,z0,x1,y1,z1: the box to scan and ground in, metres in the robot base "
                    "frame (default: the simulated scene's; required with a real camera)",
@@ -235,7 +180,6 @@ int Run(const std::vector<std::string>& args) {
   parser.AddOption("franka-speed", "franka: peak Cartesian speed in m/s, at most 0.5", "0.1");
   parser.AddFlag("franka-no-realtime", "franka: run the control loop without real-time priority");
   parser.AddOption("hand-eye", "JSON file with X_FC (point2act.v1.RigidTransform)", std::nullopt);
-  parser.AddOption("time-scale", "sim arm: real seconds per simulated second", "1");
   parser.AddOption("width", "camera image width, 16:9 (640 gives 640x360)", "640");
   parser.AddOption("json", "write the grounding result here (JSON)", std::nullopt);
   parser.AddOption("serve", "serve the Agent gRPC service on this address instead of one task",
@@ -260,23 +204,7 @@ int Run(const std::vector<std::string>& args) {
                  "exit with code 3 unless the gripper holds the object after the lift (a test's "
                  "verdict; the simulated arm's physics check or the real gripper's reading)");
   client::AddAccessOptions(&parser);
-  parser.AddFlag("clean-depth", "simulated camera without RealSense-like depth noise");
-  parser.AddOption("sim-depth-model",
-                   "sim camera: depth error model, d435 (z^2 stereo error, a correlated error, "
-                   "flying pixels at edges, holes on dark and shiny parts) or basic (z^2 stereo "
-                   "error and dropout only)",
-                   "d435", "MODEL");
-  parser.AddFlag("no-sim-pose-noise",
-                 "sim arm: report exact poses; without it the simulated robot has a lab's errors, "
-                 "a hand-eye calibration 2 mm / 0.3 deg off and joint-reading jitter of 0.5 mm / "
-                 "0.1 deg per reading");
-  parser.AddOption("sim-seed", "sim: seed of the simulated hand-eye error, jitter and depth noise",
-                   "0", "N");
-  parser.AddOption("sim-table-seed",
-                   "sim: the scene's table (with everything on it) at a random height (+-5 cm) and "
-                   "tilt (up to 2 deg), seeded N; give p2a-proxy the same --oracle-table-seed "
-                   "(default: the table as in the scene file)",
-                   std::nullopt, "N");
+  AddSimOptions(&parser);
   int code;
   if (!parser.ParseOrExit(args, &code)) return code;
   const std::optional<std::string> serve = parser.option("serve");
@@ -289,16 +217,12 @@ int Run(const std::vector<std::string>& args) {
   for (const absl::Status& st : {views.status(), mode.status()}) {
     if (!st.ok()) return FailWith(st);
   }
-  absl::StatusOr<sim::Scenario> scenario = sim::LoadBuiltinScenario(*parser.option("scenario"));
-  if (!scenario.ok()) return FailWith(scenario.status());
-  if (parser.option("sim-table-seed")) {
-    absl::StatusOr<int> table_seed = parser.IntOption("sim-table-seed");
-    if (!table_seed.ok()) return FailWith(table_seed.status());
-    sim::SupportRandomization support;
-    support.enabled = true;
-    support.seed = static_cast<uint64_t>(*table_seed);
-    scenario = sim::RandomizeSupport(*scenario, support);
-    if (!scenario.ok()) return FailWith(scenario.status());
+  const bool simulated = *parser.option("camera") == "sim";
+  std::unique_ptr<SimBackends> sim;
+  if (simulated || *parser.option("arm") == "sim") {
+    absl::StatusOr<std::unique_ptr<SimBackends>> made = MakeSimBackends(parser);
+    if (!made.ok()) return FailWith(made.status());
+    sim = *std::move(made);
   }
   RigidTransform X_FC = DefaultHandEye();
   if (std::optional<std::string> path = parser.option("hand-eye")) {
@@ -306,7 +230,6 @@ int Run(const std::vector<std::string>& args) {
     if (!loaded.ok()) return FailWith(loaded.status());
     X_FC = *loaded;
   }
-  const bool simulated = *parser.option("camera") == "sim";
   v1::Workspace workspace;
   if (std::optional<std::string> text = parser.option("workspace")) {
     absl::StatusOr<v1::Workspace> parsed = client::ParseWorkspace(*text);
@@ -316,43 +239,15 @@ int Run(const std::vector<std::string>& args) {
     return FailWith(absl::InvalidArgumentError(
         "--workspace: required with a real camera (x0,y0,z0,x1,y1,z1 in the robot base frame)"));
   } else {
-    const Eigen::AlignedBox3d& ws = scenario->scene.workspace_W();
-    workspace.mutable_min()->set_x(ws.min().x());
-    workspace.mutable_min()->set_y(ws.min().y());
-    workspace.mutable_min()->set_z(ws.min().z());
-    workspace.mutable_max()->set_x(ws.max().x());
-    workspace.mutable_max()->set_y(ws.max().y());
-    workspace.mutable_max()->set_z(ws.max().z());
+    workspace = sim->workspace();
   }
-  absl::StatusOr<sim::PoseNoiseOptions> pose_noise = SimPoseNoise(parser);
-  if (!pose_noise.ok()) return FailWith(pose_noise.status());
-  SimArm* sim_arm = nullptr;
-  absl::StatusOr<std::unique_ptr<Arm>> made_arm = MakeArm(parser, *pose_noise, &sim_arm);
+  absl::StatusOr<std::unique_ptr<Arm>> made_arm = MakeArm(parser, sim.get());
   if (!made_arm.ok()) return FailWith(made_arm.status());
   Arm& arm = **made_arm;
-  absl::StatusOr<std::unique_ptr<Camera>> made_camera =
-      MakeCamera(parser, &arm, sim_arm, X_FC, *pose_noise, &scenario->scene);
+  absl::StatusOr<std::unique_ptr<Camera>> made_camera = MakeCamera(parser, &arm, X_FC, sim.get());
   if (!made_camera.ok()) return FailWith(made_camera.status());
   Camera& camera = **made_camera;
 
-#if defined(P2A_WITH_PHYSICS)
-  // The simulated gripper's outcome comes from the physics lift check of the executed grasp,
-  // posed from where the arm actually closed (X_WF * X_FG, X_FG the checked hand's pose in the
-  // flange frame from the grasp itself).
-  // Only where arm and camera are both simulated: then the scene is the one the camera saw.
-  RigidTransform X_FG;
-  if (sim_arm != nullptr && simulated) {
-    sim_arm->SetGraspObserver([&](const RigidTransform& X_WF,
-                                  double width) -> absl::StatusOr<bool> {
-      absl::StatusOr<sim::LiftOutcome> outcome =
-          sim::CheckLift(scenario->scene, {X_WF * X_FG, std::min(width + 0.01, 0.08)});
-      if (!outcome.ok()) return outcome.status();
-      std::printf("physics lift check: %s (%s), rise %.3f m\n",
-                  outcome->success ? "lifted" : "failed", outcome->detail.c_str(), outcome->rise_m);
-      return outcome->success;
-    });
-  }
-#endif
   TaskSpec task;
   task.views = *views;
   task.execute = !parser.flag("no-execute");
@@ -362,7 +257,7 @@ int Run(const std::vector<std::string>& args) {
   absl::StatusOr<std::optional<v1::TaskSpec>> task_spec = client::TaskFromOptions(parser);
   if (!task_spec.ok()) return FailWith(task_spec.status());
   if (*task_spec) *task.config.mutable_task() = **task_spec;
-  if (simulated) task.config.set_simulated_scene(scenario->name());
+  if (simulated) task.config.set_simulated_scene(sim->scene_name());
   *task.config.mutable_workspace() = workspace;
 
   std::printf("agent: %s, %s, server %s\n", camera.Describe().c_str(), arm.Describe().c_str(),
@@ -373,17 +268,7 @@ int Run(const std::vector<std::string>& args) {
       client::ConnectToServer(*parser.option("server"), *access);
   if (!channel.ok()) return FailWith(channel.status());
   RobotAgent agent(&camera, &arm, X_FC, *channel);
-#if defined(P2A_WITH_PHYSICS)
-  agent.SetExecuteObserver([&](const v1::Grasp& grasp) {
-    absl::StatusOr<RigidTransform> X_WF = RigidTransformFromProto(grasp.x_wf(), "grasp.X_WF");
-    absl::StatusOr<RigidTransform> X_WG = RigidTransformFromProto(grasp.x_wg(), "grasp.X_WG");
-    // The checked hand's pose relative to the flange: its TCP where the grasp's puts it, the
-    // fingertips grasp.depth_m beyond X_WG's origin.
-    if (X_WF.ok() && X_WG.ok()) {
-      X_FG = X_WF->inverse() * sim::HandPoseForGrasp(*X_WG, grasp.depth_m());
-    }
-  });
-#endif
+  if (sim) sim->CheckGraspsByPhysics(&agent);
   if (serve) {
     absl::StatusOr<AgentServerOptions> serve_options = ServeOptions(parser);
     if (!serve_options.ok()) return FailWith(serve_options.status());

@@ -12,12 +12,12 @@
 #include <optional>
 
 #include "absl/strings/str_format.h"
+#include "common/geometry/scan_planner.h"
 #include "common/net/access.h"
 #include "point2act/v1/agent.grpc.pb.h"
 #include "robot_agent/arm/sim_arm.h"
 #include "robot_agent/camera/sim_camera.h"
 #include "robot_agent/task_request.h"
-#include "sim/scan_planner.h"
 #include "sim/scenario.h"
 
 namespace p2a::agent {
@@ -134,7 +134,7 @@ class AgentServiceTest : public ::testing::Test {
     arm_options.time_scale = 0;
     arm_ = std::make_unique<SimArm>(arm_options);
     camera_ = std::make_unique<SimCamera>(
-        &scenario_->scene, *sim::D435iColorCamera(64, 36),
+        &scenario_->scene, *D435iColorCamera(64, 36),
         [this]() -> absl::StatusOr<CameraPose> {
           return CameraPose::FromWorldFromCamera(*arm_->FlangePose() * DefaultHandEye());
         },

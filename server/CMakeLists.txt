@@ -21,8 +21,9 @@ target_link_libraries(p2a_session_dir PUBLIC p2a_proto PRIVATE p2a_common)
 # Per-session pipeline: checks, pointing client interface, fusion, answers. Protobuf messages,
 # no gRPC, so that tests drive it in-process.
 add_library(p2a_pipeline
-  pipeline/frame_check.cc pipeline/pointing_client.cc pipeline/session_memory.cc
-  pipeline/session_pipeline.cc pipeline/session_settings.cc)
+  pipeline/frame_check.cc pipeline/pointing_client.cc pipeline/session_export.cc
+  pipeline/session_journal.cc pipeline/session_memory.cc pipeline/session_pipeline.cc
+  pipeline/session_settings.cc)
 target_link_libraries(p2a_pipeline
   PUBLIC p2a_scheduler p2a_field_rgbd p2a_field_rgb p2a_field p2a_proto p2a_common p2a_session_dir
          absl::synchronization absl::time
@@ -38,6 +39,10 @@ target_link_libraries(p2a_grasp_planner PUBLIC p2a_pipeline p2a_grasp PRIVATE p2
 
 add_library(p2a_session_store session/session_store.cc)
 target_link_libraries(p2a_session_store PUBLIC p2a_pipeline)
+
+# One session run to its end in-process: what the benchmarks and tests ground through.
+add_library(p2a_offline_grounding session/offline_grounding.cc)
+target_link_libraries(p2a_offline_grounding PUBLIC p2a_pipeline PRIVATE absl::synchronization)
 
 # The browser viewer (server/viewer): HTTP, its page and scripts, and three.js from npm
 # (node_modules, which scripts/setup fills with npm ci), embedded into the binary at build time
@@ -108,9 +113,14 @@ target_link_libraries(p2a_viewer
   PRIVATE p2a_common nlohmann_json::nlohmann_json absl::synchronization PkgConfig::httplib)
 
 # The gRPC edge.
-add_library(p2a_grounding_server service/grounding_server.cc service/metrics.cc)
+add_library(p2a_grounding_core session/grounding_core.cc session/metrics.cc)
+target_link_libraries(p2a_grounding_core
+  PUBLIC p2a_session_store p2a_pipeline p2a_scheduler p2a_proto
+  PRIVATE p2a_kernels absl::strings)
+
+add_library(p2a_grounding_server service/grounding_server.cc)
 target_link_libraries(p2a_grounding_server
-  PUBLIC p2a_session_store p2a_pipeline p2a_proto p2a_net
+  PUBLIC p2a_grounding_core p2a_session_store p2a_pipeline p2a_proto p2a_net
   PRIVATE p2a_viewer p2a_grpc gRPC::grpc++_reflection PkgConfig::httplib)
 
 add_executable(p2a-server server_main.cc)
@@ -153,12 +163,18 @@ p2a_test(metrics_test
 # Safe handover and pick and place on the task library, judged by the true geometry.
 p2a_test(tasks_test
   SOURCES service/tasks_test.cc
-  LIBS p2a_server_testing p2a_task_outcome p2a_sim)
+  LIBS p2a_server_testing p2a_sim)
 
 p2a_test(session_pipeline_test
   SOURCES pipeline/session_pipeline_test.cc
   LIBS p2a_pipeline p2a_server_testing p2a_sim)
 p2a_test(session_store_test SOURCES session/session_store_test.cc LIBS p2a_session_store)
+p2a_test(grounding_core_test
+  SOURCES session/grounding_core_test.cc
+  LIBS p2a_grounding_core p2a_server_testing p2a_sim)
+p2a_test(offline_grounding_test
+  SOURCES session/offline_grounding_test.cc
+  LIBS p2a_offline_grounding p2a_server_testing p2a_sim)
 p2a_test(pointing_client_test SOURCES pipeline/pointing_client_test.cc LIBS p2a_pipeline)
 p2a_test(session_dir_test
   SOURCES session/session_dir_test.cc

@@ -1,7 +1,3 @@
-# Scan planning: needs only common geometry, because the robot agent plans its scans with it too.
-add_library(p2a_scan_planner scan_planner.cc)
-target_link_libraries(p2a_scan_planner PUBLIC p2a_common)
-
 # The scenario library, compiled in so that binaries work from any directory.
 file(GLOB p2a_scenario_files CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/scenarios/*.json)
 set(p2a_embedded_scenarios ${CMAKE_CURRENT_BINARY_DIR}/embedded_scenarios.cc)
@@ -13,7 +9,8 @@ add_custom_command(
   COMMENT "Embedding the scenario library"
   VERBATIM)
 
-# p2a_sim: the simulated world (scenes, renderer, ground truth, oracle MLLM, scenarios).
+# p2a_sim: the simulated world (scenes, renderer, ground truth, oracle MLLM, scenarios, the true
+# geometry's judgement of a planned task).
 add_library(p2a_sim
   ground_truth.cc
   oracle.cc
@@ -24,11 +21,12 @@ add_library(p2a_sim
   renderer.cc
   scenario.cc
   scene_model.cc
+  task_judge.cc
   texture.cc
   world.cc
   ${p2a_embedded_scenarios}
 )
-target_link_libraries(p2a_sim PUBLIC p2a_common p2a_proto p2a_scan_planner opencv_core)
+target_link_libraries(p2a_sim PUBLIC p2a_common p2a_proto opencv_core)
 if(P2A_FUZZ)
   return()  # the fuzz build needs p2a_sim for the proxy config's oracle backend only
 endif()
@@ -46,7 +44,18 @@ if(TARGET p2a_physics)
 endif()
 
 p2a_test(sim_test
-  SOURCES primitives_test.cc renderer_test.cc scene_test.cc scan_planner_test.cc
+  SOURCES primitives_test.cc renderer_test.cc scene_test.cc
           ground_truth_test.cc pose_noise_test.cc
           oracle_test.cc library_test.cc world_test.cc
   LIBS p2a_sim GTest::gmock)
+
+# make_scenarios.py, run into a temporary folder, writes the committed sim/scenarios/*.json byte
+# for byte (the benchmarks read those files; the test never rewrites them). Needs python3 (a
+# build-only machine without it, the container images' build stage, does not register it).
+find_program(P2A_SCENARIOS_PYTHON3 python3)
+if(P2A_SCENARIOS_PYTHON3)
+  add_test(NAME scenarios_regenerate
+           COMMAND ${P2A_SCENARIOS_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/scenarios_regenerate_test.py
+                   ${CMAKE_CURRENT_SOURCE_DIR}/scenarios)
+  set_tests_properties(scenarios_regenerate PROPERTIES TIMEOUT 60)
+endif()

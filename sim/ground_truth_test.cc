@@ -4,7 +4,7 @@
 
 #include <opencv2/core.hpp>
 
-#include "sim/scan_planner.h"
+#include "common/geometry/scan_planner.h"
 #include "sim/scenario.h"
 
 namespace p2a::sim {

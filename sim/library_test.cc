@@ -4,8 +4,8 @@
 
 #include <string>
 
+#include "common/geometry/scan_planner.h"
 #include "sim/oracle_eval.h"
-#include "sim/scan_planner.h"
 #include "sim/scenario.h"
 
 namespace p2a::sim {

@@ -3,7 +3,7 @@
 #include <algorithm>
 #include <optional>
 
-#include "sim/scan_planner.h"
+#include "common/geometry/scan_planner.h"
 
 namespace p2a::sim {
 

@@ -6,8 +6,8 @@
 #include <cmath>
 #include <set>
 
+#include "common/geometry/scan_planner.h"
 #include "sim/oracle_eval.h"
-#include "sim/scan_planner.h"
 #include "sim/test_scenes.h"
 
 namespace p2a::sim {

@@ -7,10 +7,10 @@
 #include <vector>
 
 #include "absl/strings/str_format.h"
+#include "common/geometry/scan_planner.h"
 #include "sim/parallel.h"
 #include "sim/random.h"
 #include "sim/ray_caster.h"
-#include "sim/scan_planner.h"
 #include "sim/texture.h"
 
 namespace p2a::sim {

@@ -8,8 +8,8 @@
 #include <string>
 
 #include "absl/strings/str_format.h"
+#include "common/geometry/scan_planner.h"
 #include "sim/ground_truth.h"
-#include "sim/scan_planner.h"
 #include "sim/scenario.h"
 #include "sim/test_scenes.h"
 

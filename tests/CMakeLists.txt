@@ -14,6 +14,27 @@ if(NOT P2A_PYTHON3)
   return()
 endif()
 
+# The layer rule: sim/ and bench/ (and the simulated backends' headers) are included only by
+# sim/, bench/, tests and the simulated backends that scripts/check-layering lists; the check
+# itself must report includes planted in a temporary tree.
+add_test(NAME layering_includes
+         COMMAND ${P2A_PYTHON3} ${PROJECT_SOURCE_DIR}/scripts/check-layering
+                 --root ${PROJECT_SOURCE_DIR})
+add_test(NAME layering_includes_planted
+         COMMAND ${P2A_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/layering/planted_include_test.py
+                 ${PROJECT_SOURCE_DIR}/scripts/check-layering)
+# The production binaries link no p2a_sim: p2a-server always, p2a-agent and p2a-proxy where they
+# are built without the simulated backends.
+set(p2a_sim_free_binaries p2a-server)
+if(NOT P2A_SIM_BACKENDS)
+  list(APPEND p2a_sim_free_binaries p2a-agent p2a-proxy)
+endif()
+foreach(binary IN LISTS p2a_sim_free_binaries)
+  add_test(NAME layering_no_sim_in_${binary}
+           COMMAND ${P2A_PYTHON3} ${PROJECT_SOURCE_DIR}/scripts/check-layering
+                   --binary $<TARGET_FILE:${binary}>)
+endforeach()
+
 # Cross-language: the Python and the Node client each ground a rendered simulated scan against a
 # live p2a-proxy (oracle) and p2a-server on loopback and must get p2a ground's result (77: skip,
 # only where the language's gRPC runtime is absent).

@@ -143,7 +143,8 @@ int Export(const std::vector<std::string>& args) {
                ->Unproject({units.ptr<uint16_t>(), units.cols, units.rows, 1e-3f},
                            frame->camera.intrinsics(), frame->pose.X_WC().ToKernel(), options,
                            &points)) {
-        return FailWith(absl::InternalError("depth unprojection failed"));
+        return FailWith(
+            absl::InternalError("depth unprojection failed: " + (*unprojector)->last_error()));
       }
       unproject_ms +=
           std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start)

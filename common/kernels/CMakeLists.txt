@@ -11,7 +11,10 @@ if(P2A_WITH_CUDA)
 endif()
 
 if(NOT P2A_FUZZ)
-  p2a_test(kernels_test SOURCES depth_unprojection_test.cc LIBS p2a_kernels)
+  p2a_test(kernels_test SOURCES depth_unprojection_test.cc parallel_for_test.cc LIBS p2a_kernels)
+  if(P2A_WITH_CUDA)
+    target_sources(kernels_test PRIVATE cuda_status_test.cc)
+  endif()
   # Static C++ runtime: the test binary built here is carried to and run on the device machine.
   target_link_options(kernels_test PRIVATE -static-libstdc++ -static-libgcc)
 endif()

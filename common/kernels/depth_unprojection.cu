@@ -1,9 +1,8 @@
 // CUDA backend of DepthUnprojector: one thread per sampled pixel, same per-pixel function as CPU.
 #include <cuda_runtime.h>
 
-#include <cstdio>
-
 #include "common/kernels/cuda_device.h"
+#include "common/kernels/cuda_status.h"
 #include "common/kernels/depth_unprojection.h"
 
 namespace p2a::kernels {
@@ -18,12 +17,6 @@ __global__ void UnprojectKernel(const uint16_t* depth, int width, float metres_p
   const int u = ox * options.stride, v = oy * options.stride;
   const float d = DepthUnitsToMetres(depth[v * width + u], metres_per_unit);
   points_W[oy * out_w + ox] = UnprojectDepthPixel(k, X_WC, u, v, d, options);
-}
-
-bool Check(cudaError_t e, const char* what) {
-  if (e == cudaSuccess) return true;
-  std::fprintf(stderr, "CUDA error in %s: %s\n", what, cudaGetErrorString(e));
-  return false;
 }
 
 // Keeps its device buffers between calls: a session unprojects frame after frame of one size.
@@ -43,18 +36,17 @@ class CudaDepthUnprojector final : public DepthUnprojector {
     const size_t outputs = static_cast<size_t>(out_w) * out_h;
     if (!Reserve(pixels, outputs)) return false;
     points_W->resize(outputs);
-    if (!Check(cudaMemcpy(depth_, depth.data, pixels * sizeof(uint16_t), cudaMemcpyHostToDevice),
-               "upload depth")) {
+    if (!P2A_CUDA_OK(&last_error_, cudaMemcpy(depth_, depth.data, pixels * sizeof(uint16_t),
+                                              cudaMemcpyHostToDevice))) {
       return false;
     }
     const dim3 block(32, 8);
     const dim3 grid((out_w + block.x - 1) / block.x, (out_h + block.y - 1) / block.y);
     UnprojectKernel<<<grid, block>>>(depth_, depth.width, depth.metres_per_unit, intrinsics, X_WC,
                                      options, out_w, out_h, points_);
-    return Check(cudaGetLastError(), "unproject kernel") &&
-           Check(cudaMemcpy(points_W->data(), points_, outputs * sizeof(Vec3f),
-                            cudaMemcpyDeviceToHost),
-                 "download points");
+    return CudaOk(cudaGetLastError(), "UnprojectKernel launch", &last_error_) &&
+           P2A_CUDA_OK(&last_error_, cudaMemcpy(points_W->data(), points_, outputs * sizeof(Vec3f),
+                                                cudaMemcpyDeviceToHost));
   }
 
  private:
@@ -62,13 +54,13 @@ class CudaDepthUnprojector final : public DepthUnprojector {
     if (pixels > depth_capacity_) {
       cudaFree(depth_);
       depth_capacity_ = 0;
-      if (!Check(cudaMalloc(&depth_, pixels * sizeof(uint16_t)), "cudaMalloc depth")) return false;
+      if (!P2A_CUDA_OK(&last_error_, cudaMalloc(&depth_, pixels * sizeof(uint16_t)))) return false;
       depth_capacity_ = pixels;
     }
     if (outputs > points_capacity_) {
       cudaFree(points_);
       points_capacity_ = 0;
-      if (!Check(cudaMalloc(&points_, outputs * sizeof(Vec3f)), "cudaMalloc points")) return false;
+      if (!P2A_CUDA_OK(&last_error_, cudaMalloc(&points_, outputs * sizeof(Vec3f)))) return false;
       points_capacity_ = outputs;
     }
     return true;

@@ -6,6 +6,7 @@
 #include <cstdint>
 #include <limits>
 #include <memory>
+#include <string>
 #include <vector>
 
 #include "common/kernels/camera_model.h"
@@ -46,10 +47,15 @@ class DepthUnprojector {
  public:
   virtual ~DepthUnprojector() = default;
   // Fills points_W with SampledCount(width) * SampledCount(height) points, row-major. Returns
-  // false (with the reason on stderr) when the backend failed, e.g. a CUDA error.
+  // false (the reason in last_error()) when the backend failed, e.g. a CUDA error.
   virtual bool Unproject(const DepthImageU16& depth, const CameraIntrinsics& intrinsics,
                          const Pose34f& X_WC, const UnprojectOptions& options,
                          std::vector<Vec3f>* points_W) = 0;
+  // Why the last call that failed did: the CUDA call and its error text (cuda_status.h).
+  const std::string& last_error() const { return last_error_; }
+
+ protected:
+  std::string last_error_;
 };
 
 std::unique_ptr<DepthUnprojector> MakeCpuDepthUnprojector();

@@ -1,8 +1,8 @@
 #include <algorithm>
-#include <thread>
 
 #include "common/kernels/cuda_device.h"
 #include "common/kernels/depth_unprojection.h"
+#include "common/kernels/parallel_for.h"
 
 namespace p2a::kernels {
 namespace {
@@ -15,24 +15,20 @@ class CpuDepthUnprojector final : public DepthUnprojector {
     const int out_w = SampledCount(depth.width, options.stride);
     const int out_h = SampledCount(depth.height, options.stride);
     points_W->resize(static_cast<size_t>(out_w) * out_h);
-    auto rows = [&](int begin, int end) {
-      for (int oy = begin; oy < end; ++oy) {
-        const int v = oy * options.stride;
-        for (int ox = 0; ox < out_w; ++ox) {
-          const int u = ox * options.stride;
-          const float d =
-              DepthUnitsToMetres(depth.data[v * depth.width + u], depth.metres_per_unit);
-          (*points_W)[oy * out_w + ox] = UnprojectDepthPixel(intrinsics, X_WC, u, v, d, options);
-        }
-      }
-    };
-    const int threads = std::clamp(static_cast<int>(std::thread::hardware_concurrency()), 1, 8);
-    std::vector<std::thread> pool;
-    const int chunk = (out_h + threads - 1) / threads;
-    for (int begin = 0; begin < out_h; begin += chunk) {
-      pool.emplace_back(rows, begin, std::min(out_h, begin + chunk));
-    }
-    for (auto& t : pool) t.join();
+    // Rows in a few even ranges: every pixel costs the same.
+    ParallelFor(
+        out_h, {.threads = std::min(8, HardwareThreads())}, [&](int, int64_t begin, int64_t end) {
+          for (int64_t oy = begin; oy < end; ++oy) {
+            const int v = static_cast<int>(oy) * options.stride;
+            for (int ox = 0; ox < out_w; ++ox) {
+              const int u = ox * options.stride;
+              const float d =
+                  DepthUnitsToMetres(depth.data[v * depth.width + u], depth.metres_per_unit);
+              (*points_W)[oy * out_w + ox] =
+                  UnprojectDepthPixel(intrinsics, X_WC, u, v, d, options);
+            }
+          }
+        });
     return true;
   }
 };

@@ -10,6 +10,8 @@
 
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"
+#include "absl/strings/str_cat.h"
+#include "absl/strings/string_view.h"
 #include "common/geometry/point_cloud.h"
 #include "common/io/posed_frame.h"
 
@@ -18,6 +20,13 @@ namespace p2a {
 // The point cloud channel that holds prompt `prompt`'s relevancy.
 inline std::string RelevancyChannelName(int prompt) {
   return "relevancy_" + std::to_string(prompt);
+}
+
+// INTERNAL "<backend> failed <what>: <why>" for a failed call of a field's backend, `why` being
+// the backend's last_error() (a CUDA call and its error text); no ": <why>" where it is empty.
+inline absl::Status BackendError(absl::string_view backend, absl::string_view what,
+                                 absl::string_view why) {
+  return absl::InternalError(absl::StrCat(backend, " failed ", what, why.empty() ? "" : ": ", why));
 }
 
 class RelevancyField {

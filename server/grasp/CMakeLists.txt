@@ -10,6 +10,6 @@ target_compile_definitions(p2a_grasp PRIVATE ${PCL_DEFINITIONS})
 
 # Rendered sim scenes give the tests objects with known parts; the library itself never uses sim.
 p2a_test(grasp_test
-  SOURCES gripper_test.cc grasp_generator_test.cc grasp_scene_test.cc place_test.cc
-          task_planner_test.cc support_plane_test.cc grasp_test_util.cc
+  SOURCES gripper_test.cc grasp_generator_test.cc grasp_scene_test.cc hand_search_test.cc
+          place_test.cc task_planner_test.cc support_plane_test.cc grasp_test_util.cc
   LIBS p2a_grasp p2a_sim p2a_field_rgbd p2a_test_support)

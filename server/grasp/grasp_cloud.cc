@@ -24,66 +24,57 @@ int Threads(int requested) {
   return requested > 0 ? requested : std::max(1u, std::thread::hardware_concurrency());
 }
 
-}  // namespace
-
-struct GraspCloud::Index {
-  PclCloud::Ptr cloud{new PclCloud};
-  pcl::search::KdTree<PclPoint> tree{false};
-  // Point buckets for box queries: bucket b holds order[begin[b]..begin[b + 1]).
-  std::vector<Eigen::Vector3f> bucket_centers;
-  std::vector<int> bucket_begin;
-  std::vector<int> order;
-};
-
-GraspCloud::GraspCloud() : index_(std::make_unique<Index>()) {}
-GraspCloud::GraspCloud(GraspCloud&&) noexcept = default;
-GraspCloud& GraspCloud::operator=(GraspCloud&&) noexcept = default;
-GraspCloud::~GraspCloud() = default;
-
-absl::StatusOr<GraspCloud> GraspCloud::Build(const PointCloud& cloud_W, const GraspRequest& request,
-                                             const GraspOptions& options) {
-  const std::vector<float>* relevancy = nullptr;
-  if (!request.relevancy_channel.empty()) {
-    auto it = cloud_W.channels.find(request.relevancy_channel);
-    if (it == cloud_W.channels.end()) {
-      return absl::InvalidArgumentError(absl::StrFormat(
-          "request.relevancy_channel: the cloud has no channel \"%s\"", request.relevancy_channel));
-    }
-    if (it->second.size() != cloud_W.size()) {
-      return absl::InvalidArgumentError(
-          absl::StrFormat("cloud channel \"%s\" has %d values for %d points",
-                          request.relevancy_channel, it->second.size(), cloud_W.size()));
-    }
-    relevancy = &it->second;
+// The request's relevancy channel; none without one.
+absl::StatusOr<const std::vector<float>*> RelevancyChannel(const PointCloud& cloud_W,
+                                                           const GraspRequest& request) {
+  if (request.relevancy_channel.empty()) return nullptr;
+  auto it = cloud_W.channels.find(request.relevancy_channel);
+  if (it == cloud_W.channels.end()) {
+    return absl::InvalidArgumentError(absl::StrFormat(
+        "request.relevancy_channel: the cloud has no channel \"%s\"", request.relevancy_channel));
   }
-  const bool has_normals = !cloud_W.normals.empty();
-  if (has_normals && cloud_W.normals.size() != cloud_W.size()) {
+  if (it->second.size() != cloud_W.size()) {
+    return absl::InvalidArgumentError(
+        absl::StrFormat("cloud channel \"%s\" has %d values for %d points",
+                        request.relevancy_channel, it->second.size(), cloud_W.size()));
+  }
+  return &it->second;
+}
+
+// The channel naming each point's camera, for a cloud without normals; none with normals.
+absl::StatusOr<const std::vector<float>*> ViewChannel(const PointCloud& cloud_W,
+                                                      const GraspRequest& request) {
+  if (!cloud_W.normals.empty()) {
+    if (cloud_W.normals.size() == cloud_W.size()) return nullptr;
     return absl::InvalidArgumentError(absl::StrFormat("cloud has %d normals for %d points",
                                                       cloud_W.normals.size(), cloud_W.size()));
   }
-  const std::vector<float>* views = nullptr;
-  if (!has_normals) {
-    auto it = cloud_W.channels.find(std::string(kViewChannel));
-    if (it == cloud_W.channels.end() || it->second.size() != cloud_W.size()) {
+  auto it = cloud_W.channels.find(std::string(kViewChannel));
+  if (it == cloud_W.channels.end() || it->second.size() != cloud_W.size()) {
+    return absl::InvalidArgumentError(absl::StrFormat(
+        "the cloud has neither normals nor a \"%s\" channel: cannot orient normals toward "
+        "the cameras that saw the points",
+        kViewChannel));
+  }
+  const std::vector<float>* views = &it->second;
+  for (size_t i = 0; i < views->size(); ++i) {
+    const float v = (*views)[i];
+    if (!(v >= 0 && v < request.viewpoints_W.size())) {
       return absl::InvalidArgumentError(absl::StrFormat(
-          "the cloud has neither normals nor a \"%s\" channel: cannot orient normals toward "
-          "the cameras that saw the points",
-          kViewChannel));
-    }
-    views = &it->second;
-    for (size_t i = 0; i < views->size(); ++i) {
-      const float v = (*views)[i];
-      if (!(v >= 0 && v < request.viewpoints_W.size())) {
-        return absl::InvalidArgumentError(absl::StrFormat(
-            "cloud channel \"%s\"[%d] = %g is not an index into request.viewpoints_W (%d)",
-            kViewChannel, i, v, request.viewpoints_W.size()));
-      }
+          "cloud channel \"%s\"[%d] = %g is not an index into request.viewpoints_W (%d)",
+          kViewChannel, i, v, request.viewpoints_W.size()));
     }
   }
+  return views;
+}
 
-  // Crop: inside the workspace and above the table band. The side each point was seen from rides
-  // along in its normal fields and is averaged per voxel: the input normal (a TSDF's gradient
-  // points toward the cameras that integrated it), else the direction to the point's camera.
+// Crop: inside the workspace and above the table band. The side each point was seen from rides
+// along in its normal fields and is averaged per voxel: the input normal (a TSDF's gradient
+// points toward the cameras that integrated it), else the direction to the point's camera
+// (`views`).
+PclCloud::Ptr Crop(const PointCloud& cloud_W, const std::vector<float>* relevancy,
+                   const std::vector<float>* views, const GraspRequest& request,
+                   const GraspOptions& options) {
   PclCloud::Ptr cropped(new PclCloud);
   const Eigen::AlignedBox3f box = request.workspace_W.cast<float>();
   for (size_t i = 0; i < cloud_W.size(); ++i) {
@@ -95,25 +86,31 @@ absl::StatusOr<GraspCloud> GraspCloud::Build(const PointCloud& cloud_W, const Gr
     q.z = p.z();
     q.intensity = relevancy ? (*relevancy)[i] : 0.f;
     const Eigen::Vector3f n =
-        has_normals ? cloud_W.normals[i]
-                    : (request.viewpoints_W[static_cast<size_t>((*views)[i])].cast<float>() - p)
-                          .normalized();
+        views == nullptr
+            ? cloud_W.normals[i]
+            : (request.viewpoints_W[static_cast<size_t>((*views)[i])].cast<float>() - p)
+                  .normalized();
     q.normal_x = n.x();
     q.normal_y = n.y();
     q.normal_z = n.z();
     q.curvature = 0;
     cropped->push_back(q);
   }
-  GraspCloud out;
-  if (cropped->empty()) return out;
+  return cropped;
+}
 
+PclCloud::Ptr Downsample(const PclCloud::Ptr& cropped, double voxel_size_m) {
   PclCloud::Ptr voxels(new PclCloud);
   pcl::VoxelGrid<PclPoint> grid;
   grid.setInputCloud(cropped);
-  const float leaf = static_cast<float>(options.voxel_size_m);
+  const float leaf = static_cast<float>(voxel_size_m);
   grid.setLeafSize(leaf, leaf, leaf);
   grid.filter(*voxels);
+  return voxels;
+}
 
+pcl::PointCloud<pcl::Normal> EstimateNormals(const PclCloud::Ptr& voxels,
+                                             const GraspOptions& options) {
   pcl::search::KdTree<PclPoint>::Ptr tree(new pcl::search::KdTree<PclPoint>(false));
   tree->setInputCloud(voxels);
   pcl::PointCloud<pcl::Normal> estimated;
@@ -122,6 +119,63 @@ absl::StatusOr<GraspCloud> GraspCloud::Build(const PointCloud& cloud_W, const Gr
   estimation.setSearchMethod(tree);
   estimation.setRadiusSearch(options.normal_radius_m);
   estimation.compute(estimated);
+  return estimated;
+}
+
+}  // namespace
+
+struct GraspCloud::Index {
+  PclCloud::Ptr cloud{new PclCloud};
+  pcl::search::KdTree<PclPoint> tree{false};
+  // Point buckets for box queries: bucket b holds order[begin[b]..begin[b + 1]).
+  std::vector<Eigen::Vector3f> bucket_centers;
+  std::vector<int> bucket_begin;
+  std::vector<int> order;
+
+  // Buckets of `points`: sorted by their coarse cell of a grid from `origin`.
+  void BuildBuckets(const std::vector<Eigen::Vector3f>& points, const Eigen::Vector3f& origin);
+};
+
+void GraspCloud::Index::BuildBuckets(const std::vector<Eigen::Vector3f>& points,
+                                     const Eigen::Vector3f& origin) {
+  auto cell = [&](const Eigen::Vector3f& p) {
+    const Eigen::Vector3i c = ((p - origin) / kBucketSize).array().floor().cast<int>();
+    return (static_cast<int64_t>(c.z()) * 4096 + c.y()) * 4096 + c.x();
+  };
+  std::vector<int64_t> keys(points.size());
+  for (size_t i = 0; i < keys.size(); ++i) keys[i] = cell(points[i]);
+  order.resize(keys.size());
+  std::iota(order.begin(), order.end(), 0);
+  std::sort(order.begin(), order.end(),
+            [&](int a, int b) { return keys[a] != keys[b] ? keys[a] < keys[b] : a < b; });
+  for (size_t i = 0; i < order.size(); ++i) {
+    if (i == 0 || keys[order[i]] != keys[order[i - 1]]) {
+      const Eigen::Vector3f p = points[order[i]];
+      const Eigen::Vector3f corner =
+          origin + kBucketSize * ((p - origin) / kBucketSize).array().floor().matrix();
+      bucket_centers.push_back(corner + Eigen::Vector3f::Constant(kBucketSize / 2));
+      bucket_begin.push_back(static_cast<int>(i));
+    }
+  }
+  bucket_begin.push_back(static_cast<int>(order.size()));
+}
+
+GraspCloud::GraspCloud() : index_(std::make_unique<Index>()) {}
+GraspCloud::GraspCloud(GraspCloud&&) noexcept = default;
+GraspCloud& GraspCloud::operator=(GraspCloud&&) noexcept = default;
+GraspCloud::~GraspCloud() = default;
+
+absl::StatusOr<GraspCloud> GraspCloud::Build(const PointCloud& cloud_W, const GraspRequest& request,
+                                             const GraspOptions& options) {
+  const absl::StatusOr<const std::vector<float>*> relevancy = RelevancyChannel(cloud_W, request);
+  if (!relevancy.ok()) return relevancy.status();
+  const absl::StatusOr<const std::vector<float>*> views = ViewChannel(cloud_W, request);
+  if (!views.ok()) return views.status();
+  const PclCloud::Ptr cropped = Crop(cloud_W, *relevancy, *views, request, options);
+  GraspCloud out;
+  if (cropped->empty()) return out;
+  const PclCloud::Ptr voxels = Downsample(cropped, options.voxel_size_m);
+  const pcl::PointCloud<pcl::Normal> estimated = EstimateNormals(voxels, options);
 
   Index& index = *out.index_;
   for (size_t i = 0; i < voxels->size(); ++i) {
@@ -145,29 +199,7 @@ absl::StatusOr<GraspCloud> GraspCloud::Build(const PointCloud& cloud_W, const Gr
   }
   if (out.points_.empty()) return out;
   index.tree.setInputCloud(index.cloud);
-
-  // Buckets: points sorted by their coarse cell.
-  const Eigen::Vector3f origin = box.min();
-  auto cell = [&](const Eigen::Vector3f& p) {
-    const Eigen::Vector3i c = ((p - origin) / kBucketSize).array().floor().cast<int>();
-    return (static_cast<int64_t>(c.z()) * 4096 + c.y()) * 4096 + c.x();
-  };
-  std::vector<int64_t> keys(out.points_.size());
-  for (size_t i = 0; i < keys.size(); ++i) keys[i] = cell(out.points_[i]);
-  index.order.resize(keys.size());
-  std::iota(index.order.begin(), index.order.end(), 0);
-  std::sort(index.order.begin(), index.order.end(),
-            [&](int a, int b) { return keys[a] != keys[b] ? keys[a] < keys[b] : a < b; });
-  for (size_t i = 0; i < index.order.size(); ++i) {
-    if (i == 0 || keys[index.order[i]] != keys[index.order[i - 1]]) {
-      const Eigen::Vector3f p = out.points_[index.order[i]];
-      const Eigen::Vector3f corner =
-          origin + kBucketSize * ((p - origin) / kBucketSize).array().floor().matrix();
-      index.bucket_centers.push_back(corner + Eigen::Vector3f::Constant(kBucketSize / 2));
-      index.bucket_begin.push_back(static_cast<int>(i));
-    }
-  }
-  index.bucket_begin.push_back(static_cast<int>(index.order.size()));
+  index.BuildBuckets(out.points_, request.workspace_W.cast<float>().min());
   return out;
 }
 

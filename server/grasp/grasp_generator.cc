@@ -19,6 +19,11 @@ double MsSince(std::chrono::steady_clock::time_point start) {
       .count();
 }
 
+int Threads(const GraspOptions& options) {
+  return options.threads > 0 ? options.threads
+                             : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+}
+
 // Up to `count` distinct entries of `pool`, drawn with rng; marks them in *taken.
 void DrawSeeds(const std::vector<int>& pool, int count, std::mt19937_64* rng,
                std::vector<char>* taken, std::vector<int>* seeds) {
@@ -41,10 +46,7 @@ void DrawSeeds(const std::vector<int>& pool, int count, std::mt19937_64* rng,
 std::vector<float> SmoothedRelevancy(const GraspCloud& cloud, const GraspOptions& options) {
   std::vector<float> out(cloud.size(), 0.f);
   if (cloud.max_relevancy() <= 0) return out;
-  const int threads = options.threads > 0
-                          ? options.threads
-                          : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
-#pragma omp parallel num_threads(threads)
+#pragma omp parallel num_threads(Threads(options))
   {
     std::vector<int> near;
 #pragma omp for schedule(static)
@@ -110,6 +112,164 @@ void PenalizeDistanceToCentroid(const GraspCloud& cloud, const Eigen::Vector3d& 
     const double d = (offset - offset.dot(up) * up).norm();
     g.quality /= 1 + d / scale_m;
   }
+}
+
+absl::Status ValidateRequest(const GraspRequest& request) {
+  if (request.workspace_W.isEmpty()) {
+    return absl::InvalidArgumentError("request.workspace_W is empty");
+  }
+  if (!request.support.normal.allFinite() || !std::isfinite(request.support.offset) ||
+      std::abs(request.support.normal.norm() - 1) > 1e-6) {
+    return absl::InvalidArgumentError(absl::StrFormat(
+        "request.support must have a finite unit normal and offset, got (%g, %g, %g) and %g",
+        request.support.normal.x(), request.support.normal.y(), request.support.normal.z(),
+        request.support.offset));
+  }
+  if (request.answer_W && !request.answer_W->allFinite()) {
+    return absl::InvalidArgumentError(
+        absl::StrFormat("request.answer_W must be finite, got (%g, %g, %g)", request.answer_W->x(),
+                        request.answer_W->y(), request.answer_W->z()));
+  }
+  return absl::OkStatus();
+}
+
+// The relevancy averaged over a small ball (SmoothedRelevancy) and the region it marks relevant:
+// a fused field's relevancy is spiky on thin parts (a voxel seen by one view at its mask's peak),
+// and a region relative to one spike is that one point.
+struct RelevantRegion {
+  std::vector<float> smoothed;
+  float max = 0;
+};
+
+RelevantRegion FindRelevantRegion(const GraspCloud& cloud, const GraspOptions& options) {
+  RelevantRegion region;
+  region.smoothed = SmoothedRelevancy(cloud, options);
+  region.max = region.smoothed.empty()
+                   ? 0.f
+                   : *std::max_element(region.smoothed.begin(), region.smoothed.end());
+  return region;
+}
+
+bool InRegion(const RelevantRegion& region, int i, const GraspOptions& options) {
+  return region.max > 0 && region.smoothed[i] >= options.relevant_fraction * region.max;
+}
+
+// Seeds: uniform over the cloud, then extra ones in the relevant region so that the part the
+// prompt names is never short of candidates.
+std::vector<int> DrawAllSeeds(const GraspCloud& cloud, const RelevantRegion& region,
+                              const GraspOptions& options) {
+  std::mt19937_64 rng(options.seed);
+  std::vector<char> taken(cloud.size(), 0);
+  std::vector<int> all(cloud.size()), relevant;
+  for (size_t i = 0; i < all.size(); ++i) {
+    all[i] = static_cast<int>(i);
+    if (InRegion(region, static_cast<int>(i), options)) relevant.push_back(static_cast<int>(i));
+  }
+  std::vector<int> seeds;
+  DrawSeeds(all, options.num_seeds, &rng, &taken, &seeds);
+  DrawSeeds(relevant, options.num_relevant_seeds, &rng, &taken, &seeds);
+  return seeds;
+}
+
+// The hands found at every seed, in seed order; adds the counts to *stats.
+std::vector<Grasp> SearchSeeds(const GraspCloud& cloud, const std::vector<int>& seeds,
+                               const RelevantRegion& region, const GraspRequest& request,
+                               const GraspOptions& options, GraspStats* stats) {
+  std::vector<std::vector<Grasp>> per_seed(seeds.size());
+  std::vector<RejectCounts> rejects(seeds.size());
+  std::vector<int64_t> hands(seeds.size(), 0);
+#pragma omp parallel for schedule(dynamic, 4) num_threads(Threads(options))
+  for (size_t i = 0; i < seeds.size(); ++i) {
+    per_seed[i] = SearchSeed(cloud, seeds[i], request, options, &rejects[i], &hands[i]);
+  }
+  std::vector<Grasp> candidates;
+  for (size_t i = 0; i < seeds.size(); ++i) {
+    candidates.insert(candidates.end(), per_seed[i].begin(), per_seed[i].end());
+    stats->hands += hands[i];
+    AddRejects(rejects[i], &stats->rejects);
+    if (InRegion(region, seeds[i], options)) {
+      ++stats->relevant_seeds;
+      stats->relevant_candidates += static_cast<int>(per_seed[i].size());
+      AddRejects(rejects[i], &stats->relevant_rejects);
+    }
+  }
+  return candidates;
+}
+
+// The candidates after the centroid penalty, best first, without the near-duplicates.
+std::vector<Grasp> SuppressCandidates(const GraspCloud& cloud, const GraspRequest& request,
+                                      const GraspOptions& options, std::vector<Grasp> candidates) {
+  if (options.centroid_distance_scale_m > 0) {
+    // Points of one object lie within a voxel diagonal or so of each other after down-sampling.
+    PenalizeDistanceToCentroid(cloud, request.support.normal, 1.6 * options.voxel_size_m,
+                               options.centroid_distance_scale_m, &candidates);
+  }
+  std::stable_sort(candidates.begin(), candidates.end(),
+                   [](const Grasp& a, const Grasp& b) { return a.quality > b.quality; });
+  return SuppressNonMaxima(candidates, options.nms_distance_m, options.nms_angle_rad);
+}
+
+void MarkAnswerHolders(const Eigen::Vector3d& answer_W, const GraspOptions& options,
+                       std::vector<Grasp>* grasps) {
+  const GripperModel& hand = options.gripper;
+  const double tol = options.answer_tolerance_m;
+  for (Grasp& g : *grasps) {
+    const Eigen::Vector3d a_G = g.X_WG.inverse() * answer_W;
+    g.holds_answer = std::abs(a_G.y()) <= g.width_m / 2 + tol &&
+                     std::abs(a_G.z()) <= hand.finger_height_m / 2 + tol &&
+                     a_G.x() <= g.depth_m + tol &&
+                     a_G.x() >= g.depth_m - hand.finger_length_m - tol;
+  }
+}
+
+// Sets each grasp's relevancy and smoothed relevancy: the highest among the selection_k points
+// nearest to its origin. Returns the highest smoothed one.
+double ScoreRelevancy(const GraspCloud& cloud, const RelevantRegion& region,
+                      const GraspOptions& options, std::vector<Grasp>* grasps) {
+  double top = 0;
+  std::vector<int> near;
+  for (Grasp& g : *grasps) {
+    cloud.NearestK(g.X_WG.translation().cast<float>(), options.selection_k, &near);
+    float raw = 0, smoothed = 0;
+    for (int i : near) {
+      raw = std::max(raw, cloud.relevancy()[i]);
+      smoothed = std::max(smoothed, region.smoothed[i]);
+    }
+    g.relevancy = raw;
+    g.smoothed_relevancy = smoothed;
+    top = std::max(top, g.smoothed_relevancy);
+  }
+  return top;
+}
+
+// Ranking: first the grasps that hold the field's answer between the fingers, unless their
+// quality is under answer_min_quality_fraction of the best (such pinches across a hammer's head
+// slid, one across a soldering iron's barrel took the handover's dangerous part); then by the
+// relevancy averaged over relevancy_smoothing_m (the measure the relevant seeds are drawn by),
+// the highest among the selection_k points nearest to the contact centre, in tiers of
+// relevancy_tie_fraction of the best; within a tier by quality. The fused field is spiky on thin
+// parts (a voxel seen by one view at its mask's peak): ranked by the raw value, a spike at a
+// screwdriver shaft's end outranked every grasp across its middle, and a hammer's handle tied
+// with its head. Grasp::relevancy stays the paper's raw value, which the agent's refusal reads.
+void RankGrasps(const GraspCloud& cloud, const RelevantRegion& region, const GraspRequest& request,
+                const GraspOptions& options, std::vector<Grasp>* grasps) {
+  if (request.answer_W) MarkAnswerHolders(*request.answer_W, options, grasps);
+  const double top =
+      request.relevancy_channel.empty() ? 0 : ScoreRelevancy(cloud, region, options, grasps);
+  const double tie = options.relevancy_tie_fraction * top;
+  auto tier = [&](const Grasp& g) {
+    return tie > 0 ? static_cast<int>(std::floor((top - g.smoothed_relevancy) / tie)) : 0;
+  };
+  double best_quality = 0;
+  for (const Grasp& g : *grasps) best_quality = std::max(best_quality, g.quality);
+  auto answer_first = [&](const Grasp& g) {
+    return g.holds_answer && g.quality >= options.answer_min_quality_fraction * best_quality;
+  };
+  std::stable_sort(grasps->begin(), grasps->end(), [&](const Grasp& a, const Grasp& b) {
+    if (answer_first(a) != answer_first(b)) return answer_first(a);
+    const int ta = tier(a), tb = tier(b);
+    return ta != tb ? ta < tb : a.quality > b.quality;
+  });
 }
 
 }  // namespace
@@ -197,21 +357,7 @@ absl::Status GraspOptions::Validate() const {
 absl::StatusOr<GraspResult> GenerateGrasps(const PointCloud& cloud_W, const GraspRequest& request,
                                            const GraspOptions& options) {
   if (absl::Status s = options.Validate(); !s.ok()) return s;
-  if (request.workspace_W.isEmpty()) {
-    return absl::InvalidArgumentError("request.workspace_W is empty");
-  }
-  if (!request.support.normal.allFinite() || !std::isfinite(request.support.offset) ||
-      std::abs(request.support.normal.norm() - 1) > 1e-6) {
-    return absl::InvalidArgumentError(absl::StrFormat(
-        "request.support must have a finite unit normal and offset, got (%g, %g, %g) and %g",
-        request.support.normal.x(), request.support.normal.y(), request.support.normal.z(),
-        request.support.offset));
-  }
-  if (request.answer_W && !request.answer_W->allFinite()) {
-    return absl::InvalidArgumentError(
-        absl::StrFormat("request.answer_W must be finite, got (%g, %g, %g)", request.answer_W->x(),
-                        request.answer_W->y(), request.answer_W->z()));
-  }
+  if (absl::Status s = ValidateRequest(request); !s.ok()) return s;
   GraspResult result;
   GraspStats& stats = result.stats;
   stats.input_points = cloud_W.size();
@@ -228,116 +374,23 @@ absl::StatusOr<GraspResult> GenerateGrasps(const PointCloud& cloud_W, const Gras
     return result;
   }
 
-  // Seeds: uniform over the cloud, then extra ones in the relevant region so that the part the
-  // prompt names is never short of candidates. The region is judged on relevancy averaged over a
-  // small ball: a fused field's relevancy is spiky on thin parts (a voxel seen by one view at its
-  // mask's peak), and a region relative to one spike is that one point.
   start = std::chrono::steady_clock::now();
-  std::mt19937_64 rng(options.seed);
-  std::vector<char> taken(cloud->size(), 0);
-  std::vector<int> all(cloud->size()), relevant;
-  const std::vector<float> region = SmoothedRelevancy(*cloud, options);
-  const float region_max = region.empty() ? 0.f : *std::max_element(region.begin(), region.end());
-  for (size_t i = 0; i < all.size(); ++i) {
-    all[i] = static_cast<int>(i);
-    if (region_max > 0 && region[i] >= options.relevant_fraction * region_max) {
-      relevant.push_back(static_cast<int>(i));
-    }
-  }
-  std::vector<int> seeds;
-  DrawSeeds(all, options.num_seeds, &rng, &taken, &seeds);
-  DrawSeeds(relevant, options.num_relevant_seeds, &rng, &taken, &seeds);
+  const RelevantRegion region = FindRelevantRegion(*cloud, options);
+  const std::vector<int> seeds = DrawAllSeeds(*cloud, region, options);
   stats.seeds = static_cast<int>(seeds.size());
-
-  std::vector<std::vector<Grasp>> per_seed(seeds.size());
-  std::vector<RejectCounts> rejects(seeds.size());
-  std::vector<int64_t> hands(seeds.size(), 0);
-  const int threads = options.threads > 0
-                          ? options.threads
-                          : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
-#pragma omp parallel for schedule(dynamic, 4) num_threads(threads)
-  for (size_t i = 0; i < seeds.size(); ++i) {
-    per_seed[i] = SearchSeed(*cloud, seeds[i], request, options, &rejects[i], &hands[i]);
-  }
-  std::vector<Grasp> candidates;
-  for (size_t i = 0; i < seeds.size(); ++i) {
-    candidates.insert(candidates.end(), per_seed[i].begin(), per_seed[i].end());
-    stats.hands += hands[i];
-    AddRejects(rejects[i], &stats.rejects);
-    if (region_max > 0 && region[seeds[i]] >= options.relevant_fraction * region_max) {
-      ++stats.relevant_seeds;
-      stats.relevant_candidates += static_cast<int>(per_seed[i].size());
-      AddRejects(rejects[i], &stats.relevant_rejects);
-    }
-  }
+  std::vector<Grasp> candidates = SearchSeeds(*cloud, seeds, region, request, options, &stats);
   stats.candidates = static_cast<int>(candidates.size());
   stats.search_ms = MsSince(start);
 
   start = std::chrono::steady_clock::now();
-  if (options.centroid_distance_scale_m > 0) {
-    // Points of one object lie within a voxel diagonal or so of each other after down-sampling.
-    PenalizeDistanceToCentroid(*cloud, request.support.normal, 1.6 * options.voxel_size_m,
-                               options.centroid_distance_scale_m, &candidates);
-  }
-  std::stable_sort(candidates.begin(), candidates.end(),
-                   [](const Grasp& a, const Grasp& b) { return a.quality > b.quality; });
-  std::vector<Grasp> kept =
-      SuppressNonMaxima(candidates, options.nms_distance_m, options.nms_angle_rad);
+  std::vector<Grasp> kept = SuppressCandidates(*cloud, request, options, std::move(candidates));
   stats.after_nms = static_cast<int>(kept.size());
   if (kept.empty()) {
     result.empty_reason = RejectSummary(stats);
     stats.select_ms = MsSince(start);
     return result;
   }
-  // Ranking: first the grasps that hold the field's answer between the fingers, unless their
-  // quality is under answer_min_quality_fraction of the best (such pinches across a hammer's
-  // head slid, one across a soldering iron's barrel took the handover's dangerous part); then by
-  // the relevancy averaged over relevancy_smoothing_m (the measure the relevant seeds are drawn
-  // by), the highest among the selection_k points nearest to the contact centre, in tiers of
-  // relevancy_tie_fraction of the best; within a tier by quality. The fused field is spiky on
-  // thin parts (a voxel seen by one view at its mask's peak): ranked by the raw value, a spike at
-  // a screwdriver shaft's end outranked every grasp across its middle, and a hammer's handle tied
-  // with its head. Grasp::relevancy stays the paper's raw value, which the agent's refusal reads.
-  if (request.answer_W) {
-    const GripperModel& hand = options.gripper;
-    const double tol = options.answer_tolerance_m;
-    for (Grasp& g : kept) {
-      const Eigen::Vector3d a_G = g.X_WG.inverse() * *request.answer_W;
-      g.holds_answer = std::abs(a_G.y()) <= g.width_m / 2 + tol &&
-                       std::abs(a_G.z()) <= hand.finger_height_m / 2 + tol &&
-                       a_G.x() <= g.depth_m + tol &&
-                       a_G.x() >= g.depth_m - hand.finger_length_m - tol;
-    }
-  }
-  double top = 0;
-  if (!request.relevancy_channel.empty()) {
-    std::vector<int> near;
-    for (Grasp& g : kept) {
-      cloud->NearestK(g.X_WG.translation().cast<float>(), options.selection_k, &near);
-      float raw = 0, smoothed = 0;
-      for (int i : near) {
-        raw = std::max(raw, cloud->relevancy()[i]);
-        smoothed = std::max(smoothed, region[i]);
-      }
-      g.relevancy = raw;
-      g.smoothed_relevancy = smoothed;
-      top = std::max(top, g.smoothed_relevancy);
-    }
-  }
-  const double tie = options.relevancy_tie_fraction * top;
-  auto tier = [&](const Grasp& g) {
-    return tie > 0 ? static_cast<int>(std::floor((top - g.smoothed_relevancy) / tie)) : 0;
-  };
-  double best_quality = 0;
-  for (const Grasp& g : kept) best_quality = std::max(best_quality, g.quality);
-  auto answer_first = [&](const Grasp& g) {
-    return g.holds_answer && g.quality >= options.answer_min_quality_fraction * best_quality;
-  };
-  std::stable_sort(kept.begin(), kept.end(), [&](const Grasp& a, const Grasp& b) {
-    if (answer_first(a) != answer_first(b)) return answer_first(a);
-    const int ta = tier(a), tb = tier(b);
-    return ta != tb ? ta < tb : a.quality > b.quality;
-  });
+  RankGrasps(*cloud, region, request, options, &kept);
   if (options.max_grasps > 0 && kept.size() > static_cast<size_t>(options.max_grasps)) {
     kept.resize(options.max_grasps);
   }

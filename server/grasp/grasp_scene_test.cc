@@ -8,12 +8,12 @@
 #include <map>
 #include <memory>
 
+#include "common/geometry/scan_planner.h"
 #include "server/field/tsdf/rgbd_field.h"
 #include "server/grasp/grasp_generator.h"
 #include "server/grasp/grasp_test_util.h"
 #include "sim/ground_truth.h"
 #include "sim/renderer.h"
-#include "sim/scan_planner.h"
 #include "sim/scenario.h"
 
 namespace p2a::grasp {

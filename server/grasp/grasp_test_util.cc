@@ -4,9 +4,9 @@
 #include <memory>
 
 #include "absl/strings/str_format.h"
+#include "common/geometry/scan_planner.h"
 #include "server/field/tsdf/rgbd_field.h"
 #include "sim/renderer.h"
-#include "sim/scan_planner.h"
 
 namespace p2a::grasp::testing {
 
@@ -22,9 +22,9 @@ const ScannedScene& Scan(const std::string& name) {
 
 ScannedScene ScanScenario(const sim::Scenario& scenario) {
   const sim::SceneModel& scene = scenario.scene;
-  const absl::StatusOr<PinholeCamera> camera = sim::D435iColorCamera();
-  const absl::StatusOr<std::vector<CameraPose>> poses = sim::PlanScan(
-      sim::ScanOptionsForWorkspace(scene.workspace_W().min(), scene.workspace_W().max()));
+  const absl::StatusOr<PinholeCamera> camera = D435iColorCamera();
+  const absl::StatusOr<std::vector<CameraPose>> poses =
+      PlanScan(ScanOptionsForWorkspace(scene.workspace_W().min(), scene.workspace_W().max()));
   absl::StatusOr<std::unique_ptr<RgbdField>> field = RgbdField::Create(scene.workspace_W(), 1);
   EXPECT_TRUE(camera.ok() && poses.ok() && field.ok());
   ScannedScene scan{scenario, {}, {}};

@@ -8,6 +8,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <optional>
 #include <unordered_map>
 
 #include "absl/strings/str_format.h"
@@ -99,6 +100,106 @@ struct Candidate {
   bool up = false;  // within up_cone_rad of request.up_W
 };
 
+// Each plane's side: the cameras', else the cloud's; then how much of the cloud lies below it.
+void OrientAndScore(const std::vector<Eigen::Vector3f>& voxels, const SupportPlaneRequest& request,
+                    const SupportPlaneOptions& options, Candidate* c) {
+  int cameras = 0;
+  for (const Eigen::Vector3d& v : request.viewpoints_W) {
+    const double h = c->plane.Height(v);
+    cameras += h > 0 ? 1 : (h < 0 ? -1 : 0);
+  }
+  int64_t above = 0, below = 0;
+  for (const Eigen::Vector3f& p : voxels) {
+    const double h = c->plane.Height(p);
+    above += h > options.side_margin_m;
+    below += h < -options.side_margin_m;
+  }
+  if (cameras < 0 || (cameras == 0 && below > above)) {
+    c->plane = {-c->plane.normal, -c->plane.offset};
+    std::swap(above, below);
+  }
+  c->below_fraction = above + below > 0 ? static_cast<double>(below) / (above + below) : 0.0;
+  c->up = request.up_W && request.up_W->norm() > 0 &&
+          c->plane.normal.dot(request.up_W->normalized()) >= std::cos(options.up_cone_rad);
+}
+
+// RANSAC's plane through `remaining` (voxel indices): its hypotheses are scored on an even share
+// of them (its cost is iterations x points). None when it finds no plane.
+std::optional<Plane> SamplePlane(const std::vector<Eigen::Vector3f>& voxels,
+                                 const std::vector<int>& remaining,
+                                 const SupportPlaneOptions& options) {
+  const size_t stride =
+      std::max<size_t>(1, (remaining.size() + options.ransac_points - 1) / options.ransac_points);
+  PclCloud::Ptr cloud(new PclCloud);
+  cloud->reserve(remaining.size() / stride + 1);
+  for (size_t j = 0; j < remaining.size(); j += stride) {
+    const Eigen::Vector3f& v = voxels[remaining[j]];
+    cloud->push_back({v.x(), v.y(), v.z()});
+  }
+  pcl::SampleConsensusModelPlane<pcl::PointXYZ>::Ptr model(
+      new pcl::SampleConsensusModelPlane<pcl::PointXYZ>(cloud));
+  pcl::RandomSampleConsensus<pcl::PointXYZ> ransac(model, options.ransac_threshold_m);
+  ransac.setMaxIterations(options.ransac_iterations);
+  ransac.setNumberOfThreads(-1);  // one thread: the sampler's sequence, and so the result, fixed
+  if (!ransac.computeModel()) return std::nullopt;
+  Eigen::VectorXf coefficients;
+  ransac.getModelCoefficients(coefficients);
+  if (coefficients.size() != 4) return std::nullopt;
+  const Eigen::Vector3d n = coefficients.head<3>().cast<double>();
+  if (!(n.norm() > 0)) return std::nullopt;
+  return Plane{n.normalized(), coefficients[3] / n.norm()};
+}
+
+// Planes one after the other, each on the voxels the earlier ones left, of at least `needed`
+// voxels each; RANSAC samples each, the refit uses all its voxels.
+std::vector<Candidate> ExtractPlanes(const std::vector<Eigen::Vector3f>& voxels, int64_t needed,
+                                     const SupportPlaneRequest& request,
+                                     const SupportPlaneOptions& options) {
+  std::vector<Candidate> candidates;
+  std::vector<int> remaining(voxels.size());
+  for (size_t i = 0; i < voxels.size(); ++i) remaining[i] = static_cast<int>(i);
+  for (int k = 0; k < options.max_planes && static_cast<int64_t>(remaining.size()) >= needed; ++k) {
+    const std::optional<Plane> sampled = SamplePlane(voxels, remaining, options);
+    if (!sampled) break;
+    const Fit fit = Refit(voxels, &remaining, *sampled, options.ransac_threshold_m, 2);
+    if (fit.inliers < needed) break;
+    Candidate c{fit.plane, fit.inliers};
+    std::vector<int> rest;
+    for (int i : remaining) {
+      if (std::abs(c.plane.Height(voxels[i])) > options.ransac_threshold_m) rest.push_back(i);
+    }
+    remaining.swap(rest);
+    OrientAndScore(voxels, request, options, &c);
+    candidates.push_back(c);
+    // A later plane is smaller: none can beat a support that is also near up_W (or without one).
+    if (c.below_fraction <= options.max_below_fraction && (c.up || !request.up_W)) break;
+  }
+  return candidates;
+}
+
+// The largest plane with the cloud on its side, one near up_W first; else the largest of all,
+// with a warning in *warning.
+const Candidate& ChooseSupport(const std::vector<Candidate>& candidates,
+                               const SupportPlaneOptions& options, std::string* warning) {
+  const Candidate* chosen = nullptr;
+  for (const Candidate& c : candidates) {
+    if (c.below_fraction > options.max_below_fraction) continue;
+    if (chosen == nullptr || (c.up && !chosen->up) ||
+        (c.up == chosen->up && c.inliers > chosen->inliers)) {
+      chosen = &c;
+    }
+  }
+  if (chosen != nullptr) return *chosen;
+  chosen = &*std::max_element(
+      candidates.begin(), candidates.end(),
+      [](const Candidate& a, const Candidate& b) { return a.inliers < b.inliers; });
+  *warning = absl::StrFormat(
+      ": warning: each of the %d planes found has more than %.0f%% of the cloud below it; took "
+      "the largest (%.0f%% below)",
+      candidates.size(), 100 * options.max_below_fraction, 100 * chosen->below_fraction);
+  return *chosen;
+}
+
 }  // namespace
 
 SupportPlane EstimateSupportPlane(const PointCloud& cloud_W, const SupportPlaneRequest& request,
@@ -143,94 +244,15 @@ SupportPlane EstimateSupportPlane(const PointCloud& cloud_W, const SupportPlaneR
   const int64_t needed = std::max<int64_t>(
       {options.min_inliers, 3,
        static_cast<int64_t>(std::ceil(options.min_inlier_fraction * voxels.size()))});
-
-  // Each plane's side: the cameras', else the cloud's; then how much of the cloud lies below it.
-  auto score = [&](Candidate* c) {
-    int cameras = 0;
-    for (const Eigen::Vector3d& v : request.viewpoints_W) {
-      const double h = c->plane.Height(v);
-      cameras += h > 0 ? 1 : (h < 0 ? -1 : 0);
-    }
-    int64_t above = 0, below = 0;
-    for (const Eigen::Vector3f& p : voxels) {
-      const double h = c->plane.Height(p);
-      above += h > options.side_margin_m;
-      below += h < -options.side_margin_m;
-    }
-    if (cameras < 0 || (cameras == 0 && below > above)) {
-      c->plane = {-c->plane.normal, -c->plane.offset};
-      std::swap(above, below);
-    }
-    c->below_fraction = above + below > 0 ? static_cast<double>(below) / (above + below) : 0.0;
-    c->up = request.up_W && request.up_W->norm() > 0 &&
-            c->plane.normal.dot(request.up_W->normalized()) >= std::cos(options.up_cone_rad);
-  };
-
-  // Planes one after the other, each on the voxels the earlier ones left; RANSAC scores its
-  // hypotheses on an even share of them (its cost is iterations x points), the refit on all.
-  std::vector<Candidate> candidates;
-  std::vector<int> remaining(voxels.size());
-  for (size_t i = 0; i < voxels.size(); ++i) remaining[i] = static_cast<int>(i);
-  for (int k = 0; k < options.max_planes && static_cast<int64_t>(remaining.size()) >= needed; ++k) {
-    const size_t stride =
-        std::max<size_t>(1, (remaining.size() + options.ransac_points - 1) / options.ransac_points);
-    PclCloud::Ptr cloud(new PclCloud);
-    cloud->reserve(remaining.size() / stride + 1);
-    for (size_t j = 0; j < remaining.size(); j += stride) {
-      const Eigen::Vector3f& v = voxels[remaining[j]];
-      cloud->push_back({v.x(), v.y(), v.z()});
-    }
-    pcl::SampleConsensusModelPlane<pcl::PointXYZ>::Ptr model(
-        new pcl::SampleConsensusModelPlane<pcl::PointXYZ>(cloud));
-    pcl::RandomSampleConsensus<pcl::PointXYZ> ransac(model, options.ransac_threshold_m);
-    ransac.setMaxIterations(options.ransac_iterations);
-    ransac.setNumberOfThreads(-1);  // one thread: the sampler's sequence, and so the result, fixed
-    if (!ransac.computeModel()) break;
-    Eigen::VectorXf coefficients;
-    ransac.getModelCoefficients(coefficients);
-    if (coefficients.size() != 4) break;
-    const Eigen::Vector3d n = coefficients.head<3>().cast<double>();
-    if (!(n.norm() > 0)) break;
-    const Plane sampled{n.normalized(), coefficients[3] / n.norm()};
-    const Fit fit = Refit(voxels, &remaining, sampled, options.ransac_threshold_m, 2);
-    if (fit.inliers < needed) break;
-    Candidate c{fit.plane, fit.inliers};
-    std::vector<int> rest;
-    for (int i : remaining) {
-      if (std::abs(c.plane.Height(voxels[i])) > options.ransac_threshold_m) rest.push_back(i);
-    }
-    remaining.swap(rest);
-    score(&c);
-    candidates.push_back(c);
-    // A later plane is smaller: none can beat a support that is also near up_W (or without one).
-    if (c.below_fraction <= options.max_below_fraction && (c.up || !request.up_W)) break;
-  }
+  const std::vector<Candidate> candidates = ExtractPlanes(voxels, needed, request, options);
   if (candidates.empty()) {
     return fall_back(absl::StrFormat("no plane of at least %d voxels of %g m among %d", needed,
                                      options.voxel_size_m, voxels.size()));
   }
-
-  // The largest plane with the cloud on its side, one near up_W first.
-  const Candidate* chosen = nullptr;
-  for (const Candidate& c : candidates) {
-    if (c.below_fraction > options.max_below_fraction) continue;
-    if (chosen == nullptr || (c.up && !chosen->up) ||
-        (c.up == chosen->up && c.inliers > chosen->inliers)) {
-      chosen = &c;
-    }
-  }
   std::string warning;
-  if (chosen == nullptr) {
-    chosen = &*std::max_element(
-        candidates.begin(), candidates.end(),
-        [](const Candidate& a, const Candidate& b) { return a.inliers < b.inliers; });
-    warning = absl::StrFormat(
-        ": warning: each of the %d planes found has more than %.0f%% of the cloud below it; took "
-        "the largest (%.0f%% below)",
-        candidates.size(), 100 * options.max_below_fraction, 100 * chosen->below_fraction);
-  }
+  const Candidate& chosen = ChooseSupport(candidates, options, &warning);
   const Fit fit =
-      Refit(points, nullptr, chosen->plane, options.refit_threshold_m, options.refit_rounds);
+      Refit(points, nullptr, chosen.plane, options.refit_threshold_m, options.refit_rounds);
   if (fit.inliers < 3) return fall_back("the chosen plane lost its points in the refit");
   out.plane = fit.plane;
   out.inliers = fit.inliers;

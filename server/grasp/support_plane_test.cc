@@ -15,6 +15,7 @@
 #include <memory>
 #include <random>
 
+#include "common/geometry/scan_planner.h"
 #include "common/io/dataset.h"
 #include "common/testing/test_data.h"
 #include "server/field/tsdf/rgbd_field.h"
@@ -22,7 +23,6 @@
 #include "server/grasp/grasp_test_util.h"
 #include "server/grasp/place.h"
 #include "sim/renderer.h"
-#include "sim/scan_planner.h"
 #include "sim/scenario.h"
 #include "sim/world.h"
 
@@ -137,7 +137,7 @@ TEST(SupportPlaneTest, FindsTheSimulatorsRandomizedTable) {
 TEST(SupportPlaneTest, FindsTheTableInACameraFrame) {
   // W is the first camera's frame: "up" is about -y and -z there, nowhere near +z.
   const ScannedScene& scan = Scan("sharp_tools");
-  const absl::StatusOr<std::vector<CameraPose>> poses = sim::PlanScan(sim::ScanOptionsForWorkspace(
+  const absl::StatusOr<std::vector<CameraPose>> poses = PlanScan(ScanOptionsForWorkspace(
       scan.scenario.scene.workspace_W().min(), scan.scenario.scene.workspace_W().max()));
   ASSERT_TRUE(poses.ok() && !poses->empty());
   const Eigen::Isometry3d X_CW(poses->front().X_CW().matrix());

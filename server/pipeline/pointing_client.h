@@ -23,6 +23,7 @@ struct PointingQuestion {
   PinholeCamera camera;
   CameraPose pose;              // X_WC
   std::string simulated_scene;  // for the oracle; empty for real cameras
+  int frame_index = -1;         // the frame's Frame.index in its session
   absl::Time deadline = absl::InfiniteFuture();
   // Set when the asking session has ended: a question still waiting in line is not sent.
   std::shared_ptr<const std::atomic<bool>> abandoned;

@@ -2,17 +2,12 @@
 
 #include <algorithm>
 #include <filesystem>
-#include <map>
-#include <opencv2/imgproc.hpp>
-#include <random>
 #include <utility>
 
 #include "absl/strings/match.h"
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
 #include "absl/synchronization/notification.h"
-#include "common/io/image_codec.h"
-#include "common/io/nerfstudio.h"
 #include "common/io/ply.h"
 #include "common/pointing/relevancy_mask.h"
 #include "common/util/logging.h"
@@ -202,49 +197,9 @@ void SessionPipeline::Emit(v1::GroundEvent event) {
   event.set_session_id(id_);
   event.set_time_s(Now());
   absl::MutexLock lock(&sink_mu_);
-  {
-    // Journalled under the sink's lock, so in the order the stream sends them.
-    absl::MutexLock journal(&viewer_mu_);
-    JournalEvent(event);
-  }
+  // Journalled under the sink's lock, so in the order the stream sends them.
+  journal_.Record(event);
   if (sink_) sink_(event);
-}
-
-void SessionPipeline::JournalEvent(const v1::GroundEvent& event) {
-  if (event.has_progress() && !journal_.empty() && journal_.back().event.has_progress() &&
-      journal_.back().event.progress().stage() == event.progress().stage()) {
-    journal_counts_.bytes -= journal_.back().event.ByteSizeLong();
-    journal_.pop_back();
-  }
-  const bool error = event.has_error() && !event.error().fatal();
-  if (error) {
-    ++journal_counts_.errors;
-    // A flood of refused frames keeps the last few, so the viewer still shows why.
-    if (journal_error_seqs_.size() >= static_cast<size_t>(kJournalErrorsKept)) {
-      const int64_t oldest = journal_error_seqs_.front();
-      DropJournalEntry(
-          std::lower_bound(journal_.begin(), journal_.end(), oldest,
-                           [](const JournalEntry& entry, int64_t seq) { return entry.seq < seq; }));
-    }
-  }
-  journal_.push_back({++last_seq_, event});
-  if (error) journal_error_seqs_.push_back(last_seq_);
-  if (event.has_cloud_ready()) journal_.back().event.mutable_cloud_ready()->clear_ply();
-  journal_counts_.bytes += journal_.back().event.ByteSizeLong();
-  while (journal_counts_.bytes > kJournalMaxBytes && journal_.size() > 1) {
-    DropJournalEntry(journal_.begin());
-  }
-  journal_counts_.entries = journal_.size();
-}
-
-void SessionPipeline::DropJournalEntry(std::vector<JournalEntry>::iterator entry) {
-  if (entry == journal_.end()) return;
-  if (!journal_error_seqs_.empty() && journal_error_seqs_.front() == entry->seq) {
-    journal_error_seqs_.pop_front();
-  }
-  journal_counts_.bytes -= entry->event.ByteSizeLong();
-  ++journal_counts_.dropped;
-  journal_.erase(entry);
 }
 
 void SessionPipeline::EmitError(const absl::Status& status, int frame_index, bool fatal) {
@@ -335,17 +290,25 @@ void SessionPipeline::EndCapture() {
   });
 }
 
+// Whether a frame of `index` may join the session: indices increase, up to the server's limit.
+absl::Status SessionPipeline::CheckOrder(int index) const {
+  if (index <= last_index_) {
+    return absl::InvalidArgumentError(
+        absl::StrFormat("frame.index: %d after %d; indices must increase", index, last_index_));
+  }
+  if (positions_ >= limits_.max_frames) {
+    return absl::ResourceExhaustedError(absl::StrFormat(
+        "frame: the session already has %d frames, the server's limit", limits_.max_frames));
+  }
+  return absl::OkStatus();
+}
+
 void SessionPipeline::Intake(const v1::Frame& proto) {
   if (abandoned()) return;
   const double start = Now();
   absl::StatusOr<CheckedFrame> frame = CheckFrame(proto, settings_, limits_);
-  if (frame.ok() && frame->index <= last_index_) {
-    frame = absl::InvalidArgumentError(absl::StrFormat(
-        "frame.index: %d after %d; indices must increase", frame->index, last_index_));
-  }
-  if (frame.ok() && positions_ >= limits_.max_frames) {
-    frame = absl::ResourceExhaustedError(absl::StrFormat(
-        "frame: the session already has %d frames, the server's limit", limits_.max_frames));
+  if (frame.ok()) {
+    if (absl::Status st = CheckOrder(frame->index); !st.ok()) frame = st;
   }
   {
     absl::MutexLock lock(&mu_);
@@ -360,7 +323,21 @@ void SessionPipeline::Intake(const v1::Frame& proto) {
     }
   }
   if (!frame.ok()) return EmitError(frame.status(), proto.index(), false);
-  last_index_ = frame->index;
+  Accept(*std::move(frame), proto.capture_time_s());
+}
+
+void SessionPipeline::AddDecodedFrame(int index, PosedFrame frame) {
+  int64_t unset = 0;
+  first_frame_ns_.compare_exchange_strong(unset, absl::ToUnixNanos(absl::Now()));
+  intake_->Submit([this, index, frame = std::move(frame)]() mutable {
+    if (abandoned()) return;
+    if (absl::Status st = CheckOrder(index); !st.ok()) return EmitError(st, index, false);
+    Accept({index, "", std::move(frame)}, 0);
+  });
+}
+
+void SessionPipeline::Accept(CheckedFrame frame, double capture_time_s) {
+  last_index_ = frame.index;
   const int position = positions_++;
   absl::Time deadline;
   {
@@ -370,68 +347,31 @@ void SessionPipeline::Intake(const v1::Frame& proto) {
   }
   // The questions leave before the frame is fused: the MLLM's latency is the longest stage.
   for (int p = 0; p < static_cast<int>(settings_.prompts.size()); ++p) {
-    Ask(p, position, *frame, deadline);
+    Ask(p, position, frame, deadline);
   }
-  KeepViewerFrame(*frame, proto.capture_time_s());
+  journal_.KeepFrame(frame, capture_time_s);
   v1::GroundEvent event;
-  event.mutable_frame_accepted()->set_frame_index(frame->index);
+  event.mutable_frame_accepted()->set_frame_index(frame.index);
   Emit(std::move(event));
-  Post([this, frame = *std::move(frame)]() mutable { Fuse(std::move(frame)); });
+  Post([this, frame = std::move(frame)]() mutable { Fuse(std::move(frame)); });
 }
 
-void SessionPipeline::KeepViewerFrame(const CheckedFrame& frame, double capture_time_s) {
-  ViewerFrame kept;
-  kept.frame.set_index(frame.index);
-  *kept.frame.mutable_x_wc() = RigidTransformToProto(frame.frame.pose.X_WC());
-  *kept.frame.mutable_intrinsics() = CameraToProto(frame.frame.camera);
-  kept.frame.set_capture_time_s(capture_time_s);
-  const cv::Mat& color = frame.frame.color;
-  cv::Mat small = color;
-  if (color.cols > kViewerThumbnailWidth) {
-    const int height = std::max(1, color.rows * kViewerThumbnailWidth / color.cols);
-    cv::resize(color, small, cv::Size(kViewerThumbnailWidth, height), 0, 0, cv::INTER_AREA);
-  }
-  absl::StatusOr<std::string> jpeg = EncodeColor(small, ImageFormat::kJpeg, 85);
-  // A decoded 8-bit image always encodes; without one the viewer shows the frame blank.
-  if (jpeg.ok()) kept.thumbnail_jpeg = *std::move(jpeg);
-  absl::MutexLock lock(&viewer_mu_);
-  viewer_frames_.push_back(std::move(kept));
-}
-
-std::vector<JournalEntry> SessionPipeline::EventsAfter(int64_t seq) const {
-  absl::MutexLock lock(&viewer_mu_);
-  const auto first =
-      std::upper_bound(journal_.begin(), journal_.end(), seq,
-                       [](int64_t s, const JournalEntry& entry) { return s < entry.seq; });
-  return std::vector<JournalEntry>(first, journal_.end());
-}
-
-JournalCounts SessionPipeline::Journal() const {
-  absl::MutexLock lock(&viewer_mu_);
-  return journal_counts_;
-}
-
-std::vector<ViewerFrame> SessionPipeline::ViewerFrames() const {
-  absl::MutexLock lock(&viewer_mu_);
-  return viewer_frames_;
-}
-
-void SessionPipeline::CloudPly(CloudDone done) {
+void SessionPipeline::WithCloud(std::function<void(absl::StatusOr<const PointCloud*>)> use) {
   if (restored_) {
-    return done(absl::FailedPreconditionError(absl::StrFormat(
+    return use(absl::FailedPreconditionError(absl::StrFormat(
         "session_id: session %s was read back from the session directory; its field is gone",
         id_)));
   }
   if (settings_.mode == v1::GROUNDING_MODE_SINGLE_VIEW) {
-    return done(absl::FailedPreconditionError(
+    return use(absl::FailedPreconditionError(
         absl::StrFormat("session_id: session %s is single-view and builds no point cloud", id_)));
   }
   if (const v1::SessionState s = state(); s != v1::SESSION_STATE_DONE) {
-    return done(absl::FailedPreconditionError(
+    return use(absl::FailedPreconditionError(
         absl::StrFormat("session_id: session %s is %s; its cloud exists once it is done", id_,
                         v1::SessionState_Name(s))));
   }
-  auto shared = std::make_shared<CloudDone>(std::move(done));
+  auto shared = std::make_shared<decltype(use)>(std::move(use));
   const bool posted = Post([this, shared] {
     if (!cloud_) {
       return (*shared)(absl::FailedPreconditionError(absl::StrFormat(
@@ -439,9 +379,31 @@ void SessionPipeline::CloudPly(CloudDone done) {
           "newer sessions need the server's memory budget)",
           id_)));
     }
-    (*shared)(EncodePly(*cloud_));
+    (*shared)(&*cloud_);
   });
   if (!posted) (*shared)(absl::ResourceExhaustedError("the session's task queue is full"));
+}
+
+void SessionPipeline::CloudPly(CloudDone done) {
+  WithCloud([done = std::move(done)](absl::StatusOr<const PointCloud*> cloud) {
+    if (!cloud.ok()) return done(cloud.status());
+    done(EncodePly(**cloud));
+  });
+}
+
+absl::StatusOr<PointCloud> SessionPipeline::CopyCloud() {
+  absl::Notification copied;
+  absl::StatusOr<PointCloud> out;
+  WithCloud([&](absl::StatusOr<const PointCloud*> cloud) {
+    if (cloud.ok()) {
+      out = **cloud;
+    } else {
+      out = cloud.status();
+    }
+    copied.Notify();
+  });
+  copied.WaitForNotification();
+  return out;
 }
 
 void SessionPipeline::Ask(int prompt, int position, const CheckedFrame& frame,
@@ -456,6 +418,7 @@ void SessionPipeline::Ask(int prompt, int position, const CheckedFrame& frame,
   question.camera = frame.frame.camera;
   question.pose = frame.frame.pose;
   question.simulated_scene = settings_.simulated_scene;
+  question.frame_index = frame.index;
   question.deadline = deadline;
   question.abandoned = abandoned_;
   question.robot = owner_;
@@ -1027,7 +990,9 @@ void SessionPipeline::Export(const v1::ExportSessionRequest& request, ExportDone
   }
   // A restored session that never finished exports the frames it had accepted.
   if (restored_) {
-    Post([this, request, done = std::move(done)] { done(BuildStoredExport(request, *restored_)); });
+    Post([this, request, done = std::move(done)] {
+      done(BuildStoredExport(id_, *restored_, settings_, limits_, request));
+    });
     return;
   }
   Post([this, request, done = std::move(done)] {
@@ -1036,8 +1001,15 @@ void SessionPipeline::Export(const v1::ExportSessionRequest& request, ExportDone
       absl::MutexLock lock(&mu_);
       released = field_released_;
     }
-    if (!released) return done(BuildExport(request));
-    if (recorder_) return done(BuildStoredExport(request, recorder_->dir()));
+    if (!released) {
+      std::vector<PosedFrame> frames;
+      for (const StoredFrame& f : frames_) frames.push_back(f.checked.frame);
+      return done(
+          BuildExport(id_, frames, answers_, cloud_ ? &*cloud_ : nullptr, settings_, request));
+    }
+    if (recorder_) {
+      return done(BuildStoredExport(id_, recorder_->dir(), settings_, limits_, request));
+    }
     done(absl::FailedPreconditionError(absl::StrFormat(
         "session_id: session %s let go of its frames to make room for newer sessions (the "
         "server's memory budget); a server with --session-dir exports them from there",
@@ -1073,112 +1045,6 @@ bool SessionPipeline::ReleaseField() {
     released->Notify();
   });
   return posted && released->WaitForNotificationWithTimeout(absl::Seconds(5));
-}
-
-absl::StatusOr<std::vector<ExportedFile>> SessionPipeline::BuildExport(
-    const v1::ExportSessionRequest& request) const {
-  std::vector<PosedFrame> frames;
-  for (const StoredFrame& f : frames_) frames.push_back(f.checked.frame);
-  std::vector<std::vector<const std::vector<Eigen::Vector2d>*>> points(answers_.size());
-  for (size_t p = 0; p < answers_.size(); ++p) {
-    // A prompt still being added has answers for some frames only.
-    for (size_t i = 0; i < frames_.size() && i < answers_[p].size(); ++i) {
-      const bool answered = answers_[p][i].has_value() && answers_[p][i]->ok();
-      points[p].push_back(answered ? &(**answers_[p][i]).points : nullptr);
-    }
-  }
-  return ExportFiles(frames, points, cloud_ ? &*cloud_ : nullptr, request);
-}
-
-absl::StatusOr<std::vector<ExportedFile>> SessionPipeline::BuildStoredExport(
-    const v1::ExportSessionRequest& request, const std::filesystem::path& dir) const {
-  absl::StatusOr<StoredSession> stored = ReadStoredSession(dir);
-  if (!stored.ok()) return stored.status();
-  std::vector<PosedFrame> frames;
-  std::map<int, size_t> position;  // of a frame index
-  for (const v1::Frame& f : stored->frames) {
-    absl::StatusOr<CheckedFrame> checked = CheckFrame(f, settings_, limits_);
-    if (!checked.ok()) {
-      return absl::Status(checked.status().code(),
-                          absl::StrFormat("session_dir: frame %d of '%s': %s", f.index(),
-                                          dir.string(), checked.status().message()));
-    }
-    position[f.index()] = frames.size();
-    frames.push_back(std::move(checked->frame));
-  }
-  // [prompt][position]: the stored answers, unset where none was stored.
-  std::vector<std::vector<std::optional<std::vector<Eigen::Vector2d>>>> answered;
-  for (const v1::FramePoints& fp : stored->points) {
-    const auto it = position.find(fp.frame_index());
-    if (it == position.end() || fp.prompt_index() < 0) continue;
-    const size_t p = static_cast<size_t>(fp.prompt_index());
-    if (answered.size() <= p) answered.resize(p + 1);
-    answered[p].resize(frames.size());
-    std::vector<Eigen::Vector2d>& points = answered[p][it->second].emplace();
-    for (const v1::ImagePoint& point : fp.points()) points.emplace_back(point.x(), point.y());
-  }
-  std::vector<std::vector<const std::vector<Eigen::Vector2d>*>> points(answered.size());
-  for (size_t p = 0; p < answered.size(); ++p) {
-    for (const std::optional<std::vector<Eigen::Vector2d>>& a : answered[p]) {
-      points[p].push_back(a ? &*a : nullptr);
-    }
-  }
-  return ExportFiles(frames, points, nullptr, request);
-}
-
-absl::StatusOr<std::vector<ExportedFile>> SessionPipeline::ExportFiles(
-    const std::vector<PosedFrame>& frames,
-    const std::vector<std::vector<const std::vector<Eigen::Vector2d>*>>& points,
-    const PointCloud* cloud, const v1::ExportSessionRequest& request) const {
-  // transforms.json, images and depth come from the project's nerfstudio writer, through a
-  // scratch folder.
-  std::random_device random;
-  const fs::path dir = fs::temp_directory_path() /
-                       absl::StrFormat("p2a-export-%s-%08x", id_, static_cast<uint32_t>(random()));
-  const absl::Status written = WriteNerfstudioDataset(frames, dir);
-  std::vector<ExportedFile> files;
-  absl::Status status = written;
-  if (status.ok()) {
-    for (const fs::directory_entry& entry : fs::recursive_directory_iterator(dir)) {
-      if (!entry.is_regular_file()) continue;
-      const std::string path = fs::relative(entry.path(), dir).generic_string();
-      const bool image = path.starts_with("images/") || path.starts_with("depth/");
-      if (image && request.skip_images()) continue;
-      absl::StatusOr<std::string> bytes = ReadFileBytes(entry.path());
-      if (!bytes.ok()) {
-        status = bytes.status();
-        break;
-      }
-      files.push_back({path, *std::move(bytes)});
-    }
-  }
-  std::error_code ignored;
-  fs::remove_all(dir, ignored);
-  if (!status.ok()) return status;
-  std::sort(files.begin(), files.end(),
-            [](const ExportedFile& a, const ExportedFile& b) { return a.path < b.path; });
-  if (!request.skip_masks()) {
-    for (size_t p = 0; p < points.size(); ++p) {
-      for (size_t i = 0; i < frames.size() && i < points[p].size(); ++i) {
-        if (points[p][i] == nullptr) continue;
-        const PinholeCamera& camera = frames[i].camera;
-        std::vector<uint8_t> mask = QuantizeMask(
-            RelevancyMask(*points[p][i], camera.width(), camera.height(),
-                          MaskSigmaPx(camera.width(), settings_.options.mask_sigma_px())));
-        absl::StatusOr<std::string> png = EncodeColor(
-            cv::Mat(camera.height(), camera.width(), CV_8UC1, mask.data()), ImageFormat::kPng);
-        if (!png.ok()) return png.status();
-        files.push_back(
-            {absl::StrFormat("masks/%s_prompt%d.png", frames[i].id, p), *std::move(png)});
-      }
-    }
-  }
-  if (!request.skip_point_cloud() && cloud != nullptr) {
-    absl::StatusOr<std::string> ply = EncodePly(*cloud);
-    if (!ply.ok()) return ply.status();
-    files.push_back({"point_cloud.ply", *std::move(ply)});
-  }
-  return files;
 }
 
 }  // namespace p2a::server

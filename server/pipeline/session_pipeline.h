@@ -14,7 +14,6 @@
 #pragma once
 
 #include <atomic>
-#include <deque>
 #include <filesystem>
 #include <functional>
 #include <memory>
@@ -32,45 +31,13 @@
 #include "server/pipeline/frame_check.h"
 #include "server/pipeline/grasp_planner.h"
 #include "server/pipeline/pointing_client.h"
+#include "server/pipeline/session_export.h"
+#include "server/pipeline/session_journal.h"
 #include "server/pipeline/session_settings.h"
 #include "server/scheduler/scheduler.h"
 #include "server/session/session_dir.h"
 
 namespace p2a::server {
-
-// A file of an exported session: its path in the data set folder and its bytes.
-struct ExportedFile {
-  std::string path;
-  std::string bytes;
-};
-
-// An accepted frame as the browser viewer (server/viewer) shows it: the frame's message without
-// its images (index, X_WC, intrinsics as checked, capture time) and a small JPEG of its colour
-// image (kViewerThumbnailWidth wide, or the image's width where narrower).
-struct ViewerFrame {
-  point2act::v1::Frame frame;
-  std::string thumbnail_jpeg;
-};
-inline constexpr int kViewerThumbnailWidth = 320;
-
-// An event the session emitted, with its place in the session's sequence (1, 2, ...).
-struct JournalEntry {
-  int64_t seq = 0;
-  point2act::v1::GroundEvent event;
-};
-
-// The viewer's journal of a session is bounded: of its non-fatal errors (refused frames, failed
-// MLLM calls) only the last kJournalErrorsKept are kept, and past kJournalMaxBytes (the events'
-// encoded size) the oldest entries go. What went is counted (JournalCounts).
-inline constexpr int kJournalErrorsKept = 16;
-inline constexpr size_t kJournalMaxBytes = size_t{4} << 20;
-
-struct JournalCounts {
-  int64_t errors = 0;   // non-fatal error events emitted, kept or not
-  int64_t dropped = 0;  // entries not kept: errors past the last few, the oldest past the bytes
-  size_t entries = 0;   // entries kept
-  size_t bytes = 0;     // their encoded size
-};
 
 // The most tasks a session may have waiting on the scheduler (SchedulingOptions).
 int MaxSessionTasks(const ServerLimits& limits);
@@ -114,6 +81,9 @@ class SessionPipeline : public std::enable_shared_from_this<SessionPipeline> {
   // Returns at once; the frame is checked and processed on the pipeline's threads. A bad frame
   // is a non-fatal error event, and the session goes on without it.
   void AddFrame(point2act::v1::Frame frame);
+  // A frame already decoded and checked by the caller (an in-process session: GroundOffline),
+  // taken in as AddFrame takes a good one; it is not recorded to the session directory.
+  void AddDecodedFrame(int index, PosedFrame frame);
   void EndCapture();
   // Ends a running session with a fatal error event of `reason`'s code: CANCELLED for a
   // cancelled session, FAILED for other codes. Nothing for a finished one.
@@ -151,14 +121,16 @@ class SessionPipeline : public std::enable_shared_from_this<SessionPipeline> {
   // are left out (CloudPly has them), a progress event replaces the previous one when that
   // was the last entry and of the same stage, and the journal's bounds (kJournalErrorsKept,
   // kJournalMaxBytes) drop entries. Events after `seq`, in order:
-  std::vector<JournalEntry> EventsAfter(int64_t seq) const;
-  JournalCounts Journal() const;
+  std::vector<JournalEntry> EventsAfter(int64_t seq) const { return journal_.EventsAfter(seq); }
+  JournalCounts Journal() const { return journal_.Counts(); }
   // The accepted frames so far, in order (none for a restored session).
-  std::vector<ViewerFrame> ViewerFrames() const;
+  std::vector<ViewerFrame> ViewerFrames() const { return journal_.Frames(); }
   // The field's point cloud as ExportSession's point_cloud.ply (PointCloudReady's PLY bytes: x y
   // z, colour, one relevancy_<i> per prompt), encoded on the main thread. FAILED_PRECONDITION
   // until the session is done, for single-view sessions (no field) and restored ones.
   void CloudPly(CloudDone done);
+  // A copy of that cloud, waiting for the main thread; the same errors.
+  absl::StatusOr<PointCloud> CopyCloud();
 
  private:
   struct StoredFrame {
@@ -190,14 +162,13 @@ class SessionPipeline : public std::enable_shared_from_this<SessionPipeline> {
   bool Post(std::function<void()> task);
   bool PostHost(std::function<void()> task);
 
+  // `use` gets the done session's cloud on the main thread, or why there is none.
+  void WithCloud(std::function<void(absl::StatusOr<const PointCloud*>)> use);
   // Intake thread.
   void Intake(const point2act::v1::Frame& frame);
-  void KeepViewerFrame(const CheckedFrame& frame, double capture_time_s);
-  // Appends to the viewer's journal within its bounds.
-  void JournalEvent(const point2act::v1::GroundEvent& event)
-      ABSL_EXCLUSIVE_LOCKS_REQUIRED(viewer_mu_);
-  void DropJournalEntry(std::vector<JournalEntry>::iterator entry)
-      ABSL_EXCLUSIVE_LOCKS_REQUIRED(viewer_mu_);
+  absl::Status CheckOrder(int index) const;
+  // A frame that passed its checks: asked about, journalled, announced and fused.
+  void Accept(CheckedFrame frame, double capture_time_s);
   // Any thread: one question about the frame at `position` for `prompt`, answered on main.
   void Ask(int prompt, int position, const CheckedFrame& frame, absl::Time deadline);
   // Main thread.
@@ -223,17 +194,6 @@ class SessionPipeline : public std::enable_shared_from_this<SessionPipeline> {
   void MaybeFinishAddPrompt();
   // A prompt added but not answered: its PromptResult says why (no modes, no grasps).
   void RecordUnansweredPrompt(int prompt, const absl::Status& why);
-  absl::StatusOr<std::vector<ExportedFile>> BuildExport(
-      const point2act::v1::ExportSessionRequest& request) const;
-  // The files of an export: the frames, the MLLM's points per [prompt][frame] (null: no
-  // answer) and the cloud (null: none).
-  absl::StatusOr<std::vector<ExportedFile>> ExportFiles(
-      const std::vector<PosedFrame>& frames,
-      const std::vector<std::vector<const std::vector<Eigen::Vector2d>*>>& points,
-      const PointCloud* cloud, const point2act::v1::ExportSessionRequest& request) const;
-  // A restored session's export, from its files.
-  absl::StatusOr<std::vector<ExportedFile>> BuildStoredExport(
-      const point2act::v1::ExportSessionRequest& request, const std::filesystem::path& dir) const;
   // The summary (and the result, once there is one) to the session's folder, if it has one.
   void RecordState();
 
@@ -252,13 +212,8 @@ class SessionPipeline : public std::enable_shared_from_this<SessionPipeline> {
   absl::Mutex sink_mu_;
   EventSink sink_ ABSL_GUARDED_BY(sink_mu_);
 
-  // The viewer's journal and frames (taken after sink_mu_ when both are held).
-  mutable absl::Mutex viewer_mu_ ABSL_ACQUIRED_AFTER(sink_mu_);
-  std::vector<JournalEntry> journal_ ABSL_GUARDED_BY(viewer_mu_);
-  int64_t last_seq_ ABSL_GUARDED_BY(viewer_mu_) = 0;
-  JournalCounts journal_counts_ ABSL_GUARDED_BY(viewer_mu_);
-  std::deque<int64_t> journal_error_seqs_ ABSL_GUARDED_BY(viewer_mu_);  // kept errors, oldest first
-  std::vector<ViewerFrame> viewer_frames_ ABSL_GUARDED_BY(viewer_mu_);
+  // The viewer's journal and frames; Emit records under sink_mu_, so seq order is send order.
+  SessionJournal journal_;
 
   mutable absl::Mutex mu_;
   point2act::v1::SessionState state_ ABSL_GUARDED_BY(mu_) = point2act::v1::SESSION_STATE_CAPTURING;
@@ -282,7 +237,7 @@ class SessionPipeline : public std::enable_shared_from_this<SessionPipeline> {
   std::vector<cv::Mat> view_depth_;  // per frame: the field's depth where the frame had none
   std::vector<StoredFrame> frames_;
   // [prompt][position]: unset until the answer (or the failure) arrives.
-  std::vector<std::vector<std::optional<absl::StatusOr<PointingAnswer>>>> answers_;
+  SessionAnswers answers_;
   std::vector<size_t> masks_done_;  // per prompt: positions whose mask is fused (or skipped)
   std::vector<point2act::v1::FramePoints> points_;  // the events, kept for AddPrompt's reply
   int expected_frames_ = -1;                        // set at the end of capture

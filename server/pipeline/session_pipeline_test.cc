@@ -12,12 +12,12 @@
 #include "absl/strings/str_format.h"
 #include "absl/synchronization/mutex.h"
 #include "absl/synchronization/notification.h"
+#include "common/geometry/scan_planner.h"
 #include "common/io/image_codec.h"
 #include "common/io/ply.h"
 #include "server/pipeline/frame_check.h"
 #include "server/testing/loopback_stack.h"
 #include "sim/renderer.h"
-#include "sim/scan_planner.h"
 
 namespace p2a::server {
 namespace {
@@ -113,12 +113,12 @@ class SessionPipelineTest : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
     scenario_ = new sim::Scenario(sim::LoadBuiltinScenario("office_supplies").value());
-    camera_ = new PinholeCamera(sim::D435iColorCamera(160, 90).value());
-    sim::ScanOptions scan = sim::ScanOptionsForWorkspace(scenario_->scene.workspace_W().min(),
-                                                         scenario_->scene.workspace_W().max());
+    camera_ = new PinholeCamera(D435iColorCamera(160, 90).value());
+    ScanOptions scan = ScanOptionsForWorkspace(scenario_->scene.workspace_W().min(),
+                                               scenario_->scene.workspace_W().max());
     scan.num_views = 3;
     frames_ = new std::vector<v1::Frame>;
-    const absl::StatusOr<std::vector<CameraPose>> poses = sim::PlanScan(scan);
+    const absl::StatusOr<std::vector<CameraPose>> poses = PlanScan(scan);
     for (const CameraPose& pose : poses.value()) {
       const sim::RenderedView view = sim::Render(scenario_->scene, *camera_, pose).value();
       frames_->push_back(testing::FrameToProto({"", view.color, view.depth, *camera_, pose, 0},
@@ -452,7 +452,7 @@ TEST_F(SessionPipelineTest, CheckFrameRefusesACameraFarFromTheBase) {
 
 // A frame's own intrinsics cannot take it past the size its session was admitted for.
 TEST_F(SessionPipelineTest, CheckFrameRefusesAFrameLargerThanTheSessionWasAdmittedFor) {
-  const PinholeCamera tiny = sim::D435iColorCamera(16, 12).value();
+  const PinholeCamera tiny = D435iColorCamera(16, 12).value();
   const SessionSettings small =
       SettingsFromConfig(testing::SimConfig(*scenario_, {"the mug"}, tiny), limits_).value();
   const absl::Status status = CheckFrame((*frames_)[0], small, limits_).status();

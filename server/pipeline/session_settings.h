@@ -1,7 +1,6 @@
 // What a session runs with: the client's SessionConfig checked against the server's limits, with
-// the options' defaults filled in. Errors are INVALID_ARGUMENT (UNIMPLEMENTED for the RGB mode,
-// which needs the NeRF field of issue #8) with a message that starts with the field's path,
-// e.g. "config.prompts[1]: empty".
+// the options' defaults filled in. Errors are INVALID_ARGUMENT with a message that starts with
+// the field's path, e.g. "config.prompts[1]: empty".
 #pragma once
 
 #include <Eigen/Geometry>

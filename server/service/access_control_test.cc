@@ -8,11 +8,11 @@
 #include <fstream>
 
 #include "absl/strings/str_format.h"
+#include "common/geometry/scan_planner.h"
 #include "common/net/access.h"
 #include "common/net/self_signed.h"
 #include "point2act/v1/pointing.grpc.pb.h"
 #include "server/testing/loopback_stack.h"
-#include "sim/scan_planner.h"
 
 namespace p2a::server {
 namespace {
@@ -101,7 +101,7 @@ class AccessControlTest : public ::testing::Test {
   // Robot A's finished session, grounded through both TLS hops.
   std::string GroundAsRobotA() {
     const sim::Scenario scenario = sim::LoadBuiltinScenario("office_supplies").value();
-    const PinholeCamera camera = sim::D435iColorCamera(160, 90).value();
+    const PinholeCamera camera = D435iColorCamera(160, 90).value();
     const std::vector<v1::Frame> frames = testing::ScanFrames(scenario, camera, 3);
     v1::SessionConfig config = testing::SimConfig(scenario, {scenario.prompts[0].text}, camera);
     config.mutable_options()->set_voxel_size_m(0.004);

@@ -1,4 +1,4 @@
-// Faults of issue #10 on loopback, through the real gRPC stream: a pointing proxy that restarts
+// Faults on loopback, through the real gRPC stream: a pointing proxy that restarts
 // in the middle of a session, a server that drains for a shutdown, a client that disconnects,
 // sessions kept on disk over a server's restart, and two servers behind one client channel
 // (round_robin with health checking; follow-up calls to the server that holds the session).
@@ -19,11 +19,11 @@
 #include "absl/strings/str_format.h"
 #include "client/lib/grounding_client.h"
 #include "client/lib/server_target.h"
+#include "common/geometry/scan_planner.h"
 #include "common/io/image_codec.h"
 #include "server/service/grounding_server.h"
 #include "server/service/server_config.h"
 #include "server/testing/loopback_stack.h"
-#include "sim/scan_planner.h"
 
 namespace p2a::server {
 namespace {
@@ -71,7 +71,7 @@ class FaultsTest : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
     scenario_ = new sim::Scenario(sim::LoadBuiltinScenario(kScene).value());
-    camera_ = new PinholeCamera(sim::D435iColorCamera(320, 180).value());
+    camera_ = new PinholeCamera(D435iColorCamera(320, 180).value());
     frames_ = new std::vector<v1::Frame>(testing::ScanFrames(*scenario_, *camera_, 4));
   }
   static void TearDownTestSuite() {

@@ -12,19 +12,15 @@
 #include <thread>
 #include <utility>
 
-#include "absl/strings/ascii.h"
 #include "absl/strings/numbers.h"
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
-#include "absl/strings/strip.h"
-#include "common/kernels/depth_unprojection.h"
 #include "common/net/access.h"
 #include "common/util/host_port.h"
 #include "common/util/logging.h"
 #include "common/util/utf8.h"
 #include "point2act/v1/grounding.grpc.pb.h"
-#include "server/pipeline/session_memory.h"
-#include "server/service/metrics.h"
+#include "server/session/metrics.h"
 #include "server/viewer/viewer_server.h"
 // Last: it pulls <resolv.h>, whose _res macro breaks Eigen headers included after it.
 #include <httplib.h>
@@ -48,24 +44,14 @@ absl::Time DeadlineOf(const grpc::CallbackServerContext& context) {
   return absl::FromChrono(deadline);
 }
 
-// What the calls share; also what the viewer's requests call (ViewerCalls), so that they take
-// the gRPC calls' paths.
+// What the calls share: the options, the grounding core, the advertised address; also what the
+// viewer's requests call (ViewerCalls), so that they take the gRPC calls' paths.
 struct Shared final : ViewerCalls {
-  Shared(GroundingServerOptions options, std::unique_ptr<PointingClient> pointing,
-         std::unique_ptr<GraspPlanner> grasps, std::unique_ptr<Scheduler> scheduler)
-      : options(std::move(options)),
-        pointing(std::move(pointing)),
-        grasps(std::move(grasps)),
-        scheduler(std::move(scheduler)),
-        store(this->options.store) {}
+  Shared(GroundingServerOptions options, std::unique_ptr<GroundingCore> core)
+      : options(std::move(options)), core(std::move(core)) {}
 
   GroundingServerOptions options;
-  std::unique_ptr<PointingClient> pointing;
-  std::unique_ptr<GraspPlanner> grasps;
-  std::unique_ptr<Scheduler> scheduler;  // outlives the sessions, which hold its slots
-  SessionStore store;
-  ServerMetrics metrics;
-  std::atomic<bool> draining{false};  // Shutdown has begun: no new sessions
+  std::unique_ptr<GroundingCore> core;
   // For SessionStarted.server_address; set once the port is known, which is after calls may
   // have begun to arrive.
   mutable absl::Mutex address_mu{};
@@ -87,30 +73,16 @@ struct Shared final : ViewerCalls {
     if (authorization != nullptr) metadata.emplace(net::kAuthorizationKey, *authorization);
     return options.tokens->Authenticate(metadata);
   }
-  // The caller's session by id: UNAUTHENTICATED, INVALID_ARGUMENT for an id no session can
-  // have, NOT_FOUND otherwise (another robot's session included).
-  absl::StatusOr<std::shared_ptr<SessionPipeline>> Session(
-      const grpc::CallbackServerContext& context, const std::string& id) {
-    absl::StatusOr<std::string> caller = Caller(context);
-    if (!caller.ok()) return caller.status();
-    return Session(*caller, id);
-  }
   absl::StatusOr<std::shared_ptr<SessionPipeline>> Session(const std::string& caller,
                                                            const std::string& id) override {
-    if (absl::Status st = CheckSessionId(id, "session_id"); !st.ok()) return st;
-    return store.Get(id, caller);
+    return core->Get(caller, id);
   }
   std::vector<std::shared_ptr<SessionPipeline>> ListSessions(const std::string& caller) override {
-    return store.List(caller);
+    return core->List(caller);
   }
   void AddPrompt(const std::string& caller, const v1::AddPromptRequest& request,
                  absl::Time deadline, SessionPipeline::AddPromptDone done) override {
-    absl::StatusOr<std::shared_ptr<SessionPipeline>> session =
-        Session(caller, request.session_id());
-    if (!session.ok()) return done(session.status());
-    absl::StatusOr<std::string> prompt = CheckPrompt(request.prompt(), "prompt", options.limits);
-    if (!prompt.ok()) return done(prompt.status());
-    (*session)->AddPrompt(*std::move(prompt), deadline, std::move(done));
+    core->AddPrompt(caller, request, deadline, std::move(done));
   }
 };
 
@@ -126,7 +98,7 @@ class GroundReactor final : public grpc::ServerBidiReactor<v1::GroundRequest, v1
       return;
     }
     robot_ = *std::move(caller);
-    if (shared_->draining) {
+    if (shared_->core->draining()) {
       Finish(grpc::Status(grpc::StatusCode::UNAVAILABLE,
                           "the server is shutting down; open the session on another server"));
       return;
@@ -234,10 +206,7 @@ class GroundReactor final : public grpc::ServerBidiReactor<v1::GroundRequest, v1
       absl::MutexLock lock(&mu_);
       session = session_;
     }
-    if (session == nullptr || session->finished()) return;
-    session->Stop(why);
-    shared_->store.Remove(session->id());
-    spdlog::info("session {}: {}; freed", LogSafe(session->id()), LogSafe(why.message()));
+    shared_->core->Abandon(session, why);
   }
 
   void Handle(const v1::GroundRequest& request) {
@@ -273,49 +242,12 @@ class GroundReactor final : public grpc::ServerBidiReactor<v1::GroundRequest, v1
   }
 
   void StartSession(const v1::SessionConfig& config) {
-    const ServerLimits& limits = shared_->options.limits;
-    absl::StatusOr<SessionSettings> settings = SettingsFromConfig(config, limits);
-    if (!settings.ok()) return FailCall(settings.status());
-    // Admission: a device with room for the session's memory, or RESOURCE_EXHAUSTED. Finished
-    // sessions kept with their fields give theirs up first, oldest first.
-    const SessionMemory memory = EstimateSessionMemory(*settings, limits);
-    const SessionDemand demand{.robot = robot_,
-                               .priority = settings->options.priority(),
-                               .cuda = limits.device == ComputeDevice::kCuda,
-                               .device_bytes = memory.field_bytes,
-                               .host_bytes = memory.host_bytes};
-    absl::StatusOr<std::unique_ptr<SessionSlot>> slot = shared_->scheduler->Admit(demand);
-    while (!slot.ok() && MemoryShort(slot.status()) && shared_->store.ReleaseOldestKeptField()) {
-      slot = shared_->scheduler->Admit(demand);
-    }
-    if (!slot.ok()) return FailCall(slot.status());
-    const std::string device = (*slot)->device();
-    const std::string requested = settings->requested_id;
-    absl::StatusOr<std::shared_ptr<SessionPipeline>> session = shared_->store.Create(
-        requested,
-        [&](const std::string& id) {
-          return SessionPipeline::Create(id, *std::move(settings), limits, shared_->pointing.get(),
-                                         shared_->grasps.get(), *std::move(slot));
-        },
-        robot_);
+    absl::StatusOr<std::shared_ptr<SessionPipeline>> session =
+        shared_->core->StartSession(robot_, config);
     if (!session.ok()) return FailCall(session.status());
-    if (!shared_->options.session_dir.empty()) {
-      absl::Status kept = (*session)->RecordTo(shared_->options.session_dir, config, robot_);
-      if (!kept.ok()) {
-        shared_->store.Remove((*session)->id());
-        return FailCall(kept);
-      }
-    }
-    shared_->metrics.SessionStarted();
     {
       absl::MutexLock lock(&mu_);
       session_ = *session;
-    }
-    if (robot_.empty()) {
-      spdlog::info("session {} started on {}", LogSafe(session_->id()), device);
-    } else {
-      spdlog::info("session {} started by robot {} on {}", LogSafe(session_->id()), LogSafe(robot_),
-                   device);
     }
     session_->Start(
         [this](v1::GroundEvent event) {
@@ -330,7 +262,7 @@ class GroundReactor final : public grpc::ServerBidiReactor<v1::GroundRequest, v1
 
   // Queues an event; the result and fatal errors are the last, after which the call finishes.
   void Send(const v1::GroundEvent& event) {
-    shared_->metrics.Observe(event);
+    shared_->core->Observe(event);
     bool start = false;
     {
       absl::MutexLock lock(&mu_);
@@ -379,8 +311,7 @@ class GroundReactor final : public grpc::ServerBidiReactor<v1::GroundRequest, v1
       session = session_;
     }
     if (session != nullptr) {
-      session->Stop(status);  // its fatal event finishes the call
-      shared_->store.Remove(session->id());
+      shared_->core->Abandon(session, status);  // its fatal event finishes the call
       return;
     }
     v1::GroundEvent event;
@@ -516,50 +447,33 @@ class GroundingService final : public v1::Grounding::CallbackService {
   grpc::ServerUnaryReactor* GetResult(grpc::CallbackServerContext* context,
                                       const v1::GetResultRequest* request,
                                       v1::GroundingResult* response) override {
-    grpc::ServerUnaryReactor* reactor = context->DefaultReactor();
-    absl::StatusOr<std::shared_ptr<SessionPipeline>> session =
-        shared_->Session(*context, request->session_id());
-    if (!session.ok()) {
-      reactor->Finish(ToGrpc(session.status()));
-      return reactor;
-    }
-    absl::StatusOr<v1::GroundingResult> result = (*session)->Result();
-    if (result.ok()) *response = *std::move(result);
-    reactor->Finish(ToGrpc(result.status()));
-    return reactor;
+    return Unary(context, [&](const std::string& caller) -> absl::Status {
+      absl::StatusOr<v1::GroundingResult> result =
+          shared_->core->Result(caller, request->session_id());
+      if (result.ok()) *response = *std::move(result);
+      return result.status();
+    });
   }
 
   grpc::ServerUnaryReactor* ListSessions(grpc::CallbackServerContext* context,
                                          const v1::ListSessionsRequest* request,
                                          v1::ListSessionsResponse* response) override {
-    grpc::ServerUnaryReactor* reactor = context->DefaultReactor();
-    absl::StatusOr<std::string> caller = shared_->Caller(*context);
-    if (!caller.ok()) {
-      reactor->Finish(ToGrpc(caller.status()));
-      return reactor;
-    }
-    for (const std::shared_ptr<SessionPipeline>& s : shared_->ListSessions(*caller)) {
-      *response->add_sessions() = s->Summary();
-    }
-    reactor->Finish(grpc::Status::OK);
-    return reactor;
+    return Unary(context, [&](const std::string& caller) {
+      for (const std::shared_ptr<SessionPipeline>& s : shared_->core->List(caller)) {
+        *response->add_sessions() = s->Summary();
+      }
+      return absl::OkStatus();
+    });
   }
 
   grpc::ServerUnaryReactor* CancelSession(grpc::CallbackServerContext* context,
                                           const v1::CancelSessionRequest* request,
                                           v1::CancelSessionResponse* response) override {
-    grpc::ServerUnaryReactor* reactor = context->DefaultReactor();
-    absl::StatusOr<std::shared_ptr<SessionPipeline>> session =
-        shared_->Session(*context, request->session_id());
-    if (!session.ok()) {
-      reactor->Finish(ToGrpc(session.status()));
-      return reactor;
-    }
-    response->set_state((*session)->state());
-    (*session)->Stop(absl::CancelledError("cancelled by CancelSession"));
-    shared_->store.Remove(request->session_id());
-    reactor->Finish(grpc::Status::OK);
-    return reactor;
+    return Unary(context, [&](const std::string& caller) -> absl::Status {
+      absl::StatusOr<v1::SessionState> state = shared_->core->Cancel(caller, request->session_id());
+      if (state.ok()) response->set_state(*state);
+      return state.status();
+    });
   }
 
   grpc::ServerUnaryReactor* AddPrompt(grpc::CallbackServerContext* context,
@@ -571,30 +485,39 @@ class GroundingService final : public v1::Grounding::CallbackService {
       reactor->Finish(ToGrpc(caller.status()));
       return reactor;
     }
-    shared_->AddPrompt(*caller, *request, DeadlineOf(*context),
-                       [reactor, response](absl::StatusOr<v1::AddPromptResponse> result) {
-                         if (result.ok()) *response = *std::move(result);
-                         reactor->Finish(ToGrpc(result.status()));
-                       });
+    shared_->core->AddPrompt(*caller, *request, DeadlineOf(*context),
+                             [reactor, response](absl::StatusOr<v1::AddPromptResponse> result) {
+                               if (result.ok()) *response = *std::move(result);
+                               reactor->Finish(ToGrpc(result.status()));
+                             });
     return reactor;
   }
 
   grpc::ServerWriteReactor<v1::DatasetFileChunk>* ExportSession(
       grpc::CallbackServerContext* context, const v1::ExportSessionRequest* request) override {
     auto* reactor = new ExportReactor;
-    absl::StatusOr<std::shared_ptr<SessionPipeline>> session =
-        shared_->Session(*context, request->session_id());
-    if (!session.ok()) {
-      reactor->Begin(session.status());
-    } else {
-      (*session)->Export(*request, [reactor](absl::StatusOr<std::vector<ExportedFile>> files) {
-        reactor->Begin(std::move(files));
-      });
+    absl::StatusOr<std::string> caller = shared_->Caller(*context);
+    if (!caller.ok()) {
+      reactor->Begin(caller.status());
+      return reactor;
     }
+    shared_->core->Export(*caller, *request,
+                          [reactor](absl::StatusOr<std::vector<ExportedFile>> files) {
+                            reactor->Begin(std::move(files));
+                          });
     return reactor;
   }
 
  private:
+  // A unary call answered at once: the caller's identity, then `call` with it.
+  template <typename Call>
+  grpc::ServerUnaryReactor* Unary(grpc::CallbackServerContext* context, Call&& call) {
+    grpc::ServerUnaryReactor* reactor = context->DefaultReactor();
+    absl::StatusOr<std::string> caller = shared_->Caller(*context);
+    reactor->Finish(ToGrpc(caller.ok() ? call(*caller) : caller.status()));
+    return reactor;
+  }
+
   Shared* const shared_;
 };
 
@@ -603,36 +526,14 @@ class GroundingService final : public v1::Grounding::CallbackService {
 // Members in the order they must be built; destroyed in reverse, the server first, while the
 // sessions and the pointing client its calls use still exist.
 struct GroundingServer::Impl {
-  Impl(const GroundingServerOptions& options, std::unique_ptr<PointingClient> pointing,
-       std::unique_ptr<GraspPlanner> grasps, std::unique_ptr<Scheduler> scheduler)
-      : shared(options, std::move(pointing), std::move(grasps), std::move(scheduler)),
-        service(&shared) {}
+  Impl(const GroundingServerOptions& options, std::unique_ptr<GroundingCore> core)
+      : shared(options, std::move(core)), service(&shared) {}
   ~Impl() {
     viewer.reset();  // its requests use the sessions
     StopMetrics();
     if (server != nullptr) {
       server->Shutdown(std::chrono::system_clock::now() + std::chrono::seconds(1));
     }
-  }
-
-  // The gauges read at scrape time, beside the counted metrics.
-  std::string RenderMetrics() {
-    ServerMetrics::Gauges gauges;
-    for (const std::shared_ptr<SessionPipeline>& s : shared.store.List()) {
-      std::string state = v1::SessionState_Name(s->state());
-      state = absl::AsciiStrToLower(absl::StripPrefix(state, "SESSION_STATE_"));
-      ++gauges.sessions_by_state[state];
-    }
-    const PointingLoad load = shared.pointing->load();
-    gauges.pointing_in_flight = load.in_flight;
-    gauges.pointing_waiting = load.waiting;
-    gauges.devices = shared.scheduler->Load();
-    for (int d = 0; d < kernels::CudaDeviceCount(); ++d) {
-      size_t free = 0, total = 0;
-      if (kernels::CudaMemoryInfo(d, &free, &total))
-        gauges.gpu_memory.push_back({total - free, total});
-    }
-    return shared.metrics.Render(gauges);
   }
 
   absl::Status StartMetrics(const std::string& listen) {
@@ -655,7 +556,7 @@ struct GroundingServer::Impl {
             response.set_header("WWW-Authenticate", "Bearer");
             return response.set_content(absl::StrCat(st.message(), "\n"), "text/plain");
           }
-          response.set_content(RenderMetrics(), "text/plain; version=0.0.4");
+          response.set_content(shared.core->RenderMetrics(), "text/plain; version=0.0.4");
         });
     // httplib's default adds SO_REUSEPORT, with which a second server's endpoint shares the port.
     metrics_http.set_socket_options([](socket_t sock) {
@@ -685,23 +586,8 @@ struct GroundingServer::Impl {
   // Shutdown's first part: no new sessions, health NOT_SERVING (clients that check health pick
   // another server), then the running sessions get until the drain timeout.
   void Drain() {
-    shared.draining = true;
     server->GetHealthCheckService()->SetServingStatus(false);
-    auto running = [this] {
-      std::vector<std::shared_ptr<SessionPipeline>> out;
-      for (std::shared_ptr<SessionPipeline>& s : shared.store.List()) {
-        if (!s->finished()) out.push_back(std::move(s));
-      }
-      return out;
-    };
-    const absl::Time until = absl::Now() + shared.options.drain_timeout;
-    while (!running().empty() && absl::Now() < until) absl::SleepFor(absl::Milliseconds(20));
-    for (const std::shared_ptr<SessionPipeline>& s : running()) {
-      spdlog::warn("session {}: still running at the end of the drain; ended", LogSafe(s->id()));
-      s->Stop(absl::UnavailableError(
-          "the server is shutting down and the session did not finish within its drain "
-          "timeout; ground it again on another server"));
-    }
+    shared.core->Drain(shared.options.drain_timeout);
   }
 
   void StopMetrics() {
@@ -723,21 +609,14 @@ struct GroundingServer::Impl {
 absl::StatusOr<std::unique_ptr<GroundingServer>> GroundingServer::Start(
     const GroundingServerOptions& options, std::unique_ptr<PointingClient> pointing,
     std::unique_ptr<GraspPlanner> grasps) {
-  absl::StatusOr<std::vector<DeviceSpec>> devices =
-      MakeDeviceSpecs(options.scheduling, options.limits.device);
-  if (!devices.ok()) return devices.status();
-  absl::StatusOr<std::unique_ptr<Scheduler>> scheduler =
-      Scheduler::Create(*std::move(devices), MaxSessionTasks(options.limits));
-  if (!scheduler.ok()) return scheduler.status();
-  auto impl = std::make_unique<Impl>(options, std::move(pointing), std::move(grasps),
-                                     *std::move(scheduler));
-  if (!options.session_dir.empty()) {
-    absl::StatusOr<int> restored =
-        RestoreSessions(options.session_dir, options.limits, impl->shared.pointing.get(),
-                        impl->shared.grasps.get(), &impl->shared.store);
-    if (!restored.ok()) return restored.status();
-    spdlog::info("{} sessions read back from {}", *restored, options.session_dir);
-  }
+  absl::StatusOr<std::unique_ptr<GroundingCore>> core =
+      GroundingCore::Create({.limits = options.limits,
+                             .store = options.store,
+                             .scheduling = options.scheduling,
+                             .session_dir = options.session_dir},
+                            std::move(pointing), std::move(grasps));
+  if (!core.ok()) return core.status();
+  auto impl = std::make_unique<Impl>(options, *std::move(core));
   grpc::EnableDefaultHealthCheckService(true);
   grpc::reflection::InitProtoReflectionServerBuilderPlugin();
   grpc::ServerBuilder builder;
@@ -787,8 +666,9 @@ int GroundingServer::metrics_port() const { return impl_->metrics_port; }
 int GroundingServer::viewer_port() const {
   return impl_->viewer != nullptr ? impl_->viewer->port() : 0;
 }
-SessionStore& GroundingServer::sessions() { return impl_->shared.store; }
-Scheduler& GroundingServer::scheduler() { return *impl_->shared.scheduler; }
+GroundingCore& GroundingServer::core() { return *impl_->shared.core; }
+SessionStore& GroundingServer::sessions() { return impl_->shared.core->sessions(); }
+Scheduler& GroundingServer::scheduler() { return impl_->shared.core->scheduler(); }
 std::string GroundingServer::advertised_address() const {
   return impl_->shared.AdvertisedAddress();
 }

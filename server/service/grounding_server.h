@@ -1,5 +1,5 @@
-// The grounding server's gRPC edge: point2act.v1.Grounding (grounding.proto) over the session
-// store and the per-session pipelines, with the standard health service (grpc.health.v1) and
+// The grounding server's gRPC edge: point2act.v1.Grounding (grounding.proto) over the grounding
+// core (server/session/grounding_core.h), with the standard health service (grpc.health.v1) and
 // server reflection. It checks the order of the Ground stream's messages, forwards frames and
 // events, maps absl errors to gRPC codes, and frees the session of a client that disconnects.
 // gRPC headers stay in the .cc.
@@ -17,6 +17,7 @@
 #include "server/pipeline/pointing_client.h"
 #include "server/pipeline/session_settings.h"
 #include "server/scheduler/scheduler.h"
+#include "server/session/grounding_core.h"
 #include "server/session/session_store.h"
 
 namespace p2a::server {
@@ -72,6 +73,7 @@ class GroundingServer {
   int port() const;          // the port listened on (the one picked, for port 0)
   int metrics_port() const;  // 0 without a metrics endpoint
   int viewer_port() const;   // 0 without a viewer
+  GroundingCore& core();
   SessionStore& sessions();
   Scheduler& scheduler();
   std::string advertised_address() const;  // SessionStarted.server_address

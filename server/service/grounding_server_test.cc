@@ -17,6 +17,7 @@
 #include <thread>
 
 #include "absl/strings/match.h"
+#include "common/geometry/scan_planner.h"
 #include "common/io/dataset.h"
 #include "common/io/image_codec.h"
 #include "common/io/ply.h"
@@ -28,7 +29,6 @@
 #include "server/testing/loopback_stack.h"
 #include "sim/ground_truth.h"
 #include "sim/renderer.h"
-#include "sim/scan_planner.h"
 
 namespace p2a::server {
 namespace {
@@ -45,7 +45,7 @@ class GroundingServerTest : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
     scenario_ = new sim::Scenario(sim::LoadBuiltinScenario(kScene).value());
-    camera_ = new PinholeCamera(sim::D435iColorCamera(320, 180).value());
+    camera_ = new PinholeCamera(D435iColorCamera(320, 180).value());
     frames_ = new std::vector<v1::Frame>(testing::ScanFrames(*scenario_, *camera_, 4));
   }
   static void TearDownTestSuite() {
@@ -471,7 +471,7 @@ TEST_F(GroundingServerTest, BadFramesAreNonFatalErrorsNamingTheField) {
 // The message limit holds a 1280x720 frame whose PNGs do not compress (over gRPC's default 4 MB);
 // a larger image is refused by its header, a larger message by gRPC, and the server goes on.
 TEST_F(GroundingServerTest, A1280x720FrameFitsAndLargerOnesAreRefused) {
-  const PinholeCamera camera = sim::D435iColorCamera(1280, 720).value();
+  const PinholeCamera camera = D435iColorCamera(1280, 720).value();
   const CameraPose pose = Decode((*frames_)[0]).pose;
   cv::Mat color(720, 1280, CV_8UC3), depth(720, 1280, CV_32FC1);
   cv::randu(color, 0, 256);

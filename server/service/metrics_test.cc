@@ -1,12 +1,12 @@
 // The Prometheus metrics: counts and histograms from sessions' events, and the endpoint of a live
 // server after a grounded session.
-#include "server/service/metrics.h"
+#include "server/session/metrics.h"
 
 #include <gtest/gtest.h>
 
 #include "absl/strings/match.h"
+#include "common/geometry/scan_planner.h"
 #include "server/testing/loopback_stack.h"
-#include "sim/scan_planner.h"
 // Last: it pulls <resolv.h>, whose _res macro breaks Eigen headers included after it.
 #include <httplib.h>
 
@@ -93,7 +93,7 @@ TEST(ServerMetricsTest, TheEndpointOfALiveServerCountsAGroundedSession) {
   ASSERT_GT(stack->server().metrics_port(), 0);
 
   const sim::Scenario scenario = sim::LoadBuiltinScenario("office_supplies").value();
-  const PinholeCamera camera = sim::D435iColorCamera(320, 180).value();
+  const PinholeCamera camera = D435iColorCamera(320, 180).value();
   const std::vector<v1::Frame> frames = testing::ScanFrames(scenario, camera, 4);
   v1::SessionConfig config = testing::SimConfig(scenario, {scenario.prompts[0].text}, camera);
   config.mutable_options()->set_voxel_size_m(0.004);

@@ -1,4 +1,4 @@
-// Many robots on one grounding server (issue #10): eight robots with their own tokens ground at
+// Many robots on one grounding server: eight robots with their own tokens ground at
 // once and all get the right answer; a full server refuses a session with RESOURCE_EXHAUSTED and
 // a retry hint, and takes it once a running session has ended; the scheduler's config.
 #include <grpcpp/grpcpp.h>
@@ -7,13 +7,13 @@
 #include <set>
 
 #include "absl/strings/numbers.h"
+#include "common/geometry/scan_planner.h"
 #include "common/net/access.h"
 #include "server/pipeline/session_memory.h"
 #include "server/service/server_config.h"
 #include "server/testing/fleet.h"
 #include "sim/ground_truth.h"
 #include "sim/renderer.h"
-#include "sim/scan_planner.h"
 
 namespace p2a::server {
 namespace {
@@ -28,12 +28,12 @@ struct Scan {
 
 Scan RenderScan(int width, int views) {
   Scan scan{sim::LoadBuiltinScenario("office_supplies").value(),
-            sim::D435iColorCamera(width, width * 9 / 16).value(),
+            D435iColorCamera(width, width * 9 / 16).value(),
             {}};
-  sim::ScanOptions options = sim::ScanOptionsForWorkspace(scan.scenario.scene.workspace_W().min(),
-                                                          scan.scenario.scene.workspace_W().max());
+  ScanOptions options = ScanOptionsForWorkspace(scan.scenario.scene.workspace_W().min(),
+                                                scan.scenario.scene.workspace_W().max());
   options.num_views = views;
-  const std::vector<CameraPose> poses = sim::PlanScan(options).value();
+  const std::vector<CameraPose> poses = PlanScan(options).value();
   for (const CameraPose& pose : poses) {
     const sim::RenderedView view = sim::Render(scan.scenario.scene, scan.camera, pose).value();
     scan.frames.push_back(testing::FrameToProto({"", view.color, view.depth, scan.camera, pose, 0},

@@ -1,17 +1,17 @@
-// Safe handover and pick and place (issue #12) end to end: the task library's scenes rendered,
+// Safe handover and pick and place end to end: the task library's scenes rendered,
 // grounded with two prompts on the server (oracle MLLM at its default error preset behind the
 // proxy), and the planned handovers and placements judged against the simulator's true geometry
-// (bench/task_outcome.h); and the task's errors at the gRPC edge.
+// (sim/task_judge.h); and the task's errors at the gRPC edge.
 #include <gtest/gtest.h>
 
 #include <cmath>
 #include <set>
 
 #include "absl/strings/match.h"
-#include "bench/task_outcome.h"
+#include "common/geometry/scan_planner.h"
 #include "server/testing/loopback_stack.h"
 #include "sim/ground_truth.h"
-#include "sim/scan_planner.h"
+#include "sim/task_judge.h"
 
 namespace p2a::server {
 namespace {
@@ -28,7 +28,7 @@ class TasksTest : public ::testing::Test {
     options.oracle.latency_s = 0;
     stack_ = testing::LoopbackStack::Start(std::move(options)).value().release();
     library_ = new std::vector<sim::Scenario>(sim::LoadBuiltinTaskLibrary().value());
-    camera_ = new PinholeCamera(sim::D435iColorCamera().value());
+    camera_ = new PinholeCamera(D435iColorCamera().value());
   }
   static void TearDownTestSuite() {
     delete camera_;
@@ -38,7 +38,7 @@ class TasksTest : public ::testing::Test {
 
   v1::GroundingResult Run(const sim::Scenario& scenario, const sim::Task& task) {
     v1::SessionConfig config = testing::SimConfig(scenario, {}, *camera_);
-    bench::SetTask(scenario, task, &config);
+    sim::SetTask(scenario, task, &config);
     const testing::GroundRun run =
         testing::RunGround(stack_->stub(), config,
                            // The scan p2a-bench tasks grounds: 10 noisy views.
@@ -85,7 +85,7 @@ TEST_F(TasksTest, HandoversHoldTheSafePartAndPointTheDangerousPartAway) {
       SCOPED_TRACE(scenario.name() + " " + task.id);
       ++handovers;
       const v1::GroundingResult result = Run(scenario, task);
-      absl::StatusOr<bench::HandoverJudgement> j = bench::JudgeHandover(scenario, task, result);
+      absl::StatusOr<sim::HandoverJudgement> j = sim::JudgeHandover(scenario, task, result);
       ASSERT_TRUE(j.ok()) << j.status();
       EXPECT_TRUE(j->grasp_on_safe_part) << j->detail;
       EXPECT_GT(j->angle_rad, M_PI / 2) << j->detail;
@@ -112,11 +112,11 @@ TEST_F(TasksTest, PlacePosesLieInTheTargetRegionFreeOfCollisions) {
       SCOPED_TRACE(scenario.name() + " " + task.id);
       ++tasks;
       const v1::GroundingResult result = Run(scenario, task);
-      absl::StatusOr<bench::PickPlaceJudgement> j = bench::JudgePickPlace(scenario, task, result);
+      absl::StatusOr<sim::PickPlaceJudgement> j = sim::JudgePickPlace(scenario, task, result);
       ASSERT_TRUE(j.ok()) << j.status();
       EXPECT_TRUE(j->grasp_on_target) << scenario.scene.LabelName(j->grasp_label);
       ASSERT_FALSE(j->places.empty()) << result.task().pick_place().empty_reason();
-      for (const bench::PlaceJudgement& p : j->places) {
+      for (const sim::PlaceJudgement& p : j->places) {
         EXPECT_TRUE(p.inside) << p.detail;
         EXPECT_TRUE(p.collision_free) << p.detail;
       }

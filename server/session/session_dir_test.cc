@@ -12,11 +12,11 @@
 #include <random>
 
 #include "absl/strings/match.h"
+#include "common/geometry/scan_planner.h"
 #include "common/io/image_codec.h"
 #include "server/session/session_store.h"
 #include "server/testing/loopback_stack.h"
 #include "sim/renderer.h"
-#include "sim/scan_planner.h"
 
 namespace p2a::server {
 namespace {
@@ -38,11 +38,11 @@ class SessionDirTest : public ::testing::Test {
     root_ = fs::temp_directory_path() /
             ("p2a_session_dir_test_" + std::to_string(std::random_device()()));
     const sim::Scenario scenario = sim::LoadBuiltinScenario("office_supplies").value();
-    const PinholeCamera camera = sim::D435iColorCamera(160, 90).value();
-    sim::ScanOptions scan = sim::ScanOptionsForWorkspace(scenario.scene.workspace_W().min(),
-                                                         scenario.scene.workspace_W().max());
+    const PinholeCamera camera = D435iColorCamera(160, 90).value();
+    ScanOptions scan = ScanOptionsForWorkspace(scenario.scene.workspace_W().min(),
+                                               scenario.scene.workspace_W().max());
     scan.num_views = 3;
-    const absl::StatusOr<std::vector<CameraPose>> poses = sim::PlanScan(scan);
+    const absl::StatusOr<std::vector<CameraPose>> poses = PlanScan(scan);
     for (const CameraPose& pose : poses.value()) {
       const sim::RenderedView view = sim::Render(scenario.scene, camera, pose).value();
       PosedFrame frame{"", view.color, view.depth, camera, pose, 0};

@@ -4,9 +4,12 @@
 The JSON files are what the simulator reads (they are embedded into p2a_sim at build time); this
 script is how they are authored, so that a mug or a marker is defined once. Run it after an edit:
     python3 sim/scenarios/make_scenarios.py
+(`--out DIR` writes the files into DIR instead; sim/scenarios_regenerate_test.py uses it to check
+that the committed files are what this script writes.)
 World frame W: the robot base, table top at z = 0, workspace x 0.30..0.80, y -0.25..0.25,
 z 0..0.30 (metres). Every object frame sits at the object's base, z up.
 """
+import argparse
 import json
 import math
 import os
@@ -732,7 +735,11 @@ def plate_large(name, xy):
 
 
 def main():
-    out_dir = os.path.dirname(os.path.abspath(__file__))
+    parser = argparse.ArgumentParser(description="Writes the scenario library's JSON files.")
+    parser.add_argument("--out", metavar="DIR", default=os.path.dirname(os.path.abspath(__file__)),
+                        help="the folder to write into (default: this script's, sim/scenarios)")
+    out_dir = parser.parse_args().out
+    os.makedirs(out_dir, exist_ok=True)
     for build in (desk_markers, kitchen_spill, sharp_tools, monitor_desk, packing_box,
                   breakfast_table, office_supplies, workbench):
         s, prompts = build()

@@ -8,10 +8,10 @@
 #include <vector>
 
 #include "absl/strings/str_format.h"
+#include "common/geometry/scan_planner.h"
 #include "common/util/arg_parser.h"
 #include "point2act/v1/scene.pb.h"
 #include "sim/oracle.h"
-#include "sim/scan_planner.h"
 #include "sim/scenario.h"
 #include "sim/tools/contact_sheet.h"
 #include "sim/tools/render_dataset.h"

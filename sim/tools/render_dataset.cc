@@ -4,11 +4,11 @@
 #include <opencv2/imgcodecs.hpp>
 
 #include "absl/strings/str_format.h"
+#include "common/geometry/scan_planner.h"
 #include "common/io/image_codec.h"
 #include "common/io/nerfstudio.h"
 #include "sim/random.h"
 #include "sim/renderer.h"
-#include "sim/scan_planner.h"
 
 namespace p2a::sim {
 

@@ -24,7 +24,7 @@ p2a_test(server_attacks_test
 # cancelled call whose arm went on grasping, a second agent on the port.
 p2a_test(agent_attacks_test
   SOURCES agent_attacks_test.cc
-  LIBS p2a_agent p2a_server_testing p2a_net p2a_grpc p2a_sim p2a_common)
+  LIBS p2a_agent p2a_agent_sim p2a_server_testing p2a_net p2a_grpc p2a_sim p2a_common)
 
 # The pointing proxy: a host body that is not UTF-8, a host reply without end, a PNG bomb, a
 # second proxy on a port already served. zlib makes the PNG bomb without its decoded size.

@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "absl/strings/str_format.h"
+#include "common/geometry/scan_planner.h"
 #include "common/net/access.h"
 #include "point2act/v1/agent.grpc.pb.h"
 #include "robot_agent/agent.h"
@@ -19,7 +20,6 @@
 #include "robot_agent/camera/sim_camera.h"
 #include "robot_agent/executor.h"
 #include "server/testing/loopback_stack.h"
-#include "sim/scan_planner.h"
 #include "sim/scenario.h"
 
 namespace p2a::agent {
@@ -112,7 +112,7 @@ class AgentAttacksTest : public ::testing::Test {
     arm_options.time_scale = 0;
     sim_arm_ = std::make_unique<SimArm>(arm_options);
     arm_ = std::make_unique<CancellingArm>(sim_arm_.get());
-    intrinsics_ = *sim::D435iColorCamera(640, 360);
+    intrinsics_ = *D435iColorCamera(640, 360);
     camera_ = std::make_unique<SimCamera>(
         &scenario_->scene, intrinsics_,
         [this]() -> absl::StatusOr<CameraPose> {

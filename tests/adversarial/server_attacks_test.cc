@@ -12,11 +12,11 @@
 
 #include "absl/strings/match.h"
 #include "absl/strings/str_format.h"
+#include "common/geometry/scan_planner.h"
 #include "common/net/access.h"
 #include "common/util/utf8.h"
 #include "server/pipeline/session_memory.h"
 #include "server/testing/loopback_stack.h"
-#include "sim/scan_planner.h"
 
 namespace p2a::server {
 namespace {
@@ -31,7 +31,7 @@ class ServerAttacksTest : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
     scenario_ = new sim::Scenario(sim::LoadBuiltinScenario(kScene).value());
-    camera_ = new PinholeCamera(sim::D435iColorCamera(160, 90).value());
+    camera_ = new PinholeCamera(D435iColorCamera(160, 90).value());
     frames_ = new std::vector<v1::Frame>(testing::ScanFrames(*scenario_, *camera_, 3));
   }
   static void TearDownTestSuite() {

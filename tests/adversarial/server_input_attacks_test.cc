@@ -17,10 +17,10 @@
 #include "absl/strings/str_format.h"
 #include "absl/strings/str_replace.h"
 #include "absl/strings/str_split.h"
+#include "common/geometry/scan_planner.h"
 #include "common/net/access.h"
 #include "common/util/logging.h"
 #include "server/testing/loopback_stack.h"
-#include "sim/scan_planner.h"
 
 namespace p2a::server {
 namespace {
@@ -61,7 +61,7 @@ class ServerInputAttacksTest : public ::testing::Test {
     robot_b_ = v1::Grounding::NewStub(net::MakeChannel(target, {"", "", kTokenB}).value());
 
     scenario_ = sim::LoadBuiltinScenario("office_supplies").value();
-    camera_ = sim::D435iColorCamera(160, 90).value();
+    camera_ = D435iColorCamera(160, 90).value();
     frames_ = testing::ScanFrames(scenario_, camera_, 3);
   }
   void TearDown() override {
@@ -124,7 +124,7 @@ TEST_F(ServerInputAttacksTest, APoseFarFromTheBaseIsRefusedNamingTheField) {
 // Attack: a session admitted for 16x12 intrinsics took 160x90 frames that brought their own,
 // past the memory the scheduler reserved. Each is now refused, naming both sizes.
 TEST_F(ServerInputAttacksTest, FramesLargerThanTheSessionWasAdmittedForAreRefused) {
-  const PinholeCamera tiny = sim::D435iColorCamera(16, 12).value();
+  const PinholeCamera tiny = D435iColorCamera(16, 12).value();
   const GroundRun run = RunGround(stack_->stub(), Config(tiny), frames_, Bounded());
   int refused = 0;
   for (const v1::GroundEvent& e : run.events) {

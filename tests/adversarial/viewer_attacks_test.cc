@@ -12,11 +12,11 @@
 #include "absl/strings/match.h"
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
+#include "common/geometry/scan_planner.h"
 #include "common/net/access.h"
 #include "server/pipeline/session_pipeline.h"
 #include "server/testing/loopback_stack.h"
 #include "server/viewer/viewer_server.h"
-#include "sim/scan_planner.h"
 // Last: it pulls <resolv.h>, whose _res macro breaks Eigen headers included after it.
 #include <httplib.h>
 
@@ -164,7 +164,7 @@ TEST(ViewerAttacksTest, WithTokensACrossOriginWriteIsRefusedEvenWithAToken) {
 TEST(ViewerAttacksTest, RefusedFramesAreCountedNotKeptInTheJournal) {
   std::unique_ptr<testing::LoopbackStack> stack = StartStack(false);
   const sim::Scenario scenario = sim::LoadBuiltinScenario("office_supplies").value();
-  const PinholeCamera camera = sim::D435iColorCamera(320, 180).value();
+  const PinholeCamera camera = D435iColorCamera(320, 180).value();
   v1::SessionConfig config = testing::SimConfig(scenario, {scenario.prompts[0].text}, camera);
   config.set_session_id("flooded");
   constexpr int kGarbage = 3000;

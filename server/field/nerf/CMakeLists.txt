@@ -1,7 +1,8 @@
 # The RGB relevancy field: hash-grid NeRF + relevancy head, CPU and CUDA backends over shared
-# per-sample and per-ray numerics (nerf_kernels.h). Standard library and CUDA only, so that it
-# builds with -DP2A_KERNELS_ONLY=ON for the GPU machine.
-add_library(p2a_nerf nerf_setup.cc nerf_cpu.cc nerf_eval.cc view_pack.cc field_training.cc)
+# per-sample and per-ray numerics (nerf_kernels.h) and shared host code (nerf_host.h). Standard
+# library and CUDA only, so that it builds with -DP2A_KERNELS_ONLY=ON for the GPU machine.
+add_library(p2a_nerf nerf_setup.cc nerf_host.cc nerf_cpu.cc nerf_eval.cc view_pack.cc
+                     field_training.cc)
 target_link_libraries(p2a_nerf PUBLIC p2a_kernels)
 if(P2A_WITH_CUDA)
   target_sources(p2a_nerf PRIVATE nerf_cuda.cu)

@@ -57,6 +57,24 @@ std::string TempPath(const std::string& name) {
   return (std::filesystem::temp_directory_path() / (name + std::to_string(::getpid()))).string();
 }
 
+// A failed call leaves its reason for the field's status; a CUDA trainer that cannot start says
+// which CUDA call failed (without a device, cudaGetDeviceCount's error text).
+TEST(FieldTrainingTest, FailedCallsSayWhy) {
+  NerfConfig c = DefaultRgbModel({{0.f, 0.f, 0.f}, {1.f, 1.f, 1.f}});
+  c.model = ModelSize::kTiny;
+  c.log2_table = c.rel_log2_table = 6;
+  std::unique_ptr<NerfTrainer> t = MakeCpuNerfTrainer(c);
+  ASSERT_NE(t, nullptr);
+  EXPECT_FALSE(t->Step({}, nullptr));
+  EXPECT_EQ(t->last_error(), "no views to train on");
+  const std::vector<uint8_t> mask(36, 255);
+  EXPECT_FALSE(t->SetMask(0, 0, mask.data()));
+  EXPECT_EQ(t->last_error(), "mask of view 0, channel 0 is out of range or missing");
+  std::string why;
+  if (MakeCudaNerfTrainer(c, &why) != nullptr) GTEST_SKIP() << "this machine has a CUDA device";
+  EXPECT_FALSE(why.empty());
+}
+
 TEST(FieldTrainingTest, ScheduleOfTotalSplitsTwoThirdsGeometry) {
   const Schedule paper = Schedule::OfTotal(300, 4096);
   EXPECT_EQ(paper.geometry_iterations, 200);

@@ -169,10 +169,11 @@ int Main(int argc, char** argv) {
     if (device != "both" && device != name) continue;
     const bool cuda = std::strcmp(name, "cuda") == 0;
     for (const int iterations : iteration_list) {
+      std::string why = "the model's options are out of range";
       std::unique_ptr<NerfTrainer> trainer =
-          cuda ? MakeCudaNerfTrainer(config) : MakeCpuNerfTrainer(config);
+          cuda ? MakeCudaNerfTrainer(config, &why) : MakeCpuNerfTrainer(config);
       if (!trainer) {
-        std::printf("%s: not available (no device, or built without CUDA)\n", name);
+        std::printf("%s: not available (%s)\n", name, why.c_str());
         rc = 1;
         break;
       }

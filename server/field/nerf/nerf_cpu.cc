@@ -4,35 +4,18 @@
 // depend on thread timing.
 #include <algorithm>
 #include <array>
-#include <cstring>
-#include <thread>
 
-#include "server/field/nerf/nerf_trainer.h"
+#include "common/kernels/parallel_for.h"
+#include "server/field/nerf/nerf_host.h"
 
 namespace p2a::nerf {
 namespace {
 
-// fn(thread, begin, end) over [0, n) in contiguous chunks, one per thread.
-template <class Fn>
-void ParallelFor(int threads, int64_t n, Fn fn) {
-  threads = static_cast<int>(std::max<int64_t>(1, std::min<int64_t>(threads, n / 64 + 1)));
-  if (threads == 1) {
-    fn(0, int64_t{0}, n);
-    return;
-  }
-  std::vector<std::thread> pool;
-  for (int t = 0; t < threads; ++t) {
-    pool.emplace_back([&, t] { fn(t, n * t / threads, n * (t + 1) / threads); });
-  }
-  for (std::thread& t : pool) t.join();
-}
-
 struct HostView {
   CameraIntrinsics camera;
   Pose34f X_WC;
-  std::vector<uint8_t> rgb, masks;
-  std::vector<int32_t> positives;
-  uint32_t mask_valid = 0;
+  std::vector<uint8_t> rgb;
+  HostMasks masks;
 };
 
 template <class D>
@@ -40,21 +23,19 @@ class CpuNerf final : public NerfTrainer {
   using L = Layout<D>;
 
  public:
-  CpuNerf(const NerfConfig& config, NerfSetup setup) : NerfTrainer(config), s_(std::move(setup)) {
-    sizes_ = s_.sizes;
+  CpuNerf(const NerfConfig& config, NerfSetup setup)
+      : NerfTrainer(config, setup.sizes), s_(std::move(setup)) {
     params_ = s_.initial_params;
     m_.assign(params_.size(), 0.f);
     v_.assign(params_.size(), 0.f);
     const int cells = s_.march.occ_res * s_.march.occ_res * s_.march.occ_res;
     occupancy_.assign(cells, 1);
     ema_.assign(cells, 0.f);
-    threads_ = config.threads > 0
-                   ? config.threads
-                   : std::clamp(static_cast<int>(std::thread::hardware_concurrency()), 1, 64);
+    threads_ = config.threads > 0 ? config.threads : std::min(64, kernels::HardwareThreads());
   }
 
   int AddView(const CameraIntrinsics& camera, const Pose34f& X_WC, const uint8_t* rgb) override {
-    if (camera.width <= 0 || camera.height <= 0 || rgb == nullptr) return -1;
+    if (!ValidView(camera, rgb)) return -1;
     auto view = std::make_unique<HostView>();
     view->camera = camera;
     view->X_WC = X_WC;
@@ -65,53 +46,24 @@ class CpuNerf final : public NerfTrainer {
   }
 
   bool SetMask(int view, int channel, const uint8_t* mask) override {
-    if (view < 0 || view >= views() || channel < 0 || channel >= kRelChannels || !mask) {
-      return false;
-    }
+    if (!ValidMask(view, channel, mask)) return false;
     HostView& v = *views_[view];
-    const size_t pixels = static_cast<size_t>(v.camera.width) * v.camera.height;
-    if (v.masks.empty()) v.masks.assign(kRelChannels * pixels, 0);
-    std::memcpy(v.masks.data() + channel * pixels, mask, pixels);
-    v.mask_valid |= 1u << channel;
-    v.positives = PositivePixels(v.masks, pixels, v.mask_valid);
+    v.masks.Set(channel, mask, static_cast<size_t>(v.camera.width) * v.camera.height);
     RebuildDescs();
     return true;
   }
 
   bool Gradients(const StepOptions& options, uint32_t iteration, std::vector<float>* grads,
                  StepStats* stats) override {
-    if (views_.empty() || options.rays < 1) return false;
+    if (!CanTrain(options)) return false;
     grads->assign(params_.size(), 0.f);
     ComputeGradients(options, iteration, grads->data(), stats);
     return true;
   }
 
-  bool Step(const StepOptions& options, StepStats* stats) override {
-    if (views_.empty() || options.rays < 1) return false;
-    grads_.resize(params_.size());
-    std::fill(grads_.begin(), grads_.end(), 0.f);
-    ComputeGradients(options, static_cast<uint32_t>(iteration_), grads_.data(), stats);
-    if (options.geometry) Adam(0, sizes_.geometry(), config_.lr, ++geometry_steps_);
-    if (options.relevancy) {
-      Adam(sizes_.geometry(), sizes_.total(), config_.rel_lr, ++relevancy_steps_);
-    }
-    ++iteration_;
-    if (options.geometry && iteration_ >= config_.occ_warmup &&
-        iteration_ % config_.occ_interval == 0) {
-      UpdateOccupancy();
-    }
-    return true;
-  }
-
   bool Render(const RenderRequest& request, RenderResult* out) override {
-    const int stride = std::max(1, request.stride);
-    out->width = (request.camera.width + stride - 1) / stride;
-    out->height = (request.camera.height + stride - 1) / stride;
+    const int stride = StartRender(request, out);
     const int n = out->width * out->height;
-    out->rgb.assign(3 * n, 0.f);
-    out->depth_z.assign(n, 0.f);
-    out->opacity.assign(n, 0.f);
-    out->relevancy.assign(kRelChannels * n, 0.f);
     std::vector<RayDesc> rays(n);
     for (int i = 0; i < n; ++i) {
       PixelRay(request.camera, request.X_WC, static_cast<float>(i % out->width * stride),
@@ -119,26 +71,16 @@ class CpuNerf final : public NerfTrainer {
       rays[i].count =
           MarchRay(s_.march, occupancy_.data(), rays[i].o, rays[i].d, 0.5f, [](int, float) {});
     }
-    // Chunks of rays whose samples fit the batch budget.
-    for (int begin = 0; begin < n;) {
-      int64_t total = 0;
-      int end = begin;
-      while (end < n &&
-             (end == begin || total + rays[end].count <= config_.max_samples_per_batch)) {
-        rays[end].first = static_cast<int>(total);
-        total += rays[end++].count;
-      }
-      RunForward(rays.data() + begin, end - begin, total, 0.5f, 0, true);
+    for (int begin = 0, end; begin < n; begin = end) {
+      int64_t samples = 0;
+      end = NextRenderBatch(config_.max_samples_per_batch, begin, n, rays.data(), &samples);
+      RunForward(rays.data() + begin, end - begin, samples, 0.5f, 0, true);
       const Records r = records();
       for (int i = begin; i < end; ++i) {
         RayResult res;
         CompositeRay<D>(r, rays[i], s_.march.dt, background(), LossScales{}, &res);
-        for (int k = 0; k < 3; ++k) out->rgb[3 * i + k] = res.rgb[k];
-        out->opacity[i] = res.opacity;
-        out->depth_z[i] = res.opacity > 0.f ? res.t_median * rays[i].z_per_t : 0.f;
-        for (int c = 0; c < kRelChannels; ++c) out->relevancy[kRelChannels * i + c] = res.rel[c];
+        StoreRenderedPixel(i, rays[i], res, out);
       }
-      begin = end;
     }
     return true;
   }
@@ -147,7 +89,7 @@ class CpuNerf final : public NerfTrainer {
     out->assign(points.size() * kRelChannels, 0.f);
     const float* table = params_.data() + sizes_.geometry();
     const float* w = table + sizes_.rel_grid;
-    ParallelFor(threads_, static_cast<int64_t>(points.size()), [&](int, int64_t b, int64_t e) {
+    InRanges(static_cast<int64_t>(points.size()), [&](int, int64_t b, int64_t e) {
       float enc[D::kRelEnc], h[D::kRelHidden];
       for (int64_t i = b; i < e; ++i) {
         RelevancyAt<D>(s_.rel_grid, table, w, points[i], enc, h, out->data() + i * kRelChannels);
@@ -158,7 +100,7 @@ class CpuNerf final : public NerfTrainer {
 
   bool QueryDensity(const std::vector<Vec3f>& points, std::vector<float>* out) override {
     out->assign(points.size(), 0.f);
-    ParallelFor(threads_, static_cast<int64_t>(points.size()), [&](int, int64_t b, int64_t e) {
+    InRanges(static_cast<int64_t>(points.size()), [&](int, int64_t b, int64_t e) {
       for (int64_t i = b; i < e; ++i) {
         (*out)[i] = DensityAt<D>(s_.grid, params_.data(), params_.data() + sizes_.grid, points[i]);
       }
@@ -182,7 +124,7 @@ class CpuNerf final : public NerfTrainer {
   bool UpdateOccupancy() override {
     const uint32_t round = static_cast<uint32_t>(occ_rounds_++);
     const MarchSpec& m = s_.march;
-    ParallelFor(threads_, static_cast<int64_t>(occupancy_.size()), [&](int, int64_t b, int64_t e) {
+    InRanges(static_cast<int64_t>(occupancy_.size()), [&](int, int64_t b, int64_t e) {
       for (int64_t c = b; c < e; ++c) {
         const Vec3f p = OccupancyCellPoint(m, static_cast<int>(c), config_.seed, round);
         const float sigma = DensityAt<D>(s_.grid, params_.data(), params_.data() + sizes_.grid, p);
@@ -192,7 +134,7 @@ class CpuNerf final : public NerfTrainer {
     double sum = 0;
     for (float e : ema_) sum += e;
     const float mean = static_cast<float>(sum / ema_.size());
-    ParallelFor(threads_, static_cast<int64_t>(occupancy_.size()), [&](int, int64_t b, int64_t e) {
+    InRanges(static_cast<int64_t>(occupancy_.size()), [&](int, int64_t b, int64_t e) {
       for (int64_t c = b; c < e; ++c) {
         occupancy_[c] = CellOccupied(ema_[c], m.dt, config_.occ_threshold, mean);
       }
@@ -207,6 +149,14 @@ class CpuNerf final : public NerfTrainer {
   int views() const override { return static_cast<int>(views_.size()); }
 
  private:
+  // fn(thread, begin, end) over [0, n) in even ranges, a thread per 64 items at most (and one):
+  // the ranges depend on n and threads_ alone, so no per-thread sum below depends on timing.
+  template <class Fn>
+  void InRanges(int64_t n, const Fn& fn) const {
+    const int64_t threads = std::max<int64_t>(1, std::min<int64_t>(threads_, n / 64 + 1));
+    kernels::ParallelFor(n, {.threads = static_cast<int>(threads)}, fn);
+  }
+
   Records records() { return {records_.data(), L::kSize, 1}; }
   const float* background() const { return params_.data() + sizes_.grid + Weights<D>::kBackground; }
 
@@ -217,10 +167,10 @@ class CpuNerf final : public NerfTrainer {
       d.camera = v->camera;
       d.X_WC = v->X_WC;
       d.rgb = v->rgb.data();
-      d.masks = v->masks.empty() ? nullptr : v->masks.data();
-      d.mask_valid = v->mask_valid;
-      d.positives = v->positives.data();
-      d.positive_count = static_cast<int>(v->positives.size());
+      d.masks = v->masks.planes.empty() ? nullptr : v->masks.planes.data();
+      d.mask_valid = v->masks.valid;
+      d.positives = v->masks.positives.data();
+      d.positive_count = static_cast<int>(v->masks.positives.size());
       descs_.push_back(d);
     }
   }
@@ -232,7 +182,7 @@ class CpuNerf final : public NerfTrainer {
     sample_ray_.resize(total);
     const Records r = records();
     const bool fixed_jitter = jitter_or_negative >= 0.f;
-    ParallelFor(threads_, n, [&](int, int64_t b, int64_t e) {
+    InRanges(n, [&](int, int64_t b, int64_t e) {
       for (int64_t i = b; i < e; ++i) {
         RayDesc& ray = rays[i];
         if (ray.count == 0) continue;
@@ -251,7 +201,7 @@ class CpuNerf final : public NerfTrainer {
     const float* w = table + sizes_.grid;
     const float* rel_table = params_.data() + sizes_.geometry();
     const float* rel_w = rel_table + sizes_.rel_grid;
-    ParallelFor(threads_, total, [&](int, int64_t b, int64_t e) {
+    InRanges(total, [&](int, int64_t b, int64_t e) {
       for (int64_t s = b; s < e; ++s) {
         const RayDesc& ray = rays[sample_ray_[s]];
         const Vec3f p = ray.o + r.at(s, L::kT) * ray.d;
@@ -270,7 +220,7 @@ class CpuNerf final : public NerfTrainer {
     const int n = options.rays;
     rays_.assign(n, RayDesc{});
     const bool masks = options.relevancy;
-    ParallelFor(threads_, n, [&](int, int64_t b, int64_t e) {
+    InRanges(n, [&](int, int64_t b, int64_t e) {
       for (int64_t i = b; i < e; ++i) {
         RayDesc& ray = rays_[i];
         PrepareTrainingRay(descs_.data(), views(), config_.seed, iteration,
@@ -278,30 +228,19 @@ class CpuNerf final : public NerfTrainer {
                            occupancy_.data(), &ray);
       }
     });
-    // Offsets; rays past the batch budget are dropped whole (a cut ray would see through).
-    int64_t total = 0;
-    int kept = 0;
-    std::vector<uint8_t> dropped(n, 0);
-    for (int i = 0; i < n; ++i) {
-      if (total + rays_[i].count > config_.max_samples_per_batch) {
-        rays_[i].count = 0;
-        dropped[i] = 1;
-        continue;
-      }
-      rays_[i].first = static_cast<int>(total);
-      total += rays_[i].count;
-      ++kept;
-    }
+    const TrainingBatch batch = FitTrainingBatch(config_.max_samples_per_batch, n, rays_.data());
+    const int64_t total = batch.samples;
+    const std::vector<uint8_t>& dropped = batch.dropped;
     RunForward(rays_.data(), n, total, -1.f, iteration, options.relevancy);
     const Records r = records();
-    const float scale = kept > 0 ? 1.f / kept : 0.f;
+    const float scale = batch.kept > 0 ? 1.f / batch.kept : 0.f;
     const LossScales scales = TrainingLossScales(config_, options, scale);
     const float rgb_scale = scales.rgb;
     std::vector<double> loss_rgb(threads_, 0.0), loss_rel(threads_, 0.0);
     std::vector<int> with_samples(threads_, 0);
     const bool learn_bg = config_.learn_background && options.geometry;
     std::vector<std::array<double, 3>> d_bg(threads_, {0.0, 0.0, 0.0});
-    ParallelFor(threads_, n, [&](int t, int64_t b, int64_t e) {
+    InRanges(n, [&](int t, int64_t b, int64_t e) {
       for (int64_t i = b; i < e; ++i) {
         if (dropped[i]) continue;
         RayResult res;
@@ -338,7 +277,7 @@ class CpuNerf final : public NerfTrainer {
     auto rel_grid_of = [&](int t) {
       return t == 0 ? grads + sizes_.geometry() : grid_parts_[t - 1].data() + grid;
     };
-    ParallelFor(threads_, total, [&](int t, int64_t b, int64_t e) {
+    InRanges(total, [&](int t, int64_t b, int64_t e) {
       float* tw = dw[t].data();
       for (int64_t s = b; s < e; ++s) {
         const RayDesc& ray = rays_[sample_ray_[s]];
@@ -361,7 +300,7 @@ class CpuNerf final : public NerfTrainer {
       }
     });
     for (const std::vector<float>& part : grid_parts_) {
-      ParallelFor(threads_, grid, [&](int, int64_t b, int64_t e) {
+      InRanges(grid, [&](int, int64_t b, int64_t e) {
         for (int64_t i = b; i < e; ++i) grads[i] += part[i];
       });
       float* rel = grads + sizes_.geometry();
@@ -393,19 +332,20 @@ class CpuNerf final : public NerfTrainer {
     }
   }
 
-  void Adam(int64_t begin, int64_t end, float lr, int step) {
-    AdamSpec a;
-    a.lr = lr;
-    a.beta1 = config_.beta1;
-    a.beta2 = config_.beta2;
-    a.eps = config_.eps;
-    a.bias1 = 1.f - std::pow(a.beta1, static_cast<float>(step));
-    a.bias2 = 1.f - std::pow(a.beta2, static_cast<float>(step));
-    ParallelFor(threads_, end - begin, [&](int, int64_t b, int64_t e) {
+  bool StepGradients(const StepOptions& options, StepStats* stats) override {
+    grads_.resize(params_.size());
+    std::fill(grads_.begin(), grads_.end(), 0.f);
+    ComputeGradients(options, static_cast<uint32_t>(iteration_), grads_.data(), stats);
+    return true;
+  }
+
+  bool Adam(int64_t begin, int64_t end, const AdamSpec& adam) override {
+    InRanges(end - begin, [&](int, int64_t b, int64_t e) {
       for (int64_t i = begin + b; i < begin + e; ++i) {
-        AdamUpdate(a, grads_[i], &params_[i], &m_[i], &v_[i]);
+        AdamUpdate(adam, grads_[i], &params_[i], &m_[i], &v_[i]);
       }
     });
+    return true;
   }
 
   NerfSetup s_;
@@ -419,7 +359,7 @@ class CpuNerf final : public NerfTrainer {
   std::vector<float> records_;
   std::vector<int32_t> sample_ray_;
   std::vector<std::vector<float>> grid_parts_;  // per-thread table gradients (threads 1..)
-  int geometry_steps_ = 0, relevancy_steps_ = 0, occ_rounds_ = 0;
+  int occ_rounds_ = 0;
 };
 
 }  // namespace
@@ -439,7 +379,10 @@ std::unique_ptr<NerfTrainer> MakeCpuNerfTrainer(const NerfConfig& config) {
 }
 
 #if !defined(P2A_WITH_CUDA)
-std::unique_ptr<NerfTrainer> MakeCudaNerfTrainer(const NerfConfig&) { return nullptr; }
+std::unique_ptr<NerfTrainer> MakeCudaNerfTrainer(const NerfConfig&, std::string* error) {
+  if (error != nullptr) *error = "this build has no CUDA";
+  return nullptr;
+}
 #endif
 
 }  // namespace p2a::nerf

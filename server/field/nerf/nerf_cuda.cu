@@ -5,8 +5,8 @@
 // with atomic adds (a sample touches 8 corners per level, too sparse to tile); MLP weight
 // gradients are summed per block over a chunk of samples in registers and added to the global
 // gradient once per block, not once per sample. Ray offsets (with the batch's sample budget) are
-// computed on the host from the per-ray counts, exactly as the CPU does, so both backends keep
-// the same rays.
+// computed on the host from the per-ray counts by the CPU's own code (nerf_host.h), so both
+// backends keep the same rays.
 #include <cuda_runtime.h>
 
 #include <algorithm>
@@ -14,17 +14,15 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
-#include <cstring>
 #include <map>
 #include <string>
 #include <vector>
 
-#include "server/field/nerf/nerf_trainer.h"
+#include "common/kernels/cuda_status.h"
+#include "server/field/nerf/nerf_host.h"
 
 namespace p2a::nerf {
 namespace {
-
-#define P2A_CUDA_OK(call) (cudaSuccess == (call))
 
 constexpr int kThreads = 128;
 // Samples summed per block in the weight-gradient kernel. Measured on the H100 (300 x 4096
@@ -69,11 +67,12 @@ int Blocks(int64_t n, int threads = kThreads) {
   return static_cast<int>(std::max<int64_t>(1, (n + threads - 1) / threads));
 }
 
-// A device buffer of T, grown on demand (never shrunk: batches repeat their size).
+// A device buffer of T, grown on demand (never shrunk: batches repeat their size). Its failed
+// calls leave their text in *error, the trainer's last_error_.
 template <class T>
 class DeviceBuffer {
  public:
-  DeviceBuffer() = default;
+  explicit DeviceBuffer(std::string* error) : error_(error) {}
   DeviceBuffer(const DeviceBuffer&) = delete;
   DeviceBuffer& operator=(const DeviceBuffer&) = delete;
   ~DeviceBuffer() {
@@ -84,32 +83,36 @@ class DeviceBuffer {
     if (ptr_ != nullptr) cudaFree(ptr_);
     ptr_ = nullptr;
     capacity_ = 0;
-    if (!P2A_CUDA_OK(cudaMalloc(&ptr_, std::max<size_t>(n, 1) * sizeof(T)))) return false;
+    if (!P2A_CUDA_OK(error_, cudaMalloc(&ptr_, std::max<size_t>(n, 1) * sizeof(T)))) return false;
     capacity_ = n;
     return true;
   }
   bool Upload(const T* host, size_t n) {
-    return Reserve(n) && P2A_CUDA_OK(cudaMemcpy(ptr_, host, n * sizeof(T), cudaMemcpyHostToDevice));
+    return Reserve(n) &&
+           P2A_CUDA_OK(error_, cudaMemcpy(ptr_, host, n * sizeof(T), cudaMemcpyHostToDevice));
   }
   bool Download(T* host, size_t n) const {
-    return P2A_CUDA_OK(cudaMemcpy(host, ptr_, n * sizeof(T), cudaMemcpyDeviceToHost));
+    return P2A_CUDA_OK(error_, cudaMemcpy(host, ptr_, n * sizeof(T), cudaMemcpyDeviceToHost));
   }
-  bool Zero(size_t n) { return Reserve(n) && P2A_CUDA_OK(cudaMemset(ptr_, 0, n * sizeof(T))); }
+  bool Zero(size_t n) {
+    return Reserve(n) && P2A_CUDA_OK(error_, cudaMemset(ptr_, 0, n * sizeof(T)));
+  }
   T* get() const { return ptr_; }
   size_t capacity() const { return capacity_; }
 
  private:
+  std::string* error_;
   T* ptr_ = nullptr;
   size_t capacity_ = 0;
 };
 
 struct DeviceView {
+  explicit DeviceView(std::string* error) : rgb(error), masks(error), positives(error) {}
   CameraIntrinsics camera;
   Pose34f X_WC;
   DeviceBuffer<uint8_t> rgb, masks;
   DeviceBuffer<int32_t> positives;
-  uint32_t mask_valid = 0;
-  int positive_count = 0;
+  HostMasks host_masks;  // the host's copy lists the positive pixels
 };
 
 // The seven layers by value (a kernel argument: static constexpr arrays live on the host only).
@@ -340,9 +343,8 @@ class CudaNerf final : public NerfTrainer {
   using L = Layout<D>;
 
  public:
-  CudaNerf(const NerfConfig& config, NerfSetup setup) : NerfTrainer(config), s_(std::move(setup)) {
-    sizes_ = s_.sizes;
-  }
+  CudaNerf(const NerfConfig& config, NerfSetup setup)
+      : NerfTrainer(config, setup.sizes), s_(std::move(setup)) {}
 
   bool Init() {
     const size_t n = static_cast<size_t>(sizes_.total());
@@ -356,8 +358,8 @@ class CudaNerf final : public NerfTrainer {
   }
 
   int AddView(const CameraIntrinsics& camera, const Pose34f& X_WC, const uint8_t* rgb) override {
-    if (camera.width <= 0 || camera.height <= 0 || rgb == nullptr) return -1;
-    auto view = std::make_unique<DeviceView>();
+    if (!ValidView(camera, rgb)) return -1;
+    auto view = std::make_unique<DeviceView>(&last_error_);
     view->camera = camera;
     view->X_WC = X_WC;
     if (!view->rgb.Upload(rgb, 3 * static_cast<size_t>(camera.width) * camera.height)) return -1;
@@ -367,91 +369,49 @@ class CudaNerf final : public NerfTrainer {
   }
 
   bool SetMask(int view, int channel, const uint8_t* mask) override {
-    if (view < 0 || view >= views() || channel < 0 || channel >= kRelChannels || !mask) {
+    if (!ValidMask(view, channel, mask)) return false;
+    DeviceView& v = *views_[view];
+    HostMasks& host = v.host_masks;
+    host.Set(channel, mask, static_cast<size_t>(v.camera.width) * v.camera.height);
+    if (!v.masks.Upload(host.planes.data(), host.planes.size())) return false;
+    if (!host.positives.empty() &&
+        !v.positives.Upload(host.positives.data(), host.positives.size())) {
       return false;
     }
-    DeviceView& v = *views_[view];
-    const size_t pixels = static_cast<size_t>(v.camera.width) * v.camera.height;
-    // The host keeps a copy of the masks to list the positive pixels (once per answer).
-    std::vector<uint8_t>& host = host_masks_[view];
-    if (host.empty()) host.assign(kRelChannels * pixels, 0);
-    std::memcpy(host.data() + channel * pixels, mask, pixels);
-    v.mask_valid |= 1u << channel;
-    const std::vector<int32_t> positives = PositivePixels(host, pixels, v.mask_valid);
-    v.positive_count = static_cast<int>(positives.size());
-    if (!v.masks.Upload(host.data(), host.size())) return false;
-    if (!positives.empty() && !v.positives.Upload(positives.data(), positives.size())) return false;
     return RebuildDescs();
   }
 
   bool Gradients(const StepOptions& options, uint32_t iteration, std::vector<float>* grads,
                  StepStats* stats) override {
-    if (views_.empty() || options.rays < 1) return false;
+    if (!CanTrain(options)) return false;
     const size_t n = static_cast<size_t>(sizes_.total());
     if (!grads_.Zero(n) || !ComputeGradients(options, iteration, stats)) return false;
     grads->resize(n);
     return grads_.Download(grads->data(), n);
   }
 
-  bool Step(const StepOptions& options, StepStats* stats) override {
-    if (views_.empty() || options.rays < 1) return false;
-    profile_.Start();
-    if (!grads_.Zero(static_cast<size_t>(sizes_.total()))) return false;
-    profile_.Mark("zero");
-    if (!ComputeGradients(options, static_cast<uint32_t>(iteration_), stats)) return false;
-    if (options.geometry) Adam(0, sizes_.geometry(), config_.lr, ++geometry_steps_);
-    if (options.relevancy)
-      Adam(sizes_.geometry(), sizes_.total(), config_.rel_lr, ++relevancy_steps_);
-    profile_.Mark("adam");
-    ++iteration_;
-    if (options.geometry && iteration_ >= config_.occ_warmup &&
-        iteration_ % config_.occ_interval == 0) {
-      if (!UpdateOccupancy()) return false;
-      profile_.Mark("occupancy");
-    }
-    return P2A_CUDA_OK(cudaGetLastError());
-  }
-
   bool Render(const RenderRequest& request, RenderResult* out) override {
-    const int stride = std::max(1, request.stride);
-    out->width = (request.camera.width + stride - 1) / stride;
-    out->height = (request.camera.height + stride - 1) / stride;
+    const int stride = StartRender(request, out);
     const int n = out->width * out->height;
-    out->rgb.assign(3 * n, 0.f);
-    out->depth_z.assign(n, 0.f);
-    out->opacity.assign(n, 0.f);
-    out->relevancy.assign(kRelChannels * n, 0.f);
     if (!rays_.Reserve(n) || !results_.Reserve(n)) return false;
     PixelRaysKernel<<<Blocks(n), kThreads>>>(request.camera, request.X_WC, out->width, stride, n,
                                              s_.march, occupancy_.get(), rays_.get());
     std::vector<RayDesc> rays(n);
     if (!rays_.Download(rays.data(), n)) return false;
     std::vector<RayResult> results(n);
-    for (int begin = 0; begin < n;) {
-      int64_t total = 0;
-      int end = begin;
-      while (end < n &&
-             (end == begin || total + rays[end].count <= config_.max_samples_per_batch)) {
-        rays[end].first = static_cast<int>(total);
-        total += rays[end++].count;
-      }
+    for (int begin = 0, end; begin < n; begin = end) {
+      int64_t samples = 0;
+      end = NextRenderBatch(config_.max_samples_per_batch, begin, n, rays.data(), &samples);
       const int m = end - begin;
       if (!rays_.Upload(rays.data() + begin, m)) return false;
-      if (!RunForward(m, total, 0.5f, 0, true)) return false;
+      if (!RunForward(m, samples, 0.5f, 0, true)) return false;
       CompositeKernel<D><<<Blocks(m), kThreads>>>(rays_.get(), nullptr, m, s_.march.dt,
                                                   Background(), LossScales{}, records(),
                                                   results_.get());
       if (!results_.Download(results.data() + begin, m)) return false;
-      begin = end;
     }
-    for (int i = 0; i < n; ++i) {
-      const RayResult& res = results[i];
-      for (int k = 0; k < 3; ++k) out->rgb[3 * i + k] = res.rgb[k];
-      out->opacity[i] = res.opacity;
-      out->depth_z[i] = res.opacity > 0.f ? res.t_median * rays[i].z_per_t : 0.f;
-      for (int c = 0; c < kRelChannels; ++c) out->relevancy[kRelChannels * i + c] = res.rel[c];
-    }
-    return P2A_CUDA_OK(cudaGetLastError());
+    for (int i = 0; i < n; ++i) StoreRenderedPixel(i, rays[i], results[i], out);
+    return kernels::CudaOk(cudaGetLastError(), "render kernels", &last_error_);
   }
 
   bool QueryRelevancy(const std::vector<Vec3f>& points, std::vector<float>* out) override {
@@ -469,7 +429,9 @@ class CudaNerf final : public NerfTrainer {
     if (static_cast<int64_t>(params.size()) != sizes_.total()) return false;
     return params_.Upload(params.data(), params.size());
   }
-  bool FillOccupancy() override { return P2A_CUDA_OK(cudaMemset(occupancy_.get(), 1, cells_)); }
+  bool FillOccupancy() override {
+    return P2A_CUDA_OK(&last_error_, cudaMemset(occupancy_.get(), 1, cells_));
+  }
   bool UpdateOccupancy() override {
     const uint32_t round = static_cast<uint32_t>(occ_rounds_++);
     if (!sum_.Zero(1)) return false;
@@ -478,7 +440,8 @@ class CudaNerf final : public NerfTrainer {
         config_.occ_decay, ema_.get(), sum_.get());
     OccupancyMarkKernel<<<Blocks(cells_), kThreads>>>(cells_, ema_.get(), sum_.get(), s_.march.dt,
                                                       config_.occ_threshold, occupancy_.get());
-    return P2A_CUDA_OK(cudaGetLastError());
+    profile_.Mark("occupancy");
+    return kernels::CudaOk(cudaGetLastError(), "occupancy kernels", &last_error_);
   }
   double OccupiedFraction() override {
     std::vector<uint8_t> occ(cells_);
@@ -502,13 +465,13 @@ class CudaNerf final : public NerfTrainer {
       d.camera = v->camera;
       d.X_WC = v->X_WC;
       d.rgb = v->rgb.get();
-      d.masks = v->mask_valid != 0 ? v->masks.get() : nullptr;
-      d.mask_valid = v->mask_valid;
-      d.positives = v->positive_count > 0 ? v->positives.get() : nullptr;
-      d.positive_count = v->positive_count;
+      const HostMasks& host = v->host_masks;
+      d.masks = host.valid != 0 ? v->masks.get() : nullptr;
+      d.mask_valid = host.valid;
+      d.positive_count = static_cast<int>(host.positives.size());
+      d.positives = d.positive_count > 0 ? v->positives.get() : nullptr;
       descs.push_back(d);
     }
-    host_masks_.resize(views_.size());
     return descs_.Upload(descs.data(), descs.size());
   }
 
@@ -522,7 +485,7 @@ class CudaNerf final : public NerfTrainer {
     ForwardKernel<D><<<Blocks(total), kThreads>>>(
         rays_.get(), sample_ray_.get(), total, s_.grid, table, table + sizes_.grid, s_.rel_grid,
         rel_table, rel_table + sizes_.rel_grid, relevancy, records());
-    return P2A_CUDA_OK(cudaGetLastError());
+    return kernels::CudaOk(cudaGetLastError(), "forward kernels", &last_error_);
   }
 
   bool ComputeGradients(const StepOptions& options, uint32_t iteration, StepStats* stats) {
@@ -534,25 +497,15 @@ class CudaNerf final : public NerfTrainer {
     // Offsets on the host, exactly as the CPU keeps or drops rays (the budget in ray order).
     host_rays_.resize(n);
     if (!rays_.Download(host_rays_.data(), n)) return false;
-    std::vector<uint8_t> dropped(n, 0);
-    int64_t total = 0;
-    int kept = 0;
-    for (int i = 0; i < n; ++i) {
-      RayDesc& ray = host_rays_[i];
-      if (total + ray.count > config_.max_samples_per_batch) {
-        ray.count = 0;
-        dropped[i] = 1;
-        continue;
-      }
-      ray.first = static_cast<int>(total);
-      total += ray.count;
-      ++kept;
-    }
+    const TrainingBatch batch =
+        FitTrainingBatch(config_.max_samples_per_batch, n, host_rays_.data());
+    const int64_t total = batch.samples;
+    const std::vector<uint8_t>& dropped = batch.dropped;
     if (!rays_.Upload(host_rays_.data(), n) || !dropped_.Upload(dropped.data(), n)) return false;
     profile_.Mark("rays");
     if (!RunForward(n, total, -1.f, iteration, options.relevancy)) return false;
     profile_.Mark("forward");
-    const float scale = kept > 0 ? 1.f / kept : 0.f;
+    const float scale = batch.kept > 0 ? 1.f / batch.kept : 0.f;
     const LossScales scales = TrainingLossScales(config_, options, scale);
     const float rgb_scale = scales.rgb;
     CompositeKernel<D><<<Blocks(n), kThreads>>>(rays_.get(), dropped_.get(), n, s_.march.dt,
@@ -618,20 +571,22 @@ class CudaNerf final : public NerfTrainer {
       }
     }
     profile_.Mark("results");
-    return P2A_CUDA_OK(cudaGetLastError());
+    return kernels::CudaOk(cudaGetLastError(), "training step kernels", &last_error_);
   }
 
-  void Adam(int64_t begin, int64_t end, float lr, int step) {
-    AdamSpec a;
-    a.lr = lr;
-    a.beta1 = config_.beta1;
-    a.beta2 = config_.beta2;
-    a.eps = config_.eps;
-    a.bias1 = 1.f - std::pow(a.beta1, static_cast<float>(step));
-    a.bias2 = 1.f - std::pow(a.beta2, static_cast<float>(step));
+  bool StepGradients(const StepOptions& options, StepStats* stats) override {
+    profile_.Start();
+    if (!grads_.Zero(static_cast<size_t>(sizes_.total()))) return false;
+    profile_.Mark("zero");
+    return ComputeGradients(options, static_cast<uint32_t>(iteration_), stats);
+  }
+
+  bool Adam(int64_t begin, int64_t end, const AdamSpec& adam) override {
     const int64_t n = end - begin;
-    AdamKernel<<<Blocks(n, 256), 256>>>(a, n, grads_.get() + begin, params_.get() + begin,
+    AdamKernel<<<Blocks(n, 256), 256>>>(adam, n, grads_.get() + begin, params_.get() + begin,
                                         m_.get() + begin, v_.get() + begin);
+    profile_.Mark("adam");
+    return kernels::CudaOk(cudaGetLastError(), "AdamKernel launch", &last_error_);
   }
 
   bool Query(const std::vector<Vec3f>& points, bool relevancy, std::vector<float>* out) {
@@ -639,8 +594,8 @@ class CudaNerf final : public NerfTrainer {
     const size_t per = relevancy ? kRelChannels : 1;
     out->assign(points.size() * per, 0.f);
     if (n == 0) return true;
-    DeviceBuffer<Vec3f> p;
-    DeviceBuffer<float> o;
+    DeviceBuffer<Vec3f> p(&last_error_);
+    DeviceBuffer<float> o(&last_error_);
     if (!p.Upload(points.data(), n) || !o.Reserve(n * per)) return false;
     const float* table = relevancy ? params_.get() + sizes_.geometry() : params_.get();
     const float* w = table + (relevancy ? sizes_.rel_grid : sizes_.grid);
@@ -651,16 +606,16 @@ class CudaNerf final : public NerfTrainer {
 
   NerfSetup s_;
   int cells_ = 0;
-  DeviceBuffer<float> params_, grads_, m_, v_, ema_, sum_, records_;
-  DeviceBuffer<uint8_t> occupancy_, dropped_;
-  DeviceBuffer<int32_t> sample_ray_;
-  DeviceBuffer<RayDesc> rays_;
-  DeviceBuffer<RayResult> results_;
-  DeviceBuffer<ViewDesc> descs_;
+  DeviceBuffer<float> params_{&last_error_}, grads_{&last_error_}, m_{&last_error_},
+      v_{&last_error_}, ema_{&last_error_}, sum_{&last_error_}, records_{&last_error_};
+  DeviceBuffer<uint8_t> occupancy_{&last_error_}, dropped_{&last_error_};
+  DeviceBuffer<int32_t> sample_ray_{&last_error_};
+  DeviceBuffer<RayDesc> rays_{&last_error_};
+  DeviceBuffer<RayResult> results_{&last_error_};
+  DeviceBuffer<ViewDesc> descs_{&last_error_};
   std::vector<std::unique_ptr<DeviceView>> views_;
-  std::vector<std::vector<uint8_t>> host_masks_;
   std::vector<RayDesc> host_rays_;
-  int geometry_steps_ = 0, relevancy_steps_ = 0, occ_rounds_ = 0;
+  int occ_rounds_ = 0;
   int grad_chunk_ = std::getenv("P2A_NERF_GRAD_CHUNK") != nullptr
                         ? std::max(1, std::atoi(std::getenv("P2A_NERF_GRAD_CHUNK")))
                         : kSamplesPerGradBlock;
@@ -668,29 +623,35 @@ class CudaNerf final : public NerfTrainer {
 };
 
 template <class D>
-std::unique_ptr<NerfTrainer> Make(const NerfConfig& config, NerfSetup setup) {
+std::unique_ptr<NerfTrainer> Make(const NerfConfig& config, NerfSetup setup, std::string* error) {
   auto t = std::make_unique<CudaNerf<D>>(config, std::move(setup));
-  if (!t->Init()) return nullptr;
+  if (!t->Init()) {
+    if (error != nullptr) *error = t->last_error();
+    return nullptr;
+  }
   return t;
 }
 
 }  // namespace
 
-std::unique_ptr<NerfTrainer> MakeCudaNerfTrainer(const NerfConfig& config) {
-  int devices = 0;
-  if (cudaGetDeviceCount(&devices) != cudaSuccess || devices == 0) {
-    cudaGetLastError();  // clear the sticky "no device" error
+std::unique_ptr<NerfTrainer> MakeCudaNerfTrainer(const NerfConfig& config, std::string* error) {
+  std::string why;
+  if (!kernels::HasCudaDevice(&why)) {
+    if (error != nullptr) *error = why;
     return nullptr;
   }
   NerfSetup setup;
-  if (!BuildNerfSetup(config, &setup)) return nullptr;
+  if (!BuildNerfSetup(config, &setup)) {
+    if (error != nullptr) *error = "the model's options are out of range";
+    return nullptr;
+  }
   switch (config.model) {
     case ModelSize::kFull:
-      return Make<FullDims>(config, std::move(setup));
+      return Make<FullDims>(config, std::move(setup), error);
     case ModelSize::kSmall:
-      return Make<SmallDims>(config, std::move(setup));
+      return Make<SmallDims>(config, std::move(setup), error);
     case ModelSize::kTiny:
-      return Make<TinyDims>(config, std::move(setup));
+      return Make<TinyDims>(config, std::move(setup), error);
   }
   return nullptr;
 }

@@ -18,16 +18,18 @@ std::string TrainAndEvaluate(NerfTrainer* trainer, const ViewPack& pack, const S
   bool masks = false;
   for (const PackedView& v : pack.train) {
     const int view = trainer->AddView(v.camera, v.X_WC, v.rgb.data());
-    if (view < 0) return "adding a view failed";
+    if (view < 0) return "adding a view failed: " + trainer->last_error();
     const size_t pixels = static_cast<size_t>(v.camera.width) * v.camera.height;
     for (int c = 0; c < v.mask_channels(); ++c) {
-      if (!trainer->SetMask(view, c, v.masks.data() + c * pixels)) return "adding a mask failed";
+      if (!trainer->SetMask(view, c, v.masks.data() + c * pixels)) {
+        return "adding a mask failed: " + trainer->last_error();
+      }
       masks = true;
     }
   }
   StepStats stats;
   if (!TrainOnSchedule(trainer, schedule, schedule.total(), masks, &stats)) {
-    return "a training step failed";
+    return "a training step failed: " + trainer->last_error();
   }
   if (synchronize) synchronize();
   out->train_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
@@ -40,7 +42,9 @@ std::string TrainAndEvaluate(NerfTrainer* trainer, const ViewPack& pack, const S
   int64_t opaque = 0;
   for (const PackedView& v : pack.held_out) {
     RenderResult r;
-    if (!trainer->Render({v.camera, v.X_WC, 1}, &r)) return "rendering a held-out view failed";
+    if (!trainer->Render({v.camera, v.X_WC, 1}, &r)) {
+      return "rendering a held-out view failed: " + trainer->last_error();
+    }
     for (size_t i = 0; i < r.rgb.size(); ++i) {
       const double e = std::clamp(r.rgb[i], 0.f, 1.f) - v.rgb[i] / 255.0;
       squared += e * e;
@@ -61,7 +65,9 @@ std::string TrainAndEvaluate(NerfTrainer* trainer, const ViewPack& pack, const S
     std::vector<int64_t> negatives(channels, 0);
     for (const PackedView& v : pack.train) {
       RenderResult r;
-      if (!trainer->Render({v.camera, v.X_WC, kStride}, &r)) return "rendering a view failed";
+      if (!trainer->Render({v.camera, v.X_WC, kStride}, &r)) {
+        return "rendering a view failed: " + trainer->last_error();
+      }
       const size_t pixels = static_cast<size_t>(v.camera.width) * v.camera.height;
       for (int y = 0; y < r.height; ++y) {
         for (int x = 0; x < r.width; ++x) {

@@ -2,7 +2,7 @@
 #include <algorithm>
 #include <cmath>
 
-#include "server/field/nerf/nerf_trainer.h"
+#include "server/field/nerf/nerf_host.h"
 
 namespace p2a::nerf {
 namespace {
@@ -145,20 +145,6 @@ bool BuildNerfSetup(const NerfConfig& config, NerfSetup* setup) {
       return Build<TinyDims>(config, setup);
   }
   return false;
-}
-
-std::vector<int32_t> PositivePixels(const std::vector<uint8_t>& masks, size_t pixels,
-                                    uint32_t mask_valid) {
-  std::vector<int32_t> positives;
-  for (size_t i = 0; i < pixels; ++i) {
-    for (int c = 0; c < kRelChannels; ++c) {
-      if ((mask_valid >> c & 1u) && masks[c * pixels + i] >= kPositiveMask) {
-        positives.push_back(static_cast<int32_t>(i));
-        break;
-      }
-    }
-  }
-  return positives;
 }
 
 }  // namespace p2a::nerf

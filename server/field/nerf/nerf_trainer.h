@@ -6,6 +6,7 @@
 
 #include <cstdint>
 #include <memory>
+#include <string>
 #include <vector>
 
 #include "server/field/nerf/nerf_kernels.h"
@@ -108,8 +109,9 @@ class NerfTrainer {
   virtual int AddView(const CameraIntrinsics& camera, const Pose34f& X_WC, const uint8_t* rgb) = 0;
   // mask: the view's width * height relevancy of prompt `channel` (255 = 1).
   virtual bool SetMask(int view, int channel, const uint8_t* mask) = 0;
-  // One iteration: a batch of rays, gradients, Adam; the occupancy grid on its schedule.
-  virtual bool Step(const StepOptions& options, StepStats* stats) = 0;
+  // One iteration: a batch of rays, gradients, Adam; the occupancy grid on its schedule. The
+  // same schedule for both backends (nerf_host.cc).
+  bool Step(const StepOptions& options, StepStats* stats);
   // The batch's gradient (no update) for iteration `iteration`'s rays, in the parameter
   // vector's layout; for tests against finite differences and between backends.
   virtual bool Gradients(const StepOptions& options, uint32_t iteration, std::vector<float>* grads,
@@ -130,48 +132,40 @@ class NerfTrainer {
   virtual int views() const = 0;
   int iteration() const { return iteration_; }
   const ParamSizes& param_sizes() const { return sizes_; }
+  // Why the last call that failed (false, -1) did: a CUDA call and its error text
+  // (cuda_status.h), or the argument that was out of range.
+  const std::string& last_error() const { return last_error_; }
 
  protected:
-  explicit NerfTrainer(const NerfConfig& config) : config_(config) {}
+  NerfTrainer(const NerfConfig& config, const ParamSizes& sizes) : config_(config), sizes_(sizes) {}
+  // Step's parts: the batch's gradient into the backend's own (zeroed) gradient, and Adam on
+  // parameters [begin, end).
+  virtual bool StepGradients(const StepOptions& options, StepStats* stats) = 0;
+  virtual bool Adam(int64_t begin, int64_t end, const AdamSpec& adam) = 0;
+  // The argument checks of AddView, SetMask and a step (some view, some rays): false with the
+  // reason in last_error_.
+  bool ValidView(const CameraIntrinsics& camera, const uint8_t* rgb);
+  bool ValidMask(int view, int channel, const uint8_t* mask);
+  bool CanTrain(const StepOptions& options);
+
   NerfConfig config_;
   ParamSizes sizes_;
   int iteration_ = 0;
+  int geometry_steps_ = 0, relevancy_steps_ = 0;  // Adam's steps of each parameter block
+  std::string last_error_;
 };
-
-// The loss terms' weights of one training batch of `kept` rays (per_ray = 1 / kept).
-inline LossScales TrainingLossScales(const NerfConfig& config, const StepOptions& options,
-                                     float per_ray) {
-  LossScales scales;
-  scales.rgb = options.geometry ? per_ray : 0.f;
-  scales.rel = options.relevancy ? per_ray * config.rel_loss_weight : 0.f;
-  scales.distortion = options.geometry ? per_ray * config.distortion_weight : 0.f;
-  return scales;
-}
-
-// The pixels of a view where some valid channel of its masks (kRelChannels planes of `pixels`
-// bytes) reaches kPositiveMask: the joint phase draws half its rays from them.
-std::vector<int32_t> PositivePixels(const std::vector<uint8_t>& masks, size_t pixels,
-                                    uint32_t mask_valid);
 
 // Returns nullptr for a config it cannot build (an empty box, sizes out of range).
 std::unique_ptr<NerfTrainer> MakeCpuNerfTrainer(const NerfConfig& config);
-// nullptr without CUDA or a device, or when the model does not fit in device memory.
-std::unique_ptr<NerfTrainer> MakeCudaNerfTrainer(const NerfConfig& config);
+// nullptr without CUDA or a device, or when the model does not fit in device memory (then
+// *error, where given, says which CUDA call failed and why).
+std::unique_ptr<NerfTrainer> MakeCudaNerfTrainer(const NerfConfig& config,
+                                                 std::string* error = nullptr);
 
-// What both backends derive from a config: grids, marching and parameter sizes, and the initial
-// parameters (deterministic in config.seed).
-struct NerfSetup {
-  GridSpec grid, rel_grid;
-  MarchSpec march;
-  ParamSizes sizes;
-  std::vector<float> initial_params;
-};
-bool BuildNerfSetup(const NerfConfig& config, NerfSetup* setup);
-
-// The RGB field's model over `box` as issue #8 measured it (bench/RESULTS.md: 2.1 mm held-out
-// median depth error on office_supplies after 300 iterations of 4096 rays): the small network
-// on a 2^17 table with a 6 mm finest cell, 4.6 mm steps, view-independent colour, the
-// distortion loss, an opaque floor and a learned background.
+// The RGB field's model over `box` as measured in bench/RESULTS.md (2.1 mm held-out median
+// depth error on office_supplies after 300 iterations of 4096 rays): the small network on a
+// 2^17 table with a 6 mm finest cell, 4.6 mm steps, view-independent colour, the distortion
+// loss, an opaque floor and a learned background.
 NerfConfig DefaultRgbModel(const Box& box);
 
 }  // namespace p2a::nerf

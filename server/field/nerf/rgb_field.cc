@@ -5,6 +5,7 @@
 #include <opencv2/imgproc.hpp>
 #include <optional>
 
+#include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
 #include "common/pointing/relevancy_mask.h"
 
@@ -49,13 +50,16 @@ absl::StatusOr<std::unique_ptr<RgbField>> RgbField::Create(const Eigen::AlignedB
   }
   nerf::NerfConfig config = options.model;
   config.box = FieldBox(workspace_W, options);
+  std::string cuda_error;
   std::unique_ptr<nerf::NerfTrainer> trainer = options.device == ComputeDevice::kCuda
-                                                   ? nerf::MakeCudaNerfTrainer(config)
+                                                   ? nerf::MakeCudaNerfTrainer(config, &cuda_error)
                                                    : nerf::MakeCpuNerfTrainer(config);
   if (!trainer) {
     return options.device == ComputeDevice::kCuda
-               ? absl::FailedPreconditionError(
-                     "device cuda requested, but there is no CUDA device or the model does not fit")
+               ? absl::FailedPreconditionError(absl::StrCat(
+                     "device cuda requested, but there is no CUDA device or the model does not "
+                     "fit: ",
+                     cuda_error))
                : absl::InvalidArgumentError("the RGB field's model options are out of range");
   }
   return std::unique_ptr<RgbField>(new RgbField(std::move(trainer), workspace_W, prompts, options));
@@ -72,7 +76,9 @@ absl::StatusOr<int> RgbField::AddFrame(const PosedFrame& frame) {
   cv::cvtColor(frame.color, rgb, cv::COLOR_BGR2RGB);
   const int index = trainer_->AddView(frame.camera.intrinsics(), frame.pose.X_WC().ToKernel(),
                                       rgb.ptr<uint8_t>());
-  if (index < 0) return absl::InternalError("RGB field backend failed to add the view");
+  if (index < 0) {
+    return BackendError("RGB field backend", "to add the view", trainer_->last_error());
+  }
   frames_.push_back(frame.pose);
   cameras_.push_back(frame.camera);
   return index;
@@ -94,7 +100,7 @@ absl::Status RgbField::AddMask(int frame_index, int prompt, const std::vector<fl
                                                       camera.width() * camera.height()));
   }
   if (!trainer_->SetMask(frame_index, prompt, QuantizeMask(mask).data())) {
-    return absl::InternalError("RGB field backend failed to take the mask");
+    return BackendError("RGB field backend", "to take the mask", trainer_->last_error());
   }
   any_mask_ = true;
   masks_after_schedule_ |= done();
@@ -113,7 +119,7 @@ absl::Status RgbField::Train(int iterations) {
   if (frames_.empty()) return absl::FailedPreconditionError("the RGB field has no frames yet");
   if (!nerf::TrainOnSchedule(trainer_.get(), options_.schedule, iterations, any_mask_,
                              &last_stats_)) {
-    return absl::InternalError("RGB field backend failed a training step");
+    return BackendError("RGB field backend", "a training step", trainer_->last_error());
   }
   return absl::OkStatus();
 }
@@ -121,7 +127,7 @@ absl::Status RgbField::Train(int iterations) {
 absl::Status RgbField::TrainRelevancy(int iterations) {
   if (!any_mask_) return absl::FailedPreconditionError("the RGB field has no masks yet");
   if (!nerf::TrainRelevancyOnly(trainer_.get(), options_.schedule.rays, iterations, &last_stats_)) {
-    return absl::InternalError("RGB field backend failed a training step");
+    return BackendError("RGB field backend", "a training step", trainer_->last_error());
   }
   return absl::OkStatus();
 }
@@ -130,7 +136,7 @@ absl::StatusOr<nerf::RenderResult> RgbField::Render(const PinholeCamera& camera,
                                                     const CameraPose& pose, int stride) {
   nerf::RenderResult result;
   if (!trainer_->Render({camera.intrinsics(), pose.X_WC().ToKernel(), stride}, &result)) {
-    return absl::InternalError("RGB field backend failed to render");
+    return BackendError("RGB field backend", "to render", trainer_->last_error());
   }
   return result;
 }
@@ -206,7 +212,7 @@ absl::StatusOr<PointCloud> RgbField::ExtractCloud() {
   nerf::SurfaceCloud surface;
   if (!nerf::RenderSurface(trainer_.get(), views, options_.surface, CloudCrop(workspace_W_),
                            &surface)) {
-    return absl::InternalError("RGB field backend failed to render the surface");
+    return BackendError("RGB field backend", "to render the surface", trainer_->last_error());
   }
   return ToPointCloud(surface, prompts_, any_mask_);
 }

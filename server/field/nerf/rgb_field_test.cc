@@ -10,8 +10,8 @@
 #include <cstdlib>
 #include <opencv2/core.hpp>
 
+#include "common/geometry/scan_planner.h"
 #include "sim/renderer.h"
-#include "sim/scan_planner.h"
 #include "sim/scenario.h"
 
 namespace p2a {
@@ -44,6 +44,22 @@ TEST(RgbFieldTest, RejectsBadArguments) {
   EXPECT_TRUE((*field)->AddMask(0, 0, std::vector<float>(64, 0.f)).ok());
 }
 
+// A CUDA field that cannot start says why in the status the session reports: the failed CUDA
+// call and its error text, not only that CUDA is unavailable.
+TEST(RgbFieldTest, CudaFieldThatCannotStartSaysWhy) {
+  const Eigen::AlignedBox3d ws(Eigen::Vector3d(0, 0, 0), Eigen::Vector3d(0.5, 0.5, 0.3));
+  RgbFieldOptions options;
+  options.device = ComputeDevice::kCuda;
+  std::string why;
+  nerf::NerfConfig config = options.model;
+  config.box = RgbField::FieldBox(ws, options);
+  if (nerf::MakeCudaNerfTrainer(config, &why) != nullptr) GTEST_SKIP() << "a CUDA device is here";
+  const absl::Status status = RgbField::Create(ws, 1, options).status();
+  EXPECT_EQ(status.code(), absl::StatusCode::kFailedPrecondition);
+  ASSERT_FALSE(why.empty());
+  EXPECT_NE(status.message().find(why), std::string_view::npos) << status;
+}
+
 // The depth a cloud shows in one of its views: its points from that view fill their stride
 // blocks at their camera z (the nearest where two meet), other views' points leave no trace.
 TEST(RgbFieldTest, RenderedDepthFillsTheViewsBlocksFromItsOwnPoints) {
@@ -71,8 +87,9 @@ TEST(RgbFieldTest, RenderedDepthFillsTheViewsBlocksFromItsOwnPoints) {
   EXPECT_EQ(cv::countNonZero(depth), 16);
 }
 
-// Issue #8's criterion: after the default 300 iterations, the held-out median depth error is
-// under 5 mm. Slow (7 minutes on the 2-core VM, 2.1 mm on 2026-12-14), so CI skips it.
+// The default model's acceptance criterion: after the default 300 iterations, the held-out median
+// depth error is under 5 mm. Slow (7 minutes on the 2-core VM, 2.1 mm on 2026-12-14), so CI
+// skips it.
 TEST(RgbFieldTest, HeldOutDepthOfASimulatedScene) {
   if (std::getenv("P2A_SLOW_TESTS") == nullptr) {
     GTEST_SKIP() << "slow (about 7 min on 2 cores): set P2A_SLOW_TESTS=1 to run it";
@@ -80,11 +97,11 @@ TEST(RgbFieldTest, HeldOutDepthOfASimulatedScene) {
   absl::StatusOr<sim::Scenario> scenario = sim::LoadBuiltinScenario("office_supplies");
   ASSERT_TRUE(scenario.ok()) << scenario.status();
   const Eigen::AlignedBox3d ws = scenario->scene.workspace_W();
-  sim::ScanOptions scan = sim::ScanOptionsForWorkspace(ws.min(), ws.max());
-  absl::StatusOr<std::vector<CameraPose>> poses = sim::PlanScan(scan);
-  absl::StatusOr<std::vector<CameraPose>> held_out = sim::PlanEvaluationViews(scan);
+  ScanOptions scan = ScanOptionsForWorkspace(ws.min(), ws.max());
+  absl::StatusOr<std::vector<CameraPose>> poses = PlanScan(scan);
+  absl::StatusOr<std::vector<CameraPose>> held_out = PlanEvaluationViews(scan);
   ASSERT_TRUE(poses.ok() && held_out.ok());
-  const PinholeCamera camera = *sim::D435iColorCamera(160, 90);
+  const PinholeCamera camera = *D435iColorCamera(160, 90);
   // The defaults: 300 iterations (200 geometry, then 100 joint) of 4096 rays.
   const RgbFieldOptions options;
   absl::StatusOr<std::unique_ptr<RgbField>> field = RgbField::Create(ws, 1, options);

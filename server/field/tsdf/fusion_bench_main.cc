@@ -91,7 +91,8 @@ int main(int argc, char** argv) {
               s.voxels(2), s.voxel_size_m * 1e3);
   const double cpu_ms = Measure(MakeCpuTsdfFusion, pack, repeats, false);
   const double cpu_geometry_ms = Measure(MakeCpuTsdfFusion, pack, repeats, false, true);
-  const double cuda_ms = Measure(MakeCudaTsdfFusion, pack, repeats, true);
+  const double cuda_ms =
+      Measure([](const VolumeSpec& spec) { return MakeCudaTsdfFusion(spec); }, pack, repeats, true);
   std::printf("cpu  %.2f ms for the scan (%.2f ms per frame; geometry alone %.2f ms)\n", cpu_ms,
               cpu_ms / pack.frames.size(), cpu_geometry_ms);
   if (cuda_ms >= 0) {

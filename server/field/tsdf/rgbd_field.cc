@@ -2,6 +2,7 @@
 
 #include <cmath>
 
+#include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
 #include "common/pointing/relevancy_mask.h"
 
@@ -54,12 +55,14 @@ absl::StatusOr<std::unique_ptr<RgbdField>> RgbdField::Create(const Eigen::Aligne
                                                              const RgbdFieldOptions& options) {
   absl::StatusOr<tsdf::VolumeSpec> spec = RgbdVolumeSpec(workspace_W, prompts, options);
   if (!spec.ok()) return spec.status();
+  std::string cuda_error;
   std::unique_ptr<tsdf::TsdfFusion> fusion = options.device == ComputeDevice::kCuda
-                                                 ? tsdf::MakeCudaTsdfFusion(*spec)
+                                                 ? tsdf::MakeCudaTsdfFusion(*spec, &cuda_error)
                                                  : tsdf::MakeCpuTsdfFusion(*spec);
   if (!fusion) {
-    return absl::FailedPreconditionError(
-        "device cuda requested, but there is no CUDA device or the volume does not fit");
+    return absl::FailedPreconditionError(absl::StrCat(
+        "device cuda requested, but there is no CUDA device or the volume does not fit: ",
+        cuda_error));
   }
   return std::unique_ptr<RgbdField>(new RgbdField(std::move(fusion), workspace_W));
 }
@@ -81,7 +84,9 @@ absl::StatusOr<int> RgbdField::AddFrame(const PosedFrame& frame) {
   const int index =
       fusion_->IntegrateGeometry({depth.ptr<float>(), color.ptr<uint8_t>(),
                                   frame.camera.intrinsics(), frame.pose.X_CW().ToKernel()});
-  if (index < 0) return absl::InternalError("fusion backend failed to integrate the frame");
+  if (index < 0) {
+    return BackendError("fusion backend", "to integrate the frame", fusion_->last_error());
+  }
   frame_pixels_.push_back(depth.total());
   return index;
 }
@@ -111,7 +116,7 @@ absl::Status RgbdField::AddMask(int frame_index, int prompt, const std::vector<f
                                                       frame_pixels_[frame_index]));
   }
   if (!fusion_->IntegrateRelevancy(frame_index, QuantizeMask(mask).data(), prompt)) {
-    return absl::InternalError("fusion backend failed to integrate the mask");
+    return BackendError("fusion backend", "to integrate the mask", fusion_->last_error());
   }
   return absl::OkStatus();
 }
@@ -122,7 +127,7 @@ absl::StatusOr<PointCloud> RgbdField::Cloud() const {
   const tsdf::VolumeData* volume = fusion_->host_data();
   if (volume == nullptr) {
     if (!fusion_->Download(&downloaded)) {
-      return absl::InternalError("fusion backend download failed");
+      return BackendError("fusion backend", "to download the volume", fusion_->last_error());
     }
     volume = &downloaded;
   }

@@ -4,20 +4,13 @@
 // active count never comes back to the host on the integration path: kernels read it themselves.
 #include <cuda_runtime.h>
 
-#include <cstdio>
-
+#include "common/kernels/cuda_status.h"
 #include "server/field/tsdf/tsdf_fusion.h"
 
 namespace p2a::tsdf {
 namespace {
 
 constexpr int kIntegrationGrid = 2048;  // CUDA blocks striding over the active list
-
-bool Check(cudaError_t e, const char* what) {
-  if (e == cudaSuccess) return true;
-  std::fprintf(stderr, "CUDA error in %s: %s\n", what, cudaGetErrorString(e));
-  return false;
-}
 
 __global__ void MarkKernel(VolumeSpec s, FrameView f, Pose34f X_WC, int stride, uint8_t* marked) {
   const int u = (blockIdx.x * blockDim.x + threadIdx.x) * stride;
@@ -57,11 +50,6 @@ __global__ void RelevancyKernel(VolumeSpec s, FrameView f, const uint8_t* mask, 
   }
 }
 
-template <typename T>
-bool Alloc(T** p, size_t n, const char* what) {
-  return Check(cudaMalloc(p, n * sizeof(T)), what);
-}
-
 class CudaTsdfFusion final : public TsdfFusion {
  public:
   explicit CudaTsdfFusion(const VolumeSpec& spec) : TsdfFusion(spec) {}
@@ -79,39 +67,37 @@ class CudaTsdfFusion final : public TsdfFusion {
 
   bool Init() {
     const size_t n = spec_.voxel_count(), channels = spec_.relevancy_channels;
-    if (!Alloc(&tsdf_, n, "tsdf") || !Alloc(&weight_, n, "weight") ||
-        !Alloc(&color_, 4 * n, "color") || !Alloc(&relevancy_, channels * n, "relevancy") ||
-        !Alloc(&relevancy_weight_, channels * n, "relevancy weight") ||
-        !Alloc(&marked_, spec_.block_count(), "marks") ||
-        !Alloc(&counts_, kMaxFrames, "active counts")) {
+    if (!Alloc(&tsdf_, n) || !Alloc(&weight_, n) || !Alloc(&color_, 4 * n) ||
+        !Alloc(&relevancy_, channels * n) || !Alloc(&relevancy_weight_, channels * n) ||
+        !Alloc(&marked_, spec_.block_count()) || !Alloc(&counts_, kMaxFrames)) {
       return false;
     }
     // tsdf starts at 1 (unobserved free space); everything else at 0.
     std::vector<float> ones(n, 1.f);
-    return Check(cudaMemcpy(tsdf_, ones.data(), n * sizeof(float), cudaMemcpyHostToDevice),
-                 "tsdf init") &&
-           Check(cudaMemset(weight_, 0, n * sizeof(float)), "weight init") &&
-           Check(cudaMemset(color_, 0, 4 * n), "color init") &&
-           Check(cudaMemset(relevancy_, 0, channels * n * sizeof(float)), "relevancy init") &&
-           Check(cudaMemset(relevancy_weight_, 0, channels * n * sizeof(float)), "weight init") &&
-           Check(cudaMemset(marked_, 0, spec_.block_count()), "marks init") &&
-           Check(cudaMemset(counts_, 0, kMaxFrames * sizeof(int)), "counts init");
+    return P2A_CUDA_OK(&last_error_,
+                       cudaMemcpy(tsdf_, ones.data(), n * sizeof(float), cudaMemcpyHostToDevice)) &&
+           P2A_CUDA_OK(&last_error_, cudaMemset(weight_, 0, n * sizeof(float))) &&
+           P2A_CUDA_OK(&last_error_, cudaMemset(color_, 0, 4 * n)) &&
+           P2A_CUDA_OK(&last_error_, cudaMemset(relevancy_, 0, channels * n * sizeof(float))) &&
+           P2A_CUDA_OK(&last_error_,
+                       cudaMemset(relevancy_weight_, 0, channels * n * sizeof(float))) &&
+           P2A_CUDA_OK(&last_error_, cudaMemset(marked_, 0, spec_.block_count())) &&
+           P2A_CUDA_OK(&last_error_, cudaMemset(counts_, 0, kMaxFrames * sizeof(int)));
   }
 
   int IntegrateGeometry(const FusionFrame& frame) override {
     if (frames() >= kMaxFrames) {
-      std::fprintf(stderr, "CUDA fusion holds at most %d frames\n", kMaxFrames);
+      last_error_ = "CUDA fusion holds at most " + std::to_string(kMaxFrames) + " frames";
       return -1;
     }
     const size_t pixels = static_cast<size_t>(frame.camera.width) * frame.camera.height;
     KeptFrame kept{nullptr, nullptr, counts_ + frames(), frame.camera, frame.X_CW};
     if (!AllocateFrame(pixels, &kept) || !EnsureImageBuffers(pixels) ||
-        !Check(
-            cudaMemcpy(kept.depth, frame.depth_m, pixels * sizeof(float), cudaMemcpyHostToDevice),
-            "depth upload") ||
+        !P2A_CUDA_OK(&last_error_, cudaMemcpy(kept.depth, frame.depth_m, pixels * sizeof(float),
+                                              cudaMemcpyHostToDevice)) ||
         (frame.color_bgr != nullptr &&
-         !Check(cudaMemcpy(image_, frame.color_bgr, 3 * pixels, cudaMemcpyHostToDevice),
-                "colour upload"))) {
+         !P2A_CUDA_OK(&last_error_,
+                      cudaMemcpy(image_, frame.color_bgr, 3 * pixels, cudaMemcpyHostToDevice)))) {
       return -1;
     }
     frames_.push_back(kept);
@@ -125,7 +111,7 @@ class CudaTsdfFusion final : public TsdfFusion {
     CompactKernel<<<(blocks + 255) / 256, 256>>>(blocks, marked_, kept.active, kept.count);
     GeometryKernel<<<kIntegrationGrid, kBlockVoxels>>>(spec_, view, kept.active, kept.count, tsdf_,
                                                        weight_, color_);
-    if (!Check(cudaGetLastError(), "geometry kernels")) return -1;
+    if (!kernels::CudaOk(cudaGetLastError(), "geometry kernels", &last_error_)) return -1;
     return frames() - 1;
   }
 
@@ -134,14 +120,14 @@ class CudaTsdfFusion final : public TsdfFusion {
     const KeptFrame& f = frames_[frame_index];
     const size_t pixels = static_cast<size_t>(f.camera.width) * f.camera.height;
     if (!EnsureImageBuffers(pixels) ||
-        !Check(cudaMemcpy(mask_, mask, pixels, cudaMemcpyHostToDevice), "mask")) {
+        !P2A_CUDA_OK(&last_error_, cudaMemcpy(mask_, mask, pixels, cudaMemcpyHostToDevice))) {
       return false;
     }
     const size_t offset = static_cast<size_t>(channel) * spec_.voxel_count();
     const FrameView view{f.depth, nullptr, f.camera, f.X_CW};
     RelevancyKernel<<<kIntegrationGrid, kBlockVoxels>>>(
         spec_, view, mask_, f.active, f.count, relevancy_ + offset, relevancy_weight_ + offset);
-    return Check(cudaGetLastError(), "relevancy kernel");
+    return kernels::CudaOk(cudaGetLastError(), "RelevancyKernel launch", &last_error_);
   }
 
   // The channels are one device array: a new one means a larger array and a copy of the old.
@@ -149,15 +135,13 @@ class CudaTsdfFusion final : public TsdfFusion {
     const size_t n = spec_.voxel_count(), old = spec_.relevancy_channels;
     float *relevancy = nullptr, *weight = nullptr;
     const bool ok =
-        Alloc(&relevancy, (old + 1) * n, "relevancy") &&
-        Alloc(&weight, (old + 1) * n, "relevancy weight") &&
-        Check(cudaMemcpy(relevancy, relevancy_, old * n * sizeof(float), cudaMemcpyDeviceToDevice),
-              "relevancy copy") &&
-        Check(cudaMemcpy(weight, relevancy_weight_, old * n * sizeof(float),
-                         cudaMemcpyDeviceToDevice),
-              "relevancy weight copy") &&
-        Check(cudaMemset(relevancy + old * n, 0, n * sizeof(float)), "relevancy init") &&
-        Check(cudaMemset(weight + old * n, 0, n * sizeof(float)), "weight init");
+        Alloc(&relevancy, (old + 1) * n) && Alloc(&weight, (old + 1) * n) &&
+        P2A_CUDA_OK(&last_error_, cudaMemcpy(relevancy, relevancy_, old * n * sizeof(float),
+                                             cudaMemcpyDeviceToDevice)) &&
+        P2A_CUDA_OK(&last_error_, cudaMemcpy(weight, relevancy_weight_, old * n * sizeof(float),
+                                             cudaMemcpyDeviceToDevice)) &&
+        P2A_CUDA_OK(&last_error_, cudaMemset(relevancy + old * n, 0, n * sizeof(float))) &&
+        P2A_CUDA_OK(&last_error_, cudaMemset(weight + old * n, 0, n * sizeof(float)));
     if (!ok) {
       cudaFree(relevancy);
       cudaFree(weight);
@@ -173,16 +157,18 @@ class CudaTsdfFusion final : public TsdfFusion {
   bool Download(VolumeData* out) override {
     const size_t n = spec_.voxel_count();
     *out = VolumeData(spec_);
-    bool ok = Check(cudaMemcpy(out->tsdf.data(), tsdf_, n * 4, cudaMemcpyDeviceToHost), "tsdf") &&
-              Check(cudaMemcpy(out->weight.data(), weight_, n * 4, cudaMemcpyDeviceToHost), "w") &&
-              Check(cudaMemcpy(out->color_bgra.data(), color_, 4 * n, cudaMemcpyDeviceToHost), "c");
+    bool ok = P2A_CUDA_OK(&last_error_,
+                          cudaMemcpy(out->tsdf.data(), tsdf_, n * 4, cudaMemcpyDeviceToHost)) &&
+              P2A_CUDA_OK(&last_error_,
+                          cudaMemcpy(out->weight.data(), weight_, n * 4, cudaMemcpyDeviceToHost)) &&
+              P2A_CUDA_OK(&last_error_, cudaMemcpy(out->color_bgra.data(), color_, 4 * n,
+                                                   cudaMemcpyDeviceToHost));
     for (int c = 0; ok && c < spec_.relevancy_channels; ++c) {
-      ok = Check(cudaMemcpy(out->relevancy[c].data(), relevancy_ + c * n, n * 4,
-                            cudaMemcpyDeviceToHost),
-                 "relevancy") &&
-           Check(cudaMemcpy(out->relevancy_weight[c].data(), relevancy_weight_ + c * n, n * 4,
-                            cudaMemcpyDeviceToHost),
-                 "relevancy weight");
+      ok = P2A_CUDA_OK(&last_error_, cudaMemcpy(out->relevancy[c].data(), relevancy_ + c * n, n * 4,
+                                                cudaMemcpyDeviceToHost)) &&
+           P2A_CUDA_OK(&last_error_,
+                       cudaMemcpy(out->relevancy_weight[c].data(), relevancy_weight_ + c * n, n * 4,
+                                  cudaMemcpyDeviceToHost));
     }
     return ok;
   }
@@ -191,8 +177,8 @@ class CudaTsdfFusion final : public TsdfFusion {
 
   int active_blocks(int frame_index) const override {
     int count = -1;
-    Check(cudaMemcpy(&count, frames_[frame_index].count, sizeof(int), cudaMemcpyDeviceToHost),
-          "active count");
+    P2A_CUDA_OK(&last_error_, cudaMemcpy(&count, frames_[frame_index].count, sizeof(int),
+                                         cudaMemcpyDeviceToHost));
     return count;
   }
 
@@ -215,9 +201,8 @@ class CudaTsdfFusion final : public TsdfFusion {
     if (slot_pixels_ == 0) slot_pixels_ = pixels;
     if (pixels != slot_pixels_) {  // an odd-sized frame gets a slot of its own
       void* p = nullptr;
-      if (!Check(cudaMalloc(&p, pixels * sizeof(float) + blocks * sizeof(int)), "frame")) {
+      if (!P2A_CUDA_OK(&last_error_, cudaMalloc(&p, pixels * sizeof(float) + blocks * sizeof(int))))
         return false;
-      }
       arenas_.push_back(p);
       f->depth = static_cast<float*>(p);
       f->active = reinterpret_cast<int*>(f->depth + pixels);
@@ -226,7 +211,7 @@ class CudaTsdfFusion final : public TsdfFusion {
     const size_t slot_bytes = slot_pixels_ * sizeof(float) + blocks * sizeof(int);
     if (free_slots_ == 0) {
       void* p = nullptr;
-      if (!Check(cudaMalloc(&p, kFramesPerArena * slot_bytes), "frame arena")) return false;
+      if (!P2A_CUDA_OK(&last_error_, cudaMalloc(&p, kFramesPerArena * slot_bytes))) return false;
       arenas_.push_back(p);
       next_slot_ = static_cast<char*>(p);
       free_slots_ = kFramesPerArena;
@@ -238,12 +223,17 @@ class CudaTsdfFusion final : public TsdfFusion {
     return true;
   }
 
+  template <typename T>
+  bool Alloc(T** p, size_t n) {
+    return P2A_CUDA_OK(&last_error_, cudaMalloc(p, n * sizeof(T)));
+  }
+
   bool EnsureImageBuffers(size_t pixels) {
     if (pixels <= pixel_capacity_) return true;
     cudaFree(image_);
     cudaFree(mask_);
     pixel_capacity_ = 0;
-    if (!Alloc(&image_, 3 * pixels, "image") || !Alloc(&mask_, pixels, "mask")) return false;
+    if (!Alloc(&image_, 3 * pixels) || !Alloc(&mask_, pixels)) return false;
     pixel_capacity_ = pixels;
     return true;
   }
@@ -262,11 +252,17 @@ class CudaTsdfFusion final : public TsdfFusion {
 
 }  // namespace
 
-std::unique_ptr<TsdfFusion> MakeCudaTsdfFusion(const VolumeSpec& spec) {
-  int devices = 0;
-  if (cudaGetDeviceCount(&devices) != cudaSuccess || devices == 0) return nullptr;
+std::unique_ptr<TsdfFusion> MakeCudaTsdfFusion(const VolumeSpec& spec, std::string* error) {
+  std::string why;
+  if (!kernels::HasCudaDevice(&why)) {
+    if (error != nullptr) *error = why;
+    return nullptr;
+  }
   auto fusion = std::make_unique<CudaTsdfFusion>(spec);
-  if (!fusion->Init()) return nullptr;
+  if (!fusion->Init()) {
+    if (error != nullptr) *error = fusion->last_error();
+    return nullptr;
+  }
   return fusion;
 }
 

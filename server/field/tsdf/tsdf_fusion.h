@@ -5,6 +5,7 @@
 #pragma once
 
 #include <memory>
+#include <string>
 #include <vector>
 
 #include "server/field/tsdf/tsdf_kernels.h"
@@ -37,8 +38,8 @@ class TsdfFusion {
   const VolumeSpec& spec() const { return spec_; }
 
   // Integrates geometry and colour and keeps the frame's depth, pose and active blocks for its
-  // relevancy masks (which arrive later). Returns the frame's index, or -1 (the reason on stderr)
-  // when the backend failed.
+  // relevancy masks (which arrive later). Returns the frame's index, or -1 (the reason in
+  // last_error()) when the backend failed.
   virtual int IntegrateGeometry(const FusionFrame& frame) = 0;
   // mask: the frame's width * height relevancy in 1/255 steps (255 = 1) for prompt channel
   // `channel`; 8 bits are finer than any MLLM answer and a quarter of a float mask's upload.
@@ -52,20 +53,33 @@ class TsdfFusion {
   // The volume itself where it lives on the host (no copy), else nullptr.
   virtual const VolumeData* host_data() const { return nullptr; }
   virtual int frames() const = 0;
-  // Blocks that frame's truncation band touched (for statistics and benchmarks).
+  // Blocks that frame's truncation band touched (for statistics and benchmarks); -1 when the
+  // backend failed.
   virtual int active_blocks(int frame_index) const = 0;
+  // Why the last call that failed did: a CUDA call and its error text (cuda_status.h), or the
+  // argument that was out of range.
+  const std::string& last_error() const { return last_error_; }
 
  protected:
   explicit TsdfFusion(const VolumeSpec& spec) : spec_(spec) {}
+  // False, with the reason in last_error_, for a frame or channel that does not exist.
   bool ValidRelevancyArgs(int frame_index, int channel) const {
-    return frame_index >= 0 && frame_index < frames() && channel >= 0 &&
-           channel < spec_.relevancy_channels;
+    if (frame_index >= 0 && frame_index < frames() && channel >= 0 &&
+        channel < spec_.relevancy_channels) {
+      return true;
+    }
+    last_error_ = "frame " + std::to_string(frame_index) + " or relevancy channel " +
+                  std::to_string(channel) + " does not exist";
+    return false;
   }
   VolumeSpec spec_;
+  mutable std::string last_error_;  // const calls read the device too
 };
 
 std::unique_ptr<TsdfFusion> MakeCpuTsdfFusion(const VolumeSpec& spec);
-// nullptr without CUDA, without a device, or when the volume does not fit in device memory.
-std::unique_ptr<TsdfFusion> MakeCudaTsdfFusion(const VolumeSpec& spec);
+// nullptr without CUDA, without a device, or when the volume does not fit in device memory (then
+// *error, where given, says which CUDA call failed and why).
+std::unique_ptr<TsdfFusion> MakeCudaTsdfFusion(const VolumeSpec& spec,
+                                               std::string* error = nullptr);
 
 }  // namespace p2a::tsdf

@@ -2,8 +2,8 @@
 // task.
 #include <algorithm>
 #include <atomic>
-#include <thread>
 
+#include "common/kernels/parallel_for.h"
 #include "server/field/tsdf/tsdf_fusion.h"
 
 namespace p2a::tsdf {
@@ -85,9 +85,10 @@ class CpuTsdfFusion final : public TsdfFusion {
     const Pose34f X_WC = Inverse(view.X_CW);
     const int stride = MarkStride(spec_, view);
     const int rows = (view.camera.height + stride - 1) / stride;
-    std::vector<std::vector<int>> found(Threads());
-    ParallelForChunks(rows, 4, [&](int thread, size_t begin, size_t end) {
-      for (size_t row = begin; row < end; ++row) {
+    const kernels::ParallelSplit split = Split(4);
+    std::vector<std::vector<int>> found(split.threads);
+    kernels::ParallelFor(rows, split, [&](int thread, int64_t begin, int64_t end) {
+      for (int64_t row = begin; row < end; ++row) {
         const int v = static_cast<int>(row) * stride;
         for (int u = 0; u < view.camera.width; u += stride) {
           MarkBandBlocks(spec_, view, X_WC, u, v, [&](int b) {
@@ -110,11 +111,12 @@ class CpuTsdfFusion final : public TsdfFusion {
   // change: otherwise every float store forces them to be reloaded.
   template <typename VoxelFn>
   void ForVoxels(const FrameView& view, const std::vector<int>& blocks, const VoxelFn& fn) {
-    ParallelForChunks(blocks.size(), 16, [&](int, size_t begin, size_t end) {
+    const int64_t n = static_cast<int64_t>(blocks.size());
+    kernels::ParallelFor(n, Split(16), [&](int, int64_t begin, int64_t end) {
       const VoxelFn local = fn;
       const VolumeSpec spec = spec_;
       const Pose34f X_CW = view.X_CW;
-      for (size_t i = begin; i < end; ++i) {
+      for (int64_t i = begin; i < end; ++i) {
         const int b = blocks[i];
         const BlockInCamera block = BlockToCamera(spec, X_CW, b);
         int64_t index = static_cast<int64_t>(b) * kBlockVoxels;
@@ -127,24 +129,9 @@ class CpuTsdfFusion final : public TsdfFusion {
     });
   }
 
-  static int Threads() {
-    return std::clamp(static_cast<int>(std::thread::hardware_concurrency()), 1, 16);
-  }
-
-  // fn(thread, begin, end) over [0, n) in chunks of `chunk` items on Threads() threads: few
-  // atomics, still balanced.
-  template <typename Fn>
-  static void ParallelForChunks(size_t n, size_t chunk, Fn fn) {
-    std::atomic<size_t> next{0};
-    auto worker = [&](int thread) {
-      for (size_t begin; (begin = next.fetch_add(chunk)) < n;) {
-        fn(thread, begin, std::min(n, begin + chunk));
-      }
-    };
-    std::vector<std::thread> pool;
-    for (int t = 1; t < Threads(); ++t) pool.emplace_back(worker, t);
-    worker(0);
-    for (std::thread& t : pool) t.join();
+  // Up to 16 threads claiming `chunk` items at a time: few atomics, still balanced.
+  static kernels::ParallelSplit Split(int64_t chunk) {
+    return {.threads = std::min(16, kernels::HardwareThreads()), .chunk = chunk};
   }
 
   VolumeData data_;
@@ -159,7 +146,10 @@ std::unique_ptr<TsdfFusion> MakeCpuTsdfFusion(const VolumeSpec& spec) {
 }
 
 #if !defined(P2A_WITH_CUDA)
-std::unique_ptr<TsdfFusion> MakeCudaTsdfFusion(const VolumeSpec&) { return nullptr; }
+std::unique_ptr<TsdfFusion> MakeCudaTsdfFusion(const VolumeSpec&, std::string* error) {
+  if (error != nullptr) *error = "this build has no CUDA";
+  return nullptr;
+}
 #endif
 
 }  // namespace p2a::tsdf

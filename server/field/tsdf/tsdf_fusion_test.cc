@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <string>
 #include <vector>
 
 namespace p2a::tsdf {
@@ -247,6 +248,13 @@ TEST(TsdfFusionTest, CudaChannelAddedAfterTheScanEqualsOneFromTheStart) {
   std::unique_ptr<TsdfFusion> cuda = MakeCudaTsdfFusion(Spec());
   if (!cuda) GTEST_SKIP() << "no CUDA device (or a CPU-only build): CUDA fusion not tested here";
   ExpectAddedChannelEqualsAFirstOne(std::move(cuda), MakeCudaTsdfFusion(Spec()));
+}
+
+// What a field reports when CUDA fusion cannot start: which CUDA call failed, and why.
+TEST(TsdfFusionTest, CudaFusionThatCannotStartSaysWhy) {
+  std::string why;
+  if (MakeCudaTsdfFusion(Spec(), &why) != nullptr) GTEST_SKIP() << "this machine has CUDA";
+  EXPECT_FALSE(why.empty());
 }
 
 TEST(TsdfFusionTest, CudaMatchesCpu) {

@@ -1,4 +1,4 @@
-#include "server/service/metrics.h"
+#include "server/session/metrics.h"
 
 #include <arpa/inet.h>
 

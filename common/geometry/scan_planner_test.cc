@@ -1,10 +1,10 @@
-#include "sim/scan_planner.h"
+#include "common/geometry/scan_planner.h"
 
 #include <gtest/gtest.h>
 
 #include <cmath>
 
-namespace p2a::sim {
+namespace p2a {
 namespace {
 
 using Eigen::Vector3d;
@@ -70,4 +70,4 @@ TEST(ScanPlannerTest, WorkspaceTarget) {
 }
 
 }  // namespace
-}  // namespace p2a::sim
+}  // namespace p2a

@@ -10,7 +10,7 @@
 #include "common/geometry/camera_pose.h"
 #include "common/geometry/pinhole_camera.h"
 
-namespace p2a::sim {
+namespace p2a {
 
 struct ScanOptions {
   int num_views = 10;
@@ -45,4 +45,4 @@ CameraPose ViewOnSphere(const Eigen::Vector3d& target_W, double azimuth_rad, dou
 // (640x360 by default), centred, undistorted.
 absl::StatusOr<PinholeCamera> D435iColorCamera(int width = 640, int height = 360);
 
-}  // namespace p2a::sim
+}  // namespace p2a

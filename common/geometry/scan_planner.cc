@@ -1,11 +1,11 @@
-#include "sim/scan_planner.h"
+#include "common/geometry/scan_planner.h"
 
 #include <cmath>
 
 #include "absl/status/status.h"
 #include "absl/strings/str_format.h"
 
-namespace p2a::sim {
+namespace p2a {
 namespace {
 
 absl::Status CheckOptions(const ScanOptions& o) {
@@ -91,4 +91,4 @@ absl::StatusOr<PinholeCamera> D435iColorCamera(int width, int height) {
   return PinholeCamera::FromHorizontalFov(width, height, 69.4 * M_PI / 180);
 }
 
-}  // namespace p2a::sim
+}  // namespace p2a

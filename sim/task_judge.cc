@@ -1,4 +1,4 @@
-#include "bench/task_outcome.h"
+#include "sim/task_judge.h"
 
 #include <algorithm>
 #include <cmath>
@@ -8,7 +8,7 @@
 #include "sim/ground_truth.h"
 #include "sim/primitives.h"
 
-namespace p2a::bench {
+namespace p2a::sim {
 namespace {
 
 namespace v1 = point2act::v1;
@@ -208,4 +208,4 @@ SupportPlaneError JudgeSupportPlane(const sim::SceneModel& scene, const v1::Supp
   return {std::acos(std::clamp(found.normal.dot(truth.normal), -1.0, 1.0)) * 180 / M_PI, t};
 }
 
-}  // namespace p2a::bench
+}  // namespace p2a::sim

@@ -11,7 +11,7 @@
 #include "point2act/v1/grounding.pb.h"
 #include "sim/scenario.h"
 
-namespace p2a::bench {
+namespace p2a::sim {
 
 // The part whose true geometry lies nearest to p_W (signed: inside a part is below zero), the
 // table left out; -1 when none is within max_distance_m.
@@ -66,4 +66,4 @@ struct SupportPlaneError {
 SupportPlaneError JudgeSupportPlane(const sim::SceneModel& scene,
                                     const point2act::v1::SupportPlane& plane);
 
-}  // namespace p2a::bench
+}  // namespace p2a::sim
