@@ -464,6 +464,272 @@ std::string FailureList(const Scores& s) {
   return out.empty() ? "" : " failures:" + out;
 }
 
+void AddLocalizationOptions(ArgParser* parser) {
+  parser->AddOption("preset", "oracle preset: easy, default, hard, or all", "all");
+  parser->AddOption("scenario",
+                    "only this scenario of the library, or a scenario JSON file (default: all)",
+                    std::nullopt);
+  parser->AddOption("views", "scan views per scenario", "10");
+  parser->AddOption("voxel", "field voxel size in metres", "0.002");
+  parser->AddOption("seed", "seed of the world: oracle, depth and pose noise, table", "0");
+  AddWorldOptions(parser);
+  parser->AddOption("sigma", "relevancy mask sigma in pixels at 640x360", "4");
+  parser->AddOption("smoothing", "answer smoothing radius in metres", "0.02");
+  parser->AddOption("device", "field backend (fusion and RGB training): cpu or cuda", "cpu");
+  parser->AddFlag("rgb", "also score Point2Act RGB (minutes per scenario on a CPU)");
+  parser->AddOption("rgb-iterations",
+                    "RGB field: iterations (2/3 geometry, then joint), or a comma-separated list, "
+                    "each trained from scratch",
+                    "300");
+  parser->AddOption("rgb-rays", "RGB field: rays per batch", "4096");
+  parser->AddOption("rgb-sparse-fill",
+                    "RGB answer: balls sparser than this share of the cloud's median are filled "
+                    "with zero relevancy (0: the plain mean)",
+                    absl::StrFormat("%g", RgbField::kAnswerSparseFill));
+  parser->AddOption("rgb-export",
+                    "write DIR/<preset>/<scenario>.pack (colour scan and masks) for p2a-nerf-bench "
+                    "instead of training the RGB field",
+                    std::nullopt);
+  parser->AddOption("rgb-clouds",
+                    "score the RGB field from DIR/<preset>/<scenario>_<iterations>.cloud "
+                    "(p2a-nerf-bench --clouds) instead of training it",
+                    std::nullopt);
+  parser->AddOption("rgb-chart", "with --rgb: write accuracy over RGB iterations as a PNG",
+                    std::nullopt);
+  parser->AddFlag("sweep",
+                  "also sweep the mask sigma and the image downsample ratio (default preset)");
+  parser->AddFlag("verbose", "print each prompt's oracle answers and where its answer landed");
+  parser->AddOption("json", "write the results to this JSON file", std::nullopt);
+  parser->AddOption("chart", "write a bar chart PNG of projection accuracy", std::nullopt);
+  parser->AddOption("sweep-chart", "with --sweep: write the sweep's PNG here",
+                    "localization_sweep.png");
+}
+
+// The options read before any scenario is rendered.
+struct BenchOptions {
+  int views = 0;
+  int seed = 0;
+  double voxel = 0;
+  ComputeDevice device = ComputeDevice::kCpu;
+  int rgb_rays = 0;
+  std::vector<int> rgb_iterations;  // empty: Point2Act RGB is neither scored nor exported
+  std::optional<std::string> rgb_export, rgb_clouds;
+  std::vector<std::string> presets;
+};
+
+absl::StatusOr<BenchOptions> ParseBenchOptions(const ArgParser& parser) {
+  absl::StatusOr<int> views = parser.IntOption("views");
+  absl::StatusOr<int> seed = parser.IntOption("seed");
+  absl::StatusOr<double> voxel = parser.DoubleOption("voxel");
+  absl::StatusOr<ComputeDevice> device = ParseComputeDevice(*parser.option("device"));
+  absl::StatusOr<int> rgb_rays = parser.IntOption("rgb-rays");
+  for (const absl::Status& st :
+       {views.status(), seed.status(), voxel.status(), device.status(), rgb_rays.status()}) {
+    if (!st.ok()) return st;
+  }
+  BenchOptions options;
+  options.views = *views;
+  options.seed = *seed;
+  options.voxel = *voxel;
+  options.device = *device;
+  options.rgb_rays = *rgb_rays;
+  options.rgb_export = parser.option("rgb-export");
+  options.rgb_clouds = parser.option("rgb-clouds");
+  if (parser.flag("rgb") || options.rgb_export || options.rgb_clouds) {
+    for (absl::string_view item : absl::StrSplit(*parser.option("rgb-iterations"), ',')) {
+      int n = 0;
+      if (!absl::SimpleAtoi(item, &n) || n < 1 || n > 20000) {
+        return absl::InvalidArgumentError(absl::StrFormat(
+            "--rgb-iterations: '%s' is not a count in [1, 20000]", std::string(item)));
+      }
+      options.rgb_iterations.push_back(n);
+    }
+    if (*rgb_rays < 1) {
+      return absl::InvalidArgumentError(
+          absl::StrFormat("--rgb-rays must be >= 1, got %d", *rgb_rays));
+    }
+    if (options.rgb_export && options.rgb_clouds) {
+      return absl::InvalidArgumentError(
+          "--rgb-export and --rgb-clouds are the two ends of one run: give one of them");
+    }
+  }
+  if (*views < 1) return absl::InvalidArgumentError("--views must be >= 1");
+  options.presets = sim::OraclePresetNames();
+  if (*parser.option("preset") != "all") options.presets = {*parser.option("preset")};
+  return options;
+}
+
+// The built-in library, or the one scenario asked for, in `world`.
+absl::StatusOr<std::vector<sim::Scenario>> LoadLibrary(const ArgParser& parser,
+                                                       const BenchWorld& world) {
+  absl::StatusOr<std::vector<sim::Scenario>> builtin = sim::LoadBuiltinLibrary();
+  if (!builtin.ok()) return builtin.status();
+  return world.Scenes(*std::move(builtin), parser.option("scenario"));
+}
+
+// Each scenario rendered once for every preset; the count goes to a terminal only.
+absl::StatusOr<std::vector<PreparedScenario>> PrepareAll(const std::vector<sim::Scenario>& library,
+                                                         const BenchOptions& options,
+                                                         const BenchWorld& world) {
+  std::vector<PreparedScenario> prepared;
+  for (const sim::Scenario& scenario : library) {
+    absl::StatusOr<PreparedScenario> p =
+        Prepare(scenario, options.views, world.noise, static_cast<uint64_t>(options.seed));
+    if (!p.ok()) return p.status();
+    prepared.push_back(std::move(*p));
+    if (isatty(STDERR_FILENO)) {
+      std::fprintf(stderr, "\rrendered %zu/%zu scenarios", prepared.size(), library.size());
+    }
+  }
+  if (isatty(STDERR_FILENO)) std::fprintf(stderr, "\n");
+  return prepared;
+}
+
+// The configuration every preset starts from.
+absl::StatusOr<Config> BaseConfig(const ArgParser& parser, const BenchOptions& options) {
+  Config base;
+  base.field.voxel_size_m = options.voxel;
+  base.field.device = options.device;
+  base.rgb_iterations = options.rgb_iterations;
+  base.rgb_rays = options.rgb_rays;
+  base.rgb_export_dir = options.rgb_export.value_or("");
+  base.rgb_clouds_dir = options.rgb_clouds.value_or("");
+  base.verbose = parser.flag("verbose");
+  absl::StatusOr<double> sigma = parser.DoubleOption("sigma");
+  absl::StatusOr<double> smoothing = parser.DoubleOption("smoothing");
+  if (!sigma.ok()) return sigma.status();
+  if (!smoothing.ok()) return smoothing.status();
+  absl::StatusOr<double> sparse_fill = parser.DoubleOption("rgb-sparse-fill");
+  if (!sparse_fill.ok()) return sparse_fill.status();
+  if (!(*sparse_fill >= 0 && *sparse_fill <= 10)) {
+    return absl::InvalidArgumentError(
+        absl::StrFormat("--rgb-sparse-fill must be in [0, 10], got %g", *sparse_fill));
+  }
+  base.rgb_sparse_fill = static_cast<float>(*sparse_fill);
+  base.sigma_at_640 = *sigma;
+  base.answer.smoothing_radius_m = static_cast<float>(*smoothing);
+  return base;
+}
+
+// What the run writes at the end: the JSON document and the charts' series.
+struct Results {
+  nlohmann::json doc;
+  std::vector<Series> bars;       // per method, one value per preset
+  std::vector<Series> rgb_curve;  // per preset, one value per RGB iteration count
+};
+
+// One preset's table rows, and its scores in the JSON document.
+void ReportScores(const std::string& preset, const MethodScores& scores, nlohmann::json* doc) {
+  for (const auto& [method, categories] : scores) {
+    for (const auto& [category, s] : categories) {
+      (*doc)[method][preset][category == "overall" ? "overall" : category] = ScoresJson(s);
+      std::printf("%-8s %-17s %-14s %9.1f%% %10.1f mm %8zu%s\n", preset.c_str(), method.c_str(),
+                  category.c_str(), 100 * s.MeanAccuracy(), 1e3 * s.MedianDistance(),
+                  s.accuracy.size(), FailureList(s).c_str());
+    }
+    // The headline numbers sit at the top of each method and preset.
+    (*doc)[method][preset]["projection_accuracy"] = categories.at("overall").MeanAccuracy();
+    (*doc)[method][preset]["median_distance_error_m"] = categories.at("overall").MedianDistance();
+  }
+}
+
+// Every method on every scenario under one oracle preset.
+absl::Status RunPreset(const std::string& preset, const BenchWorld& world,
+                       const std::vector<PreparedScenario>& prepared, const Config& base,
+                       bool score_rgb, Results* results) {
+  absl::StatusOr<sim::OracleOptions> oracle = world.Oracle(preset);
+  if (!oracle.ok()) return oracle.status();
+  Config config = base;
+  config.oracle = *oracle;
+  config.preset = preset;
+  std::printf("%s", world.Describe(preset).c_str());
+  results->doc["world"][preset] = world.Json(preset);
+  std::printf("%-8s %-17s %-14s %10s %12s %8s\n", "preset", "method", "category", "proj. acc.",
+              "median dist", "trials");
+  absl::StatusOr<MethodScores> scores = EvaluateAll(prepared, config);
+  if (!scores.ok()) return scores.status();
+  ReportScores(preset, *scores, &results->doc);
+  results->bars[0].values.push_back(scores->at("point2act_rgbd").at("overall").MeanAccuracy());
+  results->bars[1].values.push_back(scores->at("mllm_star").at("overall").MeanAccuracy());
+  if (score_rgb) {
+    Series curve{preset, {}};
+    for (const int n : config.rgb_iterations) {
+      const Scores& rgb = scores->at(RgbMethod(n)).at("overall");
+      curve.values.push_back(rgb.MeanAccuracy());
+      results->doc["rgb_curve"][preset].push_back(
+          {{"iterations", n},
+           {"projection_accuracy", rgb.MeanAccuracy()},
+           {"median_distance_error_m", rgb.MedianDistance()}});
+    }
+    results->bars[2].values.push_back(curve.values.back());
+    results->rgb_curve.push_back(std::move(curve));
+  }
+  return absl::OkStatus();
+}
+
+// --sweep: the RGB-D field's accuracy over the mask sigma and the image downsample ratio.
+absl::Status RunSweep(const BenchWorld& world, const std::vector<PreparedScenario>& prepared,
+                      const Config& base, const std::string& path, nlohmann::json* doc) {
+  absl::StatusOr<sim::OracleOptions> oracle = world.Oracle("default");
+  if (!oracle.ok()) return oracle.status();
+  const std::vector<double> sigmas = {1, 2, 4, 8, 16}, ratios = {1, 2, 4, 8};
+  Series by_sigma{"accuracy vs sigma (px at 640)", {}}, by_ratio{"accuracy vs downsample", {}};
+  // The sweep is the RGB-D field's: the RGB field is neither trained nor exported again.
+  Config sweep = base;
+  sweep.preset = "default";
+  sweep.rgb_iterations.clear();
+  sweep.rgb_export_dir.clear();
+  for (double sigma : sigmas) {
+    Config config = sweep;
+    config.oracle = *oracle;
+    config.sigma_at_640 = sigma;
+    absl::StatusOr<MethodScores> s = EvaluateAll(prepared, config);
+    if (!s.ok()) return s.status();
+    by_sigma.values.push_back(s->at("point2act_rgbd").at("overall").MeanAccuracy());
+    (*doc)["sweep"]["sigma"].push_back(
+        {{"sigma_px_at_640", sigma}, {"projection_accuracy", by_sigma.values.back()}});
+    std::printf("sweep sigma %4.0f px: %.1f%%\n", sigma, 100 * by_sigma.values.back());
+  }
+  for (double ratio : ratios) {
+    Config config = sweep;
+    config.oracle = *oracle;
+    config.downsample = static_cast<int>(ratio);
+    absl::StatusOr<MethodScores> s = EvaluateAll(prepared, config);
+    if (!s.ok()) return s.status();
+    by_ratio.values.push_back(s->at("point2act_rgbd").at("overall").MeanAccuracy());
+    (*doc)["sweep"]["downsample"].push_back(
+        {{"ratio", ratio}, {"projection_accuracy", by_ratio.values.back()}});
+    std::printf("sweep downsample 1/%.0f: %.1f%%\n", ratio, 100 * by_ratio.values.back());
+  }
+  absl::Status st = WriteLineChart(path, "Point2Act RGB-D projection accuracy: mask sigma", sigmas,
+                                   "sigma (px at 640x360)", {by_sigma}, 1.0, "accuracy");
+  if (st.ok()) {
+    const std::string ratio_path = path.substr(0, path.rfind('.')) + "_downsample.png";
+    st = WriteLineChart(ratio_path, "Point2Act RGB-D projection accuracy: image downsample", ratios,
+                        "downsample ratio", {by_ratio}, 1.0, "accuracy");
+  }
+  return st;
+}
+
+// The end of a run: its time and memory, then the --chart and --json files.
+absl::Status FinishRun(const ArgParser& parser, const std::vector<std::string>& presets,
+                       std::chrono::steady_clock::time_point start, Results* results) {
+  const double seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  results->doc["seconds"] = seconds;
+  results->doc["peak_rss_mib"] = PeakRssMib();
+  std::printf("%.1f s, peak memory %.0f MiB\n", seconds, PeakRssMib());
+  if (std::optional<std::string> chart = parser.option("chart")) {
+    absl::Status st = WriteBarChart(*chart, "Projection accuracy by oracle preset", presets,
+                                    results->bars, 1.0, "projection accuracy");
+    if (!st.ok()) return st;
+  }
+  if (std::optional<std::string> json = parser.option("json")) {
+    return WriteText(*json, results->doc.dump(2) + "\n");
+  }
+  return absl::OkStatus();
+}
+
 }  // namespace
 
 int RunLocalizationBench(const std::vector<std::string>& args) {
@@ -475,233 +741,52 @@ int RunLocalizationBench(const std::vector<std::string>& args) {
       "category, over the built-in scenario library, with the oracle MLLM. Where the GPU is on\n"
       "another machine, --rgb-export writes the RGB field's inputs for p2a-nerf-bench there and\n"
       "--rgb-clouds scores the clouds it wrote.");
-  parser.AddOption("preset", "oracle preset: easy, default, hard, or all", "all");
-  parser.AddOption("scenario",
-                   "only this scenario of the library, or a scenario JSON file (default: all)",
-                   std::nullopt);
-  parser.AddOption("views", "scan views per scenario", "10");
-  parser.AddOption("voxel", "field voxel size in metres", "0.002");
-  parser.AddOption("seed", "seed of the world: oracle, depth and pose noise, table", "0");
-  AddWorldOptions(&parser);
-  parser.AddOption("sigma", "relevancy mask sigma in pixels at 640x360", "4");
-  parser.AddOption("smoothing", "answer smoothing radius in metres", "0.02");
-  parser.AddOption("device", "field backend (fusion and RGB training): cpu or cuda", "cpu");
-  parser.AddFlag("rgb", "also score Point2Act RGB (minutes per scenario on a CPU)");
-  parser.AddOption("rgb-iterations",
-                   "RGB field: iterations (2/3 geometry, then joint), or a comma-separated list, "
-                   "each trained from scratch",
-                   "300");
-  parser.AddOption("rgb-rays", "RGB field: rays per batch", "4096");
-  parser.AddOption("rgb-sparse-fill",
-                   "RGB answer: balls sparser than this share of the cloud's median are filled "
-                   "with zero relevancy (0: the plain mean)",
-                   absl::StrFormat("%g", RgbField::kAnswerSparseFill));
-  parser.AddOption("rgb-export",
-                   "write DIR/<preset>/<scenario>.pack (colour scan and masks) for p2a-nerf-bench "
-                   "instead of training the RGB field",
-                   std::nullopt);
-  parser.AddOption("rgb-clouds",
-                   "score the RGB field from DIR/<preset>/<scenario>_<iterations>.cloud "
-                   "(p2a-nerf-bench --clouds) instead of training it",
-                   std::nullopt);
-  parser.AddOption("rgb-chart", "with --rgb: write accuracy over RGB iterations as a PNG",
-                   std::nullopt);
-  parser.AddFlag("sweep",
-                 "also sweep the mask sigma and the image downsample ratio (default preset)");
-  parser.AddFlag("verbose", "print each prompt's oracle answers and where its answer landed");
-  parser.AddOption("json", "write the results to this JSON file", std::nullopt);
-  parser.AddOption("chart", "write a bar chart PNG of projection accuracy", std::nullopt);
-  parser.AddOption("sweep-chart", "with --sweep: write the sweep's PNG here",
-                   "localization_sweep.png");
+  AddLocalizationOptions(&parser);
   int code;
   if (!parser.ParseOrExit(args, &code)) return code;
-  absl::StatusOr<int> views = parser.IntOption("views");
-  absl::StatusOr<int> seed = parser.IntOption("seed");
-  absl::StatusOr<double> voxel = parser.DoubleOption("voxel");
-  absl::StatusOr<ComputeDevice> device = ParseComputeDevice(*parser.option("device"));
-  absl::StatusOr<int> rgb_rays = parser.IntOption("rgb-rays");
-  for (const absl::Status& st :
-       {views.status(), seed.status(), voxel.status(), device.status(), rgb_rays.status()}) {
-    if (!st.ok()) return FailWith(st);
-  }
-  std::vector<int> rgb_iterations;
-  const std::optional<std::string> rgb_export = parser.option("rgb-export");
-  const std::optional<std::string> rgb_clouds = parser.option("rgb-clouds");
-  if (parser.flag("rgb") || rgb_export || rgb_clouds) {
-    for (absl::string_view item : absl::StrSplit(*parser.option("rgb-iterations"), ',')) {
-      int n = 0;
-      if (!absl::SimpleAtoi(item, &n) || n < 1 || n > 20000) {
-        return FailWith(absl::InvalidArgumentError(absl::StrFormat(
-            "--rgb-iterations: '%s' is not a count in [1, 20000]", std::string(item))));
-      }
-      rgb_iterations.push_back(n);
-    }
-    if (*rgb_rays < 1) {
-      return FailWith(absl::InvalidArgumentError(
-          absl::StrFormat("--rgb-rays must be >= 1, got %d", *rgb_rays)));
-    }
-    if (rgb_export && rgb_clouds) {
-      return FailWith(absl::InvalidArgumentError(
-          "--rgb-export and --rgb-clouds are the two ends of one run: give one of them"));
-    }
-  }
-  if (*views < 1) return FailWith(absl::InvalidArgumentError("--views must be >= 1"));
-  std::vector<std::string> presets = sim::OraclePresetNames();
-  if (*parser.option("preset") != "all") presets = {*parser.option("preset")};
+  absl::StatusOr<BenchOptions> options = ParseBenchOptions(parser);
+  if (!options.ok()) return FailWith(options.status());
 
-  absl::StatusOr<BenchWorld> world = WorldFromArgs(parser, static_cast<uint64_t>(*seed));
+  absl::StatusOr<BenchWorld> world = WorldFromArgs(parser, static_cast<uint64_t>(options->seed));
   if (!world.ok()) return FailWith(world.status());
-  absl::StatusOr<std::vector<sim::Scenario>> builtin = sim::LoadBuiltinLibrary();
-  if (!builtin.ok()) return FailWith(builtin.status());
-  absl::StatusOr<std::vector<sim::Scenario>> library =
-      world->Scenes(*std::move(builtin), parser.option("scenario"));
+  absl::StatusOr<std::vector<sim::Scenario>> library = LoadLibrary(parser, *world);
   if (!library.ok()) return FailWith(library.status());
   const auto start = std::chrono::steady_clock::now();
-  std::vector<PreparedScenario> prepared;
-  for (const sim::Scenario& scenario : *library) {
-    absl::StatusOr<PreparedScenario> p =
-        Prepare(scenario, *views, world->noise, static_cast<uint64_t>(*seed));
-    if (!p.ok()) return FailWith(p.status());
-    prepared.push_back(std::move(*p));
-    if (isatty(STDERR_FILENO)) {
-      std::fprintf(stderr, "\rrendered %zu/%zu scenarios", prepared.size(), library->size());
-    }
-  }
-  if (isatty(STDERR_FILENO)) std::fprintf(stderr, "\n");
+  absl::StatusOr<std::vector<PreparedScenario>> prepared = PrepareAll(*library, *options, *world);
+  if (!prepared.ok()) return FailWith(prepared.status());
+  absl::StatusOr<Config> base = BaseConfig(parser, *options);
+  if (!base.ok()) return FailWith(base.status());
 
-  Config base;
-  base.field.voxel_size_m = *voxel;
-  base.field.device = *device;
-  base.rgb_iterations = rgb_iterations;
-  base.rgb_rays = *rgb_rays;
-  base.rgb_export_dir = rgb_export.value_or("");
-  base.rgb_clouds_dir = rgb_clouds.value_or("");
-  base.verbose = parser.flag("verbose");
-  absl::StatusOr<double> sigma = parser.DoubleOption("sigma");
-  absl::StatusOr<double> smoothing = parser.DoubleOption("smoothing");
-  if (!sigma.ok()) return FailWith(sigma.status());
-  if (!smoothing.ok()) return FailWith(smoothing.status());
-  absl::StatusOr<double> sparse_fill = parser.DoubleOption("rgb-sparse-fill");
-  if (!sparse_fill.ok()) return FailWith(sparse_fill.status());
-  if (!(*sparse_fill >= 0 && *sparse_fill <= 10)) {
-    return FailWith(absl::InvalidArgumentError(
-        absl::StrFormat("--rgb-sparse-fill must be in [0, 10], got %g", *sparse_fill)));
+  Results results;
+  results.doc = {{"benchmark", "localization"},
+                 {"views", options->views},
+                 {"voxel_m", options->voxel},
+                 {"scenarios", library->size()},
+                 {"machine", MachineDescription()}};
+  results.bars = {{"Point2Act RGB-D", {}}, {"MLLM*", {}}};
+  const bool score_rgb = !options->rgb_iterations.empty() && !options->rgb_export;
+  if (score_rgb) results.bars.push_back({"Point2Act RGB", {}});
+  for (const std::string& preset : options->presets) {
+    absl::Status st = RunPreset(preset, *world, *prepared, *base, score_rgb, &results);
+    if (!st.ok()) return FailWith(st);
   }
-  base.rgb_sparse_fill = static_cast<float>(*sparse_fill);
-  base.sigma_at_640 = *sigma;
-  base.answer.smoothing_radius_m = static_cast<float>(*smoothing);
-  nlohmann::json doc = {{"benchmark", "localization"},
-                        {"views", *views},
-                        {"voxel_m", *voxel},
-                        {"scenarios", library->size()},
-                        {"machine", MachineDescription()}};
-  std::vector<Series> bars = {{"Point2Act RGB-D", {}}, {"MLLM*", {}}};
-  const bool score_rgb = !rgb_iterations.empty() && !rgb_export;
-  if (score_rgb) bars.push_back({"Point2Act RGB", {}});
-  std::vector<Series> rgb_curve;  // one per preset
-  for (const std::string& preset : presets) {
-    absl::StatusOr<sim::OracleOptions> oracle = world->Oracle(preset);
-    if (!oracle.ok()) return FailWith(oracle.status());
-    Config config = base;
-    config.oracle = *oracle;
-    config.preset = preset;
-    std::printf("%s", world->Describe(preset).c_str());
-    doc["world"][preset] = world->Json(preset);
-    std::printf("%-8s %-17s %-14s %10s %12s %8s\n", "preset", "method", "category", "proj. acc.",
-                "median dist", "trials");
-    absl::StatusOr<MethodScores> scores = EvaluateAll(prepared, config);
-    if (!scores.ok()) return FailWith(scores.status());
-    for (const auto& [method, categories] : *scores) {
-      for (const auto& [category, s] : categories) {
-        doc[method][preset][category == "overall" ? "overall" : category] = ScoresJson(s);
-        std::printf("%-8s %-17s %-14s %9.1f%% %10.1f mm %8zu%s\n", preset.c_str(), method.c_str(),
-                    category.c_str(), 100 * s.MeanAccuracy(), 1e3 * s.MedianDistance(),
-                    s.accuracy.size(), FailureList(s).c_str());
-      }
-      // The headline numbers sit at the top of each method and preset.
-      doc[method][preset]["projection_accuracy"] = categories.at("overall").MeanAccuracy();
-      doc[method][preset]["median_distance_error_m"] = categories.at("overall").MedianDistance();
-    }
-    bars[0].values.push_back(scores->at("point2act_rgbd").at("overall").MeanAccuracy());
-    bars[1].values.push_back(scores->at("mllm_star").at("overall").MeanAccuracy());
-    if (score_rgb) {
-      Series curve{preset, {}};
-      for (const int n : rgb_iterations) {
-        const Scores& rgb = scores->at(RgbMethod(n)).at("overall");
-        curve.values.push_back(rgb.MeanAccuracy());
-        doc["rgb_curve"][preset].push_back({{"iterations", n},
-                                            {"projection_accuracy", rgb.MeanAccuracy()},
-                                            {"median_distance_error_m", rgb.MedianDistance()}});
-      }
-      bars[2].values.push_back(curve.values.back());
-      rgb_curve.push_back(std::move(curve));
-    }
-  }
-  if (rgb_export) {
+  if (options->rgb_export) {
     std::printf("wrote the RGB field's packs under %s/<preset>/ for p2a-nerf-bench\n",
-                rgb_export->c_str());
+                options->rgb_export->c_str());
   }
   if (std::optional<std::string> path = parser.option("rgb-chart"); path && score_rgb) {
-    const std::vector<double> xs(rgb_iterations.begin(), rgb_iterations.end());
+    const std::vector<double> xs(options->rgb_iterations.begin(), options->rgb_iterations.end());
     absl::Status st = WriteLineChart(*path, "Point2Act RGB projection accuracy: iterations", xs,
-                                     "training iterations", rgb_curve, 1.0, "accuracy");
+                                     "training iterations", results.rgb_curve, 1.0, "accuracy");
     if (!st.ok()) return FailWith(st);
   }
-
   if (parser.flag("sweep")) {
-    absl::StatusOr<sim::OracleOptions> oracle = world->Oracle("default");
-    if (!oracle.ok()) return FailWith(oracle.status());
-    const std::vector<double> sigmas = {1, 2, 4, 8, 16}, ratios = {1, 2, 4, 8};
-    Series by_sigma{"accuracy vs sigma (px at 640)", {}}, by_ratio{"accuracy vs downsample", {}};
-    // The sweep is the RGB-D field's: the RGB field is neither trained nor exported again.
-    Config sweep = base;
-    sweep.preset = "default";
-    sweep.rgb_iterations.clear();
-    sweep.rgb_export_dir.clear();
-    for (double sigma : sigmas) {
-      Config config = sweep;
-      config.oracle = *oracle;
-      config.sigma_at_640 = sigma;
-      absl::StatusOr<MethodScores> s = EvaluateAll(prepared, config);
-      if (!s.ok()) return FailWith(s.status());
-      by_sigma.values.push_back(s->at("point2act_rgbd").at("overall").MeanAccuracy());
-      doc["sweep"]["sigma"].push_back(
-          {{"sigma_px_at_640", sigma}, {"projection_accuracy", by_sigma.values.back()}});
-      std::printf("sweep sigma %4.0f px: %.1f%%\n", sigma, 100 * by_sigma.values.back());
-    }
-    for (double ratio : ratios) {
-      Config config = sweep;
-      config.oracle = *oracle;
-      config.downsample = static_cast<int>(ratio);
-      absl::StatusOr<MethodScores> s = EvaluateAll(prepared, config);
-      if (!s.ok()) return FailWith(s.status());
-      by_ratio.values.push_back(s->at("point2act_rgbd").at("overall").MeanAccuracy());
-      doc["sweep"]["downsample"].push_back(
-          {{"ratio", ratio}, {"projection_accuracy", by_ratio.values.back()}});
-      std::printf("sweep downsample 1/%.0f: %.1f%%\n", ratio, 100 * by_ratio.values.back());
-    }
-    const std::string path = *parser.option("sweep-chart");
-    absl::Status st = WriteLineChart(path, "Point2Act RGB-D projection accuracy: mask sigma",
-                                     sigmas, "sigma (px at 640x360)", {by_sigma}, 1.0, "accuracy");
-    if (st.ok()) {
-      const std::string ratio_path = path.substr(0, path.rfind('.')) + "_downsample.png";
-      st = WriteLineChart(ratio_path, "Point2Act RGB-D projection accuracy: image downsample",
-                          ratios, "downsample ratio", {by_ratio}, 1.0, "accuracy");
-    }
+    absl::Status st =
+        RunSweep(*world, *prepared, *base, *parser.option("sweep-chart"), &results.doc);
     if (!st.ok()) return FailWith(st);
   }
-  const double seconds =
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-  doc["seconds"] = seconds;
-  doc["peak_rss_mib"] = PeakRssMib();
-  std::printf("%.1f s, peak memory %.0f MiB\n", seconds, PeakRssMib());
-  if (std::optional<std::string> chart = parser.option("chart")) {
-    absl::Status st = WriteBarChart(*chart, "Projection accuracy by oracle preset", presets, bars,
-                                    1.0, "projection accuracy");
-    if (!st.ok()) return FailWith(st);
-  }
-  if (std::optional<std::string> json = parser.option("json")) {
-    if (absl::Status st = WriteText(*json, doc.dump(2) + "\n"); !st.ok()) return FailWith(st);
+  if (absl::Status st = FinishRun(parser, options->presets, start, &results); !st.ok()) {
+    return FailWith(st);
   }
   return 0;
 }

@@ -14,6 +14,40 @@ double SecondsSince(std::chrono::steady_clock::time_point start) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
 }
 
+void Progress(const TaskCallbacks& callbacks, const std::string& line) {
+  if (callbacks.on_progress) callbacks.on_progress(line);
+}
+
+bool Cancelled(const TaskCallbacks& callbacks) {
+  return callbacks.cancelled && callbacks.cancelled();
+}
+
+// The task's grasp where a task was planned, else the best one; NOT_FOUND where none fits.
+absl::StatusOr<int> ChooseGrasp(const TaskSpec& task,
+                                const point2act::v1::GroundingResult& result) {
+  if (result.has_task() && !result.task().empty_reason().empty()) {
+    return absl::NotFoundError(absl::StrFormat("session %s: the server planned no task: %s",
+                                               result.session_id(), result.task().empty_reason()));
+  }
+  int chosen = 0;
+  if (result.task().has_handover()) chosen = result.task().handover().grasp_index();
+  if (result.task().has_pick_place()) chosen = result.task().pick_place().grasp_index();
+  if (result.grasps().empty() || chosen < 0 || chosen >= result.grasps_size()) {
+    const std::string why = result.prompts().empty() ? "" : result.prompts(0).no_grasp_reason();
+    return absl::NotFoundError(absl::StrFormat("session %s: the server found no grasp for '%s'%s",
+                                               result.session_id(), task.config.prompts(0),
+                                               why.empty() ? "" : ": " + why));
+  }
+  const point2act::v1::Grasp& grasp = result.grasps(chosen);
+  if (!GraspOnPrompt(grasp, task.min_grasp_relevancy)) {
+    return absl::NotFoundError(absl::StrFormat(
+        "session %s: the best grasp has relevancy %.2f (< %.2f) and does not hold the field's "
+        "answer: nothing graspable on '%s'",
+        result.session_id(), grasp.relevancy(), task.min_grasp_relevancy, task.config.prompts(0)));
+  }
+  return chosen;
+}
+
 }  // namespace
 
 RobotAgent::RobotAgent(Camera* camera, Arm* arm, RigidTransform X_FC,
@@ -23,10 +57,6 @@ RobotAgent::RobotAgent(Camera* camera, Arm* arm, RigidTransform X_FC,
 absl::StatusOr<TaskReport> RobotAgent::RunTask(const TaskSpec& task,
                                                const TaskCallbacks& callbacks) {
   const auto start = std::chrono::steady_clock::now();
-  auto progress = [&](const std::string& line) {
-    if (callbacks.on_progress) callbacks.on_progress(line);
-  };
-  auto cancelled = [&] { return callbacks.cancelled && callbacks.cancelled(); };
   const auto& ws = task.config.workspace();
   ScanOptions scan_options = ScanOptionsForWorkspace({ws.min().x(), ws.min().y(), ws.min().z()},
                                                      {ws.max().x(), ws.max().y(), ws.max().z()});
@@ -41,17 +71,40 @@ absl::StatusOr<TaskReport> RobotAgent::RunTask(const TaskSpec& task,
   if (!session.ok()) return session.status();
 
   TaskReport report;
-  const std::vector<RigidTransform> targets = ScanFlangeTargets(*views, X_FC_);
+  if (absl::Status scanned = Scan(*views, callbacks, **session, &report); !scanned.ok()) {
+    return scanned;
+  }
+  report.scan_s = SecondsSince(start);
+  Progress(callbacks, "capture ended, waiting for the result");
+  absl::StatusOr<point2act::v1::GroundingResult> result = (*session)->Finish();
+  if (!result.ok()) return result.status();
+  report.result = std::move(*result);
+  if (Cancelled(callbacks)) {
+    return StopAfterCancel(*arm_, nullptr, "task cancelled before the grasp");
+  }
+
+  if (task.execute) {
+    absl::StatusOr<int> chosen = ChooseGrasp(task, report.result);
+    if (!chosen.ok()) return chosen.status();
+    if (absl::Status st = Execute(task, callbacks, *chosen, &report); !st.ok()) return st;
+  }
+  report.total_s = SecondsSince(start);
+  return report;
+}
+
+absl::Status RobotAgent::Scan(const std::vector<CameraPose>& views, const TaskCallbacks& callbacks,
+                              client::GroundingSession& session, TaskReport* report) {
+  const std::vector<RigidTransform> targets = ScanFlangeTargets(views, X_FC_);
   for (size_t i = 0; i < targets.size(); ++i) {
-    if (cancelled()) {
+    if (Cancelled(callbacks)) {
       // The scan poses keep clear of the scene: the arm stays where it is.
       return StopAfterCancel(*arm_, nullptr,
                              absl::StrFormat("task cancelled before scan view %d", i + 1));
     }
-    progress(absl::StrFormat("scan %d/%d", i + 1, targets.size()));
+    Progress(callbacks, absl::StrFormat("scan %d/%d", i + 1, targets.size()));
     if (absl::Status moved = arm_->MoveFlangeTo(targets[i]); !moved.ok()) {
-      progress(absl::StrFormat("scan view %d skipped: %s", i, moved.message()));
-      ++report.views_skipped;
+      Progress(callbacks, absl::StrFormat("scan view %d skipped: %s", i, moved.message()));
+      ++report->views_skipped;
       continue;
     }
     absl::StatusOr<CameraCapture> capture = camera_->Capture();
@@ -61,65 +114,35 @@ absl::StatusOr<TaskReport> RobotAgent::RunTask(const TaskSpec& task,
     // Posed from where the arm is, not where it was asked to go.
     const CameraPose pose = CameraPose::FromWorldFromCamera(*X_WF * X_FC_);
     absl::StatusOr<point2act::v1::Frame> frame = client::MakeFrame(
-        report.frames_sent, capture->color, capture->depth, pose, capture->capture_time_s);
+        report->frames_sent, capture->color, capture->depth, pose, capture->capture_time_s);
     if (!frame.ok()) return frame.status();
-    if (absl::Status sent = (*session)->SendFrame(*frame); !sent.ok()) break;
-    ++report.frames_sent;
+    if (absl::Status sent = session.SendFrame(*frame); !sent.ok()) break;
+    ++report->frames_sent;
   }
-  report.scan_s = SecondsSince(start);
-  progress("capture ended, waiting for the result");
-  absl::StatusOr<point2act::v1::GroundingResult> result = (*session)->Finish();
-  if (!result.ok()) return result.status();
-  report.result = std::move(*result);
-  if (cancelled()) return StopAfterCancel(*arm_, nullptr, "task cancelled before the grasp");
+  return absl::OkStatus();
+}
 
-  if (task.execute) {
-    if (report.result.has_task() && !report.result.task().empty_reason().empty()) {
-      return absl::NotFoundError(absl::StrFormat("session %s: the server planned no task: %s",
-                                                 report.result.session_id(),
-                                                 report.result.task().empty_reason()));
-    }
-    // The task's grasp where a task was planned, else the best one.
-    int chosen = 0;
-    if (report.result.task().has_handover()) chosen = report.result.task().handover().grasp_index();
-    if (report.result.task().has_pick_place()) {
-      chosen = report.result.task().pick_place().grasp_index();
-    }
-    if (report.result.grasps().empty() || chosen < 0 || chosen >= report.result.grasps_size()) {
-      const std::string why =
-          report.result.prompts().empty() ? "" : report.result.prompts(0).no_grasp_reason();
-      return absl::NotFoundError(absl::StrFormat("session %s: the server found no grasp for '%s'%s",
-                                                 report.result.session_id(), task.config.prompts(0),
-                                                 why.empty() ? "" : ": " + why));
-    }
-    const point2act::v1::Grasp& grasp_proto = report.result.grasps(chosen);
-    if (!GraspOnPrompt(grasp_proto, task.min_grasp_relevancy)) {
-      return absl::NotFoundError(absl::StrFormat(
-          "session %s: the best grasp has relevancy %.2f (< %.2f) and does not hold the field's "
-          "answer: nothing graspable on '%s'",
-          report.result.session_id(), grasp_proto.relevancy(), task.min_grasp_relevancy,
-          task.config.prompts(0)));
-    }
-    absl::StatusOr<GraspTargets> grasp = GraspTargetsFromProto(grasp_proto);
-    if (!grasp.ok()) return grasp.status();
-    progress("grasp: executing the best grasp");
-    if (execute_observer_) execute_observer_(grasp_proto);
-    if (callbacks.on_execute) callbacks.on_execute(grasp_proto);
-    ExecuteOptions execute_options = task.execute_options;
-    if (callbacks.cancelled) execute_options.cancelled = callbacks.cancelled;
-    absl::StatusOr<ExecutionReport> executed = ExecuteGrasp(*arm_, *grasp, execute_options);
-    if (!executed.ok()) return executed.status();
-    if (report.result.has_task()) {
-      progress(report.result.task().has_handover() ? "task: handover" : "task: place");
-      absl::Status st = ExecuteTaskMotion(*arm_, report.result.task(), execute_options, &*executed);
-      if (absl::IsCancelled(st)) return StopAfterCancel(*arm_, &*grasp, std::string(st.message()));
-      if (!st.ok()) return st;
-    }
-    report.execution = std::move(*executed);
-    report.executed_grasp = chosen;
+absl::Status RobotAgent::Execute(const TaskSpec& task, const TaskCallbacks& callbacks, int chosen,
+                                 TaskReport* report) {
+  const point2act::v1::Grasp& grasp_proto = report->result.grasps(chosen);
+  absl::StatusOr<GraspTargets> grasp = GraspTargetsFromProto(grasp_proto);
+  if (!grasp.ok()) return grasp.status();
+  Progress(callbacks, "grasp: executing the best grasp");
+  if (execute_observer_) execute_observer_(grasp_proto);
+  if (callbacks.on_execute) callbacks.on_execute(grasp_proto);
+  ExecuteOptions execute_options = task.execute_options;
+  if (callbacks.cancelled) execute_options.cancelled = callbacks.cancelled;
+  absl::StatusOr<ExecutionReport> executed = ExecuteGrasp(*arm_, *grasp, execute_options);
+  if (!executed.ok()) return executed.status();
+  if (report->result.has_task()) {
+    Progress(callbacks, report->result.task().has_handover() ? "task: handover" : "task: place");
+    absl::Status st = ExecuteTaskMotion(*arm_, report->result.task(), execute_options, &*executed);
+    if (absl::IsCancelled(st)) return StopAfterCancel(*arm_, &*grasp, std::string(st.message()));
+    if (!st.ok()) return st;
   }
-  report.total_s = SecondsSince(start);
-  return report;
+  report->execution = std::move(*executed);
+  report->executed_grasp = chosen;
+  return absl::OkStatus();
 }
 
 }  // namespace p2a::agent

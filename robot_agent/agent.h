@@ -19,6 +19,10 @@ namespace grpc {
 class Channel;
 }
 
+namespace p2a::client {
+class GroundingSession;
+}
+
 namespace p2a::agent {
 
 struct TaskSpec {
@@ -71,6 +75,13 @@ class RobotAgent {
   }
 
  private:
+  // Moves to each scan view and streams its frame to `session`; stops at the first send that fails.
+  absl::Status Scan(const std::vector<CameraPose>& views, const TaskCallbacks& callbacks,
+                    client::GroundingSession& session, TaskReport* report);
+  // Executes report->result's grasp `chosen`, then its task's handover or placement.
+  absl::Status Execute(const TaskSpec& task, const TaskCallbacks& callbacks, int chosen,
+                       TaskReport* report);
+
   Camera* camera_;
   Arm* arm_;
   std::function<void(const point2act::v1::Grasp&)> execute_observer_;

@@ -142,146 +142,145 @@ void PrintReport(const TaskReport& report) {
   std::printf("task total %.2f s\n", report.total_s);
 }
 
-int Run(const std::vector<std::string>& args) {
-  ArgParser parser(
-      "p2a-agent --server HOST:PORT --prompt TEXT [options]",
-      "Scans the scene with the wrist camera, streams every view to the grounding server as it\n"
-      "is captured, prints the ranked grasps and per-stage timings, and executes the best grasp\n"
-      "(pre-grasp, approach, close, lift 10 cm). Simulated camera and arm by default, where the\n"
-      "simulated backends are built (-DP2A_SIM_BACKENDS=ON).");
-  parser.AddOption("server",
-                   "grounding server HOST:PORT, a list HOST:PORT,HOST:PORT or dns:///NAME:PORT "
-                   "(sessions spread over them)",
-                   "127.0.0.1:50051");
-  parser.AddOption("prompt", "what to grasp, e.g. \"the handle of the red mug\"", std::nullopt);
-  parser.AddOption("also",
-                   "a second prompt channel (the dangerous part of a handover, the place region "
-                   "of a pick and place)",
-                   std::nullopt);
-  client::AddTaskOptions(&parser);
-  parser.AddOption("views", "scan views", "10");
-  parser.AddOption("mode", "rgbd, rgb or single-view", "rgbd");
-  parser.AddOption("camera",
-                   "camera backend: sim (where the simulated backends are built) or realsense "
-                   "(where librealsense2 is built)",
-                   "sim");
-  parser.AddOption("arm",
-                   "arm backend: sim (where the simulated backends are built) or franka (where "
-                   "libfranka is built)",
-                   "sim");
-  parser.AddOption("workspace",
-                   "x0,y0,z0,x1,y1,z1: the box to scan and ground in, metres in the robot base "
-                   "frame (default: the simulated scene's; required with a real camera)",
-                   std::nullopt);
-  parser.AddOption("realsense-serial", "realsense: the device's serial (default: the only one)",
-                   std::nullopt);
-  parser.AddOption("realsense-fps", "realsense: frame rate of colour and depth", "30");
-  parser.AddOption("franka-ip", "franka: the Control unit's address (FCI enabled)", std::nullopt);
-  parser.AddOption("franka-speed", "franka: peak Cartesian speed in m/s, at most 0.5", "0.1");
-  parser.AddFlag("franka-no-realtime", "franka: run the control loop without real-time priority");
-  parser.AddOption("hand-eye", "JSON file with X_FC (point2act.v1.RigidTransform)", std::nullopt);
-  parser.AddOption("width", "camera image width, 16:9 (640 gives 640x360)", "640");
-  parser.AddOption("json", "write the grounding result here (JSON)", std::nullopt);
-  parser.AddOption("serve", "serve the Agent gRPC service on this address instead of one task",
-                   std::nullopt);
-  parser.AddOption("tokens",
-                   "with --serve: callers' tokens file, \"<caller_id> <token> [max_priority=N]\" "
-                   "per line: every call must carry one; without it only a loopback --serve "
-                   "address is served",
-                   std::nullopt);
-  parser.AddOption("tls-cert", "with --serve: PEM certificate chain: serve TLS (with --tls-key)",
-                   std::nullopt);
-  parser.AddOption("tls-key", "with --serve: PEM private key of --tls-cert", std::nullopt);
-  parser.AddFlag("allow-anonymous-remote",
-                 "with --serve and no --tokens: serve a non-loopback address anyway (anyone who "
-                 "reaches it can move the arm)");
-  parser.AddOption("default-max-priority",
-                   "with --serve: highest options.priority of a caller whose token line has no "
-                   "max_priority=N (of every caller without --tokens), 0 to 100",
-                   "0");
-  parser.AddFlag("no-execute", "ground only; do not move to the grasp");
-  parser.AddFlag("require-hold",
-                 "exit with code 3 unless the gripper holds the object after the lift (a test's "
-                 "verdict; the simulated arm's physics check or the real gripper's reading)");
-  client::AddAccessOptions(&parser);
-  AddSimOptions(&parser);
-  int code;
-  if (!parser.ParseOrExit(args, &code)) return code;
-  const std::optional<std::string> serve = parser.option("serve");
-  if (serve) BlockStopSignals();  // before any thread starts; one-shot runs keep Ctrl-C
-  if (!parser.option("prompt") && !serve) {
-    return FailWith(absl::InvalidArgumentError("--prompt is required (or --serve ADDR)"));
-  }
-  absl::StatusOr<int> views = parser.IntOption("views");
-  absl::StatusOr<v1::GroundingMode> mode = client::ParseMode(*parser.option("mode"));
-  for (const absl::Status& st : {views.status(), mode.status()}) {
-    if (!st.ok()) return FailWith(st);
-  }
+void AddAgentOptions(ArgParser* parser) {
+  parser->AddOption("server",
+                    "grounding server HOST:PORT, a list HOST:PORT,HOST:PORT or dns:///NAME:PORT "
+                    "(sessions spread over them)",
+                    "127.0.0.1:50051");
+  parser->AddOption("prompt", "what to grasp, e.g. \"the handle of the red mug\"", std::nullopt);
+  parser->AddOption("also",
+                    "a second prompt channel (the dangerous part of a handover, the place region "
+                    "of a pick and place)",
+                    std::nullopt);
+  client::AddTaskOptions(parser);
+  parser->AddOption("views", "scan views", "10");
+  parser->AddOption("mode", "rgbd, rgb or single-view", "rgbd");
+  parser->AddOption("camera",
+                    "camera backend: sim (where the simulated backends are built) or realsense "
+                    "(where librealsense2 is built)",
+                    "sim");
+  parser->AddOption("arm",
+                    "arm backend: sim (where the simulated backends are built) or franka (where "
+                    "libfranka is built)",
+                    "sim");
+  parser->AddOption("workspace",
+                    "x0,y0,z0,x1,y1,z1: the box to scan and ground in, metres in the robot base "
+                    "frame (default: the simulated scene's; required with a real camera)",
+                    std::nullopt);
+  parser->AddOption("realsense-serial", "realsense: the device's serial (default: the only one)",
+                    std::nullopt);
+  parser->AddOption("realsense-fps", "realsense: frame rate of colour and depth", "30");
+  parser->AddOption("franka-ip", "franka: the Control unit's address (FCI enabled)", std::nullopt);
+  parser->AddOption("franka-speed", "franka: peak Cartesian speed in m/s, at most 0.5", "0.1");
+  parser->AddFlag("franka-no-realtime", "franka: run the control loop without real-time priority");
+  parser->AddOption("hand-eye", "JSON file with X_FC (point2act.v1.RigidTransform)", std::nullopt);
+  parser->AddOption("width", "camera image width, 16:9 (640 gives 640x360)", "640");
+  parser->AddOption("json", "write the grounding result here (JSON)", std::nullopt);
+  parser->AddOption("serve", "serve the Agent gRPC service on this address instead of one task",
+                    std::nullopt);
+  parser->AddOption("tokens",
+                    "with --serve: callers' tokens file, \"<caller_id> <token> [max_priority=N]\" "
+                    "per line: every call must carry one; without it only a loopback --serve "
+                    "address is served",
+                    std::nullopt);
+  parser->AddOption("tls-cert", "with --serve: PEM certificate chain: serve TLS (with --tls-key)",
+                    std::nullopt);
+  parser->AddOption("tls-key", "with --serve: PEM private key of --tls-cert", std::nullopt);
+  parser->AddFlag("allow-anonymous-remote",
+                  "with --serve and no --tokens: serve a non-loopback address anyway (anyone who "
+                  "reaches it can move the arm)");
+  parser->AddOption("default-max-priority",
+                    "with --serve: highest options.priority of a caller whose token line has no "
+                    "max_priority=N (of every caller without --tokens), 0 to 100",
+                    "0");
+  parser->AddFlag("no-execute", "ground only; do not move to the grasp");
+  parser->AddFlag("require-hold",
+                  "exit with code 3 unless the gripper holds the object after the lift (a test's "
+                  "verdict; the simulated arm's physics check or the real gripper's reading)");
+  client::AddAccessOptions(parser);
+  AddSimOptions(parser);
+}
+
+// Members in the order made, so the camera is destroyed before the arm it rides on.
+struct Backends {
+  std::unique_ptr<SimBackends> sim;  // where the camera or the arm is simulated
+  RigidTransform X_FC;
+  v1::Workspace workspace;
+  std::unique_ptr<Arm> arm;
+  std::unique_ptr<Camera> camera;
+};
+
+absl::StatusOr<Backends> MakeBackends(const ArgParser& parser) {
+  Backends made;
   const bool simulated = *parser.option("camera") == "sim";
-  std::unique_ptr<SimBackends> sim;
   if (simulated || *parser.option("arm") == "sim") {
-    absl::StatusOr<std::unique_ptr<SimBackends>> made = MakeSimBackends(parser);
-    if (!made.ok()) return FailWith(made.status());
-    sim = *std::move(made);
+    absl::StatusOr<std::unique_ptr<SimBackends>> sim = MakeSimBackends(parser);
+    if (!sim.ok()) return sim.status();
+    made.sim = *std::move(sim);
   }
-  RigidTransform X_FC = DefaultHandEye();
+  made.X_FC = DefaultHandEye();
   if (std::optional<std::string> path = parser.option("hand-eye")) {
     absl::StatusOr<RigidTransform> loaded = LoadHandEye(*path);
-    if (!loaded.ok()) return FailWith(loaded.status());
-    X_FC = *loaded;
+    if (!loaded.ok()) return loaded.status();
+    made.X_FC = *loaded;
   }
-  v1::Workspace workspace;
   if (std::optional<std::string> text = parser.option("workspace")) {
     absl::StatusOr<v1::Workspace> parsed = client::ParseWorkspace(*text);
-    if (!parsed.ok()) return FailWith(parsed.status());
-    workspace = *parsed;
+    if (!parsed.ok()) return parsed.status();
+    made.workspace = *parsed;
   } else if (!simulated) {
-    return FailWith(absl::InvalidArgumentError(
-        "--workspace: required with a real camera (x0,y0,z0,x1,y1,z1 in the robot base frame)"));
+    return absl::InvalidArgumentError(
+        "--workspace: required with a real camera (x0,y0,z0,x1,y1,z1 in the robot base frame)");
   } else {
-    workspace = sim->workspace();
+    made.workspace = made.sim->workspace();
   }
-  absl::StatusOr<std::unique_ptr<Arm>> made_arm = MakeArm(parser, sim.get());
-  if (!made_arm.ok()) return FailWith(made_arm.status());
-  Arm& arm = **made_arm;
-  absl::StatusOr<std::unique_ptr<Camera>> made_camera = MakeCamera(parser, &arm, X_FC, sim.get());
-  if (!made_camera.ok()) return FailWith(made_camera.status());
-  Camera& camera = **made_camera;
+  absl::StatusOr<std::unique_ptr<Arm>> arm = MakeArm(parser, made.sim.get());
+  if (!arm.ok()) return arm.status();
+  made.arm = *std::move(arm);
+  absl::StatusOr<std::unique_ptr<Camera>> camera =
+      MakeCamera(parser, made.arm.get(), made.X_FC, made.sim.get());
+  if (!camera.ok()) return camera.status();
+  made.camera = *std::move(camera);
+  return made;
+}
 
+// The task the options describe, in the workspace `backends` scan.
+absl::StatusOr<TaskSpec> MakeTask(const ArgParser& parser, int views, v1::GroundingMode mode,
+                                  const Backends& backends) {
   TaskSpec task;
-  task.views = *views;
+  task.views = views;
   task.execute = !parser.flag("no-execute");
   if (std::optional<std::string> prompt = parser.option("prompt")) task.config.add_prompts(*prompt);
   if (std::optional<std::string> also = parser.option("also")) task.config.add_prompts(*also);
-  task.config.set_mode(*mode);
+  task.config.set_mode(mode);
   absl::StatusOr<std::optional<v1::TaskSpec>> task_spec = client::TaskFromOptions(parser);
-  if (!task_spec.ok()) return FailWith(task_spec.status());
+  if (!task_spec.ok()) return task_spec.status();
   if (*task_spec) *task.config.mutable_task() = **task_spec;
-  if (simulated) task.config.set_simulated_scene(sim->scene_name());
-  *task.config.mutable_workspace() = workspace;
-
-  std::printf("agent: %s, %s, server %s\n", camera.Describe().c_str(), arm.Describe().c_str(),
-              parser.option("server")->c_str());
-  absl::StatusOr<net::ClientAccess> access = client::AccessFromOptions(parser);
-  if (!access.ok()) return FailWith(access.status());
-  absl::StatusOr<std::shared_ptr<grpc::Channel>> channel =
-      client::ConnectToServer(*parser.option("server"), *access);
-  if (!channel.ok()) return FailWith(channel.status());
-  RobotAgent agent(&camera, &arm, X_FC, *channel);
-  if (sim) sim->CheckGraspsByPhysics(&agent);
-  if (serve) {
-    absl::StatusOr<AgentServerOptions> serve_options = ServeOptions(parser);
-    if (!serve_options.ok()) return FailWith(serve_options.status());
-    absl::StatusOr<std::unique_ptr<AgentServer>> server =
-        AgentServer::Start(*serve, &agent, task, *std::move(serve_options));
-    if (!server.ok()) return FailWith(server.status());
-    std::printf("agent: serving point2act.v1.Agent on port %d (Ctrl-C stops)\n", (*server)->port());
-    std::fflush(stdout);
-    std::thread stopper = OnStopSignal([&] { (*server)->Shutdown(); });
-    (*server)->Wait();
-    stopper.join();
-    return 0;
+  if (*parser.option("camera") == "sim") {
+    task.config.set_simulated_scene(backends.sim->scene_name());
   }
+  *task.config.mutable_workspace() = backends.workspace;
+  return task;
+}
+
+// --serve: the Agent service runs `task`'s defaults for its callers until a stop signal.
+int Serve(const ArgParser& parser, const std::string& address, RobotAgent* agent,
+          const TaskSpec& task) {
+  absl::StatusOr<AgentServerOptions> serve_options = ServeOptions(parser);
+  if (!serve_options.ok()) return FailWith(serve_options.status());
+  absl::StatusOr<std::unique_ptr<AgentServer>> server =
+      AgentServer::Start(address, agent, task, *std::move(serve_options));
+  if (!server.ok()) return FailWith(server.status());
+  std::printf("agent: serving point2act.v1.Agent on port %d (Ctrl-C stops)\n", (*server)->port());
+  std::fflush(stdout);
+  std::thread stopper = OnStopSignal([&] { (*server)->Shutdown(); });
+  (*server)->Wait();
+  stopper.join();
+  return 0;
+}
+
+// Progress lines and the server's answers and errors, printed as they come.
+TaskCallbacks PrintingCallbacks() {
   TaskCallbacks callbacks;
   callbacks.on_progress = [](const std::string& line) { std::printf("%s\n", line.c_str()); };
   callbacks.on_event = [](const v1::GroundEvent& event) {
@@ -293,7 +292,12 @@ int Run(const std::vector<std::string>& args) {
       std::printf("  [%6.2f s] server: %s\n", event.time_s(), event.error().message().c_str());
     }
   };
-  absl::StatusOr<TaskReport> report = agent.RunTask(task, callbacks);
+  return callbacks;
+}
+
+// One task from the command line: run, report, write --json, judge --require-hold.
+int RunOneTask(const ArgParser& parser, RobotAgent* agent, const TaskSpec& task) {
+  absl::StatusOr<TaskReport> report = agent->RunTask(task, PrintingCallbacks());
   if (!report.ok()) return FailWith(report.status());
   PrintReport(*report);
   const bool held = report->execution && report->execution->holding.value_or(false);
@@ -313,6 +317,46 @@ int Run(const std::vector<std::string>& args) {
     return 3;
   }
   return 0;
+}
+
+int Run(const std::vector<std::string>& args) {
+  ArgParser parser(
+      "p2a-agent --server HOST:PORT --prompt TEXT [options]",
+      "Scans the scene with the wrist camera, streams every view to the grounding server as it\n"
+      "is captured, prints the ranked grasps and per-stage timings, and executes the best grasp\n"
+      "(pre-grasp, approach, close, lift 10 cm). Simulated camera and arm by default, where the\n"
+      "simulated backends are built (-DP2A_SIM_BACKENDS=ON).");
+  AddAgentOptions(&parser);
+  int code;
+  if (!parser.ParseOrExit(args, &code)) return code;
+  const std::optional<std::string> serve = parser.option("serve");
+  if (serve) BlockStopSignals();  // before any thread starts; one-shot runs keep Ctrl-C
+  if (!parser.option("prompt") && !serve) {
+    return FailWith(absl::InvalidArgumentError("--prompt is required (or --serve ADDR)"));
+  }
+  absl::StatusOr<int> views = parser.IntOption("views");
+  absl::StatusOr<v1::GroundingMode> mode = client::ParseMode(*parser.option("mode"));
+  for (const absl::Status& st : {views.status(), mode.status()}) {
+    if (!st.ok()) return FailWith(st);
+  }
+  absl::StatusOr<Backends> backends = MakeBackends(parser);
+  if (!backends.ok()) return FailWith(backends.status());
+  Arm& arm = *backends->arm;
+  Camera& camera = *backends->camera;
+  absl::StatusOr<TaskSpec> task = MakeTask(parser, *views, *mode, *backends);
+  if (!task.ok()) return FailWith(task.status());
+
+  std::printf("agent: %s, %s, server %s\n", camera.Describe().c_str(), arm.Describe().c_str(),
+              parser.option("server")->c_str());
+  absl::StatusOr<net::ClientAccess> access = client::AccessFromOptions(parser);
+  if (!access.ok()) return FailWith(access.status());
+  absl::StatusOr<std::shared_ptr<grpc::Channel>> channel =
+      client::ConnectToServer(*parser.option("server"), *access);
+  if (!channel.ok()) return FailWith(channel.status());
+  RobotAgent agent(&camera, &arm, backends->X_FC, *channel);
+  if (backends->sim) backends->sim->CheckGraspsByPhysics(&agent);
+  if (serve) return Serve(parser, *serve, &agent, *task);
+  return RunOneTask(parser, &agent, *task);
 }
 
 }  // namespace
