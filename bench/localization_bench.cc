@@ -379,10 +379,11 @@ absl::Status JudgeSession(const PreparedScenario& s, const Config& config,
       const v1::RelevantPoint& best = result.modes(0);
       const std::string channel = RelevancyChannelName(static_cast<int>(p));
       std::printf("point2act_rgbd ");
-      PrintPromptDetail(s, prompts[p], answers[p],
-                        {Eigen::Vector3f(best.p_w().x(), best.p_w().y(), best.p_w().z()),
-                         best.relevancy(), static_cast<size_t>(result.modes_size())},
-                        *grounded->cloud, grounded->cloud->channels.at(channel), fused);
+      PrintPromptDetail(
+          s, prompts[p], answers[p],
+          {Eigen::Vector3f(best.p_w().x(), best.p_w().y(), best.p_w().z()),
+           static_cast<float>(best.relevancy()), static_cast<size_t>(result.modes_size())},
+          *grounded->cloud, grounded->cloud->channels.at(channel), fused);
     }
   }
   return absl::OkStatus();
