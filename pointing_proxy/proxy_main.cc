@@ -1,4 +1,4 @@
-// p2a-proxy: the pointing proxy's server process (see README.md for every flag).
+// p2a-proxy: the pointing proxy's server process (docs/PROXY.md lists every flag).
 #include <cstdint>
 #include <cstdio>
 #include <string>

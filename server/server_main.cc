@@ -1,4 +1,4 @@
-// p2a-server: the grounding server's process (see README.md for every flag).
+// p2a-server: the grounding server's process (docs/SERVER.md lists every flag).
 #include <string>
 #include <thread>
 #include <vector>

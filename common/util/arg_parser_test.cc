@@ -59,7 +59,7 @@ TEST(ArgParserTest, ErrorsNameTheOptionAndValue) {
   EXPECT_FALSE(f.Parse({"x", "y"}).ok());
 }
 
-// The README's `p2a ground` example on a real capture; the Python and Node example clients'
+// docs/CLIENTS.md's `p2a ground` example on a real capture; the Python and Node example clients'
 // tests parse the same string the same two ways.
 constexpr char kReadmeWorkspace[] = "-0.3,-0.3,0.2,0.3,0.3,0.8";
 

@@ -12,7 +12,7 @@ const {parse, USAGE} = require('../examples/ground.js');
 
 const EXAMPLE = path.join(__dirname, '..', 'examples', 'ground.js');
 const REQUIRED = ['--server', '127.0.0.1:50051', '--dataset', 'scan', '--prompt', 'the cardboard bin'];
-// The README's `p2a ground` example on a real capture.
+// docs/CLIENTS.md's `p2a ground` example on a real capture.
 const README_WORKSPACE = '-0.3,-0.3,0.2,0.3,0.3,0.8';
 
 test('the README workspace, as --workspace W and as --workspace=W', () => {

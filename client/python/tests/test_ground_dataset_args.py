@@ -16,7 +16,7 @@ ground_dataset = importlib.util.module_from_spec(spec)
 spec.loader.exec_module(ground_dataset)
 
 REQUIRED = ["--server", "127.0.0.1:50051", "--dataset", "scan", "--prompt", "the cardboard bin"]
-# The README's `p2a ground` example on a real capture.
+# docs/CLIENTS.md's `p2a ground` example on a real capture.
 README_WORKSPACE = "-0.3,-0.3,0.2,0.3,0.3,0.8"
 
 
