@@ -249,11 +249,13 @@ absl::StatusOr<Trial> RunPoint2Act(const PreparedScenario& s, const sim::Prompt&
   for (const sim::ViewGroundTruth& truth : s.truth) {
     answers[0].push_back(oracle.Answer(prompt, truth).points);
   }
-  server::OfflineSession session{.settings = *std::move(settings),
-                                 .limits = limits,
-                                 .wire_frames = s.frames,
-                                 .answers = &answers,
-                                 .grasps = planner};
+  server::OfflineSession session;
+  session.settings = *std::move(settings);
+  session.limits = limits;
+  session.wire_frames = s.frames;
+  session.answers = &answers;
+  session.grasps = planner;
+  session.keep_cloud = false;  // only the result is judged
   absl::StatusOr<server::OfflineGrounding> grounded = server::GroundOffline(session);
   if (!grounded.ok()) return grounded.status();
   const v1::GroundingResult* result = &grounded->result;

@@ -113,7 +113,7 @@ absl::StatusOr<OfflineGrounding> GroundOffline(const OfflineSession& session) {
     return result.status();
   }
   OfflineGrounding out{*std::move(result), std::nullopt};
-  if (session.settings.mode != v1::GROUNDING_MODE_SINGLE_VIEW) {
+  if (session.keep_cloud && session.settings.mode != v1::GROUNDING_MODE_SINGLE_VIEW) {
     absl::StatusOr<PointCloud> cloud = pipeline->CopyCloud();
     if (!cloud.ok()) return cloud.status();
     out.cloud = *std::move(cloud);

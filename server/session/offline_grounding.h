@@ -33,11 +33,13 @@ struct OfflineSession {
   const RecordedAnswers* answers = nullptr;
   PointingClient* pointing = nullptr;
   GraspPlanner* grasps = nullptr;  // null: no grasp stage
+  bool keep_cloud = true;          // false: the result only, without copying the field's cloud
 };
 
 struct OfflineGrounding {
   point2act::v1::GroundingResult result;
-  std::optional<PointCloud> cloud;  // the field's, with every prompt's channel; none single-view
+  // The field's, with every prompt's channel; none single-view or without keep_cloud.
+  std::optional<PointCloud> cloud;
 };
 
 // INVALID_ARGUMENT for a session without frames or MLLM, or answers of the wrong shape; the
