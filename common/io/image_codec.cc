@@ -80,9 +80,13 @@ std::optional<std::pair<const char*, int>> PngColour(int colour_type, int bit_de
 // The offset of a JPEG's start-of-frame marker (SOF0..SOF15 but DHT, JPG and DAC), found through
 // the segments after SOI as libjpeg finds it (so that the size read here is the size it decodes):
 // bytes up to the next 0xFF are skipped, 0xFF fill bytes too, 0xFF 0x00 is no marker, and TEM and
-// RST0..7 carry no length. The frame header's first 10 bytes must be present.
+// RST0..7 carry no length. The frame header's first 10 bytes must be present. SOI must be
+// followed by a marker (FF D8 FF, the signature imdecode gives to libjpeg): other bytes after FF D8
+// went to whichever decoder claimed them, GDCM's DICOM reader among them, which aborts on bad
+// input.
 std::optional<size_t> FindJpegFrame(std::string_view b) {
-  if (b.size() < 4 || static_cast<uint8_t>(b[0]) != 0xFF || static_cast<uint8_t>(b[1]) != 0xD8) {
+  if (b.size() < 4 || static_cast<uint8_t>(b[0]) != 0xFF || static_cast<uint8_t>(b[1]) != 0xD8 ||
+      static_cast<uint8_t>(b[2]) != 0xFF) {
     return std::nullopt;
   }
   size_t at = 2;

@@ -212,5 +212,30 @@ TEST(ImageCodecTest, DepthMustBeASingleChannelSixteenBitPng) {
   EXPECT_NE(narrow.message().find("8-bit grey"), std::string::npos) << narrow;
 }
 
+// Regression (fuzz/image_codec_fuzzer, fuzz/corpus/.../regression_dicom_after_soi_abort.bin): bytes
+// that began FF D8 but no marker after it, with "DICM" at offset 128, passed the JPEG header check
+// and went to GDCM's DICOM reader, which aborted the process. Only FF D8 FF is taken for a JPEG;
+// a real JPEG whose comment puts "DICM" at 128 still goes to libjpeg and decodes.
+TEST(ImageCodecTest, DicomSignatureBehindAJpegStartIsNeverHandedToGdcm) {
+  std::string dicom_after_soi("\xFF\xD8\x7A\xFF\xE0\x00\x10\x4A", 8);
+  dicom_after_soi.resize(128, '\xFF');
+  dicom_after_soi += std::string("DICM\x02\x00\x00\x00\xFF\xC0\x00\x11\x65\x00\x04\x03", 16);
+  const absl::Status refused = DecodeColor(dicom_after_soi).status();
+  EXPECT_EQ(refused.code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_NE(refused.message().find("JPEG or PNG"), std::string::npos) << refused;
+  EXPECT_FALSE(ImageSizeFromHeader(dicom_after_soi).has_value());
+
+  const std::string jpeg = EncodeColor(Pattern(), ImageFormat::kJpeg).value();
+  std::string comment(130, ' ');  // payload from offset 6: "DICM" lands at 6 + 122 = 128
+  comment.replace(122, 4, "DICM");
+  const std::string commented =
+      jpeg.substr(0, 2) + std::string("\xFF\xFE\x00\x84", 4) + comment + jpeg.substr(2);
+  ASSERT_EQ(commented.substr(128, 4), "DICM");
+  const absl::StatusOr<cv::Mat> decoded = DecodeColor(commented);
+  ASSERT_TRUE(decoded.ok()) << decoded.status();
+  EXPECT_EQ(decoded->cols, 64);
+  EXPECT_EQ(decoded->rows, 40);
+}
+
 }  // namespace
 }  // namespace p2a
