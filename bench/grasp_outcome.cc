@@ -39,10 +39,22 @@ TrialScore ScoreTrial(const sim::SceneModel& scene, const std::vector<int>& targ
   }
   std::vector<int> target_objects;
   for (int label : target_labels) target_objects.push_back(scene.PartOfLabel(label).object_index);
-  for (int label : facts.touched_labels) {
-    if (label <= 1 || label >= scene.num_labels()) continue;  // background, table top
-    score.object |= Contains(target_objects, scene.PartOfLabel(label).object_index);
-    score.part |= Contains(target_labels, label);
+  const auto object_of = [&](int label) {
+    return label > 1 && label < scene.num_labels() ? scene.PartOfLabel(label).object_index : -1;
+  };
+  // Part: each pad on a target part. Object: one target object under both pads.
+  score.part = true;
+  for (const std::vector<int>& pad : facts.pad_labels) {
+    score.part &= std::any_of(pad.begin(), pad.end(),
+                              [&](int label) { return Contains(target_labels, label); });
+  }
+  for (int object : target_objects) {
+    bool both = true;
+    for (const std::vector<int>& pad : facts.pad_labels) {
+      both &= std::any_of(pad.begin(), pad.end(),
+                          [&](int label) { return object_of(label) == object; });
+    }
+    score.object |= both;
   }
   score.lift = score.part && facts.lift_success && Contains(target_objects, facts.lifted_object);
   if (score.lift) {

@@ -1,10 +1,11 @@
 // How the grasp benchmark judges one trial (a method's chosen grasp for one prompt): the paper's
-// Object, Part and Lift success from what the physics check's fingers touched and lifted, and the
-// kind of failure, so that a failed trial says whether the answer, the grasp geometry, the
-// generator or the hold was to blame. Pure logic: no physics, no field.
+// Object, Part and Lift success from what the physics check's pads held once the fingers closed
+// and what it lifted, and the kind of failure, so that a failed trial says whether the answer,
+// the grasp geometry, the generator or the hold was to blame. Pure logic: no physics, no field.
 #pragma once
 
 #include <Eigen/Core>
+#include <array>
 #include <optional>
 #include <string_view>
 #include <vector>
@@ -32,24 +33,25 @@ std::string_view GraspFailureName(GraspFailure failure);
 struct TrialFacts {
   bool grasp_found = false;       // false: nothing was executed
   bool answer_on_target = false;  // the method's 3D answer lies on a target part
-  // The physics check's record (sim::LiftOutcome): part labels the fingers touched while closing
-  // and lifting, the object that rose most among those (-1: none), and whether it rose more than
-  // 10 cm and stayed between the fingers.
-  std::vector<int> touched_labels;
+  // The physics check's record (sim::LiftOutcome): the part labels each finger's pad touched once
+  // the fingers stopped closing, the object that rose most among those the fingers touched (-1:
+  // none), and whether it rose more than 10 cm and was still between the fingers after the hold.
+  std::array<std::vector<int>, 2> pad_labels;
   int lifted_object = -1;
   bool lift_success = false;
 };
 
 struct TrialScore {
-  bool object = false;  // the fingers closed on a part of a target object
-  bool part = false;    // ...on a target part
-  bool lift = false;    // ...and lifted a target object: Part and the physics' Lift
+  bool object = false;  // once closed, both pads touch a part of one target object
+  bool part = false;    // once closed, both pads touch a target part
+  bool lift = false;    // Part, and a target object rose and was still held after the hold
   GraspFailure failure = GraspFailure::kNone;
 };
 
-// Object and Part come from the touched labels; Lift needs Part as well, so that a wrong object
-// that happens to rise never counts. The failure is the first that applies: no grasp, then slip
-// (Part without Lift), then localization or geometry by the answer.
+// Strict: a finger that brushed the named part on its way while the pads hold its neighbour
+// scores nothing, and Lift needs Part, so that a wrong object that happens to rise never counts.
+// The failure is the first that applies: no grasp, then slip (Part without Lift), then
+// localization or geometry by the answer.
 TrialScore ScoreTrial(const sim::SceneModel& scene, const std::vector<int>& target_labels,
                       const TrialFacts& facts);
 

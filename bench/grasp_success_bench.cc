@@ -20,6 +20,7 @@
 #include "bench/benchmarks.h"
 #include "bench/chart.h"
 #include "bench/grasp_outcome.h"
+#include "bench/seeds.h"
 #include "bench/sim_scan.h"
 #include "bench/world_options.h"
 #include "proto/api_convert.h"
@@ -133,8 +134,19 @@ struct Tally {
   }
 };
 
+// How MLLM* chooses its grasp among the candidates on its view's point.
+enum class SingleViewRule {
+  kRanked,   // Point2Act's own grasp ranking, the unprojected point as the field's answer
+  kNearest,  // the candidate whose contact centre is nearest to the point
+};
+
 struct Config {
   std::string preset;
+  // Point2Act's answer and ranking (--method), and the agent's refusal of a best grasp below this
+  // relevancy that does not hold the answer (0: none, the paper's robot executes its best grasp).
+  server::GroundingMethod method;
+  double min_grasp_relevancy = kMinGraspRelevancy;
+  SingleViewRule single_view_rule = SingleViewRule::kRanked;
   sim::OracleOptions oracle;
   grasp::GraspOptions grasp;
   bool verbose = false;
@@ -190,7 +202,7 @@ absl::Status Execute(sim::LiftChecker& checker, const sim::SceneModel& scene,
   TrialFacts facts;
   facts.grasp_found = true;
   facts.answer_on_target = answer_on_target;
-  facts.touched_labels = outcome->touched_labels;
+  facts.pad_labels = outcome->closed_finger_labels;
   facts.lifted_object = outcome->object_index;
   facts.lift_success = outcome->success;
   trial->score = ScoreTrial(scene, prompt.target_labels, facts);
@@ -210,11 +222,13 @@ std::string GraspSummary(const RigidTransform& X_WG, const v1::Grasp& g) {
 }
 
 // A method's best grasp (nullptr: none, for `empty_reason`), executed as p2a-agent would:
-// refused by the agent's rule (GraspOnPrompt), else executed and described.
+// refused by the agent's rule (GraspOnPrompt with min_relevancy; 0 refuses none), else executed
+// and described.
 absl::Status ExecuteBest(sim::LiftChecker& checker, const sim::SceneModel& scene,
                          const sim::Prompt& prompt, const v1::Grasp* best,
-                         const std::string& empty_reason, bool answer_on_target, Trial* trial) {
-  if (best == nullptr || !GraspOnPrompt(*best, kMinGraspRelevancy)) {
+                         const std::string& empty_reason, bool answer_on_target,
+                         double min_relevancy, Trial* trial) {
+  if (best == nullptr || !GraspOnPrompt(*best, min_relevancy)) {
     trial->score = ScoreTrial(scene, prompt.target_labels, {});
     trial->detail =
         best == nullptr
@@ -222,7 +236,7 @@ absl::Status ExecuteBest(sim::LiftChecker& checker, const sim::SceneModel& scene
             : absl::StrFormat(
                   "the best grasp's relevancy %.2f is below the agent's %.2f and it "
                   "does not hold the answer",
-                  best->relevancy(), kMinGraspRelevancy);
+                  best->relevancy(), min_relevancy);
     return absl::OkStatus();
   }
   absl::StatusOr<RigidTransform> X_WG = RigidTransformFromProto(best->x_wg(), "grasp.X_WG");
@@ -238,8 +252,8 @@ absl::Status ExecuteBest(sim::LiftChecker& checker, const sim::SceneModel& scene
 
 // Point2Act RGB-D: one server session for the prompt, its best grasp executed.
 absl::StatusOr<Trial> RunPoint2Act(const PreparedScenario& s, const sim::Prompt& prompt,
-                                   const sim::Oracle& oracle, server::GraspPlanner* planner,
-                                   sim::LiftChecker& checker) {
+                                   const sim::Oracle& oracle, const Config& config,
+                                   server::GraspPlanner* planner, sim::LiftChecker& checker) {
   const server::ServerLimits limits;
   absl::StatusOr<server::SessionSettings> settings = server::SettingsFromConfig(
       server::testing::SimConfig(*s.scenario, {prompt.text}, s.scan.front().camera), limits);
@@ -251,6 +265,7 @@ absl::StatusOr<Trial> RunPoint2Act(const PreparedScenario& s, const sim::Prompt&
   }
   server::OfflineSession session;
   session.settings = *std::move(settings);
+  session.settings.method = config.method;
   session.limits = limits;
   session.wire_frames = s.frames;
   session.answers = &answers;
@@ -271,8 +286,9 @@ absl::StatusOr<Trial> RunPoint2Act(const PreparedScenario& s, const sim::Prompt&
   }
   const v1::Grasp* best =
       answer.grasp_indices_size() > 0 ? &result->grasps(answer.grasp_indices(0)) : nullptr;
-  if (absl::Status st = ExecuteBest(checker, s.scenario->scene, prompt, best,
-                                    answer.no_grasp_reason(), answer_on_target, &trial);
+  if (absl::Status st =
+          ExecuteBest(checker, s.scenario->scene, prompt, best, answer.no_grasp_reason(),
+                      answer_on_target, config.min_grasp_relevancy, &trial);
       !st.ok()) {
     return st;
   }
@@ -284,15 +300,14 @@ absl::StatusOr<Trial> RunPoint2Act(const PreparedScenario& s, const sim::Prompt&
 // them (the sparse fill; the views' vote left out: it judges only whether the answer is on the
 // target), its best grasp executed.
 absl::StatusOr<Trial> RunPoint2ActRgb(const PreparedScenario& s, const PointCloud& cloud,
-                                      int prompt_index, server::GraspPlanner* planner,
-                                      sim::LiftChecker& checker) {
+                                      int prompt_index, const Config& config,
+                                      server::GraspPlanner* planner, sim::LiftChecker& checker) {
   const sim::Prompt& prompt = s.scenario->prompts[prompt_index];
   const std::string channel = RelevancyChannelName(prompt_index);
   Trial trial;
   const Clock::time_point start = Clock::now();
-  AnswerOptions answer_options;
-  answer_options.sparse_fill = RgbField::kAnswerSparseFill;
-  absl::StatusOr<FieldAnswer> answer = FindAnswer(cloud, channel, answer_options, {});
+  absl::StatusOr<FieldAnswer> answer = server::FindMethodAnswer(
+      cloud, channel, config.method, v1::GROUNDING_MODE_RGB, AnswerOptions().max_modes, {});
   if (!answer.ok()) return answer.status();
   const bool answer_on_target =
       PointOnTarget(s.scenario->scene, prompt.target_labels, answer->best_W.cast<double>());
@@ -301,37 +316,81 @@ absl::StatusOr<Trial> RunPoint2ActRgb(const PreparedScenario& s, const PointClou
   query.relevancy_channel = channel;
   query.workspace_W = s.scenario->scene.workspace_W();
   for (const PosedFrame& f : s.scan) query.viewpoints_W.push_back(f.pose.position_W());
-  query.answer_W = answer->surface_W.cast<double>();  // as SessionPipeline::PlanGrasps passes it
+  // As SessionPipeline::PlanGrasps passes it.
+  server::SetGraspSelection(config.method, answer->surface_W.cast<double>(), &query);
   absl::StatusOr<server::GraspPlan> plan = planner->Plan(query);
   if (!plan.ok()) return plan.status();
   trial.runtime_s = SecondsSince(start);
-  if (absl::Status st = ExecuteBest(checker, s.scenario->scene, prompt,
-                                    plan->grasps.empty() ? nullptr : &plan->grasps.front(),
-                                    plan->empty_reason, answer_on_target, &trial);
+  if (absl::Status st =
+          ExecuteBest(checker, s.scenario->scene, prompt,
+                      plan->grasps.empty() ? nullptr : &plan->grasps.front(), plan->empty_reason,
+                      answer_on_target, config.min_grasp_relevancy, &trial);
       !st.ok()) {
     return st;
   }
   return trial;
 }
 
-// MLLM*: one trial per scan view, its answer unprojected and the nearest candidate executed.
+// MLLM*'s grasp for one view's point p_W, with a "relevancy" of kSingleViewSigmaM around it in
+// cloud's kSingleViewChannel: ranked as Point2Act ranks its grasps (the point as the answer),
+// and refused as p2a-agent refuses them, or (kNearest) the candidate nearest to the point.
+absl::Status ExecuteSingleView(const PreparedScenario& s, const sim::Prompt& prompt,
+                               const PointCloud& cloud, const Plane& support,
+                               const Eigen::Vector3d& p_W, const Config& config,
+                               server::GraspPlanner* planner, sim::LiftChecker& checker,
+                               Trial* trial) {
+  const sim::SceneModel& scene = s.scenario->scene;
+  const bool on_target = PointOnTarget(scene, prompt.target_labels, p_W);
+  std::vector<Eigen::Vector3d> viewpoints_W;
+  for (const PosedFrame& f : s.scan) viewpoints_W.push_back(f.pose.position_W());
+  if (config.single_view_rule == SingleViewRule::kRanked) {
+    server::GraspQuery query;
+    query.cloud_W = &cloud;
+    query.relevancy_channel = kSingleViewChannel;
+    query.workspace_W = scene.workspace_W();
+    query.viewpoints_W = viewpoints_W;
+    query.support = support;
+    server::SetGraspSelection(server::GroundingMethod::Point2Act(), p_W, &query);
+    absl::StatusOr<server::GraspPlan> plan = planner->Plan(query);
+    if (!plan.ok()) return plan.status();
+    return ExecuteBest(checker, scene, prompt,
+                       plan->grasps.empty() ? nullptr : &plan->grasps.front(), plan->empty_reason,
+                       on_target, kMinGraspRelevancy, trial);
+  }
+  grasp::GraspRequest request;
+  request.relevancy_channel = kSingleViewChannel;
+  request.workspace_W = scene.workspace_W();
+  request.viewpoints_W = viewpoints_W;
+  request.support = support;
+  grasp::GraspOptions options = config.grasp;
+  options.max_grasps = 0;  // every candidate: the nearest one is chosen below
+  absl::StatusOr<grasp::GraspResult> result = grasp::GenerateGrasps(cloud, request, options);
+  if (!result.ok()) return result.status();
+  std::vector<Eigen::Vector3d> centres;
+  for (const grasp::Grasp& g : result->grasps) centres.push_back(g.X_WG.translation());
+  const std::optional<size_t> nearest = NearestIndex(centres, p_W);
+  if (!nearest) {
+    trial->score = ScoreTrial(scene, prompt.target_labels, {});
+    trial->detail = "no grasp: " + result->empty_reason;
+    return absl::OkStatus();
+  }
+  const grasp::Grasp& g = result->grasps[*nearest];
+  return Execute(checker, scene, prompt, g.X_WG, g.width_m, g.depth_m, on_target, trial);
+}
+
+// MLLM*: one trial per scan view, its answer unprojected and a grasp on it executed.
 absl::StatusOr<std::vector<Trial>> RunSingleView(const PreparedScenario& s,
                                                  const sim::Prompt& prompt,
                                                  const sim::Oracle& oracle, const Config& config,
+                                                 server::GraspPlanner* planner,
                                                  sim::LiftChecker& checker) {
   std::vector<Trial> trials;
   PointCloud cloud = s.geometry;
-  grasp::GraspRequest request;
-  request.relevancy_channel = kSingleViewChannel;
-  request.workspace_W = s.scenario->scene.workspace_W();
-  for (const PosedFrame& f : s.scan) request.viewpoints_W.push_back(f.pose.position_W());
   // The table as the server finds it (SessionPipeline), on the same cloud.
   grasp::SupportPlaneRequest support;
-  support.workspace_W = request.workspace_W;
-  support.viewpoints_W = request.viewpoints_W;
-  request.support = grasp::EstimateSupportPlane(cloud, support).plane;
-  grasp::GraspOptions options = config.grasp;
-  options.max_grasps = 0;  // every candidate: the nearest one is chosen below
+  support.workspace_W = s.scenario->scene.workspace_W();
+  for (const PosedFrame& f : s.scan) support.viewpoints_W.push_back(f.pose.position_W());
+  const Plane table = grasp::EstimateSupportPlane(cloud, support).plane;
   for (size_t v = 0; v < s.scan.size(); ++v) {
     Trial trial;
     const Clock::time_point start = Clock::now();
@@ -354,24 +413,12 @@ absl::StatusOr<std::vector<Trial>> RunSingleView(const PreparedScenario& s,
       const double d2 = (cloud.points[i].cast<double>() - *p_W).squaredNorm();
       rel[i] = static_cast<float>(std::exp(-d2 / (2 * kSingleViewSigmaM * kSingleViewSigmaM)));
     }
-    absl::StatusOr<grasp::GraspResult> result = grasp::GenerateGrasps(cloud, request, options);
-    if (!result.ok()) return result.status();
-    std::vector<Eigen::Vector3d> centres;
-    for (const grasp::Grasp& g : result->grasps) centres.push_back(g.X_WG.translation());
-    const std::optional<size_t> nearest = NearestIndex(centres, *p_W);
-    trial.runtime_s = s.geometry_s + SecondsSince(start);
-    const bool on_target = PointOnTarget(s.scenario->scene, prompt.target_labels, *p_W);
-    if (!nearest) {
-      trial.score = ScoreTrial(s.scenario->scene, prompt.target_labels, {});
-      trial.detail = "no grasp: " + result->empty_reason;
-    } else {
-      const grasp::Grasp& g = result->grasps[*nearest];
-      if (absl::Status st = Execute(checker, s.scenario->scene, prompt, g.X_WG, g.width_m,
-                                    g.depth_m, on_target, &trial);
-          !st.ok()) {
-        return st;
-      }
+    if (absl::Status st =
+            ExecuteSingleView(s, prompt, cloud, table, *p_W, config, planner, checker, &trial);
+        !st.ok()) {
+      return st;
     }
+    trial.runtime_s = s.geometry_s + SecondsSince(start);
     trials.push_back(trial);
   }
   return trials;
@@ -426,7 +473,8 @@ absl::StatusOr<PresetResult> RunPreset(const std::vector<PreparedScenario>& prep
       const sim::Prompt& prompt = s.scenario->prompts[p];
       const bool liftable = PromptLiftable(scene, prompt);
       const bool graspable = prompt.not_graspable.empty();
-      absl::StatusOr<Trial> fused = RunPoint2Act(s, prompt, oracle, planner.get(), *checker);
+      absl::StatusOr<Trial> fused =
+          RunPoint2Act(s, prompt, oracle, config, planner.get(), *checker);
       if (!fused.ok()) return fused.status();
       fused->liftable = liftable;
       fused->graspable = graspable;
@@ -434,7 +482,7 @@ absl::StatusOr<PresetResult> RunPreset(const std::vector<PreparedScenario>& prep
       std::optional<Trial> rgb;
       if (rgb_cloud) {
         absl::StatusOr<Trial> trial =
-            RunPoint2ActRgb(s, *rgb_cloud, static_cast<int>(p), planner.get(), *checker);
+            RunPoint2ActRgb(s, *rgb_cloud, static_cast<int>(p), config, planner.get(), *checker);
         if (!trial.ok()) return trial.status();
         rgb = *trial;
         rgb->liftable = liftable;
@@ -442,7 +490,7 @@ absl::StatusOr<PresetResult> RunPreset(const std::vector<PreparedScenario>& prep
         out.point2act_rgb.Add(*rgb);
       }
       absl::StatusOr<std::vector<Trial>> single =
-          config.mllm_star ? RunSingleView(s, prompt, oracle, config, *checker)
+          config.mllm_star ? RunSingleView(s, prompt, oracle, config, planner.get(), *checker)
                            : std::vector<Trial>{};
       if (!single.ok()) return single.status();
       Tally prompt_single;
@@ -500,15 +548,40 @@ absl::StatusOr<PresetResult> RunPreset(const std::vector<PreparedScenario>& prep
   return out;
 }
 
+// --method: a GroundingMethod name (GroundingMethod::FromName) with one more switch, the agent's
+// refusal, on by default with point2act and off with paper. Sets both in `config` and returns the
+// method's label.
+absl::StatusOr<std::string> ParseMethod(const std::string& text, Config* config) {
+  std::string rest = text;
+  std::optional<bool> refusal;
+  for (const char sign : {'+', '-'}) {
+    const std::string token = std::string(1, sign) + "refusal";
+    for (size_t at = rest.find(token); at != std::string::npos; at = rest.find(token)) {
+      const size_t end = at + token.size();
+      if (end < rest.size() && rest[end] != '+' && rest[end] != '-') break;
+      refusal = sign == '+';
+      rest.erase(at, token.size());
+    }
+  }
+  absl::StatusOr<server::GroundingMethod> method =
+      server::GroundingMethod::FromName(rest, "--method");
+  if (!method.ok()) return method.status();
+  const bool paper_base = rest.rfind("paper", 0) == 0;
+  const bool refuse = refusal.value_or(!paper_base);
+  config->method = *method;
+  config->min_grasp_relevancy = refuse ? kMinGraspRelevancy : 0;
+  std::string label = method->Describe();
+  if (refuse == paper_base) label += paper_base ? "+refusal" : "-refusal";
+  return label;
+}
+
 std::string FailureList(const Tally& t) {
   std::vector<std::string> parts;
   for (const auto& [name, n] : t.failures) parts.push_back(absl::StrFormat("%s %d", name, n));
   return parts.empty() ? "-" : absl::StrJoin(parts, ", ");
 }
 
-}  // namespace
-
-int RunGraspSuccessBench(const std::vector<std::string>& args) {
+int RunGraspSuccessOnce(const std::vector<std::string>& args) {
   ArgParser parser(
       "p2a-bench grasp [options]",
       "Object, Part and Lift success of the chosen grasp for every scenario prompt (10 views,\n"
@@ -525,10 +598,27 @@ int RunGraspSuccessBench(const std::vector<std::string>& args) {
                    std::nullopt);
   parser.AddOption("views", "scan views per scenario", "10");
   parser.AddOption("seed",
-                   "seed of the world (oracle, depth and pose noise, table) and grasp search", "0");
+                   "seed of the world (oracle, depth and pose noise, table) and grasp search (the "
+                   "first of --seeds)",
+                   "0");
+  AddSeedsOption(&parser);
   AddWorldOptions(&parser);
   parser.AddFlag("verbose", "one line per prompt: its outcome, what the fingers touched, why");
   parser.AddFlag("no-mllm-star", "skip MLLM* (Point2Act RGB-D only: faster, for iterating)");
+  parser.AddOption("method",
+                   "Point2Act RGB-D's answer and grasp ranking: point2act (this server's), paper "
+                   "(the field's raw argmax; grasps by the raw relevancy of their 30 nearest "
+                   "points; the best grasp executed, never refused), or either with +switch or "
+                   "-switch per departure: answer_smoothing, answer_centroid, view_vote, "
+                   "sparse_fill, smoothed_ranking, relevancy_tiers, answer_first, and refusal "
+                   "(the agent's refusal of a best grasp under 0.05 relevancy that does not hold "
+                   "the answer)",
+                   "point2act", "NAME");
+  parser.AddOption("mllm-star",
+                   "how MLLM* picks its grasp on its view's point: ranked (Point2Act's ranking "
+                   "with the point as the answer, refused as the agent refuses) or nearest (the "
+                   "candidate nearest to the point)",
+                   "ranked", "ranked|nearest");
   parser.AddOption("rgb-clouds",
                    "Point2Act RGB: the folder of RGB field clouds, DIR/PRESET/SCENARIO_N.cloud "
                    "(default: no RGB row)",
@@ -550,10 +640,8 @@ int RunGraspSuccessBench(const std::vector<std::string>& args) {
 
   absl::StatusOr<BenchWorld> world = WorldFromArgs(parser, static_cast<uint64_t>(*seed));
   if (!world.ok()) return FailWith(world.status());
-  absl::StatusOr<std::vector<sim::Scenario>> builtin = sim::LoadBuiltinLibrary();
-  if (!builtin.ok()) return FailWith(builtin.status());
   absl::StatusOr<std::vector<sim::Scenario>> library =
-      world->Scenes(*std::move(builtin), parser.option("scenario"));
+      world->Scenes(Library::kGrounding, parser.option("scenario"));
   if (!library.ok()) return FailWith(library.status());
   const Clock::time_point start = Clock::now();
   std::vector<PreparedScenario> prepared;
@@ -567,6 +655,15 @@ int RunGraspSuccessBench(const std::vector<std::string>& args) {
   Config base;
   base.verbose = parser.flag("verbose");
   base.mllm_star = !parser.flag("no-mllm-star");
+  const std::string rule = *parser.option("mllm-star");
+  if (rule != "ranked" && rule != "nearest") {
+    return FailWith(absl::InvalidArgumentError(
+        absl::StrFormat("--mllm-star must be ranked or nearest, got \"%s\"", rule)));
+  }
+  base.single_view_rule = rule == "nearest" ? SingleViewRule::kNearest : SingleViewRule::kRanked;
+  absl::StatusOr<std::string> method = ParseMethod(*parser.option("method"), &base);
+  if (!method.ok()) return FailWith(method.status());
+  std::printf("method: %s\n", method->c_str());
   base.grasp.seed = static_cast<uint64_t>(*seed);
   base.rgb_clouds_dir = parser.option("rgb-clouds").value_or("");
   base.rgb_iterations = *rgb_iterations;
@@ -575,6 +672,9 @@ int RunGraspSuccessBench(const std::vector<std::string>& args) {
       {"benchmark", "grasp"},
       {"views", *views},
       {"seed", *seed},
+      {"split", SplitOf(*library)},
+      {"mllm_star_rule", rule},
+      {"method", *method},
       {"machine", MachineDescription()},
       {"point2act_rgb", nullptr},
       {"note",
@@ -662,6 +762,13 @@ int RunGraspSuccessBench(const std::vector<std::string>& args) {
     if (absl::Status st = WriteText(*json, doc.dump(2) + "\n"); !st.ok()) return FailWith(st);
   }
   return 0;
+}
+
+}  // namespace
+
+int RunGraspSuccessBench(const std::vector<std::string>& args) {
+  return RunOverSeeds("grasp", args, {{"object"}, {"part"}, {"lift"}, {"lift_liftable"}},
+                      RunGraspSuccessOnce);
 }
 
 }  // namespace p2a::bench

@@ -20,6 +20,7 @@
 #include "bench/bench_util.h"
 #include "bench/benchmarks.h"
 #include "bench/chart.h"
+#include "bench/seeds.h"
 #include "bench/sim_scan.h"
 #include "bench/world_options.h"
 #include "common/pointing/relevancy_mask.h"
@@ -472,7 +473,9 @@ void AddLocalizationOptions(ArgParser* parser) {
                     std::nullopt);
   parser->AddOption("views", "scan views per scenario", "10");
   parser->AddOption("voxel", "field voxel size in metres", "0.002");
-  parser->AddOption("seed", "seed of the world: oracle, depth and pose noise, table", "0");
+  parser->AddOption(
+      "seed", "seed of the world: oracle, depth and pose noise, table (the first of --seeds)", "0");
+  AddSeedsOption(parser);
   AddWorldOptions(parser);
   parser->AddOption("sigma", "relevancy mask sigma in pixels at 640x360", "4");
   parser->AddOption("smoothing", "answer smoothing radius in metres", "0.02");
@@ -560,12 +563,10 @@ absl::StatusOr<BenchOptions> ParseBenchOptions(const ArgParser& parser) {
   return options;
 }
 
-// The built-in library, or the one scenario asked for, in `world`.
+// The built-in library's split, or the one scenario asked for, in `world`.
 absl::StatusOr<std::vector<sim::Scenario>> LoadLibrary(const ArgParser& parser,
                                                        const BenchWorld& world) {
-  absl::StatusOr<std::vector<sim::Scenario>> builtin = sim::LoadBuiltinLibrary();
-  if (!builtin.ok()) return builtin.status();
-  return world.Scenes(*std::move(builtin), parser.option("scenario"));
+  return world.Scenes(Library::kGrounding, parser.option("scenario"));
 }
 
 // Each scenario rendered once for every preset; the count goes to a terminal only.
@@ -731,9 +732,7 @@ absl::Status FinishRun(const ArgParser& parser, const std::vector<std::string>& 
   return absl::OkStatus();
 }
 
-}  // namespace
-
-int RunLocalizationBench(const std::vector<std::string>& args) {
+int RunLocalizationOnce(const std::vector<std::string>& args) {
   ArgParser parser(
       "p2a-bench localization [options]",
       "Projection accuracy and distance error of the most relevant 3D point, for Point2Act\n"
@@ -790,6 +789,14 @@ int RunLocalizationBench(const std::vector<std::string>& args) {
     return FailWith(st);
   }
   return 0;
+}
+
+}  // namespace
+
+int RunLocalizationBench(const std::vector<std::string>& args) {
+  return RunOverSeeds("localization", args,
+                      {{"projection_accuracy"}, {"median_distance_error_m", false}},
+                      RunLocalizationOnce);
 }
 
 }  // namespace p2a::bench

@@ -9,6 +9,7 @@
 #include "bench/bench_util.h"
 #include "bench/benchmarks.h"
 #include "bench/sim_scan.h"
+#include "bench/world_options.h"
 #include "common/io/image_codec.h"
 #include "server/field/nerf/nerf_eval.h"
 #include "server/field/nerf/rgb_field.h"
@@ -69,7 +70,9 @@ int RunNerfBench(const std::vector<std::string>& args) {
       "default scan and scores held-out views: training time, colour PSNR and median depth\n"
       "error. --pack writes the views for p2a-nerf-bench on a GPU machine; --cuda-json merges\n"
       "that run's JSON.");
-  parser.AddOption("scenario", "built-in scenario to render", "office_supplies");
+  parser.AddOption("scenario", "built-in scenario name or scenario JSON file to render",
+                   "office_supplies");
+  AddSplitOption(&parser);
   parser.AddOption("views", "training views", "10");
   parser.AddOption("width", "image width", "640");
   parser.AddOption("height", "image height", "360");
@@ -94,8 +97,11 @@ int RunNerfBench(const std::vector<std::string>& args) {
     return FailWith(absl::InvalidArgumentError(absl::StrFormat(
         "--views %d, --iterations %d and --rays %d must be >= 1", *views, *iterations, *rays)));
   }
-  absl::StatusOr<sim::Scenario> scenario = sim::LoadScenario(*parser.option("scenario"));
+  absl::StatusOr<sim::Split> split = SplitFromArgs(parser);
+  if (!split.ok()) return FailWith(split.status());
+  absl::StatusOr<sim::Scenario> scenario = SceneInSplit(*parser.option("scenario"), *split);
   if (!scenario.ok()) return FailWith(scenario.status());
+  std::printf("scenario %s (split %s)\n", scenario->name().c_str(), SplitOf({*scenario}).c_str());
   absl::StatusOr<nerf::ViewPack> pack = RenderViewPack(*scenario, *views, *width, *height);
   if (!pack.ok()) return FailWith(pack.status());
   if (std::optional<std::string> path = parser.option("pack")) {

@@ -8,6 +8,7 @@
 #include "absl/strings/str_format.h"
 #include "bench/bench_util.h"
 #include "bench/benchmarks.h"
+#include "bench/world_options.h"
 #include "sim/oracle_eval.h"
 
 namespace p2a::bench {
@@ -81,6 +82,10 @@ int RunOracleBench(const std::vector<std::string>& args) {
   parser.AddOption("width", "image width", "640");
   parser.AddOption("height", "image height", "360");
   parser.AddOption("seed", "oracle seed", "0");
+  parser.AddOption("scenario",
+                   "only this scenario of the library, or a scenario JSON file (default: all)",
+                   std::nullopt);
+  AddSplitOption(&parser);
   parser.AddOption("correlation", "misreading probability rho in [0, 1], instead of the preset's",
                    std::nullopt, "RHO");
   parser.AddOption("json", "also write the results to this JSON file", std::nullopt);
@@ -112,12 +117,21 @@ int RunOracleBench(const std::vector<std::string>& args) {
   std::vector<std::string> presets = sim::OraclePresetNames();
   if (*parser.option("preset") != "all") presets = {*parser.option("preset")};
 
-  absl::StatusOr<std::vector<sim::Scenario>> library = sim::LoadBuiltinLibrary();
+  absl::StatusOr<sim::Split> split = SplitFromArgs(parser);
+  if (!split.ok()) return FailWith(split.status());
+  absl::StatusOr<std::vector<sim::Scenario>> library =
+      ScenesInSplit(Library::kGrounding, parser.option("scenario"), *split);
   if (!library.ok()) return FailWith(library.status());
-  nlohmann::json doc = {
-      {"benchmark", "oracle"},          {"views", options.views}, {"width", options.width},
-      {"height", options.height},       {"seed", *seed},          {"scenarios", library->size()},
-      {"machine", MachineDescription()}};
+  std::printf("--split %s: %zu scenarios (%s)\n", std::string(sim::SplitName(*split)).c_str(),
+              library->size(), SplitOf(*library).c_str());
+  nlohmann::json doc = {{"benchmark", "oracle"},
+                        {"views", options.views},
+                        {"width", options.width},
+                        {"height", options.height},
+                        {"seed", *seed},
+                        {"scenarios", library->size()},
+                        {"split", SplitOf(*library)},
+                        {"machine", MachineDescription()}};
   for (const std::string& preset : presets) {
     absl::StatusOr<sim::OracleOptions> oracle = sim::OraclePreset(preset);
     if (!oracle.ok()) return FailWith(oracle.status());

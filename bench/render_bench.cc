@@ -7,6 +7,7 @@
 #include "absl/strings/str_format.h"
 #include "bench/bench_util.h"
 #include "bench/benchmarks.h"
+#include "bench/world_options.h"
 #include "common/geometry/scan_planner.h"
 #include "sim/renderer.h"
 #include "sim/scenario.h"
@@ -18,6 +19,7 @@ int RunRenderBench(const std::vector<std::string>& args) {
                    "Renders a scenario's scan views (colour, depth and labels, D435i-like camera)\n"
                    "several times and reports the fastest and the median time per set of views.");
   parser.AddOption("scenario", "built-in scenario name or scenario JSON file", "desk_markers");
+  AddSplitOption(&parser);
   parser.AddOption("views", "views per set", "10");
   parser.AddOption("width", "image width", "640");
   parser.AddOption("height", "image height", "360");
@@ -27,8 +29,11 @@ int RunRenderBench(const std::vector<std::string>& args) {
   parser.AddOption("json", "also write the results to this JSON file", std::nullopt);
   int code;
   if (!parser.ParseOrExit(args, &code)) return code;
-  absl::StatusOr<sim::Scenario> scenario = sim::LoadScenario(*parser.option("scenario"));
+  absl::StatusOr<sim::Split> split = SplitFromArgs(parser);
+  if (!split.ok()) return FailWith(split.status());
+  absl::StatusOr<sim::Scenario> scenario = SceneInSplit(*parser.option("scenario"), *split);
   if (!scenario.ok()) return FailWith(scenario.status());
+  std::printf("scenario %s (split %s)\n", scenario->name().c_str(), SplitOf({*scenario}).c_str());
   int values[5];
   const char* names[5] = {"views", "width", "height", "repeat", "threads"};
   for (int i = 0; i < 5; ++i) {

@@ -10,6 +10,7 @@
 #include "absl/strings/str_format.h"
 #include "bench/bench_util.h"
 #include "bench/benchmarks.h"
+#include "bench/seeds.h"
 #include "bench/sim_scan.h"
 #include "bench/world_options.h"
 #include "server/testing/loopback_stack.h"
@@ -24,9 +25,7 @@ namespace v1 = point2act::v1;
 
 double Share(int n, int of) { return of > 0 ? static_cast<double>(n) / of : 0.0; }
 
-}  // namespace
-
-int RunTasksBench(const std::vector<std::string>& args) {
+int RunTasksOnce(const std::vector<std::string>& args) {
   ArgParser parser("p2a-bench tasks [options]",
                    "Safe handover and context-aware pick and place on the task library: the "
                    "share of handovers whose grasp is on the safe part and whose dangerous part "
@@ -35,7 +34,9 @@ int RunTasksBench(const std::vector<std::string>& args) {
                    "geometry).");
   parser.AddOption("views", "scan views", "10");
   parser.AddOption("preset", "oracle MLLM error preset", "default");
-  parser.AddOption("seed", "seed of the world: oracle, depth and pose noise, table", "0");
+  parser.AddOption(
+      "seed", "seed of the world: oracle, depth and pose noise, table (the first of --seeds)", "0");
+  AddSeedsOption(&parser);
   parser.AddOption("scenario", "only this scenario of the task library, or a scenario JSON file",
                    std::nullopt);
   AddWorldOptions(&parser);
@@ -51,10 +52,8 @@ int RunTasksBench(const std::vector<std::string>& args) {
   const std::string preset = *parser.option("preset");
   absl::StatusOr<sim::OracleOptions> oracle = world->Oracle(preset);
   if (!oracle.ok()) return FailWith(oracle.status());
-  absl::StatusOr<std::vector<sim::Scenario>> builtin = sim::LoadBuiltinTaskLibrary();
-  if (!builtin.ok()) return FailWith(builtin.status());
   absl::StatusOr<std::vector<sim::Scenario>> library =
-      world->Scenes(*std::move(builtin), parser.option("scenario"));
+      world->Scenes(Library::kTasks, parser.option("scenario"));
   if (!library.ok()) return FailWith(library.status());
   std::printf("%s", world->Describe(preset).c_str());
 
@@ -180,6 +179,12 @@ int RunTasksBench(const std::vector<std::string>& args) {
     if (absl::Status st = WriteText(*path, out.dump(1) + "\n"); !st.ok()) return FailWith(st);
   }
   return 0;
+}
+
+}  // namespace
+
+int RunTasksBench(const std::vector<std::string>& args) {
+  return RunOverSeeds("tasks", args, {{"handover_success"}, {"place_success"}}, RunTasksOnce);
 }
 
 }  // namespace p2a::bench

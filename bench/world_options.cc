@@ -1,28 +1,55 @@
 #include "bench/world_options.h"
 
+#include <algorithm>
+#include <set>
+
 #include "absl/strings/numbers.h"
 #include "absl/strings/str_format.h"
+#include "absl/strings/str_join.h"
 
 namespace p2a::bench {
-namespace {
 
-absl::StatusOr<std::vector<sim::Scenario>> SelectScenarios(std::vector<sim::Scenario> library,
-                                                           const std::optional<std::string>& only) {
-  if (!only) return library;
-  for (sim::Scenario& scenario : library) {
-    if (scenario.name() == *only) return std::vector<sim::Scenario>{std::move(scenario)};
+absl::StatusOr<sim::Scenario> SceneInSplit(const std::string& name_or_path, sim::Split split) {
+  const std::vector<std::string> names = sim::BuiltinScenarioNames();
+  if (std::find(names.begin(), names.end(), name_or_path) != names.end()) {
+    absl::StatusOr<sim::Scenario> builtin = sim::LoadBuiltinScenario(name_or_path);
+    if (!builtin.ok()) return builtin.status();
+    if (!sim::InSplit(*builtin, split)) {
+      return absl::InvalidArgumentError(
+          absl::StrFormat("--scenario: '%s' is a scenario of the %s split, not of --split %s",
+                          name_or_path, builtin->split, sim::SplitName(split)));
+    }
+    return builtin;
   }
-  absl::StatusOr<sim::Scenario> file = sim::LoadScenario(*only);
+  absl::StatusOr<sim::Scenario> file = sim::LoadScenario(name_or_path);
   if (!file.ok()) {
     return absl::InvalidArgumentError(absl::StrFormat(
         "--scenario: '%s' is neither a scenario of the library (p2a-sim list shows them) nor a "
         "readable scenario file: %s",
-        *only, file.status().message()));
+        name_or_path, file.status().message()));
   }
-  return std::vector<sim::Scenario>{*std::move(file)};
+  return file;
 }
 
-}  // namespace
+absl::StatusOr<std::vector<sim::Scenario>> ScenesInSplit(Library library,
+                                                         const std::optional<std::string>& only,
+                                                         sim::Split split) {
+  if (only) {
+    absl::StatusOr<sim::Scenario> one = SceneInSplit(*only, split);
+    if (!one.ok()) return one.status();
+    return std::vector<sim::Scenario>{*std::move(one)};
+  }
+  absl::StatusOr<std::vector<sim::Scenario>> scenes = library == Library::kTasks
+                                                          ? sim::LoadBuiltinTaskLibrary(split)
+                                                          : sim::LoadBuiltinLibrary(split);
+  if (!scenes.ok()) return scenes.status();
+  if (scenes->empty()) {
+    return absl::InvalidArgumentError(
+        absl::StrFormat("--split %s: the built-in %s library has no scenario of that split",
+                        sim::SplitName(split), library == Library::kTasks ? "task" : "grounding"));
+  }
+  return scenes;
+}
 
 absl::StatusOr<sim::OracleOptions> BenchWorld::Oracle(const std::string& preset) const {
   absl::StatusOr<sim::OracleOptions> oracle = sim::OraclePreset(old ? "v1-" + preset : preset);
@@ -33,8 +60,8 @@ absl::StatusOr<sim::OracleOptions> BenchWorld::Oracle(const std::string& preset)
 }
 
 absl::StatusOr<std::vector<sim::Scenario>> BenchWorld::Scenes(
-    std::vector<sim::Scenario> library, const std::optional<std::string>& only) const {
-  absl::StatusOr<std::vector<sim::Scenario>> selected = SelectScenarios(std::move(library), only);
+    Library library, const std::optional<std::string>& only) const {
+  absl::StatusOr<std::vector<sim::Scenario>> selected = ScenesInSplit(library, only, split);
   if (!selected.ok()) return selected.status();
   std::vector<sim::Scenario> moved;
   for (const sim::Scenario& scenario : *selected) {
@@ -46,7 +73,7 @@ absl::StatusOr<std::vector<sim::Scenario>> BenchWorld::Scenes(
 }
 
 absl::StatusOr<sim::Scenario> BenchWorld::Scene(const std::string& name_or_path) const {
-  absl::StatusOr<sim::Scenario> scenario = sim::LoadScenario(name_or_path);
+  absl::StatusOr<sim::Scenario> scenario = SceneInSplit(name_or_path, split);
   if (!scenario.ok()) return scenario.status();
   return sim::RandomizeSupport(*scenario, support);
 }
@@ -54,9 +81,10 @@ absl::StatusOr<sim::Scenario> BenchWorld::Scene(const std::string& name_or_path)
 std::string BenchWorld::Describe(const std::string& preset) const {
   absl::StatusOr<sim::OracleOptions> oracle = Oracle(preset);
   return absl::StrFormat(
-      "world: %s, seed %d\n  preset %s, %s\n  depth: %s\n  poses: %s\n  %s\n",
+      "world: %s, seed %d, --split %s\n  preset %s, %s\n  depth: %s\n  poses: %s\n  %s\n",
       old ? "old (independent MLLM errors, basic depth noise, exact poses, flat table)" : "new",
-      seed, preset, oracle.ok() ? oracle->Describe() : std::string(oracle.status().message()),
+      seed, sim::SplitName(split), preset,
+      oracle.ok() ? oracle->Describe() : std::string(oracle.status().message()),
       noise.depth.enabled ? noise.depth.Describe() : "exact", noise.pose.Describe(),
       support.Describe());
 }
@@ -65,6 +93,7 @@ nlohmann::json BenchWorld::Json(const std::string& preset) const {
   absl::StatusOr<sim::OracleOptions> oracle = Oracle(preset);
   return {{"world", old ? "old" : "new"},
           {"seed", seed},
+          {"split", sim::SplitName(split)},
           {"oracle_preset", preset},
           {"oracle", oracle.ok() ? oracle->Describe() : ""},
           {"correlation", oracle.ok() ? oracle->correlation : 0},
@@ -73,7 +102,26 @@ nlohmann::json BenchWorld::Json(const std::string& preset) const {
           {"table", support.Describe()}};
 }
 
+std::string SplitOf(const std::vector<sim::Scenario>& scenarios) {
+  std::set<std::string> splits;
+  for (const sim::Scenario& s : scenarios) splits.insert(s.split.empty() ? "none" : s.split);
+  return absl::StrJoin(splits, "+");
+}
+
+void AddSplitOption(ArgParser* parser) {
+  parser->AddOption("split",
+                    "the built-in library's split: tuning (constants may be chosen on it), "
+                    "validation (never tuned on) or all; --scenario NAME must be in it, a "
+                    "--scenario FILE may be of any split",
+                    "tuning", "tuning|validation|all");
+}
+
+absl::StatusOr<sim::Split> SplitFromArgs(const ArgParser& parser) {
+  return sim::ParseSplit(*parser.option("split"), "--split");
+}
+
 void AddWorldOptions(ArgParser* parser) {
+  AddSplitOption(parser);
   parser->AddOption("world",
                     "new: correlated MLLM mistakes, the D435 depth model, pose errors and a "
                     "random table; old: the world before (independent mistakes, basic depth "
@@ -96,6 +144,9 @@ void AddWorldOptions(ArgParser* parser) {
 absl::StatusOr<BenchWorld> WorldFromArgs(const ArgParser& parser, uint64_t seed) {
   BenchWorld world;
   world.seed = seed;
+  absl::StatusOr<sim::Split> split = SplitFromArgs(parser);
+  if (!split.ok()) return split.status();
+  world.split = *split;
   const std::string name = *parser.option("world");
   if (name != "new" && name != "old") {
     return absl::InvalidArgumentError(

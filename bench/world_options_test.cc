@@ -67,8 +67,8 @@ TEST(WorldOptionsTest, BadValuesNameTheOption) {
 
 TEST(WorldOptionsTest, ScenesTakeANameOrAFileAndMoveTheTable) {
   const BenchWorld world = Parse({}, 3).value();
-  std::vector<sim::Scenario> library = sim::LoadBuiltinLibrary().value();
-  const size_t n = library.size();
+  const Library library = Library::kGrounding;
+  const size_t n = sim::LoadBuiltinLibrary(sim::Split::kTuning).value().size();
   absl::StatusOr<std::vector<sim::Scenario>> all = world.Scenes(library, std::nullopt);
   ASSERT_TRUE(all.ok()) << all.status();
   ASSERT_EQ(all->size(), n);
@@ -86,6 +86,37 @@ TEST(WorldOptionsTest, ScenesTakeANameOrAFileAndMoveTheTable) {
   ASSERT_FALSE(missing.ok());
   EXPECT_NE(missing.status().message().find("--scenario: '/no/such.json'"), std::string::npos)
       << missing.status();
+}
+
+TEST(WorldOptionsTest, SplitsSelectTheLibraryAndNamesMustBeInTheSplit) {
+  const BenchWorld tuning = Parse({}).value();
+  EXPECT_EQ(tuning.split, sim::Split::kTuning);
+  const BenchWorld validation = Parse({"--split", "validation"}).value();
+  const BenchWorld all = Parse({"--split", "all"}).value();
+  const std::vector<sim::Scenario> t = tuning.Scenes(Library::kGrounding, std::nullopt).value();
+  const std::vector<sim::Scenario> v = validation.Scenes(Library::kGrounding, std::nullopt).value();
+  const std::vector<sim::Scenario> a = all.Scenes(Library::kGrounding, std::nullopt).value();
+  EXPECT_EQ(SplitOf(t), "tuning");
+  EXPECT_EQ(SplitOf(v), "validation");
+  EXPECT_EQ(a.size(), t.size() + v.size());
+  for (const sim::Scenario& s : v) {
+    for (const sim::Scenario& u : t) EXPECT_NE(s.name(), u.name());
+  }
+  // A built-in name outside the split is refused, naming both; a file is taken whatever its split.
+  const absl::Status wrong = validation.Scene("office_supplies").status();
+  EXPECT_EQ(wrong.code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_NE(wrong.message().find("tuning split, not of --split validation"), std::string::npos)
+      << wrong;
+  EXPECT_TRUE(all.Scene("office_supplies").ok());
+  const std::string path = std::string(P2A_SOURCE_DIR) + "/sim/scenarios/office_supplies.json";
+  EXPECT_TRUE(validation.Scene(path).ok());
+  // The task library has no validation scene: a clear error, not an empty run.
+  const absl::Status none = validation.Scenes(Library::kTasks, std::nullopt).status();
+  EXPECT_NE(none.message().find("--split validation"), std::string::npos) << none;
+  const absl::Status bad = Parse({"--split", "test"}).status();
+  EXPECT_NE(bad.message().find("--split must be tuning, validation or all, got \"test\""),
+            std::string::npos)
+      << bad;
 }
 
 }  // namespace

@@ -74,6 +74,7 @@ add_library(p2a_ground_fuzz_server
   ${p2a_src}/server/field/nerf/rgb_field.cc
   ${p2a_src}/server/field/nerf/view_pack.cc
   ${p2a_src}/server/pipeline/frame_check.cc
+  ${p2a_src}/server/pipeline/grounding_method.cc
   ${p2a_src}/server/pipeline/pointing_client.cc
   ${p2a_src}/server/pipeline/session_memory.cc
   ${p2a_src}/server/pipeline/session_export.cc

@@ -21,9 +21,9 @@ target_link_libraries(p2a_session_dir PUBLIC p2a_proto PRIVATE p2a_common)
 # Per-session pipeline: checks, pointing client interface, fusion, answers. Protobuf messages,
 # no gRPC, so that tests drive it in-process.
 add_library(p2a_pipeline
-  pipeline/frame_check.cc pipeline/pointing_client.cc pipeline/session_export.cc
-  pipeline/session_journal.cc pipeline/session_memory.cc pipeline/session_pipeline.cc
-  pipeline/session_settings.cc)
+  pipeline/frame_check.cc pipeline/grounding_method.cc pipeline/pointing_client.cc
+  pipeline/session_export.cc pipeline/session_journal.cc pipeline/session_memory.cc
+  pipeline/session_pipeline.cc pipeline/session_settings.cc)
 target_link_libraries(p2a_pipeline
   PUBLIC p2a_scheduler p2a_field_rgbd p2a_field_rgb p2a_field p2a_proto p2a_common p2a_session_dir
          absl::synchronization absl::time
@@ -174,8 +174,11 @@ p2a_test(grounding_core_test
   LIBS p2a_grounding_core p2a_server_testing p2a_sim)
 p2a_test(offline_grounding_test
   SOURCES session/offline_grounding_test.cc
-  LIBS p2a_offline_grounding p2a_server_testing p2a_sim)
+  LIBS p2a_offline_grounding p2a_grasp_planner p2a_server_testing p2a_sim)
 p2a_test(pointing_client_test SOURCES pipeline/pointing_client_test.cc LIBS p2a_pipeline)
+p2a_test(grounding_method_test
+  SOURCES pipeline/grounding_method_test.cc field/answer_test_util.cc
+  LIBS p2a_pipeline)
 p2a_test(session_dir_test
   SOURCES session/session_dir_test.cc
   LIBS p2a_session_dir p2a_session_store p2a_server_testing p2a_common p2a_sim)

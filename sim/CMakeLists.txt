@@ -10,8 +10,9 @@ add_custom_command(
   VERBATIM)
 
 # p2a_sim: the simulated world (scenes, renderer, ground truth, oracle MLLM, scenarios, the true
-# geometry's judgement of a planned task).
+# geometry's judgement of a planned task and of whether a part can be grasped).
 add_library(p2a_sim
+  graspability.cc
   ground_truth.cc
   oracle.cc
   oracle_eval.cc
@@ -46,7 +47,7 @@ endif()
 p2a_test(sim_test
   SOURCES primitives_test.cc renderer_test.cc scene_test.cc
           ground_truth_test.cc pose_noise_test.cc
-          oracle_test.cc library_test.cc world_test.cc
+          oracle_test.cc library_test.cc world_test.cc graspability_test.cc
   LIBS p2a_sim GTest::gmock)
 
 # make_scenarios.py, run into a temporary folder, writes the committed sim/scenarios/*.json byte

@@ -197,7 +197,7 @@ class OracleLibraryTest : public ::testing::Test {
   };
 
   static void SetUpTestSuite() {
-    library_ = new std::vector<Scenario>(LoadBuiltinLibrary().value());
+    library_ = new std::vector<Scenario>(LoadBuiltinLibrary(Split::kTuning).value());
     scenes_ = new std::vector<Scene>();
     const PinholeCamera camera = D435iColorCamera(320, 180).value();
     for (const Scenario& s : *library_) {

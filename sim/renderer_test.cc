@@ -75,7 +75,7 @@ TEST(RendererTest, DepthEqualsAnalyticRayPrimitiveDistances) {
 
 TEST(RendererTest, LabelledPixelsLieOnTheirPartsInEveryLibraryScene) {
   const PinholeCamera camera = SmallCamera();
-  const std::vector<Scenario> library = LoadBuiltinLibrary().value();
+  const std::vector<Scenario> library = LoadBuiltinLibrary(Split::kAll).value();
   for (const Scenario& s : library) {
     ScanOptions scan =
         ScanOptionsForWorkspace(s.scene.workspace_W().min(), s.scene.workspace_W().max());

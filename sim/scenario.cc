@@ -62,10 +62,42 @@ const Prompt* Scenario::FindPrompt(std::string_view id_or_text) const {
   return nullptr;
 }
 
+std::string_view SplitName(Split split) {
+  switch (split) {
+    case Split::kTuning:
+      return "tuning";
+    case Split::kValidation:
+      return "validation";
+    case Split::kAll:
+      return "all";
+  }
+  return "unknown";
+}
+
+absl::StatusOr<Split> ParseSplit(std::string_view name, std::string_view field) {
+  for (Split split : {Split::kTuning, Split::kValidation, Split::kAll}) {
+    if (name == SplitName(split)) return split;
+  }
+  return absl::InvalidArgumentError(
+      absl::StrFormat("%s must be tuning, validation or all, got \"%s\"", field, name));
+}
+
+bool InSplit(const Scenario& scenario, Split split) {
+  return split == Split::kAll || scenario.split == SplitName(split);
+}
+
 absl::StatusOr<Scenario> ScenarioFromProto(const pb::Scenario& proto) {
   absl::StatusOr<SceneModel> scene = SceneModel::Create(proto.scene());
   if (!scene.ok()) return scene.status();
-  Scenario scenario{*std::move(scene), {}, std::make_shared<const pb::Scenario>(proto), {}};
+  Scenario scenario{*std::move(scene), {}, std::make_shared<const pb::Scenario>(proto), {}, {}};
+  if (!proto.split().empty()) {
+    absl::StatusOr<Split> split = ParseSplit(proto.split());
+    if (!split.ok() || *split == Split::kAll) {
+      return absl::InvalidArgumentError(
+          absl::StrFormat("split must be tuning, validation or empty, got \"%s\"", proto.split()));
+    }
+    scenario.split = proto.split();
+  }
   std::set<std::string> ids;
   for (int i = 0; i < proto.prompts_size(); ++i) {
     const pb::Prompt& p = proto.prompts(i);
@@ -207,22 +239,24 @@ absl::StatusOr<Scenario> LoadBuiltinScenario(std::string_view name) {
 
 namespace {
 
-absl::StatusOr<std::vector<Scenario>> LoadBuiltinScenarios(bool with_tasks) {
+absl::StatusOr<std::vector<Scenario>> LoadBuiltinScenarios(bool with_tasks, Split split) {
   std::vector<Scenario> library;
   for (const std::string& name : BuiltinScenarioNames()) {
     absl::StatusOr<Scenario> s = LoadBuiltinScenario(name);
     if (!s.ok()) return s.status();
-    if (s->tasks.empty() != with_tasks) library.push_back(*std::move(s));
+    if (s->tasks.empty() != with_tasks && InSplit(*s, split)) library.push_back(*std::move(s));
   }
   return library;
 }
 
 }  // namespace
 
-absl::StatusOr<std::vector<Scenario>> LoadBuiltinLibrary() { return LoadBuiltinScenarios(false); }
+absl::StatusOr<std::vector<Scenario>> LoadBuiltinLibrary(Split split) {
+  return LoadBuiltinScenarios(false, split);
+}
 
-absl::StatusOr<std::vector<Scenario>> LoadBuiltinTaskLibrary() {
-  return LoadBuiltinScenarios(true);
+absl::StatusOr<std::vector<Scenario>> LoadBuiltinTaskLibrary(Split split) {
+  return LoadBuiltinScenarios(true, split);
 }
 
 absl::StatusOr<Scenario> LoadScenario(std::string_view name_or_path) {

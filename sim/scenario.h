@@ -43,11 +43,22 @@ struct Task {
   Eigen::Vector3d human_W = Eigen::Vector3d::Zero();  // handover: the human's hand
 };
 
+// The built-in library's splits: constants may be chosen on the tuning split only; the validation
+// split is measured with frozen constants and never tuned on.
+enum class Split { kTuning, kValidation, kAll };
+
+// "tuning", "validation", "all".
+std::string_view SplitName(Split split);
+// INVALID_ARGUMENT naming `field` and the value for anything but the three names.
+absl::StatusOr<Split> ParseSplit(std::string_view name, std::string_view field = "split");
+
 struct Scenario {
   SceneModel scene;
   std::vector<Prompt> prompts;
   std::shared_ptr<const point2act::v1::Scenario> proto;
   std::vector<Task> tasks;  // non-empty: a scenario of the task library
+  // "tuning" or "validation" for the built-in library; empty for a scenario outside it.
+  std::string split;
 
   const std::string& name() const { return scene.name(); }
   // The prompt whose id equals `id_or_text`, else whose text does (ignoring case and surrounding
@@ -64,11 +75,14 @@ absl::StatusOr<Scenario> LoadScenarioFile(const std::filesystem::path& path);
 // The library embedded at build time from sim/scenarios/*.json, sorted by name.
 std::vector<std::string> BuiltinScenarioNames();
 absl::StatusOr<Scenario> LoadBuiltinScenario(std::string_view name);
-// The grounding library: the built-in scenarios without tasks (what the grounding benchmarks
-// run, so that adding task scenes leaves their numbers comparable).
-absl::StatusOr<std::vector<Scenario>> LoadBuiltinLibrary();
-// The task library: the built-in scenarios with tasks (p2a-bench tasks).
-absl::StatusOr<std::vector<Scenario>> LoadBuiltinTaskLibrary();
+// The grounding library of a split: the built-in scenarios without tasks (what the grounding
+// benchmarks run, so that adding task scenes leaves their numbers comparable).
+absl::StatusOr<std::vector<Scenario>> LoadBuiltinLibrary(Split split);
+// The task library of a split: the built-in scenarios with tasks (p2a-bench tasks).
+absl::StatusOr<std::vector<Scenario>> LoadBuiltinTaskLibrary(Split split);
+// Whether a scenario belongs to a split (every scenario to kAll; a scenario outside the library,
+// with no split, to kAll only).
+bool InSplit(const Scenario& scenario, Split split);
 // A built-in scenario name, or else a path to a scenario JSON file.
 absl::StatusOr<Scenario> LoadScenario(std::string_view name_or_path);
 

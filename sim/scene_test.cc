@@ -86,7 +86,7 @@ TEST(SceneTest, LoadsFromAPathAndByName) {
 }
 
 TEST(SceneTest, LibraryHasEnoughScenesAndBalancedPrompts) {
-  const std::vector<Scenario> library = LoadBuiltinLibrary().value();
+  const std::vector<Scenario> library = LoadBuiltinLibrary(Split::kAll).value();
   EXPECT_GE(library.size(), 8u);
   int part = 0, context = 0;
   for (const Scenario& s : library) {

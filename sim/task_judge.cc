@@ -154,6 +154,9 @@ absl::StatusOr<PickPlaceJudgement> JudgePickPlace(const sim::Scenario& scenario,
   j.grasp_on_target = j.grasp_label >= 0 &&
                       Contains(scenario.prompts[task.grasp_prompt].target_labels, j.grasp_label);
   const int held = j.grasp_label >= 0 ? scene.PartOfLabel(j.grasp_label).object_index : -1;
+  for (int label : scenario.prompts[task.grasp_prompt].target_labels) {
+    j.holds_named_object |= held > 0 && scene.PartOfLabel(label).object_index == held;
+  }
   const std::vector<Vector3d> held_surface =
       held > 0 ? ObjectSurface(scene, held) : std::vector<Vector3d>{};
   const std::vector<int>& targets = scenario.prompts[task.second_prompt].target_labels;
@@ -190,10 +193,11 @@ absl::StatusOr<PickPlaceJudgement> JudgePickPlace(const sim::Scenario& scenario,
       if (!hit.empty()) break;
     }
     pj.collision_free = hit.empty();
-    pj.success = pj.inside && pj.collision_free;
-    pj.detail =
-        absl::StrFormat("spot (%.3f, %.3f, %.3f) %.1f mm from the target%s", spot.x(), spot.y(),
-                        spot.z(), nearest_target * 1000, hit.empty() ? "" : ", overlaps " + hit);
+    pj.success = pj.inside && pj.collision_free && j.holds_named_object;
+    pj.detail = absl::StrFormat(
+        "spot (%.3f, %.3f, %.3f) %.1f mm from the target%s%s", spot.x(), spot.y(), spot.z(),
+        nearest_target * 1000, hit.empty() ? "" : ", overlaps " + hit,
+        j.holds_named_object ? "" : ", holding " + scene.objects()[held].name + ", not the named");
     j.places.push_back(pj);
   }
   return j;

@@ -35,13 +35,16 @@ struct PlaceJudgement {
   // The held object's true shape, moved as the hand moves from the grasp to the place pose,
   // overlaps no other object and stays above the table (1 mm tolerance for both).
   bool collision_free = false;
+  // Inside and collision-free, with the object the grasp prompt names in the hand: a spot on the
+  // cushion does not make putting the ball there a placed mug.
   bool success = false;
   std::string detail;
 };
 
 struct PickPlaceJudgement {
   int grasp_label = -1;
-  bool grasp_on_target = false;  // a target part of the task's grasp prompt
+  bool grasp_on_target = false;     // a target part of the task's grasp prompt
+  bool holds_named_object = false;  // the grasp is on an object of one of those target parts
   std::vector<PlaceJudgement> places;
 };
 

@@ -61,63 +61,69 @@ size_t MedianBallPopulation(const std::vector<Eigen::Vector3f>& points, const Po
   return counts[counts.size() / 2];
 }
 
-}  // namespace
-
-absl::StatusOr<FieldAnswer> FindAnswer(const PointCloud& cloud, const std::string& channel,
-                                       const AnswerOptions& options,
-                                       const std::vector<ViewAnswer>& views) {
-  const auto it = cloud.channels.find(channel);
-  if (it == cloud.channels.end() || it->second.size() != cloud.size()) {
-    return absl::InvalidArgumentError(
-        absl::StrFormat("point cloud has no relevancy channel '%s'", channel));
-  }
-  if (cloud.size() == 0) return absl::FailedPreconditionError("point cloud is empty");
-  const std::vector<float>& relevancy = it->second;
-  const PointGrid grid(cloud.points, options.smoothing_radius_m);
+// Each point's relevancy for the argmax and the modes: the mean over its ball of
+// options.smoothing_radius_m (with options.smoothing) or its own, weighed down where the ball
+// holds fewer points than options.sparse_fill of the median ball.
+std::vector<float> BallRelevancy(const PointCloud& cloud, const std::vector<float>& relevancy,
+                                 const PointGrid& grid, const AnswerOptions& options) {
+  if (!options.smoothing && options.sparse_fill <= 0) return relevancy;
+  const float radius = options.smoothing_radius_m;
   // Relevancy is zero over most of the scene (masks are quantised, so a Gaussian ends a few sigma
   // from its point): a point with no relevant point within the radius smooths to exactly 0, and
   // a query over the sparse grid of relevant points tells which points need the full one.
   std::vector<Eigen::Vector3f> relevant_points;
-  for (size_t i = 0; i < cloud.size(); ++i) {
+  for (size_t i = 0; options.smoothing && i < cloud.size(); ++i) {
     if (relevancy[i] != 0) relevant_points.push_back(cloud.points[i]);
   }
-  const PointGrid relevant_grid(relevant_points, options.smoothing_radius_m);
-  std::vector<float> smoothed(cloud.size(), 0.f);
+  const PointGrid relevant_grid(relevant_points, radius);  // empty without smoothing
+  std::vector<float> out(cloud.size(), 0.f);
   std::vector<uint32_t> near;
   const size_t min_population =
       options.sparse_fill > 0
           ? static_cast<size_t>(
-                std::lround(options.sparse_fill *
-                            MedianBallPopulation(cloud.points, grid, options.smoothing_radius_m)))
+                std::lround(options.sparse_fill * MedianBallPopulation(cloud.points, grid, radius)))
           : 0;
   for (size_t i = 0; i < cloud.size(); ++i) {
-    relevant_grid.Within(cloud.points[i], options.smoothing_radius_m, &near);
-    if (near.empty()) continue;
-    grid.Within(cloud.points[i], options.smoothing_radius_m, &near);
+    if (options.smoothing) {
+      relevant_grid.Within(cloud.points[i], radius, &near);
+      if (near.empty()) continue;
+    } else if (relevancy[i] == 0) {
+      continue;
+    }
+    grid.Within(cloud.points[i], radius, &near);  // near holds i itself
+    if (!options.smoothing) {
+      out[i] = relevancy[i] * near.size() / std::max(near.size(), min_population);
+      continue;
+    }
     float sum = 0;
     for (uint32_t j : near) sum += relevancy[j];
-    smoothed[i] = sum / std::max(near.size(), min_population);  // near holds i itself
+    out[i] = sum / std::max(near.size(), min_population);
   }
-  const size_t best = std::max_element(smoothed.begin(), smoothed.end()) - smoothed.begin();
-  FieldAnswer answer;
-  answer.best_W = answer.surface_W = cloud.points[best];
-  answer.best_relevancy = smoothed[best];
-  if (answer.best_relevancy <= 0) return answer;  // nothing relevant anywhere: no modes
+  return out;
+}
 
-  // Modes: connected components of the points above threshold, by flood fill.
-  const float threshold = options.mode_threshold * answer.best_relevancy;
-  const PointGrid link_grid(cloud.points, options.mode_link_m);
-  std::vector<int> component(cloud.size(), -1);
+// The connected components of the points at or above `threshold`, by flood fill from the highest
+// point down: component[i] is point i's mode (-1 below threshold), modes in order of their peaks.
+struct ModeComponents {
+  std::vector<int> component;
   std::vector<RelevancyMode> modes;
   double total_mass = 0;
+  // The first mode's (the one holding the peak) relevancy-weighted centroid and its points.
+  Eigen::Vector3f peak_centroid = Eigen::Vector3f::Zero();
+  std::vector<size_t> peak_members;
+};
+
+ModeComponents FloodModes(const PointCloud& cloud, const std::vector<float>& smoothed,
+                          float threshold, const AnswerOptions& options) {
+  const PointGrid link_grid(cloud.points, options.mode_link_m);
+  ModeComponents out;
+  out.component.assign(cloud.size(), -1);
+  std::vector<int>& component = out.component;
   std::vector<size_t> order(cloud.size());
   std::iota(order.begin(), order.end(), 0);
   std::sort(order.begin(), order.end(),
             [&](size_t a, size_t b) { return smoothed[a] > smoothed[b]; });
-  // The answer is the mode holding the peak, reported at its relevancy-weighted centroid: the
-  // middle of the relevant part, not a spike at its rim (inside a thin part, near a large one).
-  Eigen::Vector3f answer_centroid = answer.best_W;
-  std::vector<size_t> answer_members;
+  std::vector<uint32_t> near;
   for (size_t seed : order) {
     if (smoothed[seed] < threshold) break;
     if (component[seed] >= 0) continue;
@@ -126,7 +132,7 @@ absl::StatusOr<FieldAnswer> FindAnswer(const PointCloud& cloud, const std::strin
     mode.peak_relevancy = smoothed[seed];
     std::vector<size_t> stack = {seed}, members;
     Eigen::Vector3d weighted_sum = Eigen::Vector3d::Zero();
-    component[seed] = static_cast<int>(modes.size());
+    component[seed] = static_cast<int>(out.modes.size());
     while (!stack.empty()) {
       const size_t i = stack.back();
       stack.pop_back();
@@ -142,29 +148,29 @@ absl::StatusOr<FieldAnswer> FindAnswer(const PointCloud& cloud, const std::strin
         }
       }
     }
-    if (modes.empty()) {
-      answer_centroid = (weighted_sum / mode.mass).cast<float>();
-      answer_members = std::move(members);
+    if (out.modes.empty()) {
+      out.peak_centroid = (weighted_sum / mode.mass).cast<float>();
+      out.peak_members = std::move(members);
     }
-    total_mass += mode.mass;
-    modes.push_back(mode);
+    out.total_mass += mode.mass;
+    out.modes.push_back(mode);
   }
-  size_t nearest = answer_members.front();
-  for (size_t i : answer_members) {
-    if ((cloud.points[i] - answer_centroid).squaredNorm() <
-        (cloud.points[nearest] - answer_centroid).squaredNorm()) {
-      nearest = i;
-    }
-  }
-  answer.best_W = answer_centroid;
-  answer.surface_W = cloud.points[nearest];
-  answer.best_relevancy = smoothed[nearest];
-  if (!views.empty()) {
-    // Candidates are the local centroids of the mode points: inside a thin part rather than on
-    // its rim, where a pixel's rounding can fall off it.
-    double best_vote = -1;
-    for (size_t i = 0; i < cloud.size(); ++i) {
-      if (component[i] < 0) continue;
+  return out;
+}
+
+// The mode point the views agree on most (ViewVote) into *answer. Candidates are the local
+// centroids of the mode points with options.centroid: inside a thin part rather than on its rim,
+// where a pixel's rounding can fall off it.
+void VoteAmongModes(const PointCloud& cloud, const std::vector<float>& smoothed,
+                    const std::vector<int>& component, const PointGrid& grid,
+                    const std::vector<ViewAnswer>& views, const AnswerOptions& options,
+                    FieldAnswer* answer) {
+  double best_vote = -1;
+  std::vector<uint32_t> near;
+  for (size_t i = 0; i < cloud.size(); ++i) {
+    if (component[i] < 0) continue;
+    Eigen::Vector3f candidate = cloud.points[i];
+    if (options.centroid) {
       grid.Within(cloud.points[i], options.candidate_radius_m, &near);
       Eigen::Vector3f centroid = Eigen::Vector3f::Zero();
       int members = 0;
@@ -173,22 +179,65 @@ absl::StatusOr<FieldAnswer> FindAnswer(const PointCloud& cloud, const std::strin
         centroid += cloud.points[j];
         ++members;
       }
-      centroid /= members;
-      const double vote = ViewVote(centroid, views, options);
-      if (vote > best_vote || (vote == best_vote && smoothed[i] > answer.best_relevancy)) {
-        best_vote = vote;
-        answer.best_W = centroid;
-        answer.surface_W = cloud.points[i];
-        answer.best_relevancy = smoothed[i];
+      candidate = centroid / members;
+    }
+    const double vote = ViewVote(candidate, views, options);
+    if (vote > best_vote || (vote == best_vote && smoothed[i] > answer->best_relevancy)) {
+      best_vote = vote;
+      answer->best_W = candidate;
+      answer->surface_W = cloud.points[i];
+      answer->best_relevancy = smoothed[i];
+    }
+  }
+  answer->vote = best_vote;
+}
+
+}  // namespace
+
+absl::StatusOr<FieldAnswer> FindAnswer(const PointCloud& cloud, const std::string& channel,
+                                       const AnswerOptions& options,
+                                       const std::vector<ViewAnswer>& views) {
+  const auto it = cloud.channels.find(channel);
+  if (it == cloud.channels.end() || it->second.size() != cloud.size()) {
+    return absl::InvalidArgumentError(
+        absl::StrFormat("point cloud has no relevancy channel '%s'", channel));
+  }
+  if (cloud.size() == 0) return absl::FailedPreconditionError("point cloud is empty");
+  const PointGrid grid(cloud.points, options.smoothing_radius_m);
+  const std::vector<float> smoothed = BallRelevancy(cloud, it->second, grid, options);
+  const size_t best = std::max_element(smoothed.begin(), smoothed.end()) - smoothed.begin();
+  FieldAnswer answer;
+  answer.best_W = answer.surface_W = cloud.points[best];
+  answer.best_relevancy = smoothed[best];
+  if (answer.best_relevancy <= 0) return answer;  // nothing relevant anywhere: no modes
+
+  ModeComponents modes =
+      FloodModes(cloud, smoothed, options.mode_threshold * answer.best_relevancy, options);
+  if (options.centroid) {
+    // The answer is the mode holding the peak, reported at its relevancy-weighted centroid: the
+    // middle of the relevant part, not a spike at its rim (inside a thin part, near a large one).
+    const Eigen::Vector3f& centroid = modes.peak_centroid;
+    size_t nearest = modes.peak_members.front();
+    for (size_t i : modes.peak_members) {
+      if ((cloud.points[i] - centroid).squaredNorm() <
+          (cloud.points[nearest] - centroid).squaredNorm()) {
+        nearest = i;
       }
     }
-    answer.vote = best_vote;
+    answer.best_W = centroid;
+    answer.surface_W = cloud.points[nearest];
+    answer.best_relevancy = smoothed[nearest];
   }
-  std::sort(modes.begin(), modes.end(),
+  if (!views.empty()) {
+    VoteAmongModes(cloud, smoothed, modes.component, grid, views, options, &answer);
+  }
+  std::sort(modes.modes.begin(), modes.modes.end(),
             [](const RelevancyMode& a, const RelevancyMode& b) { return a.mass > b.mass; });
-  for (RelevancyMode& m : modes) m.mass = static_cast<float>(m.mass / total_mass);
-  if (static_cast<int>(modes.size()) > options.max_modes) modes.resize(options.max_modes);
-  answer.modes = modes;
+  for (RelevancyMode& m : modes.modes) m.mass = static_cast<float>(m.mass / modes.total_mass);
+  if (static_cast<int>(modes.modes.size()) > options.max_modes) {
+    modes.modes.resize(options.max_modes);
+  }
+  answer.modes = std::move(modes.modes);
   return answer;
 }
 

@@ -25,6 +25,13 @@ struct ViewAnswer {
 
 struct AnswerOptions {
   float smoothing_radius_m = 0.02f;  // relevancy averaged over this ball before the argmax
+  // false: each point's own relevancy, unaveraged, for the argmax and the modes (the paper's
+  // argmax); a sparse_fill still weighs it by its ball's population.
+  bool smoothing = true;
+  // The answer is its mode's relevancy-weighted centroid and, with views, the candidates are the
+  // mode points' local centroids (inside a thin part, off a spike at its rim). false: the peak
+  // point itself and, with views, the mode points themselves.
+  bool centroid = true;
   int max_modes = 3;
   float mode_threshold = 0.5f;  // a mode's points have smoothed relevancy >= this * the peak
   float mode_link_m = 0.012f;   // points closer than this belong to the same mode
@@ -36,7 +43,8 @@ struct AnswerOptions {
   // A ball holding fewer points than this share of the cloud's median ball population is filled
   // up to it with zero relevancy before the mean: a sparse cluster (an RGB field's fog rendered
   // as surface) then counts less than a well-supported surface. 0: the plain mean (a fused TSDF
-  // surface has no fog, and its thin parts are sparse).
+  // surface has no fog, and its thin parts are sparse). Without smoothing, a point's own
+  // relevancy is weighed by its ball's population over that minimum instead.
   float sparse_fill = 0.f;
 };
 
@@ -49,11 +57,12 @@ struct RelevancyMode {
 
 struct FieldAnswer {
   // Without views: the relevancy-weighted centroid of the mode that holds the peak (for a thin
-  // part it lies inside it), and the cloud point nearest to it. With views: the point of the
-  // modes that the views' answers agree on most, both fields equal.
+  // part it lies inside it), and the cloud point nearest to it; without AnswerOptions::centroid
+  // the peak point, both fields equal. With views: the point of the modes that the views' answers
+  // agree on most.
   Eigen::Vector3f best_W = Eigen::Vector3f::Zero();
   Eigen::Vector3f surface_W = Eigen::Vector3f::Zero();
-  float best_relevancy = 0;          // smoothed, at surface_W
+  float best_relevancy = 0;          // smoothed (as the options say), at surface_W
   double vote = 0;                   // with views: the mean mask value of the views at best_W
   std::vector<RelevancyMode> modes;  // by decreasing mass; one of them holds best_W
 };

@@ -5,20 +5,14 @@
 #include <cmath>
 #include <opencv2/core.hpp>
 
+#include "server/field/answer_test_util.h"
 #include "server/field/single_view.h"
 
 namespace p2a {
 namespace {
 
-// A flat patch of points on z = 0 around centre, with constant relevancy.
-void AddPatch(PointCloud* cloud, Eigen::Vector3f centre, float half_m, float relevancy) {
-  for (float x = -half_m; x <= half_m + 1e-6f; x += 0.004f) {
-    for (float y = -half_m; y <= half_m + 1e-6f; y += 0.004f) {
-      cloud->points.push_back(centre + Eigen::Vector3f(x, y, 0));
-      cloud->channels["relevancy_0"].push_back(relevancy);
-    }
-  }
-}
+using testing::AddPatch;
+using testing::View;
 
 TEST(FindAnswerTest, BestPointAndModes) {
   PointCloud cloud;
@@ -74,17 +68,6 @@ TEST(FindAnswerTest, ErrorsAndNothingRelevant) {
   EXPECT_TRUE(none->modes.empty());
 }
 
-// A view from `eye` looking at the origin whose answer lies offset_px right of answer_W.
-ViewAnswer View(Eigen::Vector3d eye, const Eigen::Vector3f& answer_W, double offset_px) {
-  ViewAnswer view;
-  view.camera = *PinholeCamera::FromHorizontalFov(640, 360, 1.2);
-  view.pose = LookAt(eye, Eigen::Vector3d::Zero());
-  const Eigen::Vector2d pixel =
-      *view.camera.Project(view.pose.WorldToCamera(answer_W.cast<double>()));
-  view.points_normalized = {view.camera.ToNormalized(pixel + Eigen::Vector2d(offset_px, 0))};
-  return view;
-}
-
 // A handle's loop: a vertical ring of radius 3 cm in the x-z plane around (0, 0, 0.05).
 constexpr float kRingRadius = 0.03f;
 PointCloud RingCloud() {
@@ -119,6 +102,107 @@ TEST(FindAnswerTest, ViewsKeepTheAnswerOnARing) {
   EXPECT_LT((voted->best_W - top).norm(), 0.01f);
   EXPECT_LT((voted->surface_W - top).norm(), 0.01f);
   EXPECT_GT(voted->vote, 0.5);
+}
+
+// FindAnswer's result to the bit, as the server gave it before the answer's switches existed.
+struct GoldenMode {
+  Eigen::Vector3f peak_W;
+  float peak_relevancy, mass;
+  size_t points;
+};
+struct GoldenAnswer {
+  Eigen::Vector3f best_W, surface_W;
+  float best_relevancy;
+  double vote;
+  std::vector<GoldenMode> modes;
+};
+void ExpectAnswer(const absl::StatusOr<FieldAnswer>& answer, const GoldenAnswer& golden) {
+  ASSERT_TRUE(answer.ok()) << answer.status();
+  EXPECT_EQ(answer->best_W, golden.best_W);
+  EXPECT_EQ(answer->surface_W, golden.surface_W);
+  EXPECT_EQ(answer->best_relevancy, golden.best_relevancy);
+  EXPECT_EQ(answer->vote, golden.vote);
+  ASSERT_EQ(answer->modes.size(), golden.modes.size());
+  for (size_t m = 0; m < golden.modes.size(); ++m) {
+    EXPECT_EQ(answer->modes[m].peak_W, golden.modes[m].peak_W) << m;
+    EXPECT_EQ(answer->modes[m].peak_relevancy, golden.modes[m].peak_relevancy) << m;
+    EXPECT_EQ(answer->modes[m].mass, golden.modes[m].mass) << m;
+    EXPECT_EQ(answer->modes[m].points, golden.modes[m].points) << m;
+  }
+}
+
+TEST(FindAnswerTest, TheDefaultsGiveTheSameAnswerAsBefore) {
+  const testing::SpikeScene scene = testing::MakeSpikeScene();
+  const Eigen::Vector3f surface(-0x1.eb851cp-5f, -0x1.999998p-5f, 0x1.99999ap-5f);
+  const GoldenMode b{
+      {-0x1.0624dcp-4f, -0x1.78d4fcp-5f, 0x1.99999ap-5f}, 0x1.666674p-1f, 0x1.961b16p-1f, 121};
+  const GoldenMode a{
+      {0x1.eb852p-5f, 0x1.eb852p-6f, 0x1.99999ap-5f}, 0x1.3c8258p-1f, 0x1.a793a8p-3f, 36};
+  ExpectAnswer(
+      FindAnswer(scene.cloud, "relevancy_0"),
+      {{-0x1.eb8534p-5f, -0x1.9999acp-5f, 0x1.9999aep-5f}, surface, 0x1.666674p-1f, 0, {b, a}});
+  const Eigen::Vector3f voted(-0x1.eb8524p-5f, -0x1.999998p-5f, 0x1.99999cp-5f);
+  ExpectAnswer(FindAnswer(scene.cloud, "relevancy_0", {}, scene.views),
+               {voted, surface, 0x1.666674p-1f, 0x1.f57f7a6da5ea3p-1, {b, a}});
+  AnswerOptions filled;
+  filled.sparse_fill = 1.f;
+  const GoldenMode b_filled{b.peak_W, b.peak_relevancy, 1.f, 97};
+  ExpectAnswer(FindAnswer(scene.cloud, "relevancy_0", filled, scene.views),
+               {voted, surface, 0x1.666674p-1f, 0x1.f57f7a6da5ea3p-1, {b_filled}});
+}
+
+AnswerOptions Unsmoothed() {
+  AnswerOptions options;
+  options.smoothing = false;
+  options.centroid = false;
+  return options;
+}
+
+TEST(FindAnswerTest, UnsmoothedWithoutCentroidTheAnswerIsTheRawArgmax) {
+  const testing::SpikeScene scene = testing::MakeSpikeScene();
+  absl::StatusOr<FieldAnswer> answer = FindAnswer(scene.cloud, "relevancy_0", Unsmoothed());
+  ASSERT_TRUE(answer.ok()) << answer.status();
+  EXPECT_EQ(answer->best_W, scene.cloud.points[scene.spike]);
+  EXPECT_EQ(answer->surface_W, scene.cloud.points[scene.spike]);
+  EXPECT_EQ(answer->best_relevancy, 1.f);
+  // The modes are those of the raw relevancy: A's 36 points hold the peak, B's 121 more mass.
+  ASSERT_EQ(answer->modes.size(), 2u);
+  EXPECT_EQ(answer->modes[0].points, 121u);
+  EXPECT_EQ(answer->modes[1].peak_W, scene.cloud.points[scene.spike]);
+}
+
+// From the raw argmax (the spike on A), each option alone moves the answer its own way.
+TEST(FindAnswerTest, EachOptionAloneMovesTheRawAnswer) {
+  const testing::SpikeScene scene = testing::MakeSpikeScene();
+  const Eigen::Vector3f spike = scene.cloud.points[scene.spike];
+  // Smoothing: B's plateau wins over A's spike, at a point of B's.
+  AnswerOptions options = Unsmoothed();
+  options.smoothing = true;
+  absl::StatusOr<FieldAnswer> answer = FindAnswer(scene.cloud, "relevancy_0", options);
+  ASSERT_TRUE(answer.ok()) << answer.status();
+  EXPECT_EQ(answer->best_W, answer->surface_W);
+  EXPECT_LT((answer->best_W - scene.part_b).norm(), 0.02f);
+  EXPECT_NEAR(answer->best_relevancy, 0.7f, 1e-5f);
+  // The centroid: A's middle, off the spike.
+  options = Unsmoothed();
+  options.centroid = true;
+  answer = FindAnswer(scene.cloud, "relevancy_0", options);
+  ASSERT_TRUE(answer.ok()) << answer.status();
+  EXPECT_LT((answer->best_W - scene.part_a).norm(), 0.001f);
+  EXPECT_GT((answer->best_W - spike).norm(), 0.002f);
+  // The views: B's point where they pointed, a cloud point without the centroid.
+  answer = FindAnswer(scene.cloud, "relevancy_0", Unsmoothed(), scene.views);
+  ASSERT_TRUE(answer.ok()) << answer.status();
+  EXPECT_EQ(answer->best_W, answer->surface_W);
+  EXPECT_LT((answer->best_W - scene.part_b).norm(), 0.003f);
+  EXPECT_GT(answer->vote, 0.9);
+  // The sparse fill weighs the raw relevancy down on A, whose ball is under half full.
+  options = Unsmoothed();
+  options.sparse_fill = 1.f;
+  answer = FindAnswer(scene.cloud, "relevancy_0", options);
+  ASSERT_TRUE(answer.ok()) << answer.status();
+  EXPECT_LT((answer->best_W - scene.part_b).norm(), 0.02f);
+  EXPECT_NEAR(answer->best_relevancy, 0.7f, 1e-5f);
 }
 
 TEST(AgreementTest, CountsViewsWhoseAnswerIsNear) {

@@ -28,7 +28,7 @@ struct Grasp {
   double clearance_m = 0;  // how far the hand can slide along y before a finger hits the cloud
   // GenerateGrasps: the highest relevancy among the k cloud points nearest to the origin (the
   // paper's), and the same of the relevancy averaged over GraspOptions::relevancy_smoothing_m,
-  // by which the grasps rank.
+  // by which the grasps rank (unless GraspOptions::rank_by_smoothed_relevancy is off).
   double relevancy = 0;
   double smoothed_relevancy = 0;
   // GenerateGrasps: the field's answer (GraspRequest::answer_W) lies between the fingers. Such

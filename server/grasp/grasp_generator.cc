@@ -223,10 +223,9 @@ void MarkAnswerHolders(const Eigen::Vector3d& answer_W, const GraspOptions& opti
 }
 
 // Sets each grasp's relevancy and smoothed relevancy: the highest among the selection_k points
-// nearest to its origin. Returns the highest smoothed one.
-double ScoreRelevancy(const GraspCloud& cloud, const RelevantRegion& region,
-                      const GraspOptions& options, std::vector<Grasp>* grasps) {
-  double top = 0;
+// nearest to its origin.
+void ScoreRelevancy(const GraspCloud& cloud, const RelevantRegion& region,
+                    const GraspOptions& options, std::vector<Grasp>* grasps) {
   std::vector<int> near;
   for (Grasp& g : *grasps) {
     cloud.NearestK(g.X_WG.translation().cast<float>(), options.selection_k, &near);
@@ -237,9 +236,7 @@ double ScoreRelevancy(const GraspCloud& cloud, const RelevantRegion& region,
     }
     g.relevancy = raw;
     g.smoothed_relevancy = smoothed;
-    top = std::max(top, g.smoothed_relevancy);
   }
-  return top;
 }
 
 // Ranking: first the grasps that hold the field's answer between the fingers, unless their
@@ -251,14 +248,22 @@ double ScoreRelevancy(const GraspCloud& cloud, const RelevantRegion& region,
 // parts (a voxel seen by one view at its mask's peak): ranked by the raw value, a spike at a
 // screwdriver shaft's end outranked every grasp across its middle, and a hammer's handle tied
 // with its head. Grasp::relevancy stays the paper's raw value, which the agent's refusal reads.
+// The paper's ranking, without an answer and with rank_by_smoothed_relevancy and
+// relevancy_tiers off, is by that raw value alone, then by quality.
 void RankGrasps(const GraspCloud& cloud, const RelevantRegion& region, const GraspRequest& request,
                 const GraspOptions& options, std::vector<Grasp>* grasps) {
   if (request.answer_W) MarkAnswerHolders(*request.answer_W, options, grasps);
-  const double top =
-      request.relevancy_channel.empty() ? 0 : ScoreRelevancy(cloud, region, options, grasps);
+  if (!request.relevancy_channel.empty()) ScoreRelevancy(cloud, region, options, grasps);
+  auto relevancy = [&](const Grasp& g) {
+    return options.rank_by_smoothed_relevancy ? g.smoothed_relevancy : g.relevancy;
+  };
+  double top = 0;
+  for (const Grasp& g : *grasps) top = std::max(top, relevancy(g));
   const double tie = options.relevancy_tie_fraction * top;
-  auto tier = [&](const Grasp& g) {
-    return tie > 0 ? static_cast<int>(std::floor((top - g.smoothed_relevancy) / tie)) : 0;
+  // Higher ranks first: the relevancy itself, or minus its tier below the best.
+  auto rank = [&](const Grasp& g) -> double {
+    if (!options.relevancy_tiers) return relevancy(g);
+    return tie > 0 ? -std::floor((top - relevancy(g)) / tie) : 0;
   };
   double best_quality = 0;
   for (const Grasp& g : *grasps) best_quality = std::max(best_quality, g.quality);
@@ -267,8 +272,8 @@ void RankGrasps(const GraspCloud& cloud, const RelevantRegion& region, const Gra
   };
   std::stable_sort(grasps->begin(), grasps->end(), [&](const Grasp& a, const Grasp& b) {
     if (answer_first(a) != answer_first(b)) return answer_first(a);
-    const int ta = tier(a), tb = tier(b);
-    return ta != tb ? ta < tb : a.quality > b.quality;
+    const double ra = rank(a), rb = rank(b);
+    return ra != rb ? ra > rb : a.quality > b.quality;
   });
 }
 

@@ -80,9 +80,13 @@ struct GraspOptions {
   double nms_distance_m = 0.01;
   double nms_angle_rad = 30 * M_PI / 180;
   int selection_k = 30;  // nearest cloud points whose highest relevancy a grasp gets
-  // Grasps whose smoothed relevancy (Grasp::smoothed_relevancy) lies within this share of the
-  // best rank by quality.
+  // Grasps rank by Grasp::smoothed_relevancy; false: by Grasp::relevancy, the raw value (the
+  // paper's). Either way the relevant seeds are drawn by the smoothed one.
+  bool rank_by_smoothed_relevancy = true;
+  // Grasps whose ranking relevancy lies within this share of the best rank by quality; with
+  // relevancy_tiers false, by relevancy alone, ties by quality (the paper's).
   double relevancy_tie_fraction = 0.2;
+  bool relevancy_tiers = true;
   // A grasp holds GraspRequest::answer_W when the point lies within this of the space the
   // closed fingers enclose (the object's width between them, their height and length): the
   // answer is a surface point, which the down-sampled contacts miss by a voxel or so.

@@ -5,6 +5,11 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <array>
+#include <utility>
+
+#include "server/grasp/grasp_cloud.h"
 #include "server/grasp/grasp_test_util.h"
 
 namespace p2a::grasp {
@@ -226,21 +231,27 @@ TEST(GraspGeneratorTest, DeterministicForASeedWhateverTheThreads) {
   }
 }
 
-// A fused field is spiky: one voxel at a view's mask peak. Grasps rank by the relevancy
-// averaged over a centimetre, so a box relevant all over beats a box with one relevant spot.
-TEST(GraspGeneratorTest, AnObjectRelevantAllOverOutranksARelevantSpike) {
-  PointCloud cloud = TwoBoxes(0, 0.5f);
+// TwoBoxes with a spike of 1.0 on the box: a few millimetres of its +y face, halfway along and
+// up, near every grasp across it (a fused field's voxel seen by one view at its mask's peak).
+PointCloud SpikedBoxes(float box_relevancy, float relevant_relevancy) {
+  PointCloud cloud = TwoBoxes(box_relevancy, relevant_relevancy);
   std::vector<float>& relevancy = cloud.channels["relevancy_0"];
   int spike_points = 0;
   for (size_t i = 0; i < cloud.size(); ++i) {
-    // A few millimetres of the box's +y face, halfway along and up: near every grasp across it.
     const Vector3f& p = cloud.points[i];
     if (std::abs(p.x() - 0.55f) < 0.003f && p.y() > 0.0149f && std::abs(p.z() - 0.03f) < 0.003f) {
       relevancy[i] = 1.f;
       ++spike_points;
     }
   }
-  ASSERT_GT(spike_points, 0);
+  EXPECT_GT(spike_points, 0);
+  return cloud;
+}
+
+// A fused field is spiky: one voxel at a view's mask peak. Grasps rank by the relevancy
+// averaged over a centimetre, so a box relevant all over beats a box with one relevant spot.
+TEST(GraspGeneratorTest, AnObjectRelevantAllOverOutranksARelevantSpike) {
+  const PointCloud cloud = SpikedBoxes(0, 0.5f);
   absl::StatusOr<GraspResult> result = GenerateGrasps(cloud, Request("relevancy_0"), AllGrasps());
   ASSERT_TRUE(result.ok()) << result.status();
   ASSERT_FALSE(result->grasps.empty()) << result->empty_reason;
@@ -302,6 +313,164 @@ TEST(GraspGeneratorTest, GraspsHoldingTheAnswerRankFirst) {
   ASSERT_FALSE(result->grasps.empty());
   for (const Grasp& g : result->grasps) ASSERT_FALSE(g.holds_answer);
   EXPECT_TRUE(kRelevantBox.contains(result->grasps.front().X_WG.translation()));
+}
+
+// The spiked boxes with the answer on the box's +y face, ranked as the server ranked them before
+// the ranking's switches existed: the contact centre, quality and whether it holds the answer.
+TEST(GraspGeneratorTest, TheDefaultRankingIsAsBefore) {
+  struct Row {
+    double x, y, z, quality;
+    bool holds_answer;
+  };
+  const std::vector<Row> golden = {
+      {0.55000, 0.00000, 0.03903, 1.000000, true},   {0.55680, -0.00000, 0.03900, 0.961538, true},
+      {0.56097, 0.00039, 0.03987, 0.803571, true},   {0.54997, -0.00108, 0.03908, 0.782344, true},
+      {0.54996, 0.01003, 0.04431, 0.283019, true},   {0.54044, 0.00037, 0.04253, 0.925926, true},
+      {0.55888, -0.00038, 0.04283, 0.849057, true},  {0.54366, -0.00073, 0.04638, 0.800000, true},
+      {0.53866, -0.00006, 0.03917, 0.740741, true},  {0.54998, 0.00006, 0.04927, 0.392157, true},
+      {0.44013, 0.09500, 0.03364, 0.898360, false},  {0.43998, 0.09516, 0.03440, 0.694035, false},
+      {0.43872, 0.10126, 0.03763, 0.694035, false},  {0.43392, 0.09501, 0.03020, 0.681932, false},
+      {0.43927, 0.09510, 0.03439, 0.586661, false},  {0.43106, 0.09598, 0.03910, 0.570622, false},
+      {0.44048, 0.09523, 0.03526, 0.496740, false},  {0.43983, 0.09650, 0.03192, 0.297444, false},
+      {0.43797, 0.09723, 0.03515, 0.195934, false},  {0.43948, 0.10679, 0.03098, 0.184924, false},
+      {0.43651, 0.09127, 0.03393, 0.099437, false},  {0.43318, 0.09359, 0.03519, 0.099348, false},
+      {0.43999, 0.08301, 0.03106, 0.046323, false},  {0.44999, 0.09487, 0.03107, 0.045105, false},
+      {0.42283, 0.09475, 0.03080, 0.044584, false},  {0.46031, 0.09425, 0.02996, 0.043158, false},
+      {0.55000, -0.00040, 0.04128, 0.784314, false}, {0.55003, -0.00130, 0.04150, 0.798236, false},
+      {0.54600, -0.00100, 0.05326, 0.686275, false}, {0.56159, -0.00091, 0.05637, 0.545455, false},
+      {0.55020, 0.00084, 0.04795, 0.396367, false},
+  };
+  GraspRequest request = Request("relevancy_0");
+  request.answer_W = Vector3d(0.55, kBoxHi.y(), 0.03);
+  absl::StatusOr<GraspResult> result =
+      GenerateGrasps(SpikedBoxes(0.02f, 0.5f), request, AllGrasps());
+  ASSERT_TRUE(result.ok()) << result.status();
+  ASSERT_EQ(result->grasps.size(), golden.size());
+  for (size_t i = 0; i < golden.size(); ++i) {
+    const Grasp& g = result->grasps[i];
+    EXPECT_LT((g.X_WG.translation() - Vector3d(golden[i].x, golden[i].y, golden[i].z)).norm(), 1e-4)
+        << i;
+    EXPECT_NEAR(g.quality, golden[i].quality, 2e-6) << i;
+    EXPECT_EQ(g.holds_answer, golden[i].holds_answer) << i;
+  }
+}
+
+// Whether `grasps` are ordered by key (higher first), ties by quality.
+template <typename Key>
+::testing::AssertionResult RankedBy(const std::vector<Grasp>& grasps, Key key) {
+  for (size_t i = 1; i < grasps.size(); ++i) {
+    const double a = key(grasps[i - 1]), b = key(grasps[i]);
+    if (a < b || (a == b && grasps[i - 1].quality < grasps[i].quality)) {
+      return ::testing::AssertionFailure()
+             << "grasp " << i << " (" << b << ", quality " << grasps[i].quality
+             << ") outranks grasp " << i - 1 << " (" << a << ", " << grasps[i - 1].quality << ")";
+    }
+  }
+  return ::testing::AssertionSuccess();
+}
+
+GraspOptions PaperRanking() {
+  GraspOptions options = AllGrasps();
+  options.rank_by_smoothed_relevancy = false;
+  options.relevancy_tiers = false;
+  return options;
+}
+
+// The paper's ranking: the highest raw relevancy of the 30 cloud points nearest the contact
+// centre, ties by quality. The spike on the box (raw 0.35 in its voxel) outranks the relevant box
+// (0.2 all over) that the smoothed ranking puts first.
+TEST(GraspGeneratorTest, ThePapersRankingIsTheRawRelevancyOfTheNearestPoints) {
+  const PointCloud cloud = SpikedBoxes(0.02f, 0.2f);
+  const GraspRequest request = Request("relevancy_0");
+  const GraspOptions options = PaperRanking();
+  ASSERT_EQ(options.selection_k, 30);
+  absl::StatusOr<GraspResult> result = GenerateGrasps(cloud, request, options);
+  ASSERT_TRUE(result.ok()) << result.status();
+  ASSERT_FALSE(result->grasps.empty()) << result->empty_reason;
+  EXPECT_TRUE(RankedBy(result->grasps, [](const Grasp& g) { return g.relevancy; }));
+  EXPECT_TRUE(Eigen::AlignedBox3d(kBoxLo, kBoxHi).contains(result->grasps[0].X_WG.translation()));
+  EXPECT_GT(result->grasps[0].relevancy, 0.3);
+  // Each grasp's relevancy, by brute force over the generator's cloud.
+  absl::StatusOr<GraspCloud> grasp_cloud = GraspCloud::Build(cloud, request, options);
+  ASSERT_TRUE(grasp_cloud.ok()) << grasp_cloud.status();
+  for (const Grasp& g : result->grasps) {
+    std::vector<std::pair<float, float>> by_distance;  // (distance, relevancy)
+    for (size_t i = 0; i < grasp_cloud->size(); ++i) {
+      by_distance.emplace_back(
+          (grasp_cloud->points()[i] - g.X_WG.translation().cast<float>()).norm(),
+          grasp_cloud->relevancy()[i]);
+    }
+    std::sort(by_distance.begin(), by_distance.end());
+    float highest = 0;
+    for (int k = 0; k < 30; ++k) highest = std::max(highest, by_distance[k].second);
+    EXPECT_FLOAT_EQ(g.relevancy, highest);
+  }
+  const absl::StatusOr<GraspResult> smoothed = GenerateGrasps(cloud, request, AllGrasps());
+  ASSERT_TRUE(smoothed.ok() && !smoothed->grasps.empty());
+  EXPECT_TRUE(kRelevantBox.contains(smoothed->grasps[0].X_WG.translation()));
+}
+
+// The grasps as a set: the same hands with the same quality, whatever their order.
+std::vector<std::array<float, 17>> Unordered(const std::vector<Grasp>& grasps) {
+  std::vector<std::array<float, 17>> rows;
+  for (const Grasp& g : grasps) rows.push_back(ToGraspnetArray(g));
+  std::sort(rows.begin(), rows.end());
+  return rows;
+}
+
+// From the paper's ranking, each of the server's departures alone reorders the same grasps (the
+// search and the quality stay) by its own rule.
+TEST(GraspGeneratorTest, EachRankingSwitchAloneReordersTheSameGrasps) {
+  const PointCloud cloud = SpikedBoxes(0.02f, 0.2f);
+  GraspRequest request = Request("relevancy_0");
+  absl::StatusOr<GraspResult> paper = GenerateGrasps(cloud, request, PaperRanking());
+  ASSERT_TRUE(paper.ok()) << paper.status();
+  ASSERT_GT(paper->grasps.size(), 5u) << paper->empty_reason;
+  auto order_differs = [&](const std::vector<Grasp>& grasps) {
+    for (size_t i = 0; i < grasps.size(); ++i) {
+      if (!grasps[i].X_WG.translation().isApprox(paper->grasps[i].X_WG.translation())) return true;
+    }
+    return false;
+  };
+  auto raw = [](const Grasp& g) { return g.relevancy; };
+
+  GraspOptions options = PaperRanking();
+  options.rank_by_smoothed_relevancy = true;
+  absl::StatusOr<GraspResult> result = GenerateGrasps(cloud, request, options);
+  ASSERT_TRUE(result.ok()) << result.status();
+  EXPECT_EQ(Unordered(result->grasps), Unordered(paper->grasps));
+  EXPECT_TRUE(RankedBy(result->grasps, [](const Grasp& g) { return g.smoothed_relevancy; }));
+  EXPECT_TRUE(order_differs(result->grasps));
+
+  options = PaperRanking();
+  options.relevancy_tiers = true;
+  result = GenerateGrasps(cloud, request, options);
+  ASSERT_TRUE(result.ok()) << result.status();
+  EXPECT_EQ(Unordered(result->grasps), Unordered(paper->grasps));
+  const double top = paper->grasps[0].relevancy, tie = options.relevancy_tie_fraction * top;
+  EXPECT_TRUE(RankedBy(result->grasps,
+                       [&](const Grasp& g) { return -std::floor((top - g.relevancy) / tie); }));
+  EXPECT_TRUE(order_differs(result->grasps));
+
+  // The answer on the relevant box: its holders (of a tenth of the best quality) first, then the
+  // paper's order.
+  request.answer_W = Vector3d(0.44, kRelevantHi.y(), 0.025);
+  result = GenerateGrasps(cloud, request, PaperRanking());
+  ASSERT_TRUE(result.ok()) << result.status();
+  EXPECT_EQ(Unordered(result->grasps), Unordered(paper->grasps));
+  double best_quality = 0;
+  for (const Grasp& g : result->grasps) best_quality = std::max(best_quality, g.quality);
+  size_t holders = 0;
+  while (holders < result->grasps.size() && result->grasps[holders].holds_answer &&
+         result->grasps[holders].quality >= 0.1 * best_quality) {
+    ++holders;
+  }
+  ASSERT_GT(holders, 0u);
+  const std::vector<Grasp> first(result->grasps.begin(), result->grasps.begin() + holders);
+  const std::vector<Grasp> rest(result->grasps.begin() + holders, result->grasps.end());
+  EXPECT_TRUE(RankedBy(first, raw));
+  EXPECT_TRUE(RankedBy(rest, raw));
+  EXPECT_TRUE(order_differs(result->grasps));
 }
 
 TEST(GraspGeneratorTest, RelevancySeedsAndSelectsTheRelevantObject) {

@@ -163,6 +163,8 @@ class GeneratorGraspPlanner final : public GraspPlanner {
     request.answer_W = query.answer_W;
     grasp::GraspOptions options = options_;
     options.max_grasps = query.max_grasps;
+    options.rank_by_smoothed_relevancy = query.rank_by_smoothed_relevancy;
+    options.relevancy_tiers = query.relevancy_tiers;
     absl::StatusOr<grasp::GraspResult> result =
         grasp::GenerateGrasps(*query.cloud_W, request, options);
     if (!result.ok()) return result.status();

@@ -25,6 +25,10 @@ struct GraspQuery {
   std::optional<Plane> support;
   int max_grasps = 10;
   std::optional<Eigen::Vector3d> answer_W;  // the field's answer: grasps holding it rank first
+  // The ranking (GroundingMethod's switches, over the planner's own options): by the relevancy
+  // smoothed near the contact centre, in tiers of the best; false: the raw one, exactly.
+  bool rank_by_smoothed_relevancy = true;
+  bool relevancy_tiers = true;
 };
 
 // A task beyond one grasp (SessionConfig.task) on the session's cloud: prompts[0]'s grasps

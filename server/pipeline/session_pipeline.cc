@@ -649,11 +649,9 @@ absl::StatusOr<v1::PromptResult> SessionPipeline::AnswerPrompt(int prompt) {
     }
     return out;
   }
-  AnswerOptions options;
-  options.max_modes = settings_.options.max_modes();
-  if (settings_.mode == v1::GROUNDING_MODE_RGB) options.sparse_fill = RgbField::kAnswerSparseFill;
   absl::StatusOr<FieldAnswer> answer =
-      FindAnswer(*cloud_, RelevancyChannelName(prompt), options, views);
+      FindMethodAnswer(*cloud_, RelevancyChannelName(prompt), settings_.method, settings_.mode,
+                       settings_.options.max_modes(), views);
   if (!answer.ok()) return answer.status();
   SetModes(*answer, &out);
   if (out.modes_size() > 0) out.set_agreement(AgreementScore(answer->best_W, views).score);
@@ -677,10 +675,7 @@ absl::Status SessionPipeline::PlanGrasps(int prompt, v1::GroundingResult* result
                         result->prompts_size()));
   }
   v1::PromptResult* prompt_result = result->mutable_prompts(prompt);
-  if (prompt_result->modes_size() > 0) {
-    const v1::Vec3& answer = prompt_result->modes(0).surface_p_w();
-    query.answer_W = Eigen::Vector3d(answer.x(), answer.y(), answer.z());
-  }
+  SetGraspSelection(settings_.method, *prompt_result, &query);
   absl::StatusOr<GraspPlan> plan = grasps_->Plan(query);
   if (!plan.ok()) return plan.status();
   for (v1::Grasp& g : plan->grasps) {

@@ -61,6 +61,7 @@ absl::StatusOr<v1::GroundingOptions> OptionsWithDefaults(const v1::GroundingOpti
   if (o.nerf_iterations() == 0) o.set_nerf_iterations(300);
   if (o.mask_sigma_px() == 0) o.set_mask_sigma_px(4);
   if (o.max_modes() == 0) o.set_max_modes(3);
+  if (o.method() == v1::GROUNDING_METHOD_UNSPECIFIED) o.set_method(v1::GROUNDING_METHOD_POINT2ACT);
   if (o.max_grasps() < 0 || o.max_grasps() > 100) {
     return absl::InvalidArgumentError(
         absl::StrFormat("config.options.max_grasps: %d is outside [1, 100]", o.max_grasps()));
@@ -241,6 +242,9 @@ absl::StatusOr<SessionSettings> SettingsFromConfig(const v1::SessionConfig& conf
   absl::StatusOr<v1::GroundingOptions> options = OptionsWithDefaults(config.options(), limits);
   if (!options.ok()) return options.status();
   s.options = *std::move(options);
+  absl::StatusOr<GroundingMethod> method = MethodFromProto(s.options.method());
+  if (!method.ok()) return method.status();
+  s.method = *method;
   if (s.mode == v1::GROUNDING_MODE_RGBD) {
     const Eigen::Vector3d cells = (s.workspace_W.sizes() / s.options.voxel_size_m()).array().ceil();
     const double voxels = cells.prod();

@@ -16,6 +16,7 @@
 #include "common/geometry/rigid_transform.h"
 #include "common/util/compute_device.h"
 #include "point2act/v1/grounding.pb.h"
+#include "server/pipeline/grounding_method.h"
 
 namespace p2a::server {
 
@@ -51,6 +52,9 @@ struct SessionSettings {
   std::optional<PinholeCamera> camera;  // frames without intrinsics need it
   Eigen::AlignedBox3d workspace_W;
   point2act::v1::GroundingOptions options;  // defaults filled in
+  // How the answers are chosen and the grasps ranked: options.method's, or any mix of the
+  // switches set here by an in-process caller (a benchmark's OfflineSession).
+  GroundingMethod method;
   std::string simulated_scene;
   std::optional<point2act::v1::TaskSpec> task;  // checked: two prompts, a human position
 };

@@ -27,7 +27,8 @@ class TasksTest : public ::testing::Test {
     options.oracle.correlation = 0;
     options.oracle.latency_s = 0;
     stack_ = testing::LoopbackStack::Start(std::move(options)).value().release();
-    library_ = new std::vector<sim::Scenario>(sim::LoadBuiltinTaskLibrary().value());
+    library_ =
+        new std::vector<sim::Scenario>(sim::LoadBuiltinTaskLibrary(sim::Split::kAll).value());
     camera_ = new PinholeCamera(D435iColorCamera().value());
   }
   static void TearDownTestSuite() {
@@ -72,7 +73,7 @@ TEST_F(TasksTest, LibraryHasFourHandoverToolsAndThreePlaceScenes) {
   EXPECT_TRUE(tools.count("knife") && tools.count("screwdriver") && tools.count("scissors"));
   EXPECT_GE(place_scenes, 3);
   // The grounding library (what p2a-bench localization and grasp run) holds no task scene.
-  const std::vector<sim::Scenario> grounding = sim::LoadBuiltinLibrary().value();
+  const std::vector<sim::Scenario> grounding = sim::LoadBuiltinLibrary(sim::Split::kAll).value();
   EXPECT_FALSE(grounding.empty());
   for (const sim::Scenario& s : grounding) EXPECT_TRUE(s.tasks.empty()) << s.name();
 }
@@ -123,6 +124,46 @@ TEST_F(TasksTest, PlacePosesLieInTheTargetRegionFreeOfCollisions) {
     }
   }
   EXPECT_GE(tasks, 3);
+}
+
+// A placement counts only with the named object in the hand: the tennis ball carried onto the
+// crate's cushion, clear of everything, is no placed mug.
+TEST(TaskJudgeTest, PlacingAnObjectOtherThanTheNamedOneFails) {
+  const sim::Scenario scenario = sim::LoadBuiltinScenario("place_mug_crate").value();
+  const sim::Task& task = scenario.tasks.front();
+  const auto pose = [](double x, double y, double z) {
+    v1::RigidTransform t;
+    t.mutable_translation()->set_x(x);
+    t.mutable_translation()->set_y(y);
+    t.mutable_translation()->set_z(z);
+    t.mutable_rotation()->set_w(1);
+    return t;
+  };
+  v1::GroundingResult result;
+  *result.add_grasps()->mutable_x_wg() = pose(0.36, -0.15, 0.032);  // the ball's centre
+  v1::PickPlaceResult* plan = result.mutable_task()->mutable_pick_place();
+  plan->set_grasp_index(0);
+  v1::PlaceCandidate* place = plan->add_places();
+  place->mutable_spot_w()->set_x(0.694);  // the cushion's top centre
+  place->mutable_spot_w()->set_y(-0.03);
+  place->mutable_spot_w()->set_z(0.018);
+  *place->mutable_x_wg() = pose(0.694, -0.03, 0.06);  // the ball 1 cm above the cushion
+  const sim::PickPlaceJudgement ball = sim::JudgePickPlace(scenario, task, result).value();
+  EXPECT_EQ(scenario.scene.LabelName(ball.grasp_label), "tennis_ball/ball");
+  EXPECT_FALSE(ball.holds_named_object);
+  ASSERT_EQ(ball.places.size(), 1u);
+  EXPECT_TRUE(ball.places[0].inside) << ball.places[0].detail;
+  EXPECT_TRUE(ball.places[0].collision_free) << ball.places[0].detail;
+  EXPECT_FALSE(ball.places[0].success);
+  EXPECT_TRUE(absl::StrContains(ball.places[0].detail, "holding tennis_ball, not the named"));
+
+  // The same motion from the mug's handle holds the named object.
+  *result.mutable_grasps(0)->mutable_x_wg() = pose(0.38, 0.14, 0.05);
+  const sim::PickPlaceJudgement mug = sim::JudgePickPlace(scenario, task, result).value();
+  EXPECT_EQ(
+      scenario.scene.PartOfLabel(mug.grasp_label).object_index,
+      scenario.scene.PartOfLabel(scenario.scene.LabelOf("red_mug/handle").value()).object_index);
+  EXPECT_TRUE(mug.holds_named_object);
 }
 
 // Bad task input is refused at the edge, before a frame is taken, naming the field and value.

@@ -1,11 +1,13 @@
 // GroundOffline: a simulated scan and the oracle's answers through the server's pipeline
-// in-process, the answer on the prompt's part; its input checks name the field.
+// in-process, the answer on the prompt's part, the paper's method set on the session; its input
+// checks name the field.
 #include "server/session/offline_grounding.h"
 
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
 #include "common/geometry/scan_planner.h"
+#include "server/pipeline/generator_grasp_planner.h"
 #include "server/testing/loopback_stack.h"
 #include "sim/ground_truth.h"
 #include "sim/oracle.h"
@@ -53,6 +55,19 @@ class GroundOfflineTest : public ::testing::Test {
     return session;
   }
 
+  // The answers of an oracle that never errs, for the scenario's first prompt.
+  static RecordedAnswers PerfectAnswers() {
+    sim::OracleOptions options;
+    options.confusion_probability = 0;
+    options.hidden_confuser_probability = 0;
+    const sim::Oracle oracle(scenario_->scene, options);
+    RecordedAnswers answers(1);
+    for (const sim::ViewGroundTruth& view : *truth_) {
+      answers[0].push_back(oracle.Answer(scenario_->prompts[0], view).points);
+    }
+    return answers;
+  }
+
   static sim::Scenario* scenario_;
   static std::vector<PosedFrame>* frames_;
   static std::vector<sim::ViewGroundTruth>* truth_;
@@ -63,15 +78,8 @@ std::vector<PosedFrame>* GroundOfflineTest::frames_ = nullptr;
 std::vector<sim::ViewGroundTruth>* GroundOfflineTest::truth_ = nullptr;
 
 TEST_F(GroundOfflineTest, AnOracleThatNeverErrsGroundsThePromptOnItsPart) {
-  sim::OracleOptions options;
-  options.confusion_probability = 0;
-  options.hidden_confuser_probability = 0;
-  const sim::Oracle oracle(scenario_->scene, options);
   const sim::Prompt& prompt = scenario_->prompts[0];
-  RecordedAnswers answers(1);
-  for (const sim::ViewGroundTruth& view : *truth_) {
-    answers[0].push_back(oracle.Answer(prompt, view).points);
-  }
+  const RecordedAnswers answers = PerfectAnswers();
   OfflineSession session = Session();
   session.answers = &answers;
   const absl::StatusOr<OfflineGrounding> grounded = GroundOffline(session);
@@ -90,6 +98,40 @@ TEST_F(GroundOfflineTest, AnOracleThatNeverErrsGroundsThePromptOnItsPart) {
   ASSERT_TRUE(grounded->cloud.has_value());
   EXPECT_GT(grounded->cloud->size(), 1000u);
   EXPECT_TRUE(grounded->cloud->channels.contains("relevancy_0"));
+}
+
+// The paper's method set on the session, as a benchmark sets it: the answer is the cloud's point
+// of highest raw relevancy, and the generator's grasps rank by their raw relevancy alone (ties by
+// quality), none first for holding the answer.
+TEST_F(GroundOfflineTest, ThePapersMethodAnswersWithTheRawArgmaxAndRanksByRawRelevancy) {
+  const RecordedAnswers answers = PerfectAnswers();
+  const std::unique_ptr<GraspPlanner> planner = MakeGeneratorGraspPlanner();
+  OfflineSession session = Session();
+  session.settings.method = GroundingMethod::Paper();
+  session.answers = &answers;
+  session.grasps = planner.get();
+  const absl::StatusOr<OfflineGrounding> grounded = GroundOffline(session);
+  ASSERT_TRUE(grounded.ok()) << grounded.status();
+  ASSERT_TRUE(grounded->cloud.has_value());
+  const std::vector<float>& relevancy = grounded->cloud->channels.at("relevancy_0");
+  const size_t argmax = std::max_element(relevancy.begin(), relevancy.end()) - relevancy.begin();
+  const v1::PromptResult& prompt = grounded->result.prompts(0);
+  ASSERT_GT(prompt.modes_size(), 0);
+  const Eigen::Vector3f argmax_W = grounded->cloud->points[argmax];
+  for (const v1::Vec3& p : {prompt.modes(0).p_w(), prompt.modes(0).surface_p_w()}) {
+    EXPECT_EQ(Eigen::Vector3f(p.x(), p.y(), p.z()), argmax_W);
+  }
+  EXPECT_FLOAT_EQ(prompt.modes(0).relevancy(), relevancy[argmax]);
+  ASSERT_GT(prompt.grasp_indices_size(), 1) << prompt.no_grasp_reason();
+  for (int i = 0; i < prompt.grasp_indices_size(); ++i) {
+    const v1::Grasp& g = grounded->result.grasps(prompt.grasp_indices(i));
+    EXPECT_FALSE(g.holds_answer()) << i;
+    if (i == 0) continue;
+    const v1::Grasp& before = grounded->result.grasps(prompt.grasp_indices(i - 1));
+    EXPECT_TRUE(before.relevancy() > g.relevancy() ||
+                (before.relevancy() == g.relevancy() && before.quality() >= g.quality()))
+        << i;
+  }
 }
 
 TEST_F(GroundOfflineTest, AnswersOfTheWrongShapeNameTheField) {

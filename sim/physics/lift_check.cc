@@ -3,6 +3,7 @@
 #include <mujoco/mujoco.h>
 
 #include <algorithm>
+#include <array>
 #include <chrono>
 #include <cmath>
 #include <cstring>
@@ -33,7 +34,6 @@ constexpr double kSettleS = 0.1;
 constexpr double kApproachSpeed = 0.25;  // m/s
 constexpr double kDwellS = 0.08;         // after the approach, for the hand to catch up
 constexpr double kLiftSpeed = 0.25;      // m/s
-constexpr double kHoldS = 0.2;           // after the lift, holding the object up
 constexpr double kSqueezeS = 0.06;       // after the fingers stop, for the grip to settle
 // The fingers have stopped when both move slower than this for kStillSteps steps.
 constexpr double kStillSpeed = 0.002;  // m/s
@@ -81,6 +81,7 @@ absl::Status ValidateOptions(const LiftOptions& options) {
        {std::tuple{"options.pre_grasp_distance_m", options.pre_grasp_distance_m, 0.0, 1.0},
         std::tuple{"options.lift_height_m", options.lift_height_m, 0.0, 1.0},
         std::tuple{"options.success_rise_m", options.success_rise_m, 0.0, 1.0},
+        std::tuple{"options.hold_s", options.hold_s, 0.0, 10.0},
         std::tuple{"options.grasp_force_n", options.grasp_force_n, 0.0, 1000.0},
         std::tuple{"options.timestep_s", options.timestep_s, 0.0, 0.01}}) {
     if (!(value > low && value <= high)) {
@@ -259,7 +260,13 @@ class LiftRun {
                           std::abs(d_->qvel[ix_.finger_dof[1]]) > kStillSpeed;
       still = moving ? 0 : still + 1;
     }
-    Hold(kSqueezeS);
+    // What each pad holds once the fingers have stopped: the union over the grip's settling, so
+    // that a contact flickering on one step still counts.
+    for (int i = StepsFor(kSqueezeS); i > 0; --i) {
+      Step();
+      const std::array<std::set<int>, 2> now = FingerLabels();
+      for (int side = 0; side < 2; ++side) closed_[side].insert(now[side].begin(), now[side].end());
+    }
     if (FingerObjects().empty()) {
       return Finish(LiftFailure::kNoContact,
                     touched_.empty()
@@ -270,7 +277,7 @@ class LiftRun {
     // Lift straight up, then hold; stop early once nothing is between the fingers.
     const Vector3d lifted = grasp_offset + Vector3d(0, 0, options_.lift_height_m);
     const int lift_steps = StepsFor(options_.lift_height_m / kLiftSpeed);
-    const int hold_steps = StepsFor(kHoldS);
+    const int hold_steps = StepsFor(options_.hold_s);
     int empty_steps = 0;
     for (int step = 0; step < lift_steps + hold_steps; ++step) {
       const double s = std::min(1.0, static_cast<double>(step + 1) / lift_steps);
@@ -358,6 +365,19 @@ class LiftRun {
     return m_->body_rootid[m_->geom_bodyid[geom]] == ix_.carriage_body;
   }
 
+  // Part labels (the table's and the background's left out) in contact with each finger now.
+  std::array<std::set<int>, 2> FingerLabels() const {
+    std::array<std::set<int>, 2> labels;
+    for (int i = 0; i < d_->ncon; ++i) {
+      const mjContact& c = d_->contact[i];
+      for (auto [mine, other] : {std::pair{c.geom1, c.geom2}, std::pair{c.geom2, c.geom1}}) {
+        if (ix_.geom_finger[mine] < 0 || ix_.geom_label[other] <= 1) continue;
+        labels[ix_.geom_finger[mine]].insert(ix_.geom_label[other]);
+      }
+    }
+    return labels;
+  }
+
   // Objects (indices) in contact with a finger now, or with both fingers.
   std::set<int> FingerObjects(bool both_fingers = false) const {
     std::set<int> touching[2];
@@ -402,6 +422,9 @@ class LiftRun {
   LiftOutcome Finish(LiftFailure failure, std::string detail) {
     outcome_.approach_touched_labels.assign(approach_touched_.begin(), approach_touched_.end());
     outcome_.touched_labels.assign(touched_.begin(), touched_.end());
+    for (int side = 0; side < 2; ++side) {
+      outcome_.closed_finger_labels[side].assign(closed_[side].begin(), closed_[side].end());
+    }
     outcome_.failure = failure;
     outcome_.detail = std::move(detail);
     outcome_.simulated_s = simulated_steps_ * options_.timestep_s;
@@ -418,6 +441,7 @@ class LiftRun {
   // points at the set of the phase under way (none while settling).
   std::set<int> approach_touched_;
   std::set<int> touched_;
+  std::array<std::set<int>, 2> closed_;  // per finger, once closed
   std::set<int>* recording_ = nullptr;
   int simulated_steps_ = 0;
   LiftOutcome outcome_;

@@ -3,6 +3,7 @@
 // and reports whether the object came up, which parts the fingers touched, and why it failed.
 #pragma once
 
+#include <array>
 #include <memory>
 #include <string>
 #include <string_view>
@@ -41,7 +42,10 @@ struct LiftOptions {
   // success criterion: with a 10 cm lift any sag of the object would count as a failure.
   double lift_height_m = 0.12;
   double success_rise_m = 0.10;  // the paper's criterion
-  double grasp_force_n = 70;     // per finger; the Franka hand's continuous force
+  // After the lift the hand holds still this long; the object must then still be between both
+  // fingers (a grasp that only tips the object up and lets it slide out fails).
+  double hold_s = 2.0;
+  double grasp_force_n = 70;  // per finger; the Franka hand's continuous force
   double timestep_s = 0.002;
 };
 
@@ -56,6 +60,7 @@ enum class LiftFailure {
 std::string_view LiftFailureName(LiftFailure failure);
 
 struct LiftOutcome {
+  // The object rose more than success_rise_m and, after the hold_s hold, lies between both fingers.
   bool success = false;
   LiftFailure failure = LiftFailure::kNone;
   std::string detail;  // what happened, in words
@@ -68,6 +73,9 @@ struct LiftOutcome {
   // the gripper touched on its way in; sorted, each once.
   std::vector<int> touched_labels;
   std::vector<int> approach_touched_labels;
+  // Part labels each finger's pad touched once the fingers stopped closing and the grip settled
+  // (the table left out); sorted, each once. Empty when the run ended before closing.
+  std::array<std::vector<int>, 2> closed_finger_labels;
   // Costs (wall-clock seconds): posing the gripper in the compiled model and resetting it (the
   // model's compilation is LiftChecker::Create's), simulating; and the simulated seconds.
   double setup_s = 0;

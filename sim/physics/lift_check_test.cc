@@ -50,7 +50,11 @@ TEST(LiftCheckTest, TopDownGraspLiftsTheBox) {
   EXPECT_EQ(outcome->object_name, "crate");
   EXPECT_THAT(outcome->touched_labels, ::testing::ElementsAre(*s.scene.LabelOf("crate/lid")));
   EXPECT_TRUE(outcome->approach_touched_labels.empty());
-  EXPECT_GT(outcome->simulated_s, 1.0);
+  for (const std::vector<int>& pad : outcome->closed_finger_labels) {
+    EXPECT_THAT(pad, ::testing::ElementsAre(*s.scene.LabelOf("crate/lid")));
+  }
+  // The success was judged after the whole hold, not at the top of the lift.
+  EXPECT_GT(outcome->simulated_s, LiftOptions().hold_s + 0.5);
 }
 
 // A hand driven sideways into the pen cup of the demo scene (a grasp the MLLM* baseline once
@@ -112,6 +116,7 @@ TEST(LiftCheckTest, GraspBesideTheBoxTouchesNothing) {
   EXPECT_FALSE(outcome->success);
   EXPECT_EQ(outcome->failure, LiftFailure::kNoContact) << outcome->detail;
   EXPECT_TRUE(outcome->touched_labels.empty());
+  EXPECT_TRUE(outcome->closed_finger_labels[0].empty() && outcome->closed_finger_labels[1].empty());
   EXPECT_EQ(outcome->object_index, -1);
 }
 
@@ -168,6 +173,10 @@ TEST(LiftCheckTest, GraspOnAMugHandleLiftsTheMug) {
   EXPECT_EQ(outcome->object_name, "red_mug");
   EXPECT_GT(outcome->rise_m, 0.10);
   EXPECT_THAT(outcome->touched_labels, ::testing::ElementsAre(*s->scene.LabelOf("red_mug/handle")));
+  // Both pads hold the handle once closed: what the benchmark's Part needs.
+  for (const std::vector<int>& pad : outcome->closed_finger_labels) {
+    EXPECT_THAT(pad, ::testing::ElementsAre(*s->scene.LabelOf("red_mug/handle")));
+  }
 }
 
 TEST(LiftCheckTest, RepeatsExactly) {

@@ -17,6 +17,9 @@ import os
 PI = math.pi
 # Why the open box's floor is no grasp target (two prompts name it).
 FLOOR = "a 6 mm floor inside 8 cm walls: the 5.4 cm fingers do not reach it past the walls"
+# Why blades lying on the table are none (sim/graspability finds them flat).
+FLAT_BLADE = "a blade lying flat, 2 mm tall: no pad pinches it off the table"
+FLAT_SCISSOR_BLADES = "open blades lying flat, 5 mm tall: no pad pinches them off the table"
 
 
 def vec(x, y, z):
@@ -59,7 +62,8 @@ COLORS = {
     "grey": (0.45, 0.46, 0.48), "dark_grey": (0.2, 0.2, 0.22), "silver": (0.74, 0.75, 0.78),
     "orange": (0.95, 0.45, 0.08), "brown": (0.45, 0.28, 0.12), "cardboard": (0.72, 0.56, 0.36),
     "coffee": (0.25, 0.13, 0.05), "wood": (0.76, 0.58, 0.36), "tennis": (0.8, 0.9, 0.2),
-    "cream": (0.93, 0.87, 0.7),
+    "cream": (0.93, 0.87, 0.7), "teal": (0.1, 0.55, 0.55), "purple": (0.45, 0.2, 0.6),
+    "pink": (0.9, 0.5, 0.6), "navy": (0.08, 0.12, 0.35),
 }
 
 
@@ -185,11 +189,11 @@ def tissue_box(name, xy, yaw):
              "white", "CLOTH", "cream", 0.002, 0.002)])
 
 
-def cup(name, xy, yaw, col, lid_col=None, z=0.0, roll=0.0):
-    parts = [part("body", [cyl(0.035, 0.09, (0, 0, 0.045))], col, "PRINT", "white", 0.005, 0.05)]
+def cup(name, xy, yaw, col, lid_col=None, z=0.0, roll=0.0, r=0.035):
+    parts = [part("body", [cyl(r, 0.09, (0, 0, 0.045))], col, "PRINT", "white", 0.005, 0.05)]
     if lid_col:
-        parts.append(part("lid", [cyl(0.037, 0.008, (0, 0, 0.094))], lid_col, "DOTS", "grey",
-                          0.006, 0.005))
+        lid = cyl(round(r + 0.002, 6), 0.008, (0, 0, 0.094))
+        parts.append(part("lid", [lid], lid_col, "DOTS", "grey", 0.006, 0.005))
     return obj(name, "cup", xy, yaw, parts, z=z, roll=roll)
 
 
@@ -251,10 +255,11 @@ def block(name, xy, yaw, s=0.045):
         part("block", [box((s, s, s), (0, 0, s / 2))], "wood", "WOOD", "brown", 0.01, 0.06)])
 
 
-def apple(name, xy):
+def apple(name, xy, r=0.036):
     return obj(name, "apple", xy, 0.0, [
-        part("body", [sph(0.036, (0, 0, 0.036))], "red", "SPECKLE", "orange", 0.01, 0.15),
-        part("stem", [cyl(0.003, 0.018, (0, 0, 0.078), (0.2, 0, 0))], "brown", None, mass=0.001)])
+        part("body", [sph(r, (0, 0, r))], "red", "SPECKLE", "orange", 0.01, 0.15),
+        part("stem", [cyl(0.003, 0.018, (0, 0, 2 * r + 0.006), (0.2, 0, 0))], "brown", None,
+             mass=0.001)])
 
 
 def bottle(name, xy, col, cap_col, kind="PRINT"):
@@ -354,6 +359,175 @@ def packing_crate(name, xy, yaw):
 def coaster(name, xy, r=0.07):
     return obj(name, "coaster", xy, 0.0, [
         part("top", [cyl(r, 0.005, (0, 0, 0.0025))], "brown", "CLOTH", "cream", 0.003, 0.02)])
+
+
+# ---- object builders of the validation split (object types the tuning split does not have) --
+
+def pliers(name, xy, yaw, grip_col):
+    """Closed pliers lying flat, jaws towards +x: a 1 cm nose on a pivot, two 1.3 cm grips."""
+    handles = [segment(0.0065, (-0.012, side * 0.005, 0.0065), (-0.12, side * 0.028, 0.0065))
+               for side in (1, -1)]
+    return obj(name, "pliers", xy, yaw, [
+        part("jaws", [box((0.05, 0.016, 0.01), (0.035, 0, 0.005)),
+                      cyl(0.011, 0.011, (0.0, 0, 0.0055))], "silver", "SPECKLE", "grey", 0.003,
+             0.09),
+        part("handles", handles, grip_col, "STRIPES", "black", 0.006, 0.11)])
+
+
+def wrench(name, xy, yaw, length=0.16):
+    """A combination spanner lying flat, 1.1 cm thick: an open head at +x, a ring at -x."""
+    L, t = length, 0.011
+    head_x = L / 2
+    pts = [(-head_x - 0.013 * math.cos(a * PI / 3), 0.013 * math.sin(a * PI / 3), t / 2)
+           for a in range(7)]
+    ring = [segment(t / 2, pts[i], pts[i + 1]) for i in range(6)]
+    return obj(name, "wrench", xy, yaw, [
+        part("handle", [box((L - 0.026, 0.016, t), (0, 0, t / 2))], "silver", "SPECKLE", "grey",
+             0.003, 0.6 * L, 0.5),
+        part("head", [box((0.012, 0.036, t), (head_x - 0.007, 0, t / 2)),
+                      box((0.02, 0.009, t), (head_x + 0.009, 0.0135, t / 2)),
+                      box((0.02, 0.009, t), (head_x + 0.009, -0.0135, t / 2))], "silver",
+             "SPECKLE", "dark_grey", 0.002, 0.2 * L, 0.5),
+        part("ring", ring, "grey", "SPECKLE", "dark_grey", 0.002, 0.2 * L, 0.5)])
+
+
+def flashlight(name, xy, yaw, col):
+    """A flashlight lying along x on its 4.4 cm head, the lens at +x."""
+    zc = 0.022
+    return obj(name, "flashlight", xy, yaw, [
+        part("body", [cyl(0.015, 0.1, (0, 0, zc), (0, PI / 2, 0))], col, "STRIPES", "black",
+             0.006, 0.1),
+        part("head", [cyl(0.022, 0.04, (0.07, 0, zc), (0, PI / 2, 0))], "silver", "SPECKLE",
+             "grey", 0.004, 0.06),
+        part("tail", [cyl(0.016, 0.02, (-0.06, 0, zc), (0, PI / 2, 0))], "black", "CHECKER",
+             "dark_grey", 0.003, 0.02)])
+
+
+def paint_brush(name, xy, yaw, handle_col, width):
+    """A brush lying along x, bristles at +x, its ferrule (and so its axis) wider for a wider
+    brush."""
+    rf = max(0.007, width / 2 + 0.002)
+    return obj(name, "paint brush", xy, yaw, [
+        part("handle", [cap(rf - 0.002, 0.12, (-0.075, 0, rf), (0, PI / 2, 0))], handle_col,
+             "WOOD", "brown", 0.004, 0.012),
+        part("ferrule", [cyl(rf, 0.025, (0.0025, 0, rf), (0, PI / 2, 0))], "silver", "SPECKLE",
+             "grey", 0.002, 0.006),
+        part("bristles", [box((0.035, width, 2 * rf - 0.006), (0.0325, 0, rf))], "brown", "CLOTH",
+             "black", 0.002, 0.004)])
+
+
+def toothbrush(name, xy, yaw, col):
+    """A toothbrush on its back, bristles up, head at +x."""
+    return obj(name, "toothbrush", xy, yaw, [
+        part("handle", [segment(0.006, (-0.15, 0, 0.0065), (-0.03, 0, 0.006))], col, "STRIPES",
+             "white", 0.004, 0.012),
+        part("head", [box((0.03, 0.012, 0.011), (-0.01, 0, 0.0055))], col, None, mass=0.003),
+        part("bristles", [box((0.024, 0.011, 0.011), (-0.01, 0, 0.0165))], "white", "CLOTH",
+             "cream", 0.001, 0.001)])
+
+
+def toothpaste(name, xy, yaw, col):
+    """A tube lying along x, crimped at -x, its cap at +x."""
+    return obj(name, "toothpaste", xy, yaw, [
+        part("tube", [cyl(0.015, 0.13, (0, 0, 0.015), (0, PI / 2, 0)),
+                      box((0.012, 0.036, 0.004), (-0.071, 0, 0.015))], col, "PRINT", "white",
+             0.004, 0.1),
+        part("cap", [cyl(0.009, 0.025, (0.0775, 0, 0.015), (0, PI / 2, 0))], "white", "STRIPES",
+             "grey", 0.002, 0.004)])
+
+
+def soap(name, xy, yaw, col="pink"):
+    return obj(name, "soap", xy, yaw, [
+        part("bar", [box((0.09, 0.055, 0.028), (0, 0, 0.014))], col, "SPECKLE", "white", 0.004,
+             0.1, 0.3)])
+
+
+def saucepan(name, xy, yaw, col="dark_grey"):
+    """A lidded pot 14 cm across with a long handle along +x."""
+    return obj(name, "saucepan", xy, yaw, [
+        part("body", [cyl(0.07, 0.075, (0, 0, 0.0375))], col, "SPECKLE", "grey", 0.01, 0.5),
+        part("lid", [cyl(0.072, 0.006, (0, 0, 0.078))], "silver", "DOTS", "grey", 0.01, 0.15),
+        part("knob", [sph(0.014, (0, 0, 0.092))], "black", None, mass=0.01),
+        part("handle", [segment(0.011, (0.065, 0, 0.06), (0.19, 0, 0.075))], "black", "STRIPES",
+             "dark_grey", 0.005, 0.08)])
+
+
+def ladle(name, xy, yaw):
+    """A ladle lying on its 6 cm bowl, the handle sloping down to the table along -x."""
+    return obj(name, "ladle", xy, yaw, [
+        part("bowl", [sph(0.03, (0, 0, 0.03))], "silver", "SPECKLE", "grey", 0.003, 0.08),
+        part("handle", [segment(0.006, (-0.026, 0, 0.045), (-0.2, 0, 0.0075))], "silver", "STRIPES",
+             "grey", 0.006, 0.05)])
+
+
+def wooden_spatula(name, xy, yaw):
+    """A wooden spatula 1.1 cm thick lying flat, the blade at +x."""
+    t = 0.011
+    return obj(name, "spatula", xy, yaw, [
+        part("handle", [box((0.15, 0.022, t), (-0.075, 0, t / 2))], "wood", "WOOD", "brown",
+             0.01, 0.04),
+        part("blade", [box((0.075, 0.058, t), (0.0375, 0, t / 2))], "wood", "WOOD", "coffee",
+             0.01, 0.03)])
+
+
+def teapot(name, xy, yaw, col):
+    """A teapot 12 cm across: the spout at +x, the handle at -x, a knob on its lid."""
+    handle = [segment(0.008, (-0.055, 0, 0.09), (-0.1, 0, 0.09)),
+              segment(0.008, (-0.1, 0, 0.09), (-0.1, 0, 0.03)),
+              segment(0.008, (-0.1, 0, 0.03), (-0.055, 0, 0.03))]
+    return obj(name, "teapot", xy, yaw, [
+        part("body", [cyl(0.06, 0.1, (0, 0, 0.05))], col, "DOTS", "white", 0.012, 0.5),
+        part("lid", [cyl(0.04, 0.01, (0, 0, 0.105))], col, "STRIPES", "white", 0.006, 0.06),
+        part("knob", [sph(0.012, (0, 0, 0.118))], "white", None, mass=0.01),
+        part("spout", [segment(0.01, (0.05, 0, 0.04), (0.11, 0, 0.09))], col, "SPECKLE", "white",
+             0.004, 0.04),
+        part("handle", handle, col, "SPECKLE", "white", 0.004, 0.05)])
+
+
+def shaker(name, xy, col):
+    """A salt or pepper shaker: a 4.2 cm body under a narrower perforated top."""
+    return obj(name, "shaker", xy, 0.0, [
+        part("body", [cyl(0.021, 0.07, (0, 0, 0.035))], col, "PRINT", "grey", 0.004, 0.08),
+        part("top", [cyl(0.018, 0.02, (0, 0, 0.08))], "silver", "DOTS", "dark_grey", 0.003,
+             0.02)])
+
+
+def remote(name, xy, yaw, col):
+    return obj(name, "remote control", xy, yaw, [
+        part("body", [box((0.17, 0.045, 0.018), (0, 0, 0.009)),
+                      box((0.09, 0.03, 0.004), (0.02, 0, 0.02))], col, "CHECKER", "grey", 0.008,
+             0.12)])
+
+
+def glasses_case(name, xy, yaw, col):
+    return obj(name, "glasses case", xy, yaw, [
+        part("case", [box((0.155, 0.06, 0.036), (0, 0, 0.018))], col, "CLOTH", "black", 0.004,
+             0.06)])
+
+
+def candle(name, xy, col="cream"):
+    return obj(name, "candle", xy, 0.0, [
+        part("wax", [cyl(0.03, 0.08, (0, 0, 0.04))], col, "SPECKLE", "white", 0.004, 0.2),
+        part("wick", [cyl(0.0025, 0.014, (0, 0, 0.087))], "black", None, mass=0.001)])
+
+
+def glue_stick(name, xy, col="purple"):
+    """Standing on its base: a 2.6 cm tube under a 2.4 cm cap."""
+    return obj(name, "glue stick", xy, 0.0, [
+        part("tube", [cyl(0.013, 0.07, (0, 0, 0.035))], col, "PRINT", "white", 0.004, 0.03),
+        part("cap", [cyl(0.012, 0.03, (0, 0, 0.085))], "white", "STRIPES", col, 0.003, 0.005)])
+
+
+def eraser(name, xy, yaw):
+    return obj(name, "eraser", xy, yaw, [
+        part("eraser", [box((0.05, 0.022, 0.012), (0, 0, 0.006))], "white", "PRINT", "blue",
+             0.003, 0.01)])
+
+
+def book(name, xy, yaw, col):
+    return obj(name, "book", xy, yaw, [
+        part("cover", [box((0.2, 0.14, 0.028), (0, 0, 0.014))], col, "PRINT", "white", 0.01,
+             0.4)])
 
 
 def yaw_towards(a, b):
@@ -470,13 +644,14 @@ def sharp_tools():
         prompt("knife_handle", "the handle of the knife", "part", ["knife/handle"],
                ["knife/blade"]),
         prompt("knife_blade", "the blade of the knife", "part", ["knife/blade"],
-               ["knife/handle", "scissors/blades"]),
+               ["knife/handle", "scissors/blades"], not_graspable=FLAT_BLADE),
         prompt("scissor_handles", "the handles of the red scissors", "part",
                ["scissors/handles"], ["scissors/blades", "scissors/pivot"]),
         prompt("screwdriver_tip", "the tip of the screwdriver", "part",
                ["screwdriver/tip", "screwdriver/shaft"], ["screwdriver/handle"]),
         prompt("dangerous", "a dangerous part that can hurt a human hand", "context",
-               ["knife/blade", "scissors/blades"], ["knife/handle", "scissors/handles"]),
+               ["knife/blade", "scissors/blades"], ["knife/handle", "scissors/handles"],
+               not_graspable=FLAT_BLADE),
         prompt("scissors_point_at", "the object the red scissors are pointing at", "context",
                all_parts(m), ["wood_block/block", "screwdriver/handle"]),
         prompt("tighten_screws", "a tool for tightening screws", "context", all_parts(sd),
@@ -587,7 +762,7 @@ def office_supplies():
         prompt("stapler_top", "the top of the stapler", "part", ["stapler/top"],
                ["stapler/base"]),
         prompt("blades", "the blades of the scissors", "part", ["scissors/blades"],
-               ["scissors/handles", "scissors/pivot"]),
+               ["scissors/handles", "scissors/pivot"], not_graspable=FLAT_SCISSOR_BLADES),
         prompt("scissors_point_at", "the object the blue scissors are pointing at", "context",
                ["tape/roll", "tape/core"], ["stapler/top", "pen_cup/cup"],
                not_graspable="an 8 cm roll: the opening itself; its core is inside it"),
@@ -597,7 +772,7 @@ def office_supplies():
         prompt("hold_papers", "something to hold papers together", "context", all_parts(st),
                ["sticky_notes/pad", "tape/roll"]),
         prompt("dangerous_part", "which part is dangerous?", "context", ["scissors/blades"],
-               ["scissors/handles", "stapler/top"])]
+               ["scissors/handles", "stapler/top"], not_graspable=FLAT_SCISSOR_BLADES)]
     return scene("office_supplies", "A pen cup with two markers, scissors pointing at a tape roll, "
                  "a stapler and sticky notes.", objs, table("WOOD", "wood", "dark_grey", 0.015),
                  light=(-0.3, 0.35, 0.88)), prompts
@@ -734,25 +909,226 @@ def plate_large(name, xy):
         part("dish", [cyl(0.13, 0.012, (0, 0, 0.006))], "white", "DOTS", "cream", 0.012, 0.4)])
 
 
+# ---- validation scenes: measured with frozen constants, never tuned on ----------------------
+# Every target is graspable (a section under 7 cm the fingers reach; sim/graspability.h checks
+# it), every prompt has a confuser, half of them are part-level.
+
+def repair_bench():
+    small = wrench("small_wrench", (0.35, -0.05), PI / 2, 0.13)
+    fl = flashlight("flashlight", (0.50, 0.05), 0.2, "yellow")
+    objs = [pliers("red_pliers", (0.44, 0.17), 0.1, "red"),
+            pliers("blue_pliers", (0.66, 0.19), PI - 0.1, "blue"), small,
+            wrench("large_wrench", (0.76, -0.05), PI / 2 + 0.08, 0.19),
+            hammer("hammer", (0.58, -0.19), 0.0), fl,
+            screwdriver("screwdriver", (0.47, -0.08), 0.0, "orange"),
+            tape_roll("tape", (0.66, -0.04)), block("wood_block", (0.64, 0.07), 0.3)]
+    prompts = [
+        prompt("red_jaws", "the jaws of the red pliers", "part", ["red_pliers/jaws"],
+               ["blue_pliers/jaws", "red_pliers/handles"]),
+        prompt("blue_handles", "the handles of the blue pliers", "part", ["blue_pliers/handles"],
+               ["red_pliers/handles", "blue_pliers/jaws"]),
+        prompt("large_ring", "the ring end of the large wrench", "part", ["large_wrench/ring"],
+               ["large_wrench/head", "small_wrench/ring"]),
+        prompt("lens_head", "the head of the flashlight", "part", ["flashlight/head"],
+               ["flashlight/body", "hammer/head"]),
+        prompt("smaller_wrench", "the smaller of the two wrenches", "context", all_parts(small),
+               ["large_wrench/handle", "large_wrench/head"]),
+        prompt("light_up", "something to light up a dark corner", "context", all_parts(fl),
+               ["hammer/handle", "screwdriver/handle"]),
+        prompt("pliers_by_flashlight", "the pliers nearest the flashlight", "context",
+               ["red_pliers/jaws", "red_pliers/handles"],
+               ["blue_pliers/jaws", "blue_pliers/handles"]),
+        prompt("hold_screwdriver", "where should I hold the screwdriver?", "context",
+               ["screwdriver/handle"], ["screwdriver/shaft", "screwdriver/tip"])]
+    return scene("repair_bench", "Two pliers, two wrenches, a hammer, a flashlight, a "
+                 "screwdriver, a tape roll and a block.", objs,
+                 table("WOOD", "brown", "dark_grey", 0.02), light=(0.3, 0.35, 0.89)), prompts
+
+
+def stovetop():
+    sp = wooden_spatula("spatula", (0.47, 0.19), 0.0)
+    ld = ladle("ladle", (0.40, -0.19), -PI / 2)
+    salt = shaker("salt", (0.56, 0.05), "white")
+    objs = [saucepan("saucepan", (0.66, -0.12), PI), teapot("teapot", (0.67, 0.13), PI, "teal"),
+            ld, sp, salt, shaker("pepper", (0.56, -0.02), "black"),
+            mug("black_mug", (0.42, 0.1), -0.8, "black", "STRIPES", "grey"),
+            apple("apple", (0.48, -0.06)), cup("blue_cup", (0.75, 0.0), 0.0, "blue")]
+    prompts = [
+        prompt("pan_handle", "the handle of the saucepan", "part", ["saucepan/handle"],
+               ["saucepan/body", "teapot/handle"]),
+        prompt("teapot_knob", "the knob on the teapot lid", "part", ["teapot/knob"],
+               ["saucepan/knob", "teapot/lid"]),
+        prompt("ladle_bowl", "the bowl of the ladle", "part", ["ladle/bowl"],
+               ["ladle/handle", "apple/body"]),
+        prompt("teapot_spout", "the spout of the teapot", "part", ["teapot/spout"],
+               ["teapot/handle", "saucepan/handle"]),
+        prompt("flip_pancake", "something to flip a pancake with", "context", all_parts(sp),
+               ["ladle/handle", "ladle/bowl"]),
+        prompt("shaker_by_teapot", "the shaker nearer the teapot", "context", all_parts(salt),
+               ["pepper/body", "pepper/top"]),
+        prompt("pour_tea", "where should I hold the teapot to pour?", "context",
+               ["teapot/handle"], ["teapot/spout", "teapot/body"]),
+        prompt("serve_soup", "something to serve soup with", "context", all_parts(ld),
+               ["spatula/blade", "saucepan/lid"])]
+    return scene("stovetop", "A saucepan, a teapot, a ladle, a wooden spatula, salt and pepper "
+                 "shakers, a mug, an apple and a cup.", objs,
+                 table("CHECKER", "white", "grey", 0.05), light=(-0.3, -0.35, 0.88)), prompts
+
+
+def bathroom_counter():
+    paste = toothpaste("toothpaste", (0.45, -0.02), 0.3, "blue")
+    green = toothbrush("green_toothbrush", (0.52, 0.06), 0.05, "green")
+    objs = [toothbrush("blue_toothbrush", (0.47, 0.18), 0.1, "blue"), green, paste,
+            cup("rinse_cup", (0.64, 0.04), 0.0, "white", r=0.03), soap("soap", (0.61, -0.05), 0.3),
+            bottle("shampoo", (0.75, 0.05), "teal", "white"), sponge("sponge", (0.5, -0.15), 0.2),
+            tissue_box("tissue_box", (0.72, -0.17), 0.1)]
+    prompts = [
+        prompt("green_bristles", "the bristles of the green toothbrush", "part",
+               ["green_toothbrush/bristles"],
+               ["blue_toothbrush/bristles", "green_toothbrush/head"]),
+        prompt("blue_handle", "the handle of the blue toothbrush", "part",
+               ["blue_toothbrush/handle"], ["green_toothbrush/handle", "blue_toothbrush/head"]),
+        prompt("paste_cap", "the cap of the toothpaste", "part", ["toothpaste/cap"],
+               ["toothpaste/tube", "shampoo/cap"]),
+        prompt("shampoo_cap", "the cap of the shampoo bottle", "part", ["shampoo/cap"],
+               ["shampoo/neck", "toothpaste/cap"]),
+        prompt("wash_hands", "something to wash my hands with", "context", ["soap/bar"],
+               ["sponge/foam", "shampoo/body"]),
+        prompt("brush_by_cup", "the toothbrush closer to the cup", "context", all_parts(green),
+               ["blue_toothbrush/handle", "blue_toothbrush/bristles"]),
+        prompt("on_the_brush", "what goes on a toothbrush?", "context", all_parts(paste),
+               ["soap/bar", "shampoo/body"]),
+        prompt("rinse", "something to rinse my mouth with", "context", ["rinse_cup/body"],
+               ["shampoo/body", "tissue_box/box"])]
+    return scene("bathroom_counter", "Two toothbrushes, toothpaste, a rinse cup, soap, a shampoo "
+                 "bottle, a sponge and a tissue box.", objs,
+                 table("CHECKER", "white", "teal", 0.03), light=(0.25, 0.4, 0.88)), prompts
+
+
+def living_room():
+    black = remote("black_remote", (0.46, 0.18), 0.05, "black")
+    grey = remote("grey_remote", (0.68, -0.1), -0.4, "grey")
+    a = apple("apple", (0.55, -0.2), 0.033)
+    objs = [black, grey, mug("red_mug", (0.62, 0.15), 2.5, "red", "DOTS"),
+            cup("coffee_cup", (0.54, -0.02), 0.0, "white", "brown", r=0.03), a,
+            candle("candle", (0.75, 0.08)), book("book", (0.40, -0.17), 0.0, "navy"),
+            glasses_case("glasses_case", (0.37, 0.02), 1.5, "dark_grey"),
+            ball("ball", (0.74, 0.19))]
+    prompts = [
+        prompt("mug_handle", "the handle of the red mug", "part", ["red_mug/handle"],
+               ["red_mug/body", "coffee_cup/lid"]),
+        prompt("cup_lid", "the lid of the coffee cup", "part", ["coffee_cup/lid"],
+               ["coffee_cup/body", "red_mug/body"]),
+        prompt("apple_stem", "the stem of the apple", "part", ["apple/stem"],
+               ["apple/body", "candle/wick"]),
+        prompt("wick", "the wick of the candle", "part", ["candle/wick"],
+               ["candle/wax", "apple/stem"]),
+        prompt("remote_by_mug", "the remote next to the mug", "context", ["black_remote/body"],
+               ["grey_remote/body"]),
+        prompt("change_channel", "something to change the TV channel with", "context",
+               ["black_remote/body", "grey_remote/body"], ["book/cover", "glasses_case/case"]),
+        prompt("snack", "something I can eat", "context", all_parts(a),
+               ["ball/ball", "candle/wax"]),
+        prompt("reading_glasses", "where I keep my reading glasses", "context",
+               ["glasses_case/case"], ["book/cover", "black_remote/body"])]
+    return scene("living_room", "Two remote controls, a mug, a coffee cup, an apple, a candle, a "
+                 "book, a glasses case and a ball.", objs,
+                 table("CLOTH", "cream", "brown", 0.01), light=(-0.3, 0.3, 0.9)), prompts
+
+
+def art_desk():
+    glue = glue_stick("glue_stick", (0.62, -0.02))
+    thin = paint_brush("thin_brush", (0.53, 0.08), 0.2, "blue", 0.012)
+    objs = [paint_brush("wide_brush", (0.47, 0.19), 0.0, "red", 0.03), thin,
+            cup("paint_jar", (0.68, 0.12), 0.0, "yellow", "dark_grey", r=0.03), glue,
+            eraser("eraser", (0.40, -0.1), 0.5),
+            marker_lying("red_marker", (0.52, -0.1), -0.6, "red", "red"),
+            closed_scissors("scissors", (0.68, -0.14), 2.0, "green"),
+            tape_roll("tape", (0.74, 0.0)),
+            sticky_notes("sticky_notes", (0.40, -0.2), 0.2)]
+    prompts = [
+        prompt("wide_bristles", "the bristles of the wide brush", "part", ["wide_brush/bristles"],
+               ["thin_brush/bristles", "wide_brush/ferrule"]),
+        prompt("thin_handle", "the handle of the thin brush", "part", ["thin_brush/handle"],
+               ["wide_brush/handle", "thin_brush/ferrule"]),
+        prompt("glue_cap", "the cap of the glue stick", "part", ["glue_stick/cap"],
+               ["glue_stick/tube", "red_marker/cap"]),
+        prompt("jar_lid", "the lid of the paint jar", "part", ["paint_jar/lid"],
+               ["paint_jar/body", "tape/roll"]),
+        prompt("erase", "something to erase a pencil line with", "context", ["eraser/eraser"],
+               ["sticky_notes/pad", "red_marker/body"]),
+        prompt("brush_by_jar", "the brush nearer the paint jar", "context", all_parts(thin),
+               ["wide_brush/handle", "wide_brush/bristles"]),
+        prompt("glue_photo", "something to glue a photo into an album", "context",
+               all_parts(glue), ["tape/roll", "eraser/eraser"]),
+        prompt("hold_scissors", "where should I hold the scissors?", "context",
+               ["scissors/handles"], ["scissors/blades"])]
+    return scene("art_desk", "Two paint brushes, a paint jar, a glue stick, an eraser, a marker, "
+                 "scissors, a tape roll and sticky notes.", objs,
+                 table("WOOD", "cream", "wood", 0.03), light=(0.35, -0.3, 0.89)), prompts
+
+
+def camp_table():
+    yellow = flashlight("yellow_flashlight", (0.42, 0.16), 0.3, "yellow")
+    b = bottle("water_bottle", (0.76, 0.02), "blue", "white")
+    w = wrench("wrench", (0.41, -0.2), 0.0)
+    tin = cup("tin_cup", (0.55, 0.06), 0.0, "silver", r=0.032)
+    objs = [yellow, flashlight("black_flashlight", (0.67, 0.18), -0.3, "black"),
+            saucepan("camp_pot", (0.64, -0.12), PI, "green"), b, tin, apple("apple", (0.36, 0.04)),
+            w, pliers("pliers", (0.50, -0.06), 0.0, "orange"), ball("ball", (0.76, -0.2))]
+    prompts = [
+        prompt("black_head", "the head of the black flashlight", "part",
+               ["black_flashlight/head"], ["yellow_flashlight/head", "black_flashlight/body"]),
+        prompt("yellow_tail", "the tail cap of the yellow flashlight", "part",
+               ["yellow_flashlight/tail"], ["yellow_flashlight/body", "black_flashlight/tail"]),
+        prompt("pot_knob", "the knob on the pot lid", "part", ["camp_pot/knob"],
+               ["camp_pot/lid", "water_bottle/cap"]),
+        prompt("bottle_cap", "the cap of the water bottle", "part", ["water_bottle/cap"],
+               ["water_bottle/neck", "camp_pot/knob"]),
+        prompt("flashlight_by_bottle", "the flashlight nearer the water bottle", "context",
+               ["black_flashlight/body", "black_flashlight/head", "black_flashlight/tail"],
+               all_parts(yellow)),
+        prompt("lift_pot", "where should I hold the pot to lift it off the stove?", "context",
+               ["camp_pot/handle"], ["camp_pot/body", "camp_pot/lid"]),
+        prompt("drink_water", "something to drink water from", "context",
+               all_parts(b) + all_parts(tin), ["camp_pot/body", "apple/body"]),
+        prompt("tighten_bolt", "a tool to tighten a bolt", "context", all_parts(w),
+               ["pliers/handles", "pliers/jaws"])]
+    return scene("camp_table", "Two flashlights, a pot, a water bottle, a tin cup, an apple, a "
+                 "wrench, pliers and a ball.", objs, table("CLOTH", "green", "dark_grey", 0.02),
+                 light=(-0.25, -0.4, 0.88)), prompts
+
+
+# The validation split's scene builders (see main).
+VALIDATION_SCENES = (repair_bench, stovetop, bathroom_counter, living_room, art_desk,
+                     camp_table)
+
+
 def main():
     parser = argparse.ArgumentParser(description="Writes the scenario library's JSON files.")
     parser.add_argument("--out", metavar="DIR", default=os.path.dirname(os.path.abspath(__file__)),
                         help="the folder to write into (default: this script's, sim/scenarios)")
     out_dir = parser.parse_args().out
     os.makedirs(out_dir, exist_ok=True)
-    for build in (desk_markers, kitchen_spill, sharp_tools, monitor_desk, packing_box,
-                  breakfast_table, office_supplies, workbench):
-        s, prompts = build()
+    def write(split, s, prompts, tasks=None):
+        doc = {"scene": s, "prompts": prompts}
+        if tasks is not None:
+            doc["tasks"] = tasks
+        doc["split"] = split
         with open(os.path.join(out_dir, s["name"] + ".json"), "w") as f:
-            json.dump({"scene": s, "prompts": prompts}, f, indent=1)
-            f.write("\n")
-    for build in (handover_knife, handover_screwdriver, handover_scissors,
-                  handover_soldering_iron, place_mug_crate, place_cup_coaster, place_apple_plate):
-        s, prompts, tasks = build()
-        with open(os.path.join(out_dir, s["name"] + ".json"), "w") as f:
-            json.dump({"scene": s, "prompts": prompts, "tasks": tasks}, f, indent=1)
+            json.dump(doc, f, indent=1)
             f.write("\n")
 
+    # The tuning split: constants may be chosen on it.
+    for build in (desk_markers, kitchen_spill, sharp_tools, monitor_desk, packing_box,
+                  breakfast_table, office_supplies, workbench):
+        write("tuning", *build())
+    for build in (handover_knife, handover_screwdriver, handover_scissors,
+                  handover_soldering_iron, place_mug_crate, place_cup_coaster, place_apple_plate):
+        write("tuning", *build())
+    # The validation split: measured with frozen constants, never tuned on.
+    for build in VALIDATION_SCENES:
+        write("validation", *build())
 
 if __name__ == "__main__":
     main()

@@ -134,6 +134,10 @@ int Lift(const std::vector<std::string>& args) {
               outcome->object_index < 0 ? "-" : outcome->object_name.c_str(),
               100 * outcome->rise_m);
   std::printf("fingers touched:  %s\n", Labels(scene, outcome->touched_labels).c_str());
+  for (int side = 0; side < 2; ++side) {
+    std::printf("pad %d held:       %s\n", side,
+                Labels(scene, outcome->closed_finger_labels[side]).c_str());
+  }
   std::printf("approach touched: %s\n", Labels(scene, outcome->approach_touched_labels).c_str());
   std::printf(
       "time:             compile %.0f ms, set up %.1f ms, simulate %.0f ms (%.2f s "

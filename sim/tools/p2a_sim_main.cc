@@ -37,12 +37,12 @@ int List(const std::vector<std::string>& args) {
   ArgParser parser("p2a-sim list", "Lists the built-in scenarios, each with its prompts.");
   int code;
   if (!parser.ParseOrExit(args, &code)) return code;
-  absl::StatusOr<std::vector<Scenario>> library = LoadBuiltinLibrary();
+  absl::StatusOr<std::vector<Scenario>> library = LoadBuiltinLibrary(Split::kAll);
   if (!library.ok()) return FailWith(library.status());
   int prompts = 0;
   for (const Scenario& s : *library) {
-    std::printf("%s  (%zu objects, %zu prompts)\n  %s\n", s.name().c_str(),
-                s.scene.objects().size() - 1, s.prompts.size(),
+    std::printf("%s  (%s split, %zu objects, %zu prompts)\n  %s\n", s.name().c_str(),
+                s.split.c_str(), s.scene.objects().size() - 1, s.prompts.size(),
                 s.scene.proto().description().c_str());
     for (const Prompt& p : s.prompts) {
       std::string targets;
