@@ -380,14 +380,10 @@ class LiftRun {
 
   // Objects (indices) in contact with a finger now, or with both fingers.
   std::set<int> FingerObjects(bool both_fingers = false) const {
+    const std::array<std::set<int>, 2> labels = FingerLabels();
     std::set<int> touching[2];
-    for (int i = 0; i < d_->ncon; ++i) {
-      const mjContact& c = d_->contact[i];
-      for (auto [mine, other] : {std::pair{c.geom1, c.geom2}, std::pair{c.geom2, c.geom1}}) {
-        if (ix_.geom_finger[mine] < 0 || ix_.geom_label[other] <= 1) continue;
-        touching[ix_.geom_finger[mine]].insert(
-            scene_.PartOfLabel(ix_.geom_label[other]).object_index);
-      }
+    for (int side = 0; side < 2; ++side) {
+      for (int label : labels[side]) touching[side].insert(scene_.PartOfLabel(label).object_index);
     }
     if (!both_fingers) {
       touching[0].insert(touching[1].begin(), touching[1].end());
