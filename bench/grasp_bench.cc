@@ -212,7 +212,7 @@ int RunGraspBench(const std::vector<std::string>& args) {
     if (checker) {
       absl::StatusOr<sim::LiftOutcome> outcome =
           checker->Check({sim::HandPoseForGrasp(g.X_WG, g.depth_m),
-                          std::min(g.width_m + kAgentOpenMarginM, sim::kFrankaMaxOpening)});
+                          std::min(g.width_m + kOpenMarginM, sim::kFrankaMaxOpening)});
       if (!outcome.ok()) return FailWith(outcome.status());
       std::printf("     lift check: %s\n", outcome->detail.c_str());
     }

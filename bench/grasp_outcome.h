@@ -10,13 +10,10 @@
 #include <string_view>
 #include <vector>
 
+#include "common/geometry/grasp_execution.h"
 #include "sim/scene_model.h"
 
 namespace p2a::bench {
-
-// p2a-agent's simulated gripper opens this much wider than the grasp before closing (and never
-// past the hand's 8 cm): the benchmarks execute grasps as the agent does.
-inline constexpr double kAgentOpenMarginM = 0.01;
 
 enum class GraspFailure {
   kNone,          // lifted by a target part

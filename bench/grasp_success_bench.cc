@@ -51,7 +51,7 @@ double SecondsSince(Clock::time_point start) {
 }
 
 // p2a-agent refuses a best grasp with less relevancy than this that does not hold the field's
-// answer (GraspOnPrompt; it opens kAgentOpenMarginM wider than the grasp): the benchmark executes
+// answer (GraspOnPrompt; it opens kOpenMarginM wider than the grasp): the benchmark executes
 // grasps as the agent does.
 constexpr double kMinGraspRelevancy = 0.05;
 // MLLM*'s seeds: the generator's relevant seeds go near the unprojected point (a Gaussian
@@ -197,7 +197,7 @@ absl::Status Execute(sim::LiftChecker& checker, const sim::SceneModel& scene,
                      double depth_m, bool answer_on_target, Trial* trial) {
   absl::StatusOr<sim::LiftOutcome> outcome =
       checker.Check({sim::HandPoseForGrasp(X_WG, depth_m),
-                     std::min(width_m + kAgentOpenMarginM, sim::kFrankaMaxOpening)});
+                     std::min(width_m + kOpenMarginM, sim::kFrankaMaxOpening)});
   if (!outcome.ok()) return outcome.status();
   TrialFacts facts;
   facts.grasp_found = true;
@@ -605,15 +605,16 @@ int RunGraspSuccessOnce(const std::vector<std::string>& args) {
   AddWorldOptions(&parser);
   parser.AddFlag("verbose", "one line per prompt: its outcome, what the fingers touched, why");
   parser.AddFlag("no-mllm-star", "skip MLLM* (Point2Act RGB-D only: faster, for iterating)");
-  parser.AddOption("method",
-                   "Point2Act RGB-D's answer and grasp ranking: point2act (this server's), paper "
-                   "(the field's raw argmax; grasps by the raw relevancy of their 30 nearest "
-                   "points; the best grasp executed, never refused), or either with +switch or "
-                   "-switch per departure: answer_smoothing, answer_centroid, view_vote, "
-                   "sparse_fill, smoothed_ranking, relevancy_tiers, answer_first, and refusal "
-                   "(the agent's refusal of a best grasp under 0.05 relevancy that does not hold "
-                   "the answer)",
-                   "point2act", "NAME");
+  parser.AddOption(
+      "method",
+      "Point2Act RGB-D's answer and grasp ranking: point2act (this server's), paper "
+      "(the field's raw argmax; grasps by the raw relevancy of their 30 nearest "
+      "points; the best grasp executed, never refused), or either with +switch or "
+      "-switch per departure: answer_smoothing, answer_centroid, view_vote, "
+      "sparse_fill, smoothed_ranking, closing_region, relevancy_tiers, answer_first, and refusal "
+      "(the agent's refusal of a best grasp under 0.05 relevancy that does not hold "
+      "the answer)",
+      "point2act", "NAME");
   parser.AddOption("mllm-star",
                    "how MLLM* picks its grasp on its view's point: ranked (Point2Act's ranking "
                    "with the point as the answer, refused as the agent refuses) or nearest (the "

@@ -9,6 +9,7 @@
 
 #include "absl/status/statusor.h"
 #include "common/geometry/camera_pose.h"
+#include "common/geometry/grasp_execution.h"
 #include "point2act/v1/grounding.pb.h"
 #include "point2act/v1/types.pb.h"
 #include "robot_agent/arm/arm.h"
@@ -27,8 +28,8 @@ struct GraspTargets {
 absl::StatusOr<GraspTargets> GraspTargetsFromProto(const point2act::v1::Grasp& grasp);
 
 struct ExecuteOptions {
-  double lift_m = 0.10;         // the paper's lift test
-  double open_margin_m = 0.01;  // opening beyond the object's width before approaching
+  double lift_m = 0.10;                 // the paper's lift test
+  double open_margin_m = kOpenMarginM;  // opening beyond the object's width before approaching
   double grasp_speed_mps = 0.05;
   double grasp_force_n = 40;
   // Asked before every step; true: the task was cancelled, no step starts any more (see

@@ -9,6 +9,7 @@
 #include <string_view>
 
 #include "absl/status/statusor.h"
+#include "common/geometry/grasp_execution.h"
 #include "common/geometry/rigid_transform.h"
 #include "sim/primitives.h"
 #include "sim/scene_model.h"
@@ -24,7 +25,8 @@ struct GripperGeometry {
   double palm_length = 0.0584;      // along the approach, finger base to flange
   double palm_span = 0.204;         // along the closing direction
   double palm_depth = 0.063;        // across both
-  double approach_distance = 0.10;  // the pre-grasp lies this far back along the approach
+  double approach_distance =
+      kPreGraspDistanceM;  // the pre-grasp lies this far back along the approach
   // The hand opens this much wider than the section on each side (at most max_opening), as a
   // grasp's width_m sets it, so that fingers need not clear 8 cm around a thin part.
   double pre_open_margin = 0.01;

@@ -31,6 +31,12 @@ struct Grasp {
   // by which the grasps rank (unless GraspOptions::rank_by_smoothed_relevancy is off).
   double relevancy = 0;
   double smoothed_relevancy = 0;
+  // GenerateGrasps: the relevancy (smoothed, unless GraspOptions::rank_by_smoothed_relevancy is
+  // off) averaged over the cloud points between the closed fingers, by which the grasps rank
+  // with GraspOptions::rank_by_closing_region: a grasp is for the prompt where what it holds is
+  // the relevant part, not where its centre lies near it (a grasp across a bottle below its cap
+  // holds mostly bottle; one pinching two pens holds half the named one).
+  double closing_relevancy = 0;
   // GenerateGrasps: the field's answer (GraspRequest::answer_W) lies between the fingers. Such
   // grasps rank first (unless of poor quality, GraspOptions::answer_min_quality_fraction): the
   // field's spikes and smears do not move the point its views agree on.

@@ -209,33 +209,60 @@ std::vector<Grasp> SuppressCandidates(const GraspCloud& cloud, const GraspReques
   return SuppressNonMaxima(candidates, options.nms_distance_m, options.nms_angle_rad);
 }
 
+// Whether p_W lies within tolerance_m of the space the closed fingers of g enclose: the object's
+// width between them, their height and their length.
+bool InClosingRegion(const Grasp& g, const GripperModel& hand, const Eigen::Vector3d& p_W,
+                     double tolerance_m) {
+  const Eigen::Vector3d p_G = g.X_WG.inverse() * p_W;
+  return std::abs(p_G.y()) <= g.width_m / 2 + tolerance_m &&
+         std::abs(p_G.z()) <= hand.finger_height_m / 2 + tolerance_m &&
+         p_G.x() <= g.depth_m + tolerance_m &&
+         p_G.x() >= g.depth_m - hand.finger_length_m - tolerance_m;
+}
+
 void MarkAnswerHolders(const Eigen::Vector3d& answer_W, const GraspOptions& options,
                        std::vector<Grasp>* grasps) {
-  const GripperModel& hand = options.gripper;
-  const double tol = options.answer_tolerance_m;
   for (Grasp& g : *grasps) {
-    const Eigen::Vector3d a_G = g.X_WG.inverse() * answer_W;
-    g.holds_answer = std::abs(a_G.y()) <= g.width_m / 2 + tol &&
-                     std::abs(a_G.z()) <= hand.finger_height_m / 2 + tol &&
-                     a_G.x() <= g.depth_m + tol &&
-                     a_G.x() >= g.depth_m - hand.finger_length_m - tol;
+    g.holds_answer = InClosingRegion(g, options.gripper, answer_W, options.answer_tolerance_m);
   }
 }
 
-// Sets each grasp's relevancy and smoothed relevancy: the highest among the selection_k points
-// nearest to its origin.
+// Sets each grasp's relevancy and smoothed relevancy, the highest among the selection_k points
+// nearest to its origin, and its closing relevancy, the mean over the points it holds (where it
+// holds none the cloud sees, those nearest points': a pinch at an outline in the table band).
 void ScoreRelevancy(const GraspCloud& cloud, const RelevantRegion& region,
                     const GraspOptions& options, std::vector<Grasp>* grasps) {
+  const GripperModel& hand = options.gripper;
+  const std::vector<float>& ranked =
+      options.rank_by_smoothed_relevancy ? region.smoothed : cloud.relevancy();
   std::vector<int> near;
   for (Grasp& g : *grasps) {
     cloud.NearestK(g.X_WG.translation().cast<float>(), options.selection_k, &near);
     float raw = 0, smoothed = 0;
+    double near_sum = 0;
     for (int i : near) {
       raw = std::max(raw, cloud.relevancy()[i]);
       smoothed = std::max(smoothed, region.smoothed[i]);
+      near_sum += ranked[i];
     }
     g.relevancy = raw;
     g.smoothed_relevancy = smoothed;
+    const double near_mean = near.empty() ? 0.0 : near_sum / near.size();
+    // Every point the closed fingers can hold lies within this of the origin.
+    const double reach =
+        std::hypot(hand.finger_length_m, hand.max_opening_m / 2, hand.finger_height_m / 2) +
+        options.voxel_size_m;
+    cloud.RadiusSearch(g.X_WG.translation().cast<float>(), static_cast<float>(reach), &near);
+    double sum = 0;
+    int held = 0;
+    for (int i : near) {
+      if (!InClosingRegion(g, hand, cloud.points()[i].cast<double>(), options.voxel_size_m / 2)) {
+        continue;
+      }
+      sum += ranked[i];
+      ++held;
+    }
+    g.closing_relevancy = held > 0 ? sum / held : near_mean;
   }
 }
 
@@ -243,18 +270,20 @@ void ScoreRelevancy(const GraspCloud& cloud, const RelevantRegion& region,
 // quality is under answer_min_quality_fraction of the best (such pinches across a hammer's head
 // slid, one across a soldering iron's barrel took the handover's dangerous part); then by the
 // relevancy averaged over relevancy_smoothing_m (the measure the relevant seeds are drawn by),
-// the highest among the selection_k points nearest to the contact centre, in tiers of
+// over the points the closed fingers hold (rank_by_closing_region; else the highest among the
+// selection_k points nearest to the contact centre), in tiers of
 // relevancy_tie_fraction of the best; within a tier by quality. The fused field is spiky on thin
 // parts (a voxel seen by one view at its mask's peak): ranked by the raw value, a spike at a
 // screwdriver shaft's end outranked every grasp across its middle, and a hammer's handle tied
 // with its head. Grasp::relevancy stays the paper's raw value, which the agent's refusal reads.
-// The paper's ranking, without an answer and with rank_by_smoothed_relevancy and
-// relevancy_tiers off, is by that raw value alone, then by quality.
+// The paper's ranking, without an answer and with rank_by_smoothed_relevancy,
+// rank_by_closing_region and relevancy_tiers off, is by that raw value alone, then by quality.
 void RankGrasps(const GraspCloud& cloud, const RelevantRegion& region, const GraspRequest& request,
                 const GraspOptions& options, std::vector<Grasp>* grasps) {
   if (request.answer_W) MarkAnswerHolders(*request.answer_W, options, grasps);
   if (!request.relevancy_channel.empty()) ScoreRelevancy(cloud, region, options, grasps);
   auto relevancy = [&](const Grasp& g) {
+    if (options.rank_by_closing_region) return g.closing_relevancy;
     return options.rank_by_smoothed_relevancy ? g.smoothed_relevancy : g.relevancy;
   };
   double top = 0;
@@ -353,6 +382,20 @@ absl::Status GraspOptions::Validate() const {
   }
   if (!(centroid_distance_scale_m >= 0)) {
     return bad("centroid_distance_scale_m", centroid_distance_scale_m, "must be >= 0");
+  }
+  if (!(min_contact_depth_m >= 0 && min_contact_depth_m <= gripper.pad_length_m)) {
+    return bad("min_contact_depth_m", min_contact_depth_m, "must be in [0, gripper.pad_length_m]");
+  }
+  if (!(body_gap_m >= 0)) return bad("body_gap_m", body_gap_m, "must be >= 0");
+  for (size_t i = 0; i < narrow_openings_m.size(); ++i) {
+    const double o = narrow_openings_m[i];
+    if (!(o > gripper.min_width_m + kOpenMarginM && o < gripper.max_opening_m &&
+          (i == 0 || o < narrow_openings_m[i - 1]))) {
+      return absl::InvalidArgumentError(
+          absl::StrFormat("options.narrow_openings_m[%d] must be in (gripper.min_width_m + %g, "
+                          "gripper.max_opening_m = %g) and descending, got %g",
+                          i, kOpenMarginM, gripper.max_opening_m, o));
+    }
   }
   if (max_grasps < 0) return bad("max_grasps", max_grasps, "must be >= 0");
   if (threads < 0) return bad("threads", threads, "must be >= 0");

@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "absl/status/statusor.h"
+#include "common/geometry/grasp_execution.h"
 #include "common/geometry/plane.h"
 #include "common/geometry/point_cloud.h"
 #include "server/grasp/grasp.h"
@@ -63,7 +64,9 @@ struct GraspOptions {
   bool top_down_grasps = true;
   double depth_step_m = 0.005;           // fingertip depths tried from the deepest up
   double min_fingertip_depth_m = 0.005;  // fingertips at least this far past the seed
-  double pregrasp_distance_m = 0.08;     // approach corridor length, and the pre-grasp offset
+  // The approach corridor's length and the pre-grasp's offset: where the agent and the lift
+  // check start, so that the path they take is the path checked.
+  double pregrasp_distance_m = kPreGraspDistanceM;
   std::vector<double> friction_coefficients = {0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 1.0};
   // The friction-cone test judges contacts by the cloud's estimated normals (PCL's plane fits
   // over normal_radius_m on a noisy, down-sampled surface), which are off the true surface
@@ -83,6 +86,9 @@ struct GraspOptions {
   // Grasps rank by Grasp::smoothed_relevancy; false: by Grasp::relevancy, the raw value (the
   // paper's). Either way the relevant seeds are drawn by the smoothed one.
   bool rank_by_smoothed_relevancy = true;
+  // Grasps rank by Grasp::closing_relevancy, the relevancy of what they hold; false: by the
+  // highest near their centre (Grasp::relevancy or smoothed_relevancy, the paper's).
+  bool rank_by_closing_region = true;
   // Grasps whose ranking relevancy lies within this share of the best rank by quality; with
   // relevancy_tiers false, by relevancy alone, ties by quality (the paper's).
   double relevancy_tie_fraction = 0.2;
@@ -99,6 +105,18 @@ struct GraspOptions {
   // is divided by 1 + d / this, d the horizontal distance from the contacts' centre to the centroid
   // of the connected cloud points it holds. 0: off.
   double centroid_distance_scale_m = 0.1;
+  // A pinch whose pads overlap the object along the approach by less than this (or than the
+  // object's own extent along it, whichever is less) slips on a long part that turns about the
+  // contacts: its quality is scaled by the overlap's share of that. 0: off.
+  double min_contact_depth_m = 0.01;
+  // Points between the fingers that fall into groups separated by gaps wider than this along the
+  // closing direction are separate bodies (two pens side by side): such a pinch holds each by one
+  // pad, and its quality is divided by the number of groups. 0: off.
+  double body_gap_m = 0.006;
+  // Finger openings tried, narrowest last, after the full one where that holds nothing or more
+  // than one body: the agent opens only kOpenMarginM wider than the object, so a hand opened
+  // 2.5 cm pinches one of two pens 2 cm apart where the fully open one takes both or hits one.
+  std::vector<double> narrow_openings_m = {0.045, 0.025};
   int max_grasps = 50;  // the ranked list is cut here (0: all)
   uint64_t seed = 0;
   int threads = 0;  // 0: all cores

@@ -315,46 +315,6 @@ TEST(GraspGeneratorTest, GraspsHoldingTheAnswerRankFirst) {
   EXPECT_TRUE(kRelevantBox.contains(result->grasps.front().X_WG.translation()));
 }
 
-// The spiked boxes with the answer on the box's +y face, ranked as the server ranked them before
-// the ranking's switches existed: the contact centre, quality and whether it holds the answer.
-TEST(GraspGeneratorTest, TheDefaultRankingIsAsBefore) {
-  struct Row {
-    double x, y, z, quality;
-    bool holds_answer;
-  };
-  const std::vector<Row> golden = {
-      {0.55000, 0.00000, 0.03903, 1.000000, true},   {0.55680, -0.00000, 0.03900, 0.961538, true},
-      {0.56097, 0.00039, 0.03987, 0.803571, true},   {0.54997, -0.00108, 0.03908, 0.782344, true},
-      {0.54996, 0.01003, 0.04431, 0.283019, true},   {0.54044, 0.00037, 0.04253, 0.925926, true},
-      {0.55888, -0.00038, 0.04283, 0.849057, true},  {0.54366, -0.00073, 0.04638, 0.800000, true},
-      {0.53866, -0.00006, 0.03917, 0.740741, true},  {0.54998, 0.00006, 0.04927, 0.392157, true},
-      {0.44013, 0.09500, 0.03364, 0.898360, false},  {0.43998, 0.09516, 0.03440, 0.694035, false},
-      {0.43872, 0.10126, 0.03763, 0.694035, false},  {0.43392, 0.09501, 0.03020, 0.681932, false},
-      {0.43927, 0.09510, 0.03439, 0.586661, false},  {0.43106, 0.09598, 0.03910, 0.570622, false},
-      {0.44048, 0.09523, 0.03526, 0.496740, false},  {0.43983, 0.09650, 0.03192, 0.297444, false},
-      {0.43797, 0.09723, 0.03515, 0.195934, false},  {0.43948, 0.10679, 0.03098, 0.184924, false},
-      {0.43651, 0.09127, 0.03393, 0.099437, false},  {0.43318, 0.09359, 0.03519, 0.099348, false},
-      {0.43999, 0.08301, 0.03106, 0.046323, false},  {0.44999, 0.09487, 0.03107, 0.045105, false},
-      {0.42283, 0.09475, 0.03080, 0.044584, false},  {0.46031, 0.09425, 0.02996, 0.043158, false},
-      {0.55000, -0.00040, 0.04128, 0.784314, false}, {0.55003, -0.00130, 0.04150, 0.798236, false},
-      {0.54600, -0.00100, 0.05326, 0.686275, false}, {0.56159, -0.00091, 0.05637, 0.545455, false},
-      {0.55020, 0.00084, 0.04795, 0.396367, false},
-  };
-  GraspRequest request = Request("relevancy_0");
-  request.answer_W = Vector3d(0.55, kBoxHi.y(), 0.03);
-  absl::StatusOr<GraspResult> result =
-      GenerateGrasps(SpikedBoxes(0.02f, 0.5f), request, AllGrasps());
-  ASSERT_TRUE(result.ok()) << result.status();
-  ASSERT_EQ(result->grasps.size(), golden.size());
-  for (size_t i = 0; i < golden.size(); ++i) {
-    const Grasp& g = result->grasps[i];
-    EXPECT_LT((g.X_WG.translation() - Vector3d(golden[i].x, golden[i].y, golden[i].z)).norm(), 1e-4)
-        << i;
-    EXPECT_NEAR(g.quality, golden[i].quality, 2e-6) << i;
-    EXPECT_EQ(g.holds_answer, golden[i].holds_answer) << i;
-  }
-}
-
 // Whether `grasps` are ordered by key (higher first), ties by quality.
 template <typename Key>
 ::testing::AssertionResult RankedBy(const std::vector<Grasp>& grasps, Key key) {
@@ -372,6 +332,7 @@ template <typename Key>
 GraspOptions PaperRanking() {
   GraspOptions options = AllGrasps();
   options.rank_by_smoothed_relevancy = false;
+  options.rank_by_closing_region = false;
   options.relevancy_tiers = false;
   return options;
 }
@@ -441,6 +402,35 @@ TEST(GraspGeneratorTest, EachRankingSwitchAloneReordersTheSameGrasps) {
   EXPECT_EQ(Unordered(result->grasps), Unordered(paper->grasps));
   EXPECT_TRUE(RankedBy(result->grasps, [](const Grasp& g) { return g.smoothed_relevancy; }));
   EXPECT_TRUE(order_differs(result->grasps));
+
+  // By what the fingers hold: each grasp's closing relevancy is the mean raw relevancy of the
+  // generator's cloud points between its closed fingers.
+  options = PaperRanking();
+  options.rank_by_closing_region = true;
+  result = GenerateGrasps(cloud, request, options);
+  ASSERT_TRUE(result.ok()) << result.status();
+  EXPECT_EQ(Unordered(result->grasps), Unordered(paper->grasps));
+  EXPECT_TRUE(RankedBy(result->grasps, [](const Grasp& g) { return g.closing_relevancy; }));
+  EXPECT_TRUE(order_differs(result->grasps));
+  absl::StatusOr<GraspCloud> grasp_cloud = GraspCloud::Build(cloud, request, options);
+  ASSERT_TRUE(grasp_cloud.ok()) << grasp_cloud.status();
+  for (const Grasp& g : result->grasps) {
+    double sum = 0;
+    int held = 0;
+    for (size_t i = 0; i < grasp_cloud->size(); ++i) {
+      const Vector3d p_G = g.X_WG.inverse() * grasp_cloud->points()[i].cast<double>();
+      const double tol = options.voxel_size_m / 2;
+      if (std::abs(p_G.y()) <= g.width_m / 2 + tol &&
+          std::abs(p_G.z()) <= options.gripper.finger_height_m / 2 + tol &&
+          p_G.x() <= g.depth_m + tol &&
+          p_G.x() >= g.depth_m - options.gripper.finger_length_m - tol) {
+        sum += grasp_cloud->relevancy()[i];
+        ++held;
+      }
+    }
+    ASSERT_GT(held, 0);
+    EXPECT_NEAR(g.closing_relevancy, sum / held, 1e-6);
+  }
 
   options = PaperRanking();
   options.relevancy_tiers = true;

@@ -8,6 +8,8 @@
 #include <map>
 #include <memory>
 
+#include "absl/strings/str_format.h"
+#include "common/geometry/grasp_execution.h"
 #include "common/geometry/scan_planner.h"
 #include "server/field/tsdf/rgbd_field.h"
 #include "server/grasp/grasp_generator.h"
@@ -202,6 +204,154 @@ TEST(GraspSceneTest, AFlatSpoonBowlGetsAPinchAcrossIt) {
     EXPECT_LT(g.X_WG.rotation().col(0).z(), -0.99);  // straight down
   }
   EXPECT_GT(across, 0);
+}
+
+// A scene of the given objects (JSON) on desk_markers' table and workspace.
+sim::Scenario SceneOf(const std::string& name, const std::string& objects_json) {
+  const std::string json = R"({"scene": {"name": ")" + name + R"(",
+    "workspace": {"min": {"x": 0.3, "y": -0.25, "z": 0}, "max": {"x": 0.8, "y": 0.25, "z": 0.3}},
+    "table": {"top_center": {"x": 0.55, "y": 0, "z": 0}, "size": {"x": 1.0, "y": 0.9, "z": 0.04},
+              "color": {"r": 0.76, "g": 0.58, "b": 0.36}, "friction": 0.5},
+    "objects": [)" + objects_json +
+                           R"(]}})";
+  absl::StatusOr<sim::Scenario> scenario = sim::ParseScenarioJson(json, name);
+  EXPECT_TRUE(scenario.ok()) << scenario.status();
+  return *std::move(scenario);
+}
+
+// An upright cylinder part: radius, bottom and top heights, colour.
+std::string Cylinder(const std::string& name, double r, double z0, double z1, double red) {
+  return absl::StrFormat(
+      R"({"name": "%s", "primitives": [{"pose": {"translation": {"x": 0, "y": 0, "z": %g}},
+          "cylinder": {"radius": %g, "length": %g}}], "color": {"r": %g, "g": 0.3, "b": 0.3},
+          "mass": 0.05, "friction": 0.6})",
+      name, (z0 + z1) / 2, r, z1 - z0, red);
+}
+
+// A pen lying along x at (x, y) on the table.
+std::string LyingPen(const std::string& name, double x, double y, double red) {
+  return absl::StrFormat(
+      R"({"name": "%s", "category": "pen", "pose": {"translation": {"x": %g, "y": %g, "z": 0}},
+          "parts": [{"name": "body", "primitives": [{"pose": {"translation": {"x": 0, "y": 0,
+          "z": 0.005}, "rpy": {"x": 0, "y": 1.570796, "z": 0}}, "cylinder": {"radius": 0.005,
+          "length": 0.14}}], "color": {"r": %g, "g": 0.2, "b": 0.6}, "mass": 0.01,
+          "friction": 0.6}]})",
+      name, x, y, red);
+}
+
+// The part of `scan` nearest to p ("object/part").
+std::string NearestPart(const ScannedScene& scan, const Vector3d& p) {
+  const sim::SceneModel& scene = scan.scenario.scene;
+  std::string nearest;
+  double best = INFINITY;
+  for (int label = 2; label < scene.num_labels(); ++label) {
+    const double d = sim::DistanceToPart(scene, label, p);
+    if (d < best) {
+      best = d;
+      nearest = scene.PartOfLabel(label).full_name;
+    }
+  }
+  return nearest;
+}
+
+// A small cap on a large bottle: the grasp holds the cap, not the bottle under it, though the
+// relevancy spreads a centimetre onto the neck and a grasp across the shoulder lies near the cap.
+TEST(GraspSceneTest, RelevancyOnABottleCapGraspsTheCap) {
+  const ScannedScene scan = testing::ScanScenario(SceneOf(
+      "bottle_cap",
+      R"({"name": "bottle", "category": "bottle", "pose": {"translation": {"x": 0.55, "y": 0,
+          "z": 0}}, "parts": [)" +
+          Cylinder("body", 0.032, 0, 0.15, 0.2) + "," + Cylinder("neck", 0.013, 0.15, 0.175, 0.2) +
+          "," + Cylinder("cap", 0.016, 0.175, 0.195, 0.9) + "]}"));
+  PointCloud cloud = scan.cloud;
+  SetRelevancy(scan, "bottle/cap", &cloud);
+  for (uint64_t seed = 0; seed < 3; ++seed) {
+    GraspOptions options;
+    options.seed = seed;
+    absl::StatusOr<GraspResult> result =
+        GenerateGrasps(cloud, RequestFor(scan, "relevancy_0"), options);
+    ASSERT_TRUE(result.ok()) << result.status();
+    ASSERT_FALSE(result->grasps.empty()) << result->empty_reason;
+    const Grasp& chosen = result->grasps.front();
+    for (const Vector3d& contact : chosen.contacts_W) {
+      EXPECT_EQ(NearestPart(scan, contact), "bottle/cap") << "seed " << seed;
+      EXPECT_LT(DistanceTo(scan, "bottle/cap", contact), 0.004) << "seed " << seed;
+    }
+  }
+}
+
+// Two pens 2 cm apart, room for a finger between them: the grasp pinches the named one alone,
+// not both in one wide pinch.
+TEST(GraspSceneTest, TwoPensSideBySideGraspTheNamedOneAlone) {
+  const ScannedScene scan =
+      testing::ScanScenario(SceneOf("two_pens", LyingPen("blue_pen", 0.55, -0.015, 0.1) + "," +
+                                                    LyingPen("red_pen", 0.55, 0.015, 0.9)));
+  for (const std::string named : {"blue_pen", "red_pen"}) {
+    const std::string other = named == "blue_pen" ? "red_pen/body" : "blue_pen/body";
+    PointCloud cloud = scan.cloud;
+    SetRelevancy(scan, named + "/body", &cloud);
+    for (uint64_t seed = 0; seed < 3; ++seed) {
+      GraspOptions options;
+      options.seed = seed;
+      absl::StatusOr<GraspResult> result =
+          GenerateGrasps(cloud, RequestFor(scan, "relevancy_0"), options);
+      ASSERT_TRUE(result.ok()) << result.status();
+      ASSERT_FALSE(result->grasps.empty()) << result->empty_reason;
+      const Grasp& chosen = result->grasps.front();
+      for (const Vector3d& contact : chosen.contacts_W) {
+        EXPECT_LT(DistanceTo(scan, named + "/body", contact), 0.004) << named << ", seed " << seed;
+        EXPECT_GT(DistanceTo(scan, other, contact), 0.004) << named << ", seed " << seed;
+      }
+      EXPECT_LT(chosen.width_m, 0.014) << named << ", seed " << seed;  // one 10 mm pen
+    }
+  }
+}
+
+// The hand where the agent and the lift check put it: at the pre-grasp, kPreGraspDistanceM back
+// along the approach, opened kOpenMarginM wider than the grasp, and at every centimetre on the
+// way in. Every grasp the generator returns in cluttered scenes keeps that whole path clear of
+// the cloud, and its pre-grasp pose is the one the agent receives.
+TEST(GraspSceneTest, NoGraspIsReturnedWhosePreGraspOrApproachCollides) {
+  for (const std::string name : {"packing_box", "desk_markers", "sharp_tools"}) {
+    const ScannedScene& scan = Scan(name);
+    GraspOptions options;
+    options.max_grasps = 0;
+    absl::StatusOr<GraspResult> result = GenerateGrasps(scan.cloud, RequestFor(scan, ""), options);
+    ASSERT_TRUE(result.ok()) << result.status();
+    ASSERT_GE(result->grasps.size(), 10u) << name << ": " << result->empty_reason;
+    const GripperModel& hand = options.gripper;
+    for (const Grasp& g : result->grasps) {
+      const Vector3d approach_W = g.X_WG.rotation().col(0);
+      EXPECT_NEAR((g.robot.X_WT.translation() - g.robot.X_WT_pregrasp.translation()).norm(),
+                  kPreGraspDistanceM, 1e-6);
+      EXPECT_NEAR((g.robot.X_WT.translation() - g.robot.X_WT_pregrasp.translation())
+                      .normalized()
+                      .dot(approach_W),
+                  1.0, 1e-6);
+      const double opening = std::min(g.width_m + kOpenMarginM, hand.max_opening_m);
+      const double L = hand.finger_length_m, t = hand.finger_thickness_m;
+      const double y = opening / 2 + t / 2;
+      const double tol = options.voxel_size_m / 2;
+      for (double back = kPreGraspDistanceM; back > -1e-9; back -= 0.01) {
+        const double tip = g.depth_m - back;
+        const std::vector<testing::HandBox> boxes = {
+            {{tip - L / 2, -y, 0}, {L / 2, t / 2, hand.finger_height_m / 2}},
+            {{tip - L / 2, y, 0}, {L / 2, t / 2, hand.finger_height_m / 2}},
+            {{tip - L - hand.palm_depth_m / 2, 0, 0},
+             {hand.palm_depth_m / 2, hand.palm_width_m / 2, hand.palm_height_m / 2}}};
+        const RigidTransform X_GW = g.X_WG.inverse();
+        for (const Eigen::Vector3f& p : scan.cloud.points) {
+          if (p.z() <= options.table_band_m) continue;
+          const Vector3d p_G = X_GW * p.cast<double>();
+          for (const testing::HandBox& box : boxes) {
+            ASSERT_GE(((p_G - box.center_G).cwiseAbs() - box.half).maxCoeff(), -tol)
+                << name << ": point " << p.transpose() << " in the hand " << back
+                << " m back from the grasp, approach " << approach_W.transpose();
+          }
+        }
+      }
+    }
+  }
 }
 
 TEST(GraspSceneTest, SameSeedSameGrasps) {

@@ -5,6 +5,7 @@
 #include <cmath>
 #include <map>
 
+#include "common/geometry/grasp_execution.h"
 #include "server/grasp/hand_search_stages.h"
 
 namespace p2a::grasp {
@@ -114,12 +115,12 @@ double OutlineAngle(const std::vector<Eigen::Vector3d>& inner, double y_min, dou
   return angle;
 }
 
-// Whether p (hand coordinates) lies between the fingers of a hand centred at y_mid with its
-// fingertips at `tip`.
-bool BetweenFingers(const Eigen::Vector2d& p, double tip, double y_mid,
+// Whether p (hand coordinates) lies between the fingers of a hand opened `opening` wide, centred
+// at y_mid with its fingertips at `tip`.
+bool BetweenFingers(const Eigen::Vector2d& p, double tip, double y_mid, double opening,
                     const GraspOptions& options) {
-  const double w = options.gripper.max_opening_m, L = options.gripper.finger_length_m;
-  return !(p.x() < tip - L || p.x() > tip || std::abs(p.y() - y_mid) >= w / 2);
+  const double L = options.gripper.finger_length_m;
+  return !(p.x() < tip - L || p.x() > tip || std::abs(p.y() - y_mid) >= opening / 2);
 }
 
 // From above, on a part that reaches down into the table band (below the fingertips there is
@@ -129,8 +130,38 @@ bool ReachesBand(const HandPose& pose, const InnerSpan& span, const GraspOptions
          pose.seed_height - span.lowest_inner_x <= options.table_band_m + kOutlineReachM;
 }
 
+}  // namespace
+
+double ContactDepthFactor(const HandPose& pose, const InnerSpan& span, double tip,
+                          const GraspOptions& options) {
+  if (options.min_contact_depth_m <= 0 || span.inner.empty()) return 1;
+  double x_min = INFINITY, x_max = -INFINITY;
+  for (const Eigen::Vector3d& p : span.inner) {
+    x_min = std::min(x_min, p.x());
+    x_max = std::max(x_max, p.x());
+  }
+  // Below the table band the part goes on down to the table, unseen.
+  if (ReachesBand(pose, span, options)) x_max = std::max(x_max, pose.seed_height);
+  const double overlap = std::min(tip, x_max) - std::max(tip - options.gripper.pad_length_m, x_min);
+  const double required = std::min(options.min_contact_depth_m, x_max - x_min);
+  return required > 0 ? std::clamp(overlap / required, 0.0, 1.0) : 1.0;
+}
+
+int SeparateBodies(const InnerSpan& span, const GraspOptions& options) {
+  if (options.body_gap_m <= 0 || span.inner.empty()) return 1;
+  std::vector<double> ys;
+  ys.reserve(span.inner.size());
+  for (const Eigen::Vector3d& p : span.inner) ys.push_back(p.y());
+  std::sort(ys.begin(), ys.end());
+  int bodies = 1;
+  for (size_t i = 1; i < ys.size(); ++i) bodies += ys[i] - ys[i - 1] > options.body_gap_m;
+  return bodies;
+}
+
+namespace {
+
 Grasp MakeGrasp(const HandPose& pose, const FingerRun& run, const InnerSpan& span,
-                const Contacts& contacts, const Friction& friction, double tip,
+                const Contacts& contacts, const Friction& friction, double tip, int bodies,
                 const GraspOptions& options) {
   Grasp grasp;
   grasp.X_WG = RigidTransform(pose.R_WG, HandToWorld(pose, span.x0, span.y0));
@@ -142,8 +173,10 @@ Grasp MakeGrasp(const HandPose& pose, const FingerRun& run, const InnerSpan& spa
   const double clearance = std::min(1.0, grasp.clearance_m / options.clearance_scale_m);
   // An outline pinch ranks below every grasp its normals confirm: its contact normals are
   // inferred, not measured.
+  // A shallow pinch and one across separate bodies slip where a deep one on one body holds.
   grasp.quality = std::clamp((1.1 - friction.mu) * (0.5 + 0.5 * clearance), 0.0, 1.0) *
-                  (friction.outline_pinch ? 0.5 : 1.0);
+                  (friction.outline_pinch ? 0.5 : 1.0) *
+                  ContactDepthFactor(pose, span, tip, options) / bodies;
   grasp.contacts_W = {contacts.points_W[0], contacts.points_W[1]};
   grasp.robot =
       RobotPosesFor(options.gripper, grasp.X_WG, grasp.depth_m, options.pregrasp_distance_m);
@@ -336,11 +369,11 @@ std::optional<Reject> CheckTable(const HandPose& pose, double tip, double y_a, d
   return std::nullopt;
 }
 
-std::optional<Reject> PlaceFingers(const CountGrid& grid, double tip, const GraspOptions& options,
-                                   FingerRun* run, int64_t* hands) {
+std::optional<Reject> PlaceFingers(const CountGrid& grid, double tip, double opening,
+                                   const GraspOptions& options, FingerRun* run, int64_t* hands) {
   const GripperModel& g = options.gripper;
   const double m = options.collision_margin_m;
-  const double w = g.max_opening_m, t = g.finger_thickness_m, L = g.finger_length_m;
+  const double w = opening, t = g.finger_thickness_m, L = g.finger_length_m;
   const int placements = static_cast<int>(std::floor(w / 2 / kCell));
   int best_lo = 0, best_hi = -1, run_lo = 0;
   bool any_free = false, in_run = false;
@@ -370,21 +403,22 @@ std::optional<Reject> PlaceFingers(const CountGrid& grid, double tip, const Gras
     in_run = valid;
   }
   if (best_hi < best_lo) return any_free ? Reject::kEmpty : Reject::kFingerCollision;
-  *run = {best_lo, best_hi};
+  *run = {best_lo, best_hi, opening};
   return std::nullopt;
 }
 
 std::optional<Reject> MeasureInnerSpan(const std::vector<BandPoint>& band, const HandSlice& slice,
                                        double tip, const FingerRun& run,
                                        const GraspOptions& options, InnerSpan* span) {
-  const double m = options.collision_margin_m, w = options.gripper.max_opening_m;
+  const double m = options.collision_margin_m, w = run.opening;
   span->y_mid = 0.5 * (run.lo + run.hi) * kCell;
+  span->opening = run.opening;
   double y_min = INFINITY, y_max = -INFINITY, x_sum = 0;
   double lowest_inner_x = -INFINITY;
   span->inner.clear();
   for (size_t i = 0; i < band.size(); ++i) {
     const Eigen::Vector2d& p = slice.xy[i];
-    if (!BetweenFingers(p, tip, span->y_mid, options)) continue;
+    if (!BetweenFingers(p, tip, span->y_mid, w, options)) continue;
     y_min = std::min(y_min, p.y());
     y_max = std::max(y_max, p.y());
     x_sum += p.x();
@@ -399,8 +433,11 @@ std::optional<Reject> MeasureInnerSpan(const std::vector<BandPoint>& band, const
   span->y0 = 0.5 * (y_min + y_max);
   span->x0 = x_sum / span->inner.size();
   if (span->width < options.gripper.min_width_m) return Reject::kTooNarrow;
-  // The hand centred on the object must itself be a free placement.
-  if (span->width > w - 2 * m || span->y0 < run.lo * kCell || span->y0 > run.hi * kCell) {
+  // The hand centred on the object must itself be a free placement, and a hand opened less than
+  // fully must hold the opening the agent executes (kOpenMarginM wider than the object).
+  const bool narrow = w < options.gripper.max_opening_m;
+  if (span->width > w - 2 * m || (narrow && span->width + kOpenMarginM > w) ||
+      span->y0 < run.lo * kCell || span->y0 > run.hi * kCell) {
     return Reject::kTooWide;
   }
   return std::nullopt;
@@ -414,7 +451,7 @@ std::optional<Reject> FindContacts(const GraspCloud& cloud, const std::vector<Ba
   bool on_pads[2] = {false, false};
   for (size_t i = 0; i < band.size(); ++i) {
     const Eigen::Vector2d& p = slice.xy[i];
-    if (!BetweenFingers(p, tip, span.y_mid, options)) continue;
+    if (!BetweenFingers(p, tip, span.y_mid, span.opening, options)) continue;
     const int side = p.y() <= span.y_min + patch ? 0 : (p.y() >= span.y_max - patch ? 1 : -1);
     if (side < 0) continue;
     contacts->touching[side].push_back(band[i].index);
@@ -518,12 +555,13 @@ std::optional<Reject> CheckPalm(const GraspCloud& cloud, const HandPose& pose,
 
 std::optional<Reject> TryDepth(const GraspCloud& cloud, const HandPose& pose,
                                const std::vector<BandPoint>& band, const HandSlice& slice,
-                               double tip, const GraspOptions& options, Grasp* grasp,
-                               int64_t* hands) {
-  const double w = options.gripper.max_opening_m;
-  if (std::optional<Reject> r = CheckTable(pose, tip, -w / 2, w / 2, options)) return r;
+                               double tip, double opening, const GraspOptions& options,
+                               Grasp* grasp, int* bodies, int64_t* hands) {
+  if (std::optional<Reject> r = CheckTable(pose, tip, -opening / 2, opening / 2, options)) return r;
   FingerRun run;
-  if (std::optional<Reject> r = PlaceFingers(slice.grid, tip, options, &run, hands)) return r;
+  if (std::optional<Reject> r = PlaceFingers(slice.grid, tip, opening, options, &run, hands)) {
+    return r;
+  }
   if (std::optional<Reject> r = CheckTable(pose, tip, run.lo * kCell, run.hi * kCell, options)) {
     return r;
   }
@@ -541,13 +579,15 @@ std::optional<Reject> TryDepth(const GraspCloud& cloud, const HandPose& pose,
   }
   if (std::optional<Reject> r = CheckStableWidth(pose, span, options)) return r;
   if (std::optional<Reject> r = CheckPalm(cloud, pose, span, tip, options)) return r;
-  *grasp = MakeGrasp(pose, run, span, contacts, friction, tip, options);
+  *bodies = SeparateBodies(span, options);
+  *grasp = MakeGrasp(pose, run, span, contacts, friction, tip, *bodies, options);
   return std::nullopt;
 }
 
 std::optional<Grasp> SearchDepths(const GraspCloud& cloud, const HandPose& pose,
-                                  const std::vector<BandPoint>& band, const GraspOptions& options,
-                                  RejectCounts* rejects, int64_t* hands) {
+                                  const std::vector<BandPoint>& band, double opening,
+                                  const GraspOptions& options, RejectCounts* rejects, int* bodies,
+                                  int64_t* hands) {
   const Depths depths = DepthsFor(pose.from_above, options);
   if (std::optional<Reject> reject = CheckApproach(pose, depths, options)) {
     CountOf(*reject, rejects) += depths.count + 1;  // one for each depth
@@ -559,7 +599,7 @@ std::optional<Grasp> SearchDepths(const GraspCloud& cloud, const HandPose& pose,
   for (int depth = depths.count; depth >= 0; --depth) {
     const double tip = depths.tip_min + depth * depths.step;
     const std::optional<Reject> reject =
-        TryDepth(cloud, pose, band, slice, tip, options, &grasp, hands);
+        TryDepth(cloud, pose, band, slice, tip, opening, options, &grasp, bodies, hands);
     if (!reject) return grasp;
     ++CountOf(*reject, rejects);
   }
@@ -583,10 +623,21 @@ std::vector<Grasp> SearchSeed(const GraspCloud& cloud, int seed, const GraspRequ
       const double theta = rotations == 1 ? 0 : -M_PI / 2 + M_PI * k / (rotations - 1);
       const hand_search::HandPose pose =
           hand_search::PoseAt(hand_frame, theta, s, request.support, options);
-      if (std::optional<Grasp> grasp =
-              hand_search::SearchDepths(cloud, pose, band, options, rejects, hands)) {
-        found.push_back(*std::move(grasp));
+      // Fully open first; then, where that holds nothing or more than one body, ever narrower
+      // openings until one holds a single body: the agent opens the hand only kOpenMarginM wider
+      // than the object, so a narrow hand fits between neighbours that the open one hits.
+      int bodies = 0;
+      std::optional<Grasp> grasp = hand_search::SearchDepths(
+          cloud, pose, band, options.gripper.max_opening_m, options, rejects, &bodies, hands);
+      for (double opening : options.narrow_openings_m) {
+        if (grasp && bodies == 1) break;
+        std::optional<Grasp> narrow =
+            hand_search::SearchDepths(cloud, pose, band, opening, options, rejects, &bodies, hands);
+        if (!narrow) continue;
+        if (grasp) found.push_back(*std::move(grasp));
+        grasp = std::move(narrow);
       }
+      if (grasp) found.push_back(*std::move(grasp));
     }
   }
   return found;

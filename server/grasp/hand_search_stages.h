@@ -144,17 +144,20 @@ std::optional<Reject> CheckTable(const HandPose& pose, double tip, double y_a, d
 // The finger placements y = j * kCell for j in [lo, hi]; empty when hi < lo.
 struct FingerRun {
   int lo = 0, hi = -1;
+  double opening = 0;  // the fingers' inner distance
 };
 
-// The longest run of placements that leave both fingers free of points with something between
-// them (of equal runs the one nearest the seed). kFingerCollision when every placement hits a
-// point, kEmpty when the free ones hold nothing. Adds each placement looked at to *hands.
-std::optional<Reject> PlaceFingers(const CountGrid& grid, double tip, const GraspOptions& options,
-                                   FingerRun* run, int64_t* hands);
+// The longest run of placements of fingers opened `opening` wide that leave both free of points
+// with something between them (of equal runs the one nearest the seed). kFingerCollision when every
+// placement hits a point, kEmpty when the free ones hold nothing. Adds each placement looked at to
+// *hands.
+std::optional<Reject> PlaceFingers(const CountGrid& grid, double tip, double opening,
+                                   const GraspOptions& options, FingerRun* run, int64_t* hands);
 
 // The object between the fingers centred on a run, exactly.
 struct InnerSpan {
-  double y_mid = 0;  // the run's centre
+  double y_mid = 0;    // the run's centre
+  double opening = 0;  // the run's
   double y_min = 0, y_max = 0, width = 0;
   double y0 = 0;                       // the object's centre along y: the grasp's
   double x0 = 0;                       // the points' mean x: the grasp's origin
@@ -163,8 +166,9 @@ struct InnerSpan {
 };
 
 // kEmpty when nothing lies between the fingers, kTooNarrow when the object is thinner than the
-// gripper's min_width_m, kTooWide when it is wider than the opening less the margins or the hand
-// centred on it is no free placement.
+// gripper's min_width_m, kTooWide when it is wider than the run's opening less the margins (a
+// hand opened less than fully: less kOpenMarginM, the agent's opening beyond the object) or the
+// hand centred on it is no free placement.
 std::optional<Reject> MeasureInnerSpan(const std::vector<BandPoint>& band, const HandSlice& slice,
                                        double tip, const FingerRun& run,
                                        const GraspOptions& options, InnerSpan* span);
@@ -198,19 +202,31 @@ std::optional<Reject> TestFriction(const GraspCloud& cloud, const HandPose& pose
 std::optional<Reject> CheckStableWidth(const HandPose& pose, const InnerSpan& span,
                                        const GraspOptions& options);
 
+// The share, in [0, 1], of min(options.min_contact_depth_m, the object's extent along the
+// approach) by which the pads (the last pad_length_m of the fingers to `tip`) overlap the object.
+double ContactDepthFactor(const HandPose& pose, const InnerSpan& span, double tip,
+                          const GraspOptions& options);
+
+// How many bodies lie between the fingers: groups of the span's points separated along the
+// closing direction by gaps wider than options.body_gap_m.
+int SeparateBodies(const InnerSpan& span, const GraspOptions& options);
+
 // kPalmOrCorridor when a point lies in the palm or its approach corridor.
 std::optional<Reject> CheckPalm(const GraspCloud& cloud, const HandPose& pose,
                                 const InnerSpan& span, double tip, const GraspOptions& options);
 
-// Every stage at one fingertip depth; on success *grasp is the hand.
+// Every stage at one fingertip depth with the fingers opened `opening` wide; on success *grasp is
+// the hand and *bodies the number of separate bodies between its fingers (SeparateBodies).
 std::optional<Reject> TryDepth(const GraspCloud& cloud, const HandPose& pose,
                                const std::vector<BandPoint>& band, const HandSlice& slice,
-                               double tip, const GraspOptions& options, Grasp* grasp,
-                               int64_t* hands);
+                               double tip, double opening, const GraspOptions& options,
+                               Grasp* grasp, int* bodies, int64_t* hands);
 
-// The deepest depth at which a hand passes every stage; counts each rejected depth's reason.
+// The deepest depth at which a hand opened `opening` wide passes every stage, and *bodies its;
+// counts each rejected depth's reason.
 std::optional<Grasp> SearchDepths(const GraspCloud& cloud, const HandPose& pose,
-                                  const std::vector<BandPoint>& band, const GraspOptions& options,
-                                  RejectCounts* rejects, int64_t* hands);
+                                  const std::vector<BandPoint>& band, double opening,
+                                  const GraspOptions& options, RejectCounts* rejects, int* bodies,
+                                  int64_t* hands);
 
 }  // namespace p2a::grasp::hand_search

@@ -9,6 +9,7 @@
 #include <string>
 
 #include "absl/strings/str_format.h"
+#include "common/geometry/grasp_execution.h"
 #include "server/grasp/hand_search_stages.h"
 
 namespace p2a::grasp::hand_search {
@@ -139,8 +140,9 @@ struct Search {
 Search SearchAll(const GraspCloud& cloud, const Eigen::Vector3f& seed_W,
                  const std::vector<BandPoint>& band, const GraspOptions& options) {
   Search search;
-  search.grasp =
-      SearchDepths(cloud, PoseOver(seed_W, options), band, options, &search.rejects, &search.hands);
+  int bodies = 0;
+  search.grasp = SearchDepths(cloud, PoseOver(seed_W, options), band, options.gripper.max_opening_m,
+                              options, &search.rejects, &bodies, &search.hands);
   return search;
 }
 
@@ -193,7 +195,8 @@ TEST(HandSearchStagesTest, EmptyWhenNothingLiesBetweenTheFingers) {
   FingerRun run;
   int64_t hands = 0;
   const HandSlice slice = SliceFor({}, PoseOver(kSeed, options), options);
-  EXPECT_EQ(PlaceFingers(slice.grid, 0.03, options, &run, &hands), Reject::kEmpty);
+  EXPECT_EQ(PlaceFingers(slice.grid, 0.03, options.gripper.max_opening_m, options, &run, &hands),
+            Reject::kEmpty);
   EXPECT_EQ(hands, kPlacements);
 }
 
@@ -206,7 +209,8 @@ TEST(HandSearchStagesTest, EmptyWhenThePointsLieJustPastTheFingertips) {
   const HandSlice slice = SliceFor(band, PoseOver(kSeed, options), options);
   FingerRun run;
   int64_t hands = 0;
-  ASSERT_EQ(PlaceFingers(slice.grid, tip, options, &run, &hands), std::nullopt);
+  ASSERT_EQ(PlaceFingers(slice.grid, tip, options.gripper.max_opening_m, options, &run, &hands),
+            std::nullopt);
   InnerSpan span;
   EXPECT_EQ(MeasureInnerSpan(band, slice, tip, run, options, &span), Reject::kEmpty);
   // A millimetre shallower they are held.
@@ -240,8 +244,8 @@ TEST(HandSearchStagesTest, TooWideWhenNoFreePlacementIsCentredOnTheObject) {
 TEST(HandSearchStagesTest, TooWideBeyondTheOpeningLessTheMargins) {
   const GraspOptions options = Options();
   const double tip = 0.03;
-  const FingerRun run{-1, 1};
   const double w = options.gripper.max_opening_m, m = options.collision_margin_m;
+  const FingerRun run{-1, 1, w};
   // 0.5 mm wider than the opening less both margins, still inside the fingers.
   const std::vector<BandPoint> band = {At(0.02, -(w / 2 - m) - 0.00025),
                                        At(0.02, w / 2 - m + 0.00025)};
@@ -249,6 +253,24 @@ TEST(HandSearchStagesTest, TooWideBeyondTheOpeningLessTheMargins) {
   InnerSpan span;
   EXPECT_EQ(MeasureInnerSpan(band, slice, tip, run, options, &span), Reject::kTooWide);
   EXPECT_NEAR(span.width, w - 2 * m + 0.0005, 1e-6);
+}
+
+// A hand opened less than fully holds only what leaves room for the agent's opening, kOpenMarginM
+// wider than the object: a 16 mm object fits a 2.5 cm opening's margins but not that.
+TEST(HandSearchStagesTest, TooWideForANarrowOpeningWithoutTheAgentsMargin) {
+  const GraspOptions options = Options();
+  const double tip = 0.03, opening = 0.025;
+  const FingerRun run{-1, 1, opening};
+  for (const double width : {0.016, 0.014}) {
+    const std::vector<BandPoint> band = {At(0.02, -width / 2), At(0.02, width / 2)};
+    const HandSlice slice = SliceFor(band, PoseOver(kSeed, options), options);
+    InnerSpan span;
+    const std::optional<Reject> reject = MeasureInnerSpan(band, slice, tip, run, options, &span);
+    EXPECT_NEAR(span.width, width, 1e-6);
+    EXPECT_EQ(reject,
+              width + kOpenMarginM > opening ? std::optional(Reject::kTooWide) : std::nullopt)
+        << width;
+  }
 }
 
 TEST(HandSearchStagesTest, TableWhenNoDepthKeepsTheFingersAboveIt) {

@@ -8,6 +8,7 @@
 #include <string>
 
 #include "absl/status/statusor.h"
+#include "common/geometry/grasp_execution.h"
 #include "common/geometry/plane.h"
 #include "common/geometry/point_cloud.h"
 #include "common/geometry/rigid_transform.h"
@@ -36,7 +37,7 @@ struct HandoverOptions {
   int roll_steps = 12;             // and about the gripper's approach axis
   double min_human_distance_m = 0.05;
   double min_flange_height_m = 0.05;  // above the table, at the handover
-  double pregrasp_distance_m = 0.08;
+  double pregrasp_distance_m = kPreGraspDistanceM;
 };
 
 struct HandoverPlan {

@@ -164,6 +164,7 @@ class GeneratorGraspPlanner final : public GraspPlanner {
     grasp::GraspOptions options = options_;
     options.max_grasps = query.max_grasps;
     options.rank_by_smoothed_relevancy = query.rank_by_smoothed_relevancy;
+    options.rank_by_closing_region = query.rank_by_closing_region;
     options.relevancy_tiers = query.relevancy_tiers;
     absl::StatusOr<grasp::GraspResult> result =
         grasp::GenerateGrasps(*query.cloud_W, request, options);

@@ -28,6 +28,7 @@ struct GraspQuery {
   // The ranking (GroundingMethod's switches, over the planner's own options): by the relevancy
   // smoothed near the contact centre, in tiers of the best; false: the raw one, exactly.
   bool rank_by_smoothed_relevancy = true;
+  bool rank_by_closing_region = true;  // by the relevancy of what the fingers hold
   bool relevancy_tiers = true;
 };
 

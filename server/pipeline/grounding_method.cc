@@ -18,6 +18,7 @@ std::vector<std::pair<const char*, bool*>> MutableSwitches(GroundingMethod& m) {
           {"view_vote", &m.view_vote},
           {"sparse_fill", &m.sparse_fill},
           {"smoothed_ranking", &m.smoothed_ranking},
+          {"closing_region", &m.closing_region},
           {"relevancy_tiers", &m.relevancy_tiers},
           {"answer_first", &m.answer_first}};
 }
@@ -34,7 +35,7 @@ std::vector<std::pair<const char*, bool>> Switches(GroundingMethod m) {
 GroundingMethod GroundingMethod::Paper() {
   GroundingMethod m;
   m.answer_smoothing = m.answer_centroid = m.view_vote = m.sparse_fill = false;
-  m.smoothed_ranking = m.relevancy_tiers = m.answer_first = false;
+  m.smoothed_ranking = m.closing_region = m.relevancy_tiers = m.answer_first = false;
   return m;
 }
 
@@ -133,6 +134,7 @@ void SetGraspSelection(const GroundingMethod& method, const v1::PromptResult& pr
 void SetGraspSelection(const GroundingMethod& method,
                        const std::optional<Eigen::Vector3d>& answer_W, GraspQuery* query) {
   query->rank_by_smoothed_relevancy = method.smoothed_ranking;
+  query->rank_by_closing_region = method.closing_region;
   query->relevancy_tiers = method.relevancy_tiers;
   query->answer_W.reset();
   if (method.answer_first) query->answer_W = answer_W;

@@ -28,6 +28,7 @@ struct GroundingMethod {
   bool sparse_fill = true;       // GROUNDING_MODE_RGB: sparse clusters (a NeRF's fog) weigh less
   // The grasps (GraspQuery, the generator's ranking):
   bool smoothed_ranking = true;  // by the relevancy smoothed over 1 cm, not the raw one
+  bool closing_region = true;    // by the relevancy of what the fingers hold, not near their centre
   bool relevancy_tiers = true;   // in tiers of 20% of the best by quality, not by relevancy alone
   bool answer_first = true;      // grasps holding the answer rank first
 

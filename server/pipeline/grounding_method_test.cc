@@ -21,10 +21,11 @@ TEST(GroundingMethodTest, PaperHasEverySwitchOffAndPoint2ActEveryOneOn) {
   const GroundingMethod paper = GroundingMethod::Paper(), ours = GroundingMethod::Point2Act();
   EXPECT_EQ(ours, GroundingMethod{});
   EXPECT_FALSE(paper.answer_smoothing || paper.answer_centroid || paper.view_vote ||
-               paper.sparse_fill || paper.smoothed_ranking || paper.relevancy_tiers ||
-               paper.answer_first);
+               paper.sparse_fill || paper.smoothed_ranking || paper.closing_region ||
+               paper.relevancy_tiers || paper.answer_first);
   EXPECT_TRUE(ours.answer_smoothing && ours.answer_centroid && ours.view_vote && ours.sparse_fill &&
-              ours.smoothed_ranking && ours.relevancy_tiers && ours.answer_first);
+              ours.smoothed_ranking && ours.closing_region && ours.relevancy_tiers &&
+              ours.answer_first);
   EXPECT_EQ(paper.Describe(), "paper");
   EXPECT_EQ(ours.Describe(), "point2act");
   GroundingMethod one = paper;
@@ -40,8 +41,9 @@ TEST(GroundingMethodTest, PaperHasEverySwitchOffAndPoint2ActEveryOneOn) {
 TEST(GroundingMethodTest, FromNameIsDescribesInverse) {
   EXPECT_EQ(GroundingMethod::FromName("paper").value(), GroundingMethod::Paper());
   EXPECT_EQ(GroundingMethod::FromName("point2act").value(), GroundingMethod::Point2Act());
-  for (const char* name : {"answer_smoothing", "answer_centroid", "view_vote", "sparse_fill",
-                           "smoothed_ranking", "relevancy_tiers", "answer_first"}) {
+  for (const char* name :
+       {"answer_smoothing", "answer_centroid", "view_vote", "sparse_fill", "smoothed_ranking",
+        "closing_region", "relevancy_tiers", "answer_first"}) {
     for (const std::string text :
          {std::string("paper+") + name, std::string("point2act-") + name}) {
       const GroundingMethod m = GroundingMethod::FromName(text).value();
@@ -159,6 +161,7 @@ v1::PromptResult PromptWithAnswer(const FieldAnswer& answer) {
 
 bool SameSelection(const GraspQuery& a, const GraspQuery& b) {
   return a.answer_W == b.answer_W && a.rank_by_smoothed_relevancy == b.rank_by_smoothed_relevancy &&
+         a.rank_by_closing_region == b.rank_by_closing_region &&
          a.relevancy_tiers == b.relevancy_tiers;
 }
 
@@ -177,7 +180,7 @@ TEST(GroundingMethodTest, EachSwitchAloneChangesOnlyItsOwnStage) {
   GraspQuery paper_query;
   SetGraspSelection(GroundingMethod::Paper(), prompt, &paper_query);
   EXPECT_FALSE(paper_query.answer_W || paper_query.rank_by_smoothed_relevancy ||
-               paper_query.relevancy_tiers);
+               paper_query.rank_by_closing_region || paper_query.relevancy_tiers);
 
   struct Switch {
     bool GroundingMethod::*member;
@@ -188,6 +191,7 @@ TEST(GroundingMethodTest, EachSwitchAloneChangesOnlyItsOwnStage) {
         Switch{&GroundingMethod::answer_centroid, true}, Switch{&GroundingMethod::view_vote, true},
         Switch{&GroundingMethod::sparse_fill, true},
         Switch{&GroundingMethod::smoothed_ranking, false},
+        Switch{&GroundingMethod::closing_region, false},
         Switch{&GroundingMethod::relevancy_tiers, false},
         Switch{&GroundingMethod::answer_first, false}}) {
     GroundingMethod m = GroundingMethod::Paper();

@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "absl/status/statusor.h"
+#include "common/geometry/grasp_execution.h"
 #include "common/geometry/rigid_transform.h"
 #include "sim/scene_model.h"
 
@@ -37,7 +38,7 @@ double FingertipsBeyondTcp();
 RigidTransform HandPoseForGrasp(const RigidTransform& X_WG, double depth_m);
 
 struct LiftOptions {
-  double pre_grasp_distance_m = 0.10;  // start this far back along the approach
+  double pre_grasp_distance_m = kPreGraspDistanceM;  // start this far back along the approach
   // The hand lifts 12 cm so that a held object can rise more than the 10 cm of the paper's
   // success criterion: with a 10 cm lift any sag of the object would count as a failure.
   double lift_height_m = 0.12;
