@@ -63,7 +63,7 @@ TEST(LibraryTest, PromptsNoGripperCanServeSayWhy) {
       }
     }
   }
-  EXPECT_EQ(prompts, 64);
+  EXPECT_EQ(prompts, 80);
   EXPECT_EQ(not_graspable, 12);
   const std::vector<Scenario> tasks = LoadBuiltinTaskLibrary(Split::kAll).value();
   for (const Scenario& s : tasks) {

@@ -234,15 +234,16 @@ std::vector<Scenario>* OracleLibraryTest::library_ = nullptr;
 std::vector<OracleLibraryTest::Scene>* OracleLibraryTest::scenes_ = nullptr;
 
 // With misreading and the per-view effects off, the oracle is the independent-error model: the
-// counts p2a-bench oracle --preset default gave before they existed.
+// counts p2a-bench oracle --preset default gave before they existed (486 of 640 on the tuning
+// split's first 8 scenes, bench/RESULTS.md; these are its 10).
 TEST_F(OracleLibraryTest, WithTheNewEffectsOffAnswersAreTheIndependentModels) {
   for (const OracleOptions& options : {OracleOptions(), OraclePreset("v1-default").value()}) {
     OracleEvalOptions eval;
     eval.oracle = options;
     const OracleEvalResult result = EvaluateOracle(*library_, eval).value();
-    EXPECT_EQ(result.all.answers, 640);
-    EXPECT_EQ(result.all.correct, 486);
-    const int old_kinds[4] = {527, 87, 13, 13};
+    EXPECT_EQ(result.all.answers, 800);
+    EXPECT_EQ(result.all.correct, 610);
+    const int old_kinds[4] = {665, 106, 15, 14};
     for (int k = 0; k < kNumAnswerKinds; ++k) {
       EXPECT_EQ(result.all.by_kind[k], k < 4 ? old_kinds[k] : 0) << AnswerKindName(Kind(k));
     }
@@ -288,7 +289,7 @@ TEST_F(OracleLibraryTest, AtRhoOneEveryPromptThatCanBeMisreadIsAndAtZeroNone) {
       }
     }
   }
-  EXPECT_EQ(prompts, 640);
+  EXPECT_EQ(prompts, 800);
   EXPECT_GT(misread, 600);
 }
 
@@ -315,7 +316,7 @@ TEST_F(OracleLibraryTest, MisreadShareFollowsRhoAndRaisingRhoOnlyAddsMisreadings
       }
     }
   }
-  // Binomial over 640 draws: the standard deviation of the share is 0.017 at 0.25.
+  // Binomial over 800 draws: the standard deviation of the share is 0.015 at 0.25.
   EXPECT_GE(static_cast<double>(at_quarter) / prompts, 0.20);
   EXPECT_LE(static_cast<double>(at_quarter) / prompts, 0.30);
   EXPECT_GE(static_cast<double>(at_half) / prompts, 0.44);

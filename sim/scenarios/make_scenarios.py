@@ -361,6 +361,139 @@ def coaster(name, xy, r=0.07):
         part("top", [cyl(r, 0.005, (0, 0, 0.0025))], "brown", "CLOTH", "cream", 0.003, 0.02)])
 
 
+# ---- object builders of the tuning split's precise-grasp scenes (craft_table, kitchen_counter):
+# small parts on larger bodies, look-alikes side by side, long thin handles, handles lying low.
+
+def pencil(name, xy, yaw, col):
+    """A carpenter's pencil lying flat along x, 1.2 cm wide and 7 mm thick: its sharpened tip at
+    +x."""
+    L, w, t = 0.16, 0.012, 0.007
+    return obj(name, "pencil", xy, yaw, [
+        part("body", [box((L, w, t), (0, 0, t / 2))], col, "SPECKLE", None, 0.003, 0.007),
+        part("tip", [box((0.014, 0.009, 0.004), (L / 2 + 0.007, 0, t / 2))], "cream", None,
+             mass=0.0005)])
+
+
+def side_by_side(a_xy, yaw, gap, stagger):
+    """Where an object goes beside one at a_xy, both lying along yaw: gap (centre to centre) to
+    its left (+90 degrees from yaw), stagger further along yaw."""
+    c, s = math.cos(yaw), math.sin(yaw)
+    return (a_xy[0] + stagger * c - gap * s, a_xy[1] + stagger * s + gap * c)
+
+
+def flat_file(name, xy, yaw):
+    """A flat file lying along x: a wooden handle 2.2 cm across at -x, a tang down to the
+    4.5 mm blade flat on the table at +x."""
+    r = 0.011
+    return obj(name, "file", xy, yaw, [
+        part("handle", [cyl(r, 0.1, (-0.05, 0, r), (0, PI / 2, 0))], "wood", "WOOD", "brown",
+             0.006, 0.04),
+        part("blade", [segment(0.003, (0.0, 0, r), (0.022, 0, 0.003)),
+                       box((0.14, 0.02, 0.0045), (0.09, 0, 0.00225))], "grey", "STRIPES",
+             "dark_grey", 0.002, 0.12, 0.5)])
+
+
+def glue_bottle(name, xy, col="white", cap_col="orange"):
+    """A squeeze bottle of glue standing: a 4.4 cm body, a shoulder, a 1.8 cm nozzle cap."""
+    return obj(name, "glue bottle", xy, 0.0, [
+        part("body", [cyl(0.022, 0.1, (0, 0, 0.05)), cyl(0.015, 0.01, (0, 0, 0.105))], col,
+             "PRINT", cap_col, 0.004, 0.12),
+        part("cap", [cyl(0.009, 0.02, (0, 0, 0.12)), cyl(0.0035, 0.012, (0, 0, 0.136))], cap_col,
+             "STRIPES", "white", 0.003, 0.005)])
+
+
+def spray_can(name, xy, col):
+    """A can of spray paint, its lid off: a 6.6 cm body 17 cm tall, its 1.8 cm nozzle on top."""
+    return obj(name, "spray can", xy, 0.0, [
+        part("body", [cyl(0.033, 0.16, (0, 0, 0.08)), cyl(0.025, 0.012, (0, 0, 0.166))], col,
+             "PRINT", "white", 0.006, 0.35, 0.5),
+        part("nozzle", [cyl(0.009, 0.012, (0, 0, 0.178))], "white", "DOTS", "grey", 0.002,
+             0.003)])
+
+
+def mallet(name, xy, yaw):
+    """A wooden mallet lying on its 6 cm head (at +x), its handle sloping down to the table along
+    -x: 2.2 cm across, 2 cm over the table at the head, 0.5 mm at the far end."""
+    return obj(name, "mallet", xy, yaw, [
+        part("head", [box((0.06, 0.11, 0.06), (0.03, 0, 0.03))], "wood", "WOOD", "brown", 0.008,
+             0.35),
+        part("handle", [segment(0.011, (0.005, 0, 0.03), (-0.22, 0, 0.0115))], "cream", "WOOD",
+             "wood", 0.006, 0.1)])
+
+
+def tape_measure(name, xy, yaw):
+    """A tape measure lying on its side: a D-shaped case 6.4 cm across, the tape's hook at +x."""
+    return obj(name, "tape measure", xy, yaw, [
+        part("case", [cyl(0.032, 0.036, (0, 0, 0.018)), box((0.03, 0.064, 0.036),
+                                                             (0.017, 0, 0.018))],
+             "yellow", "PRINT", "black", 0.004, 0.2),
+        part("hook", [box((0.004, 0.02, 0.012), (0.034, 0, 0.006))], "silver", None,
+             mass=0.002)])
+
+
+def whisk(name, xy, yaw):
+    """A balloon whisk lying on its wires (5.2 cm across, at +x), its handle sloping down to the
+    table along -x: 1.8 cm across, 1.7 cm over the table at the wires, 0.5 mm at the far end."""
+    R = 0.026
+    return obj(name, "whisk", xy, yaw, [
+        part("wires", [cap(R, 0.06, (R + 0.03, 0, R), (0, PI / 2, 0))], "silver", "STRIPES",
+             "grey", 0.004, 0.04),
+        part("handle", [segment(0.009, (0.006, 0, R), (-0.12, 0, 0.0095))], "black", "SPECKLE",
+             "dark_grey", 0.004, 0.04)])
+
+
+def frying_pan(name, xy, yaw, col="dark_grey"):
+    """A crepe pan 17 cm across and 2.5 cm deep, its handle along +x lying low: 1.8 cm across,
+    1.1 cm over the table."""
+    return obj(name, "frying pan", xy, yaw, [
+        part("pan", [cyl(0.085, 0.025, (0, 0, 0.0125))], col, "SPECKLE", "grey", 0.01, 0.3),
+        part("handle", [segment(0.009, (0.08, 0, 0.02), (0.2, 0, 0.02))], "black", "WOOD",
+             "dark_grey", 0.006, 0.06)])
+
+
+def chopstick(name, xy, yaw, col="wood"):
+    """A chopstick lying along x, 9 mm across over its back half (at -x), 6 mm towards the tip."""
+    return obj(name, "chopstick", xy, yaw, [
+        part("stick", [segment(0.0045, (-0.11, 0, 0.0045), (0.0, 0, 0.0045)),
+                       segment(0.003, (0.0, 0, 0.0045), (0.11, 0, 0.0045))], col, "WOOD", "brown",
+             0.004, 0.008)])
+
+
+def soap_dispenser(name, xy, yaw, col):
+    """A pump bottle of dish soap: a 6 cm body, a collar, the pump's stem and its 2.2 cm head, the
+    nozzle along +x."""
+    return obj(name, "soap dispenser", xy, yaw, [
+        part("bottle", [cyl(0.03, 0.12, (0, 0, 0.06)), cyl(0.015, 0.012, (0, 0, 0.126))], col,
+             "PRINT", "white", 0.005, 0.3),
+        part("pump", [cyl(0.005, 0.03, (0, 0, 0.147)),
+                      box((0.036, 0.022, 0.014), (0.006, 0, 0.169)),
+                      cyl(0.004, 0.025, (0.034, 0, 0.171), (0, PI / 2, 0))], "white", "DOTS",
+             "grey", 0.003, 0.01)])
+
+
+def oil_bottle(name, xy, col="green"):
+    """A bottle of oil 24 cm tall: a 6 cm body, a neck 4 cm long and 2.4 cm across, a metal
+    pourer 2.9 cm across on it."""
+    return obj(name, "oil bottle", xy, 0.0, [
+        part("body", [cyl(0.03, 0.15, (0, 0, 0.075)), cyl(0.02, 0.015, (0, 0, 0.1575))], col,
+             "PRINT", "cream", 0.005, 0.5),
+        part("neck", [cyl(0.012, 0.04, (0, 0, 0.185))], col, "STRIPES", "dark_grey", 0.004, 0.02),
+        part("pourer", [cyl(0.0145, 0.018, (0, 0, 0.214)),
+                        segment(0.004, (0.0, 0, 0.222), (0.012, 0, 0.24))], "silver", "SPECKLE",
+             "grey", 0.003, 0.01)])
+
+
+def basting_brush(name, xy, yaw, col="red"):
+    """A silicone basting brush lying along x: its 1.8 cm tall bristles at +x, its handle 1.2 cm
+    across sloping down from them along -x, 9 mm over the table at the bristles, 0.5 mm at the
+    far end."""
+    return obj(name, "basting brush", xy, yaw, [
+        part("bristles", [box((0.045, 0.032, 0.018), (0.0225, 0, 0.009))], col, "CLOTH", "white",
+             0.003, 0.015, 0.8),
+        part("handle", [segment(0.006, (0.004, 0, 0.015), (-0.17, 0, 0.0065))], "white",
+             "STRIPES", col, 0.004, 0.03)])
+
+
 # ---- object builders of the validation split (object types the tuning split does not have) --
 
 def pliers(name, xy, yaw, grip_col):
@@ -806,6 +939,84 @@ def workbench():
                  objs, table("WOOD", "brown", "coffee", 0.025), light=(0.2, 0.4, 0.89)), prompts
 
 
+def nearer_robot(xy, d):
+    """The point d nearer the robot's base (W's origin) than xy, on the line from it to xy: where
+    a neighbour stands in the way of a horizontal approach to xy from the robot's side."""
+    n = math.hypot(xy[0], xy[1])
+    return (xy[0] - d * xy[0] / n, xy[1] - d * xy[1] / n)
+
+
+# The precise-grasp scenes: every prompt has a target a parallel gripper can hold, but only a
+# grasp precise about the part holds it: a cap or a pump on a bottle, a neck under its pourer,
+# one of two look-alikes 7 to 9 mm apart (only its end that sticks out past the other is free),
+# a long thin handle, a handle lying 0.5 mm to 2 cm over the table (the pan's lifts only when
+# held near the pan), a part with a taller neighbour 3 cm away on the robot's side.
+
+def craft_table():
+    glue_xy = (0.7, 0.12)
+    red_xy, pencil_yaw = (0.42, -0.12), 0.1
+    red = pencil("red_pencil", red_xy, pencil_yaw, "red")
+    f = flat_file("file", (0.68, -0.1), PI / 2 + 0.15)
+    tape = tape_measure("tape_measure", (0.5, 0.04), 2.6)
+    objs = [glue_bottle("glue_bottle", glue_xy),
+            spray_can("spray_can", nearer_robot(glue_xy, 0.085), "teal"), red,
+            pencil("blue_pencil", side_by_side(red_xy, pencil_yaw, 0.021, 0.06), pencil_yaw,
+                   "blue"), f, mallet("mallet", (0.4, 0.19), PI), tape]
+    prompts = [
+        prompt("glue_cap", "the cap of the glue bottle", "part", ["glue_bottle/cap"],
+               ["glue_bottle/body", "spray_can/nozzle"]),
+        prompt("file_handle", "the handle of the file", "part", ["file/handle"],
+               ["file/blade", "mallet/handle"]),
+        prompt("mallet_handle", "the handle of the mallet", "part", ["mallet/handle"],
+               ["mallet/head", "file/handle"]),
+        prompt("spray_nozzle", "the nozzle of the spray can", "part", ["spray_can/nozzle"],
+               ["spray_can/body", "glue_bottle/cap"]),
+        prompt("red_pencil", "the red pencil", "context", all_parts(red),
+               ["blue_pencil/body", "blue_pencil/tip"]),
+        prompt("smooth_edge", "something to smooth a rough edge of wood with", "context",
+               all_parts(f), ["mallet/head", "tape_measure/case"]),
+        prompt("measure_board", "something to measure a board with", "context", all_parts(tape),
+               ["file/blade", "red_pencil/body"]),
+        prompt("hold_to_spray", "which part of the spray can would you hold to spray paint?",
+               "context", ["spray_can/body"], ["spray_can/nozzle", "glue_bottle/body"])]
+    return scene("craft_table", "A glue bottle behind a spray can, two pencils side by side, a "
+                 "file, a mallet and a tape measure: grasps precise about the part.", objs,
+                 table("WOOD", "wood", "coffee", 0.02), light=(-0.3, -0.35, 0.89)), prompts
+
+
+def kitchen_counter():
+    soap_xy, right_xy, stick_yaw = (0.7, 0.1), (0.58, -0.01), 0.05
+    right = chopstick("right_chopstick", right_xy, stick_yaw)
+    pan = frying_pan("frying_pan", (0.66, -0.13), PI)
+    oil = oil_bottle("oil_bottle", nearer_robot(soap_xy, 0.09))
+    objs = [soap_dispenser("soap_dispenser", soap_xy, PI / 2 + 0.3, "yellow"), oil, pan, right,
+            chopstick("left_chopstick", side_by_side(right_xy, stick_yaw, 0.016, 0.05),
+                      stick_yaw),
+            whisk("whisk", (0.45, 0.19), 0.0),
+            basting_brush("basting_brush", (0.37, -0.12), -PI / 2)]
+    prompts = [
+        prompt("whisk_handle", "the handle of the whisk", "part", ["whisk/handle"],
+               ["whisk/wires", "frying_pan/handle"]),
+        prompt("soap_pump", "the pump of the soap dispenser", "part", ["soap_dispenser/pump"],
+               ["soap_dispenser/bottle", "oil_bottle/pourer"]),
+        prompt("oil_neck", "the neck of the oil bottle", "part", ["oil_bottle/neck"],
+               ["oil_bottle/pourer", "oil_bottle/body"]),
+        prompt("pan_handle", "the handle of the frying pan", "part", ["frying_pan/handle"],
+               ["frying_pan/pan", "whisk/handle"]),
+        prompt("chopstick_by_pan", "the chopstick nearer the frying pan", "context",
+               ["right_chopstick/stick"], ["left_chopstick/stick"]),
+        prompt("hold_brush", "where should I hold the basting brush?", "context",
+               ["basting_brush/handle"], ["basting_brush/bristles", "whisk/handle"]),
+        prompt("fry_egg", "something to fry an egg in", "context", all_parts(pan),
+               ["whisk/wires", "basting_brush/bristles"]),
+        prompt("dress_salad", "something to dress a salad with", "context", all_parts(oil),
+               ["soap_dispenser/bottle", "soap_dispenser/pump"])]
+    return scene("kitchen_counter", "A soap dispenser behind an oil bottle, a crepe pan, two "
+                 "chopsticks side by side, a whisk and a basting brush: grasps precise about the "
+                 "part.", objs, table("SPECKLE", "cream", "grey", 0.02),
+                 light=(0.3, 0.35, 0.89)), prompts
+
+
 # ---- task scenes (p2a-bench tasks): a scenario with tasks is in the task library only -------
 
 def task(tid, kind, grasp_prompt, second_prompt, human=None):
@@ -1121,7 +1332,7 @@ def main():
 
     # The tuning split: constants may be chosen on it.
     for build in (desk_markers, kitchen_spill, sharp_tools, monitor_desk, packing_box,
-                  breakfast_table, office_supplies, workbench):
+                  breakfast_table, office_supplies, workbench, craft_table, kitchen_counter):
         write("tuning", *build())
     for build in (handover_knife, handover_screwdriver, handover_scissors,
                   handover_soldering_iron, place_mug_crate, place_cup_coaster, place_apple_plate):
