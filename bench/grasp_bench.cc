@@ -203,16 +203,17 @@ int RunGraspBench(const std::vector<std::string>& args) {
     const grasp::Grasp& g = result->grasps[i];
     const Eigen::Vector3d a = g.X_WG.rotation().col(0);
     std::printf(
-        "  #%d relevancy %.2f (smoothed %.2f) quality %.2f mu %.1f width %.1f depth %.1f mm "
-        "approach %.2f %.2f %.2f, contacts on %s | %s\n",
-        i, g.relevancy, g.smoothed_relevancy, g.quality, g.friction_mu, g.width_m * 1e3,
-        g.depth_m * 1e3, a.x(), a.y(), a.z(), NearestPart(scenario->scene, g.contacts_W[0]).c_str(),
+        "  #%d relevancy %.2f (smoothed %.2f, held %.2f) quality %.2f mu %.1f width %.1f opening "
+        "%.0f depth %.1f mm approach %.2f %.2f %.2f, contacts on %s | %s\n",
+        i, g.relevancy, g.smoothed_relevancy, g.closing_relevancy, g.quality, g.friction_mu,
+        g.width_m * 1e3, g.opening_m * 1e3, g.depth_m * 1e3, a.x(), a.y(), a.z(),
+        NearestPart(scenario->scene, g.contacts_W[0]).c_str(),
         NearestPart(scenario->scene, g.contacts_W[1]).c_str());
 #ifdef P2A_WITH_PHYSICS
     if (checker) {
       absl::StatusOr<sim::LiftOutcome> outcome =
           checker->Check({sim::HandPoseForGrasp(g.X_WG, g.depth_m),
-                          std::min(g.width_m + kOpenMarginM, sim::kFrankaMaxOpening)});
+                          PreGraspOpening(g.width_m, g.opening_m, sim::kFrankaMaxOpening)});
       if (!outcome.ok()) return FailWith(outcome.status());
       std::printf("     lift check: %s\n", outcome->detail.c_str());
     }

@@ -51,7 +51,7 @@ double SecondsSince(Clock::time_point start) {
 }
 
 // p2a-agent refuses a best grasp with less relevancy than this that does not hold the field's
-// answer (GraspOnPrompt; it opens kOpenMarginM wider than the grasp): the benchmark executes
+// answer (GraspOnPrompt; it opens as PreGraspOpening says): the benchmark executes
 // grasps as the agent does.
 constexpr double kMinGraspRelevancy = 0.05;
 // MLLM*'s seeds: the generator's relevant seeds go near the unprojected point (a Gaussian
@@ -194,10 +194,10 @@ absl::StatusOr<PreparedScenario> Prepare(const sim::Scenario& scenario, int view
 // grasp's depth_m beyond X_WG's origin.
 absl::Status Execute(sim::LiftChecker& checker, const sim::SceneModel& scene,
                      const sim::Prompt& prompt, const RigidTransform& X_WG, double width_m,
-                     double depth_m, bool answer_on_target, Trial* trial) {
+                     double opening_m, double depth_m, bool answer_on_target, Trial* trial) {
   absl::StatusOr<sim::LiftOutcome> outcome =
       checker.Check({sim::HandPoseForGrasp(X_WG, depth_m),
-                     std::min(width_m + kOpenMarginM, sim::kFrankaMaxOpening)});
+                     PreGraspOpening(width_m, opening_m, sim::kFrankaMaxOpening)});
   if (!outcome.ok()) return outcome.status();
   TrialFacts facts;
   facts.grasp_found = true;
@@ -241,8 +241,8 @@ absl::Status ExecuteBest(sim::LiftChecker& checker, const sim::SceneModel& scene
   }
   absl::StatusOr<RigidTransform> X_WG = RigidTransformFromProto(best->x_wg(), "grasp.X_WG");
   if (!X_WG.ok()) return X_WG.status();
-  if (absl::Status st = Execute(checker, scene, prompt, *X_WG, best->width_m(), best->depth_m(),
-                                answer_on_target, trial);
+  if (absl::Status st = Execute(checker, scene, prompt, *X_WG, best->width_m(), best->opening_m(),
+                                best->depth_m(), answer_on_target, trial);
       !st.ok()) {
     return st;
   }
@@ -375,7 +375,8 @@ absl::Status ExecuteSingleView(const PreparedScenario& s, const sim::Prompt& pro
     return absl::OkStatus();
   }
   const grasp::Grasp& g = result->grasps[*nearest];
-  return Execute(checker, scene, prompt, g.X_WG, g.width_m, g.depth_m, on_target, trial);
+  return Execute(checker, scene, prompt, g.X_WG, g.width_m, g.opening_m, g.depth_m, on_target,
+                 trial);
 }
 
 // MLLM*: one trial per scan view, its answer unprojected and a grasp on it executed.

@@ -1,6 +1,7 @@
 #include "robot_agent/agent.h"
 
 #include <chrono>
+#include <vector>
 
 #include "absl/strings/str_format.h"
 #include "client/lib/grounding_client.h"
@@ -22,9 +23,18 @@ bool Cancelled(const TaskCallbacks& callbacks) {
   return callbacks.cancelled && callbacks.cancelled();
 }
 
-// The task's grasp where a task was planned, else the best one; NOT_FOUND where none fits.
-absl::StatusOr<int> ChooseGrasp(const TaskSpec& task,
-                                const point2act::v1::GroundingResult& result) {
+// OK where the arm can reach both the grasp's flange pose and its pre-grasp.
+absl::Status CheckGraspReach(const Arm& arm, const point2act::v1::Grasp& grasp) {
+  absl::StatusOr<GraspTargets> targets = GraspTargetsFromProto(grasp);
+  if (!targets.ok()) return targets.status();
+  if (absl::Status st = arm.CheckReach(targets->X_WF_pregrasp); !st.ok()) return st;
+  return arm.CheckReach(targets->X_WF);
+}
+
+// The task's grasp where a task was planned, else the best one, or the next on the prompt where
+// the arm cannot reach it; NOT_FOUND where none fits.
+absl::StatusOr<int> ChooseGrasp(const TaskSpec& task, const point2act::v1::GroundingResult& result,
+                                const Arm& arm) {
   if (result.has_task() && !result.task().empty_reason().empty()) {
     return absl::NotFoundError(absl::StrFormat("session %s: the server planned no task: %s",
                                                result.session_id(), result.task().empty_reason()));
@@ -45,7 +55,30 @@ absl::StatusOr<int> ChooseGrasp(const TaskSpec& task,
         "answer: nothing graspable on '%s'",
         result.session_id(), grasp.relevancy(), task.min_grasp_relevancy, task.config.prompts(0)));
   }
-  return chosen;
+  if (result.has_task()) return chosen;
+  const absl::Status best_reach = CheckGraspReach(arm, grasp);
+  if (best_reach.ok()) return chosen;
+  // The first prompt's grasps, best first (all of them where the result lists none per prompt).
+  std::vector<int> ranked;
+  if (!result.prompts().empty()) {
+    ranked.assign(result.prompts(0).grasp_indices().begin(),
+                  result.prompts(0).grasp_indices().end());
+  }
+  if (ranked.empty()) {
+    for (int i = 0; i < result.grasps_size(); ++i) ranked.push_back(i);
+  }
+  for (int i : ranked) {
+    if (i != chosen && i < result.grasps_size() &&
+        GraspOnPrompt(result.grasps(i), task.min_grasp_relevancy) &&
+        CheckGraspReach(arm, result.grasps(i)).ok()) {
+      return i;
+    }
+  }
+  return absl::Status(
+      best_reach.code(),
+      absl::StrFormat("session %s: no grasp on '%s' within the arm's reach: the "
+                      "best: %s",
+                      result.session_id(), task.config.prompts(0), best_reach.message()));
 }
 
 }  // namespace
@@ -84,7 +117,7 @@ absl::StatusOr<TaskReport> RobotAgent::RunTask(const TaskSpec& task,
   }
 
   if (task.execute) {
-    absl::StatusOr<int> chosen = ChooseGrasp(task, report.result);
+    absl::StatusOr<int> chosen = ChooseGrasp(task, report.result, *arm_);
     if (!chosen.ok()) return chosen.status();
     if (absl::Status st = Execute(task, callbacks, *chosen, &report); !st.ok()) return st;
   }

@@ -11,6 +11,7 @@
 #include "robot_agent/agent.h"
 #include "robot_agent/arm/sim_arm.h"
 #include "robot_agent/camera/sim_camera.h"
+#include "robot_agent/executor.h"
 #include "server/testing/loopback_stack.h"
 #include "sim/ground_truth.h"
 #include "sim/scenario.h"
@@ -62,21 +63,31 @@ TEST_P(AgentEndToEndTest, ExecutedGraspClosesOnTheTargetPart) {
   EXPECT_EQ(report->frames_sent + report->views_skipped, 10);
   EXPECT_EQ(points_events, report->frames_sent);
   ASSERT_TRUE(report->execution.has_value());
-  ASSERT_EQ(report->executed_grasp, 0);
+  // The best grasp, or the first after it whose poses the arm reaches (the pre-grasp is 10 cm
+  // back along the approach: a far grasp's may lie beyond the Panda's 0.855 m).
+  const int executed = report->executed_grasp;
+  ASSERT_GE(executed, 0);
+  ASSERT_LT(executed, report->result.grasps_size());
+  for (int i = 0; i < executed; ++i) {
+    absl::StatusOr<GraspTargets> skipped = GraspTargetsFromProto(report->result.grasps(i));
+    ASSERT_TRUE(skipped.ok());
+    EXPECT_FALSE(CheckFlangeTarget(skipped->X_WF_pregrasp, arm_options.reach).ok() &&
+                 CheckFlangeTarget(skipped->X_WF, arm_options.reach).ok())
+        << "grasp " << i << " is within reach but was skipped";
+  }
+  const v1::Grasp& grasp = report->result.grasps(executed);
+  EXPECT_TRUE(GraspOnPrompt(grasp, task.min_grasp_relevancy));
 
   // Where the fingers closed: the executed grasp's contact centre, on the target part.
-  const RigidTransform X_WG =
-      *RigidTransformFromProto(report->result.grasps(0).x_wg(), "grasps[0].X_WG");
+  const RigidTransform X_WG = *RigidTransformFromProto(grasp.x_wg(), "X_WG");
   double distance = INFINITY;
   for (int label : prompt->target_labels) {
     distance = std::min(distance, sim::DistanceToPart(scenario->scene, label, X_WG.translation()));
   }
   EXPECT_LT(distance, 0.01) << c.scenario << ": '" << c.prompt << "'";
   // The arm ended 10 cm above where it closed.
-  EXPECT_NEAR(
-      arm.FlangePose()->translation().z(),
-      RigidTransformFromProto(report->result.grasps(0).x_wf(), "X_WF")->translation().z() + 0.1,
-      1e-9);
+  EXPECT_NEAR(arm.FlangePose()->translation().z(),
+              RigidTransformFromProto(grasp.x_wf(), "X_WF")->translation().z() + 0.1, 1e-9);
 }
 
 INSTANTIATE_TEST_SUITE_P(Scenarios, AgentEndToEndTest,

@@ -43,7 +43,11 @@ absl::StatusOr<GraspTargets> GraspTargetsFromProto(const point2act::v1::Grasp& g
         absl::StrFormat("grasp.width_m: %g is not a width", grasp.width_m()));
   }
   const RigidTransform X_FT = X_WF->inverse() * *X_WT;
-  return GraspTargets{*X_WF, *X_WT_pre * X_FT.inverse(), grasp.width_m()};
+  if (!(grasp.opening_m() >= 0)) {
+    return absl::InvalidArgumentError(
+        absl::StrFormat("grasp.opening_m: %g is not an opening", grasp.opening_m()));
+  }
+  return GraspTargets{*X_WF, *X_WT_pre * X_FT.inverse(), grasp.width_m(), grasp.opening_m()};
 }
 
 // Runs one step, recording its name and duration; a failure names the step.
@@ -67,9 +71,11 @@ absl::StatusOr<ExecutionReport> ExecuteGrasp(Arm& arm, const GraspTargets& targe
     if (name == "approach") approached = true;
     return Timed(name, &report, std::forward<decltype(action)>(action));
   };
-  const double opening = targets.width_m + options.open_margin_m;
-  absl::Status st =
-      step("open", [&] { return arm.OpenGripper(std::min(opening, kOpenWidthM)).status(); });
+  // As wide as the generator checked the approach with; else the margin beyond the object.
+  const double opening = targets.opening_m > 0
+                             ? std::min(targets.opening_m, kOpenWidthM)
+                             : std::min(targets.width_m + options.open_margin_m, kOpenWidthM);
+  absl::Status st = step("open", [&] { return arm.OpenGripper(opening).status(); });
   if (st.ok()) st = step("pregrasp", [&] { return arm.MoveFlangeTo(targets.X_WF_pregrasp); });
   if (st.ok()) st = step("approach", [&] { return arm.MoveFlangeTo(targets.X_WF); });
   if (st.ok()) {

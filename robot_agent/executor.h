@@ -21,6 +21,7 @@ struct GraspTargets {
   RigidTransform X_WF;           // closing pose
   RigidTransform X_WF_pregrasp;  // back along the approach, before closing in
   double width_m = 0;            // object width between the fingers
+  double opening_m = 0;          // the opening the approach was checked with (0: not known)
 };
 
 // From the API's grasp: its X_WF, and the pre-grasp flange pose from X_WT_pregrasp through the

@@ -25,6 +25,9 @@ class Arm {
   // Moves the flange to X_WF along a straight line; fails (without moving) where it is out of
   // reach, naming the pose.
   virtual absl::Status MoveFlangeTo(const RigidTransform& X_WF) = 0;
+  // OK where MoveFlangeTo could go to X_WF, else why not (OUT_OF_RANGE naming the pose), without
+  // moving: the agent skips a grasp whose poses are out of reach. OK where the backend cannot tell.
+  virtual absl::Status CheckReach(const RigidTransform& X_WF) const { return absl::OkStatus(); }
   virtual absl::StatusOr<GripperResult> OpenGripper(double width_m) = 0;
   // Closes on an object expected to be width_m wide, with at most force_n.
   virtual absl::StatusOr<GripperResult> Grasp(double width_m, double speed_mps, double force_n) = 0;

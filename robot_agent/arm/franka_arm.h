@@ -43,6 +43,9 @@ class FrankaArm final : public Arm {
   // Refuses targets out of reach before moving; a motion the robot aborts (collision, limits) is
   // recovered with automaticErrorRecovery and reported as ABORTED.
   absl::Status MoveFlangeTo(const RigidTransform& X_WF) override;
+  absl::Status CheckReach(const RigidTransform& X_WF) const override {
+    return CheckFlangeTarget(X_WF, options_.reach);
+  }
   absl::StatusOr<GripperResult> OpenGripper(double width_m) override;
   absl::StatusOr<GripperResult> Grasp(double width_m, double speed_mps, double force_n) override;
   std::string Describe() const override;

@@ -40,6 +40,9 @@ class SimArm final : public Arm {
   // Where the flange truly is, for the simulated camera and the physics check.
   RigidTransform TrueFlangePose() const;
   absl::Status MoveFlangeTo(const RigidTransform& X_WF) override;
+  absl::Status CheckReach(const RigidTransform& X_WF) const override {
+    return CheckFlangeTarget(X_WF, options_.reach);
+  }
   absl::StatusOr<GripperResult> OpenGripper(double width_m) override;
   absl::StatusOr<GripperResult> Grasp(double width_m, double speed_mps, double force_n) override;
   std::string Describe() const override;

@@ -26,6 +26,12 @@ struct Grasp {
   // cone, reduced by GraspOptions::normal_uncertainty_rad, holds them by the estimated normals).
   double friction_mu = 0;
   double clearance_m = 0;  // how far the hand can slide along y before a finger hits the cloud
+  // Separate bodies between the fingers (groups of points more than GraspOptions::body_gap_m
+  // apart along the closing direction): a pinch of two neighbours holds each by one pad.
+  int bodies = 1;
+  // The finger opening with which the path from the pre-grasp was checked free: the executor
+  // opens this wide (PreGraspOpening).
+  double opening_m = 0;
   // GenerateGrasps: the highest relevancy among the k cloud points nearest to the origin (the
   // paper's), and the same of the relevancy averaged over GraspOptions::relevancy_smoothing_m,
   // by which the grasps rank (unless GraspOptions::rank_by_smoothed_relevancy is off).
@@ -38,7 +44,8 @@ struct Grasp {
   // holds mostly bottle; one pinching two pens holds half the named one).
   double closing_relevancy = 0;
   // GenerateGrasps: the field's answer (GraspRequest::answer_W) lies between the fingers. Such
-  // grasps rank first (unless of poor quality, GraspOptions::answer_min_quality_fraction): the
+  // grasps rank first (unless of poor quality, GraspOptions::answer_min_quality_fraction, or
+  // holding more than one body): the
   // field's spikes and smears do not move the point its views agree on.
   bool holds_answer = false;
   std::array<Eigen::Vector3d, 2> contacts_W;  // where the -y and the +y finger touch

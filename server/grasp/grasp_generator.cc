@@ -268,7 +268,8 @@ void ScoreRelevancy(const GraspCloud& cloud, const RelevantRegion& region,
 
 // Ranking: first the grasps that hold the field's answer between the fingers, unless their
 // quality is under answer_min_quality_fraction of the best (such pinches across a hammer's head
-// slid, one across a soldering iron's barrel took the handover's dangerous part); then by the
+// slid, one across a soldering iron's barrel took the handover's dangerous part) or that hold
+// more than one body (both of two pencils side by side hold the answer on one); then by the
 // relevancy averaged over relevancy_smoothing_m (the measure the relevant seeds are drawn by),
 // over the points the closed fingers hold (rank_by_closing_region; else the highest among the
 // selection_k points nearest to the contact centre), in tiers of
@@ -297,7 +298,8 @@ void RankGrasps(const GraspCloud& cloud, const RelevantRegion& region, const Gra
   double best_quality = 0;
   for (const Grasp& g : *grasps) best_quality = std::max(best_quality, g.quality);
   auto answer_first = [&](const Grasp& g) {
-    return g.holds_answer && g.quality >= options.answer_min_quality_fraction * best_quality;
+    return g.holds_answer && g.bodies == 1 &&
+           g.quality >= options.answer_min_quality_fraction * best_quality;
   };
   std::stable_sort(grasps->begin(), grasps->end(), [&](const Grasp& a, const Grasp& b) {
     if (answer_first(a) != answer_first(b)) return answer_first(a);

@@ -114,8 +114,9 @@ struct GraspOptions {
   // pad, and its quality is divided by the number of groups. 0: off.
   double body_gap_m = 0.006;
   // Finger openings tried, narrowest last, after the full one where that holds nothing or more
-  // than one body: the agent opens only kOpenMarginM wider than the object, so a hand opened
-  // 2.5 cm pinches one of two pens 2 cm apart where the fully open one takes both or hits one.
+  // than one body: the agent opens the hand only as wide as its path was checked with
+  // (Grasp::opening_m), so a hand opened 2.5 cm pinches one of two pens 2 cm apart where the
+  // fully open one takes both or hits one.
   std::vector<double> narrow_openings_m = {0.045, 0.025};
   int max_grasps = 50;  // the ranked list is cut here (0: all)
   uint64_t seed = 0;

@@ -308,7 +308,8 @@ TEST(GraspSceneTest, TwoPensSideBySideGraspTheNamedOneAlone) {
 }
 
 // The hand where the agent and the lift check put it: at the pre-grasp, kPreGraspDistanceM back
-// along the approach, opened kOpenMarginM wider than the grasp, and at every centimetre on the
+// along the approach, opened as PreGraspOpening says (as wide as the grasp's path was checked
+// with), and at every centimetre on the
 // way in. Every grasp the generator returns in cluttered scenes keeps that whole path clear of
 // the cloud, and its pre-grasp pose is the one the agent receives.
 TEST(GraspSceneTest, NoGraspIsReturnedWhosePreGraspOrApproachCollides) {
@@ -328,7 +329,8 @@ TEST(GraspSceneTest, NoGraspIsReturnedWhosePreGraspOrApproachCollides) {
                       .normalized()
                       .dot(approach_W),
                   1.0, 1e-6);
-      const double opening = std::min(g.width_m + kOpenMarginM, hand.max_opening_m);
+      const double opening = PreGraspOpening(g.width_m, g.opening_m, hand.max_opening_m);
+      EXPECT_GE(opening, std::min(g.width_m + kOpenMarginM, hand.max_opening_m) - 1e-9);
       const double L = hand.finger_length_m, t = hand.finger_thickness_m;
       const double y = opening / 2 + t / 2;
       const double tol = options.voxel_size_m / 2;

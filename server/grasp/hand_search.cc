@@ -166,6 +166,8 @@ Grasp MakeGrasp(const HandPose& pose, const FingerRun& run, const InnerSpan& spa
   Grasp grasp;
   grasp.X_WG = RigidTransform(pose.R_WG, HandToWorld(pose, span.x0, span.y0));
   grasp.width_m = span.width;
+  grasp.opening_m = span.opening;
+  grasp.bodies = bodies;
   grasp.depth_m = tip - span.x0;
   grasp.height_m = options.gripper.finger_height_m;
   grasp.friction_mu = friction.mu;
@@ -434,7 +436,7 @@ std::optional<Reject> MeasureInnerSpan(const std::vector<BandPoint>& band, const
   span->x0 = x_sum / span->inner.size();
   if (span->width < options.gripper.min_width_m) return Reject::kTooNarrow;
   // The hand centred on the object must itself be a free placement, and a hand opened less than
-  // fully must hold the opening the agent executes (kOpenMarginM wider than the object).
+  // fully must leave kOpenMarginM of it beyond the object: pose errors of a few millimetres.
   const bool narrow = w < options.gripper.max_opening_m;
   if (span->width > w - 2 * m || (narrow && span->width + kOpenMarginM > w) ||
       span->y0 < run.lo * kCell || span->y0 > run.hi * kCell) {
@@ -624,8 +626,9 @@ std::vector<Grasp> SearchSeed(const GraspCloud& cloud, int seed, const GraspRequ
       const hand_search::HandPose pose =
           hand_search::PoseAt(hand_frame, theta, s, request.support, options);
       // Fully open first; then, where that holds nothing or more than one body, ever narrower
-      // openings until one holds a single body: the agent opens the hand only kOpenMarginM wider
-      // than the object, so a narrow hand fits between neighbours that the open one hits.
+      // openings until one holds a single body: the agent opens the hand as wide as its path was
+      // checked with (Grasp::opening_m), so a narrow hand fits between neighbours that the open
+      // one hits.
       int bodies = 0;
       std::optional<Grasp> grasp = hand_search::SearchDepths(
           cloud, pose, band, options.gripper.max_opening_m, options, rejects, &bodies, hands);

@@ -167,7 +167,7 @@ struct InnerSpan {
 
 // kEmpty when nothing lies between the fingers, kTooNarrow when the object is thinner than the
 // gripper's min_width_m, kTooWide when it is wider than the run's opening less the margins (a
-// hand opened less than fully: less kOpenMarginM, the agent's opening beyond the object) or the
+// hand opened less than fully: less kOpenMarginM, room for pose errors) or the
 // hand centred on it is no free placement.
 std::optional<Reject> MeasureInnerSpan(const std::vector<BandPoint>& band, const HandSlice& slice,
                                        double tip, const FingerRun& run,

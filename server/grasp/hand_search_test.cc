@@ -255,8 +255,8 @@ TEST(HandSearchStagesTest, TooWideBeyondTheOpeningLessTheMargins) {
   EXPECT_NEAR(span.width, w - 2 * m + 0.0005, 1e-6);
 }
 
-// A hand opened less than fully holds only what leaves room for the agent's opening, kOpenMarginM
-// wider than the object: a 16 mm object fits a 2.5 cm opening's margins but not that.
+// A hand opened less than fully holds only what leaves kOpenMarginM of the opening for pose
+// errors: a 16 mm object fits a 2.5 cm opening's margins but not that.
 TEST(HandSearchStagesTest, TooWideForANarrowOpeningWithoutTheAgentsMargin) {
   const GraspOptions options = Options();
   const double tip = 0.03, opening = 0.025;

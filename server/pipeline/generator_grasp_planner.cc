@@ -207,6 +207,8 @@ v1::Grasp GraspToProto(const grasp::Grasp& g, double pregrasp_distance_m) {
   out.set_relevancy(g.relevancy);
   out.set_smoothed_relevancy(g.smoothed_relevancy);
   out.set_holds_answer(g.holds_answer);
+  out.set_opening_m(g.opening_m);
+  out.set_closing_relevancy(g.closing_relevancy);
   *out.mutable_x_wt() = RigidTransformToProto(g.robot.X_WT);
   *out.mutable_x_wf() = RigidTransformToProto(g.robot.X_WF);
   *out.mutable_x_wt_pregrasp() = RigidTransformToProto(g.robot.X_WT_pregrasp);

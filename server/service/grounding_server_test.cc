@@ -241,11 +241,11 @@ TEST_F(GroundingServerTest, GroundsAScenarioAsTheLibraryDoesInProcess) {
     double best = 0;
     for (int i : result->prompts(p).grasp_indices()) {
       ASSERT_LT(i, result->grasps_size());
-      best = std::max(best, result->grasps(i).smoothed_relevancy());
+      best = std::max(best, result->grasps(i).closing_relevancy());
     }
     EXPECT_GT(best, 0);
     // Those holding the field's answer first (unless of poor quality: those rank with the rest),
-    // each group in tiers of 20% of the best smoothed relevancy (25% of the best listed: the best
+    // each group in tiers of 20% of the best closing relevancy (25% of the best listed: the best
     // of all may rank below the cut within the first tier, and the listed one is above 80% of
     // it). A grasp holding the answer holds it across its closing direction.
     const v1::Vec3& answer = result->prompts(p).modes(0).surface_p_w();
@@ -263,8 +263,8 @@ TEST_F(GroundingServerTest, GroundsAScenarioAsTheLibraryDoesInProcess) {
         holding = false;
         last = 2;
       }
-      EXPECT_LE(g.smoothed_relevancy(), last + 0.25 * best) << "ranked by smoothed relevancy";
-      last = g.smoothed_relevancy();
+      EXPECT_LE(g.closing_relevancy(), last + 0.25 * best) << "ranked by closing relevancy";
+      last = g.closing_relevancy();
     }
   }
   const v1::Grasp& best = result->grasps(result->prompts(0).grasp_indices(0));
