@@ -7,6 +7,7 @@
 
 #include <map>
 #include <memory>
+#include <optional>
 
 #include "absl/strings/str_format.h"
 #include "common/geometry/grasp_execution.h"
@@ -84,6 +85,21 @@ GraspRequest RequestFor(const ScannedScene& scan, const std::string& channel) {
   return request;
 }
 
+// The generator's first-ranked grasp on `cloud` by its relevancy_0, for options.seed = seed;
+// none (a test failure) where it found none.
+std::optional<Grasp> FirstRanked(const ScannedScene& scan, const PointCloud& cloud, uint64_t seed) {
+  GraspOptions options;
+  options.seed = seed;
+  absl::StatusOr<GraspResult> result =
+      GenerateGrasps(cloud, RequestFor(scan, "relevancy_0"), options);
+  if (!result.ok() || result->grasps.empty()) {
+    ADD_FAILURE() << "seed " << seed << ": "
+                  << (result.ok() ? result->empty_reason : result.status().ToString());
+    return std::nullopt;
+  }
+  return result->grasps.front();
+}
+
 double DistanceTo(const ScannedScene& scan, const std::string& part, const Vector3d& p) {
   return sim::DistanceToPart(scan.scenario.scene, *scan.scenario.scene.LabelOf(part), p);
 }
@@ -135,13 +151,9 @@ TEST(GraspSceneTest, RelevancyOnTheKnifeHandleNeverClosesOnTheBlade) {
   PointCloud cloud = scan.cloud;
   SetRelevancy(scan, "knife/handle", &cloud);
   for (uint64_t seed = 0; seed < 4; ++seed) {
-    GraspOptions options;
-    options.seed = seed;
-    absl::StatusOr<GraspResult> result =
-        GenerateGrasps(cloud, RequestFor(scan, "relevancy_0"), options);
-    ASSERT_TRUE(result.ok()) << result.status();
-    ASSERT_FALSE(result->grasps.empty()) << result->empty_reason;
-    const Grasp& chosen = result->grasps.front();
+    const std::optional<Grasp> found = FirstRanked(scan, cloud, seed);
+    ASSERT_TRUE(found.has_value());
+    const Grasp& chosen = *found;
     for (const Vector3d& contact : chosen.contacts_W) {
       EXPECT_LT(DistanceTo(scan, "knife/handle", contact), 0.004) << "seed " << seed;
       EXPECT_GT(DistanceTo(scan, "knife/blade", contact), 0.004) << "seed " << seed;
@@ -266,13 +278,9 @@ TEST(GraspSceneTest, RelevancyOnABottleCapGraspsTheCap) {
   PointCloud cloud = scan.cloud;
   SetRelevancy(scan, "bottle/cap", &cloud);
   for (uint64_t seed = 0; seed < 3; ++seed) {
-    GraspOptions options;
-    options.seed = seed;
-    absl::StatusOr<GraspResult> result =
-        GenerateGrasps(cloud, RequestFor(scan, "relevancy_0"), options);
-    ASSERT_TRUE(result.ok()) << result.status();
-    ASSERT_FALSE(result->grasps.empty()) << result->empty_reason;
-    const Grasp& chosen = result->grasps.front();
+    const std::optional<Grasp> found = FirstRanked(scan, cloud, seed);
+    ASSERT_TRUE(found.has_value());
+    const Grasp& chosen = *found;
     for (const Vector3d& contact : chosen.contacts_W) {
       EXPECT_EQ(NearestPart(scan, contact), "bottle/cap") << "seed " << seed;
       EXPECT_LT(DistanceTo(scan, "bottle/cap", contact), 0.004) << "seed " << seed;
@@ -291,13 +299,9 @@ TEST(GraspSceneTest, TwoPensSideBySideGraspTheNamedOneAlone) {
     PointCloud cloud = scan.cloud;
     SetRelevancy(scan, named + "/body", &cloud);
     for (uint64_t seed = 0; seed < 3; ++seed) {
-      GraspOptions options;
-      options.seed = seed;
-      absl::StatusOr<GraspResult> result =
-          GenerateGrasps(cloud, RequestFor(scan, "relevancy_0"), options);
-      ASSERT_TRUE(result.ok()) << result.status();
-      ASSERT_FALSE(result->grasps.empty()) << result->empty_reason;
-      const Grasp& chosen = result->grasps.front();
+      const std::optional<Grasp> found = FirstRanked(scan, cloud, seed);
+      ASSERT_TRUE(found.has_value());
+      const Grasp& chosen = *found;
       for (const Vector3d& contact : chosen.contacts_W) {
         EXPECT_LT(DistanceTo(scan, named + "/body", contact), 0.004) << named << ", seed " << seed;
         EXPECT_GT(DistanceTo(scan, other, contact), 0.004) << named << ", seed " << seed;
