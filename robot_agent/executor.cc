@@ -71,10 +71,8 @@ absl::StatusOr<ExecutionReport> ExecuteGrasp(Arm& arm, const GraspTargets& targe
     if (name == "approach") approached = true;
     return Timed(name, &report, std::forward<decltype(action)>(action));
   };
-  // As wide as the generator checked the approach with; else the margin beyond the object.
-  const double opening = targets.opening_m > 0
-                             ? std::min(targets.opening_m, kOpenWidthM)
-                             : std::min(targets.width_m + options.open_margin_m, kOpenWidthM);
+  const double opening =
+      PreGraspOpening(targets.width_m, targets.opening_m, kOpenWidthM, options.open_margin_m);
   absl::Status st = step("open", [&] { return arm.OpenGripper(opening).status(); });
   if (st.ok()) st = step("pregrasp", [&] { return arm.MoveFlangeTo(targets.X_WF_pregrasp); });
   if (st.ok()) st = step("approach", [&] { return arm.MoveFlangeTo(targets.X_WF); });

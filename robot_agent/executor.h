@@ -30,7 +30,8 @@ absl::StatusOr<GraspTargets> GraspTargetsFromProto(const point2act::v1::Grasp& g
 
 struct ExecuteOptions {
   double lift_m = 0.10;                 // the paper's lift test
-  double open_margin_m = kOpenMarginM;  // opening beyond the object's width before approaching
+  // Opening beyond the object's width for a grasp that carries no checked opening (opening_m 0).
+  double open_margin_m = kOpenMarginM;
   double grasp_speed_mps = 0.05;
   double grasp_force_n = 40;
   // Asked before every step; true: the task was cancelled, no step starts any more (see

@@ -13,12 +13,12 @@ inline constexpr double kPreGraspDistanceM = 0.10;
 inline constexpr double kOpenMarginM = 0.01;
 
 // The opening at the pre-grasp for a grasp of width_m whose path was checked free with the
-// fingers checked_opening_m apart (0: not known, then kOpenMarginM wider than the object): the
+// fingers checked_opening_m apart (0: not known, then margin_m wider than the object): the
 // widest the check allows, so that a few millimetres of pose error do not land a finger on top of
 // the object. Never past max_opening_m.
-inline double PreGraspOpening(double width_m, double checked_opening_m, double max_opening_m) {
-  return std::min(checked_opening_m > 0 ? checked_opening_m : width_m + kOpenMarginM,
-                  max_opening_m);
+inline double PreGraspOpening(double width_m, double checked_opening_m, double max_opening_m,
+                              double margin_m = kOpenMarginM) {
+  return std::min(checked_opening_m > 0 ? checked_opening_m : width_m + margin_m, max_opening_m);
 }
 
 }  // namespace p2a

@@ -235,6 +235,10 @@ void ScoreRelevancy(const GraspCloud& cloud, const RelevantRegion& region,
   const GripperModel& hand = options.gripper;
   const std::vector<float>& ranked =
       options.rank_by_smoothed_relevancy ? region.smoothed : cloud.relevancy();
+  // Every point the closed fingers can hold lies within this of a grasp's origin.
+  const float reach = static_cast<float>(
+      std::hypot(hand.finger_length_m, hand.max_opening_m / 2, hand.finger_height_m / 2) +
+      options.voxel_size_m);
   std::vector<int> near;
   for (Grasp& g : *grasps) {
     cloud.NearestK(g.X_WG.translation().cast<float>(), options.selection_k, &near);
@@ -248,11 +252,7 @@ void ScoreRelevancy(const GraspCloud& cloud, const RelevantRegion& region,
     g.relevancy = raw;
     g.smoothed_relevancy = smoothed;
     const double near_mean = near.empty() ? 0.0 : near_sum / near.size();
-    // Every point the closed fingers can hold lies within this of the origin.
-    const double reach =
-        std::hypot(hand.finger_length_m, hand.max_opening_m / 2, hand.finger_height_m / 2) +
-        options.voxel_size_m;
-    cloud.RadiusSearch(g.X_WG.translation().cast<float>(), static_cast<float>(reach), &near);
+    cloud.RadiusSearch(g.X_WG.translation().cast<float>(), reach, &near);
     double sum = 0;
     int held = 0;
     for (int i : near) {

@@ -161,24 +161,24 @@ int SeparateBodies(const InnerSpan& span, const GraspOptions& options) {
 namespace {
 
 Grasp MakeGrasp(const HandPose& pose, const FingerRun& run, const InnerSpan& span,
-                const Contacts& contacts, const Friction& friction, double tip, int bodies,
+                const Contacts& contacts, const Friction& friction, double tip,
                 const GraspOptions& options) {
   Grasp grasp;
   grasp.X_WG = RigidTransform(pose.R_WG, HandToWorld(pose, span.x0, span.y0));
   grasp.width_m = span.width;
   grasp.opening_m = span.opening;
-  grasp.bodies = bodies;
+  grasp.bodies = SeparateBodies(span, options);
   grasp.depth_m = tip - span.x0;
   grasp.height_m = options.gripper.finger_height_m;
   grasp.friction_mu = friction.mu;
   grasp.clearance_m = std::min(span.y0 - run.lo * kCell, run.hi * kCell - span.y0);
   const double clearance = std::min(1.0, grasp.clearance_m / options.clearance_scale_m);
   // An outline pinch ranks below every grasp its normals confirm: its contact normals are
-  // inferred, not measured.
-  // A shallow pinch and one across separate bodies slip where a deep one on one body holds.
+  // inferred, not measured. A shallow pinch and one across separate bodies slip where a deep one
+  // on one body holds.
   grasp.quality = std::clamp((1.1 - friction.mu) * (0.5 + 0.5 * clearance), 0.0, 1.0) *
                   (friction.outline_pinch ? 0.5 : 1.0) *
-                  ContactDepthFactor(pose, span, tip, options) / bodies;
+                  ContactDepthFactor(pose, span, tip, options) / grasp.bodies;
   grasp.contacts_W = {contacts.points_W[0], contacts.points_W[1]};
   grasp.robot =
       RobotPosesFor(options.gripper, grasp.X_WG, grasp.depth_m, options.pregrasp_distance_m);
@@ -558,7 +558,7 @@ std::optional<Reject> CheckPalm(const GraspCloud& cloud, const HandPose& pose,
 std::optional<Reject> TryDepth(const GraspCloud& cloud, const HandPose& pose,
                                const std::vector<BandPoint>& band, const HandSlice& slice,
                                double tip, double opening, const GraspOptions& options,
-                               Grasp* grasp, int* bodies, int64_t* hands) {
+                               Grasp* grasp, int64_t* hands) {
   if (std::optional<Reject> r = CheckTable(pose, tip, -opening / 2, opening / 2, options)) return r;
   FingerRun run;
   if (std::optional<Reject> r = PlaceFingers(slice.grid, tip, opening, options, &run, hands)) {
@@ -581,14 +581,13 @@ std::optional<Reject> TryDepth(const GraspCloud& cloud, const HandPose& pose,
   }
   if (std::optional<Reject> r = CheckStableWidth(pose, span, options)) return r;
   if (std::optional<Reject> r = CheckPalm(cloud, pose, span, tip, options)) return r;
-  *bodies = SeparateBodies(span, options);
-  *grasp = MakeGrasp(pose, run, span, contacts, friction, tip, *bodies, options);
+  *grasp = MakeGrasp(pose, run, span, contacts, friction, tip, options);
   return std::nullopt;
 }
 
 std::optional<Grasp> SearchDepths(const GraspCloud& cloud, const HandPose& pose,
                                   const std::vector<BandPoint>& band, double opening,
-                                  const GraspOptions& options, RejectCounts* rejects, int* bodies,
+                                  const GraspOptions& options, RejectCounts* rejects,
                                   int64_t* hands) {
   const Depths depths = DepthsFor(pose.from_above, options);
   if (std::optional<Reject> reject = CheckApproach(pose, depths, options)) {
@@ -601,7 +600,7 @@ std::optional<Grasp> SearchDepths(const GraspCloud& cloud, const HandPose& pose,
   for (int depth = depths.count; depth >= 0; --depth) {
     const double tip = depths.tip_min + depth * depths.step;
     const std::optional<Reject> reject =
-        TryDepth(cloud, pose, band, slice, tip, opening, options, &grasp, bodies, hands);
+        TryDepth(cloud, pose, band, slice, tip, opening, options, &grasp, hands);
     if (!reject) return grasp;
     ++CountOf(*reject, rejects);
   }
@@ -629,13 +628,12 @@ std::vector<Grasp> SearchSeed(const GraspCloud& cloud, int seed, const GraspRequ
       // openings until one holds a single body: the agent opens the hand as wide as its path was
       // checked with (Grasp::opening_m), so a narrow hand fits between neighbours that the open
       // one hits.
-      int bodies = 0;
       std::optional<Grasp> grasp = hand_search::SearchDepths(
-          cloud, pose, band, options.gripper.max_opening_m, options, rejects, &bodies, hands);
+          cloud, pose, band, options.gripper.max_opening_m, options, rejects, hands);
       for (double opening : options.narrow_openings_m) {
-        if (grasp && bodies == 1) break;
+        if (grasp && grasp->bodies == 1) break;
         std::optional<Grasp> narrow =
-            hand_search::SearchDepths(cloud, pose, band, opening, options, rejects, &bodies, hands);
+            hand_search::SearchDepths(cloud, pose, band, opening, options, rejects, hands);
         if (!narrow) continue;
         if (grasp) found.push_back(*std::move(grasp));
         grasp = std::move(narrow);

@@ -216,17 +216,17 @@ std::optional<Reject> CheckPalm(const GraspCloud& cloud, const HandPose& pose,
                                 const InnerSpan& span, double tip, const GraspOptions& options);
 
 // Every stage at one fingertip depth with the fingers opened `opening` wide; on success *grasp is
-// the hand and *bodies the number of separate bodies between its fingers (SeparateBodies).
+// the hand.
 std::optional<Reject> TryDepth(const GraspCloud& cloud, const HandPose& pose,
                                const std::vector<BandPoint>& band, const HandSlice& slice,
                                double tip, double opening, const GraspOptions& options,
-                               Grasp* grasp, int* bodies, int64_t* hands);
+                               Grasp* grasp, int64_t* hands);
 
-// The deepest depth at which a hand opened `opening` wide passes every stage, and *bodies its;
-// counts each rejected depth's reason.
+// The deepest depth at which a hand opened `opening` wide passes every stage; counts each
+// rejected depth's reason.
 std::optional<Grasp> SearchDepths(const GraspCloud& cloud, const HandPose& pose,
                                   const std::vector<BandPoint>& band, double opening,
-                                  const GraspOptions& options, RejectCounts* rejects, int* bodies,
+                                  const GraspOptions& options, RejectCounts* rejects,
                                   int64_t* hands);
 
 }  // namespace p2a::grasp::hand_search

@@ -140,9 +140,8 @@ struct Search {
 Search SearchAll(const GraspCloud& cloud, const Eigen::Vector3f& seed_W,
                  const std::vector<BandPoint>& band, const GraspOptions& options) {
   Search search;
-  int bodies = 0;
   search.grasp = SearchDepths(cloud, PoseOver(seed_W, options), band, options.gripper.max_opening_m,
-                              options, &search.rejects, &bodies, &search.hands);
+                              options, &search.rejects, &search.hands);
   return search;
 }
 
