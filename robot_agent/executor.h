@@ -29,7 +29,7 @@ struct GraspTargets {
 absl::StatusOr<GraspTargets> GraspTargetsFromProto(const point2act::v1::Grasp& grasp);
 
 struct ExecuteOptions {
-  double lift_m = 0.10;                 // the paper's lift test
+  double lift_m = 0.10;  // the paper's lift test
   // Opening beyond the object's width for a grasp that carries no checked opening (opening_m 0).
   double open_margin_m = kOpenMarginM;
   double grasp_speed_mps = 0.05;
